@@ -1,0 +1,4 @@
+# sai_hal: hal::Arm / hal::FtSensor interfaces and the mock backend. Depends on shared only.
+file(GLOB_RECURSE SAI_HAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(sai_hal STATIC ${SAI_HAL_SOURCES})
+target_link_libraries(sai_hal PUBLIC sai_shared)

@@ -1,0 +1,11 @@
+# sai_sim: the digital twin's arm (plant, F/T model, sim HAL backend). Depends on shared, hal.
+file(GLOB_RECURSE SAI_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/arm/*.cpp)
+add_library(sai_sim STATIC ${SAI_SIM_SOURCES})
+target_link_libraries(sai_sim PUBLIC sai_hal sai_shared)
+
+# Further sim components (liquid/, pour/, train/, the sai-sim binary) bring their own CMakeLists.
+foreach(dir liquid pour train app)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
