@@ -1,0 +1,417 @@
+// sai-rt: the real-time process. Owns the robot: runs the servo loop of every arm on the chosen
+// HAL backend (sim | mock), with RT set-up per DESIGN.md §3. Without a host connection it plays
+// a scripted joint-velocity sequence (--script), or runs the F/T calibration (--calibrate-ft).
+// On exit (end of --duration, SIGINT, SIGTERM) every arm is brought to zero velocity first;
+// then the timing report is printed.
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "hal/mock/mock_arm.hpp"
+#include "hal/mock/mock_ft_sensor.hpp"
+#include "rt/ft/ft_calibration_run.hpp"
+#include "rt/runtime/rt_setup.hpp"
+#include "rt/servo/command_script.hpp"
+#include "rt/servo/servo_thread.hpp"
+#include "shared/realtime/clock.hpp"
+#include "shared/robot/robot_model.hpp"
+#include "sim/arm/sim_arm.hpp"
+#include "sim/arm/sim_ft_sensor.hpp"
+
+namespace {
+
+using namespace sai;
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop.store(true); }
+
+constexpr const char* kUsage = R"(usage: sai-rt --robot FILE [options]
+
+  --robot FILE            robot model YAML (config/robots/jaco2.yaml, panda.yaml, movo.yaml)
+  --hal sim|mock          hardware backend (default sim: the digital twin)
+  --rate HZ               servo rate (default: the robot's servo.rate_hz, 1000)
+  --duration S            run for S seconds, then stop the arm and exit (default 5; 0 = until
+                          SIGINT/SIGTERM)
+  --rt best-effort|enforce
+                          RT set-up failures are warnings (default) or errors
+  --cpu N                 pin the servo thread to CPU N (default: no pinning)
+  --priority P            SCHED_FIFO priority of the servo thread (default 90; 0 = none)
+  --script demo|none|FILE joint-velocity sequence to play (CSV t,v0..vn-1; default demo)
+  --ft-calibration FILE   F/T calibration YAML to load (default: the robot's servo.ft_calibration)
+  --calibrate-ft FILE     drive the wrist through >= 12 static poses, fit bias, mass and centre
+                          of mass, write FILE, and exit
+  --flight-dump PREFIX    where a fault's flight recorder is dumped (PREFIX-<arm>.csv;
+                          default sai-rt-fault)
+  --seed N                seed of the sim's noise (default 1)
+  --json                  print the report as one JSON object
+  -h, --help              this text
+)";
+
+struct Args {
+  std::string robot;
+  std::string hal = "sim";
+  std::optional<double> rate;
+  double duration = 5.0;
+  std::string rt_mode = "best-effort";
+  int cpu = -1;
+  int priority = 90;
+  std::string script = "demo";
+  std::optional<std::string> ft_calibration;
+  std::optional<std::string> calibrate_ft;
+  std::string flight_dump = "sai-rt-fault";
+  std::uint64_t seed = 1;
+  bool json = false;
+};
+
+Result<Args> parse_args(int argc, char** argv) {
+  Args a;
+  auto need = [&](int& i, const std::string& flag) -> Result<std::string> {
+    if (i + 1 >= argc) return make_error(ErrorCode::kInvalidArgument, flag + " needs a value");
+    return std::string(argv[++i]);
+  };
+  auto number = [](const std::string& flag, const std::string& v) -> Result<double> {
+    char* end = nullptr;
+    const double d = std::strtod(v.c_str(), &end);
+    if (end == v.c_str() || *end != '\0' || !std::isfinite(d)) {
+      return make_error(ErrorCode::kInvalidArgument, flag + ": '" + v + "' is not a number");
+    }
+    return d;
+  };
+  for (int i = 1; i < argc; ++i) {
+    const std::string f = argv[i];
+    if (f == "-h" || f == "--help") {
+      std::cout << kUsage;
+      std::exit(0);
+    }
+    if (f == "--json") {
+      a.json = true;
+      continue;
+    }
+    auto v = need(i, f);
+    if (!v) return std::unexpected(v.error());
+    if (f == "--robot") {
+      a.robot = *v;
+    } else if (f == "--hal") {
+      if (*v != "sim" && *v != "mock") {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "--hal: unknown backend '" + *v + "'; use sim or mock");
+      }
+      a.hal = *v;
+    } else if (f == "--script") {
+      a.script = *v;
+    } else if (f == "--rt") {
+      a.rt_mode = *v;
+    } else if (f == "--ft-calibration") {
+      a.ft_calibration = *v;
+    } else if (f == "--calibrate-ft") {
+      a.calibrate_ft = *v;
+    } else if (f == "--flight-dump") {
+      a.flight_dump = *v;
+    } else if (f == "--rate" || f == "--duration" || f == "--cpu" || f == "--priority" ||
+               f == "--seed") {
+      auto d = number(f, *v);
+      if (!d) return std::unexpected(d.error());
+      if (f == "--rate") {
+        if (*d < 1.0 || *d > 20000.0) {
+          return make_error(ErrorCode::kInvalidArgument,
+                            "--rate: " + *v + " Hz is outside 1..20000");
+        }
+        a.rate = *d;
+      } else if (f == "--duration") {
+        if (*d < 0.0) return make_error(ErrorCode::kInvalidArgument, "--duration must be >= 0");
+        a.duration = *d;
+      } else if (f == "--cpu") {
+        a.cpu = static_cast<int>(*d);
+      } else if (f == "--priority") {
+        if (*d < 0 || *d > 99) {
+          return make_error(ErrorCode::kInvalidArgument, "--priority: " + *v + " is outside 0..99");
+        }
+        a.priority = static_cast<int>(*d);
+      } else {
+        a.seed = static_cast<std::uint64_t>(*d);
+      }
+    } else {
+      return make_error(ErrorCode::kInvalidArgument, "unknown option '" + f + "' (see --help)");
+    }
+  }
+  if (a.robot.empty()) {
+    return make_error(ErrorCode::kInvalidArgument, "--robot FILE is required (see --help)");
+  }
+  return a;
+}
+
+// One arm's hardware and servo loop.
+struct ArmRig {
+  std::unique_ptr<hal::Arm> arm;
+  std::unique_ptr<hal::FtSensor> ft;
+  sim::SimArm* sim = nullptr;
+  std::unique_ptr<rt::ServoLoop> loop;
+  std::unique_ptr<rt::CommandScript> script;
+  bool dumped = false;
+};
+
+std::string fmt_summary(const realtime::LatencyHistogram::Summary& s) {
+  char buf[200];
+  std::snprintf(buf, sizeof(buf), "p50 %7.1f  p99 %7.1f  p99.9 %7.1f  max %8.1f  mean %7.1f us",
+                s.p50_us, s.p99_us, s.p999_us, s.max_us, s.mean_us);
+  return buf;
+}
+
+std::string json_summary(const realtime::LatencyHistogram::Summary& s) {
+  char buf[240];
+  std::snprintf(buf, sizeof(buf),
+                "{\"count\": %llu, \"p50_us\": %.1f, \"p99_us\": %.1f, \"p999_us\": %.1f, "
+                "\"max_us\": %.1f, \"mean_us\": %.2f, \"overflow\": %llu}",
+                static_cast<unsigned long long>(s.count), s.p50_us, s.p99_us, s.p999_us, s.max_us,
+                s.mean_us, static_cast<unsigned long long>(s.overflow));
+  return buf;
+}
+
+int run(const Args& args) {
+  auto mode = rt::parse_rt_mode(args.rt_mode);
+  if (!mode) {
+    std::cerr << "sai-rt: " << mode.error().message << "\n";
+    return 2;
+  }
+  auto model = robot::load_robot(args.robot);
+  if (!model) {
+    std::cerr << "sai-rt: " << model.error().message << "\n";
+    return 2;
+  }
+  const double rate = args.rate.value_or(model->servo.rate_hz);
+
+  // F/T calibration: explicit file, else the robot's, else none (compensation of bias only 0).
+  std::optional<rt::FtCalibration> calibration;
+  std::optional<std::filesystem::path> cal_file;
+  if (args.ft_calibration) cal_file = *args.ft_calibration;
+  else if (model->servo.ft_calibration && std::filesystem::exists(*model->servo.ft_calibration))
+    cal_file = model->servo.ft_calibration;
+  if (cal_file && !args.calibrate_ft) {
+    auto cal = rt::load_ft_calibration(*cal_file);
+    if (!cal) {
+      std::cerr << "sai-rt: " << cal.error().message << "\n";
+      return 2;
+    }
+    calibration = *cal;
+  }
+
+  // RT process set-up before any buffer of the loops is allocated.
+  auto proc = rt::setup_process({*mode, 64u << 20});
+  if (!proc) {
+    std::cerr << "sai-rt: RT set-up failed: " << proc.error().message << "\n";
+    return 3;
+  }
+  for (const auto& w : proc->warnings) std::cerr << "sai-rt: warning: " << w << "\n";
+
+  std::vector<ArmRig> rigs(model->arms.size());
+  std::vector<rt::ServoLoop*> loops;
+  for (std::size_t i = 0; i < model->arms.size(); ++i) {
+    const auto& arm = model->arms[i];
+    auto& rig = rigs[i];
+    const bool has_ft = model->ft_sensor && model->ft_sensor->arm == static_cast<int>(i);
+    if (args.hal == "sim") {
+      sim::SimArmParams p;
+      p.seed = args.seed + i;
+      auto s = std::make_unique<sim::SimArm>(arm, p);
+      rig.sim = s.get();
+      if (has_ft) {
+        sim::SimFtParams fp;
+        fp.seed = args.seed + 100 + i;
+        rig.ft = std::make_unique<sim::SimFtSensor>(*s, arm, *model->ft_sensor, fp);
+      }
+      rig.arm = std::move(s);
+    } else {
+      auto m = std::make_unique<hal::MockArm>(arm.chain.dof(), 0);
+      m->set_position(arm.home);
+      rig.arm = std::move(m);
+      if (has_ft) rig.ft = std::make_unique<hal::MockFtSensor>();
+    }
+    std::optional<rt::FtPipeline> pipeline;
+    if (has_ft) {
+      auto pl = rt::FtPipeline::create(*model->ft_sensor, calibration.value_or(rt::FtCalibration{}),
+                                       model->servo.ft_filter_order, model->servo.ft_sample_hz,
+                                       model->servo.ft_cutoff_hz);
+      if (!pl) {
+        std::cerr << "sai-rt: F/T filter: " << pl.error().message << "\n";
+        return 2;
+      }
+      pipeline = std::move(*pl);
+    }
+    auto opts = rt::ServoOptions::from_config(model->servo);
+    opts.rate_hz = rate;
+    rig.loop = std::make_unique<rt::ServoLoop>(arm, opts, *rig.arm, rig.ft.get(), std::move(pipeline));
+    if (!args.calibrate_ft && args.script != "none") {
+      if (args.script == "demo") {
+        rig.script = std::make_unique<rt::CommandScript>(rt::CommandScript::demo(arm));
+      } else {
+        auto s = rt::CommandScript::from_csv(args.script, arm.chain.dof());
+        if (!s) {
+          std::cerr << "sai-rt: " << s.error().message << "\n";
+          return 2;
+        }
+        rig.script = std::make_unique<rt::CommandScript>(std::move(*s));
+      }
+    }
+    loops.push_back(rig.loop.get());
+  }
+  if (!calibration && model->ft_sensor && !args.calibrate_ft) {
+    std::cerr << "sai-rt: note: no F/T calibration loaded; the wrench is reported uncompensated "
+                 "(run sai-rt --calibrate-ft FILE)\n";
+  }
+
+  rt::ServoThreadOptions topts;
+  topts.rate_hz = rate;
+  topts.mode = *mode;
+  topts.thread = {"sai-servo", args.priority, args.cpu};
+  rt::ServoThread servo(loops, topts);
+  auto thr = servo.start();
+  if (!thr) {
+    std::cerr << "sai-rt: servo thread set-up failed: " << thr.error().message << "\n";
+    return 3;
+  }
+  for (const auto& w : thr->warnings) std::cerr << "sai-rt: warning: " << w << "\n";
+
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  for (auto& rig : rigs) rig.loop->post_event(rt::EventType::kEnable);
+
+  int rc = 0;
+  const std::int64_t t_start = realtime::monotonic_ns();
+  auto dump_faults = [&] {
+    for (std::size_t i = 0; i < rigs.size(); ++i) {
+      auto& rec = rigs[i].loop->flight_recorder();
+      if (rec.frozen() && !rigs[i].dumped) {
+        const std::string file = args.flight_dump + "-" + model->arms[i].name + ".csv";
+        auto r = rec.dump_csv(file, model->arms[i].chain.dof());
+        std::cerr << "sai-rt: arm '" << model->arms[i].name << "' faulted; flight recorder "
+                  << (r ? "dumped to " + file : r.error().message) << "\n";
+        rigs[i].dumped = true;
+      }
+    }
+  };
+
+  if (args.calibrate_ft) {
+    int idx = model->ft_sensor ? model->ft_sensor->arm : 0;
+    auto cal = rt::run_ft_calibration(*rigs[static_cast<std::size_t>(idx)].loop, {}, g_stop,
+                                      [](const std::string& l) { std::cerr << "sai-rt: " << l << "\n"; });
+    if (!cal) {
+      std::cerr << "sai-rt: " << cal.error().message << "\n";
+      rc = 4;
+    } else {
+      auto w = rt::save_ft_calibration(*cal, *args.calibrate_ft);
+      if (!w) {
+        std::cerr << "sai-rt: " << w.error().message << "\n";
+        rc = 4;
+      } else {
+        std::printf("F/T calibration (%d poses): mass %.1f g, centre of mass (%.2f, %.2f, %.2f) mm, "
+                    "force bias (%.3f, %.3f, %.3f) N, torque bias (%.4f, %.4f, %.4f) Nm, "
+                    "fit rms %.3f N / %.4f Nm -> %s\n",
+                    cal->poses, cal->mass_kg * 1e3, cal->com_m.x() * 1e3, cal->com_m.y() * 1e3,
+                    cal->com_m.z() * 1e3, cal->force_bias.x(), cal->force_bias.y(),
+                    cal->force_bias.z(), cal->torque_bias.x(), cal->torque_bias.y(),
+                    cal->torque_bias.z(), cal->force_rms, cal->torque_rms,
+                    args.calibrate_ft->c_str());
+      }
+    }
+  } else {
+    // Command source (stands in for the host's comms thread): 100 Hz setpoints.
+    std::uint64_t seq = 0;
+    while (!g_stop.load()) {
+      const std::int64_t now = realtime::monotonic_ns();
+      const double t = static_cast<double>(now - t_start) * 1e-9;
+      if (args.duration > 0.0 && t >= args.duration) break;
+      ++seq;
+      for (auto& rig : rigs) {
+        if (!rig.script) continue;
+        rt::Setpoint sp;
+        rig.script->velocity_at(t, sp.velocity);
+        sp.stamp_ns = now;
+        sp.seq = seq;
+        rig.loop->submit_setpoint(sp);
+      }
+      dump_faults();
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  }
+
+  servo.request_stop();
+  servo.join();
+  dump_faults();
+
+  // Report.
+  const auto timing = servo.timing();
+  const double elapsed = static_cast<double>(realtime::monotonic_ns() - t_start) * 1e-9;
+  if (args.json) {
+    std::ostringstream os;
+    os.precision(9);
+    os << "{\"robot\": \"" << model->name << "\", \"hal\": \"" << args.hal << "\", \"rate_hz\": "
+       << rate << ", \"elapsed_s\": " << elapsed << ", \"cycles\": " << timing.cycles
+       << ", \"overruns\": " << timing.overruns << ", \"preempt_rt\": "
+       << (proc->preempt_rt ? "true" : "false") << ", \"memory_locked\": "
+       << (proc->memory_locked ? "true" : "false") << ", \"fifo\": " << (thr->fifo ? "true" : "false")
+       << ", \"wakeup_latency\": " << json_summary(timing.wakeup)
+       << ", \"exec_time\": " << json_summary(timing.exec) << ", \"arms\": [";
+    for (std::size_t i = 0; i < rigs.size(); ++i) {
+      const auto& s = rigs[i].loop->last_snapshot();
+      os << (i ? ", " : "") << "{\"name\": \"" << model->arms[i].name << "\", \"state\": \""
+         << rt::to_string(s.state) << "\", \"reason\": \"" << rt::to_string(s.reason)
+         << "\", \"position\": [";
+      for (int j = 0; j < s.dof; ++j) os << (j ? ", " : "") << s.position[static_cast<std::size_t>(j)];
+      os << "], \"command\": [";
+      for (int j = 0; j < s.dof; ++j) os << (j ? ", " : "") << s.command[static_cast<std::size_t>(j)];
+      os << "], \"wrench\": [";
+      for (int j = 0; j < 6; ++j) os << (j ? ", " : "") << s.wrench[static_cast<std::size_t>(j)];
+      os << "], \"hal_read_errors\": " << s.counters.hal_read_errors
+         << ", \"non_finite_inputs\": " << s.counters.non_finite_inputs << "}";
+    }
+    os << "]}";
+    std::cout << os.str() << std::endl;
+  } else {
+    std::printf("sai-rt: %s on %s HAL, %.0f Hz, %.2f s, %llu cycles\n", model->name.c_str(),
+                args.hal.c_str(), rate, elapsed, static_cast<unsigned long long>(timing.cycles));
+    std::printf("  kernel PREEMPT_RT: %s   mlockall: %s   SCHED_FIFO: %s\n",
+                proc->preempt_rt ? "yes" : "no", proc->memory_locked ? "yes" : "no",
+                thr->fifo ? "yes" : "no");
+    std::printf("  wake-up latency  %s\n", fmt_summary(timing.wakeup).c_str());
+    std::printf("  execution time   %s\n", fmt_summary(timing.exec).c_str());
+    std::printf("  overruns (periods skipped): %llu\n",
+                static_cast<unsigned long long>(timing.overruns));
+    for (std::size_t i = 0; i < rigs.size(); ++i) {
+      const auto& s = rigs[i].loop->last_snapshot();
+      std::printf("  arm %-6s state %-8s reason %-14s q [", model->arms[i].name.c_str(),
+                  rt::to_string(s.state), rt::to_string(s.reason));
+      for (int j = 0; j < s.dof; ++j) std::printf("%s%.4f", j ? ", " : "", s.position[static_cast<std::size_t>(j)]);
+      std::printf("] rad\n");
+      std::printf("           final command [");
+      for (int j = 0; j < s.dof; ++j) std::printf("%s%.1e", j ? ", " : "", s.command[static_cast<std::size_t>(j)]);
+      std::printf("] rad/s\n");
+      if (rigs[i].ft) {
+        std::printf("           F/T external wrench (filtered) F [%.2f %.2f %.2f] N  M [%.3f %.3f %.3f] Nm\n",
+                    s.wrench[0], s.wrench[1], s.wrench[2], s.wrench[3], s.wrench[4], s.wrench[5]);
+      }
+    }
+  }
+  for (const auto& rig : rigs) {
+    if (rig.loop->last_snapshot().state == rt::SafetyState::kFault && rc == 0) rc = 5;
+  }
+  return rc;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  auto args = parse_args(argc, argv);
+  if (!args) {
+    std::cerr << "sai-rt: " << args.error().message << "\n";
+    return 2;
+  }
+  return run(*args);
+}

@@ -1,0 +1,51 @@
+// Flight recorder: a preallocated ring of the last N servo states. The servo thread appends one
+// record per cycle (no allocation, no I/O) and freezes the ring when it enters Fault; a non-RT
+// thread then dumps it (CSV) and releases it. Appends while frozen are dropped, so the dump
+// shows exactly the cycles before the fault.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <filesystem>
+#include <vector>
+
+#include "hal/types.hpp"
+#include "rt/servo/safety.hpp"
+#include "shared/error.hpp"
+
+namespace sai::rt {
+
+struct FlightRecord {
+  std::uint64_t cycle = 0;
+  std::int64_t stamp_ns = 0;
+  SafetyState state = SafetyState::kDisabled;
+  Reason reason = Reason::kNone;
+  hal::JointArray q{};
+  hal::JointArray dq{};
+  hal::JointArray command{};
+};
+
+class FlightRecorder {
+ public:
+  explicit FlightRecorder(std::size_t capacity = 2000);
+
+  // Servo thread.
+  void append(const FlightRecord& r) noexcept;
+  void freeze() noexcept { frozen_.store(true, std::memory_order_release); }
+
+  // Non-RT side: true once frozen (a dump is due).
+  bool frozen() const noexcept { return frozen_.load(std::memory_order_acquire); }
+  // Records oldest first; only meaningful while frozen.
+  std::vector<FlightRecord> snapshot() const;
+  Result<void> dump_csv(const std::filesystem::path& file, int dof) const;
+  void release() noexcept { frozen_.store(false, std::memory_order_release); }
+  std::size_t capacity() const { return ring_.size(); }
+
+ private:
+  std::vector<FlightRecord> ring_;
+  std::size_t next_ = 0;
+  std::size_t count_ = 0;
+  std::atomic<bool> frozen_{false};
+};
+
+}  // namespace sai::rt

@@ -1,0 +1,80 @@
+#include "rt/servo/limiter.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace sai::rt {
+
+JointLimiter::JointLimiter(std::span<const robot::JointLimits> limits, LimiterConfig config)
+    : dof_(static_cast<int>(std::min<std::size_t>(limits.size(), hal::kMaxJoints))),
+      config_(config) {
+  for (int i = 0; i < dof_; ++i) limits_[static_cast<std::size_t>(i)] = limits[static_cast<std::size_t>(i)];
+}
+
+void JointLimiter::reset() noexcept {
+  v_.fill(0.0);
+  a_.fill(0.0);
+}
+
+bool JointLimiter::stopped(double tol) const {
+  for (int i = 0; i < dof_; ++i) {
+    if (std::abs(v_[i]) > tol) return false;
+  }
+  return true;
+}
+
+double JointLimiter::stop_speed(double distance, double acc, double jerk) const {
+  if (distance <= 0.0) return 0.0;
+  // distance = v^2 / (2 a) + v * (a / (2 j) + dt + lookahead): the acceleration ramp, one cycle
+  // of delay and the actuator lag; solved for v.
+  const double tau = acc / (2.0 * jerk) + config_.dt + config_.lookahead_s;
+  return acc * (-tau + std::sqrt(tau * tau + 2.0 * distance / acc));
+}
+
+void JointLimiter::step(const hal::JointArray& target, const hal::JointArray& q,
+                        const hal::JointArray& dq_measured, double accel_scale,
+                        hal::JointArray& out) noexcept {
+  const double dt = config_.dt;
+  accel_scale = std::clamp(accel_scale, 1e-3, 1.0);
+  for (int i = 0; i < dof_; ++i) {
+    const auto& lim = limits_[static_cast<std::size_t>(i)];
+    const double acc = lim.acc_max * accel_scale;
+    const double jerk = lim.jerk_max;
+    double vt = std::clamp(target[i], -lim.vel_max, lim.vel_max);
+
+    if (!lim.continuous) {
+      // Braking envelope from where the joint will be once the actuator catches up.
+      const double q_pred = q[i] + dq_measured[i] * config_.lookahead_s;
+      const double up = lim.pos_max - config_.limit_margin - q_pred;
+      const double down = q_pred - (lim.pos_min + config_.limit_margin);
+      vt = std::clamp(vt, -stop_speed(down, lim.acc_max, jerk), stop_speed(up, lim.acc_max, jerk));
+    }
+
+    // Jerk-limited, overshoot-free velocity tracking: with a = n * jerk * dt the velocity
+    // still gained while ramping the acceleration back to zero is jerk * dt^2 * n(n+1)/2, so the
+    // largest n with that <= |dv| keeps the approach monotone (discrete-time exact).
+    const double dv = vt - v_[i];
+    const double jdt = jerk * dt;
+    const double ratio = std::abs(dv) / (jdt * dt);
+    const double n = std::floor((std::sqrt(1.0 + 8.0 * ratio) - 1.0) / 2.0);
+    const double a_ramp = std::max(n * jdt, std::min(std::abs(dv) / dt, jdt));
+    double a_des = std::copysign(std::min({acc, a_ramp, std::abs(dv) / dt}), dv);
+    double a = std::clamp(a_des, a_[i] - jdt, a_[i] + jdt);
+    a = std::clamp(a, -acc, acc);
+    double v = v_[i] + a * dt;
+    if (std::abs(vt - v) < 1e-9) v = vt;  // land exactly (a stop ends on an exact zero)
+    v = std::clamp(v, -lim.vel_max, lim.vel_max);
+
+    if (!lim.continuous) {
+      // Last resort: never step past a limit within one cycle.
+      v = std::clamp(v, (lim.pos_min - q[i]) / dt, (lim.pos_max - q[i]) / dt);
+      v = std::clamp(v, -lim.vel_max, lim.vel_max);
+    }
+    a_[i] = (v - v_[i]) / dt;
+    v_[i] = v;
+    out[i] = v;
+  }
+  for (int i = dof_; i < hal::kMaxJoints; ++i) out[i] = 0.0;
+}
+
+}  // namespace sai::rt

@@ -1,0 +1,286 @@
+#include "rt/servo/servo_loop.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace sai::rt {
+
+ServoOptions ServoOptions::from_config(const robot::ServoConfig& c) {
+  ServoOptions o;
+  o.rate_hz = c.rate_hz;
+  o.staleness_ms = c.staleness_ms;
+  o.stop_decel_scale = c.stop_decel_scale;
+  o.flight_recorder_len = static_cast<std::size_t>(std::max(1, c.flight_recorder_len));
+  return o;
+}
+
+ServoLoop::ServoLoop(const robot::ArmModel& arm, const ServoOptions& options, hal::Arm& hal,
+                     hal::FtSensor* ft, std::optional<FtPipeline> ft_pipeline)
+    : arm_(arm),
+      options_(options),
+      hal_(hal),
+      ft_(ft),
+      ft_pipeline_(std::move(ft_pipeline)),
+      dof_(arm.chain.dof()),
+      staleness_ns_(static_cast<std::int64_t>(options.staleness_ms * 1e6)),
+      hal_stale_ns_(static_cast<std::int64_t>(options.hal_stale_ms * 1e6)),
+      limiter_(arm.limits, LimiterConfig{1.0 / options.rate_hz, options.limit_margin,
+                                         options.lookahead_s}),
+      recorder_(options.flight_recorder_len) {
+  command_.dof = dof_;
+  snap_.dof = dof_;
+  hal_state_.dof = dof_;
+  if (!ft_pipeline_) ft_ = nullptr;
+}
+
+bool ServoLoop::post_event(EventType type, std::int64_t stamp_ns) noexcept {
+  return events_.try_push(ServoEvent{type, stamp_ns});
+}
+
+bool ServoLoop::stopped() const noexcept {
+  return state_ != SafetyState::kEnabled && limiter_.stopped();
+}
+
+void ServoLoop::enter(SafetyState s, Reason r) noexcept {
+  if (state_ == SafetyState::kFault && s != SafetyState::kReady && s != SafetyState::kDisabled) {
+    return;  // a fault keeps its first (root-cause) reason until reset
+  }
+  if (state_ == s && reason_ == r) return;
+  state_ = s;
+  reason_ = r;
+}
+
+void ServoLoop::handle_event(const ServoEvent& e, std::int64_t now_ns) noexcept {
+  switch (e.type) {
+    case EventType::kEnable:
+      if (state_ == SafetyState::kDisabled && !shutdown_.load(std::memory_order_acquire)) {
+        if (hal_.enable() == hal::HalStatus::kOk) {
+          limiter_.reset();
+          disable_pending_ = false;
+          hal_disabled_after_fault_ = false;
+          resume_after_ns_ = now_ns;
+          enter(SafetyState::kReady, Reason::kNone);
+        }
+      }
+      break;
+    case EventType::kDisable:
+      if (state_ == SafetyState::kDisabled) break;
+      disable_pending_ = true;
+      if (state_ != SafetyState::kFault) enter(SafetyState::kHold, Reason::kUserHold);
+      break;
+    case EventType::kEstop:
+      estop_ = true;
+      if (state_ != SafetyState::kFault && state_ != SafetyState::kDisabled) {
+        enter(SafetyState::kHold, Reason::kEstop);
+      }
+      break;
+    case EventType::kReset:
+      if (shutdown_.load(std::memory_order_acquire)) break;
+      estop_ = false;
+      resume_after_ns_ = now_ns;
+      if (state_ == SafetyState::kHold) {
+        enter(SafetyState::kReady, Reason::kNone);
+      } else if (state_ == SafetyState::kFault && limiter_.stopped()) {
+        hal_.disable();
+        if (hal_.enable() == hal::HalStatus::kOk) {
+          read_errors_in_row_ = 0;
+          write_errors_in_row_ = 0;
+          hal_disabled_after_fault_ = false;
+          recorder_.release();
+          state_ = SafetyState::kReady;
+          reason_ = Reason::kNone;
+        }
+      }
+      break;
+    case EventType::kHold:
+      if (state_ == SafetyState::kReady || state_ == SafetyState::kEnabled) {
+        enter(SafetyState::kHold, Reason::kUserHold);
+      }
+      break;
+  }
+}
+
+bool ServoLoop::read_and_validate(std::int64_t now_ns) noexcept {
+  const bool active = state_ != SafetyState::kDisabled;
+  if (last_stamp_change_ns_ == 0) last_stamp_change_ns_ = now_ns;
+  const hal::HalStatus st = hal_.read(hal_state_);
+  snap_.hal_fault_code = hal_state_.fault_code;
+
+  if (st == hal::HalStatus::kIoError || st == hal::HalStatus::kTimeout ||
+      st == hal::HalStatus::kDisabled) {
+    ++counters_.hal_read_errors;
+    if (++read_errors_in_row_ >= options_.hal_error_limit && active) fault(Reason::kHalReadError);
+    return false;
+  }
+  read_errors_in_row_ = 0;
+
+  bool fresh = st != hal::HalStatus::kStale;
+  if (hal_state_.stamp_ns != last_stamp_ns_) {
+    last_stamp_ns_ = hal_state_.stamp_ns;
+    last_stamp_change_ns_ = now_ns;
+  } else {
+    fresh = false;
+  }
+  if (!fresh) {
+    ++counters_.hal_stale_reads;
+    if (now_ns - last_stamp_change_ns_ > hal_stale_ns_ && active) fault(Reason::kHalStale);
+    return false;
+  }
+
+  for (int j = 0; j < dof_; ++j) {
+    if (!std::isfinite(hal_state_.position[j]) || !std::isfinite(hal_state_.velocity[j])) {
+      ++counters_.non_finite_inputs;
+      if (active) fault(Reason::kNonFiniteInput);
+      return false;
+    }
+  }
+  if (st == hal::HalStatus::kFault || hal_state_.state == hal::DeviceState::kFault) {
+    if (active) fault(Reason::kHalFault);
+  }
+  for (int j = 0; j < dof_; ++j) {
+    const auto& lim = arm_.limits[static_cast<std::size_t>(j)];
+    if (lim.continuous) continue;
+    const double p = hal_state_.position[j];
+    if ((p < lim.pos_min - 1e-3 || p > lim.pos_max + 1e-3) && active) {
+      fault(Reason::kPositionOutOfRange);
+    }
+  }
+  q_ = hal_state_.position;
+  dq_ = hal_state_.velocity;
+  have_state_ = true;
+  return true;
+}
+
+void ServoLoop::step(std::int64_t now_ns) noexcept {
+  ++counters_.cycles;
+  const bool was_fault = state_ == SafetyState::kFault;
+
+  // 1. Events, then the shutdown request.
+  ServoEvent ev;
+  while (events_.try_pop(ev)) handle_event(ev, now_ns);
+  if (shutdown_.load(std::memory_order_acquire) && state_ != SafetyState::kFault &&
+      state_ != SafetyState::kDisabled) {
+    enter(SafetyState::kHold, Reason::kShutdown);
+  }
+
+  // 2. HAL read and validation.
+  const bool valid = read_and_validate(now_ns);
+
+  // 3. F/T pipeline on a new sample.
+  if (ft_ != nullptr && valid) {
+    if (ft_->read(wrench_) == hal::HalStatus::kOk && wrench_.stamp_ns != last_wrench_stamp_) {
+      last_wrench_stamp_ = wrench_.stamp_ns;
+      ++counters_.ft_samples;
+      for (std::size_t i = 0; i < 3; ++i) {
+        snap_.wrench_raw[i] = wrench_.force[i];
+        snap_.wrench_raw[i + 3] = wrench_.torque[i];
+      }
+      snap_.ft_sample_count = counters_.ft_samples;
+      arm_.chain.forward(std::span<const double>(q_.data(), static_cast<std::size_t>(dof_)), fk_);
+      if (ft_pipeline_->process(wrench_, fk_)) {
+        snap_.ft_valid = true;
+        snap_.wrench = ft_pipeline_->filtered();
+      } else {
+        ++counters_.ft_rejected;
+      }
+    }
+  }
+
+  // 4. Command selection and the staleness watchdog.
+  if (setpoints_.update()) {
+    const Setpoint& sp = setpoints_.read();
+    bool finite = true;
+    for (int j = 0; j < dof_; ++j) finite = finite && std::isfinite(sp.velocity[j]);
+    if (finite) {
+      setpoint_ = sp;
+    } else {
+      ++counters_.non_finite_inputs;  // rejected; the previous setpoint ages out normally
+    }
+  }
+  const std::int64_t age = now_ns - setpoint_.stamp_ns;
+  const bool fresh = setpoint_.stamp_ns != 0 && age <= staleness_ns_ && age >= -staleness_ns_;
+  const bool can_run = !estop_ && !disable_pending_ && !shutdown_.load(std::memory_order_acquire);
+  // Leaving Ready needs a setpoint produced after the enable/reset: a stream from before an
+  // e-stop or fault does not restart the arm.
+  if (fresh && can_run && have_state_ &&
+      ((state_ == SafetyState::kReady && setpoint_.stamp_ns >= resume_after_ns_) ||
+       (state_ == SafetyState::kHold && reason_ == Reason::kStaleCommand))) {
+    enter(SafetyState::kEnabled, Reason::kNone);
+  } else if (state_ == SafetyState::kEnabled && !fresh) {
+    ++counters_.stale_transitions;
+    enter(SafetyState::kHold, Reason::kStaleCommand);
+  }
+  hal::JointArray target{};
+  if (state_ == SafetyState::kEnabled) target = setpoint_.velocity;
+  const double accel_scale = state_ == SafetyState::kEnabled ? 1.0 : options_.stop_decel_scale;
+
+  // 5. Limiter (position, velocity, acceleration, jerk), from the last valid state.
+  if (state_ != SafetyState::kDisabled && have_state_) {
+    limiter_.step(target, q_, dq_, accel_scale, command_.velocity);
+  } else {
+    limiter_.reset();
+    command_.velocity.fill(0.0);
+  }
+
+  // 6. Never write a non-finite command.
+  for (int j = 0; j < hal::kMaxJoints; ++j) {
+    if (!std::isfinite(command_.velocity[j])) {
+      ++counters_.non_finite_commands;
+      fault(Reason::kNonFiniteCommand);
+      limiter_.reset();
+      command_.velocity.fill(0.0);
+      break;
+    }
+  }
+
+  // 7. HAL write.
+  command_.stamp_ns = now_ns;
+  command_.seq = counters_.cycles;
+  if (state_ != SafetyState::kDisabled && have_state_ && !hal_disabled_after_fault_) {
+    if (hal_.write(command_) != hal::HalStatus::kOk) {
+      ++counters_.hal_write_errors;
+      if (++write_errors_in_row_ >= options_.hal_error_limit) fault(Reason::kWriteFailed);
+    } else {
+      write_errors_in_row_ = 0;
+    }
+  }
+  if (state_ == SafetyState::kFault && limiter_.stopped() && !hal_disabled_after_fault_) {
+    hal_.disable();
+    hal_disabled_after_fault_ = true;
+  }
+  if (disable_pending_ && state_ != SafetyState::kDisabled && limiter_.stopped()) {
+    hal_.disable();
+    disable_pending_ = false;
+    state_ = SafetyState::kDisabled;
+    reason_ = Reason::kNone;
+  }
+
+  // 8. Flight recorder (frozen right after the cycle that entered Fault).
+  FlightRecord rec;
+  rec.cycle = counters_.cycles;
+  rec.stamp_ns = now_ns;
+  rec.state = state_;
+  rec.reason = reason_;
+  rec.q = hal_state_.position;
+  rec.dq = hal_state_.velocity;
+  rec.command = command_.velocity;
+  recorder_.append(rec);
+  if (!was_fault && state_ == SafetyState::kFault) recorder_.freeze();
+
+  // 9. Snapshot.
+  snap_.cycle = counters_.cycles;
+  snap_.stamp_ns = now_ns;
+  snap_.state = state_;
+  snap_.reason = reason_;
+  snap_.estop_latched = estop_;
+  snap_.position = q_;
+  snap_.velocity = dq_;
+  snap_.command = command_.velocity;
+  snap_.command_accel = limiter_.acceleration();
+  snap_.setpoint_seq = setpoint_.seq;
+  snap_.setpoint_stamp_ns = setpoint_.stamp_ns;
+  snap_.counters = counters_;
+  snapshots_.write(snap_);
+}
+
+}  // namespace sai::rt

@@ -1,0 +1,160 @@
+// ServoLoop: one arm's 1 kHz servo cycle (DESIGN.md §3). step(now) does, in order:
+//   drain events (enable / disable / e-stop / reset / hold) -> HAL read -> validate (status,
+//   stamp advancing, finite, within limits) -> F/T pipeline on a new sensor sample -> command
+//   selection (fresh setpoint, else hold) -> limiter (position, velocity, acceleration, jerk)
+//   -> staleness watchdog -> safety state machine -> never-non-finite guard -> HAL write ->
+//   flight recorder -> state snapshot (triple buffer).
+// step() never allocates, locks, logs or does I/O except through the HAL (tests prove it).
+// Hand-off: setpoints through a TripleBuffer (one writer thread), events through an
+// SpscQueue (one producer thread), snapshots through a TripleBuffer (one reader thread).
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <optional>
+
+#include "hal/arm.hpp"
+#include "rt/ft/ft_pipeline.hpp"
+#include "rt/servo/flight_recorder.hpp"
+#include "rt/servo/limiter.hpp"
+#include "rt/servo/safety.hpp"
+#include "shared/kinematics/chain.hpp"
+#include "shared/realtime/spsc_queue.hpp"
+#include "shared/realtime/triple_buffer.hpp"
+#include "shared/robot/robot_model.hpp"
+
+namespace sai::rt {
+
+// Timestamped joint-velocity setpoint (latest value wins).
+struct Setpoint {
+  hal::JointArray velocity{};
+  std::int64_t stamp_ns = 0;  // CLOCK_MONOTONIC time it was produced
+  std::uint64_t seq = 0;
+};
+
+enum class EventType : std::uint8_t { kEnable, kDisable, kEstop, kReset, kHold };
+struct ServoEvent {
+  EventType type = EventType::kHold;
+  std::int64_t stamp_ns = 0;
+};
+
+struct ServoCounters {
+  std::uint64_t cycles = 0;
+  std::uint64_t hal_read_errors = 0;
+  std::uint64_t hal_stale_reads = 0;
+  std::uint64_t hal_write_errors = 0;
+  std::uint64_t non_finite_inputs = 0;
+  std::uint64_t non_finite_commands = 0;
+  std::uint64_t stale_transitions = 0;
+  std::uint64_t ft_samples = 0;
+  std::uint64_t ft_rejected = 0;
+  std::uint64_t events_dropped = 0;
+};
+
+struct ServoSnapshot {
+  std::uint64_t cycle = 0;
+  std::int64_t stamp_ns = 0;
+  int dof = 0;
+  SafetyState state = SafetyState::kDisabled;
+  Reason reason = Reason::kNone;
+  bool estop_latched = false;
+  std::uint32_t hal_fault_code = 0;
+  hal::JointArray position{};
+  hal::JointArray velocity{};          // measured
+  hal::JointArray command{};           // written
+  hal::JointArray command_accel{};
+  std::uint64_t setpoint_seq = 0;      // last setpoint applied
+  std::int64_t setpoint_stamp_ns = 0;
+  bool ft_valid = false;
+  Wrench6 wrench{};                    // compensated + filtered external wrench
+  Wrench6 wrench_raw{};                // last raw sensor sample
+  std::uint64_t ft_sample_count = 0;
+  ServoCounters counters{};
+};
+
+struct ServoOptions {
+  double rate_hz = 1000.0;
+  double staleness_ms = 100.0;
+  double stop_decel_scale = 1.0;
+  double limit_margin = 0.01;
+  double lookahead_s = 0.03;
+  int hal_error_limit = 5;           // consecutive failed reads/writes before Fault
+  double hal_stale_ms = 20.0;        // stamp not advancing for this long -> Fault
+  std::size_t flight_recorder_len = 2000;
+  static ServoOptions from_config(const robot::ServoConfig& c);
+};
+
+class ServoLoop {
+ public:
+  ServoLoop(const robot::ArmModel& arm, const ServoOptions& options, hal::Arm& hal,
+            hal::FtSensor* ft = nullptr, std::optional<FtPipeline> ft_pipeline = std::nullopt);
+
+  // --- producer side (non-RT threads) ---
+  void submit_setpoint(const Setpoint& sp) noexcept { setpoints_.write(sp); }
+  bool post_event(EventType type, std::int64_t stamp_ns = 0) noexcept;
+  // --- consumer side ---
+  bool latest_snapshot(ServoSnapshot& out) noexcept { return snapshots_.read_latest(out); }
+  FlightRecorder& flight_recorder() { return recorder_; }
+
+  // --- servo thread ---
+  void step(std::int64_t now_ns) noexcept;
+  // True once Hold/Fault/Disabled and the commanded velocity is zero.
+  bool stopped() const noexcept;
+  void request_shutdown() noexcept { shutdown_.store(true, std::memory_order_release); }
+
+  SafetyState state() const { return state_; }
+  Reason reason() const { return reason_; }
+  bool estop_latched() const { return estop_; }
+  const ServoCounters& counters() const { return counters_; }
+  const ServoSnapshot& last_snapshot() const { return snap_; }  // servo thread / after join
+  const robot::ArmModel& arm() const { return arm_; }
+  int dof() const { return dof_; }
+  bool has_ft() const { return ft_ != nullptr; }
+  const robot::FtSensorModel& ft_mount() const { return ft_pipeline_->mount(); }  // has_ft()
+
+ private:
+  void enter(SafetyState s, Reason r) noexcept;
+  void fault(Reason r) noexcept { enter(SafetyState::kFault, r); }
+  void handle_event(const ServoEvent& e, std::int64_t now_ns) noexcept;
+  bool read_and_validate(std::int64_t now_ns) noexcept;
+
+  const robot::ArmModel& arm_;
+  ServoOptions options_;
+  hal::Arm& hal_;
+  hal::FtSensor* ft_;
+  std::optional<FtPipeline> ft_pipeline_;
+  int dof_;
+  std::int64_t staleness_ns_;
+  std::int64_t hal_stale_ns_;
+  JointLimiter limiter_;
+  FlightRecorder recorder_;
+
+  realtime::TripleBuffer<Setpoint> setpoints_;
+  realtime::SpscQueue<ServoEvent, 64> events_;
+  realtime::TripleBuffer<ServoSnapshot> snapshots_;
+  std::atomic<bool> shutdown_{false};
+
+  SafetyState state_ = SafetyState::kDisabled;
+  Reason reason_ = Reason::kNone;
+  bool estop_ = false;
+  bool disable_pending_ = false;
+  std::int64_t resume_after_ns_ = 0;  // setpoints older than the last enable/reset are ignored
+  bool hal_disabled_after_fault_ = false;
+  Setpoint setpoint_{};
+  hal::ArmState hal_state_{};
+  hal::JointArray q_{};   // last valid measured position
+  hal::JointArray dq_{};  // last valid measured velocity
+  bool have_state_ = false;
+  std::int64_t last_stamp_ns_ = 0;
+  std::int64_t last_stamp_change_ns_ = 0;
+  int read_errors_in_row_ = 0;
+  int write_errors_in_row_ = 0;
+  hal::WrenchSample wrench_{};
+  std::int64_t last_wrench_stamp_ = 0;
+  kinematics::ChainState fk_{};
+  hal::JointVelocityCommand command_{};
+  ServoCounters counters_{};
+  ServoSnapshot snap_{};
+};
+
+}  // namespace sai::rt

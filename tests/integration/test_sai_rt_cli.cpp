@@ -1,0 +1,162 @@
+// sai-rt as a process: the front-door runs on the sim and mock HALs, signal handling (the arm is
+// stopped before exit), F/T calibration end to end, and clear errors for bad input.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <regex>
+#include <string>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "rt/ft/ft_calibration.hpp"
+
+namespace {
+
+const std::string kBin = SAI_BINARY_DIR "/rt/sai-rt";
+const std::string kRobots = SAI_CONFIG_DIR "/robots/";
+
+struct Run {
+  int rc = -1;
+  std::string out;  // stdout + stderr
+};
+
+Run run(const std::string& args) {
+  Run r;
+  const std::string cmd = kBin + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  if (p == nullptr) return r;
+  std::array<char, 4096> buf{};
+  while (fgets(buf.data(), buf.size(), p) != nullptr) r.out += buf.data();
+  const int st = pclose(p);
+  r.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+bool all_commands_zero(const std::string& json) {
+  std::smatch m;
+  std::string rest = json;
+  int arms = 0;
+  const std::regex cmd_re("\"command\": \\[([^\\]]*)\\]");
+  while (std::regex_search(rest, m, cmd_re)) {
+    ++arms;
+    const std::regex num("[-+0-9.eE]+");
+    const std::string list = m[1];
+    for (auto it = std::sregex_iterator(list.begin(), list.end(), num); it != std::sregex_iterator(); ++it) {
+      if (std::stod(it->str()) != 0.0) return false;
+    }
+    rest = m.suffix();
+  }
+  return arms > 0;
+}
+
+TEST(SaiRtCli, SimJaco2RunsScriptAndStopsTheArm) {
+  const auto r = run("--robot " + kRobots + "jaco2.yaml --hal sim --duration 1.5 --json");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("\"state\": \"hold\""), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"reason\": \"shutdown\""), std::string::npos) << r.out;
+  EXPECT_TRUE(all_commands_zero(r.out)) << r.out;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(r.out, m, std::regex("\"cycles\": ([0-9]+)")));
+  EXPECT_GT(std::stoi(m[1]), 500);  // loose: the VM may stall, but 1.5 s is >> 500 periods
+}
+
+TEST(SaiRtCli, MockMovoDualArm) {
+  const auto r = run("--robot " + kRobots + "movo.yaml --hal mock --duration 1 --json");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("\"name\": \"left\""), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"name\": \"right\""), std::string::npos) << r.out;
+  EXPECT_TRUE(all_commands_zero(r.out)) << r.out;
+}
+
+TEST(SaiRtCli, SigintStopsTheArmToZeroVelocityBeforeExit) {
+  int fds[2];
+  ASSERT_EQ(pipe(fds), 0);
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    dup2(fds[1], 1);
+    dup2(fds[1], 2);
+    close(fds[0]);
+    const std::string robot = kRobots + "panda.yaml";
+    execl(kBin.c_str(), kBin.c_str(), "--robot", robot.c_str(), "--hal", "sim", "--duration", "0",
+          "--json", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  close(fds[1]);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  ASSERT_EQ(kill(pid, SIGINT), 0);
+  std::string out;
+  std::array<char, 4096> buf{};
+  ssize_t n;
+  while ((n = read(fds[0], buf.data(), buf.size())) > 0) out.append(buf.data(), static_cast<std::size_t>(n));
+  close(fds[0]);
+  int st = 0;
+  waitpid(pid, &st, 0);
+  ASSERT_TRUE(WIFEXITED(st));
+  EXPECT_EQ(WEXITSTATUS(st), 0) << out;
+  EXPECT_NE(out.find("\"reason\": \"shutdown\""), std::string::npos) << out;
+  EXPECT_TRUE(all_commands_zero(out)) << out;
+}
+
+TEST(SaiRtCli, CalibrateFtRecoversThePayload) {
+  const auto file = std::filesystem::temp_directory_path() / "sai_cli_ft_cal.yaml";
+  std::filesystem::remove(file);
+  const auto r = run("--robot " + kRobots + "jaco2.yaml --hal sim --calibrate-ft " + file.string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  auto cal = sai::rt::load_ft_calibration(file);
+  ASSERT_TRUE(cal.has_value()) << cal.error().message;
+  EXPECT_NEAR(cal->mass_kg, 1.435, 0.002) << r.out;
+  EXPECT_NEAR(cal->com_m.x(), -0.0011, 0.001);
+  EXPECT_NEAR(cal->com_m.y(), 0.0008, 0.001);
+  EXPECT_NEAR(cal->com_m.z(), 0.0786, 0.001);
+  EXPECT_GE(cal->poses, 12);
+  // Loaded back by the servo loop: the compensated wrench at rest is ~0.
+  const auto again = run("--robot " + kRobots + "jaco2.yaml --hal sim --duration 2 --script none "
+                         "--ft-calibration " + file.string() + " --json");
+  ASSERT_EQ(again.rc, 0) << again.out;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(again.out, m, std::regex("\"wrench\": \\[([^,]+), ([^,]+), ([^,]+),")));
+  for (int i = 1; i <= 3; ++i) EXPECT_LT(std::abs(std::stod(m[i])), 0.3) << again.out;
+}
+
+TEST(SaiRtCli, BadInputGetsClearErrors) {
+  auto r = run("--robot " + kRobots + "jaco2.yaml --bogus 1");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.out.find("unknown option '--bogus'"), std::string::npos) << r.out;
+  r = run("--hal sim");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.out.find("--robot FILE is required"), std::string::npos) << r.out;
+  r = run("--robot /nonexistent/robot.yaml");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.out.find("/nonexistent/robot.yaml"), std::string::npos) << r.out;
+  r = run("--robot " + kRobots + "jaco2.yaml --hal can");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.out.find("unknown backend 'can'"), std::string::npos) << r.out;
+  r = run("--robot " + kRobots + "jaco2.yaml --rate abc");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.out.find("'abc' is not a number"), std::string::npos) << r.out;
+  r = run("--robot " + kRobots + "jaco2.yaml --script /nonexistent.csv");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.out.find("/nonexistent.csv"), std::string::npos) << r.out;
+  r = run("--robot " + kRobots + "jaco2.yaml --rt fast");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.out.find("unknown mode 'fast'"), std::string::npos) << r.out;
+}
+
+TEST(SaiRtCli, EnforceModeRefusesANonRtKernel) {
+  std::ifstream flag("/sys/kernel/realtime");
+  int rt = 0;
+  if (flag >> rt && rt == 1) GTEST_SKIP() << "this machine runs a PREEMPT_RT kernel";
+  const auto r = run("--robot " + kRobots + "jaco2.yaml --hal sim --duration 0.2 --rt enforce");
+  EXPECT_EQ(r.rc, 3) << r.out;
+  EXPECT_NE(r.out.find("PREEMPT_RT"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("linux-image-rt"), std::string::npos) << r.out;
+}
+
+}  // namespace

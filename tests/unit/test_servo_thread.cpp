@@ -1,0 +1,79 @@
+// ServoThread on the real clock with the mock HAL. Asserts behaviour only (overruns counted,
+// phase kept, stop brings the arm to rest), never absolute timing: this VM stalls at random.
+#include <chrono>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "hal/mock/mock_arm.hpp"
+#include "rt/servo/servo_thread.hpp"
+#include "shared/realtime/clock.hpp"
+#include "support/test_arm.hpp"
+
+namespace sai::rt {
+namespace {
+
+TEST(ServoThread, DelayedHalReadCountsOverrunsAndKeepsPhase) {
+  auto arm = test::make_test_arm(3, true);
+  hal::MockArm hal(3, 0);
+  ServoLoop loop(arm, ServoOptions{}, hal);
+  ServoThreadOptions opts;
+  opts.thread.priority = 0;  // no SCHED_FIFO needed for this behaviour
+  ServoThread thread({&loop}, opts);
+  ASSERT_TRUE(thread.start().has_value());
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  const auto before = thread.overruns();
+  // One read that takes 5.5 periods.
+  hal.inject(hal::MockArm::Fault::kReadDelay, 1, 5'500'000);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  thread.request_stop();
+  thread.join();
+  EXPECT_GE(thread.overruns() - before, 4u);
+  // Phase: every deadline is start + k * period.
+  EXPECT_EQ((thread.last_deadline_ns() - thread.start_ns()) % thread.period_ns(), 0);
+  EXPECT_GT(thread.cycles(), 50u);
+  EXPECT_GT(thread.timing().wakeup.count, 50u);
+  EXPECT_EQ(thread.timing().exec.count, thread.timing().wakeup.count);
+  EXPECT_GE(thread.timing().exec.max_us, 5000.0);  // the delayed cycle was measured
+}
+
+TEST(ServoThread, StopBringsMovingArmToRest) {
+  auto arm = test::make_test_arm(3, true, 1.0, 5.0, 200.0);
+  hal::MockArm hal(3, 200000);
+  ServoLoop loop(arm, ServoOptions{}, hal);
+  ServoThreadOptions opts;
+  opts.thread.priority = 0;
+  ServoThread thread({&loop}, opts);
+  ASSERT_TRUE(thread.start().has_value());
+  loop.post_event(EventType::kEnable);
+  std::uint64_t seq = 0;
+  for (int i = 0; i < 50; ++i) {
+    Setpoint sp;
+    sp.velocity = {0.8, -0.8, 0.5};
+    sp.stamp_ns = realtime::monotonic_ns();
+    sp.seq = ++seq;
+    loop.submit_setpoint(sp);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  thread.request_stop();
+  thread.join();
+  EXPECT_TRUE(loop.stopped());
+  ASSERT_GT(hal.command_count(), 0u);
+  const auto last = hal.commands().back();
+  for (int j = 0; j < 3; ++j) EXPECT_EQ(last.velocity[static_cast<std::size_t>(j)], 0.0);
+}
+
+TEST(ServoThread, RejectsOverlongThreadName) {
+  auto arm = test::make_test_arm();
+  hal::MockArm hal(3, 0);
+  ServoLoop loop(arm, ServoOptions{}, hal);
+  ServoThreadOptions opts;
+  opts.thread.name = "this-name-is-too-long";
+  ServoThread thread({&loop}, opts);
+  auto r = thread.start();
+  ASSERT_FALSE(r.has_value());
+  EXPECT_NE(r.error().message.find("longer than 15"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace sai::rt
