@@ -18,6 +18,8 @@
 #include "hal/mock/mock_arm.hpp"
 #include "hal/mock/mock_ft_sensor.hpp"
 #include "rt/ft/ft_calibration_run.hpp"
+#include "rt/plan/planner_thread.hpp"
+#include "rt/plan/rmrc_planner.hpp"
 #include "rt/runtime/rt_setup.hpp"
 #include "rt/servo/command_script.hpp"
 #include "rt/servo/servo_thread.hpp"
@@ -44,7 +46,15 @@ constexpr const char* kUsage = R"(usage: sai-rt --robot FILE [options]
                           RT set-up failures are warnings (default) or errors
   --cpu N                 pin the servo thread to CPU N (default: no pinning)
   --priority P            SCHED_FIFO priority of the servo thread (default 90; 0 = none)
-  --script demo|none|FILE joint-velocity sequence to play (CSV t,v0..vn-1; default demo)
+  --script demo|none|FILE joint-velocity sequence to play (CSV t,v0..vn-1; default demo, or
+                          none when --goal is given)
+  --goal X,Y,Z[,QW,QX,QY,QZ]
+                          end-effector goal (world frame, m; orientation default: the home
+                          orientation) for the arm named by --arm, reached by the planner
+  --arm NAME              arm the goal is for (default: the first arm)
+  --planner rmrc          planner of the planner threads (sai-plan-<arm>, SCHED_FIFO 80):
+                          rmrc = resolved-rate pseudo-inverse (default)
+  --plan-rate HZ          planning rate (default 100)
   --ft-calibration FILE   F/T calibration YAML to load (default: the robot's servo.ft_calibration)
   --calibrate-ft FILE     drive the wrist through >= 12 static poses, fit bias, mass and centre
                           of mass, write FILE, and exit
@@ -63,7 +73,11 @@ struct Args {
   std::string rt_mode = "best-effort";
   int cpu = -1;
   int priority = 90;
-  std::string script = "demo";
+  std::optional<std::string> script;
+  std::optional<std::vector<double>> goal;
+  std::string goal_arm;
+  std::string planner = "rmrc";
+  double plan_rate = 100.0;
   std::optional<std::string> ft_calibration;
   std::optional<std::string> calibrate_ft;
   std::string flight_dump = "sai-rt-fault";
@@ -107,6 +121,34 @@ Result<Args> parse_args(int argc, char** argv) {
       a.hal = *v;
     } else if (f == "--script") {
       a.script = *v;
+    } else if (f == "--arm") {
+      a.goal_arm = *v;
+    } else if (f == "--planner") {
+      if (*v != "rmrc") {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "--planner: unknown planner '" + *v + "'; available: rmrc");
+      }
+      a.planner = *v;
+    } else if (f == "--goal") {
+      std::vector<double> g;
+      std::stringstream ss(*v);
+      std::string cell;
+      while (std::getline(ss, cell, ',')) {
+        auto d = number(f, cell);
+        if (!d) return std::unexpected(d.error());
+        g.push_back(*d);
+      }
+      if (g.size() != 3 && g.size() != 7) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "--goal: expected X,Y,Z or X,Y,Z,QW,QX,QY,QZ, got " +
+                              std::to_string(g.size()) + " numbers");
+      }
+      if (g.size() == 7) {
+        const double n = std::sqrt(g[3] * g[3] + g[4] * g[4] + g[5] * g[5] + g[6] * g[6]);
+        if (n < 1e-6) return make_error(ErrorCode::kInvalidArgument, "--goal: zero quaternion");
+        for (int k = 3; k < 7; ++k) g[static_cast<std::size_t>(k)] /= n;
+      }
+      a.goal = g;
     } else if (f == "--rt") {
       a.rt_mode = *v;
     } else if (f == "--ft-calibration") {
@@ -116,7 +158,7 @@ Result<Args> parse_args(int argc, char** argv) {
     } else if (f == "--flight-dump") {
       a.flight_dump = *v;
     } else if (f == "--rate" || f == "--duration" || f == "--cpu" || f == "--priority" ||
-               f == "--seed") {
+               f == "--seed" || f == "--plan-rate") {
       auto d = number(f, *v);
       if (!d) return std::unexpected(d.error());
       if (f == "--rate") {
@@ -128,6 +170,11 @@ Result<Args> parse_args(int argc, char** argv) {
       } else if (f == "--duration") {
         if (*d < 0.0) return make_error(ErrorCode::kInvalidArgument, "--duration must be >= 0");
         a.duration = *d;
+      } else if (f == "--plan-rate") {
+        if (*d < 1.0 || *d > 1000.0) {
+          return make_error(ErrorCode::kInvalidArgument, "--plan-rate: " + *v + " Hz is outside 1..1000");
+        }
+        a.plan_rate = *d;
       } else if (f == "--cpu") {
         a.cpu = static_cast<int>(*d);
       } else if (f == "--priority") {
@@ -155,6 +202,9 @@ struct ArmRig {
   sim::SimArm* sim = nullptr;
   std::unique_ptr<rt::ServoLoop> loop;
   std::unique_ptr<rt::CommandScript> script;
+  std::unique_ptr<rt::Planner> planner;
+  std::unique_ptr<rt::PlannerThread> planner_thread;
+  std::optional<rt::GoalPose> goal;
   bool dumped = false;
 };
 
@@ -173,6 +223,12 @@ std::string json_summary(const realtime::LatencyHistogram::Summary& s) {
                 static_cast<unsigned long long>(s.count), s.p50_us, s.p99_us, s.p999_us, s.max_us,
                 s.mean_us, static_cast<unsigned long long>(s.overflow));
   return buf;
+}
+
+double goal_error(const robot::ArmModel& arm, const rt::ServoSnapshot& s, const rt::GoalPose& g) {
+  kinematics::ChainState fk;
+  arm.chain.forward(std::span<const double>(s.position.data(), static_cast<std::size_t>(s.dof)), fk);
+  return (fk.ee.translation() - Eigen::Vector3d(g.position[0], g.position[1], g.position[2])).norm();
 }
 
 int run(const Args& args) {
@@ -248,11 +304,12 @@ int run(const Args& args) {
     auto opts = rt::ServoOptions::from_config(model->servo);
     opts.rate_hz = rate;
     rig.loop = std::make_unique<rt::ServoLoop>(arm, opts, *rig.arm, rig.ft.get(), std::move(pipeline));
-    if (!args.calibrate_ft && args.script != "none") {
-      if (args.script == "demo") {
+    const std::string script = args.script.value_or(args.goal ? "none" : "demo");
+    if (!args.calibrate_ft && script != "none") {
+      if (script == "demo") {
         rig.script = std::make_unique<rt::CommandScript>(rt::CommandScript::demo(arm));
       } else {
-        auto s = rt::CommandScript::from_csv(args.script, arm.chain.dof());
+        auto s = rt::CommandScript::from_csv(script, arm.chain.dof());
         if (!s) {
           std::cerr << "sai-rt: " << s.error().message << "\n";
           return 2;
@@ -260,7 +317,31 @@ int run(const Args& args) {
         rig.script = std::make_unique<rt::CommandScript>(std::move(*s));
       }
     }
+    rig.planner = std::make_unique<rt::RmrcPlanner>(arm);
     loops.push_back(rig.loop.get());
+  }
+  if (args.goal) {
+    int idx = 0;
+    if (!args.goal_arm.empty()) {
+      idx = model->arm_index(args.goal_arm);
+      if (idx < 0) {
+        std::cerr << "sai-rt: --arm: no arm named '" << args.goal_arm << "' in " << args.robot << "\n";
+        return 2;
+      }
+    }
+    const auto& arm = model->arms[static_cast<std::size_t>(idx)];
+    const auto& g = *args.goal;
+    rt::GoalPose goal;
+    goal.position = {g[0], g[1], g[2]};
+    if (g.size() == 7) {
+      goal.orientation = {g[3], g[4], g[5], g[6]};
+    } else {
+      kinematics::ChainState fk;
+      arm.chain.forward(arm.home, fk);
+      const Eigen::Quaterniond q(fk.ee.linear());
+      goal.orientation = {q.w(), q.x(), q.y(), q.z()};
+    }
+    rigs[static_cast<std::size_t>(idx)].goal = goal;
   }
   if (!calibration && model->ft_sensor && !args.calibrate_ft) {
     std::cerr << "sai-rt: note: no F/T calibration loaded; the wrench is reported uncompensated "
@@ -278,6 +359,25 @@ int run(const Args& args) {
     return 3;
   }
   for (const auto& w : thr->warnings) std::cerr << "sai-rt: warning: " << w << "\n";
+
+  for (std::size_t i = 0; i < rigs.size(); ++i) {
+    if (!rigs[i].goal) continue;  // planner threads run for arms that have goals
+    rt::PlannerThreadOptions po;
+    po.rate_hz = args.plan_rate;
+    po.mode = *mode;
+    po.thread = {("sai-plan-" + model->arms[i].name).substr(0, 15), args.priority > 0 ? 80 : 0,
+                 args.cpu};
+    rigs[i].planner_thread =
+        std::make_unique<rt::PlannerThread>(*rigs[i].loop, *rigs[i].planner, po);
+    auto pr = rigs[i].planner_thread->start();
+    if (!pr) {
+      std::cerr << "sai-rt: planner thread set-up failed: " << pr.error().message << "\n";
+      servo.request_stop();
+      servo.join();
+      return 3;
+    }
+    for (const auto& w : pr->warnings) std::cerr << "sai-rt: warning: " << w << "\n";
+  }
 
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
@@ -330,6 +430,12 @@ int run(const Args& args) {
       if (args.duration > 0.0 && t >= args.duration) break;
       ++seq;
       for (auto& rig : rigs) {
+        if (rig.goal && rig.planner_thread) {
+          rt::GoalPose g = *rig.goal;
+          g.stamp_ns = now;
+          g.seq = seq;
+          rig.planner_thread->submit_goal(g);
+        }
         if (!rig.script) continue;
         rt::Setpoint sp;
         rig.script->velocity_at(t, sp.velocity);
@@ -342,6 +448,12 @@ int run(const Args& args) {
     }
   }
 
+  for (auto& rig : rigs) {
+    if (rig.planner_thread) {
+      rig.planner_thread->request_stop();
+      rig.planner_thread->join();
+    }
+  }
   servo.request_stop();
   servo.join();
   dump_faults();
@@ -369,7 +481,15 @@ int run(const Args& args) {
       for (int j = 0; j < s.dof; ++j) os << (j ? ", " : "") << s.command[static_cast<std::size_t>(j)];
       os << "], \"wrench\": [";
       for (int j = 0; j < 6; ++j) os << (j ? ", " : "") << s.wrench[static_cast<std::size_t>(j)];
-      os << "], \"hal_read_errors\": " << s.counters.hal_read_errors
+      os << "]";
+      if (rigs[i].goal) {
+        os << ", \"goal_error_m\": " << goal_error(model->arms[i], s, *rigs[i].goal);
+        const auto ps = rigs[i].planner_thread->stats();
+        os << ", \"planner\": {\"name\": \"" << rigs[i].planner->name() << "\", \"plans\": " << ps.plans
+           << ", \"failures\": " << ps.failures << ", \"missed_deadlines\": " << ps.missed_deadlines
+           << ", \"plan_time\": " << json_summary(rigs[i].planner_thread->plan_time().summary()) << "}";
+      }
+      os << ", \"hal_read_errors\": " << s.counters.hal_read_errors
          << ", \"non_finite_inputs\": " << s.counters.non_finite_inputs << "}";
     }
     os << "]}";
@@ -393,6 +513,16 @@ int run(const Args& args) {
       std::printf("           final command [");
       for (int j = 0; j < s.dof; ++j) std::printf("%s%.1e", j ? ", " : "", s.command[static_cast<std::size_t>(j)]);
       std::printf("] rad/s\n");
+      if (rigs[i].goal) {
+        const auto ps = rigs[i].planner_thread->stats();
+        std::printf("           goal error %.2f mm; planner %s: %llu plans, %llu failures, %llu missed "
+                    "deadlines, plan time %s\n",
+                    1e3 * goal_error(model->arms[i], s, *rigs[i].goal), rigs[i].planner->name(),
+                    static_cast<unsigned long long>(ps.plans),
+                    static_cast<unsigned long long>(ps.failures),
+                    static_cast<unsigned long long>(ps.missed_deadlines),
+                    fmt_summary(rigs[i].planner_thread->plan_time().summary()).c_str());
+      }
       if (rigs[i].ft) {
         std::printf("           F/T external wrench (filtered) F [%.2f %.2f %.2f] N  M [%.3f %.3f %.3f] Nm\n",
                     s.wrench[0], s.wrench[1], s.wrench[2], s.wrench[3], s.wrench[4], s.wrench[5]);

@@ -186,7 +186,7 @@ void ServoLoop::step(std::int64_t now_ns) noexcept {
     }
   }
 
-  // 4. Command selection and the staleness watchdog.
+  // 4. Command selection (the fresher of jog setpoint and plan) and the staleness watchdog.
   if (setpoints_.update()) {
     const Setpoint& sp = setpoints_.read();
     bool finite = true;
@@ -197,21 +197,52 @@ void ServoLoop::step(std::int64_t now_ns) noexcept {
       ++counters_.non_finite_inputs;  // rejected; the previous setpoint ages out normally
     }
   }
-  const std::int64_t age = now_ns - setpoint_.stamp_ns;
-  const bool fresh = setpoint_.stamp_ns != 0 && age <= staleness_ns_ && age >= -staleness_ns_;
+  if (plans_.update()) {
+    const Plan& p = plans_.read();
+    bool ok = p.steps > 0 && p.steps <= kMaxPlanSteps && std::isfinite(p.dt) && p.dt > 0.0;
+    for (int k = 0; ok && k < p.steps; ++k) {
+      for (int j = 0; j < dof_; ++j) ok = ok && std::isfinite(p.velocity[static_cast<std::size_t>(k)][j]);
+    }
+    if (ok) {
+      plan_ = p;
+    } else {
+      ++counters_.plans_rejected;
+    }
+  }
+  auto is_fresh = [&](std::int64_t stamp) {
+    const std::int64_t age = now_ns - stamp;
+    return stamp != 0 && age <= staleness_ns_ && age >= -staleness_ns_;
+  };
+  const bool sp_fresh = is_fresh(setpoint_.stamp_ns);
+  const bool plan_fresh = plan_.steps > 0 && is_fresh(plan_.stamp_ns);
+  const bool use_plan = plan_fresh && (!sp_fresh || plan_.stamp_ns >= setpoint_.stamp_ns);
+  const bool fresh = sp_fresh || plan_fresh;
+  const std::int64_t input_stamp = use_plan ? plan_.stamp_ns : setpoint_.stamp_ns;
   const bool can_run = !estop_ && !disable_pending_ && !shutdown_.load(std::memory_order_acquire);
-  // Leaving Ready needs a setpoint produced after the enable/reset: a stream from before an
+  // Leaving Ready needs an input produced after the enable/reset: a stream from before an
   // e-stop or fault does not restart the arm.
   if (fresh && can_run && have_state_ &&
-      ((state_ == SafetyState::kReady && setpoint_.stamp_ns >= resume_after_ns_) ||
-       (state_ == SafetyState::kHold && reason_ == Reason::kStaleCommand))) {
+      ((state_ == SafetyState::kReady && input_stamp >= resume_after_ns_) ||
+       (state_ == SafetyState::kHold &&
+        (reason_ == Reason::kStaleCommand || reason_ == Reason::kPlannerFailure)))) {
     enter(SafetyState::kEnabled, Reason::kNone);
   } else if (state_ == SafetyState::kEnabled && !fresh) {
     ++counters_.stale_transitions;
-    enter(SafetyState::kHold, Reason::kStaleCommand);
+    enter(SafetyState::kHold, planner_failing_.load(std::memory_order_acquire)
+                                  ? Reason::kPlannerFailure
+                                  : Reason::kStaleCommand);
   }
   hal::JointArray target{};
-  if (state_ == SafetyState::kEnabled) target = setpoint_.velocity;
+  if (state_ == SafetyState::kEnabled) {
+    if (use_plan) {
+      const auto k = std::clamp<std::int64_t>(
+          static_cast<std::int64_t>(static_cast<double>(now_ns - plan_.stamp_ns) * 1e-9 / plan_.dt),
+          0, plan_.steps - 1);
+      target = plan_.velocity[static_cast<std::size_t>(k)];
+    } else {
+      target = setpoint_.velocity;
+    }
+  }
   const double accel_scale = state_ == SafetyState::kEnabled ? 1.0 : options_.stop_decel_scale;
 
   // 5. Limiter (position, velocity, acceleration, jerk), from the last valid state.
@@ -277,10 +308,12 @@ void ServoLoop::step(std::int64_t now_ns) noexcept {
   snap_.velocity = dq_;
   snap_.command = command_.velocity;
   snap_.command_accel = limiter_.acceleration();
+  snap_.plan_seq = plan_.seq;
   snap_.setpoint_seq = setpoint_.seq;
   snap_.setpoint_stamp_ns = setpoint_.stamp_ns;
   snap_.counters = counters_;
   snapshots_.write(snap_);
+  planner_snapshots_.write(snap_);
 }
 
 }  // namespace sai::rt

@@ -5,8 +5,10 @@
 //   -> staleness watchdog -> safety state machine -> never-non-finite guard -> HAL write ->
 //   flight recorder -> state snapshot (triple buffer).
 // step() never allocates, locks, logs or does I/O except through the HAL (tests prove it).
-// Hand-off: setpoints through a TripleBuffer (one writer thread), events through an
-// SpscQueue (one producer thread), snapshots through a TripleBuffer (one reader thread).
+// Inputs: jog setpoints (one writer thread, e.g. comms or a script) and plans (one writer: the
+// planner thread), each through a TripleBuffer; the fresher of the two fresh inputs drives the
+// arm. Events through an SpscQueue (one producer thread); snapshots through a TripleBuffer (one
+// reader thread).
 #pragma once
 
 #include <atomic>
@@ -15,6 +17,7 @@
 
 #include "hal/arm.hpp"
 #include "rt/ft/ft_pipeline.hpp"
+#include "rt/plan/targets.hpp"
 #include "rt/servo/flight_recorder.hpp"
 #include "rt/servo/limiter.hpp"
 #include "rt/servo/safety.hpp"
@@ -46,6 +49,7 @@ struct ServoCounters {
   std::uint64_t non_finite_inputs = 0;
   std::uint64_t non_finite_commands = 0;
   std::uint64_t stale_transitions = 0;
+  std::uint64_t plans_rejected = 0;
   std::uint64_t ft_samples = 0;
   std::uint64_t ft_rejected = 0;
   std::uint64_t events_dropped = 0;
@@ -63,6 +67,7 @@ struct ServoSnapshot {
   hal::JointArray velocity{};          // measured
   hal::JointArray command{};           // written
   hal::JointArray command_accel{};
+  std::uint64_t plan_seq = 0;          // last plan applied
   std::uint64_t setpoint_seq = 0;      // last setpoint applied
   std::int64_t setpoint_stamp_ns = 0;
   bool ft_valid = false;
@@ -91,9 +96,18 @@ class ServoLoop {
 
   // --- producer side (non-RT threads) ---
   void submit_setpoint(const Setpoint& sp) noexcept { setpoints_.write(sp); }
+  void submit_plan(const Plan& plan) noexcept { plans_.write(plan); }
+  // Planner thread: set while its planning fails, so a plan running out becomes
+  // Hold(planner-failure) rather than Hold(stale-command).
+  void report_planner_failure(bool failing) noexcept {
+    planner_failing_.store(failing, std::memory_order_release);
+  }
   bool post_event(EventType type, std::int64_t stamp_ns = 0) noexcept;
   // --- consumer side ---
+  // Two single-reader snapshot channels: one for the comms / monitoring thread, one for the
+  // planner thread.
   bool latest_snapshot(ServoSnapshot& out) noexcept { return snapshots_.read_latest(out); }
+  bool planner_snapshot(ServoSnapshot& out) noexcept { return planner_snapshots_.read_latest(out); }
   FlightRecorder& flight_recorder() { return recorder_; }
 
   // --- servo thread ---
@@ -130,8 +144,11 @@ class ServoLoop {
   FlightRecorder recorder_;
 
   realtime::TripleBuffer<Setpoint> setpoints_;
+  realtime::TripleBuffer<Plan> plans_;
+  std::atomic<bool> planner_failing_{false};
   realtime::SpscQueue<ServoEvent, 64> events_;
   realtime::TripleBuffer<ServoSnapshot> snapshots_;
+  realtime::TripleBuffer<ServoSnapshot> planner_snapshots_;
   std::atomic<bool> shutdown_{false};
 
   SafetyState state_ = SafetyState::kDisabled;
@@ -141,6 +158,7 @@ class ServoLoop {
   std::int64_t resume_after_ns_ = 0;  // setpoints older than the last enable/reset are ignored
   bool hal_disabled_after_fault_ = false;
   Setpoint setpoint_{};
+  Plan plan_{};
   hal::ArmState hal_state_{};
   hal::JointArray q_{};   // last valid measured position
   hal::JointArray dq_{};  // last valid measured velocity

@@ -1,0 +1,37 @@
+// Planner: one planning step for one arm, called by the PlannerThread at the planning rate.
+// Implementations: RmrcPlanner (resolved-rate pseudo-inverse, no obstacles; eq. 2.19) and the
+// NMPC-MP planner in rt/nmpc. A planner preallocates everything in its constructor; plan() must
+// not allocate and must return within its time budget.
+#pragma once
+
+#include <cstdint>
+
+#include "rt/plan/targets.hpp"
+#include "rt/servo/servo_loop.hpp"
+
+namespace sai::rt {
+
+struct PlannerInput {
+  std::int64_t now_ns = 0;
+  const ServoSnapshot* state = nullptr;    // latest servo snapshot of this arm
+  const GoalPose* goal = nullptr;          // null: no goal yet
+  const ObstacleSet* obstacles = nullptr;  // never null (may be empty)
+};
+
+enum class PlanStatus : std::uint8_t {
+  kOk = 0,      // `out` holds a new, checked plan
+  kNoGoal,      // nothing to do
+  kReached,     // at the goal: `out` holds a zero plan
+  kFailed,      // no acceptable plan this step (the previous one may continue if still valid)
+};
+
+const char* to_string(PlanStatus s);
+
+class Planner {
+ public:
+  virtual ~Planner() = default;
+  virtual PlanStatus plan(const PlannerInput& in, Plan& out) noexcept = 0;
+  virtual const char* name() const noexcept = 0;
+};
+
+}  // namespace sai::rt

@@ -1,0 +1,82 @@
+// PlannerThread: one per arm (DESIGN.md §3: SCHED_FIFO 80, name "sai-plan-<arm>"). At the
+// planning rate it takes the latest goal, obstacle set and servo snapshot, runs its Planner and
+// hands a new plan to the servo loop (latest plan wins). Goals and obstacles arrive through
+// triple buffers (one writer thread each, normally comms). Planning time goes into a 1 us-bin
+// histogram; a step that overruns its period is counted as a missed deadline; failures are
+// counted and reported to the servo loop (Hold with reason planner-failure once the last plan
+// runs out).
+#pragma once
+
+#include <atomic>
+#include <thread>
+
+#include "rt/plan/planner.hpp"
+#include "rt/runtime/rt_setup.hpp"
+#include "shared/realtime/latency_histogram.hpp"
+#include "shared/realtime/triple_buffer.hpp"
+
+namespace sai::rt {
+
+struct PlannerThreadOptions {
+  double rate_hz = 100.0;
+  RtThreadOptions thread{"sai-plan", 80, -1};
+  RtMode mode = RtMode::kBestEffort;
+  std::int64_t histogram_max_us = 200000;
+};
+
+struct PlannerStats {
+  std::uint64_t steps = 0;
+  std::uint64_t plans = 0;
+  std::uint64_t failures = 0;
+  std::uint64_t missed_deadlines = 0;
+  PlanStatus last_status = PlanStatus::kNoGoal;
+};
+
+class PlannerThread {
+ public:
+  PlannerThread(ServoLoop& loop, Planner& planner, PlannerThreadOptions options);
+  ~PlannerThread();
+  PlannerThread(const PlannerThread&) = delete;
+  PlannerThread& operator=(const PlannerThread&) = delete;
+
+  Result<RtThreadReport> start();
+  void request_stop() noexcept { stop_.store(true, std::memory_order_release); }
+  void join();
+
+  // One writer thread each.
+  void submit_goal(const GoalPose& goal) noexcept { goals_.write(goal); }
+  void submit_obstacles(const ObstacleSet& obstacles) noexcept { obstacles_.write(obstacles); }
+
+  PlannerStats stats() const;
+  // Valid after join().
+  const realtime::LatencyHistogram& plan_time() const { return plan_time_; }
+
+  // One planning step at `now_ns` (what the thread does each period; public for tests).
+  PlanStatus step(std::int64_t now_ns) noexcept;
+
+ private:
+  void run() noexcept;
+
+  ServoLoop& loop_;
+  Planner& planner_;
+  PlannerThreadOptions options_;
+  realtime::TripleBuffer<GoalPose> goals_;
+  realtime::TripleBuffer<ObstacleSet> obstacles_;
+  GoalPose goal_{};
+  bool have_goal_ = false;
+  ObstacleSet obstacle_set_{};
+  ServoSnapshot state_{};
+  bool have_state_ = false;
+  Plan plan_{};
+  std::uint64_t plan_seq_ = 0;
+  realtime::LatencyHistogram plan_time_;
+  std::atomic<std::uint64_t> steps_{0};
+  std::atomic<std::uint64_t> plans_{0};
+  std::atomic<std::uint64_t> failures_{0};
+  std::atomic<std::uint64_t> missed_{0};
+  std::atomic<PlanStatus> last_status_{PlanStatus::kNoGoal};
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+}  // namespace sai::rt

@@ -1,0 +1,55 @@
+// Fixed-size, trivially copyable messages between sai-rt's threads (DESIGN.md §3 hand-off):
+//   comms -> planner: GoalPose, ObstacleSet (latest value wins, TripleBuffer)
+//   planner -> servo: Plan (latest plan wins, TripleBuffer)
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "hal/types.hpp"
+
+namespace sai::rt {
+
+// End-effector goal in the world frame (the robot YAML's base frames are in the world frame).
+struct GoalPose {
+  std::array<double, 3> position{};                  // m
+  std::array<double, 4> orientation{1.0, 0, 0, 0};   // unit quaternion w, x, y, z
+  std::int64_t stamp_ns = 0;
+  std::uint64_t seq = 0;
+};
+
+enum class ObstacleShape : std::uint8_t { kSphere = 0, kBox, kCapsule, kCylinder };
+
+struct Obstacle {
+  std::uint32_t id = 0;
+  ObstacleShape shape = ObstacleShape::kSphere;
+  std::array<double, 3> position{};                 // centre, world frame, at stamp_ns
+  std::array<double, 4> orientation{1.0, 0, 0, 0};  // w, x, y, z
+  // sphere: {radius}; box: {x, y, z} full edge lengths; capsule / cylinder: {radius, length}
+  // (axis along the local z).
+  std::array<double, 3> size{};
+  std::array<double, 3> velocity{};  // m/s, linear; used to predict the pose over the horizon
+};
+
+inline constexpr int kMaxObstacles = 32;
+
+struct ObstacleSet {
+  int count = 0;
+  std::array<Obstacle, kMaxObstacles> items{};
+  std::int64_t stamp_ns = 0;  // time the positions refer to
+  std::uint64_t seq = 0;
+};
+
+inline constexpr int kMaxPlanSteps = 64;
+
+// Joint-velocity plan: velocity[k] applies during [stamp + k dt, stamp + (k+1) dt); the last one
+// is held after the end (until the plan goes stale).
+struct Plan {
+  int steps = 0;
+  double dt = 0.0;  // s
+  std::array<hal::JointArray, kMaxPlanSteps> velocity{};
+  std::int64_t stamp_ns = 0;
+  std::uint64_t seq = 0;
+};
+
+}  // namespace sai::rt

@@ -1,0 +1,162 @@
+// Plans through the servo loop: RMRC reaches a goal on Jaco2 and Panda (virtual time, mock
+// HAL), the fresher of plan and jog setpoint wins, bad plans are rejected, planner failure is
+// the Hold reason once the last plan runs out.
+#include <cmath>
+#include <limits>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "hal/mock/mock_arm.hpp"
+#include "rt/plan/planner_thread.hpp"
+#include "rt/plan/rmrc_planner.hpp"
+#include "shared/realtime/clock.hpp"
+#include "shared/robot/robot_model.hpp"
+#include "support/test_arm.hpp"
+
+namespace sai::rt {
+namespace {
+
+class FailingPlanner : public Planner {
+ public:
+  PlanStatus plan(const PlannerInput&, Plan&) noexcept override { return PlanStatus::kFailed; }
+  const char* name() const noexcept override { return "failing"; }
+};
+
+struct Closed {
+  explicit Closed(const robot::ArmModel& a)
+      : arm(a), hal(a.chain.dof(), 0, [this] { return now; }), loop(a, ServoOptions{}, hal) {
+    hal.set_position(a.home);
+  }
+  void run(PlannerThread& planner, double seconds) {
+    const int cycles = static_cast<int>(seconds * 1000);
+    for (int i = 0; i < cycles; ++i) {
+      now += 1'000'000;
+      if (i % 10 == 0) planner.step(now);
+      loop.step(now);
+    }
+  }
+  const robot::ArmModel& arm;
+  std::int64_t now = 1'000'000'000;
+  hal::MockArm hal;
+  ServoLoop loop;
+};
+
+GoalPose offset_goal(const robot::ArmModel& arm, const Eigen::Vector3d& dp) {
+  kinematics::ChainState fk;
+  arm.chain.forward(arm.home, fk);
+  GoalPose g;
+  const Eigen::Vector3d p = fk.ee.translation() + dp;
+  const Eigen::Quaterniond q(fk.ee.linear());
+  g.position = {p.x(), p.y(), p.z()};
+  g.orientation = {q.w(), q.x(), q.y(), q.z()};
+  g.stamp_ns = 1;
+  return g;
+}
+
+void expect_reaches(const char* robot_file) {
+  auto model = robot::load_robot(std::string(SAI_CONFIG_DIR "/robots/") + robot_file);
+  ASSERT_TRUE(model.has_value()) << model.error().message;
+  const auto& arm = model->arms[0];
+  Closed c(arm);
+  RmrcPlanner rmrc(arm);
+  PlannerThread planner(c.loop, rmrc, {});
+  c.loop.post_event(EventType::kEnable);
+  c.loop.step(c.now);
+  const GoalPose g = offset_goal(arm, {0.08, -0.05, 0.06});
+  planner.submit_goal(g);
+  c.run(planner, 6.0);
+  kinematics::ChainState fk;
+  arm.chain.forward(std::span<const double>(c.hal.plant().position.data(),
+                                            static_cast<std::size_t>(arm.chain.dof())),
+                    fk);
+  const Eigen::Vector3d p(g.position[0], g.position[1], g.position[2]);
+  EXPECT_LT((fk.ee.translation() - p).norm(), 2e-3) << robot_file;
+  EXPECT_EQ(c.loop.state(), SafetyState::kEnabled);  // holding at the goal with zero plans
+  EXPECT_EQ(planner.stats().last_status, PlanStatus::kReached);
+  EXPECT_GT(c.loop.last_snapshot().plan_seq, 100u);
+}
+
+TEST(RmrcPlanner, ReachesGoalThroughServoOnJaco2) { expect_reaches("jaco2.yaml"); }
+TEST(RmrcPlanner, ReachesGoalThroughServoOnPanda) { expect_reaches("panda.yaml"); }
+
+TEST(ServoPlanInput, FresherInputWinsAndBadPlansAreRejected) {
+  auto arm = test::make_test_arm(3, true, 1.0, 50.0, 5000.0);  // agile: ramps take a few ms
+  std::int64_t now = 1'000'000'000;
+  hal::MockArm hal(3, 10000, [&] { return now; });
+  ServoLoop loop(arm, ServoOptions{}, hal);
+  loop.post_event(EventType::kEnable);
+  loop.step(now += 1'000'000);
+  for (int i = 0; i < 50; ++i) loop.step(now += 1'000'000);  // Ready, no input yet
+  Plan p;
+  p.steps = 2;
+  p.dt = 0.05;
+  p.velocity[0] = {0.1, 0.1, 0.1};
+  p.velocity[1] = {0.2, 0.2, 0.2};
+  p.stamp_ns = now - 45'000'000;  // 5 ms into the plan's second step
+  loop.submit_plan(p);
+  for (int i = 0; i < 50; ++i) loop.step(now += 1'000'000);  // age 95 ms: still fresh
+  // In the plan's second step its second velocity applies (ramped by the limiter).
+  EXPECT_NEAR(loop.last_snapshot().command[0], 0.2, 1e-9);
+  Setpoint sp;
+  sp.velocity = {-0.1, -0.1, -0.1};
+  sp.stamp_ns = now;
+  loop.submit_setpoint(sp);  // newer than the plan: the jog wins
+  for (int i = 0; i < 50; ++i) loop.step(now += 1'000'000);
+  EXPECT_NEAR(loop.last_snapshot().command[0], -0.1, 1e-9);
+  Plan bad = p;
+  bad.stamp_ns = now;
+  bad.velocity[1][2] = std::numeric_limits<double>::infinity();
+  loop.submit_plan(bad);
+  loop.step(now += 1'000'000);
+  EXPECT_EQ(loop.counters().plans_rejected, 1u);
+  Plan zero_dt = p;
+  zero_dt.dt = 0.0;
+  loop.submit_plan(zero_dt);
+  loop.step(now += 1'000'000);
+  EXPECT_EQ(loop.counters().plans_rejected, 2u);
+  for (const auto& c : hal.commands()) {
+    for (double v : c.velocity) ASSERT_TRUE(std::isfinite(v));
+  }
+}
+
+TEST(PlannerThread, FailureBecomesTheHoldReason) {
+  auto arm = test::make_test_arm(3, true);
+  Closed c(arm);
+  RmrcPlanner rmrc(arm);
+  PlannerThread good(c.loop, rmrc, {});
+  c.loop.post_event(EventType::kEnable);
+  c.loop.step(c.now);
+  GoalPose g = offset_goal(arm, {0.05, 0.0, 0.0});
+  good.submit_goal(g);
+  c.run(good, 0.2);
+  ASSERT_EQ(c.loop.state(), SafetyState::kEnabled);
+  FailingPlanner failing;
+  PlannerThread bad(c.loop, failing, {});
+  c.run(bad, 0.5);
+  EXPECT_EQ(c.loop.state(), SafetyState::kHold);
+  EXPECT_EQ(c.loop.reason(), Reason::kPlannerFailure);
+  EXPECT_GT(bad.stats().failures, 10u);
+}
+
+TEST(PlannerThread, RunsAsAThreadAndCountsSteps) {
+  auto arm = test::make_test_arm(3, true);
+  hal::MockArm hal(3, 0);
+  ServoLoop loop(arm, ServoOptions{}, hal);
+  RmrcPlanner rmrc(arm);
+  PlannerThreadOptions o;
+  o.thread.priority = 0;
+  PlannerThread planner(loop, rmrc, o);
+  ASSERT_TRUE(planner.start().has_value());
+  for (int i = 0; i < 20; ++i) {
+    loop.step(realtime::monotonic_ns());
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  planner.request_stop();
+  planner.join();
+  EXPECT_GT(planner.stats().steps, 3u);
+  EXPECT_GT(planner.plan_time().count(), 3u);
+}
+
+}  // namespace
+}  // namespace sai::rt
