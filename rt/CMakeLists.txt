@@ -1,8 +1,20 @@
-# sai_rt: RT runtime, servo loop, F/T pipeline (and every other rt/<component>/); the sai-rt
-# binary (main.cpp). Depends on shared and hal; main.cpp also on sim for the --hal sim backend.
+# sai_rt: RT runtime, servo loop, F/T pipeline, planners (plan/, nmpc/), comms (every
+# rt/<component>/*.cpp); the sai-rt binary (main.cpp). Depends on shared, hal, proto, FCL, libccd,
+# NLopt, OctoMap, ZeroMQ (DESIGN.md §2); main.cpp also on sim for the --hal sim backend.
+find_package(fcl REQUIRED)
+find_package(NLopt REQUIRED)
+find_package(octomap REQUIRED)
+pkg_check_modules(CCD REQUIRED IMPORTED_TARGET ccd)
+pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
+
 file(GLOB_RECURSE SAI_RT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
 add_library(sai_rt STATIC ${SAI_RT_SOURCES})
-target_link_libraries(sai_rt PUBLIC sai_hal sai_shared)
+target_link_libraries(sai_rt PUBLIC sai_hal sai_shared fcl NLopt::nlopt PkgConfig::CCD
+                                    PkgConfig::ZMQ ${OCTOMAP_LIBRARIES})
+target_include_directories(sai_rt SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})
+if(TARGET sai_proto)
+  target_link_libraries(sai_rt PUBLIC sai_proto)
+endif()
 
 add_executable(sai-rt main.cpp)
 target_link_libraries(sai-rt PRIVATE sai_rt sai_sim sai_hal sai_shared)
