@@ -4,7 +4,7 @@
 # Options: ROBOT=config/robots/movo.yaml DURATION=10 scripts/demo.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/build.sh >/dev/null
+bash scripts/build.sh sai-rt >/dev/null
 BUILD_DIR=${SAI_BUILD_DIR:-build}
 exec "$BUILD_DIR/rt/sai-rt" --robot "${ROBOT:-config/robots/jaco2.yaml}" --hal sim \
   --duration "${DURATION:-5}" --script demo "$@"

@@ -10,9 +10,10 @@ SECS=${1:-60}
 ROBOT=${ROBOT:-config/robots/jaco2.yaml}
 CPU_ARGS=()
 [ -n "${CPU:-}" ] && CPU_ARGS=(--cpu "$CPU")
-bash scripts/build.sh >/dev/null
+bash scripts/build.sh sai-rt >/dev/null
 BUILD_DIR=${SAI_BUILD_DIR:-build}
 OUT=${OUT_DIR:-$(mktemp -d)}
+mkdir -p "$OUT"
 
 echo "== sai-rt --hal sim, 1 kHz, ${SECS} s, SCHED_FIFO 90"
 "$BUILD_DIR/rt/sai-rt" --robot "$ROBOT" --hal sim --rate 1000 --duration "$SECS" \

@@ -65,8 +65,9 @@ std::int64_t PeriodicTimer::advance() noexcept { return advance(clock_.now_ns())
 std::int64_t PeriodicTimer::advance(std::int64_t now_ns) noexcept {
   deadline_ += period_ns_;
   const std::int64_t behind = now_ns - deadline_;
-  if (behind < period_ns_) return 0;
-  const std::int64_t skipped = behind / period_ns_;
+  if (behind <= 0) return 0;
+  // Missed: skip to the first deadline at or after now (as cyclictest does), keeping the phase.
+  const std::int64_t skipped = (behind + period_ns_ - 1) / period_ns_;
   deadline_ += skipped * period_ns_;
   skipped_total_ += static_cast<std::uint64_t>(skipped);
   return skipped;

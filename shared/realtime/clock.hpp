@@ -60,10 +60,11 @@ class PeriodicTimer {
   // itself fails (it cannot, for a valid deadline) the error number is kept in last_error().
   std::int64_t wait() noexcept;
 
-  // Moves the deadline on by one period. If the new deadline is already in the past by one
-  // period or more (now - deadline >= period), also skips the missed periods, keeping the
-  // phase, so the new deadline is the latest start + k*period <= now. Returns how many periods
-  // were skipped (0 normally). The first form reads the timer's clock.
+  // Moves the deadline on by one period. If that deadline has already passed (now > deadline),
+  // the missed periods are skipped, keeping the phase: the new deadline is the first
+  // start + k*period >= now, so the next wait() sleeps rather than starting a late cycle at
+  // once (cyclictest does the same). Returns how many periods were skipped (0 normally). The
+  // first form reads the timer's clock.
   std::int64_t advance() noexcept;
   std::int64_t advance(std::int64_t now_ns) noexcept;
 

@@ -73,17 +73,19 @@ TEST(PeriodicTimer, OnTimeAdvanceMovesOnePeriod) {
   EXPECT_EQ(timer.skipped_total(), 0u);
 }
 
-TEST(PeriodicTimer, LateByLessThanAPeriodDoesNotSkip) {
+TEST(PeriodicTimer, MissedDeadlineSkipsToTheNextOne) {
   PeriodicTimer timer(1000, 0);
-  // Work ran until 1999: the next deadline (1000) is 999 ns in the past, < 1 period.
-  EXPECT_EQ(timer.advance(1999), 0);
-  EXPECT_EQ(timer.next_deadline(), 1000);
+  // Work ran until 1999: the next deadline (1000) has passed; 2000 is the next one.
+  EXPECT_EQ(timer.advance(1999), 1);
+  EXPECT_EQ(timer.next_deadline(), 2000);
 }
 
-TEST(PeriodicTimer, LateByExactlyOnePeriodSkipsOne) {
+TEST(PeriodicTimer, DeadlineExactlyNowIsNotMissed) {
   PeriodicTimer timer(1000, 0);
-  EXPECT_EQ(timer.advance(2000), 1);  // deadline 1000 is 1000 ns past: skip it
-  EXPECT_EQ(timer.next_deadline(), 2000);
+  EXPECT_EQ(timer.advance(1000), 0);
+  EXPECT_EQ(timer.next_deadline(), 1000);
+  EXPECT_EQ(timer.advance(3000), 1);  // 2000 passed; 3000 is now
+  EXPECT_EQ(timer.next_deadline(), 3000);
   EXPECT_EQ(timer.skipped_total(), 1u);
 }
 
@@ -91,13 +93,13 @@ TEST(PeriodicTimer, OverrunSkipsMissedPeriodsKeepingPhase) {
   PeriodicTimer timer(1000, 250);
   EXPECT_EQ(timer.advance(300), 0);
   EXPECT_EQ(timer.next_deadline(), 1250);
-  // Stall until 5800: deadlines 2250, 3250, 4250 are missed; 5250 is the latest <= now.
-  EXPECT_EQ(timer.advance(5800), 3);
-  EXPECT_EQ(timer.next_deadline(), 5250);
+  // Stall until 5800: deadlines 2250, 3250, 4250, 5250 are missed; 6250 is the next one.
+  EXPECT_EQ(timer.advance(5800), 4);
+  EXPECT_EQ(timer.next_deadline(), 6250);
   EXPECT_EQ((timer.next_deadline() - 250) % 1000, 0);
   EXPECT_EQ(timer.advance(5900), 0);
-  EXPECT_EQ(timer.next_deadline(), 6250);
-  EXPECT_EQ(timer.advance(106'250), 99);  // 7250 .. 105250 missed
+  EXPECT_EQ(timer.next_deadline(), 7250);
+  EXPECT_EQ(timer.advance(106'250), 98);  // 8250 .. 105250 missed; 106250 is now
   EXPECT_EQ(timer.next_deadline(), 106'250);
   EXPECT_EQ(timer.skipped_total(), 102u);
 }
@@ -137,11 +139,11 @@ TEST(PeriodicTimer, InjectedClockDrivesWaitAndAdvance) {
   g_fake_latency = 0;
   EXPECT_EQ(timer.wait(), 0);
   g_fake_now += 3500;             // now 14500
-  EXPECT_EQ(timer.advance(), 2);  // 12000, 13000 skipped; 14000 runs late
-  EXPECT_EQ(timer.next_deadline(), 14'000);
-  EXPECT_EQ(timer.wait(), 500);  // already past: the fake sleep returns at once
+  EXPECT_EQ(timer.advance(), 3);  // 12000, 13000, 14000 skipped; the next cycle is at 15000
+  EXPECT_EQ(timer.next_deadline(), 15'000);
+  EXPECT_EQ(timer.wait(), 0);  // it sleeps to the deadline instead of starting late
   EXPECT_EQ(g_sleeps, 3);
-  EXPECT_EQ(timer.skipped_total(), 2u);
+  EXPECT_EQ(timer.skipped_total(), 3u);
 }
 
 TEST(PeriodicTimer, InjectedSleepErrorIsKept) {
