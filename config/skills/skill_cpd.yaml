@@ -1,0 +1,30 @@
+# Skill-CPD defaults (issue 5, docs/skills.md): dissertation Table 5.2, row "2D Sim", and §5.4.1
+# (CPD beta = lambda = 3). Units: positions in cm (1 data unit = 1 cm), times as named.
+hsmm:
+  states: 5                  # K (Table 5.2)
+  sample_period_s: 0.01      # the letters2d sample period (README: dt = 0.01 s)
+  max_iterations: 100
+  tolerance: 1.0e-6          # relative change of the EM objective
+  covariance_prior: 0.01     # eps in Sigma = (S + eps I) / N_k
+  min_duration_stddev: 2.0   # samples
+recognition:
+  min_confidence: 0.9        # lambda_minconf (Table 5.2, 2D Sim)
+netmon:
+  deadline_ms: 50            # lambda_deadline
+arbitration:
+  update_period_ms: 33       # Delta_t
+  resample_step_cm: 0.6      # Delta_d
+  window_steps: 10           # w, closest-step window (eq. 5.9)
+  rigid_error_cm: 0.1        # P_rigid_error (Algorithm 3)
+  alpha_step: 0.1            # eq. 5.10
+lqt:
+  control_weight: 1.0e-5     # R = r I (u in cm/s^2; larger lags the reference)
+cpd:
+  w: 0.1                     # outlier weight
+  beta: 3.0                  # non-rigid kernel width [cm]
+  lambda: 3.0                # non-rigid regularisation
+  max_iterations: 150
+  tolerance: 1.0e-8
+  time_budget_ms: 8          # per registration step (the switch budget is 10 ms)
+  kernel: direct             # direct | low_rank
+  low_rank: 40

@@ -1,0 +1,250 @@
+#include "host/skill/arbitration.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "host/skill/lqt.hpp"
+
+namespace sai::host::skill {
+
+std::string_view to_string(ArbitrationMode mode) {
+  switch (mode) {
+    case ArbitrationMode::kDirect: return "direct";
+    case ArbitrationMode::kToSkill: return "to_skill";
+    case ArbitrationMode::kSkill: return "skill";
+    case ArbitrationMode::kTakeover: return "takeover";
+    case ArbitrationMode::kHold: return "hold";
+  }
+  return "unknown";
+}
+
+std::string_view to_string(SharedAutonomy policy) {
+  switch (policy) {
+    case SharedAutonomy::kNone: return "none";
+    case SharedAutonomy::kStandard: return "standard";
+    case SharedAutonomy::kSkillCpd: return "skill_cpd";
+  }
+  return "unknown";
+}
+
+Result<Arbitrator> Arbitrator::create(std::vector<HsmmModel> models, const SkillCpdParams& params,
+                                      SharedAutonomy policy) {
+  if (!(params.resample_step > 0.0) || !(params.alpha_step > 0.0 && params.alpha_step <= 1.0)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "arbitration: resample_step must be > 0 and alpha_step in (0, 1]");
+  }
+  auto rec = SkillRecognizer::create(models, params.min_confidence);
+  if (!rec) return std::unexpected(rec.error());
+  return Arbitrator(std::move(models), std::move(*rec), params, policy);
+}
+
+Arbitrator::Arbitrator(std::vector<HsmmModel> models, SkillRecognizer rec,
+                       const SkillCpdParams& params, SharedAutonomy policy)
+    : models_(std::move(models)),
+      recognizer_(std::move(rec)),
+      params_(params),
+      policy_(policy),
+      resampler_(params.resample_step) {}
+
+void Arbitrator::reset() {
+  recognizer_.reset();
+  resampler_.reset();
+  path_.clear();
+  has_raw_ = false;
+  connected_ = true;
+  gap_ = false;
+  mode_ = ArbitrationMode::kDirect;
+  refined_.resize(0, 0);
+  step_ = 0;
+  cursor_ = 0;
+  alpha_ = 1.0;
+  last_goal_.reset();
+  status_ = {};
+}
+
+Trajectory Arbitrator::operator_path() const {
+  return to_trajectory(path_, models_.front().position_dim);
+}
+
+Result<void> Arbitrator::push_sample(std::int64_t, const Eigen::VectorXd& position) {
+  const int d = models_.front().position_dim;
+  if (position.size() != d || !position.allFinite()) {
+    ++status_.rejected_samples;
+    status_.last_error = "operator sample rejected: need " + std::to_string(d) +
+                         " finite coordinates";
+    return make_error(ErrorCode::kInvalidArgument, status_.last_error + "; sample dropped");
+  }
+  connected_ = true;
+  if (gap_) {  // first sample after a dropout: the path restarts where the operator is now
+    gap_ = false;
+    resampler_.start_at(position);
+    path_.push_back(position);
+    cursor_ = path_.size() - 1;
+    has_raw_ = false;
+  }
+  prev_raw_ = has_raw_ ? last_raw_ : position;
+  last_raw_ = position;
+  has_raw_ = true;
+  if (mode_ == ArbitrationMode::kDirect || mode_ == ArbitrationMode::kTakeover ||
+      mode_ == ArbitrationMode::kHold) {
+    auto ok = recognizer_.update(position);
+    if (!ok) return ok;
+    resampler_.push(position, path_);
+    status_.recognised = recognizer_.recognised();
+    status_.posterior = recognizer_.posterior(recognizer_.best());
+    status_.skill_name = status_.recognised >= 0 ? recognizer_.name(status_.recognised) : "";
+  } else {
+    // Samples during Skill: the operator is back, keep their path for the takeover.
+    resampler_.push(position, path_);
+  }
+  return {};
+}
+
+void Arbitrator::on_dropout(std::int64_t) {
+  connected_ = false;
+  gap_ = true;
+}
+
+void Arbitrator::on_reconnect(std::int64_t) { connected_ = true; }
+
+Eigen::VectorXd Arbitrator::next_operator_point() {
+  if (path_.empty()) return {};
+  if (path_.size() - std::min(cursor_, path_.size()) > kMaxDirectLag) {
+    cursor_ = path_.size() - kMaxDirectLag;
+  }
+  if (cursor_ >= path_.size()) return path_.back();
+  return path_[cursor_++];
+}
+
+Goal Arbitrator::emit(std::int64_t t_ns, const Eigen::VectorXd& p, double alpha) {
+  Goal g;
+  g.t_ns = t_ns;
+  g.mode = mode_;
+  g.alpha = alpha;
+  if (p.size() > 0 && p.allFinite()) {
+    last_goal_ = p;
+  }
+  if (last_goal_) {
+    g.position = *last_goal_;
+    g.valid = true;
+  }
+  return g;
+}
+
+void Arbitrator::switch_to_skill() {
+  mode_ = ArbitrationMode::kHold;
+  const int s = recognizer_.recognised();
+  status_.recognised = s;
+  if (s < 0 || policy_ == SharedAutonomy::kNone || path_.size() < 2 || !has_raw_) return;
+  status_.skill_name = recognizer_.name(s);
+  status_.posterior = recognizer_.posterior(s);
+  const HsmmModel& model = models_[s];
+  const int d = model.position_dim;
+  const double progress = recognizer_.progress(s);
+  const Eigen::VectorXd robot = last_goal_ ? *last_goal_ : path_.back();
+  Result<Trajectory> skill;
+  if (policy_ == SharedAutonomy::kStandard) {
+    Eigen::VectorXd x0(2 * d);
+    x0.head(d) = robot;
+    x0.tail(d) = (last_raw_ - prev_raw_) / model.dt;
+    skill = reproduce_skill(model, x0, progress, params_.lqt_control_weight);
+    if (!skill) {
+      status_.last_error = skill.error().message;
+      return;
+    }
+    Trajectory r = resample_from(robot, *skill, params_.resample_step, true);
+    refined_ = r.bottomRows(std::max<Eigen::Index>(r.rows() - 1, 1));
+  } else {
+    Eigen::VectorXd x0 = Eigen::VectorXd::Zero(2 * d);
+    x0.head(d) = model.origin;  // the skill's learned start, at rest
+    skill = reproduce_skill(model, x0, 0.0, params_.lqt_control_weight);
+    if (!skill) {
+      status_.last_error = skill.error().message;
+      return;
+    }
+    Trajectory h = operator_path();
+    if ((h.row(h.rows() - 1).transpose() - robot).norm() > 1e-9) {
+      h.conservativeResize(h.rows() + 1, Eigen::NoChange);
+      h.row(h.rows() - 1) = robot.transpose();
+    }
+    auto reg = register_skill(h, *skill, progress, params_);
+    if (!reg) {
+      status_.last_error = reg.error().message;
+      return;
+    }
+    refined_ = reg->refined;
+    status_.registration_error = reg->error;
+    status_.non_rigid = reg->non_rigid;
+  }
+  if (refined_.rows() == 0 || !refined_.allFinite()) return;
+  step_ = 0;
+  alpha_ = 0.0;
+  status_.switch_displacement = (refined_.row(0).transpose() - robot).norm();
+  mode_ = ArbitrationMode::kSkill;
+}
+
+Goal Arbitrator::tick(std::int64_t t_ns) {
+  auto skill_point = [&]() -> Eigen::VectorXd {
+    const int i = std::min<int>(step_, static_cast<int>(refined_.rows()) - 1);
+    return refined_.row(i).transpose();
+  };
+  Goal g;
+  switch (mode_) {
+    case ArbitrationMode::kDirect:
+      if (connected_) {
+        g = emit(t_ns, next_operator_point(), 1.0);
+        break;
+      }
+      mode_ = ArbitrationMode::kToSkill;
+      status_.mode = mode_;
+      switch_to_skill();
+      if (mode_ == ArbitrationMode::kSkill) {
+        g = emit(t_ns, skill_point(), 0.0);
+        ++step_;
+      } else {
+        g = emit(t_ns, Eigen::VectorXd(), 0.0);  // hold
+      }
+      break;
+    case ArbitrationMode::kToSkill:  // transient inside tick(); not observable
+    case ArbitrationMode::kHold:
+      if (connected_) {
+        mode_ = ArbitrationMode::kDirect;
+        g = emit(t_ns, next_operator_point(), 1.0);
+      } else {
+        g = emit(t_ns, Eigen::VectorXd(), 0.0);
+      }
+      break;
+    case ArbitrationMode::kSkill:
+      if (connected_) {
+        mode_ = ArbitrationMode::kTakeover;
+        alpha_ = 0.0;
+        [[fallthrough]];
+      } else {
+        g = emit(t_ns, skill_point(), 0.0);
+        ++step_;
+        break;
+      }
+    case ArbitrationMode::kTakeover: {
+      if (!connected_) {  // dropped again during the takeover: back to the skill
+        mode_ = ArbitrationMode::kSkill;
+        g = emit(t_ns, skill_point(), 0.0);
+        ++step_;
+        break;
+      }
+      const Eigen::VectorXd h = next_operator_point();
+      const Eigen::VectorXd p = (1.0 - alpha_) * skill_point() + alpha_ * h;
+      g = emit(t_ns, p, alpha_);
+      ++step_;
+      alpha_ += params_.alpha_step;
+      if (alpha_ >= 1.0 - 1e-9) {
+        mode_ = ArbitrationMode::kDirect;
+        alpha_ = 1.0;
+      }
+      break;
+    }
+  }
+  status_.mode = mode_;
+  return g;
+}
+
+}  // namespace sai::host::skill

@@ -1,0 +1,499 @@
+#include "host/skill/hsmm.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <limits>
+#include <numbers>
+#include <sstream>
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+
+#include "shared/config/yaml_util.hpp"
+
+namespace sai::host::skill {
+namespace {
+
+constexpr double kLog2Pi = 1.8378770664093453;  // log(2 pi)
+
+bool all_finite(const Eigen::MatrixXd& m) { return m.allFinite(); }
+
+// Equal-time segmentation of every demo into K pieces (left-right initialisation).
+void init_left_right(const std::vector<Eigen::MatrixXd>& obs, int k, double eps, HsmmModel& m) {
+  const int dim = static_cast<int>(obs.front().cols());
+  m.means.assign(k, Eigen::VectorXd::Zero(dim));
+  m.covariances.assign(k, Eigen::MatrixXd::Zero(dim, dim));
+  std::vector<double> count(k, 0.0);
+  double mean_len = 0.0;
+  for (const auto& o : obs) {
+    const int t_len = static_cast<int>(o.rows());
+    mean_len += t_len;
+    for (int t = 0; t < t_len; ++t) {
+      const int s = std::min(k - 1, t * k / t_len);
+      m.means[s] += o.row(t).transpose();
+      count[s] += 1.0;
+    }
+  }
+  mean_len /= static_cast<double>(obs.size());
+  for (int s = 0; s < k; ++s) m.means[s] /= std::max(count[s], 1.0);
+  for (const auto& o : obs) {
+    const int t_len = static_cast<int>(o.rows());
+    for (int t = 0; t < t_len; ++t) {
+      const int s = std::min(k - 1, t * k / t_len);
+      const Eigen::VectorXd d = o.row(t).transpose() - m.means[s];
+      m.covariances[s] += d * d.transpose();
+    }
+  }
+  for (int s = 0; s < k; ++s) {
+    m.covariances[s] = (m.covariances[s] + eps * Eigen::MatrixXd::Identity(dim, dim)) /
+                       std::max(count[s], 1.0);
+  }
+  m.priors = Eigen::VectorXd::Zero(k);
+  m.priors(0) = 1.0;
+  const double stay = std::max(0.0, 1.0 - static_cast<double>(k) / mean_len);
+  m.transitions = Eigen::MatrixXd::Zero(k, k);  // HMM transitions with self-loops during EM
+  for (int s = 0; s < k; ++s) {
+    if (s + 1 < k) {
+      m.transitions(s, s) = stay;
+      m.transitions(s, s + 1) = 1.0 - stay;
+    } else {
+      m.transitions(s, s) = 1.0;
+    }
+  }
+}
+
+// Scaled forward-backward for one sequence. Returns log p(O) and fills gamma (T x K) and
+// accumulates xi (K x K).
+double forward_backward(const Eigen::MatrixXd& logb, const HsmmModel& m, Eigen::MatrixXd& gamma,
+                        Eigen::MatrixXd& xi_sum) {
+  const int t_len = static_cast<int>(logb.rows());
+  const int k = static_cast<int>(logb.cols());
+  Eigen::MatrixXd b(t_len, k);
+  Eigen::VectorXd offset(t_len);
+  for (int t = 0; t < t_len; ++t) {
+    offset(t) = logb.row(t).maxCoeff();
+    b.row(t) = (logb.row(t).array() - offset(t)).exp().max(1e-300);
+  }
+  Eigen::MatrixXd alpha(t_len, k), beta(t_len, k);
+  Eigen::VectorXd c(t_len);
+  double ll = 0.0;
+  for (int t = 0; t < t_len; ++t) {
+    if (t == 0) {
+      alpha.row(0) = m.priors.transpose().array() * b.row(0).array();
+    } else {
+      alpha.row(t) = (alpha.row(t - 1) * m.transitions).array() * b.row(t).array();
+    }
+    c(t) = alpha.row(t).sum();
+    if (!(c(t) > 0.0)) c(t) = 1e-300;
+    alpha.row(t) /= c(t);
+    ll += std::log(c(t)) + offset(t);
+  }
+  beta.row(t_len - 1).setOnes();
+  for (int t = t_len - 2; t >= 0; --t) {
+    const Eigen::RowVectorXd bb = beta.row(t + 1).array() * b.row(t + 1).array();
+    beta.row(t) = (m.transitions * bb.transpose()).transpose() / c(t + 1);
+    const Eigen::MatrixXd xi =
+        (alpha.row(t).transpose() * bb).cwiseProduct(m.transitions) / c(t + 1);
+    xi_sum += xi;
+  }
+  gamma = alpha.cwiseProduct(beta);
+  for (int t = 0; t < t_len; ++t) {
+    const double s = gamma.row(t).sum();
+    if (s > 0.0) gamma.row(t) /= s;
+  }
+  return ll;
+}
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os << std::setprecision(17) << v;
+  return os.str();
+}
+
+void write_vector(std::ostream& os, const Eigen::VectorXd& v) {
+  os << "[";
+  for (int i = 0; i < v.size(); ++i) os << (i ? ", " : "") << fmt(v(i));
+  os << "]";
+}
+
+Result<Eigen::VectorXd> read_vector(const config::Node& parent, const std::string& key, int n) {
+  auto node = parent.child(key);
+  if (!node) return std::unexpected(node.error());
+  auto values = node->as_doubles();
+  if (!values) return std::unexpected(values.error());
+  if (n >= 0 && static_cast<int>(values->size()) != n) {
+    return std::unexpected(node->error(
+        ErrorCode::kParse, "expected " + std::to_string(n) + " numbers, got " +
+                               std::to_string(values->size()) + "; re-train the model"));
+  }
+  return Eigen::Map<const Eigen::VectorXd>(values->data(), static_cast<int>(values->size()));
+}
+
+Result<std::vector<Eigen::VectorXd>> read_rows(const config::Node& parent, const std::string& key,
+                                               int rows, int cols) {
+  auto node = parent.child(key);
+  if (!node) return std::unexpected(node.error());
+  if (!node->is_sequence() || static_cast<int>(node->size()) != rows) {
+    return std::unexpected(node->error(ErrorCode::kParse,
+                                       "expected a list of " + std::to_string(rows) +
+                                           " rows; re-train the model"));
+  }
+  std::vector<Eigen::VectorXd> out;
+  for (int r = 0; r < rows; ++r) {
+    auto row = node->at(r);
+    if (!row) return std::unexpected(row.error());
+    auto values = row->as_doubles();
+    if (!values) return std::unexpected(values.error());
+    if (static_cast<int>(values->size()) != cols) {
+      return std::unexpected(row->error(ErrorCode::kParse,
+                                        "expected " + std::to_string(cols) + " numbers, got " +
+                                            std::to_string(values->size())));
+    }
+    out.emplace_back(Eigen::Map<const Eigen::VectorXd>(values->data(), cols));
+  }
+  return out;
+}
+
+}  // namespace
+
+Result<void> HsmmModel::validate() const {
+  auto bad = [&](const std::string& field, const std::string& what) -> Result<void> {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "HSMM '" + name + "': " + field + ": " + what + "; re-train the model");
+  };
+  if (position_dim != 2 && position_dim != 3) {
+    return bad("position_dim", "must be 2 or 3, got " + std::to_string(position_dim));
+  }
+  if (!(dt > 0.0) || !std::isfinite(dt)) return bad("dt", "must be a positive number");
+  const int k = states();
+  const int dim = observation_dim();
+  if (k < 1) return bad("states", "must be at least 1");
+  if (origin.size() != position_dim || !origin.allFinite()) {
+    return bad("origin", "must hold " + std::to_string(position_dim) + " finite numbers");
+  }
+  if (!priors.allFinite() || (priors.array() < 0.0).any() || std::abs(priors.sum() - 1.0) > 1e-6) {
+    return bad("priors", "must be non-negative and sum to 1");
+  }
+  if (transitions.rows() != k || transitions.cols() != k || !transitions.allFinite() ||
+      (transitions.array() < 0.0).any()) {
+    return bad("transitions", "must be a non-negative " + std::to_string(k) + "x" +
+                                  std::to_string(k) + " matrix");
+  }
+  for (int i = 0; i < k; ++i) {
+    const double s = transitions.row(i).sum();
+    if (s != 0.0 && std::abs(s - 1.0) > 1e-6) {
+      return bad("transitions[" + std::to_string(i) + "]", "row must sum to 1 (or 0 for a final state)");
+    }
+    if (transitions(i, i) != 0.0) {
+      return bad("transitions[" + std::to_string(i) + "]", "diagonal must be 0 (durations are explicit)");
+    }
+  }
+  if (static_cast<int>(means.size()) != k || static_cast<int>(covariances.size()) != k) {
+    return bad("means/covariances", "need one per state");
+  }
+  for (int i = 0; i < k; ++i) {
+    if (means[i].size() != dim || !means[i].allFinite()) {
+      return bad("means[" + std::to_string(i) + "]", "must hold " + std::to_string(dim) + " finite numbers");
+    }
+    const auto& c = covariances[i];
+    if (c.rows() != dim || c.cols() != dim || !c.allFinite() ||
+        !c.isApprox(c.transpose(), 1e-9) || Eigen::LLT<Eigen::MatrixXd>(c).info() != Eigen::Success) {
+      return bad("covariances[" + std::to_string(i) + "]", "must be symmetric positive definite");
+    }
+  }
+  if (duration_means.size() != k || duration_stddevs.size() != k || !duration_means.allFinite() ||
+      !duration_stddevs.allFinite() || (duration_means.array() <= 0.0).any() ||
+      (duration_stddevs.array() <= 0.0).any()) {
+    return bad("durations", "need K positive finite duration means and stddevs");
+  }
+  return {};
+}
+
+Eigen::MatrixXd observation_sequence(const Trajectory& positions, double dt) {
+  const int t_len = static_cast<int>(positions.rows());
+  const int d = static_cast<int>(positions.cols());
+  Eigen::MatrixXd obs(t_len, 2 * d);
+  for (int t = 0; t < t_len; ++t) {
+    obs.row(t).head(d) = positions.row(t) - positions.row(0);
+    if (t == 0) {
+      obs.row(t).tail(d).setZero();
+    } else {
+      obs.row(t).tail(d) = (positions.row(t) - positions.row(t - 1)) / dt;
+    }
+  }
+  return obs;
+}
+
+StateGaussians::StateGaussians(const HsmmModel& model) {
+  const int dim = model.observation_dim();
+  for (int i = 0; i < model.states(); ++i) {
+    Eigen::LLT<Eigen::MatrixXd> llt(model.covariances[i]);
+    const Eigen::MatrixXd l = llt.matrixL();
+    inv_chol_.push_back(l.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(dim, dim)));
+    means_.push_back(model.means[i]);
+    log_norm_.push_back(-0.5 * (dim * kLog2Pi) - l.diagonal().array().log().sum());
+  }
+  work_.resize(dim);
+}
+
+void StateGaussians::log_densities(const Eigen::VectorXd& x, Eigen::VectorXd& out) const {
+  out.resize(states());
+  for (int i = 0; i < states(); ++i) {
+    work_.noalias() = inv_chol_[i] * (x - means_[i]);
+    out(i) = log_norm_[i] - 0.5 * work_.squaredNorm();
+  }
+}
+
+Result<HsmmModel> train_hsmm(const std::string& name, const std::vector<Trajectory>& demos,
+                             double dt, const HsmmTrainOptions& options, HsmmTrainReport* report) {
+  const int k = options.states;
+  if (k < 1 || k > 50) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "skill '" + name + "': --states must be in 1..50, got " + std::to_string(k));
+  }
+  if (!(dt > 0.0)) {
+    return make_error(ErrorCode::kInvalidArgument, "skill '" + name + "': dt must be positive");
+  }
+  if (demos.empty()) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "skill '" + name + "': no demonstrations; give at least one");
+  }
+  const int d = static_cast<int>(demos.front().cols());
+  if (d != 2 && d != 3) {
+    return make_error(ErrorCode::kInvalidArgument, "skill '" + name +
+                                                       "': demonstrations must be 2-D or 3-D, got " +
+                                                       std::to_string(d) + " columns");
+  }
+  std::vector<Eigen::MatrixXd> obs;
+  HsmmModel m;
+  m.name = name;
+  m.position_dim = d;
+  m.dt = dt;
+  m.origin = Eigen::VectorXd::Zero(d);
+  for (size_t n = 0; n < demos.size(); ++n) {
+    const auto& demo = demos[n];
+    if (demo.cols() != d || demo.rows() < 2 * k || !all_finite(demo)) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "skill '" + name + "': demonstration " + std::to_string(n) +
+                            " must have " + std::to_string(d) + " finite columns and at least " +
+                            std::to_string(2 * k) + " samples (has " +
+                            std::to_string(demo.rows()) + ")");
+    }
+    obs.push_back(observation_sequence(demo, dt));
+    m.origin += demo.row(0).transpose() / static_cast<double>(demos.size());
+  }
+  const int dim = 2 * d;
+  const double eps = options.covariance_prior;
+  init_left_right(obs, k, eps, m);
+
+  HsmmTrainReport local;
+  HsmmTrainReport& rep = report ? *report : local;
+  rep = {};
+  std::vector<Eigen::MatrixXd> gammas(obs.size());
+  double prev = -std::numeric_limits<double>::infinity();
+  for (int iter = 0; iter < options.max_iterations; ++iter) {
+    StateGaussians g(m);
+    Eigen::MatrixXd xi_sum = Eigen::MatrixXd::Zero(k, k);
+    double ll = 0.0;
+    Eigen::VectorXd lb;
+    for (size_t n = 0; n < obs.size(); ++n) {
+      Eigen::MatrixXd logb(obs[n].rows(), k);
+      for (int t = 0; t < obs[n].rows(); ++t) {
+        g.log_densities(obs[n].row(t).transpose(), lb);
+        logb.row(t) = lb.transpose();
+      }
+      ll += forward_backward(logb, m, gammas[n], xi_sum);
+    }
+    double penalty = 0.0;
+    for (int s = 0; s < k; ++s) penalty += m.covariances[s].inverse().trace();
+    const double objective = ll - 0.5 * eps * penalty;
+    rep.objective.push_back(objective);
+    rep.iterations = iter + 1;
+    if (!std::isfinite(objective)) {
+      return make_error(ErrorCode::kInternal, "skill '" + name +
+                                                  "': EM objective became non-finite; check the "
+                                                  "demonstrations for repeated or constant samples");
+    }
+    if (iter > 0 && std::abs(objective - prev) <= options.tolerance * std::abs(prev)) {
+      rep.converged = true;
+      break;
+    }
+    prev = objective;
+    // M-step.
+    m.priors.setZero();
+    for (const auto& gm : gammas) m.priors += gm.row(0).transpose();
+    m.priors /= m.priors.sum();
+    for (int i = 0; i < k; ++i) {
+      const double row = xi_sum.row(i).sum();
+      if (row > 0.0) m.transitions.row(i) = xi_sum.row(i) / row;
+    }
+    for (int s = 0; s < k; ++s) {
+      double nk = 0.0;
+      Eigen::VectorXd mu = Eigen::VectorXd::Zero(dim);
+      for (size_t n = 0; n < obs.size(); ++n) {
+        nk += gammas[n].col(s).sum();
+        mu += obs[n].transpose() * gammas[n].col(s);
+      }
+      if (nk < 1e-8) continue;  // empty state keeps its parameters
+      mu /= nk;
+      Eigen::MatrixXd cov = eps * Eigen::MatrixXd::Identity(dim, dim);
+      for (size_t n = 0; n < obs.size(); ++n) {
+        const Eigen::MatrixXd c = obs[n].rowwise() - mu.transpose();
+        cov += c.transpose() * gammas[n].col(s).asDiagonal() * c;
+      }
+      m.means[s] = mu;
+      m.covariances[s] = 0.5 * (cov + cov.transpose()) / nk;
+    }
+  }
+  // Durations from the expected state occupancy per demonstration.
+  m.duration_means = Eigen::VectorXd::Zero(k);
+  m.duration_stddevs = Eigen::VectorXd::Zero(k);
+  {
+    StateGaussians g(m);
+    Eigen::MatrixXd xi_sum = Eigen::MatrixXd::Zero(k, k);
+    Eigen::VectorXd lb;
+    Eigen::MatrixXd occ(obs.size(), k);
+    for (size_t n = 0; n < obs.size(); ++n) {
+      Eigen::MatrixXd logb(obs[n].rows(), k);
+      for (int t = 0; t < obs[n].rows(); ++t) {
+        g.log_densities(obs[n].row(t).transpose(), lb);
+        logb.row(t) = lb.transpose();
+      }
+      forward_backward(logb, m, gammas[n], xi_sum);
+      occ.row(n) = gammas[n].colwise().sum();
+    }
+    for (int s = 0; s < k; ++s) {
+      const double mu = occ.col(s).mean();
+      const double var = (occ.col(s).array() - mu).square().mean();
+      m.duration_means(s) = std::max(mu, 1.0);
+      m.duration_stddevs(s) = std::max(std::sqrt(var), options.min_duration_stddev);
+    }
+  }
+  // Explicit-duration transitions: drop self-loops, renormalise; a state with no exit is final.
+  for (int i = 0; i < k; ++i) {
+    m.transitions(i, i) = 0.0;
+    const double s = m.transitions.row(i).sum();
+    if (s > 1e-12) {
+      m.transitions.row(i) /= s;
+    } else {
+      m.transitions.row(i).setZero();
+    }
+  }
+  auto ok = m.validate();
+  if (!ok) return std::unexpected(ok.error());
+  return m;
+}
+
+Result<void> save_hsmm(const HsmmModel& model, const std::filesystem::path& file) {
+  auto ok = model.validate();
+  if (!ok) return std::unexpected(ok.error());
+  std::ofstream os(file);
+  if (!os) {
+    return make_error(ErrorCode::kIo, "cannot write model file '" + file.string() +
+                                          "'; check that the folder exists and is writable");
+  }
+  os << "# sai HSMM skill model (docs/skills.md)\n";
+  os << "format: sai-hsmm-1\n";
+  os << "name: \"" << model.name << "\"\n";
+  os << "position_dim: " << model.position_dim << "\n";
+  os << "dt: " << fmt(model.dt) << "\n";
+  os << "states: " << model.states() << "\n";
+  os << "origin: ";
+  write_vector(os, model.origin);
+  os << "\npriors: ";
+  write_vector(os, model.priors);
+  os << "\ntransitions:\n";
+  for (int i = 0; i < model.states(); ++i) {
+    os << "  - ";
+    write_vector(os, model.transitions.row(i).transpose());
+    os << "\n";
+  }
+  os << "means:\n";
+  for (const auto& mu : model.means) {
+    os << "  - ";
+    write_vector(os, mu);
+    os << "\n";
+  }
+  os << "covariances:  # row-major\n";
+  for (const auto& c : model.covariances) {
+    Eigen::MatrixXd ct = c.transpose();
+    os << "  - ";
+    write_vector(os, Eigen::Map<const Eigen::VectorXd>(ct.data(), ct.size()));
+    os << "\n";
+  }
+  os << "duration_means: ";
+  write_vector(os, model.duration_means);
+  os << "\nduration_stddevs: ";
+  write_vector(os, model.duration_stddevs);
+  os << "\n";
+  if (!os) return make_error(ErrorCode::kIo, "writing model file '" + file.string() + "' failed");
+  return {};
+}
+
+Result<HsmmModel> load_hsmm(const std::filesystem::path& file) {
+  auto root = config::Node::load_file(file);
+  if (!root) return std::unexpected(root.error());
+  if (!root->is_map()) {
+    return std::unexpected(root->error(ErrorCode::kParse, "not an HSMM model file (expected a map)"));
+  }
+  auto keys = root->expect_keys({"format", "name", "position_dim", "dt", "states", "origin",
+                                 "priors", "transitions", "means", "covariances",
+                                 "duration_means", "duration_stddevs"});
+  if (!keys) return std::unexpected(keys.error());
+  auto format = root->required_string("format");
+  if (!format) return std::unexpected(format.error());
+  if (*format != "sai-hsmm-1") {
+    return std::unexpected(root->error(ErrorCode::kParse, "format: expected 'sai-hsmm-1', got '" +
+                                                              *format + "'; re-train the model"));
+  }
+  HsmmModel m;
+  auto name = root->required_string("name");
+  auto pd = root->required_int("position_dim");
+  auto dt = root->required_double("dt");
+  auto k = root->required_int("states");
+  if (!name) return std::unexpected(name.error());
+  if (!pd) return std::unexpected(pd.error());
+  if (!dt) return std::unexpected(dt.error());
+  if (!k) return std::unexpected(k.error());
+  if (*k < 1 || *k > 50 || (*pd != 2 && *pd != 3)) {
+    return std::unexpected(root->error(ErrorCode::kParse,
+                                       "states must be 1..50 and position_dim 2 or 3"));
+  }
+  m.name = *name;
+  m.position_dim = *pd;
+  m.dt = *dt;
+  const int dim = 2 * *pd;
+  auto origin = read_vector(*root, "origin", *pd);
+  auto priors = read_vector(*root, "priors", *k);
+  auto trans = read_rows(*root, "transitions", *k, *k);
+  auto means = read_rows(*root, "means", *k, dim);
+  auto covs = read_rows(*root, "covariances", *k, dim * dim);
+  auto dm = read_vector(*root, "duration_means", *k);
+  auto ds = read_vector(*root, "duration_stddevs", *k);
+  if (!origin) return std::unexpected(origin.error());
+  if (!priors) return std::unexpected(priors.error());
+  if (!trans) return std::unexpected(trans.error());
+  if (!means) return std::unexpected(means.error());
+  if (!covs) return std::unexpected(covs.error());
+  if (!dm) return std::unexpected(dm.error());
+  if (!ds) return std::unexpected(ds.error());
+  m.origin = *origin;
+  m.priors = *priors;
+  m.transitions.resize(*k, *k);
+  for (int i = 0; i < *k; ++i) m.transitions.row(i) = (*trans)[i].transpose();
+  m.means = *means;
+  for (const auto& c : *covs) {
+    Eigen::MatrixXd cm = Eigen::Map<const Eigen::MatrixXd>(c.data(), dim, dim).transpose();
+    m.covariances.push_back(cm);
+  }
+  m.duration_means = *dm;
+  m.duration_stddevs = *ds;
+  auto ok = m.validate();
+  if (!ok) {
+    return make_error(ErrorCode::kParse, file.string() + ": " + ok.error().message);
+  }
+  return m;
+}
+
+}  // namespace sai::host::skill

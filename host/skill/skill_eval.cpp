@@ -1,0 +1,201 @@
+#include "host/skill/skill_eval.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <random>
+
+namespace sai::host::skill {
+namespace {
+
+struct Variant {
+  std::string group;
+  Eigen::Matrix2d linear = Eigen::Matrix2d::Identity();
+  Eigen::Vector2d shift = Eigen::Vector2d::Zero();
+};
+
+std::vector<Variant> variants() {
+  auto rot = [](double deg) {
+    const double a = deg * std::numbers::pi / 180.0;
+    Eigen::Matrix2d r;
+    r << std::cos(a), -std::sin(a), std::sin(a), std::cos(a);
+    return r;
+  };
+  std::vector<Variant> v;
+  v.push_back({"identity", Eigen::Matrix2d::Identity(), {0, 0}});
+  v.push_back({"translate_10cm", Eigen::Matrix2d::Identity(), {10, 0}});
+  v.push_back({"translate_10cm", Eigen::Matrix2d::Identity(), {-10, 0}});
+  v.push_back({"rotate_30deg", rot(30), {0, 0}});
+  v.push_back({"rotate_30deg", rot(-30), {0, 0}});
+  v.push_back({"scale_1.3", 1.3 * Eigen::Matrix2d::Identity(), {0, 0}});
+  v.push_back({"scale_1/1.3", Eigen::Matrix2d::Identity() / 1.3, {0, 0}});
+  return v;
+}
+
+Trajectory apply_variant(const Trajectory& p, const Variant& v) {
+  const int d = static_cast<int>(p.cols());
+  Eigen::MatrixXd lin = Eigen::MatrixXd::Identity(d, d);
+  lin.topLeftCorner(2, 2) = v.linear;
+  Eigen::VectorXd shift = Eigen::VectorXd::Zero(d);
+  shift.head(2) = v.shift;
+  const Eigen::RowVectorXd c = p.colwise().mean();
+  return (((p.rowwise() - c) * lin.transpose()).rowwise() + c).rowwise() + shift.transpose();
+}
+
+struct RunResult {
+  double max_step = 0.0;
+  double rmse = 0.0;
+  bool recognised = false;
+  bool wrong = false;
+};
+
+RunResult run_one(Arbitrator& arb, const Trajectory& raw, const std::string& truth,
+                  double resample_step, double start_fraction, int dropout_steps) {
+  // Ground truth: the operator's trajectory resampled at Delta_d, and the raw sample index at
+  // which each resampled point is emitted (the operator advances one point per Delta_t step).
+  std::vector<Eigen::VectorXd> truth_pts;
+  std::vector<int> emitted_at;
+  DistanceResampler rs(resample_step);
+  for (int i = 0; i < raw.rows(); ++i) {
+    const size_t before = truth_pts.size();
+    rs.push(raw.row(i).transpose(), truth_pts);
+    for (size_t j = before; j < truth_pts.size(); ++j) emitted_at.push_back(i);
+  }
+  const int steps = static_cast<int>(truth_pts.size());
+  arb.reset();
+  RunResult res;
+  const int earliest = static_cast<int>(std::ceil(start_fraction * steps));
+  const int latest = std::max(earliest, static_cast<int>(0.8 * steps));
+  int drop_start = -1, drop_end = -1;
+  int next_raw = 0;
+  Eigen::VectorXd prev_goal;
+  double sq = 0.0;
+  int counted = 0;
+  for (int k = 0; k < steps; ++k) {
+    if (drop_start < 0 && k >= earliest && (arb.recognizer().recognised() >= 0 || k >= latest)) {
+      drop_start = k;
+      drop_end = k + dropout_steps;
+      const int s = arb.recognizer().recognised();
+      res.recognised = s >= 0;
+      res.wrong = s >= 0 && arb.recognizer().name(s) != truth;
+      arb.on_dropout(0);
+    }
+    const bool disconnected = drop_start >= 0 && k < drop_end;
+    if (disconnected) {
+      next_raw = emitted_at[k] + 1;  // these samples never arrive
+    } else {
+      for (; next_raw <= emitted_at[k]; ++next_raw) {
+        (void)arb.push_sample(0, raw.row(next_raw).transpose());
+      }
+    }
+    const Goal g = arb.tick(0);
+    if (!g.valid) continue;
+    // Displacement "at the switch": steps from the disconnection to the end of the hand-back
+    // (drop_end + 10 ticks of alpha ramp), not the direct-teleoperation steps before and after.
+    const bool at_switch = drop_start >= 0 && k >= drop_start && k <= drop_end + 11;
+    if (prev_goal.size() > 0 && at_switch) {
+      res.max_step = std::max(res.max_step, (g.position - prev_goal).norm());
+    }
+    prev_goal = g.position;
+    sq += (g.position - truth_pts[k]).squaredNorm();
+    ++counted;
+  }
+  res.rmse = counted > 0 ? std::sqrt(sq / counted) : 0.0;
+  return res;
+}
+
+}  // namespace
+
+Result<EvalReport> run_dropout_eval(const std::vector<HsmmModel>& models,
+                                    const std::vector<OperatorDemo>& demos,
+                                    const SkillCpdParams& params, const EvalOptions& options) {
+  if (demos.empty()) {
+    return make_error(ErrorCode::kInvalidArgument, "eval: no operator trajectories given");
+  }
+  std::vector<Arbitrator> arbs;
+  const SharedAutonomy policies[] = {SharedAutonomy::kNone, SharedAutonomy::kStandard,
+                                     SharedAutonomy::kSkillCpd};
+  for (auto policy : policies) {
+    auto a = Arbitrator::create(models, params, policy);
+    if (!a) return std::unexpected(a.error());
+    arbs.push_back(std::move(*a));
+  }
+  auto rec = SkillRecognizer::create(models, params.min_confidence);
+  if (!rec) return std::unexpected(rec.error());
+  EvalReport report;
+  double frac_sum = 0.0;
+  int frac_n = 0, correct = 0;
+  for (const auto& demo : demos) {
+    if (demo.positions.rows() < 2 || demo.positions.cols() != models.front().position_dim) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "eval: operator trajectory of '" + demo.truth +
+                            "' needs at least 2 samples of the models' dimension");
+    }
+    rec->reset();
+    const int t_len = static_cast<int>(demo.positions.rows());
+    const int at = std::clamp(static_cast<int>(std::ceil(options.disconnect_fraction * t_len)), 1, t_len);
+    int stays_from = -1;
+    bool correct_at = false;
+    for (int t = 0; t < t_len; ++t) {
+      (void)rec->update(demo.positions.row(t).transpose());
+      const int r = rec->recognised();
+      const bool ok = r >= 0 && rec->name(r) == demo.truth;
+      if (ok && stays_from < 0) stays_from = t;
+      if (!ok) stays_from = -1;
+      if (t + 1 == at) correct_at = ok;
+    }
+    ++report.n;
+    if (correct_at) ++correct;
+    if (stays_from >= 0) {
+      frac_sum += static_cast<double>(stays_from + 1) / t_len;
+      ++frac_n;
+    } else {
+      ++report.never_recognised;
+    }
+  }
+  report.accuracy = static_cast<double>(correct) / report.n;
+  report.mean_fraction_at_recognition = frac_n > 0 ? frac_sum / frac_n : 1.0;
+
+  std::mt19937 rng(options.seed);
+  std::uniform_real_distribution<double> start_u(options.disconnect_fraction, 0.8);
+  std::uniform_real_distribution<double> dur_u(0.1, options.max_dropout_s);
+  std::map<std::pair<std::string, std::string>, EvalRow> rows;
+  std::vector<std::pair<std::string, std::string>> order;
+  for (const auto& demo : demos) {
+    for (const auto& v : variants()) {
+      const Trajectory raw = apply_variant(demo.positions, v);
+      std::vector<std::pair<double, double>> scenarios = {
+          {options.disconnect_fraction, options.fixed_dropout_s}};
+      for (int i = 0; i < options.random_dropouts; ++i) scenarios.push_back({start_u(rng), dur_u(rng)});
+      for (const auto& [frac, dur] : scenarios) {
+        const int drop_steps = std::max(1, static_cast<int>(std::lround(dur / params.update_period_s)));
+        for (size_t p = 0; p < arbs.size(); ++p) {
+          const RunResult r = run_one(arbs[p], raw, demo.truth, params.resample_step, frac, drop_steps);
+          const auto key = std::make_pair(v.group, std::string(to_string(policies[p])));
+          auto it = rows.find(key);
+          if (it == rows.end()) {
+            order.push_back(key);
+            it = rows.emplace(key, EvalRow{key.first, key.second}).first;
+          }
+          EvalRow& row = it->second;
+          row.max_displacement_cm += r.max_step;
+          row.worst_displacement_cm = std::max(row.worst_displacement_cm, r.max_step);
+          row.rmse_cm += r.rmse;
+          row.n += 1;
+          row.unrecognised += r.recognised ? 0 : 1;
+          row.wrong += r.wrong ? 1 : 0;
+        }
+      }
+    }
+  }
+  for (const auto& key : order) {
+    EvalRow row = rows[key];
+    row.max_displacement_cm /= std::max(row.n, 1);
+    row.rmse_cm /= std::max(row.n, 1);
+    report.rows.push_back(row);
+  }
+  return report;
+}
+
+}  // namespace sai::host::skill

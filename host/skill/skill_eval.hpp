@@ -1,0 +1,59 @@
+// The dissertation's §5.4.2 dropout experiment (issue 5 §2), shared by the CLI and the tests.
+//
+// For every held-out operator trajectory: recognition on the untransformed trajectory, then per
+// transform (identity, +-10 cm translation, +-30 deg rotation about the centroid, x1.3, x1/1.3
+// about the centroid) and per disconnection scenario (one at 40 % lasting `fixed_dropout_s`, plus
+// `random_dropouts` starting uniformly in 40-80 % and lasting up to 5 s; a disconnection waits
+// until a skill is recognised, at most until 80 %), each mode (none / standard / skill_cpd) runs
+// through Arbitrator in steps of Delta_t, the operator advancing Delta_d per step. Metrics: the
+// largest step between consecutive goals from the disconnection to the end of the hand-back
+// (displacement at the switch) and the RMSE of the goals over the whole run against the
+// operator's own Delta_d-resampled trajectory.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "host/skill/arbitration.hpp"
+#include "host/skill/hsmm.hpp"
+#include "host/skill/skill_cpd.hpp"
+
+namespace sai::host::skill {
+
+struct EvalOptions {
+  double disconnect_fraction = 0.4;
+  double fixed_dropout_s = 1.0;
+  int random_dropouts = 2;
+  double max_dropout_s = 5.0;
+  unsigned seed = 1;
+};
+
+struct OperatorDemo {
+  std::string truth;  // skill name
+  Trajectory positions;
+};
+
+struct EvalRow {
+  std::string transform;
+  std::string mode;
+  double max_displacement_cm = 0.0;  // mean over runs of the run's largest step at the switch
+  double worst_displacement_cm = 0.0;  // largest over runs
+  double rmse_cm = 0.0;              // mean over runs
+  int n = 0;
+  int unrecognised = 0;  // runs where no skill was recognised at the disconnection
+  int wrong = 0;         // runs where the recognised skill was not the truth
+};
+
+struct EvalReport {
+  double accuracy = 0.0;  // recognised skill == truth at disconnect_fraction of the trajectory
+  int n = 0;
+  double mean_fraction_at_recognition = 0.0;  // first fraction from which the truth stays recognised
+  int never_recognised = 0;
+  std::vector<EvalRow> rows;
+};
+
+Result<EvalReport> run_dropout_eval(const std::vector<HsmmModel>& models,
+                                    const std::vector<OperatorDemo>& demos,
+                                    const SkillCpdParams& params, const EvalOptions& options);
+
+}  // namespace sai::host::skill

@@ -1,0 +1,115 @@
+// sai-skills train / eval end to end on a tiny synthetic demo folder (issue 5 §2): JSON keys,
+// corrupt model files and unknown skill files are clear errors.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <random>
+#include <string>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kExe = std::string(SAI_BINARY_DIR) + "/host/skill/sai-skills";
+
+struct CliRun {
+  int rc;
+  std::string out;
+};
+
+CliRun run(const std::string& args) {
+  const std::string cmd = kExe + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf{};
+  while (p && fgets(buf.data(), buf.size(), p)) out += buf.data();
+  const int status = p ? pclose(p) : -1;
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+void write_csv(const fs::path& file, int shape, int demos, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0.0, 0.05);
+  std::ofstream os(file);
+  os << "demo,t,x,y,dx,dy,ddx,ddy\n";
+  for (int n = 0; n < demos; ++n) {
+    for (int t = 0; t < 150; ++t) {
+      const double s = t / 149.0;
+      double x, y;
+      if (shape == 0) {
+        x = 8 * std::cos(1.5 * std::numbers::pi * s);
+        y = 8 * std::sin(1.5 * std::numbers::pi * s);
+      } else {
+        x = -8 + 16 * s;
+        y = 4 * std::sin(2 * std::numbers::pi * s);
+      }
+      os << n << "," << t << "," << x + noise(rng) << "," << y + noise(rng) << ",0,0,0,0\n";
+    }
+  }
+}
+
+class SkillsCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!fs::exists(kExe)) GTEST_SKIP() << kExe << " not built";
+    dir_ = fs::temp_directory_path() / ("sai_skills_cli_" + std::to_string(::getpid()));
+    fs::create_directories(dir_ / "demos");
+    write_csv(dir_ / "demos" / "arc.csv", 0, 6, 1);
+    write_csv(dir_ / "demos" / "wave.csv", 1, 6, 2);
+  }
+  void TearDown() override {
+    std::error_code ec;
+    if (!dir_.empty()) fs::remove_all(dir_, ec);
+  }
+  fs::path dir_;
+};
+
+TEST_F(SkillsCli, TrainThenEvalJson) {
+  const auto d = dir_.string();
+  CliRun t = run("train --demos " + d + "/demos --out " + d + "/models --states 6 --select first:-2");
+  ASSERT_EQ(t.rc, 0) << t.out;
+  EXPECT_NE(t.out.find("arc"), std::string::npos);
+  EXPECT_TRUE(fs::exists(dir_ / "models" / "arc.hsmm.yaml"));
+  CliRun e = run("eval --models " + d + "/models --demos " + d + "/demos --select last:2 --json --random 1");
+  ASSERT_EQ(e.rc, 0) << e.out;
+  for (const char* key : {"\"recognition\"", "\"accuracy\"", "\"n\"", "\"mean_fraction_at_recognition\"",
+                          "\"rows\"", "\"transform\"", "\"mode\"", "\"max_displacement_cm\"",
+                          "\"rmse_cm\"", "\"skill_cpd\"", "\"standard\"", "\"none\"",
+                          "\"rotate_30deg\"", "\"translate_10cm\""}) {
+    EXPECT_NE(e.out.find(key), std::string::npos) << key << " missing in " << e.out;
+  }
+  EXPECT_EQ(e.out.find("nan"), std::string::npos) << e.out;
+  CliRun table = run("eval --models " + d + "/models --demos " + d + "/demos --select last:1 --random 0");
+  ASSERT_EQ(table.rc, 0) << table.out;
+  EXPECT_NE(table.out.find("paper_disp"), std::string::npos);
+}
+
+TEST_F(SkillsCli, ErrorsAreClear) {
+  const auto d = dir_.string();
+  ASSERT_EQ(run("train --demos " + d + "/demos --out " + d + "/models").rc, 0);
+  // Unknown skill file in the eval folder.
+  write_csv(dir_ / "demos" / "zigzag.csv", 1, 3, 3);
+  CliRun unknown = run("eval --models " + d + "/models --demos " + d + "/demos");
+  EXPECT_NE(unknown.rc, 0);
+  EXPECT_NE(unknown.out.find("zigzag"), std::string::npos) << unknown.out;
+  fs::remove(dir_ / "demos" / "zigzag.csv");
+  // Corrupt model file.
+  std::ofstream(dir_ / "models" / "arc.hsmm.yaml") << "format: sai-hsmm-1\nname: arc\nstates: x\n";
+  CliRun corrupt = run("eval --models " + d + "/models --demos " + d + "/demos");
+  EXPECT_NE(corrupt.rc, 0);
+  EXPECT_NE(corrupt.out.find("arc.hsmm.yaml"), std::string::npos) << corrupt.out;
+  // Bad selection, missing folder, unknown command.
+  EXPECT_NE(run("train --demos " + d + "/demos --out " + d + "/m2 --select middle:3").rc, 0);
+  EXPECT_NE(run("train --demos " + d + "/nope --out " + d + "/m2").rc, 0);
+  EXPECT_NE(run("frobnicate").rc, 0);
+}
+
+}  // namespace

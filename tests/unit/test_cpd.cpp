@@ -1,0 +1,203 @@
+// CPD (Myronenko & Song 2010): similarity exact noise-free, tolerant to noise and outliers, affine,
+// non-rigid smooth deformation, low-rank kernel agrees with the direct one, degenerate inputs.
+#include "host/skill/cpd.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include <Eigen/Geometry>
+
+namespace sai::host::skill {
+namespace {
+
+Eigen::MatrixXd letter_like(int m, int d, unsigned seed) {
+  // A curve with no symmetry (so the similarity is unique), plus jitter in 3-D.
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> z(0.0, 1.0);
+  Eigen::MatrixXd y(m, d);
+  for (int i = 0; i < m; ++i) {
+    const double s = static_cast<double>(i) / (m - 1);
+    y(i, 0) = 8 * std::cos(3.5 * s) + 2 * s;
+    y(i, 1) = 6 * std::sin(5.0 * s) - 3 * s * s;
+    if (d == 3) y(i, 2) = 4 * s + 0.5 * z(rng);
+  }
+  return y;
+}
+
+Eigen::MatrixXd rotation(int d, double angle) {
+  if (d == 2) return Eigen::Rotation2Dd(angle).toRotationMatrix();
+  return Eigen::AngleAxisd(angle, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+}
+
+Eigen::MatrixXd cloud(int m, int d, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-8.0, 8.0);
+  Eigen::MatrixXd y(m, d);
+  for (int i = 0; i < m; ++i)
+    for (int j = 0; j < d; ++j) y(i, j) = u(rng);
+  return y;
+}
+
+double set_distance(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  double s = 0.0;
+  for (int i = 0; i < a.rows(); ++i) s += (b.rowwise() - a.row(i)).rowwise().norm().minCoeff();
+  return s / a.rows();
+}
+
+class CpdDim : public ::testing::TestWithParam<int> {};
+
+TEST_P(CpdDim, RecoversASimilarityExactlyWithoutNoise) {
+  const int d = GetParam();
+  const Eigen::MatrixXd y = letter_like(80, d, 1);
+  const Eigen::MatrixXd r = rotation(d, 0.5);
+  const double s = 1.3;
+  Eigen::VectorXd t = Eigen::VectorXd::LinSpaced(d, 10.0, -4.0);
+  const Eigen::MatrixXd x = ((s * y * r.transpose()).rowwise() + t.transpose());
+  CpdOptions o;
+  o.max_iterations = 500;
+  o.tolerance = 1e-12;
+  auto res = cpd_register(x, y, CpdTransform::kRigid, o);
+  ASSERT_TRUE(res.has_value()) << res.error().message;
+  EXPECT_NEAR(res->scale, s, 1e-6);
+  EXPECT_LT((res->rotation - r).norm(), 1e-6);
+  EXPECT_LT((res->translation - t).norm(), 1e-5);
+  EXPECT_LT((res->transformed - x).rowwise().norm().maxCoeff(), 1e-5);
+}
+
+TEST_P(CpdDim, SimilarityWithNoiseAndTenPercentOutliers) {
+  const int d = GetParam();
+  const Eigen::MatrixXd y = letter_like(100, d, 2);
+  const Eigen::MatrixXd r = rotation(d, -0.4);
+  const double s = 0.8;
+  Eigen::VectorXd t = Eigen::VectorXd::Constant(d, 3.0);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.1);
+  std::uniform_real_distribution<double> box(-15.0, 15.0);
+  Eigen::MatrixXd x(110, d);
+  x.topRows(100) = (s * y * r.transpose()).rowwise() + t.transpose();
+  for (int i = 0; i < 100; ++i)
+    for (int j = 0; j < d; ++j) x(i, j) += noise(rng);
+  for (int i = 100; i < 110; ++i)
+    for (int j = 0; j < d; ++j) x(i, j) = box(rng);
+  CpdOptions o;
+  o.w = 0.1;
+  o.max_iterations = 300;
+  auto res = cpd_register(x, y, CpdTransform::kRigid, o);
+  ASSERT_TRUE(res.has_value());
+  EXPECT_NEAR(res->scale, s, 0.02);
+  EXPECT_LT((res->rotation - r).norm(), 0.03);
+  EXPECT_LT((res->translation - t).norm(), 0.15);
+}
+
+TEST_P(CpdDim, RecoversAnAffineMap) {
+  const int d = GetParam();
+  const Eigen::MatrixXd y = cloud(80, d, 3);
+  Eigen::MatrixXd b = Eigen::MatrixXd::Identity(d, d);
+  b(0, 1) = 0.3;
+  b(1, 1) = 1.2;
+  const Eigen::MatrixXd x = (y * b.transpose()).rowwise() + Eigen::VectorXd::Constant(d, 1.0).transpose();
+  CpdOptions o;
+  o.max_iterations = 500;
+  o.tolerance = 1e-12;
+  auto res = cpd_register(x, y, CpdTransform::kAffine, o);
+  ASSERT_TRUE(res.has_value()) << res.error().message;
+  EXPECT_LT((res->linear - b).norm(), 1e-4);
+}
+
+TEST_P(CpdDim, NonRigidRecoversASmoothDeformation) {
+  const int d = GetParam();
+  const Eigen::MatrixXd y = cloud(80, d, 4);
+  Eigen::MatrixXd x = y;
+  for (int i = 0; i < x.rows(); ++i) {
+    x(i, 0) += 1.0 * std::sin(0.3 * y(i, 1));
+    x(i, 1) += 0.8 * std::cos(0.2 * y(i, 0));
+  }
+  CpdOptions o;
+  o.beta = 3.0;
+  o.lambda = 1.0;
+  o.max_iterations = 200;
+  auto res = cpd_register(x, y, CpdTransform::kNonRigid, o);
+  ASSERT_TRUE(res.has_value()) << res.error().message;
+  const double before = (y - x).rowwise().norm().mean();
+  const double after = (res->transformed - x).rowwise().norm().mean();
+  EXPECT_LT(after, 0.1 * before) << "before " << before << " after " << after;
+  EXPECT_LT(set_distance(res->transformed, x), 0.05) << "before " << before << " after " << after;
+  // The field is smooth: applying it to the source points reproduces transformed.
+  EXPECT_LT((res->apply(y) - res->transformed).norm(), 1e-8);
+}
+
+TEST_P(CpdDim, LowRankKernelAgreesWithDirect) {
+  const int d = GetParam();
+  const Eigen::MatrixXd y = letter_like(60, d, 5);
+  Eigen::MatrixXd x = y;
+  for (int i = 0; i < x.rows(); ++i) x(i, 1) += 0.7 * std::sin(0.25 * y(i, 0));
+  CpdOptions o;
+  o.max_iterations = 50;
+  o.tolerance = 0.0;
+  auto direct = cpd_register(x, y, CpdTransform::kNonRigid, o);
+  o.kernel = GaussKernel::kLowRank;
+  o.low_rank = 60;  // full rank: the Nystroem factor is exact
+  auto full = cpd_register(x, y, CpdTransform::kNonRigid, o);
+  o.low_rank = 20;
+  auto low = cpd_register(x, y, CpdTransform::kNonRigid, o);
+  ASSERT_TRUE(direct && full && low);
+  // Same up to the eigenvalues the factor drops (< 1e-10 of the largest).
+  EXPECT_LT((direct->transformed - full->transformed).cwiseAbs().maxCoeff(), 5e-3);
+  EXPECT_LT((direct->transformed - low->transformed).rowwise().norm().maxCoeff(), 0.05);
+}
+
+INSTANTIATE_TEST_SUITE_P(TwoAndThreeD, CpdDim, ::testing::Values(2, 3));
+
+TEST(Cpd, StopsOnTheIterationCapAndReportsIt) {
+  const Eigen::MatrixXd y = letter_like(50, 2, 6);
+  const Eigen::MatrixXd x = y.rowwise() + Eigen::RowVector2d(1, 2);
+  CpdOptions o;
+  o.max_iterations = 3;
+  o.tolerance = 0.0;
+  auto res = cpd_register(x, y, CpdTransform::kRigid, o);
+  ASSERT_TRUE(res.has_value());
+  EXPECT_EQ(res->iterations, 3);
+  EXPECT_EQ(res->stop, CpdStop::kIterations);
+}
+
+TEST(Cpd, DegenerateInputsAreErrorsOrSafe) {
+  const Eigen::MatrixXd y = letter_like(20, 2, 7);
+  EXPECT_FALSE(cpd_register(Eigen::MatrixXd(0, 2), y, CpdTransform::kRigid).has_value());
+  EXPECT_FALSE(cpd_register(y, Eigen::MatrixXd(0, 2), CpdTransform::kRigid).has_value());
+  EXPECT_FALSE(cpd_register(y, Eigen::MatrixXd::Zero(20, 3), CpdTransform::kRigid).has_value());
+  Eigen::MatrixXd nan = y;
+  nan(3, 1) = std::nan("");
+  EXPECT_FALSE(cpd_register(nan, y, CpdTransform::kRigid).has_value());
+  CpdOptions bad;
+  bad.w = 1.0;
+  EXPECT_FALSE(cpd_register(y, y, CpdTransform::kRigid, bad).has_value());
+  // Identical points: a translation, finite.
+  const Eigen::MatrixXd same = Eigen::MatrixXd::Constant(10, 2, 2.0);
+  for (auto tr : {CpdTransform::kRigid, CpdTransform::kAffine, CpdTransform::kNonRigid}) {
+    auto res = cpd_register(same, Eigen::MatrixXd::Constant(5, 2, -1.0), tr);
+    if (tr == CpdTransform::kAffine) {  // rank-0 source: a clear error, not a NaN
+      ASSERT_FALSE(res.has_value());
+      continue;
+    }
+    ASSERT_TRUE(res.has_value());
+    EXPECT_TRUE(res->transformed.allFinite());
+    EXPECT_LT((res->transformed.rowwise() - Eigen::RowVector2d(2, 2)).norm(), 1e-8);
+  }
+  // One point each.
+  auto one = cpd_register(Eigen::MatrixXd::Constant(1, 2, 1.0), Eigen::MatrixXd::Constant(1, 2, 0.0),
+                          CpdTransform::kRigid);
+  ASSERT_TRUE(one.has_value());
+  EXPECT_TRUE(one->transformed.allFinite());
+  // Collinear source for affine: an error naming the problem.
+  Eigen::MatrixXd line(10, 2);
+  for (int i = 0; i < 10; ++i) line.row(i) << i, 2 * i;
+  auto aff = cpd_register(letter_like(10, 2, 8), line, CpdTransform::kAffine);
+  ASSERT_FALSE(aff.has_value());
+  EXPECT_NE(aff.error().message.find("collinear"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace sai::host::skill

@@ -1,0 +1,206 @@
+// HSMM: EM monotonicity, save/load round trip and validation, online recognition (issue 5 §5).
+#include "host/skill/hsmm.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <random>
+
+#include "host/skill/demo_io.hpp"
+#include "host/skill/recognizer.hpp"
+
+namespace sai::host::skill {
+namespace {
+
+// Noisy demonstrations of a parametric 2-D curve, 120 samples at 10 ms.
+std::vector<Trajectory> synthetic_demos(int shape, int count, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0.0, 0.05);
+  std::uniform_real_distribution<double> speed(0.9, 1.1);
+  std::vector<Trajectory> out;
+  for (int n = 0; n < count; ++n) {
+    const int t_len = 120;
+    Trajectory tr(t_len, 2);
+    const double sp = speed(rng);
+    for (int t = 0; t < t_len; ++t) {
+      const double s = std::min(1.0, sp * t / (t_len - 1.0));
+      double x = 0, y = 0;
+      switch (shape) {
+        case 0: x = 8 * std::cos(2 * std::numbers::pi * s); y = 8 * std::sin(2 * std::numbers::pi * s); break;
+        case 1: x = -8 + 16 * s; y = 0; break;
+        case 2: x = 8 * std::sin(2 * std::numbers::pi * s); y = 8 - 16 * s; break;
+        default: x = 0; y = -8 + 16 * s; break;
+      }
+      tr(t, 0) = x + noise(rng);
+      tr(t, 1) = y + noise(rng);
+    }
+    out.push_back(tr);
+  }
+  return out;
+}
+
+std::filesystem::path data_dir() {
+  const char* env = std::getenv("SAI_DATA_DIR");
+  return std::filesystem::path(env ? env : SAI_DEFAULT_DATA_DIR) / "letters2d" / "csv";
+}
+
+TEST(Hsmm, EmNeverDecreasesTheObjective) {
+  for (int shape = 0; shape < 4; ++shape) {
+    HsmmTrainOptions opt;
+    opt.states = 6;
+    opt.max_iterations = 40;
+    opt.tolerance = 0.0;  // run every iteration
+    HsmmTrainReport rep;
+    auto m = train_hsmm("s", synthetic_demos(shape, 6, 10 + shape), 0.01, opt, &rep);
+    ASSERT_TRUE(m.has_value()) << m.error().message;
+    ASSERT_GE(rep.objective.size(), 2u);
+    for (size_t i = 1; i < rep.objective.size(); ++i) {
+      EXPECT_GE(rep.objective[i], rep.objective[i - 1] - 1e-7 * std::abs(rep.objective[i - 1]))
+          << "shape " << shape << " iteration " << i;
+    }
+  }
+}
+
+TEST(Hsmm, EmNeverDecreasesOnRealLetters) {
+  auto demos = load_demos_csv(data_dir() / "S.csv");
+  if (!demos) GTEST_SKIP() << demos.error().message;
+  HsmmTrainOptions opt;
+  opt.max_iterations = 30;
+  opt.tolerance = 0.0;
+  HsmmTrainReport rep;
+  auto m = train_hsmm("S", *demos, 0.01, opt, &rep);
+  ASSERT_TRUE(m.has_value()) << m.error().message;
+  for (size_t i = 1; i < rep.objective.size(); ++i) {
+    EXPECT_GE(rep.objective[i], rep.objective[i - 1] - 1e-7 * std::abs(rep.objective[i - 1]));
+  }
+}
+
+TEST(Hsmm, SaveLoadRoundTrip) {
+  auto m = train_hsmm("circle", synthetic_demos(0, 5, 3), 0.01, {});
+  ASSERT_TRUE(m.has_value());
+  const auto file = std::filesystem::temp_directory_path() / "sai_test_hsmm_roundtrip.hsmm.yaml";
+  ASSERT_TRUE(save_hsmm(*m, file).has_value());
+  auto l = load_hsmm(file);
+  ASSERT_TRUE(l.has_value()) << l.error().message;
+  EXPECT_EQ(l->name, "circle");
+  EXPECT_EQ(l->states(), m->states());
+  EXPECT_TRUE(l->transitions.isApprox(m->transitions, 1e-14));
+  for (int i = 0; i < m->states(); ++i) {
+    EXPECT_TRUE(l->means[i].isApprox(m->means[i], 1e-14));
+    EXPECT_TRUE(l->covariances[i].isApprox(m->covariances[i], 1e-14));
+  }
+  EXPECT_TRUE(l->duration_means.isApprox(m->duration_means, 1e-14));
+  std::filesystem::remove(file);
+}
+
+TEST(Hsmm, CorruptModelFileIsAClearError) {
+  auto m = train_hsmm("circle", synthetic_demos(0, 5, 3), 0.01, {});
+  ASSERT_TRUE(m.has_value());
+  const auto file = std::filesystem::temp_directory_path() / "sai_test_hsmm_corrupt.hsmm.yaml";
+  ASSERT_TRUE(save_hsmm(*m, file).has_value());
+  std::string text;
+  {
+    std::ifstream is(file);
+    text.assign(std::istreambuf_iterator<char>(is), {});
+  }
+  auto write = [&](const std::string& t) { std::ofstream(file) << t; };
+  // Truncated file.
+  write(text.substr(0, text.size() / 2));
+  auto r1 = load_hsmm(file);
+  ASSERT_FALSE(r1.has_value());
+  EXPECT_NE(r1.error().message.find(file.string()), std::string::npos) << r1.error().message;
+  // A non-positive-definite covariance.
+  {
+    auto bad = *m;
+    bad.covariances[1](0, 0) = -1.0;
+    std::string t = text;
+    auto pos = t.find("covariances:");
+    ASSERT_NE(pos, std::string::npos);
+    auto line = t.find("  - [", pos);
+    t.replace(line + 5, t.find(',', line) - line - 5, "-1");
+    write(t);
+    auto r2 = load_hsmm(file);
+    ASSERT_FALSE(r2.has_value());
+    EXPECT_NE(r2.error().message.find("covariances[0]"), std::string::npos) << r2.error().message;
+  }
+  // Garbage and a missing file.
+  write("format: [\n");
+  EXPECT_FALSE(load_hsmm(file).has_value());
+  write("format: sai-hsmm-0\n");
+  auto r3 = load_hsmm(file);
+  ASSERT_FALSE(r3.has_value());
+  EXPECT_NE(r3.error().message.find("format"), std::string::npos);
+  std::filesystem::remove(file);
+  EXPECT_FALSE(load_hsmm(file).has_value());
+}
+
+TEST(Hsmm, DegenerateTrainingInputsAreErrors) {
+  EXPECT_FALSE(train_hsmm("x", {}, 0.01, {}).has_value());
+  EXPECT_FALSE(train_hsmm("x", {Trajectory(3, 2)}, 0.01, {}).has_value());  // too short
+  Trajectory nan_demo = synthetic_demos(1, 1, 1).front();
+  nan_demo(10, 1) = std::nan("");
+  EXPECT_FALSE(train_hsmm("x", {nan_demo}, 0.01, {}).has_value());
+  // Identical points: the covariance prior keeps the model valid (no NaN).
+  Trajectory still = Trajectory::Constant(50, 2, 1.5);
+  auto m = train_hsmm("still", {still, still}, 0.01, {});
+  ASSERT_TRUE(m.has_value()) << m.error().message;
+  EXPECT_TRUE(m->validate().has_value());
+}
+
+TEST(Recognizer, PicksTheRightSyntheticSkill) {
+  std::vector<HsmmModel> models;
+  for (int s = 0; s < 4; ++s) {
+    auto m = train_hsmm("shape" + std::to_string(s), synthetic_demos(s, 6, 100 + s), 0.01, {});
+    ASSERT_TRUE(m.has_value());
+    models.push_back(*m);
+  }
+  auto rec = SkillRecognizer::create(models, 0.9);
+  ASSERT_TRUE(rec.has_value());
+  for (int s = 0; s < 4; ++s) {
+    const Trajectory test = synthetic_demos(s, 1, 999 + s).front();
+    rec->reset();
+    for (int t = 0; t < test.rows(); ++t) ASSERT_TRUE(rec->update(test.row(t).transpose()).has_value());
+    EXPECT_EQ(rec->recognised(), s);
+    EXPECT_NEAR(rec->posteriors().sum(), 1.0, 1e-9);
+    EXPECT_TRUE(std::isfinite(rec->log_likelihood(s)));
+  }
+  // A NaN sample is rejected and leaves the state unchanged.
+  const double before = rec->log_likelihood(0);
+  EXPECT_FALSE(rec->update(Eigen::Vector2d(std::nan(""), 0.0)).has_value());
+  EXPECT_EQ(rec->log_likelihood(0), before);
+  EXPECT_FALSE(SkillRecognizer::create({}, 0.9).has_value());
+}
+
+TEST(Recognizer, PicksTheRightLetterOnHeldOutDemos) {
+  // A fixed subset of letters with distinct shapes; the last two demos of each are held out.
+  const std::vector<std::string> letters = {"C", "L", "O", "S", "W", "Z"};
+  std::vector<HsmmModel> models;
+  std::vector<std::pair<int, Trajectory>> held_out;
+  for (size_t i = 0; i < letters.size(); ++i) {
+    auto demos = load_demos_csv(data_dir() / (letters[i] + ".csv"));
+    if (!demos) GTEST_SKIP() << demos.error().message;
+    auto train = select_demos(*demos, "first:-2");
+    auto test = select_demos(*demos, "last:2");
+    ASSERT_TRUE(train && test);
+    auto m = train_hsmm(letters[i], *train, 0.01, {});
+    ASSERT_TRUE(m.has_value()) << m.error().message;
+    models.push_back(*m);
+    for (const auto& t : *test) held_out.emplace_back(static_cast<int>(i), t);
+  }
+  auto rec = SkillRecognizer::create(models, 0.9);
+  ASSERT_TRUE(rec.has_value());
+  int correct = 0;
+  for (const auto& [truth, traj] : held_out) {
+    rec->reset();
+    for (int t = 0; t < traj.rows(); ++t) ASSERT_TRUE(rec->update(traj.row(t).transpose()).has_value());
+    if (rec->recognised() == truth) ++correct;
+  }
+  EXPECT_GE(correct, static_cast<int>(held_out.size()) - 1) << correct << "/" << held_out.size();
+}
+
+}  // namespace
+}  // namespace sai::host::skill
