@@ -1,0 +1,325 @@
+// sai-sim: the digital twin's liquid simulator (RRS-PL) on the command line.
+//   sai-sim pour --liquid NAME [--container NAME] [--receiver NAME] [--particles N]
+//                [--tilt-profile FILE|default] [--seed S] [--threads T] [--fill-ml V]
+//                [--spacing M] [--iterations K] [--arm] [--out run.csv] [--json]
+//   sai-sim render [pour options] [--liquids a,b,c] --frames DIR [--frame-every S]
+// See docs/pouring.md.
+#include <cstdio>
+#include <cstdlib>
+
+#include <unistd.h>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "shared/robot/robot_model.hpp"
+#include "sim/pour/render.hpp"
+#include "sim/pour/scripted_pour.hpp"
+
+#ifndef SAI_CONFIG_DIR
+#define SAI_CONFIG_DIR "config"
+#endif
+
+namespace {
+
+using namespace sai;
+using namespace sai::sim;
+
+int usage(const std::string& why) {
+  if (!why.empty()) std::cerr << "sai-sim: " << why << "\n";
+  std::cerr << "usage:\n"
+               "  sai-sim pour --liquid NAME [--container NAME] [--receiver NAME] [--particles N]\n"
+               "               [--tilt-profile FILE|default] [--seed S] [--threads T] [--fill-ml V]\n"
+               "               [--spacing M] [--iterations K] [--substep S] [--arm]\n"
+               "               [--out run.csv] [--json] [--config-dir DIR]\n"
+               "  sai-sim render [pour options] [--liquids a,b,...] --frames DIR [--frame-every S]\n";
+  return 2;
+}
+
+struct Options {
+  std::map<std::string, std::string> kv;
+  bool json = false, arm = false;
+};
+
+std::optional<Options> parse(int argc, char** argv, int first, std::string& err) {
+  Options o;
+  static const char* with_value[] = {"--liquid", "--container", "--receiver", "--particles",
+                                     "--tilt-profile", "--seed", "--threads", "--out",
+                                     "--fill-ml", "--spacing", "--iterations", "--substep",
+                                     "--liquids", "--frames", "--frame-every", "--config-dir"};
+  for (int i = first; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--json") {
+      o.json = true;
+      continue;
+    }
+    if (a == "--arm") {
+      o.arm = true;
+      continue;
+    }
+    bool known = false;
+    for (const char* k : with_value) known = known || a == k;
+    if (!known) {
+      err = "unknown option '" + a + "'";
+      return std::nullopt;
+    }
+    if (i + 1 >= argc) {
+      err = "option " + a + " needs a value";
+      return std::nullopt;
+    }
+    o.kv[a] = argv[++i];
+  }
+  return o;
+}
+
+std::optional<double> number(const Options& o, const std::string& key, double fallback,
+                             std::string& err) {
+  auto it = o.kv.find(key);
+  if (it == o.kv.end()) return fallback;
+  char* end = nullptr;
+  const double v = std::strtod(it->second.c_str(), &end);
+  if (end == it->second.c_str() || *end != '\0' || !std::isfinite(v)) {
+    err = key + ": expected a number, got '" + it->second + "'";
+    return std::nullopt;
+  }
+  return v;
+}
+
+std::string get(const Options& o, const std::string& key, const std::string& fallback) {
+  auto it = o.kv.find(key);
+  return it == o.kv.end() ? fallback : it->second;
+}
+
+struct Run {
+  liquid::LiquidProfile liquid;
+  pour::SceneConfig scene;
+  pour::TiltProfile tilt;
+};
+
+std::optional<Run> prepare(const Options& o, const std::string& liquid_name, std::string& err,
+                           const robot::ArmModel* arm) {
+  const std::filesystem::path cfg = get(o, "--config-dir", SAI_CONFIG_DIR);
+  Run r;
+  auto lp = liquid::load_liquid_named(cfg, liquid_name);
+  if (!lp) {
+    err = lp.error().message;
+    return std::nullopt;
+  }
+  r.liquid = *lp;
+  auto src = liquid::load_container_named(cfg, get(o, "--container", "cup"));
+  if (!src) {
+    err = src.error().message;
+    return std::nullopt;
+  }
+  auto recv = liquid::load_container_named(cfg, get(o, "--receiver", "bowl"));
+  if (!recv) {
+    err = recv.error().message;
+    return std::nullopt;
+  }
+  r.scene.source = *src;
+  r.scene.receiver = *recv;
+  auto particles = number(o, "--particles", 0, err);
+  auto seed = number(o, "--seed", 1, err);
+  auto threads = number(o, "--threads", 1, err);
+  auto fill = number(o, "--fill-ml", 250, err);
+  auto spacing = number(o, "--spacing", 0.005, err);
+  auto iters = number(o, "--iterations", 4, err);
+  auto substep = number(o, "--substep", 0.002, err);
+  if (!particles || !seed || !threads || !fill || !spacing || !iters || !substep) return std::nullopt;
+  if (*particles < 0 || *particles > 2e6 || *threads < 1 || *threads > 256 || *iters < 1 ||
+      *iters > 100 || *substep <= 0 || *substep > 0.01 || *fill <= 0 || *seed < 0) {
+    err = "out of range: --particles [0, 2e6], --threads [1, 256], --iterations [1, 100], "
+          "--substep (0, 0.01] s, --fill-ml > 0, --seed >= 0";
+    return std::nullopt;
+  }
+  r.scene.particles = static_cast<int>(*particles);
+  r.scene.seed = static_cast<std::uint64_t>(*seed);
+  r.scene.fill_ml = *fill;
+  r.scene.solver.rest_distance = *spacing;
+  r.scene.solver.iterations = static_cast<int>(*iters);
+  r.scene.solver.substep_s = *substep;
+  r.scene.solver.threads = static_cast<int>(*threads);
+  r.scene.arm_model = arm;
+  const std::string tp = get(o, "--tilt-profile", "default");
+  if (tp == "default") {
+    r.tilt = pour::TiltProfile::default_profile();
+  } else {
+    auto t = pour::TiltProfile::load(tp);
+    if (!t) {
+      err = t.error().message;
+      return std::nullopt;
+    }
+    r.tilt = *t;
+  }
+  return r;
+}
+
+void print_json(const pour::PourResult& r, const Run& run, const pour::PourScene& scene) {
+  std::printf(
+      "{\"liquid\": \"%s\", \"container\": \"%s\", \"receiver\": \"%s\", \"initial_g\": %.3f, "
+      "\"poured_g\": %.3f, \"spilled_g\": %.3f, \"remaining_g\": %.3f, \"measured_g\": %.3f, "
+      "\"particles\": %d, \"poured_particles\": %d, \"spilled_particles\": %d, "
+      "\"remaining_particles\": %d, \"spacing_m\": %.4f, \"substep_s\": %.4f, \"iterations\": %d, "
+      "\"threads\": %d, \"sim_s\": %.3f, \"wall_s\": %.3f, \"realtime_factor\": %.3f, "
+      "\"particle_steps_per_s\": %.0f, \"arm_tracking_error_m\": %.6f}\n",
+      run.liquid.name.c_str(), run.scene.source.name.c_str(), run.scene.receiver.name.c_str(),
+      r.initial_g, r.poured_g, r.spilled_g, r.remaining_g, r.measured_g, r.initial_particles,
+      r.poured_particles, r.spilled_particles, r.remaining_particles,
+      run.scene.solver.rest_distance, run.scene.solver.substep_s, run.scene.solver.iterations,
+      run.scene.solver.threads, r.sim_s, r.wall_s, r.realtime_factor(),
+      r.wall_s > 0 ? r.initial_particles * (r.sim_s / run.scene.solver.substep_s) / r.wall_s : 0.0,
+      scene.arm_tracking_error_m());
+}
+
+bool write_csv(const std::string& file, const pour::PourScene& scene, std::string& err) {
+  std::ofstream f(file);
+  if (!f) {
+    err = file + ": cannot open for writing";
+    return false;
+  }
+  f << "t_s,tilt_deg,source_g,receiver_g,spilled_g,measured_receiver_g\n";
+  for (const auto& s : scene.history()) {
+    f << s.t << ',' << s.tilt_rad * 180.0 / 3.141592653589793 << ',' << s.source_g << ','
+      << s.receiver_g << ',' << s.spilled_g << ',' << s.measured_g << '\n';
+  }
+  return static_cast<bool>(f);
+}
+
+std::optional<robot::RobotModel> load_arm(const Options& o, std::string& err) {
+  const std::filesystem::path cfg = get(o, "--config-dir", SAI_CONFIG_DIR);
+  auto m = robot::load_robot(cfg / "robots" / "jaco2.yaml");
+  if (!m) {
+    err = m.error().message;
+    return std::nullopt;
+  }
+  return *m;
+}
+
+int cmd_pour(const Options& o) {
+  std::string err;
+  std::optional<robot::RobotModel> robot;
+  if (o.arm) {
+    robot = load_arm(o, err);
+    if (!robot) return usage(err), 1;
+  }
+  auto run = prepare(o, get(o, "--liquid", "water"), err, robot ? &robot->arms[0] : nullptr);
+  if (!run) {
+    std::cerr << "sai-sim pour: " << err << "\n";
+    return 1;
+  }
+  auto scene = pour::PourScene::create(run->scene, run->liquid);
+  if (!scene) {
+    std::cerr << "sai-sim pour: " << scene.error().message << "\n";
+    return 1;
+  }
+  const pour::PourResult r = pour::run_scripted_pour(**scene, run->tilt);
+  if (o.kv.count("--out") && !write_csv(o.kv.at("--out"), **scene, err)) {
+    std::cerr << "sai-sim pour: " << err << "\n";
+    return 1;
+  }
+  if (o.json) {
+    print_json(r, *run, **scene);
+  } else {
+    std::printf("%s: initial %.1f g, poured %.1f g (sensor %.1f g), spilled %.1f g, remaining %.1f g; "
+                "%d particles, %.2f s simulated in %.2f s (x%.2f real time)\n",
+                run->liquid.name.c_str(), r.initial_g, r.poured_g, r.measured_g, r.spilled_g,
+                r.remaining_g, r.initial_particles, r.sim_s, r.wall_s, r.realtime_factor());
+  }
+  return 0;
+}
+
+int cmd_render(const Options& o) {
+  std::string err;
+  if (!o.kv.count("--frames")) return usage("render needs --frames DIR");
+  const std::filesystem::path dir = o.kv.at("--frames");
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) {
+    std::cerr << "sai-sim render: " << dir.string() << ": " << ec.message() << "\n";
+    return 1;
+  }
+  auto every = number(o, "--frame-every", 0.1, err);
+  if (!every || *every <= 0) return usage("--frame-every: expected a positive number of seconds");
+  std::vector<std::string> names;
+  {
+    std::stringstream ss(get(o, "--liquids", get(o, "--liquid", "water,milk,dish_soap,honey")));
+    for (std::string n; std::getline(ss, n, ',');)
+      if (!n.empty()) names.push_back(n);
+  }
+  std::vector<pour::PlotSeries> series;
+  double t_max = 0, g_max = 50;
+  std::ofstream legend(dir / "mass_vs_time.txt");
+  legend << "mass_vs_time.png: receiver mass (true, thin lines at the top: colour boxes in this "
+            "order)\n";
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    auto run = prepare(o, names[k], err, nullptr);
+    if (!run) {
+      std::cerr << "sai-sim render: " << err << "\n";
+      return 1;
+    }
+    auto scene = pour::PourScene::create(run->scene, run->liquid);
+    if (!scene) {
+      std::cerr << "sai-sim render: " << scene.error().message << "\n";
+      return 1;
+    }
+    int frame = 0;
+    bool ok = true;
+    const auto r = pour::run_scripted_pour(
+        **scene, run->tilt, 0.01,
+        [&](const pour::PourScene& s) {
+          char name[256];
+          std::snprintf(name, sizeof name, "%s_%04d.png", names[k].c_str(), frame++);
+          auto w = pour::render_side_view(s).write_png(dir / name);
+          if (!w) {
+            std::cerr << "sai-sim render: " << w.error().message << "\n";
+            ok = false;
+          }
+        },
+        *every);
+    if (!ok) return 1;
+    pour::PlotSeries ps{names[k], {}, pour::series_color(static_cast<int>(k))};
+    for (const auto& s : (*scene)->history()) ps.points.emplace_back(s.t, s.receiver_g);
+    series.push_back(ps);
+    t_max = std::max(t_max, r.sim_s);
+    g_max = std::max(g_max, r.initial_g);
+    const auto c = ps.color;
+    legend << k << ": " << names[k] << " rgb(" << int(c.r) << "," << int(c.g) << "," << int(c.b)
+           << ") poured " << r.poured_g << " g of " << r.initial_g << " g, spilled " << r.spilled_g
+           << " g\n";
+    std::printf("%s: %d frames, poured %.1f g, spilled %.1f g, remaining %.1f g\n", names[k].c_str(),
+                frame, r.poured_g, r.spilled_g, r.remaining_g);
+  }
+  auto w = pour::plot_series(series, std::ceil(t_max), std::ceil(g_max / 50.0) * 50.0)
+               .write_png(dir / "mass_vs_time.png");
+  if (!w) {
+    std::cerr << "sai-sim render: " << w.error().message << "\n";
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // On a shared machine spinning OpenMP workers stall every barrier when a core is taken by
+  // another process; sleeping workers do not. libgomp reads OMP_WAIT_POLICY when it is loaded,
+  // so set it and re-execute once; an explicit OMP_WAIT_POLICY (e.g. active) wins.
+  if (std::getenv("OMP_WAIT_POLICY") == nullptr) {
+    setenv("OMP_WAIT_POLICY", "passive", 1);
+    execv("/proc/self/exe", argv);  // only returns on failure: then run as we are
+  }
+  if (argc < 2) return usage("");
+  const std::string cmd = argv[1];
+  if (cmd == "--help" || cmd == "-h" || cmd == "help") return usage(""), 0;
+  std::string err;
+  auto o = parse(argc, argv, 2, err);
+  if (!o) return usage(err);
+  if (cmd == "pour") return cmd_pour(*o);
+  if (cmd == "render") return cmd_render(*o);
+  return usage("unknown command '" + cmd + "'");
+}

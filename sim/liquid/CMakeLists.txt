@@ -1,0 +1,8 @@
+# sai_liquid: the PBF solver, container geometry and liquid profiles (DESIGN.md §6).
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+add_library(sai_liquid STATIC container.cpp liquid_profile.cpp pbf_solver.cpp)
+target_include_directories(sai_liquid PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(sai_liquid PUBLIC sai_shared OpenMP::OpenMP_CXX)
+# Float arithmetic in the hot loops stays IEEE (no -ffast-math; -fno-math-errno only drops
+# errno from sqrt): results must not depend on the thread count.
+target_compile_options(sai_liquid PRIVATE -O3 -fno-math-errno)

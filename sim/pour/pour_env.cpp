@@ -1,0 +1,165 @@
+#include "sim/pour/pour_env.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace sai::sim::pour {
+
+Result<Observation> PourEnv::reset(const liquid::LiquidProfile& profile,
+                                   const liquid::ContainerSpec& source,
+                                   const liquid::ContainerSpec& receiver, double target_g,
+                                   std::uint64_t seed) {
+  if (!(target_g > 0.0 && target_g < 1e4)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "PourEnv::reset: target_g must be in (0, 1e4) g, got " +
+                          std::to_string(target_g));
+  }
+  std::mt19937_64 rng(seed);
+  auto factor = [&rng](double x) {
+    if (x <= 0.0) return 1.0;
+    return std::uniform_real_distribution<double>(1.0 - x, 1.0 + x)(rng);
+  };
+  const Randomization& rz = config_.randomization;
+  liquid_ = profile;
+  liquid_.density *= factor(rz.density);
+  const double fv = factor(rz.viscosity);
+  liquid_.xsph_viscosity = std::min(1.0, liquid_.xsph_viscosity * fv);
+  liquid_.flex.viscosity *= fv;
+  const double fc = factor(rz.cohesion);
+  liquid_.cohesion = std::min(5.0, liquid_.cohesion * fc);
+  liquid_.flex.cohesion *= fc;
+  const double fa = factor(rz.adhesion);
+  liquid_.adhesion = std::min(5.0, liquid_.adhesion * fa);
+  liquid_.flex.adhesion *= fa;
+  const double fs = factor(rz.surface_tension);
+  liquid_.surface_tension = std::min(0.2, liquid_.surface_tension * fs);
+  liquid_.flex.surface_tension *= fs;
+  if (config_.hook) config_.hook(liquid_, rng);
+  SceneConfig sc = config_.scene;
+  sc.solver.rest_distance *= factor(rz.rest_distance);
+  sc.source = source;
+  sc.receiver = receiver;
+  sc.seed = seed;
+  // The scene is built with the source at the pour position, then moved to the start.
+  scene_.reset();
+  auto s = PourScene::create(sc, liquid_);
+  if (!s) return std::unexpected(s.error());
+  scene_ = std::move(*s);
+  target_g_ = target_g;
+  step_ = 0;
+  done_ = false;
+  filled_ = false;
+  episode_reward_ = 0.0;
+  // Start beside the receiver (Algorithm 4 then translates it): move there quickly but
+  // smoothly before the episode begins (0.5 s, not counted as steps).
+  const Eigen::Vector3d start = pour_position() + config_.start_offset;
+  scene_->advance(0.5, start, 0.0);
+  return observe();
+}
+
+Eigen::Vector3d PourEnv::pour_position() const {
+  const SceneConfig& c = scene_->config();
+  // The lip is about (inner radius + depth - grasp height)/sqrt(2) ahead of the pivot mid-pour.
+  const double lead = 0.5 * c.source.inner_diameter + 0.25 * (c.source.depth - c.grasp_height);
+  return Eigen::Vector3d(c.receiver_position.x() - lead, c.receiver_position.y(),
+                         c.pivot.z());
+}
+
+double PourEnv::average_error_g() const {
+  if (errors_.empty()) return 0.0;
+  double s = 0.0;
+  for (double e : errors_) s += e;
+  return s / static_cast<double>(errors_.size());
+}
+
+Observation PourEnv::observe() const {
+  Observation o{};
+  o[0] = liquid_.density / 1000.0;
+  o[1] = liquid_.flex.cohesion;
+  o[2] = liquid_.flex.surface_tension;
+  o[3] = liquid_.flex.viscosity;
+  o[4] = liquid_.flex.adhesion;
+  o[5] = scene_->config().source.inner_diameter;
+  o[6] = scene_->config().source.depth;
+  o[7] = scene_->measured_receiver_g();
+  o[8] = target_g_;
+  o[9] = target_g_ - o[7];
+  o[10] = average_error_g();
+  o[11] = scene_->tilt();
+  return o;
+}
+
+StepResult PourEnv::step(const Action& action) {
+  StepResult r;
+  if (!scene_ || done_) {
+    r.done = true;
+    if (scene_) r.observation = observe();
+    return r;
+  }
+  const double dt = config_.control_period_s;
+  const double w = std::clamp(action.rotation_speed, -config_.max_rotation_speed,
+                              config_.max_rotation_speed);
+  const double v = std::clamp(std::abs(action.translation_speed), 0.0,
+                              config_.max_translation_speed);
+  // Algorithm 4: the action handler.
+  const SceneConfig& c = scene_->config();
+  const Eigen::Vector3d s = scene_->pivot();
+  const Eigen::Vector3d target = pour_position();
+  const double rx = 0.5 * c.receiver.inner_diameter;
+  const bool above = std::abs(s.x() - target.x()) <= 0.25 * rx && std::abs(s.y() - target.y()) <= 0.25 * rx;
+  const double weight = scene_->measured_receiver_g();
+  Eigen::Vector3d pivot = s;
+  double tilt = scene_->tilt();
+  if (!above) {
+    const double t_top = c.receiver_position.z() + c.receiver.bottom_thickness + c.receiver.depth;
+    const double clearance = (c.source.depth - c.grasp_height) + c.source.bottom_thickness;
+    Eigen::Vector3d d;
+    if (s.z() - clearance >= t_top + 0.01) {
+      d = Eigen::Vector3d(target.x(), target.y(), s.z()) - s;  // horizontally towards T
+    } else {
+      d = Eigen::Vector3d::UnitZ();  // too low: move up first
+    }
+    const double len = d.norm();
+    if (len > 1e-9) pivot = s + std::min(len, v * dt) * d / len;
+    tilt = std::max(0.0, tilt - config_.max_rotation_speed * dt);  // stay upright while moving
+  } else if (!filled_ && weight < target_g_ - config_.tolerance_g) {
+    tilt = std::clamp(tilt + w * dt, 0.0, config_.max_tilt_rad);
+  } else {
+    filled_ = true;
+    tilt = std::max(0.0, tilt - std::max(std::abs(w), 0.5) * dt);
+  }
+  scene_->advance(dt, pivot, tilt);
+  ++step_;
+  // Algorithm 5: extrinsic reward.
+  const double measured = scene_->measured_receiver_g();
+  if (!filled_ && measured < target_g_ - config_.tolerance_g) r.reward -= 1.0 / config_.max_steps;
+  r.info.collision = scene_->containers_collide();
+  bool done = false;
+  if (r.info.collision) {
+    r.reward -= 1.0;
+    done = true;
+  } else if ((filled_ && scene_->tilt() <= 1e-6) || step_ >= config_.max_steps) {
+    done = true;
+    const double err = std::abs(measured - target_g_);
+    r.info.error_g = err;
+    if (err <= 10.0) {
+      r.reward += 1.0;
+      errors_.push_back(err);
+      while (static_cast<int>(errors_.size()) > config_.history_episodes) errors_.pop_front();
+    }
+    if (!errors_.empty() && average_error_g() <= 20.0) r.reward += 1.0;
+  }
+  done_ = done;
+  episode_reward_ += r.reward;
+  const MassCounts m = scene_->counts();
+  r.info.poured_g = scene_->grams(m.receiver);
+  r.info.spilled_g = scene_->grams(m.spilled);
+  r.info.remaining_g = scene_->grams(m.source);
+  r.info.measured_g = measured;
+  r.info.step = step_;
+  r.done = done;
+  r.observation = observe();
+  return r;
+}
+
+}  // namespace sai::sim::pour
