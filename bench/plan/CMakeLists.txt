@@ -1,0 +1,11 @@
+# sai-bench: scenario benchmarks (issue 3): `sai-bench plan --robot FILE --scene FILE [--json]
+# [--baseline rrtconnect|rmrc]` runs NMPC-MP (or a baseline) in the closed loop on the sim arm.
+# OMPL's CMake config also lists unversioned boost .so files that only the -dev packages ship;
+# libompl.so itself carries its boost dependencies, so only it is linked.
+find_package(ompl REQUIRED)
+find_library(SAI_OMPL_LIBRARY NAMES ompl PATHS ${OMPL_LIBRARY_DIRS} REQUIRED)
+add_executable(sai-bench main.cpp rrt_baseline.cpp)
+target_link_libraries(sai-bench PRIVATE sai_rt sai_sim sai_hal sai_shared ${SAI_OMPL_LIBRARY})
+target_include_directories(sai-bench SYSTEM PRIVATE ${OMPL_INCLUDE_DIR})
+target_include_directories(sai-bench PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(sai-bench PRIVATE SAI_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")

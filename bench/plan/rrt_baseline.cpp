@@ -1,0 +1,173 @@
+#include "bench/plan/rrt_baseline.hpp"
+
+#include <cmath>
+#include <random>
+
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wpedantic"
+#pragma GCC diagnostic ignored "-Wunused-parameter"
+#include <ompl/base/spaces/RealVectorStateSpace.h>
+#include <ompl/geometric/SimpleSetup.h>
+#include <ompl/geometric/planners/rrt/RRTConnect.h>
+#include <ompl/util/Console.h>
+#include <ompl/util/RandomNumbers.h>
+#pragma GCC diagnostic pop
+
+#include <Eigen/Cholesky>
+
+#include "rt/nmpc/collision_world.hpp"
+#include "shared/math/quaternion.hpp"
+#include "shared/realtime/clock.hpp"
+
+namespace sai::bench {
+
+namespace ob = ompl::base;
+namespace og = ompl::geometric;
+
+namespace {
+
+// Damped least-squares IK from q (in place); true if converged.
+bool ik(const robot::ArmModel& arm, const rt::GoalPose& g, bool orientation,
+        std::vector<double>& q) {
+  const int n = arm.chain.dof();
+  kinematics::ChainState fk;
+  kinematics::Jacobian6 j(6, n);
+  const Eigen::Vector3d pd(g.position[0], g.position[1], g.position[2]);
+  const Eigen::Quaterniond qd(g.orientation[0], g.orientation[1], g.orientation[2],
+                              g.orientation[3]);
+  for (int it = 0; it < 300; ++it) {
+    arm.chain.forward(q, fk);
+    arm.chain.ee_jacobian(fk, j);
+    const Eigen::Vector3d ep = pd - fk.ee.translation();
+    Eigen::Quaterniond dq = qd * Eigen::Quaterniond(fk.ee.linear()).conjugate();
+    if (dq.w() < 0) dq.coeffs() = -dq.coeffs();
+    Eigen::Vector3d eo = 2.0 * dq.vec();
+    if (!orientation) eo.setZero();
+    if (ep.norm() < 1e-5 && eo.norm() < 1e-4) return true;
+    Eigen::Matrix<double, 6, 1> e;
+    e << ep, eo;
+    Eigen::Matrix<double, 6, 6> w = Eigen::Matrix<double, 6, 6>::Identity();
+    if (!orientation) w.block<3, 3>(3, 3).setZero();
+    const Eigen::MatrixXd jw = w * j;
+    const Eigen::Matrix<double, 6, 6> a =
+        jw * jw.transpose() + 1e-4 * Eigen::Matrix<double, 6, 6>::Identity();
+    const Eigen::VectorXd dqv = jw.transpose() * a.ldlt().solve(e);
+    const double step = std::min(1.0, 0.5 / std::max(1e-9, dqv.cwiseAbs().maxCoeff()));
+    for (int i = 0; i < n; ++i) {
+      double v = q[static_cast<std::size_t>(i)] + step * dqv[i];
+      const auto& l = arm.limits[static_cast<std::size_t>(i)];
+      if (!l.continuous) v = std::clamp(v, l.pos_min + 0.02, l.pos_max - 0.02);
+      q[static_cast<std::size_t>(i)] = v;
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
+std::vector<RrtGoalResult> run_rrtconnect(const robot::RobotModel& robot,
+                                          const rt::nmpc::Scene& scene, const RrtOptions& options) {
+  ompl::msg::setLogLevel(ompl::msg::LOG_NONE);
+  const auto& arm = robot.arms[0];
+  const int n = arm.chain.dof();
+  rt::nmpc::ClearanceMonitor monitor(robot);
+  for (const auto& g : scene.geometry) monitor.add_geometry(g);
+  std::vector<hal::JointArray> qbuf(robot.arms.size());
+  for (std::size_t a = 0; a < robot.arms.size(); ++a) {
+    for (std::size_t j = 0; j < scene.start[a].size(); ++j) qbuf[a][j] = scene.start[a][j];
+  }
+  auto clearance = [&](const double* q) {
+    for (int j = 0; j < n; ++j) qbuf[0][static_cast<std::size_t>(j)] = q[j];
+    return monitor.min_distance_arm(0, qbuf, scene.obstacles, 0.0) - options.th;
+  };
+  std::vector<RrtGoalResult> out;
+  std::mt19937_64 rng(7);
+  for (int rep = 0; rep < options.repeats; ++rep) {
+    std::vector<double> qs = scene.start[0];
+    for (const auto& sg : scene.goals) {
+      if (sg.arm != 0) continue;
+      RrtGoalResult r;
+      // Goal configuration: IK from the start, then random restarts, collision-free.
+      std::vector<double> qg;
+      for (int attempt = 0; attempt < 30 && qg.empty(); ++attempt) {
+        std::vector<double> q = qs;
+        if (attempt > 0) {
+          std::uniform_real_distribution<double> u(-1.0, 1.0);
+          for (int j = 0; j < n; ++j) q[static_cast<std::size_t>(j)] += 0.8 * u(rng);
+        }
+        if (ik(arm, sg.pose, scene.orientation, q) && clearance(q.data()) >= 0.0) qg = q;
+      }
+      if (qg.empty()) {
+        out.push_back(r);
+        continue;
+      }
+      auto space = std::make_shared<ob::RealVectorStateSpace>(static_cast<unsigned>(n));
+      ob::RealVectorBounds b(static_cast<unsigned>(n));
+      for (int j = 0; j < n; ++j) {
+        const auto& l = arm.limits[static_cast<std::size_t>(j)];
+        const auto uj = static_cast<std::size_t>(j);
+        if (l.continuous) {
+          b.setLow(static_cast<unsigned>(j), std::min(qs[uj], qg[uj]) - M_PI);
+          b.setHigh(static_cast<unsigned>(j), std::max(qs[uj], qg[uj]) + M_PI);
+        } else {
+          b.setLow(static_cast<unsigned>(j), l.pos_min);
+          b.setHigh(static_cast<unsigned>(j), l.pos_max);
+        }
+      }
+      space->setBounds(b);
+      og::SimpleSetup ss(space);
+      ss.setStateValidityChecker([&](const ob::State* s) {
+        const auto* v = s->as<ob::RealVectorStateSpace::StateType>();
+        return clearance(v->values) >= 0.0;
+      });
+      ss.getSpaceInformation()->setStateValidityCheckingResolution(0.005);
+      ob::ScopedState<> start(space);
+      ob::ScopedState<> goal(space);
+      for (int j = 0; j < n; ++j) {
+        start[static_cast<unsigned>(j)] = qs[static_cast<std::size_t>(j)];
+        goal[static_cast<unsigned>(j)] = qg[static_cast<std::size_t>(j)];
+      }
+      ss.setStartAndGoalStates(start, goal);
+      ss.setPlanner(std::make_shared<og::RRTConnect>(ss.getSpaceInformation()));
+      const std::int64_t t0 = realtime::monotonic_ns();
+      const ob::PlannerStatus st = ss.solve(options.timeout_s);
+      bool solved = st == ob::PlannerStatus::EXACT_SOLUTION;
+      if (solved && options.simplify) ss.simplifySolution();
+      const std::int64_t t1 = realtime::monotonic_ns();
+      r.plan_ms = 1e-6 * static_cast<double>(t1 - t0);
+      if (solved) {
+        og::PathGeometric path = ss.getSolutionPath();
+        path.interpolate(400);
+        kinematics::ChainState fk;
+        std::vector<double> q(static_cast<std::size_t>(n));
+        Eigen::Vector3d prev = Eigen::Vector3d::Zero();
+        double len = 0.0;
+        double minc = 1e9;
+        for (std::size_t i = 0; i < path.getStateCount(); ++i) {
+          const auto* v = path.getState(i)->as<ob::RealVectorStateSpace::StateType>();
+          for (int j = 0; j < n; ++j) q[static_cast<std::size_t>(j)] = v->values[j];
+          arm.chain.forward(q, fk);
+          if (i > 0) len += (fk.ee.translation() - prev).norm();
+          prev = fk.ee.translation();
+          minc = std::min(minc, clearance(q.data()));
+        }
+        arm.chain.forward(qs, fk);
+        const Eigen::Vector3d pd(sg.pose.position[0], sg.pose.position[1], sg.pose.position[2]);
+        const double straight = (fk.ee.translation() - pd).norm();
+        r.path_normalized = straight > 0.01 ? len / straight : 0.0;
+        arm.chain.forward(qg, fk);
+        r.pos_sq_err = (fk.ee.translation() - pd).squaredNorm();
+        const Eigen::Quaterniond qd(sg.pose.orientation[0], sg.pose.orientation[1],
+                                    sg.pose.orientation[2], sg.pose.orientation[3]);
+        r.quat_sq_err = math::quaternion_error(qd, Eigen::Quaterniond(fk.ee.linear())).squaredNorm();
+        r.min_clearance_m = minc;
+        r.success = true;
+        qs = qg;
+      }
+      out.push_back(r);
+    }
+  }
+  return out;
+}
+
+}  // namespace sai::bench

@@ -1,0 +1,58 @@
+// NMPC-MP planner parameters (Table 4.2 defaults) and their YAML form: an optional `nmpc:`
+// section of the robot YAML, overridden field by field by a scene's `nmpc:` section.
+// Errors name the file and the field (e.g. "scenes/x.yaml: nmpc.ph: must be in [1, 60], got 0").
+#pragma once
+
+#include <filesystem>
+
+#include "shared/config/yaml_util.hpp"
+#include "shared/error.hpp"
+
+namespace sai::rt::nmpc {
+
+enum class Aggregation : int {
+  kPair = 0,     // one constraint per (step, capsule, obstacle)
+  kCapsule = 1,  // one per (step, capsule): min over obstacles
+  kStep = 2,     // one per step: min over capsules and obstacles
+};
+
+struct NmpcParams {
+  // Cost weights (Table 4.2; Q = diag(Q_pos x3, Q_quat x3), P_f likewise, R = r * I).
+  double q_pos = 5.0;
+  double q_quat = 0.1;
+  double pf_pos = 50.0;
+  double pf_quat = 10.0;
+  double r = 2.0;
+  int ph = 20;  // prediction horizon (steps)
+  int ch = 10;  // control horizon (inputs), ch <= ph
+  double ts = 0.2;  // s, model step t_s (the plan's dt); ph * ts = 4 s as in Fig. 4.9a
+  int max_iterations = 20;   // SLSQP evaluations per plan step
+  double time_budget_ms = 8.0;  // SLSQP wall-clock cap per plan step (0: none)
+  int restore_iterations = 40;  // feasibility restoration (eq. 4.70)
+  double th = 0.02;          // m, safety distance TH
+  double inner_margin = 0.01;   // m, the optimizer uses TH + inner_margin
+  double screen_margin = 0.10;  // m, pairs with predicted sd > TH + margin are left out
+  Aggregation aggregation = Aggregation::kCapsule;
+  int max_constraints = 60;     // collision constraints kept per step (smallest sd first)
+  int threads = 1;              // evaluation threads (the caller counts as one)
+  bool warm_start = true;
+  bool restoration = true;
+  bool acc_bounds = true;       // |u_0 - v| and |u_k - u_{k-1}| <= acc_max * ts
+  double limit_margin = 0.02;   // rad, joint-position limits are tightened by this
+  double limit_band = 0.3;      // rad, position-limit constraints only within this band
+  double vel_scale = 1.0;       // fraction of vel_max used as the bound on u
+  double ftol_rel = 1e-6;       // SLSQP relative cost tolerance
+  double reached_pos = 2e-3;    // m
+  double reached_ori = 1e-2;    // |Delta p|
+  double check_tol = 1e-4;      // m, independent check accepts sd >= TH - check_tol
+  int check_substeps = 2;       // samples per model step in the independent check
+};
+
+// Reads `node` (a map: the `nmpc:` section) over `base`: every present field overrides.
+Result<NmpcParams> parse_nmpc_params(const config::Node& node, const NmpcParams& base);
+// The robot YAML's optional `nmpc:` section (file = RobotModel::source) over the defaults.
+Result<NmpcParams> load_nmpc_params(const std::filesystem::path& robot_yaml);
+// Range checks (names the source in messages).
+Result<void> validate(const NmpcParams& p, const std::string& source);
+
+}  // namespace sai::rt::nmpc

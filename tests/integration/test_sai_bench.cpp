@@ -1,0 +1,61 @@
+// sai-bench plan end to end: the jogging scene (ph = ch = 1, short) through the real binary with
+// --json gives the required keys; bad arguments and bad scene files exit 2 with a message.
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace {
+
+std::string run(const std::string& args, int& rc) {
+  const std::string cmd = std::string(SAI_BINARY_DIR "/bench/plan/sai-bench ") + args + " 2>&1";
+  std::string out;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (p == nullptr) {
+    rc = -1;
+    return out;
+  }
+  std::array<char, 4096> buf{};
+  while (fgets(buf.data(), buf.size(), p) != nullptr) out += buf.data();
+  const int st = pclose(p);
+  rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return out;
+}
+
+TEST(SaiBench, JoggingJsonHasTheIssueKeys) {
+  int rc = 0;
+  const std::string out = run("plan --robot " SAI_CONFIG_DIR "/robots/jaco2.yaml --scene " SAI_CONFIG_DIR
+                              "/scenes/jogging.yaml --json", rc);
+  ASSERT_EQ(rc, 0) << out;
+  for (const char* key : {"\"success_rate\"", "\"min_clearance_m\"", "\"plan_ms\"", "\"mean\"",
+                          "\"p50\"", "\"p99\"", "\"max\"", "\"path_length_normalized\"",
+                          "\"pos_sq_err\"", "\"quat_sq_err\"", "\"iterations\"", "\"paper\""}) {
+    EXPECT_NE(out.find(key), std::string::npos) << key << "\n" << out;
+  }
+}
+
+TEST(SaiBench, RmrcBaselineRuns) {
+  int rc = 0;
+  const std::string out = run("plan --scene " SAI_CONFIG_DIR "/scenes/jogging.yaml --baseline rmrc", rc);
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("method rmrc"), std::string::npos) << out;
+}
+
+TEST(SaiBench, BadInputsExitTwoWithAReason) {
+  int rc = 0;
+  std::string out = run("plan --scene " SAI_CONFIG_DIR "/scenes/jogging.yaml --baseline nope", rc);
+  EXPECT_EQ(rc, 2);
+  EXPECT_NE(out.find("nope"), std::string::npos) << out;
+  const std::string bad = std::string(SAI_BINARY_DIR) + "/bad_scene_for_sai_bench.yaml";
+  std::ofstream(bad) << "robot: " SAI_CONFIG_DIR "/robots/jaco2.yaml\n"
+                        "obstacles:\n  - {shape: sphere, xyz: [0, 0, 1], radius: -1}\n"
+                        "goals:\n  - {t: 0, offset: [0.1, 0, 0]}\n";
+  out = run("plan --scene " + bad, rc);
+  EXPECT_EQ(rc, 2);
+  EXPECT_NE(out.find("bad_scene_for_sai_bench.yaml"), std::string::npos) << out;
+  EXPECT_NE(out.find("obstacles[0].radius"), std::string::npos) << out;
+}
+
+}  // namespace

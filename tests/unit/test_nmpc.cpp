@@ -1,0 +1,149 @@
+// NMPC-MP planner (issue 3 §5): gradients against finite differences, restoration, the
+// independent check, warm vs cold iterations, parameter parsing.
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "rt/nmpc/nmpc_planner.hpp"
+#include "shared/robot/robot_model.hpp"
+
+namespace sai::rt::nmpc {
+namespace {
+
+robot::RobotModel load(const char* f) {
+  auto m = robot::load_robot(std::string(SAI_CONFIG_DIR "/robots/") + f);
+  EXPECT_TRUE(m.has_value()) << m.error().message;
+  return *m;
+}
+
+GoalPose goal_from(const robot::ArmModel& arm, const std::vector<double>& q,
+                   const Eigen::Vector3d& dp) {
+  kinematics::ChainState fk;
+  arm.chain.forward(q, fk);
+  GoalPose g;
+  const Eigen::Vector3d p = fk.ee.translation() + dp;
+  const Eigen::Quaterniond r(fk.ee.linear() * Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()));
+  g.position = {p.x(), p.y(), p.z()};
+  g.orientation = {r.w(), r.x(), r.y(), r.z()};
+  return g;
+}
+
+ObstacleSet one_sphere(const Eigen::Vector3d& c, double r) {
+  ObstacleSet o;
+  o.count = 1;
+  o.items[0].shape = ObstacleShape::kSphere;
+  o.items[0].position = {c.x(), c.y(), c.z()};
+  o.items[0].size = {r, 0, 0};
+  return o;
+}
+
+Eigen::Vector3d ee_at(const robot::ArmModel& arm, const std::vector<double>& q) {
+  kinematics::ChainState fk;
+  arm.chain.forward(q, fk);
+  return fk.ee.translation();
+}
+
+TEST(NmpcGradient, CostMatchesFiniteDifferencesAtRandomU) {
+  for (const char* f : {"jaco2.yaml", "panda.yaml"}) {
+    auto model = load(f);
+    NmpcParams p;
+    p.ph = 8;
+    p.ch = 4;
+    NmpcPlanner planner(model, 0, p);
+    const auto& arm = model.arms[0];
+    const std::vector<double> v0(static_cast<std::size_t>(arm.chain.dof()), 0.0);
+    planner.prepare(arm.home, v0, goal_from(arm, arm.home, {0.2, -0.1, 0.1}), ObstacleSet{}, 0);
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> u(-0.4, 0.4);
+    const int n = planner.variables();
+    for (int trial = 0; trial < 5; ++trial) {
+      std::vector<double> x(static_cast<std::size_t>(n));
+      for (auto& v : x) v = u(rng);
+      std::vector<double> g(static_cast<std::size_t>(n));
+      planner.cost(x.data(), g.data());
+      for (int i = 0; i < n; ++i) {
+        auto xp = x;
+        auto xm = x;
+        const double h = 1e-6;
+        xp[static_cast<std::size_t>(i)] += h;
+        xm[static_cast<std::size_t>(i)] -= h;
+        const double fd = (planner.cost(xp.data(), nullptr) - planner.cost(xm.data(), nullptr)) / (2 * h);
+        EXPECT_NEAR(g[static_cast<std::size_t>(i)], fd, 1e-5 * std::max(1.0, std::abs(fd)))
+            << f << " var " << i;
+      }
+    }
+  }
+}
+
+TEST(NmpcGradient, CollisionConstraintsMatchFiniteDifferencesAtRandomU) {
+  auto model = load("jaco2.yaml");
+  const auto& arm = model.arms[0];
+  NmpcParams p;
+  p.ph = 6;
+  p.ch = 3;
+  p.aggregation = Aggregation::kPair;
+  p.screen_margin = 10.0;  // keep every pair
+  NmpcPlanner planner(model, 0, p);
+  const std::vector<double> v0(7, 0.0);
+  const Eigen::Vector3d e = ee_at(arm, arm.home);
+  const ObstacleSet obs = one_sphere(e + Eigen::Vector3d(0.0, 0.0, 0.25), 0.05);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  int checked = 0;
+  for (int trial = 0; trial < 4; ++trial) {
+    std::vector<double> x(static_cast<std::size_t>(7 * p.ch));
+    for (auto& v : x) v = u(rng);
+    planner.prepare(arm.home, v0, goal_from(arm, arm.home, {0.1, 0.1, 0.0}), obs, 0, x);
+    const int m = planner.num_constraints();
+    ASSERT_GT(m, 0);
+    const int n = planner.variables();
+    std::vector<double> g(static_cast<std::size_t>(m));
+    std::vector<double> jac(static_cast<std::size_t>(m * n));
+    planner.constraints(x.data(), g.data(), jac.data());
+    std::vector<double> gp(static_cast<std::size_t>(m));
+    std::vector<double> gm(static_cast<std::size_t>(m));
+    for (int i = 0; i < n; ++i) {
+      auto xp = x;
+      auto xm = x;
+      const double h = 1e-6;
+      xp[static_cast<std::size_t>(i)] += h;
+      xm[static_cast<std::size_t>(i)] -= h;
+      planner.constraints(xp.data(), gp.data(), nullptr);
+      planner.constraints(xm.data(), gm.data(), nullptr);
+      for (int c = 0; c < m; ++c) {
+        const double fd = (gp[static_cast<std::size_t>(c)] - gm[static_cast<std::size_t>(c)]) / (2 * h);
+        // Separated pairs only (eq. 4.60 is exact there; witness points move smoothly).
+        if (g[static_cast<std::size_t>(c)] > p.th + p.inner_margin - 1e-3) continue;
+        EXPECT_NEAR(jac[static_cast<std::size_t>(c * n + i)], fd, 1e-3 + 1e-2 * std::abs(fd)) << "constraint " << c << " var " << i;
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GT(checked, 50);
+}
+
+TEST(NmpcParams, ParsesOverridesAndRejectsBadValuesNamingFileAndField) {
+  auto root = config::Node::load_string("nmpc: {ph: 12, ch: 6, q_pos: 3, threads: 2}\n", "x.yaml");
+  ASSERT_TRUE(root.has_value());
+  auto sec = root->child("nmpc");
+  ASSERT_TRUE(sec.has_value());
+  auto p = parse_nmpc_params(*sec, NmpcParams{});
+  ASSERT_TRUE(p.has_value()) << p.error().message;
+  EXPECT_EQ(p->ph, 12);
+  EXPECT_EQ(p->ch, 6);
+  EXPECT_DOUBLE_EQ(p->q_pos, 3.0);
+  EXPECT_DOUBLE_EQ(p->q_quat, 0.1);  // Table 4.2 default kept
+  auto bad = config::Node::load_string("nmpc: {ph: 5, ch: 9}\n", "y.yaml");
+  auto r = parse_nmpc_params(*bad->child("nmpc"), NmpcParams{});
+  ASSERT_FALSE(r.has_value());
+  EXPECT_NE(r.error().message.find("y.yaml"), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("ch"), std::string::npos) << r.error().message;
+  auto typo = config::Node::load_string("nmpc: {qpos: 5}\n", "z.yaml");
+  auto t = parse_nmpc_params(*typo->child("nmpc"), NmpcParams{});
+  ASSERT_FALSE(t.has_value());
+  EXPECT_NE(t.error().message.find("qpos"), std::string::npos) << t.error().message;
+}
+
+}  // namespace
+}  // namespace sai::rt::nmpc

@@ -1,0 +1,239 @@
+// NMPC-MP in the closed loop (planner + ServoLoop + SimArm, virtual clock), issue 3 §5:
+// seeded random scenes never violate TH in what was executed; warm start needs fewer SQP
+// evaluations than cold; restoration makes an infeasible guess feasible; a crossing dynamic
+// obstacle keeps clearance >= 0; Panda stays inside its joint limits; a goal inside an obstacle
+// ends in Hold(planner-failure) without collision. Short horizons and runs keep this fast;
+// nothing here asserts timing.
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "rt/nmpc/closed_loop.hpp"
+#include "rt/nmpc/nmpc_planner.hpp"
+#include "sim/arm/sim_arm.hpp"
+
+namespace sai::rt::nmpc {
+namespace {
+
+robot::RobotModel load(const char* f) {
+  auto m = robot::load_robot(std::string(SAI_CONFIG_DIR "/robots/") + f);
+  EXPECT_TRUE(m.has_value()) << m.error().message;
+  return *m;
+}
+
+NmpcParams fast_params() {
+  NmpcParams p;
+  p.ph = 10;
+  p.ch = 5;
+  p.time_budget_ms = 0;  // deterministic: evaluation cap only
+  p.max_iterations = 15;
+  return p;
+}
+
+struct LoopRun {
+  ClosedLoopResult result;
+  double mean_evals = 0;
+  FailureReason last_failure = FailureReason::kNone;
+};
+
+LoopRun run(const robot::RobotModel& robot, const Scene& scene, const NmpcParams& p) {
+  std::int64_t now = 1'000'000'000;
+  std::vector<std::unique_ptr<sim::SimArm>> sims;
+  std::vector<std::unique_ptr<NmpcPlanner>> planners;
+  std::vector<ClosedLoopArm> arms;
+  for (int a = 0; a < static_cast<int>(robot.arms.size()); ++a) {
+    sims.push_back(std::make_unique<sim::SimArm>(robot.arms[static_cast<std::size_t>(a)],
+                                                 sim::SimArmParams{}, [&now] { return now; }));
+    sims.back()->set_position(scene.start[static_cast<std::size_t>(a)]);
+    planners.push_back(std::make_unique<NmpcPlanner>(robot, a, p));
+    for (const auto& g : scene.geometry) planners.back()->add_static_geometry(g);
+  }
+  if (planners.size() == 2) {
+    planners[0]->connect_peer(*planners[1]);
+    planners[1]->connect_peer(*planners[0]);
+  }
+  for (std::size_t a = 0; a < sims.size(); ++a) arms.push_back({sims[a].get(), planners[a].get()});
+  ClearanceMonitor monitor(robot);
+  for (const auto& g : scene.geometry) monitor.add_geometry(g);
+  ClosedLoopOptions opt;
+  opt.th = p.th;
+  opt.clearance_dt = 0.002;
+  opt.iterations = [](int, Planner& pl) {
+    return static_cast<NmpcPlanner&>(pl).last_stats().evaluations;
+  };
+  LoopRun r;
+  r.result = run_closed_loop(robot, scene, arms, now, monitor, opt);
+  double s = 0;
+  for (int v : r.result.iterations) s += v;
+  r.mean_evals = r.result.iterations.empty() ? 0 : s / static_cast<double>(r.result.iterations.size());
+  r.last_failure = planners[0]->last_failure();
+  return r;
+}
+
+Scene simple_scene(const robot::RobotModel& robot, const Eigen::Vector3d& offset, double duration) {
+  Scene s;
+  s.name = "test";
+  s.duration_s = duration;
+  s.planner_rate_hz = 20;
+  for (const auto& a : robot.arms) s.start.push_back(a.home);
+  kinematics::ChainState fk;
+  robot.arms[0].chain.forward(robot.arms[0].home, fk);
+  SceneGoal g;
+  const Eigen::Vector3d p = fk.ee.translation() + offset;
+  const Eigen::Quaterniond q(fk.ee.linear());
+  g.pose.position = {p.x(), p.y(), p.z()};
+  g.pose.orientation = {q.w(), q.x(), q.y(), q.z()};
+  s.goals.push_back(g);
+  return s;
+}
+
+Eigen::Vector3d home_ee(const robot::ArmModel& arm) {
+  kinematics::ChainState fk;
+  arm.chain.forward(arm.home, fk);
+  return fk.ee.translation();
+}
+
+TEST(NmpcLoop, RandomScenesNeverViolateThreshold) {
+  auto robot = load("jaco2.yaml");
+  std::mt19937 rng(2024);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const Eigen::Vector3d e = home_ee(robot.arms[0]);
+  NmpcParams p = fast_params();
+  p.ph = 6;
+  p.ch = 3;
+  p.max_iterations = 10;
+  ClearanceMonitor probe(robot);
+  int scenes = 0;
+  int moved = 0;
+  while (scenes < 50) {
+    const Eigen::Vector3d off(0.25 * u(rng), 0.25 * u(rng), 0.15 * u(rng));
+    Scene s = simple_scene(robot, off, 1.0);
+    // One or two obstacles near the straight line to the goal.
+    const int n = 1 + (scenes % 2);
+    s.obstacles.count = n;
+    for (int i = 0; i < n; ++i) {
+      auto& o = s.obstacles.items[static_cast<std::size_t>(i)];
+      const double f = 0.3 + 0.4 * (0.5 + 0.5 * u(rng));
+      const Eigen::Vector3d c = e + f * off + Eigen::Vector3d(0.08 * u(rng), 0.08 * u(rng), 0.08 * u(rng));
+      o.position = {c.x(), c.y(), c.z()};
+      if ((scenes + i) % 3 == 0) {
+        o.shape = ObstacleShape::kBox;
+        o.size = {0.06 + 0.04 * std::abs(u(rng)), 0.06, 0.06 + 0.04 * std::abs(u(rng))};
+      } else {
+        o.shape = ObstacleShape::kSphere;
+        o.size = {0.03 + 0.03 * std::abs(u(rng)), 0, 0};
+      }
+    }
+    std::vector<hal::JointArray> q(1);
+    for (std::size_t j = 0; j < 7; ++j) q[0][j] = robot.arms[0].home[j];
+    if (probe.min_distance(q, s.obstacles, 0.0) < p.th + 0.03) continue;  // start must be safe
+    ++scenes;
+    const LoopRun r = run(robot, s, p);
+    EXPECT_GE(r.result.min_clearance_m, 0.0) << "scene " << scenes;
+    EXPECT_FALSE(r.result.faulted) << "scene " << scenes;
+    if (!r.result.goals.empty() && r.result.goals[0].length_m > 0.02) ++moved;
+  }
+  EXPECT_GT(moved, 25);  // the planner does move toward the goals, not just stand still
+}
+
+TEST(NmpcLoop, WarmStartNeedsFewerEvaluationsThanCold) {
+  auto robot = load("jaco2.yaml");
+  Scene s = simple_scene(robot, {0.1, 0.2, 0.1}, 1.5);
+  NmpcParams p = fast_params();
+  p.max_iterations = 60;
+  p.ftol_rel = 1e-8;
+  p.warm_start = true;
+  const LoopRun warm = run(robot, s, p);
+  p.warm_start = false;
+  const LoopRun cold = run(robot, s, p);
+  EXPECT_LT(warm.mean_evals, cold.mean_evals);
+  EXPECT_GT(warm.result.goals[0].length_m, 0.05);
+}
+
+TEST(NmpcLoop, RestorationMakesAnInfeasibleGuessFeasible) {
+  auto robot = load("jaco2.yaml");
+  const auto& arm = robot.arms[0];
+  NmpcParams p = fast_params();
+  NmpcPlanner planner(robot, 0, p);
+  const Eigen::Vector3d e = home_ee(arm);
+  ObstacleSet obs;
+  obs.count = 1;
+  obs.items[0].shape = ObstacleShape::kSphere;
+  obs.items[0].position = {e.x(), e.y() - 0.15, e.z()};
+  obs.items[0].size = {0.05, 0, 0};
+  // Guess: drive the hand straight into the sphere (velocity toward -y via joint 1).
+  GoalPose g;
+  g.position = {e.x(), e.y() - 0.3, e.z()};
+  std::vector<double> guess(static_cast<std::size_t>(planner.variables()), 0.0);
+  for (int k = 0; k < p.ch; ++k) guess[static_cast<std::size_t>(k * 7)] = -0.5;
+  for (double sign : {-1.0, 1.0}) {
+    for (int k = 0; k < p.ch; ++k) guess[static_cast<std::size_t>(k * 7)] = 0.5 * sign;
+    planner.prepare(arm.home, std::vector<double>(7, 0.0), g, obs, 0, guess);
+    if (planner.max_violation(planner.guess().data()) > 0.0) break;
+  }
+  ASSERT_GT(planner.max_violation(planner.guess().data()), 0.0) << "the guess must be infeasible";
+  ASSERT_TRUE(planner.restore());
+  EXPECT_LE(planner.max_violation(planner.guess().data()), 0.0);
+  double sd = 0;
+  EXPECT_TRUE(planner.check(planner.guess().data(), sd)) << sd;
+}
+
+TEST(NmpcLoop, DynamicObstacleCrossingKeepsClearance) {
+  auto robot = load("jaco2.yaml");
+  const Eigen::Vector3d e = home_ee(robot.arms[0]);
+  Scene s = simple_scene(robot, {0.0, -0.2, 0.0}, 8.0);
+  NmpcParams p = fast_params();
+  p.th = 0.05;
+  // A sphere falls through the goal while the arm holds it.
+  s.obstacles.count = 1;
+  auto& o = s.obstacles.items[0];
+  o.shape = ObstacleShape::kSphere;
+  o.size = {0.05, 0, 0};
+  o.position = {e.x(), e.y() - 0.2, e.z() + 0.35};
+  o.velocity = {0, 0, -0.06};
+  const LoopRun r = run(robot, s, p);
+  EXPECT_GE(r.result.min_clearance_m, 0.0);
+  EXPECT_FALSE(r.result.faulted);
+}
+
+TEST(NmpcLoop, PandaNeverLeavesItsJointLimits) {
+  auto robot = load("panda.yaml");
+  Scene s = simple_scene(robot, {0.0, 0.0, 0.0}, 4.0);
+  s.goals[0].pose.position = {0.75, 0.0, 0.25};  // stretches joint 4 toward its limit
+  SceneGoal g2 = s.goals[0];
+  g2.t = 2.0;
+  g2.pose.position = {0.0, 0.6, 0.4};
+  s.goals.push_back(g2);
+  const LoopRun r = run(robot, s, fast_params());
+  ASSERT_EQ(r.result.goals.size(), 2u);
+  EXPECT_GT(r.result.goals[0].length_m, 0.05);
+  EXPECT_GT(r.result.goals[1].length_m, 0.05);
+  EXPECT_FALSE(r.result.limit_violation);
+  EXPECT_FALSE(r.result.faulted);
+}
+
+TEST(NmpcLoop, GoalInsideObstacleEndsInSafeHold) {
+  auto robot = load("jaco2.yaml");
+  Scene s = simple_scene(robot, {0.0, -0.25, 0.0}, 2.0);
+  // First a reachable goal (the arm moves), then one inside a box.
+  SceneGoal reachable = simple_scene(robot, {0.05, 0.05, 0.0}, 1.0).goals[0];
+  s.goals[0].t = 0.5;
+  s.goals.insert(s.goals.begin(), reachable);
+  const auto& gp = s.goals[1].pose.position;
+  s.obstacles.count = 1;
+  auto& o = s.obstacles.items[0];
+  o.shape = ObstacleShape::kBox;
+  o.size = {0.1, 0.1, 0.1};
+  o.position = {gp[0], gp[1], gp[2]};
+  const LoopRun r = run(robot, s, fast_params());
+  ASSERT_EQ(r.result.final_state.size(), 1u);
+  EXPECT_EQ(r.result.final_state[0], SafetyState::kHold);
+  EXPECT_EQ(r.result.final_reason[0], Reason::kPlannerFailure);
+  EXPECT_EQ(r.last_failure, FailureReason::kGoalInCollision);
+  EXPECT_GE(r.result.min_clearance_m, 0.0);
+  EXPECT_FALSE(r.result.faulted);
+}
+
+}  // namespace
+}  // namespace sai::rt::nmpc
