@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "hal/mock/mock_arm.hpp"
+#include "rt/comms/comms_thread.hpp"
 #include "hal/mock/mock_ft_sensor.hpp"
 #include "rt/ft/ft_calibration_run.hpp"
 #include "rt/plan/planner_thread.hpp"
@@ -60,6 +61,14 @@ constexpr const char* kUsage = R"(usage: sai-rt --robot FILE [options]
                           of mass, write FILE, and exit
   --flight-dump PREFIX    where a fault's flight recorder is dumped (PREFIX-<arm>.csv;
                           default sai-rt-fault)
+  --host-endpoint EP      serve sai-host on EP (tcp://127.0.0.1:7600 = commands on 7600, state
+                          on 7601; or ipc://PATH): the comms thread takes goals, teleop samples,
+                          jog, obstacles and e-stop from the host; planner threads run for every
+                          arm; --script defaults to none
+  --state-rate HZ         state publication rate to the host (default 250; stats at 1 Hz)
+  --host-timeout MS       host silent this long (after first contact) -> every arm holds
+                          (default: 2.5 x the servo staleness, 250 ms; the host heartbeats
+                          at 50 Hz)
   --seed N                seed of the sim's noise (default 1)
   --json                  print the report as one JSON object
   -h, --help              this text
@@ -83,6 +92,9 @@ struct Args {
   std::string flight_dump = "sai-rt-fault";
   std::uint64_t seed = 1;
   bool json = false;
+  std::optional<std::string> host_endpoint;
+  double state_rate = 250.0;
+  std::optional<double> host_timeout_ms;
 };
 
 Result<Args> parse_args(int argc, char** argv) {
@@ -157,6 +169,24 @@ Result<Args> parse_args(int argc, char** argv) {
       a.calibrate_ft = *v;
     } else if (f == "--flight-dump") {
       a.flight_dump = *v;
+    } else if (f == "--host-endpoint") {
+      a.host_endpoint = *v;
+    } else if (f == "--state-rate" || f == "--host-timeout") {
+      auto d = number(f, *v);
+      if (!d) return std::unexpected(d.error());
+      if (f == "--state-rate") {
+        if (*d < 1.0 || *d > 2000.0) {
+          return make_error(ErrorCode::kInvalidArgument,
+                            "--state-rate: " + *v + " Hz is outside 1..2000");
+        }
+        a.state_rate = *d;
+      } else {
+        if (*d <= 0.0 || *d > 60000.0) {
+          return make_error(ErrorCode::kInvalidArgument,
+                            "--host-timeout: " + *v + " ms is outside (0, 60000]");
+        }
+        a.host_timeout_ms = *d;
+      }
     } else if (f == "--rate" || f == "--duration" || f == "--cpu" || f == "--priority" ||
                f == "--seed" || f == "--plan-rate") {
       auto d = number(f, *v);
@@ -304,7 +334,8 @@ int run(const Args& args) {
     auto opts = rt::ServoOptions::from_config(model->servo);
     opts.rate_hz = rate;
     rig.loop = std::make_unique<rt::ServoLoop>(arm, opts, *rig.arm, rig.ft.get(), std::move(pipeline));
-    const std::string script = args.script.value_or(args.goal ? "none" : "demo");
+    const std::string script =
+        args.script.value_or(args.goal || args.host_endpoint ? "none" : "demo");
     if (!args.calibrate_ft && script != "none") {
       if (script == "demo") {
         rig.script = std::make_unique<rt::CommandScript>(rt::CommandScript::demo(arm));
@@ -361,7 +392,8 @@ int run(const Args& args) {
   for (const auto& w : thr->warnings) std::cerr << "sai-rt: warning: " << w << "\n";
 
   for (std::size_t i = 0; i < rigs.size(); ++i) {
-    if (!rigs[i].goal) continue;  // planner threads run for arms that have goals
+    // Planner threads run for arms that have goals (and for every arm with a host link).
+    if (!rigs[i].goal && !args.host_endpoint) continue;
     rt::PlannerThreadOptions po;
     po.rate_hz = args.plan_rate;
     po.mode = *mode;
@@ -382,6 +414,39 @@ int run(const Args& args) {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   for (auto& rig : rigs) rig.loop->post_event(rt::EventType::kEnable);
+
+  // Comms thread (normal priority): from here on it is the one writer of setpoints, goals,
+  // obstacles and events, and the one reader of the comms snapshots.
+  std::unique_ptr<rt::CommsThread> comms;
+  if (args.host_endpoint && !args.calibrate_ft) {
+    for (auto& rig : rigs) {
+      if (rig.goal && rig.planner_thread) rig.planner_thread->submit_goal(*rig.goal);
+    }
+    std::vector<rt::CommsArm> carms;
+    for (std::size_t i = 0; i < rigs.size(); ++i) {
+      carms.push_back({&model->arms[i], rigs[i].loop.get(), rigs[i].planner_thread.get()});
+    }
+    rt::CommsOptions co;
+    co.endpoint = *args.host_endpoint;
+    co.robot_name = model->name;
+    co.state_rate_hz = args.state_rate;
+    co.host_timeout_ms = args.host_timeout_ms.value_or(2.5 * model->servo.staleness_ms);
+    comms = std::make_unique<rt::CommsThread>(std::move(carms), &servo, co);
+    auto cr = comms->start();
+    if (!cr) {
+      std::cerr << "sai-rt: " << cr.error().message << "\n";
+      for (auto& rig : rigs) {
+        if (rig.planner_thread) {
+          rig.planner_thread->request_stop();
+          rig.planner_thread->join();
+        }
+      }
+      servo.request_stop();
+      servo.join();
+      return 2;
+    }
+    std::cerr << "sai-rt: serving the host on " << *args.host_endpoint << "\n";
+  }
 
   int rc = 0;
   const std::int64_t t_start = realtime::monotonic_ns();
@@ -421,6 +486,14 @@ int run(const Args& args) {
                     args.calibrate_ft->c_str());
       }
     }
+  } else if (comms) {
+    // The comms thread drives the arms; this thread only watches the clock and the faults.
+    while (!g_stop.load()) {
+      const double t = static_cast<double>(realtime::monotonic_ns() - t_start) * 1e-9;
+      if (args.duration > 0.0 && t >= args.duration) break;
+      dump_faults();
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
   } else {
     // Command source (stands in for the host's comms thread): 100 Hz setpoints.
     std::uint64_t seq = 0;
@@ -456,6 +529,10 @@ int run(const Args& args) {
   }
   servo.request_stop();
   servo.join();
+  if (comms) {
+    comms->request_stop();
+    comms->join();
+  }
   dump_faults();
 
   // Report.
@@ -470,7 +547,15 @@ int run(const Args& args) {
        << (proc->preempt_rt ? "true" : "false") << ", \"memory_locked\": "
        << (proc->memory_locked ? "true" : "false") << ", \"fifo\": " << (thr->fifo ? "true" : "false")
        << ", \"wakeup_latency\": " << json_summary(timing.wakeup)
-       << ", \"exec_time\": " << json_summary(timing.exec) << ", \"arms\": [";
+       << ", \"exec_time\": " << json_summary(timing.exec);
+    if (comms) {
+      const auto cs = comms->stats();
+      os << ", \"comms\": {\"frames\": " << cs.frames << ", \"rejected\": " << cs.rejected
+         << ", \"seq_gaps\": " << cs.seq_gaps << ", \"goals\": " << cs.goals << ", \"jogs\": "
+         << cs.jogs << ", \"states\": " << cs.states << ", \"link_losses\": " << cs.link_losses
+         << "}";
+    }
+    os << ", \"arms\": [";
     for (std::size_t i = 0; i < rigs.size(); ++i) {
       const auto& s = rigs[i].loop->last_snapshot();
       os << (i ? ", " : "") << "{\"name\": \"" << model->arms[i].name << "\", \"state\": \""
@@ -504,6 +589,17 @@ int run(const Args& args) {
     std::printf("  execution time   %s\n", fmt_summary(timing.exec).c_str());
     std::printf("  overruns (periods skipped): %llu\n",
                 static_cast<unsigned long long>(timing.overruns));
+    if (comms) {
+      const auto cs = comms->stats();
+      std::printf("  host link: %llu frames (%llu rejected, %llu lost by seq), %llu goals, %llu jog "
+                  "samples, %llu states published, %llu link losses\n",
+                  static_cast<unsigned long long>(cs.frames),
+                  static_cast<unsigned long long>(cs.rejected),
+                  static_cast<unsigned long long>(cs.seq_gaps),
+                  static_cast<unsigned long long>(cs.goals), static_cast<unsigned long long>(cs.jogs),
+                  static_cast<unsigned long long>(cs.states),
+                  static_cast<unsigned long long>(cs.link_losses));
+    }
     for (std::size_t i = 0; i < rigs.size(); ++i) {
       const auto& s = rigs[i].loop->last_snapshot();
       std::printf("  arm %-6s state %-8s reason %-14s q [", model->arms[i].name.c_str(),

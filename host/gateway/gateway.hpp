@@ -1,0 +1,52 @@
+// Gateway: sai-host's sockets around GatewayCore (issue 4 §3). Binds a ROUTER (requests; every
+// request gets exactly one reply) and a PUB (telemetry re-published from sai-rt) for operators,
+// and connects PUB (commands, heartbeat) / SUB (state) to sai-rt. Authentication is on by
+// default: both operator sockets are CURVE servers and a ZAP handler admits only the public
+// keys in KEYS/clients/*.pub; `insecure` turns CURVE off (plain TCP, for local development).
+#pragma once
+
+#include <atomic>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "host/gateway/gateway_config.hpp"
+#include "shared/error.hpp"
+#include "shared/robot/robot_model.hpp"
+
+namespace sai::host {
+
+struct GatewayOptions {
+  GatewayConfig config;
+  bool insecure = false;
+  std::filesystem::path keys_dir;  // server.key, server.pub, clients/*.pub
+};
+
+struct GatewayStats {
+  std::uint64_t requests = 0;
+  std::uint64_t errors = 0;
+  std::uint64_t malformed = 0;
+  std::uint64_t to_rt = 0;
+  std::uint64_t from_rt = 0;
+  std::uint64_t zap_allowed = 0;
+  std::uint64_t zap_denied = 0;
+  std::uint64_t lease_expiries = 0;
+};
+
+class Gateway {
+ public:
+  static Result<std::unique_ptr<Gateway>> create(GatewayOptions options,
+                                                 const robot::RobotModel& model);
+  ~Gateway();
+  // Serves until `stop` is set.
+  void run(const std::atomic<bool>& stop);
+  GatewayStats stats() const;
+  std::string describe() const;  // endpoints and security, for the start-up line
+
+ private:
+  struct Impl;
+  explicit Gateway(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace sai::host

@@ -1,0 +1,406 @@
+#include "host/gateway/gateway_core.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace sai::host {
+
+namespace {
+
+v1::Frame ok_reply(const std::string& detail = {}) {
+  v1::Frame f;
+  f.mutable_ok()->set_detail(detail);
+  return f;
+}
+
+std::string fmt3(double x, double y, double z) {
+  char b[96];
+  std::snprintf(b, sizeof(b), "(%.3f, %.3f, %.3f)", x, y, z);
+  return b;
+}
+
+}  // namespace
+
+GatewayCore::GatewayCore(GatewayConfig config, const robot::RobotModel& model)
+    : config_(std::move(config)), robot_(model.name) {
+  auto it = config_.workspace.find(model.name);
+  if (it != config_.workspace.end()) workspace_ = it->second;
+  for (const auto& a : model.arms) {
+    GatewayArm g;
+    g.name = a.name;
+    g.dof = a.chain.dof();
+    for (const auto& l : a.limits) g.vel_max.push_back(l.vel_max);
+    arms_.push_back(std::move(g));
+  }
+}
+
+int GatewayCore::arm_index(const std::string& name) const {
+  for (std::size_t i = 0; i < arms_.size(); ++i) {
+    if (arms_[i].name == name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+bool GatewayCore::holds_lease(const std::string& id, std::int64_t now_ns) const {
+  return lease_holder_ && *lease_holder_ == id && now_ns <= lease_expires_ns_;
+}
+
+bool GatewayCore::rt_link_ok(std::int64_t now_ns) const {
+  return rt_last_ns_ != 0 &&
+         now_ns - rt_last_ns_ <= static_cast<std::int64_t>(config_.rt_timeout_ms * 1e6);
+}
+
+const ClientRecord* GatewayCore::client(const std::string& id) const {
+  auto it = clients_.find(id);
+  return it == clients_.end() ? nullptr : &it->second;
+}
+
+v1::Frame GatewayCore::error_reply(ClientRecord& c, v1::Error e) {
+  ++c.errors;
+  ++c.errors_by_code[static_cast<int>(e.code())];
+  if (e.code() == v1::Error::RATE_LIMITED) ++c.rate_limited;
+  v1::Frame f;
+  *f.mutable_error() = std::move(e);
+  return f;
+}
+
+v1::Frame GatewayCore::on_request(const std::string& id, const void* data, std::size_t size,
+                                  std::int64_t now_ns, std::vector<v1::Frame>& to_rt) {
+  auto it = clients_.find(id);
+  if (it == clients_.end()) {
+    if (static_cast<int>(clients_.size()) >= config_.max_sessions) {
+      // Full: evict the longest-silent client that does not hold the lease.
+      auto victim = clients_.end();
+      for (auto c = clients_.begin(); c != clients_.end(); ++c) {
+        if (lease_holder_ && *lease_holder_ == c->first) continue;
+        if (victim == clients_.end() || c->second.last_seen_ns < victim->second.last_seen_ns) victim = c;
+      }
+      if (victim != clients_.end()) clients_.erase(victim);
+    }
+    ClientRecord rec;
+    rec.tokens = config_.request_burst;
+    rec.last_refill_ns = now_ns;
+    rec.last_sample_ns.assign(arms_.size(), 0);
+    rec.sample_tokens.assign(arms_.size(), 0.0);
+    it = clients_.emplace(id, std::move(rec)).first;
+  }
+  ClientRecord& c = it->second;
+  ++c.requests;
+  c.last_seen_ns = now_ns;
+
+  // Rate limit (token bucket), before any parsing work.
+  c.tokens = std::min(config_.request_burst,
+                      c.tokens + static_cast<double>(now_ns - c.last_refill_ns) * 1e-9 *
+                                     config_.requests_per_s);
+  c.last_refill_ns = now_ns;
+  if (c.tokens < 1.0) {
+    return error_reply(c, proto::wire_error(v1::Error::RATE_LIMITED,
+                                            "more than " + std::to_string(config_.requests_per_s) +
+                                                " requests/s (burst " +
+                                                std::to_string(config_.request_burst) +
+                                                "); slow down"));
+  }
+  c.tokens -= 1.0;
+
+  auto f = proto::decode(data, size, config_.max_frame_bytes);
+  if (!f) {
+    if (f.error().code() == v1::Error::MALFORMED || f.error().code() == v1::Error::TOO_LARGE) ++malformed_;
+    return error_reply(c, f.error());
+  }
+  v1::Frame reply = dispatch(id, c, *f, now_ns, to_rt);
+  // Any accepted request from the lease holder renews the lease (silence expires it).
+  if (!reply.has_error() && holds_lease(id, now_ns)) {
+    lease_expires_ns_ = now_ns + static_cast<std::int64_t>(config_.lease_timeout_s * 1e9);
+  }
+  return reply;
+}
+
+v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1::Frame& f,
+                                std::int64_t now_ns, std::vector<v1::Frame>& to_rt) {
+  using E = v1::Error;
+  auto err = [&](E::Code code, const std::string& msg) {
+    return error_reply(c, proto::wire_error(code, msg));
+  };
+  if (f.body_case() == v1::Frame::kHello) {
+    const auto& h = f.hello();
+    if (h.role() != v1::ROLE_OBSERVER && h.role() != v1::ROLE_OPERATOR) {
+      return err(E::OUT_OF_RANGE, "hello.role must be ROLE_OBSERVER or ROLE_OPERATOR");
+    }
+    if (h.client_name().empty() || h.client_name().size() > 64) {
+      return err(E::OUT_OF_RANGE, "hello.client_name must be 1..64 characters, got " +
+                                      std::to_string(h.client_name().size()));
+    }
+    c.hello = true;
+    c.name = h.client_name();
+    c.role = h.role();
+    v1::Frame r;
+    auto* w = r.mutable_welcome();
+    w->set_session_id(std::to_string(++session_counter_));
+    w->set_robot(robot_);
+    for (const auto& a : arms_) w->add_arms(a.name);
+    w->set_lease_timeout_s(config_.lease_timeout_s);
+    w->set_server_version(proto::kProtocolVersion);
+    return r;
+  }
+  if (!c.hello) return err(E::NO_SESSION, "send hello first (client name, version, role)");
+
+  auto need_lease = [&]() -> std::optional<v1::Frame> {
+    if (holds_lease(id, now_ns)) return std::nullopt;
+    if (lease_holder_ && now_ns <= lease_expires_ns_) {
+      return err(E::LEASE_HELD, "the control lease is held by '" +
+                                    clients_[*lease_holder_].name + "'; wait for its release");
+    }
+    return err(E::NO_LEASE, std::string(proto::body_name(f)) +
+                                " needs the control lease; acquire it first (saictl lease)");
+  };
+  auto check_pose = [&](const v1::Pose& p, const std::string& what) -> std::optional<v1::Frame> {
+    const auto& q = p.orientation();
+    const double n = std::sqrt(q.w() * q.w() + q.x() * q.x() + q.y() * q.y() + q.z() * q.z());
+    if (!p.has_orientation() || std::abs(n - 1.0) > 0.1) {
+      return err(E::OUT_OF_RANGE, what + ".orientation has norm " + std::to_string(n) +
+                                      "; send a unit quaternion (w, x, y, z)");
+    }
+    const auto& v = p.position();
+    if (!workspace_.contains(v.x(), v.y(), v.z())) {
+      return err(E::OUT_OF_RANGE,
+                 what + ".position " + fmt3(v.x(), v.y(), v.z()) + " m is outside the workspace " +
+                     fmt3(workspace_.min[0], workspace_.min[1], workspace_.min[2]) + " .. " +
+                     fmt3(workspace_.max[0], workspace_.max[1], workspace_.max[2]) + " of " +
+                     robot_ + " (config/host/gateway.yaml)");
+    }
+    return std::nullopt;
+  };
+  auto check_arm = [&](const std::string& name, int& idx) -> std::optional<v1::Frame> {
+    idx = arm_index(name);
+    if (idx >= 0) return std::nullopt;
+    std::string known;
+    for (const auto& a : arms_) known += (known.empty() ? "" : ", ") + a.name;
+    return err(E::UNKNOWN_ARM, "unknown arm '" + name + "'; " + robot_ + " has: " + known);
+  };
+  auto check_rate = [&](int idx) -> std::optional<v1::Frame> {
+    // Token bucket per client and arm: teleop_max_rate_hz sustained, bursts of 250 ms of
+    // samples (queued samples arrive together after a stall of the sender, the network or this
+    // process).
+    auto& b = c.sample_tokens[static_cast<std::size_t>(idx)];
+    auto& last = c.last_sample_ns[static_cast<std::size_t>(idx)];
+    const double depth = std::max(20.0, 0.25 * config_.teleop_max_rate_hz);
+    b = last == 0 ? depth
+                  : std::min(depth, b + static_cast<double>(now_ns - last) * 1e-9 *
+                                            config_.teleop_max_rate_hz);
+    last = now_ns;
+    if (b < 1.0) {
+      return err(E::RATE_LIMITED, "samples for arm '" + arms_[static_cast<std::size_t>(idx)].name +
+                                      "' faster than teleop_max_rate_hz = " +
+                                      std::to_string(config_.teleop_max_rate_hz) + "; drop some");
+    }
+    b -= 1.0;
+    return std::nullopt;
+  };
+
+  switch (f.body_case()) {
+    case v1::Frame::kLease: {
+      const auto a = f.lease().action();
+      const bool expired = !lease_holder_ || now_ns > lease_expires_ns_;
+      if (a == v1::LeaseRequest::ACQUIRE || a == v1::LeaseRequest::RENEW) {
+        if (c.role != v1::ROLE_OPERATOR) {
+          return err(E::NOT_PERMITTED, "observers cannot take the control lease; hello as operator");
+        }
+        if (!expired && *lease_holder_ != id) {
+          return err(E::LEASE_HELD, "the control lease is held by '" +
+                                        clients_[*lease_holder_].name + "'; wait for its release");
+        }
+        if (a == v1::LeaseRequest::RENEW && expired) {
+          return err(E::NO_LEASE, "no lease to renew (expired or never acquired); acquire it");
+        }
+        lease_holder_ = id;
+        lease_expires_ns_ = now_ns + static_cast<std::int64_t>(config_.lease_timeout_s * 1e9);
+      } else if (a == v1::LeaseRequest::RELEASE) {
+        if (holds_lease(id, now_ns)) {
+          lease_holder_.reset();
+          v1::Frame h;
+          h.mutable_hold();
+          to_rt.push_back(h);
+        }
+      } else {
+        return err(E::OUT_OF_RANGE, "lease.action must be ACQUIRE, RENEW or RELEASE");
+      }
+      v1::Frame r;
+      auto* lr = r.mutable_lease_reply();
+      lr->set_held(holds_lease(id, now_ns));
+      lr->set_holder(lease_holder_ ? clients_[*lease_holder_].name : "");
+      lr->set_expires_in_s(lease_holder_ ? static_cast<double>(lease_expires_ns_ - now_ns) * 1e-9 : 0.0);
+      return r;
+    }
+    case v1::Frame::kStatusRequest: {
+      v1::Frame r;
+      *r.mutable_status() = status(now_ns);
+      return r;
+    }
+    case v1::Frame::kParamGet:
+    case v1::Frame::kParamSet: {
+      const bool set = f.body_case() == v1::Frame::kParamSet;
+      const std::string& name = set ? f.param_set().name() : f.param_get().name();
+      double* p = nullptr;
+      double lo = 0, hi = 0;
+      if (name == "lease_timeout_s") { p = &config_.lease_timeout_s; lo = 0.05; hi = 60; }
+      else if (name == "teleop_max_rate_hz") { p = &config_.teleop_max_rate_hz; lo = 1; hi = 20000; }
+      else if (name == "requests_per_s") { p = &config_.requests_per_s; lo = 1; hi = 100000; }
+      else if (name == "heartbeat_hz") { p = &config_.heartbeat_hz; lo = 10; hi = 1000; }
+      if (p == nullptr) {
+        return err(E::UNKNOWN_PARAM, "unknown parameter '" + name +
+                                         "'; known: lease_timeout_s, teleop_max_rate_hz, "
+                                         "requests_per_s, heartbeat_hz");
+      }
+      if (set) {
+        if (auto e = need_lease()) return *e;
+        const double v = f.param_set().value();
+        if (v < lo || v > hi) {
+          return err(E::OUT_OF_RANGE, name + " = " + std::to_string(v) + " is outside " +
+                                          std::to_string(lo) + ".." + std::to_string(hi));
+        }
+        *p = v;
+      }
+      v1::Frame r;
+      r.mutable_param_value()->set_name(name);
+      r.mutable_param_value()->set_value(*p);
+      return r;
+    }
+    case v1::Frame::kEstop: {
+      // Any session may stop the robot, lease or not.
+      v1::Frame e;
+      e.mutable_estop();
+      to_rt.push_back(e);
+      return ok_reply("e-stop sent");
+    }
+    case v1::Frame::kReset:
+    case v1::Frame::kHold: {
+      if (auto e = need_lease()) return *e;
+      to_rt.push_back(f);
+      return ok_reply();
+    }
+    case v1::Frame::kSetMode: {
+      if (auto e = need_lease()) return *e;
+      const auto m = f.set_mode().mode();
+      if (m != v1::MODE_DIRECT && m != v1::MODE_SHARED && m != v1::MODE_AUTONOMOUS) {
+        return err(E::OUT_OF_RANGE, "set_mode.mode must be DIRECT, SHARED or AUTONOMOUS");
+      }
+      if (m != v1::MODE_DIRECT) {
+        return err(E::UNSUPPORTED, "only MODE_DIRECT is available in this version (shared "
+                                   "autonomy comes with the skill issue)");
+      }
+      mode_ = m;
+      to_rt.push_back(f);
+      return ok_reply();
+    }
+    case v1::Frame::kTeleop:
+    case v1::Frame::kGoal: {
+      const bool teleop = f.body_case() == v1::Frame::kTeleop;
+      if (auto e = need_lease()) return *e;
+      int idx = -1;
+      if (auto e = check_arm(teleop ? f.teleop().arm() : f.goal().arm(), idx)) return *e;
+      if (auto e = check_pose(teleop ? f.teleop().pose() : f.goal().pose(),
+                              teleop ? "teleop.pose" : "goal.pose")) {
+        return *e;
+      }
+      if (teleop) {
+        if (auto e = check_rate(idx)) return *e;
+      }
+      v1::Frame out = f;
+      if (teleop && out.teleop().sample_stamp_ns() == 0) {
+        out.mutable_teleop()->set_sample_stamp_ns(f.header().stamp_ns());
+      }
+      to_rt.push_back(std::move(out));
+      return ok_reply();
+    }
+    case v1::Frame::kJog: {
+      if (auto e = need_lease()) return *e;
+      int idx = -1;
+      if (auto e = check_arm(f.jog().arm(), idx)) return *e;
+      const auto& arm = arms_[static_cast<std::size_t>(idx)];
+      if (f.jog().velocity_size() != arm.dof) {
+        return err(E::OUT_OF_RANGE, "jog.velocity has " + std::to_string(f.jog().velocity_size()) +
+                                        " values; arm '" + arm.name + "' has " +
+                                        std::to_string(arm.dof) + " joints");
+      }
+      for (int j = 0; j < arm.dof; ++j) {
+        const double v = f.jog().velocity(j);
+        if (std::abs(v) > arm.vel_max[static_cast<std::size_t>(j)]) {
+          return err(E::OUT_OF_RANGE, "jog.velocity[" + std::to_string(j) + "] = " +
+                                          std::to_string(v) + " exceeds the joint limit " +
+                                          std::to_string(arm.vel_max[static_cast<std::size_t>(j)]));
+        }
+      }
+      if (auto e = check_rate(idx)) return *e;
+      v1::Frame out = f;
+      if (out.jog().sample_stamp_ns() == 0) out.mutable_jog()->set_sample_stamp_ns(f.header().stamp_ns());
+      to_rt.push_back(std::move(out));
+      return ok_reply();
+    }
+    case v1::Frame::kObstacles: {
+      if (auto e = need_lease()) return *e;
+      const auto& os = f.obstacles();
+      int idx = -1;
+      if (!os.arm().empty()) {
+        if (auto e = check_arm(os.arm(), idx)) return *e;
+      }
+      if (os.obstacles_size() > 32) {
+        return err(E::OUT_OF_RANGE, std::to_string(os.obstacles_size()) +
+                                        " obstacles; at most 32 per set");
+      }
+      for (int i = 0; i < os.obstacles_size(); ++i) {
+        const auto& s = os.obstacles(i).size();
+        if (s.x() < 0 || s.y() < 0 || s.z() < 0 || s.x() > 10 || s.y() > 10 || s.z() > 10) {
+          return err(E::OUT_OF_RANGE, "obstacles[" + std::to_string(i) +
+                                          "].size must be within 0..10 m on each axis");
+        }
+      }
+      to_rt.push_back(f);
+      return ok_reply();
+    }
+    default:
+      return err(E::UNSUPPORTED, std::string("'") + proto::body_name(f) +
+                                     "' is not a request a client may send");
+  }
+}
+
+void GatewayCore::on_rt_frame(const v1::Frame& f, std::int64_t now_ns) {
+  rt_last_ns_ = now_ns;
+  if (f.has_robot_state()) rt_state_ = f.robot_state();
+}
+
+void GatewayCore::tick(std::int64_t now_ns, std::vector<v1::Frame>& to_rt) {
+  if (lease_holder_ && now_ns > lease_expires_ns_) {
+    lease_holder_.reset();
+    ++lease_expiries_;
+    v1::Frame h;
+    h.mutable_hold();
+    to_rt.push_back(h);
+  }
+}
+
+v1::Status GatewayCore::status(std::int64_t now_ns) const {
+  v1::Status s;
+  s.set_robot(robot_);
+  for (const auto& a : arms_) s.add_arms(a.name);
+  if (lease_holder_ && now_ns <= lease_expires_ns_) {
+    auto it = clients_.find(*lease_holder_);
+    s.set_lease_holder(it != clients_.end() ? it->second.name : "");
+    s.set_lease_expires_in_s(static_cast<double>(lease_expires_ns_ - now_ns) * 1e-9);
+  }
+  s.set_mode(mode_);
+  s.set_rt_link_ok(rt_link_ok(now_ns));
+  if (rt_state_) *s.mutable_state() = *rt_state_;
+  for (const auto& [id, c] : clients_) {
+    auto* cs = s.add_clients();
+    cs->set_name(c.name);
+    cs->set_role(c.role);
+    cs->set_requests(c.requests);
+    cs->set_errors(c.errors);
+    cs->set_rate_limited(c.rate_limited);
+    cs->set_lease_holder(lease_holder_ && *lease_holder_ == id && now_ns <= lease_expires_ns_);
+  }
+  s.set_malformed_frames(malformed_);
+  return s;
+}
+
+}  // namespace sai::host

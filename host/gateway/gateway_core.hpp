@@ -1,0 +1,86 @@
+// GatewayCore: sai-host's request logic without sockets (issue 4 §3), so it can be tested
+// frame by frame. Every request gets exactly one reply frame. It keeps the sessions (hello:
+// client name, role), the control lease (one operator per robot; expires when its holder is
+// silent for lease_timeout_s), per-client token-bucket rate limits and error counters, and
+// validates everything (size cap, parse, version, finite, known arm, workspace box, joint
+// velocity limits, sample rate) before a command is queued for sai-rt. A bad request is an
+// Error reply and a counter; nothing throws.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "host/gateway/gateway_config.hpp"
+#include "proto/codec.hpp"
+#include "shared/robot/robot_model.hpp"
+
+namespace sai::host {
+
+struct ClientRecord {
+  std::string name;  // from hello; empty before it
+  v1::Role role = v1::ROLE_UNSPECIFIED;
+  bool hello = false;
+  std::uint64_t requests = 0;
+  std::uint64_t errors = 0;
+  std::uint64_t rate_limited = 0;
+  std::map<int, std::uint64_t> errors_by_code;
+  double tokens = 0.0;
+  std::int64_t last_refill_ns = 0;
+  std::int64_t last_seen_ns = 0;
+  std::vector<std::int64_t> last_sample_ns;  // per arm, for teleop_max_rate_hz
+  std::vector<double> sample_tokens;         // per arm
+};
+
+struct GatewayArm {
+  std::string name;
+  int dof = 0;
+  std::vector<double> vel_max;
+};
+
+class GatewayCore {
+ public:
+  GatewayCore(GatewayConfig config, const robot::RobotModel& model);
+
+  // One request from client `id` (the ROUTER routing id). Returns the reply; commands for
+  // sai-rt are appended to `to_rt` (header not yet stamped).
+  v1::Frame on_request(const std::string& id, const void* data, std::size_t size,
+                       std::int64_t now_ns, std::vector<v1::Frame>& to_rt);
+  // State and statistics from sai-rt.
+  void on_rt_frame(const v1::Frame& f, std::int64_t now_ns);
+  // Periodic work: lease expiry (-> Hold to sai-rt), session clean-up.
+  void tick(std::int64_t now_ns, std::vector<v1::Frame>& to_rt);
+
+  v1::Status status(std::int64_t now_ns) const;
+  const ClientRecord* client(const std::string& id) const;
+  std::optional<std::string> lease_holder() const { return lease_holder_; }
+  std::uint64_t malformed() const { return malformed_; }
+  std::uint64_t lease_expiries() const { return lease_expiries_; }
+  bool rt_link_ok(std::int64_t now_ns) const;
+  const GatewayConfig& config() const { return config_; }
+
+ private:
+  v1::Frame error_reply(ClientRecord& c, v1::Error e);
+  v1::Frame dispatch(const std::string& id, ClientRecord& c, const v1::Frame& f,
+                     std::int64_t now_ns, std::vector<v1::Frame>& to_rt);
+  int arm_index(const std::string& name) const;
+  bool holds_lease(const std::string& id, std::int64_t now_ns) const;
+
+  GatewayConfig config_;
+  std::string robot_;
+  WorkspaceBox workspace_;
+  std::vector<GatewayArm> arms_;
+  std::map<std::string, ClientRecord> clients_;
+  std::optional<std::string> lease_holder_;  // client id
+  std::int64_t lease_expires_ns_ = 0;
+  std::uint64_t malformed_ = 0;
+  std::uint64_t lease_expiries_ = 0;
+  v1::Mode mode_ = v1::MODE_DIRECT;
+  std::optional<v1::RobotState> rt_state_;
+  std::int64_t rt_last_ns_ = 0;
+  std::uint64_t session_counter_ = 0;
+};
+
+}  // namespace sai::host

@@ -1,0 +1,159 @@
+// sai-host: the host server (DESIGN.md §1). `sai-host [serve] ...` runs the operator gateway
+// (sessions, control lease, validation, rate limits, CURVE authentication) between operators
+// and sai-rt; `sai-host skills ...` trains and evaluates Skill-CPD skills (when built).
+#include <csignal>
+#include <cstdlib>
+#include <iostream>
+#include <string>
+#include <thread>
+
+#include "host/gateway/gateway.hpp"
+#include "shared/realtime/clock.hpp"
+#include "shared/robot/robot_model.hpp"
+#if SAI_HOST_HAVE_SKILL
+#include "host/skill/skills_cli.hpp"
+#endif
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop.store(true); }
+
+constexpr const char* kUsage = R"(usage: sai-host [serve] --robot FILE [--insecure | --keys DIR] [options]
+       sai-host skills train|eval ...   (Skill-CPD tools, when built)
+
+  --robot FILE       robot model YAML (config/robots/*.yaml): arm names, joint limits
+  --keys DIR         CURVE keys: DIR/server.key (secret), DIR/clients/*.pub (allowed clients)
+                     (default $SAI_KEYS_DIR, else ~/.config/sai/keys); make them with
+                     `saictl keygen DIR/server` and `saictl keygen DIR/clients/NAME`
+  --insecure         no authentication, plain TCP: local development only
+  --listen ADDR      requests (ROUTER) on ADDR, telemetry (PUB) on port + 1
+                     (default tcp://127.0.0.1:7500; ipc://PATH -> PATH.req / PATH.pub)
+  --rt ENDPOINT      sai-rt's --host-endpoint (default tcp://127.0.0.1:7600)
+  --config FILE      gateway settings (default config/host/gateway.yaml)
+  --duration S       serve S seconds then exit (default 0 = until SIGINT / SIGTERM)
+  -h, --help         this text
+)";
+
+int serve(int argc, char** argv, int first) {
+  std::string robot_file, listen, rt, keys, config_file;
+  bool insecure = false;
+  double duration = 0.0;
+  for (int i = first; i < argc; ++i) {
+    const std::string f = argv[i];
+    if (f == "-h" || f == "--help") {
+      std::cout << kUsage;
+      return 0;
+    }
+    if (f == "--insecure") {
+      insecure = true;
+      continue;
+    }
+    if (i + 1 >= argc) {
+      std::cerr << "sai-host: " << f << " needs a value (see --help)\n";
+      return 2;
+    }
+    const std::string v = argv[++i];
+    if (f == "--robot") robot_file = v;
+    else if (f == "--listen") listen = v;
+    else if (f == "--rt") rt = v;
+    else if (f == "--keys") keys = v;
+    else if (f == "--config") config_file = v;
+    else if (f == "--duration") {
+      char* end = nullptr;
+      duration = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0' || !(duration >= 0.0)) {
+        std::cerr << "sai-host: --duration: '" << v << "' is not a number of seconds >= 0\n";
+        return 2;
+      }
+    } else {
+      std::cerr << "sai-host: unknown option '" << f << "' (see --help)\n";
+      return 2;
+    }
+  }
+  if (robot_file.empty()) {
+    std::cerr << "sai-host: --robot FILE is required (see --help)\n";
+    return 2;
+  }
+  if (insecure && !keys.empty()) {
+    std::cerr << "sai-host: --insecure and --keys exclude each other; pick one\n";
+    return 2;
+  }
+  auto model = sai::robot::load_robot(robot_file);
+  if (!model) {
+    std::cerr << "sai-host: " << model.error().message << "\n";
+    return 2;
+  }
+  auto cfg = sai::host::load_gateway_config(
+      config_file.empty() ? sai::host::default_gateway_config() : std::filesystem::path(config_file));
+  if (!cfg) {
+    std::cerr << "sai-host: " << cfg.error().message << "\n";
+    return 2;
+  }
+  if (!listen.empty()) cfg->listen = listen;
+  if (!rt.empty()) cfg->rt = rt;
+  if (cfg->workspace.find(model->name) == cfg->workspace.end()) {
+    std::cerr << "sai-host: warning: no workspace box for robot '" << model->name
+              << "' in the gateway config; poses are only checked for finiteness\n";
+  }
+  sai::host::GatewayOptions opts;
+  opts.config = *cfg;
+  opts.insecure = insecure;
+  if (!insecure) {
+    if (!keys.empty()) opts.keys_dir = keys;
+    else if (const char* e = std::getenv("SAI_KEYS_DIR")) opts.keys_dir = e;
+    else if (const char* h = std::getenv("HOME")) opts.keys_dir = std::filesystem::path(h) / ".config/sai/keys";
+  } else {
+    std::cerr << "\n"
+                 "  ****************************************************************\n"
+                 "  *  sai-host: --insecure: NO AUTHENTICATION, NO ENCRYPTION.      *\n"
+                 "  *  Anyone who can reach the listen address can drive the robot. *\n"
+                 "  *  Local development only; use --keys DIR otherwise.           *\n"
+                 "  ****************************************************************\n\n";
+  }
+  auto gw = sai::host::Gateway::create(opts, *model);
+  if (!gw) {
+    std::cerr << "sai-host: " << gw.error().message << "\n";
+    return 2;
+  }
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  std::cerr << "sai-host: serving " << model->name << ": " << (*gw)->describe() << std::endl;
+  std::thread timer;
+  if (duration > 0.0) {
+    timer = std::thread([duration] {
+      const auto end = sai::realtime::monotonic_ns() + static_cast<std::int64_t>(duration * 1e9);
+      while (!g_stop.load() && sai::realtime::monotonic_ns() < end) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+      g_stop.store(true);
+    });
+  }
+  (*gw)->run(g_stop);
+  if (timer.joinable()) timer.join();
+  const auto s = (*gw)->stats();
+  std::cerr << "sai-host: stopped; " << s.requests << " requests (" << s.errors << " errors, "
+            << s.malformed << " malformed), " << s.to_rt << " frames to sai-rt, " << s.from_rt
+            << " from sai-rt, " << s.zap_allowed << " keys admitted, " << s.zap_denied
+            << " refused, " << s.lease_expiries << " lease expiries\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc >= 2 && std::string(argv[1]) == "skills") {
+#if SAI_HOST_HAVE_SKILL
+    return sai::host::skill::skills_cli(argc - 1, argv + 1);
+#else
+    std::cerr << "sai-host: skills: this build has no Skill-CPD library (host/skill)\n";
+    return 2;
+#endif
+  }
+  if (argc >= 2 && std::string(argv[1]) == "serve") return serve(argc, argv, 2);
+  if (argc >= 2 && argv[1][0] != '-') {
+    std::cerr << "sai-host: unknown subcommand '" << argv[1] << "'; use serve or skills\n";
+    return 2;
+  }
+  return serve(argc, argv, 1);
+}

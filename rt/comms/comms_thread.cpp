@@ -1,0 +1,393 @@
+#include "rt/comms/comms_thread.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <zmq.hpp>
+
+#include <Eigen/Geometry>
+
+#include "proto/codec.hpp"
+#include "proto/endpoint.hpp"
+#include "shared/realtime/clock.hpp"
+#include "shared/realtime/latency_histogram.hpp"
+
+namespace sai::rt {
+
+namespace {
+
+constexpr std::size_t kAckRing = 1024;  // pending jog samples per arm, by seq % kAckRing
+
+struct PendingJog {
+  std::uint64_t seq = 0;
+  std::uint64_t sample_stamp_ns = 0;
+};
+
+struct ArmComms {
+  std::array<PendingJog, kAckRing> pending{};
+  std::uint64_t last_acked = 0;
+  std::uint64_t applied_seq = 0;
+  std::uint64_t applied_sample_stamp_ns = 0;
+  std::uint64_t applied_stamp_ns = 0;
+  ServoSnapshot snap{};
+  bool have_snap = false;
+  GoalPose goal{};
+  bool goal_active = false;
+  std::uint64_t goal_seq = 0;
+  std::uint64_t goal_sample_stamp_ns = 0;
+  std::uint64_t goal_received_ns = 0;
+};
+
+v1::SafetyState to_wire(SafetyState s) {
+  switch (s) {
+    case SafetyState::kDisabled: return v1::SAFETY_DISABLED;
+    case SafetyState::kReady: return v1::SAFETY_READY;
+    case SafetyState::kEnabled: return v1::SAFETY_ENABLED;
+    case SafetyState::kHold: return v1::SAFETY_HOLD;
+    case SafetyState::kFault: return v1::SAFETY_FAULT;
+  }
+  return v1::SAFETY_FAULT;
+}
+
+void set_pose(v1::Pose* p, const std::array<double, 3>& pos, const std::array<double, 4>& q) {
+  p->mutable_position()->set_x(pos[0]);
+  p->mutable_position()->set_y(pos[1]);
+  p->mutable_position()->set_z(pos[2]);
+  p->mutable_orientation()->set_w(q[0]);
+  p->mutable_orientation()->set_x(q[1]);
+  p->mutable_orientation()->set_y(q[2]);
+  p->mutable_orientation()->set_z(q[3]);
+}
+
+void summary_to_wire(const realtime::LatencyHistogram::Summary& s, v1::HistogramSummary* out) {
+  out->set_count(s.count);
+  out->set_p50_us(s.p50_us);
+  out->set_p99_us(s.p99_us);
+  out->set_max_us(s.max_us);
+  out->set_mean_us(s.mean_us);
+}
+
+}  // namespace
+
+struct CommsThread::Impl {
+  zmq::context_t ctx{1};
+  zmq::socket_t sub{ctx, zmq::socket_type::sub};
+  zmq::socket_t pub{ctx, zmq::socket_type::pub};
+  std::vector<ArmComms> arms;
+  realtime::LatencyHistogram latency{100000};
+  std::map<std::string, std::uint64_t> last_seq;  // per source
+  std::uint64_t out_seq = 0;
+  std::int64_t last_host_ns = 0;
+  bool heard_host = false;
+  bool host_stale = false;
+  v1::Mode mode = v1::MODE_DIRECT;
+};
+
+CommsThread::CommsThread(std::vector<CommsArm> arms, const ServoThread* servo, CommsOptions options)
+    : arms_(std::move(arms)), servo_(servo), options_(std::move(options)) {}
+
+CommsThread::~CommsThread() {
+  request_stop();
+  join();
+}
+
+Result<void> CommsThread::start() {
+  if (!(options_.state_rate_hz >= 1.0 && options_.state_rate_hz <= 2000.0)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "--state-rate: " + std::to_string(options_.state_rate_hz) +
+                          " Hz is outside 1..2000");
+  }
+  if (!(options_.host_timeout_ms > 0.0)) {
+    return make_error(ErrorCode::kInvalidArgument, "host timeout must be > 0 ms");
+  }
+  auto eps = proto::rt_endpoints(options_.endpoint);
+  if (!eps) return std::unexpected(eps.error());
+  impl_ = std::make_unique<Impl>();
+  impl_->arms.resize(arms_.size());
+  try {
+    impl_->sub.set(zmq::sockopt::subscribe, "");
+    impl_->sub.set(zmq::sockopt::rcvhwm, 10000);
+    impl_->sub.set(zmq::sockopt::linger, 0);
+    impl_->pub.set(zmq::sockopt::linger, 0);
+    impl_->pub.set(zmq::sockopt::sndhwm, 1000);
+    impl_->sub.bind(eps->first);
+    impl_->pub.bind(eps->second);
+  } catch (const zmq::error_t& e) {
+    impl_.reset();
+    return make_error(ErrorCode::kIo, "sai-rt comms: cannot bind " + eps->first + " / " +
+                                          eps->second + ": " + e.what() +
+                                          "; is another sai-rt running? choose another "
+                                          "--host-endpoint");
+  }
+  thread_ = std::thread([this] { run(); });
+  return {};
+}
+
+void CommsThread::join() {
+  if (thread_.joinable()) thread_.join();
+}
+
+CommsStats CommsThread::stats() const {
+  CommsStats s;
+  s.frames = frames_.load();
+  s.rejected = rejected_.load();
+  s.seq_gaps = seq_gaps_.load();
+  s.states = states_.load();
+  s.goals = goals_.load();
+  s.jogs = jogs_.load();
+  s.events = events_.load();
+  s.link_losses = link_losses_.load();
+  return s;
+}
+
+void CommsThread::run() noexcept {
+  auto& im = *impl_;
+  const auto state_period = static_cast<std::int64_t>(1e9 / options_.state_rate_hz);
+  const auto stats_period = static_cast<std::int64_t>(1e9 / options_.stats_rate_hz);
+  const auto host_timeout = static_cast<std::int64_t>(options_.host_timeout_ms * 1e6);
+  std::int64_t next_state = realtime::monotonic_ns();
+  std::int64_t next_stats = next_state + stats_period;
+  zmq::message_t msg;
+  kinematics::ChainState fk;
+
+  auto arm_index = [&](const std::string& name) -> int {
+    for (std::size_t i = 0; i < arms_.size(); ++i) {
+      if (arms_[i].model->name == name) return static_cast<int>(i);
+    }
+    if (name.empty() && arms_.size() == 1) return 0;
+    return -1;
+  };
+  auto post_all = [&](EventType t, std::int64_t now) {
+    for (auto& a : arms_) a.loop->post_event(t, now);
+    events_.fetch_add(1, std::memory_order_relaxed);
+  };
+
+  auto handle = [&](const v1::Frame& f, std::int64_t now) {
+    frames_.fetch_add(1, std::memory_order_relaxed);
+    im.last_host_ns = now;
+    im.heard_host = true;
+    if (im.host_stale) im.host_stale = false;  // link back; arms stay in Hold until a reset
+    auto& last = im.last_seq[f.header().source()];
+    if (last != 0 && f.header().seq() > last + 1) {
+      seq_gaps_.fetch_add(f.header().seq() - last - 1, std::memory_order_relaxed);
+    }
+    last = f.header().seq();
+    switch (f.body_case()) {
+      case v1::Frame::kHeartbeat:
+        break;
+      case v1::Frame::kTeleop:
+      case v1::Frame::kGoal: {
+        const bool teleop = f.body_case() == v1::Frame::kTeleop;
+        const auto& name = teleop ? f.teleop().arm() : f.goal().arm();
+        const auto& pose = teleop ? f.teleop().pose() : f.goal().pose();
+        const int idx = arm_index(name);
+        if (idx < 0 || arms_[static_cast<std::size_t>(idx)].planner == nullptr) {
+          rejected_.fetch_add(1, std::memory_order_relaxed);
+          break;
+        }
+        GoalPose g;
+        g.position = {pose.position().x(), pose.position().y(), pose.position().z()};
+        Eigen::Quaterniond q(pose.orientation().w(), pose.orientation().x(), pose.orientation().y(),
+                             pose.orientation().z());
+        if (q.norm() < 1e-6) {
+          rejected_.fetch_add(1, std::memory_order_relaxed);
+          break;
+        }
+        q.normalize();
+        g.orientation = {q.w(), q.x(), q.y(), q.z()};
+        g.stamp_ns = now;
+        g.seq = teleop ? f.teleop().sample_seq() : f.header().seq();
+        auto& ac = im.arms[static_cast<std::size_t>(idx)];
+        ac.goal = g;
+        ac.goal_active = true;
+        ac.goal_seq = g.seq;
+        ac.goal_sample_stamp_ns = teleop ? f.teleop().sample_stamp_ns() : f.header().stamp_ns();
+        ac.goal_received_ns = static_cast<std::uint64_t>(now);
+        arms_[static_cast<std::size_t>(idx)].planner->submit_goal(g);
+        goals_.fetch_add(1, std::memory_order_relaxed);
+        break;
+      }
+      case v1::Frame::kJog: {
+        const int idx = arm_index(f.jog().arm());
+        if (idx < 0 || f.jog().velocity_size() != arms_[static_cast<std::size_t>(idx)].model->chain.dof()) {
+          rejected_.fetch_add(1, std::memory_order_relaxed);
+          break;
+        }
+        Setpoint sp;
+        for (int j = 0; j < f.jog().velocity_size(); ++j) sp.velocity[j] = f.jog().velocity(j);
+        sp.stamp_ns = now;
+        sp.seq = f.jog().sample_seq();
+        auto& ac = im.arms[static_cast<std::size_t>(idx)];
+        ac.pending[sp.seq % kAckRing] = {sp.seq, f.jog().sample_stamp_ns()};
+        arms_[static_cast<std::size_t>(idx)].loop->submit_setpoint(sp);
+        jogs_.fetch_add(1, std::memory_order_relaxed);
+        break;
+      }
+      case v1::Frame::kObstacles: {
+        ObstacleSet set;
+        const auto& os = f.obstacles();
+        set.count = std::min(os.obstacles_size(), kMaxObstacles);
+        for (int i = 0; i < set.count; ++i) {
+          const auto& o = os.obstacles(i);
+          auto& d = set.items[static_cast<std::size_t>(i)];
+          d.id = o.id();
+          d.shape = static_cast<ObstacleShape>(o.shape());
+          d.position = {o.pose().position().x(), o.pose().position().y(), o.pose().position().z()};
+          if (o.pose().has_orientation()) {
+            d.orientation = {o.pose().orientation().w(), o.pose().orientation().x(),
+                             o.pose().orientation().y(), o.pose().orientation().z()};
+          }
+          d.size = {o.size().x(), o.size().y(), o.size().z()};
+          d.velocity = {o.velocity().x(), o.velocity().y(), o.velocity().z()};
+        }
+        set.stamp_ns = now;
+        set.seq = f.header().seq();
+        const int idx = os.arm().empty() ? -1 : arm_index(os.arm());
+        for (std::size_t i = 0; i < arms_.size(); ++i) {
+          if ((idx < 0 || static_cast<std::size_t>(idx) == i) && arms_[i].planner != nullptr) {
+            arms_[i].planner->submit_obstacles(set);
+          }
+        }
+        break;
+      }
+      case v1::Frame::kEstop: post_all(EventType::kEstop, now); break;
+      case v1::Frame::kReset: post_all(EventType::kReset, now); break;
+      case v1::Frame::kHold: post_all(EventType::kHold, now); break;
+      case v1::Frame::kSetMode: im.mode = f.set_mode().mode(); break;
+      default:
+        rejected_.fetch_add(1, std::memory_order_relaxed);
+        break;
+    }
+  };
+
+  auto publish = [&](v1::Frame& f) {
+    proto::stamp(f, "sai-rt", ++im.out_seq);
+    const std::string s = proto::encode(f);
+    try {
+      (void)im.pub.send(zmq::buffer(s), zmq::send_flags::dontwait);
+    } catch (const zmq::error_t&) {
+    }
+  };
+
+  while (!stop_.load(std::memory_order_acquire)) {
+    std::int64_t now = realtime::monotonic_ns();
+    // Receive everything queued, then wait at most 1 ms.
+    try {
+      zmq::pollitem_t items[] = {{static_cast<void*>(im.sub), 0, ZMQ_POLLIN, 0}};
+      zmq::poll(items, 1, std::chrono::milliseconds(1));
+      while (im.sub.recv(msg, zmq::recv_flags::dontwait)) {
+        now = realtime::monotonic_ns();
+        auto f = proto::decode(msg.data(), msg.size());
+        if (!f) {
+          rejected_.fetch_add(1, std::memory_order_relaxed);
+          continue;
+        }
+        handle(*f, now);
+      }
+    } catch (const zmq::error_t&) {
+      if (stop_.load()) break;
+    }
+    now = realtime::monotonic_ns();
+
+    // Snapshots: the applied jog samples, matched by sequence number.
+    for (std::size_t i = 0; i < arms_.size(); ++i) {
+      auto& ac = im.arms[i];
+      if (!arms_[i].loop->latest_snapshot(ac.snap)) continue;
+      ac.have_snap = true;
+      const std::uint64_t s = ac.snap.setpoint_seq;
+      if (s != 0 && s != ac.last_acked) {
+        ac.last_acked = s;
+        const auto& p = ac.pending[s % kAckRing];
+        if (p.seq == s && p.sample_stamp_ns != 0) {
+          ac.applied_seq = s;
+          ac.applied_sample_stamp_ns = p.sample_stamp_ns;
+          ac.applied_stamp_ns = static_cast<std::uint64_t>(ac.snap.stamp_ns);
+          im.latency.record_ns(ac.snap.stamp_ns - static_cast<std::int64_t>(p.sample_stamp_ns));
+        }
+      }
+    }
+
+    // Link loss: hold every arm once.
+    if (im.heard_host && !im.host_stale && now - im.last_host_ns > host_timeout) {
+      im.host_stale = true;
+      link_losses_.fetch_add(1, std::memory_order_relaxed);
+      post_all(EventType::kHold, now);
+    }
+
+    if (now >= next_state) {
+      next_state += state_period;
+      if (next_state < now) next_state = now + state_period;
+      v1::Frame f;
+      auto* rs = f.mutable_robot_state();
+      rs->set_robot(options_.robot_name);
+      rs->set_host_link_ok(im.heard_host && !im.host_stale);
+      rs->set_mode(im.mode);
+      for (std::size_t i = 0; i < arms_.size(); ++i) {
+        const auto& ac = im.arms[i];
+        if (!ac.have_snap) continue;
+        const auto& sn = ac.snap;
+        auto* a = rs->add_arms();
+        a->set_arm(arms_[i].model->name);
+        a->set_state(to_wire(sn.state));
+        a->set_reason(to_string(sn.reason));
+        a->set_reason_code(static_cast<std::uint32_t>(sn.reason));
+        a->set_estop_latched(sn.estop_latched);
+        for (int j = 0; j < sn.dof; ++j) {
+          a->add_position(sn.position[j]);
+          a->add_velocity(sn.velocity[j]);
+          a->add_command(sn.command[j]);
+        }
+        arms_[i].model->chain.forward(
+            std::span<const double>(sn.position.data(), static_cast<std::size_t>(sn.dof)), fk);
+        const Eigen::Quaterniond q(fk.ee.linear());
+        const Eigen::Vector3d t = fk.ee.translation();
+        set_pose(a->mutable_ee_pose(), {t.x(), t.y(), t.z()}, {q.w(), q.x(), q.y(), q.z()});
+        for (int k = 0; k < 6; ++k) a->add_wrench(sn.wrench[static_cast<std::size_t>(k)]);
+        a->set_ft_valid(sn.ft_valid);
+        a->set_cycle(sn.cycle);
+        a->set_servo_stamp_ns(static_cast<std::uint64_t>(sn.stamp_ns));
+        a->set_applied_seq(ac.applied_seq);
+        a->set_applied_sample_stamp_ns(ac.applied_sample_stamp_ns);
+        a->set_applied_stamp_ns(ac.applied_stamp_ns);
+        a->set_plan_seq(sn.plan_seq);
+        if (arms_[i].planner != nullptr) a->set_plan_status(to_string(arms_[i].planner->stats().last_status));
+        a->set_goal_active(ac.goal_active);
+        if (ac.goal_active) {
+          set_pose(a->mutable_goal(), ac.goal.position, ac.goal.orientation);
+          a->set_goal_seq(ac.goal_seq);
+          a->set_goal_sample_stamp_ns(ac.goal_sample_stamp_ns);
+          a->set_goal_received_stamp_ns(ac.goal_received_ns);
+        }
+      }
+      publish(f);
+      states_.fetch_add(1, std::memory_order_relaxed);
+    }
+
+    if (now >= next_stats) {
+      next_stats = now + stats_period;
+      v1::Frame f;
+      auto* ts = f.mutable_timing();
+      if (servo_ != nullptr) {
+        ts->set_servo_cycles(servo_->cycles());
+        ts->set_servo_overruns(servo_->overruns());
+      }
+      for (const auto& a : arms_) {
+        if (a.planner == nullptr) continue;
+        const auto ps = a.planner->stats();
+        ts->set_planner_plans(ts->planner_plans() + ps.plans);
+        ts->set_planner_failures(ts->planner_failures() + ps.failures);
+        ts->set_planner_missed_deadlines(ts->planner_missed_deadlines() + ps.missed_deadlines);
+      }
+      summary_to_wire(im.latency.summary(), ts->mutable_command_latency());
+      ts->set_frames_received(frames_.load());
+      ts->set_frames_rejected(rejected_.load());
+      ts->set_seq_gaps(seq_gaps_.load());
+      ts->set_states_published(states_.load());
+      ts->set_jogs_received(jogs_.load());
+      ts->set_goals_received(goals_.load());
+      publish(f);
+    }
+  }
+}
+
+}  // namespace sai::rt

@@ -1,0 +1,83 @@
+// CommsThread: sai-rt's link to sai-host (DESIGN.md §1, §3; issue 4 §2). Normal priority, the
+// only thread of sai-rt that touches ZeroMQ or protobuf. It binds a SUB socket for commands
+// from the host (teleop samples and goals -> PlannerThread::submit_goal, obstacle sets ->
+// submit_obstacles, joint jog -> ServoLoop::submit_setpoint, e-stop / reset / hold ->
+// post_event) and a PUB socket for the robot state (default 250 Hz) and timing statistics
+// (1 Hz). It is the one writer of setpoints, goals, obstacles and events, and the one reader of
+// ServoLoop::latest_snapshot, so the RT threads only see fixed-size structs through their
+// lock-free buffers.
+// Link loss: once the host has been heard, silence longer than host_timeout_ms puts every arm
+// into Hold (reason user-hold; RobotState.host_link_ok = false) -- resuming needs a reset.
+// Jog samples applied by the servo loop are matched by sequence number: the first snapshot that
+// shows a sample's seq gives its applied time, published in ArmState.applied_*.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "rt/plan/planner_thread.hpp"
+#include "rt/servo/servo_loop.hpp"
+#include "rt/servo/servo_thread.hpp"
+#include "shared/error.hpp"
+#include "shared/robot/robot_model.hpp"
+
+namespace sai::rt {
+
+struct CommsArm {
+  const robot::ArmModel* model = nullptr;
+  ServoLoop* loop = nullptr;
+  PlannerThread* planner = nullptr;  // null: goals for this arm are rejected
+};
+
+struct CommsOptions {
+  std::string endpoint = "tcp://127.0.0.1:7600";  // base; see proto/endpoint.hpp
+  std::string robot_name;
+  double state_rate_hz = 250.0;
+  double stats_rate_hz = 1.0;
+  double host_timeout_ms = 100.0;
+};
+
+struct CommsStats {
+  std::uint64_t frames = 0;
+  std::uint64_t rejected = 0;
+  std::uint64_t seq_gaps = 0;
+  std::uint64_t states = 0;
+  std::uint64_t goals = 0;
+  std::uint64_t jogs = 0;
+  std::uint64_t events = 0;
+  std::uint64_t link_losses = 0;
+};
+
+class CommsThread {
+ public:
+  CommsThread(std::vector<CommsArm> arms, const ServoThread* servo, CommsOptions options);
+  ~CommsThread();
+  CommsThread(const CommsThread&) = delete;
+  CommsThread& operator=(const CommsThread&) = delete;
+
+  // Validates the options, binds both sockets (errors name the endpoint and the fix) and starts
+  // the thread.
+  Result<void> start();
+  void request_stop() noexcept { stop_.store(true, std::memory_order_release); }
+  void join();
+  CommsStats stats() const;
+
+ private:
+  struct Impl;
+  void run() noexcept;
+
+  std::vector<CommsArm> arms_;
+  const ServoThread* servo_;
+  CommsOptions options_;
+  std::unique_ptr<Impl> impl_;
+  std::atomic<bool> stop_{false};
+  std::atomic<std::uint64_t> frames_{0}, rejected_{0}, seq_gaps_{0}, states_{0}, goals_{0},
+      jogs_{0}, events_{0}, link_losses_{0};
+  std::thread thread_;
+};
+
+}  // namespace sai::rt

@@ -1,0 +1,404 @@
+// The SAI bridge end to end (issue 4 §6): sai-rt (sim HAL) + sai-host + clients on loopback
+// (ipc:// paths in a per-test temp dir, so tests run in parallel). Behaviour is asserted; the
+// latency figures are printed, never asserted.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <random>
+#include <regex>
+#include <string>
+#include <thread>
+#include <vector>
+#include <zmq.hpp>
+
+#include <gtest/gtest.h>
+
+#include "proto/codec.hpp"
+#include "proto/curve_keys.hpp"
+#include "tools/client/sai_client.hpp"
+
+namespace {
+
+using namespace sai;
+namespace fs = std::filesystem;
+
+const std::string kBin = SAI_BINARY_DIR;
+const std::string kRobot = SAI_CONFIG_DIR "/robots/jaco2.yaml";
+
+struct Proc {
+  pid_t pid = -1;
+  Proc() = default;
+  Proc(const Proc&) = delete;
+  Proc& operator=(const Proc&) = delete;
+  void start(const std::vector<std::string>& argv, const fs::path& log) {
+    pid = fork();
+    if (pid == 0) {
+      FILE* f = std::fopen(log.c_str(), "w");
+      if (f != nullptr) {
+        dup2(fileno(f), 1);
+        dup2(fileno(f), 2);
+      }
+      std::vector<char*> a;
+      for (const auto& s : argv) a.push_back(const_cast<char*>(s.c_str()));
+      a.push_back(nullptr);
+      execv(a[0], a.data());
+      _exit(127);
+    }
+  }
+  bool alive() const {
+    if (pid <= 0) return false;
+    int st = 0;
+    return waitpid(pid, &st, WNOHANG) == 0;
+  }
+  int stop(int sig = SIGTERM) {
+    if (pid <= 0) return -1;
+    kill(pid, sig);
+    int st = 0;
+    for (int i = 0; i < 200; ++i) {
+      if (waitpid(pid, &st, WNOHANG) == pid) {
+        pid = -1;
+        return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    kill(pid, SIGKILL);
+    waitpid(pid, &st, 0);
+    pid = -1;
+    return -1;
+  }
+  ~Proc() {
+    if (pid > 0) stop(SIGKILL);
+  }
+};
+
+std::string run_cmd(const std::string& cmd) {
+  std::string out;
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  if (p == nullptr) return out;
+  std::array<char, 4096> buf{};
+  while (fgets(buf.data(), buf.size(), p) != nullptr) out += buf.data();
+  pclose(p);
+  return out;
+}
+
+std::string slurp(const fs::path& f) {
+  std::string s, line;
+  FILE* p = std::fopen(f.c_str(), "r");
+  if (p == nullptr) return s;
+  std::array<char, 4096> buf{};
+  while (fgets(buf.data(), buf.size(), p) != nullptr) s += buf.data();
+  std::fclose(p);
+  return s;
+}
+
+class Bridge : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("sai_bridge_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    rt_ep_ = "ipc://" + (dir_ / "rt").string();
+    op_ep_ = "ipc://" + (dir_ / "op").string();
+  }
+  void TearDown() override {
+    host_.stop();
+    rt_.stop();
+    if (HasFailure()) {
+      std::printf("--- sai-rt log ---\n%s\n--- sai-host log ---\n%s\n", slurp(dir_ / "rt.log").c_str(),
+                  slurp(dir_ / "host.log").c_str());
+    }
+    fs::remove_all(dir_);
+  }
+  void start_rt(std::vector<std::string> extra = {}) {
+    std::vector<std::string> a{kBin + "/rt/sai-rt", "--robot", kRobot, "--hal", "sim",
+                               "--duration", "120", "--host-endpoint", rt_ep_};
+    a.insert(a.end(), extra.begin(), extra.end());
+    rt_.start(a, dir_ / "rt.log");
+  }
+  void start_host(std::vector<std::string> security = {"--insecure"}) {
+    std::vector<std::string> a{kBin + "/host/sai-host", "serve", "--robot", kRobot, "--listen",
+                               op_ep_, "--rt", rt_ep_};
+    a.insert(a.end(), security.begin(), security.end());
+    host_.start(a, dir_ / "host.log");
+  }
+  client::ClientOptions opts(const std::string& name, v1::Role role = v1::ROLE_OPERATOR) {
+    client::ClientOptions o;
+    o.endpoint = op_ep_;
+    o.insecure = true;
+    o.name = name;
+    o.role = role;
+    o.timeout_ms = 3000;
+    return o;
+  }
+  std::unique_ptr<client::Client> connect(const client::ClientOptions& o) {
+    for (int i = 0; i < 4; ++i) {
+      auto c = client::Client::connect(o);
+      if (c) return std::move(*c);
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+    return nullptr;
+  }
+  // Waits (bounded) for an arm state satisfying pred in the telemetry.
+  template <class Pred>
+  std::optional<v1::ArmState> wait_state(client::Client& c, Pred pred, int seconds = 10) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
+    while (std::chrono::steady_clock::now() < end) {
+      auto f = c.next_telemetry(100);
+      if (f && f->has_robot_state() && f->robot_state().arms_size() > 0 &&
+          pred(f->robot_state().arms(0))) {
+        return f->robot_state().arms(0);
+      }
+    }
+    return std::nullopt;
+  }
+  v1::Frame teleop(double x, double y, double z, const v1::Quat& q, std::uint64_t seq) {
+    v1::Frame f;
+    auto* t = f.mutable_teleop();
+    t->set_arm("arm");
+    *t->mutable_pose() = client::make_pose(x, y, z, q.w(), q.x(), q.y(), q.z());
+    t->set_sample_seq(seq);
+    return f;
+  }
+  std::string saictl(const std::string& args) {
+    return run_cmd(kBin + "/tools/saictl --insecure --connect " + op_ep_ + " " + args);
+  }
+
+  fs::path dir_;
+  std::string rt_ep_, op_ep_;
+  Proc rt_, host_;
+};
+
+TEST_F(Bridge, StreamedLetterIsTrackedAndLatencyIsReported) {
+  start_rt();
+  start_host();
+  auto c = connect(opts("probe", v1::ROLE_OBSERVER));
+  ASSERT_NE(c, nullptr);
+  ASSERT_TRUE(wait_state(*c, [](const v1::ArmState&) { return true; }).has_value());
+  const std::string out = saictl("stream A --settle 1.5 --json");
+  std::printf("%s", out.c_str());
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(out, m, std::regex("\"path_error_rms_mm\": ([0-9.]+)"))) << out;
+  const double rms = std::stod(m[1]);
+  ASSERT_TRUE(std::regex_search(out, m, std::regex("\"final_error_mm\": ([0-9.]+)"))) << out;
+  const double final_mm = std::stod(m[1]);
+  ASSERT_TRUE(std::regex_search(out, m, std::regex("\"errors\": ([0-9]+)"))) << out;
+  EXPECT_EQ(std::stoi(m[1]), 0) << out;
+  // The end effector follows the 20 cm letter: loose bounds (the VM stalls), but far below the
+  // letter's size.
+  EXPECT_LT(rms, 40.0) << out;
+  EXPECT_LT(final_mm, 20.0) << out;
+  EXPECT_NE(out.find("\"state\": \"enabled\""), std::string::npos) << out;
+  // End-to-end latency, operator sample -> servo command applied (reported, not asserted).
+  const std::string bench = saictl("bench --rate 500 --duration 1.5");
+  std::printf("%s", bench.c_str());
+  EXPECT_NE(bench.find("end-to-end latency"), std::string::npos) << bench;
+  EXPECT_TRUE(rt_.alive());
+  EXPECT_TRUE(host_.alive());
+}
+
+TEST_F(Bridge, MalformedInputGetsErrorsAndChangesNothing) {
+  start_rt();
+  start_host();
+  auto c = connect(opts("fuzzer"));
+  ASSERT_NE(c, nullptr);
+  auto before = wait_state(*c, [](const v1::ArmState&) { return true; });
+  ASSERT_TRUE(before.has_value());
+  std::mt19937 rng(11);
+  int errors = 0;
+  auto expect_error = [&](const std::string& bytes, std::optional<v1::Error::Code> code) {
+    auto r = c->request_raw(bytes);
+    ASSERT_TRUE(r.has_value()) << r.error().message;
+    ASSERT_TRUE(r->has_error()) << r->DebugString();
+    if (code) {
+      EXPECT_EQ(r->error().code(), *code) << r->error().message();
+    }
+    ++errors;
+  };
+  for (int i = 0; i < 50; ++i) {
+    std::string junk(1 + rng() % 500, '\0');
+    for (auto& ch : junk) ch = static_cast<char>(rng());
+    auto r = c->request_raw(junk);
+    ASSERT_TRUE(r.has_value());
+    if (r->has_error()) ++errors;
+  }
+  expect_error("", v1::Error::MALFORMED);
+  expect_error(std::string(100000, 'x'), v1::Error::TOO_LARGE);
+  auto q = before->ee_pose().orientation();
+  v1::Frame good = teleop(0.4, 0.0, 0.5, q, 1);
+  proto::stamp(good, "fuzzer", 1);
+  std::string bytes = proto::encode(good);
+  expect_error(bytes.substr(0, bytes.size() / 2), std::nullopt);  // truncated
+  v1::Frame wrong = good;
+  wrong.mutable_header()->set_version(99);
+  expect_error(proto::encode(wrong), v1::Error::BAD_VERSION);
+  v1::Frame nan = teleop(std::nan(""), 0.0, 0.5, q, 2);
+  proto::stamp(nan, "fuzzer", 2);
+  expect_error(proto::encode(nan), v1::Error::NOT_FINITE);
+  // Without the lease, then with it: unknown arm, out of the workspace.
+  expect_error(bytes, v1::Error::NO_LEASE);
+  ASSERT_TRUE(c->acquire_lease().has_value());
+  v1::Frame arm = good;
+  arm.mutable_teleop()->set_arm("tentacle");
+  expect_error(proto::encode(arm), v1::Error::UNKNOWN_ARM);
+  v1::Frame far = teleop(3.0, 0.0, 0.5, q, 3);
+  proto::stamp(far, "fuzzer", 3);
+  expect_error(proto::encode(far), v1::Error::OUT_OF_RANGE);
+  // Counters, processes alive, robot state unaffected.
+  auto st = c->status();
+  ASSERT_TRUE(st.has_value()) << st.error().message;
+  std::uint64_t counted = 0;
+  for (const auto& cl : st->clients()) {
+    if (cl.name() == "fuzzer") counted = cl.errors();
+  }
+  EXPECT_GE(counted, static_cast<std::uint64_t>(errors));
+  EXPECT_GT(st->malformed_frames(), 0u);
+  auto after = wait_state(*c, [](const v1::ArmState&) { return true; });
+  ASSERT_TRUE(after.has_value());
+  EXPECT_NE(after->state(), v1::SAFETY_ENABLED);
+  EXPECT_NE(after->state(), v1::SAFETY_FAULT);
+  for (int j = 0; j < before->position_size(); ++j) {
+    EXPECT_NEAR(after->position(j), before->position(j), 1e-3);
+  }
+  EXPECT_TRUE(rt_.alive());
+  EXPECT_TRUE(host_.alive());
+}
+
+TEST_F(Bridge, LeaseConflictBetweenTwoOperators) {
+  start_rt();
+  start_host();
+  auto a = connect(opts("alice"));
+  auto b = connect(opts("bob"));
+  ASSERT_NE(a, nullptr);
+  ASSERT_NE(b, nullptr);
+  ASSERT_TRUE(a->acquire_lease().has_value());
+  auto r = b->acquire_lease();
+  ASSERT_FALSE(r.has_value());
+  EXPECT_NE(r.error().message.find("LEASE_HELD"), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("alice"), std::string::npos) << r.error().message;
+  ASSERT_TRUE(a->release_lease().has_value());
+  EXPECT_TRUE(b->acquire_lease().has_value());
+}
+
+TEST_F(Bridge, UnauthorizedCurveKeyIsRefused) {
+  for (const auto& p : {dir_ / "keys" / "server", dir_ / "keys" / "clients" / "good", dir_ / "rogue"}) {
+    auto kp = proto::generate_curve_keypair();
+    ASSERT_TRUE(kp.has_value());
+    ASSERT_TRUE(proto::write_curve_keypair(*kp, p).has_value());
+  }
+  start_rt();
+  start_host({"--keys", (dir_ / "keys").string()});
+  auto o = opts("good");
+  o.insecure = false;
+  o.server_key_file = (dir_ / "keys" / "server.pub").string();
+  o.key_file = (dir_ / "keys" / "clients" / "good.key").string();
+  auto good = connect(o);
+  ASSERT_NE(good, nullptr);
+  EXPECT_TRUE(good->status().has_value());
+  o.name = "rogue";
+  o.key_file = (dir_ / "rogue.key").string();
+  o.timeout_ms = 1500;
+  auto rogue = client::Client::connect(o);
+  EXPECT_FALSE(rogue.has_value());
+  // No key at all (plain client against a CURVE server) is refused too.
+  auto plain = opts("plain");
+  plain.timeout_ms = 1500;
+  EXPECT_FALSE(client::Client::connect(plain).has_value());
+  EXPECT_TRUE(host_.alive());
+  host_.stop();
+  EXPECT_NE(slurp(dir_ / "host.log").find("refused"), std::string::npos);
+}
+
+TEST_F(Bridge, HostKilledThenSaiRtHolds) {
+  start_rt();
+  start_host();
+  auto c = connect(opts("op"));
+  ASSERT_NE(c, nullptr);
+  auto s0 = wait_state(*c, [](const v1::ArmState&) { return true; });
+  ASSERT_TRUE(s0.has_value());
+  ASSERT_TRUE(c->acquire_lease().has_value());
+  const auto p = s0->ee_pose().position();
+  std::uint64_t seq = 0;
+  // Stream a slow motion until the arm is enabled.
+  std::optional<v1::ArmState> en;
+  for (int i = 0; i < 300 && !en; ++i) {
+    (void)c->send_async(teleop(p.x(), p.y() + 0.0002 * i, p.z(), s0->ee_pose().orientation(), ++seq));
+    c->poll_replies(0);
+    auto f = c->next_telemetry(10);
+    if (f && f->has_robot_state() && f->robot_state().arms(0).state() == v1::SAFETY_ENABLED) {
+      en = f->robot_state().arms(0);
+    }
+  }
+  ASSERT_TRUE(en.has_value());
+  // Listen to sai-rt directly, then kill the host.
+  zmq::context_t ctx;
+  zmq::socket_t sub(ctx, zmq::socket_type::sub);
+  sub.set(zmq::sockopt::subscribe, "");
+  sub.connect(rt_ep_ + ".state");
+  host_.stop(SIGKILL);
+  bool held = false, link_down = false;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (std::chrono::steady_clock::now() < end && !(held && link_down)) {
+    zmq::message_t m;
+    zmq::pollitem_t it[] = {{static_cast<void*>(sub), 0, ZMQ_POLLIN, 0}};
+    zmq::poll(it, 1, std::chrono::milliseconds(100));
+    if (!sub.recv(m, zmq::recv_flags::dontwait)) continue;
+    auto f = proto::decode(m.data(), m.size());
+    if (!f || !f->has_robot_state()) continue;
+    link_down = !f->robot_state().host_link_ok();
+    held = f->robot_state().arms(0).state() == v1::SAFETY_HOLD;
+  }
+  EXPECT_TRUE(held);
+  EXPECT_TRUE(link_down);
+  EXPECT_TRUE(rt_.alive());
+}
+
+TEST_F(Bridge, SilentOperatorLosesTheLeaseAndTheRobotHolds) {
+  start_rt();
+  start_host();
+  auto op = connect(opts("op"));
+  auto obs = connect(opts("obs", v1::ROLE_OBSERVER));
+  ASSERT_NE(op, nullptr);
+  ASSERT_NE(obs, nullptr);
+  auto s0 = wait_state(*obs, [](const v1::ArmState&) { return true; });
+  ASSERT_TRUE(s0.has_value());
+  ASSERT_TRUE(op->acquire_lease().has_value());
+  const auto p = s0->ee_pose().position();
+  std::uint64_t seq = 0;
+  std::optional<v1::ArmState> en;
+  for (int i = 0; i < 300 && !en; ++i) {
+    (void)op->send_async(teleop(p.x(), p.y() + 0.0002 * i, p.z(), s0->ee_pose().orientation(), ++seq));
+    op->poll_replies(0);
+    auto f = obs->next_telemetry(10);
+    if (f && f->has_robot_state() && f->robot_state().arms(0).state() == v1::SAFETY_ENABLED) {
+      en = f->robot_state().arms(0);
+    }
+  }
+  ASSERT_TRUE(en.has_value());
+  // The operator goes silent (no release): the lease expires and the robot holds.
+  bool expired = false;
+  for (int i = 0; i < 100 && !expired; ++i) {
+    auto st = obs->status();
+    ASSERT_TRUE(st.has_value());
+    expired = st->lease_holder().empty();
+    if (!expired) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_TRUE(expired);
+  auto held = wait_state(*obs, [](const v1::ArmState& a) { return a.state() == v1::SAFETY_HOLD; });
+  ASSERT_TRUE(held.has_value());
+  EXPECT_EQ(held->reason(), "user-hold");
+  // Its next command is refused.
+  v1::Frame f = teleop(p.x(), p.y(), p.z(), s0->ee_pose().orientation(), ++seq);
+  auto r = op->request(f);
+  ASSERT_TRUE(r.has_value());
+  ASSERT_TRUE(r->has_error());
+  EXPECT_EQ(r->error().code(), v1::Error::NO_LEASE);
+}
+
+}  // namespace

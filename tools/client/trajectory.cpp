@@ -1,0 +1,135 @@
+#include "tools/client/trajectory.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+namespace sai::client {
+
+std::filesystem::path letter_file(char letter) {
+  const char* env = std::getenv("SAI_DATA_DIR");
+  const std::filesystem::path root = env != nullptr ? env : SAI_DEFAULT_DATA_DIR;
+  return root / "letters2d" / "csv" / (std::string(1, letter) + ".csv");
+}
+
+Result<std::vector<TrajectorySample>> load_trajectory(const std::filesystem::path& file, int demo,
+                                                      const PlaneMapping& map) {
+  std::ifstream in(file);
+  if (!in) {
+    return make_error(ErrorCode::kNotFound, "cannot read trajectory " + file.string() +
+                                                " (letters live in $SAI_DATA_DIR/letters2d/csv)");
+  }
+  std::string header;
+  std::getline(in, header);
+  const bool letter = header.rfind("demo,t,x,y", 0) == 0;
+  int a0 = 0, a1 = 0;
+  if (letter) {
+    if (map.plane.size() != 2) {
+      return make_error(ErrorCode::kInvalidArgument, "--plane '" + map.plane + "': use xy, xz, yz, yx, zx or zy");
+    }
+    auto axis = [](char c) { return c == 'x' ? 0 : c == 'y' ? 1 : c == 'z' ? 2 : -1; };
+    a0 = axis(map.plane[0]);
+    a1 = axis(map.plane[1]);
+    if (a0 < 0 || a1 < 0 || a0 == a1) {
+      return make_error(ErrorCode::kInvalidArgument, "--plane '" + map.plane + "': use xy, xz, yz, yx, zx or zy");
+    }
+  }
+  std::vector<TrajectorySample> out;
+  std::string line;
+  int line_no = 1;
+  int max_demo = -1;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty()) continue;
+    std::vector<double> v;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) {
+      char* end = nullptr;
+      const double d = std::strtod(cell.c_str(), &end);
+      if (end == cell.c_str() || !std::isfinite(d)) {
+        return make_error(ErrorCode::kParse, file.string() + ":" + std::to_string(line_no) +
+                                                 ": '" + cell + "' is not a finite number");
+      }
+      v.push_back(d);
+    }
+    if (letter) {
+      if (v.size() < 4) {
+        return make_error(ErrorCode::kParse, file.string() + ":" + std::to_string(line_no) +
+                                                 ": expected demo,t,x,y,...");
+      }
+      max_demo = std::max(max_demo, static_cast<int>(v[0]));
+      if (static_cast<int>(v[0]) != demo) continue;
+      TrajectorySample s;
+      s.t = v[1] * 0.01;  // sample index, dt = 0.01 s
+      s.position = map.center;
+      s.position[static_cast<std::size_t>(a0)] += map.scale * v[2];
+      s.position[static_cast<std::size_t>(a1)] += map.scale * v[3];
+      out.push_back(s);
+    } else {
+      if (v.size() < 4) {
+        return make_error(ErrorCode::kParse, file.string() + ":" + std::to_string(line_no) +
+                                                 ": expected t,x,y,z (header line first)");
+      }
+      out.push_back({v[0], {v[1], v[2], v[3]}});
+    }
+  }
+  if (out.empty()) {
+    return make_error(ErrorCode::kNotFound,
+                      file.string() + ": no samples" +
+                          (letter ? " for demo " + std::to_string(demo) + "; the file has demos 0.." +
+                                        std::to_string(max_demo)
+                                  : std::string()));
+  }
+  const double t0 = out.front().t;
+  for (auto& s : out) s.t -= t0;
+  return out;
+}
+
+std::vector<TrajectorySample> resample(const std::vector<TrajectorySample>& in, double rate_hz) {
+  if (in.size() < 2 || !(rate_hz > 0)) return in;
+  std::vector<TrajectorySample> out;
+  const double dt = 1.0 / rate_hz;
+  std::size_t k = 0;
+  for (double t = 0.0; t <= in.back().t + 1e-9; t += dt) {
+    while (k + 2 < in.size() && in[k + 1].t < t) ++k;
+    const auto& a = in[k];
+    const auto& b = in[k + 1];
+    const double u = b.t > a.t ? std::clamp((t - a.t) / (b.t - a.t), 0.0, 1.0) : 0.0;
+    TrajectorySample s;
+    s.t = t;
+    for (int i = 0; i < 3; ++i) {
+      s.position[static_cast<std::size_t>(i)] =
+          a.position[static_cast<std::size_t>(i)] * (1 - u) + b.position[static_cast<std::size_t>(i)] * u;
+    }
+    out.push_back(s);
+  }
+  return out;
+}
+
+double distance_to_path(const std::vector<TrajectorySample>& path, const std::array<double, 3>& p) {
+  double best = 1e300;
+  for (std::size_t i = 0; i + 1 < path.size() || (i == 0 && path.size() == 1); ++i) {
+    const auto& a = path[i].position;
+    const auto& b = path.size() == 1 ? a : path[i + 1].position;
+    double ab2 = 0, apab = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double d = b[k] - a[k];
+      ab2 += d * d;
+      apab += (p[k] - a[k]) * d;
+    }
+    const double u = ab2 > 0 ? std::clamp(apab / ab2, 0.0, 1.0) : 0.0;
+    double d2 = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double c = a[k] + u * (b[k] - a[k]) - p[k];
+      d2 += c * c;
+    }
+    best = std::min(best, d2);
+    if (path.size() == 1) break;
+  }
+  return std::sqrt(best);
+}
+
+}  // namespace sai::client

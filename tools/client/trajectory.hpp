@@ -1,0 +1,36 @@
+// Teleop trajectories for `saictl stream`: a letter of the letters2d dataset (PbDlib 2D
+// letters, CSV demo,t,x,y,...; dt 0.01 s, 1 unit = 1 cm) mapped onto a plane of the workspace,
+// or a generic CSV t,x,y,z (seconds, metres, world frame).
+#pragma once
+
+#include <array>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "shared/error.hpp"
+
+namespace sai::client {
+
+struct TrajectorySample {
+  double t = 0.0;                    // s from the start
+  std::array<double, 3> position{};  // world frame, m
+};
+
+struct PlaneMapping {
+  std::string plane = "yz";                // letter x,y -> these two world axes
+  std::array<double, 3> center{};          // world point of the letter origin
+  double scale = 0.01;                     // m per letter unit (1 unit = 1 cm)
+};
+
+// Letter CSV: demo `demo` (0-based) of the file, mapped by `map`. Generic CSV: as written.
+Result<std::vector<TrajectorySample>> load_trajectory(const std::filesystem::path& file,
+                                                      int demo, const PlaneMapping& map);
+// Linear resampling to `rate_hz` (the recorded timing is kept).
+std::vector<TrajectorySample> resample(const std::vector<TrajectorySample>& in, double rate_hz);
+// Distance from p to the polyline through the samples.
+double distance_to_path(const std::vector<TrajectorySample>& path, const std::array<double, 3>& p);
+// $SAI_DATA_DIR/letters2d/csv/<L>.csv (default SAI_DEFAULT_DATA_DIR).
+std::filesystem::path letter_file(char letter);
+
+}  // namespace sai::client

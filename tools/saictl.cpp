@@ -1,0 +1,671 @@
+// saictl: the command-line operator client (issue 4 §4) and the reference for GUI writers.
+#include <google/protobuf/util/json_util.h>
+
+#include <algorithm>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "proto/curve_keys.hpp"
+#include "shared/realtime/clock.hpp"
+#include "tools/client/sai_client.hpp"
+#include "tools/client/trajectory.hpp"
+
+namespace {
+
+using namespace sai;
+using client::Client;
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop.store(true); }
+
+constexpr const char* kUsage = R"(usage: saictl [--insecure] [--server-key F --key F] [--connect ADDR] [--name N] COMMAND ...
+
+  status [--json]              robot, lease and session state
+  lease [--hold S]             take the control lease (keep it S s, default 0), then release
+  goal X,Y,Z[,QW,QX,QY,QZ] [--arm A] [--wait S]
+                               send an end-effector goal and keep the lease until reached
+  jog V1,...,Vn [--arm A] [--duration S] [--rate HZ]
+                               joint-velocity jog (rad/s) for S seconds (default 1)
+  estop | reset                latch / clear the e-stop (reset takes the lease)
+  stream FILE.csv|LETTER [--arm A] [--plane yz] [--scale M] [--center X,Y,Z] [--demo N]
+                         [--rate HZ] [--settle S] [--json]
+                               play a teleop trajectory at its recorded timing: a letters2d
+                               letter (A..Z or its CSV) mapped onto a workspace plane (default
+                               centred on the current end effector, 1 unit = 1 cm x --scale/0.01),
+                               or CSV t,x,y,z; prints tracking error and latency
+  watch [--duration S]         print telemetry (10 Hz)
+  record FILE [--duration S]   write telemetry to FILE (JSON lines)
+  bench [--arm A] [--rate HZ] [--duration S] [--json]
+                               stream jog samples at HZ: end-to-end latency (sample sent ->
+                               servo command applied, by sequence number) and loss
+  keygen PREFIX                write a CURVE key pair PREFIX.key / PREFIX.pub
+
+  --connect ADDR   sai-host (default tcp://127.0.0.1:7500; telemetry on port + 1)
+  --insecure       no authentication (against sai-host --insecure)
+  --server-key F   the server's public key file; --key F: your secret key file
+                   (defaults: $SAI_KEYS_DIR/server.pub and $SAI_KEYS_DIR/client.key)
+)";
+
+struct Opts {
+  client::ClientOptions c;
+  std::string command;
+  std::vector<std::string> pos;
+  std::map<std::string, std::string> kv;
+  bool json = false;
+};
+
+double num(const Opts& o, const std::string& k, double def) {
+  auto it = o.kv.find(k);
+  if (it == o.kv.end()) return def;
+  char* end = nullptr;
+  const double d = std::strtod(it->second.c_str(), &end);
+  if (end == it->second.c_str() || *end != '\0' || !std::isfinite(d)) {
+    std::cerr << "saictl: --" << k << ": '" << it->second << "' is not a number\n";
+    std::exit(2);
+  }
+  return d;
+}
+std::string str(const Opts& o, const std::string& k, const std::string& def) {
+  auto it = o.kv.find(k);
+  return it == o.kv.end() ? def : it->second;
+}
+std::vector<double> numbers(const std::string& s) {
+  std::vector<double> v;
+  std::stringstream ss(s);
+  std::string cell;
+  while (std::getline(ss, cell, ',')) {
+    char* end = nullptr;
+    const double d = std::strtod(cell.c_str(), &end);
+    if (end == cell.c_str() || *end != '\0') {
+      std::cerr << "saictl: '" << cell << "' is not a number\n";
+      std::exit(2);
+    }
+    v.push_back(d);
+  }
+  return v;
+}
+
+int fail(const Error& e) {
+  std::cerr << "saictl: " << e.message << "\n";
+  return 1;
+}
+
+const char* state_name(v1::SafetyState s) {
+  switch (s) {
+    case v1::SAFETY_DISABLED: return "disabled";
+    case v1::SAFETY_READY: return "ready";
+    case v1::SAFETY_ENABLED: return "enabled";
+    case v1::SAFETY_HOLD: return "hold";
+    case v1::SAFETY_FAULT: return "fault";
+    default: return "?";
+  }
+}
+
+const v1::ArmState* find_arm(const v1::RobotState& rs, const std::string& arm) {
+  for (const auto& a : rs.arms()) {
+    if (a.arm() == arm) return &a;
+  }
+  return nullptr;
+}
+
+// Clears a Hold left by a lease expiry or link loss (never an e-stop or a fault).
+void reset_if_held(Client& c, const std::string& arm) {
+  auto rs = c.latest_state(300);
+  if (!rs) return;
+  const auto* a = find_arm(*rs, arm);
+  if (a != nullptr && a->state() == v1::SAFETY_HOLD && !a->estop_latched() &&
+      (a->reason() == "user-hold" || a->reason() == "stale-command")) {
+    v1::Frame f;
+    f.mutable_reset();
+    (void)c.simple(f);
+  }
+}
+
+struct Percentiles {
+  double p50 = 0, p99 = 0, max = 0;
+  std::size_t n = 0;
+};
+Percentiles percentiles(std::vector<double> v) {
+  Percentiles p;
+  p.n = v.size();
+  if (v.empty()) return p;
+  std::sort(v.begin(), v.end());
+  p.p50 = v[v.size() / 2];
+  p.p99 = v[std::min(v.size() - 1, static_cast<std::size_t>(0.99 * static_cast<double>(v.size())))];
+  p.max = v.back();
+  return p;
+}
+
+int cmd_status(Client& c, const Opts& o) {
+  (void)c.latest_state(300);  // let telemetry arrive so the host has state
+  auto s = c.status();
+  if (!s) return fail(s.error());
+  if (o.json) {
+    std::string out;
+    google::protobuf::util::JsonPrintOptions jo;
+    jo.always_print_primitive_fields = true;
+    (void)google::protobuf::util::MessageToJsonString(*s, &out, jo);
+    std::cout << out << std::endl;
+    return 0;
+  }
+  std::printf("robot %s, arms:", s->robot().c_str());
+  for (const auto& a : s->arms()) std::printf(" %s", a.c_str());
+  std::printf("\nlease: %s%s\nrt link: %s, mode %s\n",
+              s->lease_holder().empty() ? "free" : s->lease_holder().c_str(),
+              s->lease_holder().empty() ? "" : (" (" + std::to_string(s->lease_expires_in_s()) + " s left)").c_str(),
+              s->rt_link_ok() ? "ok" : "DOWN", v1::Mode_Name(s->mode()).c_str());
+  for (const auto& a : s->state().arms()) {
+    std::printf("  arm %-6s %-8s reason %-16s ee (%.4f, %.4f, %.4f) m%s\n", a.arm().c_str(),
+                state_name(a.state()), a.reason().c_str(), a.ee_pose().position().x(),
+                a.ee_pose().position().y(), a.ee_pose().position().z(),
+                a.estop_latched() ? "  E-STOP LATCHED" : "");
+  }
+  for (const auto& cl : s->clients()) {
+    std::printf("  client %-16s %-14s requests %llu errors %llu rate-limited %llu%s\n", cl.name().c_str(),
+                v1::Role_Name(cl.role()).c_str(), static_cast<unsigned long long>(cl.requests()),
+                static_cast<unsigned long long>(cl.errors()),
+                static_cast<unsigned long long>(cl.rate_limited()), cl.lease_holder() ? " (lease)" : "");
+  }
+  return 0;
+}
+
+int cmd_lease(Client& c, const Opts& o) {
+  auto r = c.acquire_lease();
+  if (!r) return fail(r.error());
+  std::printf("lease acquired by %s\n", c.name().c_str());
+  const double hold = num(o, "hold", 0.0);
+  const auto end = realtime::monotonic_ns() + static_cast<std::int64_t>(hold * 1e9);
+  while (!g_stop.load() && realtime::monotonic_ns() < end) {
+    v1::Frame f;
+    f.mutable_lease()->set_action(v1::LeaseRequest::RENEW);
+    auto rr = c.request(f);
+    if (!rr || rr->has_error()) return fail(rr ? Error{ErrorCode::kPermission, client::describe(rr->error())} : rr.error());
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  auto rel = c.release_lease();
+  if (!rel) return fail(rel.error());
+  std::printf("lease released\n");
+  return 0;
+}
+
+int cmd_goal(Client& c, const Opts& o) {
+  if (o.pos.empty()) {
+    std::cerr << "saictl goal: give X,Y,Z[,QW,QX,QY,QZ]\n";
+    return 2;
+  }
+  const auto g = numbers(o.pos[0]);
+  if (g.size() != 3 && g.size() != 7) {
+    std::cerr << "saictl goal: expected 3 or 7 numbers, got " << g.size() << "\n";
+    return 2;
+  }
+  const std::string arm = str(o, "arm", c.welcome().arms(0));
+  auto st = c.latest_state(500);
+  v1::Pose pose;
+  if (g.size() == 7) {
+    pose = client::make_pose(g[0], g[1], g[2], g[3], g[4], g[5], g[6]);
+  } else {
+    const auto* a = st ? find_arm(*st, arm) : nullptr;
+    pose = client::make_pose(g[0], g[1], g[2]);
+    if (a != nullptr) *pose.mutable_orientation() = a->ee_pose().orientation();
+  }
+  auto r = c.acquire_lease();
+  if (!r) return fail(r.error());
+  reset_if_held(c, arm);
+  const double wait = num(o, "wait", 10.0);
+  const auto end = realtime::monotonic_ns() + static_cast<std::int64_t>(wait * 1e9);
+  double err = -1;
+  while (!g_stop.load() && realtime::monotonic_ns() < end) {
+    v1::Frame f;
+    f.mutable_goal()->set_arm(arm);
+    *f.mutable_goal()->mutable_pose() = pose;
+    auto s = c.simple(f);
+    if (!s) return fail(s.error());
+    auto rs = c.latest_state(100);
+    if (rs) {
+      const auto* a = find_arm(*rs, arm);
+      if (a != nullptr) {
+        const auto& p = a->ee_pose().position();
+        err = std::hypot(p.x() - g[0], p.y() - g[1], p.z() - g[2]);
+        if (err < 0.005) break;
+      }
+    }
+  }
+  std::printf("goal error %.2f mm\n", err * 1e3);
+  (void)c.release_lease();
+  return err >= 0 && err < 0.005 ? 0 : 1;
+}
+
+int cmd_jog(Client& c, const Opts& o) {
+  if (o.pos.empty()) {
+    std::cerr << "saictl jog: give V1,...,Vn (rad/s)\n";
+    return 2;
+  }
+  const auto v = numbers(o.pos[0]);
+  const std::string arm = str(o, "arm", c.welcome().arms(0));
+  auto r = c.acquire_lease();
+  if (!r) return fail(r.error());
+  reset_if_held(c, arm);
+  const double rate = num(o, "rate", 100.0), dur = num(o, "duration", 1.0);
+  const auto period = static_cast<std::int64_t>(1e9 / rate);
+  std::int64_t t = realtime::monotonic_ns();
+  const auto end = t + static_cast<std::int64_t>(dur * 1e9);
+  std::uint64_t seq = 0;
+  while (!g_stop.load() && t < end) {
+    v1::Frame f;
+    auto* j = f.mutable_jog();
+    j->set_arm(arm);
+    for (double x : v) j->add_velocity(x);
+    j->set_sample_seq(++seq);
+    j->set_sample_stamp_ns(static_cast<std::uint64_t>(realtime::monotonic_ns()));
+    (void)c.send_async(f);
+    c.poll_replies(0);
+    if (c.last_async_error()) return fail({ErrorCode::kInvalidArgument, client::describe(*c.last_async_error())});
+    t += period;
+    realtime::sleep_until_ns(t);
+  }
+  c.poll_replies(1000);
+  std::printf("jog: %llu samples, %llu errors\n", static_cast<unsigned long long>(seq),
+              static_cast<unsigned long long>(c.async_errors()));
+  (void)c.release_lease();
+  return 0;
+}
+
+int cmd_stream(Client& c, const Opts& o) {
+  if (o.pos.empty()) {
+    std::cerr << "saictl stream: give FILE.csv or a letter A..Z\n";
+    return 2;
+  }
+  const std::string arm = str(o, "arm", c.welcome().arms(0));
+  auto st = c.latest_state(1000);
+  const v1::ArmState* a0 = st ? find_arm(*st, arm) : nullptr;
+  if (a0 == nullptr) {
+    return fail({ErrorCode::kTimeout, "no telemetry for arm '" + arm +
+                                          "' from sai-host within 1 s; is sai-rt running with "
+                                          "--host-endpoint?"});
+  }
+  const v1::Quat q0 = a0->ee_pose().orientation();
+  client::PlaneMapping map;
+  map.plane = str(o, "plane", "yz");
+  map.scale = num(o, "scale", 0.01);
+  if (o.kv.count("center")) {
+    const auto cv = numbers(o.kv.at("center"));
+    if (cv.size() != 3) {
+      std::cerr << "saictl stream: --center X,Y,Z\n";
+      return 2;
+    }
+    map.center = {cv[0], cv[1], cv[2]};
+  } else {
+    map.center = {a0->ee_pose().position().x(), a0->ee_pose().position().y(), a0->ee_pose().position().z()};
+  }
+  std::string file = o.pos[0];
+  if (file.size() == 1 && std::isalpha(static_cast<unsigned char>(file[0]))) {
+    file = client::letter_file(static_cast<char>(std::toupper(static_cast<unsigned char>(file[0])))).string();
+  }
+  auto traj = client::load_trajectory(file, static_cast<int>(num(o, "demo", 0)), map);
+  if (!traj) return fail(traj.error());
+  const double rate = num(o, "rate", 100.0);
+  const auto samples = client::resample(*traj, rate);
+  auto r = c.acquire_lease();
+  if (!r) return fail(r.error());
+  reset_if_held(c, arm);
+
+  // Move to the start first (2 s), then play at the recorded timing, then settle.
+  const double settle = num(o, "settle", 1.0);
+  std::vector<double> path_err, lag_err, deliver_us;
+  std::uint64_t seq = 0;
+  auto send = [&](const client::TrajectorySample& s) {
+    v1::Frame f;
+    auto* t = f.mutable_teleop();
+    t->set_arm(arm);
+    *t->mutable_pose() = client::make_pose(s.position[0], s.position[1], s.position[2], q0.w(),
+                                           q0.x(), q0.y(), q0.z());
+    t->set_sample_seq(++seq);
+    t->set_sample_stamp_ns(static_cast<std::uint64_t>(realtime::monotonic_ns()));
+    (void)c.send_async(f);
+  };
+  bool streaming = false;
+  std::uint64_t last_goal_seq = 0;
+  auto collect = [&] {
+    c.poll_replies(0);
+    while (auto f = c.next_telemetry(0)) {
+      if (!f->has_robot_state()) continue;
+      const auto* a = find_arm(f->robot_state(), arm);
+      if (a == nullptr) continue;
+      const auto& p = a->ee_pose().position();
+      if (streaming) {
+        path_err.push_back(client::distance_to_path(samples, {p.x(), p.y(), p.z()}));
+        if (a->goal_active()) {
+          const auto& g = a->goal().position();
+          lag_err.push_back(std::hypot(p.x() - g.x(), p.y() - g.y(), p.z() - g.z()));
+        }
+      }
+      if (a->goal_seq() != last_goal_seq && a->goal_sample_stamp_ns() != 0) {
+        last_goal_seq = a->goal_seq();
+        deliver_us.push_back(static_cast<double>(a->goal_received_stamp_ns() - a->goal_sample_stamp_ns()) * 1e-3);
+      }
+    }
+  };
+  const auto period = static_cast<std::int64_t>(1e9 / rate);
+  std::int64_t t = realtime::monotonic_ns();
+  for (int i = 0; i < static_cast<int>(2.0 * rate) && !g_stop.load(); ++i) {
+    send(samples.front());
+    collect();
+    t += period;
+    realtime::sleep_until_ns(t);
+  }
+  streaming = true;
+  const std::int64_t t0 = realtime::monotonic_ns();
+  t = t0;
+  for (const auto& s : samples) {
+    if (g_stop.load()) break;
+    realtime::sleep_until_ns(t0 + static_cast<std::int64_t>(s.t * 1e9));
+    send(s);
+    collect();
+  }
+  const std::int64_t t_end = realtime::monotonic_ns();
+  t = t_end;
+  for (int i = 0; i < static_cast<int>(settle * rate) && !g_stop.load(); ++i) {
+    send(samples.back());
+    collect();
+    t += period;
+    realtime::sleep_until_ns(t);
+  }
+  streaming = false;
+  c.poll_replies(1000);
+  collect();
+  auto rs = c.latest_state(200);
+  double final_err = -1;
+  std::string state = "?";
+  if (rs) {
+    if (const auto* a = find_arm(*rs, arm)) {
+      const auto& p = a->ee_pose().position();
+      const auto& e = samples.back().position;
+      final_err = std::hypot(p.x() - e[0], p.y() - e[1], p.z() - e[2]);
+      state = state_name(a->state());
+    }
+  }
+  (void)c.release_lease();
+  double rms = 0, mx = 0;
+  for (double e : path_err) {
+    rms += e * e;
+    mx = std::max(mx, e);
+  }
+  rms = path_err.empty() ? 0 : std::sqrt(rms / static_cast<double>(path_err.size()));
+  const auto lag = percentiles(lag_err);
+  const auto del = percentiles(deliver_us);
+  if (o.json) {
+    std::printf("{\"file\": \"%s\", \"arm\": \"%s\", \"samples\": %llu, \"errors\": %llu, "
+                "\"duration_s\": %.3f, \"path_error_rms_mm\": %.3f, \"path_error_max_mm\": %.3f, "
+                "\"lag_error_p50_mm\": %.3f, \"final_error_mm\": %.3f, \"state\": \"%s\", "
+                "\"delivery_p50_us\": %.1f, \"delivery_p99_us\": %.1f, \"telemetry\": %zu}\n",
+                file.c_str(), arm.c_str(), static_cast<unsigned long long>(seq),
+                static_cast<unsigned long long>(c.async_errors()),
+                static_cast<double>(t_end - t0) * 1e-9, rms * 1e3, mx * 1e3, lag.p50 * 1e3,
+                final_err * 1e3, state.c_str(), del.p50, del.p99, path_err.size());
+  } else {
+    std::printf("stream %s -> arm %s: %zu samples in %.2f s (%llu sent, %llu error replies%s%s)\n",
+                file.c_str(), arm.c_str(), samples.size(), static_cast<double>(t_end - t0) * 1e-9,
+                static_cast<unsigned long long>(seq), static_cast<unsigned long long>(c.async_errors()),
+                c.last_async_error() ? ", last: " : "",
+                c.last_async_error() ? client::describe(*c.last_async_error()).c_str() : "");
+    std::printf("  tracking error (end effector to the streamed path): rms %.2f mm, max %.2f mm; "
+                "lag behind the latest sample p50 %.2f mm; final %.2f mm (%s)\n",
+                rms * 1e3, mx * 1e3, lag.p50 * 1e3, final_err * 1e3, state.c_str());
+    std::printf("  latency operator sample -> sai-rt planner input: p50 %.0f us, p99 %.0f us (%zu "
+                "matched by sequence number)\n",
+                del.p50, del.p99, del.n);
+  }
+  return 0;
+}
+
+int cmd_watch(Client& c, const Opts& o, bool record) {
+  std::ofstream out;
+  if (record) {
+    if (o.pos.empty()) {
+      std::cerr << "saictl record: give FILE\n";
+      return 2;
+    }
+    out.open(o.pos[0]);
+    if (!out) return fail({ErrorCode::kIo, "cannot write " + o.pos[0]});
+  }
+  const double dur = num(o, "duration", 0.0);
+  const auto end = realtime::monotonic_ns() + static_cast<std::int64_t>(dur * 1e9);
+  std::int64_t next_print = 0;
+  std::uint64_t n = 0;
+  while (!g_stop.load() && (dur <= 0 || realtime::monotonic_ns() < end)) {
+    auto f = c.next_telemetry(100);
+    if (!f) continue;
+    ++n;
+    if (record) {
+      std::string js;
+      (void)google::protobuf::util::MessageToJsonString(*f, &js);
+      out << js << "\n";
+      continue;
+    }
+    const auto now = realtime::monotonic_ns();
+    if (f->has_timing()) {
+      const auto& ts = f->timing();
+      std::printf("timing: servo %llu cycles %llu overruns; planner %llu plans %llu failures; "
+                  "rt frames %llu (%llu rejected, %llu lost); latency p50 %.0f p99 %.0f us\n",
+                  static_cast<unsigned long long>(ts.servo_cycles()),
+                  static_cast<unsigned long long>(ts.servo_overruns()),
+                  static_cast<unsigned long long>(ts.planner_plans()),
+                  static_cast<unsigned long long>(ts.planner_failures()),
+                  static_cast<unsigned long long>(ts.frames_received()),
+                  static_cast<unsigned long long>(ts.frames_rejected()),
+                  static_cast<unsigned long long>(ts.seq_gaps()), ts.command_latency().p50_us(),
+                  ts.command_latency().p99_us());
+    } else if (f->has_robot_state() && now >= next_print) {
+      next_print = now + 100000000;
+      for (const auto& a : f->robot_state().arms()) {
+        std::printf("%-6s %-8s %-16s ee (%.4f, %.4f, %.4f) F (%.2f, %.2f, %.2f) plan %s\n",
+                    a.arm().c_str(), state_name(a.state()), a.reason().c_str(),
+                    a.ee_pose().position().x(), a.ee_pose().position().y(),
+                    a.ee_pose().position().z(), a.wrench_size() > 2 ? a.wrench(0) : 0.0,
+                    a.wrench_size() > 2 ? a.wrench(1) : 0.0, a.wrench_size() > 2 ? a.wrench(2) : 0.0,
+                    a.plan_status().c_str());
+      }
+    }
+    std::fflush(stdout);
+  }
+  if (record) std::printf("recorded %llu telemetry frames to %s\n", static_cast<unsigned long long>(n), o.pos[0].c_str());
+  return 0;
+}
+
+int cmd_bench(Client& c, const Opts& o) {
+  const std::string arm = str(o, "arm", c.welcome().arms(0));
+  const double rate = num(o, "rate", 1000.0), dur = num(o, "duration", 5.0);
+  auto st = c.latest_state(1000);
+  const v1::ArmState* a0 = st ? find_arm(*st, arm) : nullptr;
+  if (a0 == nullptr) return fail({ErrorCode::kTimeout, "no telemetry for arm '" + arm + "'"});
+  const int dof = a0->position_size();
+  std::uint64_t rt_frames0 = 0, rt_gaps0 = 0, rt_jogs0 = 0, rt_jogs = 0;
+  bool have_timing0 = false;
+  auto r = c.acquire_lease();
+  if (!r) return fail(r.error());
+  reset_if_held(c, arm);
+  std::vector<double> lat_us;
+  std::uint64_t last_applied = 0;
+  std::uint64_t rt_frames = 0, rt_gaps = 0;
+  auto collect = [&] {
+    c.poll_replies(0);
+    while (auto f = c.next_telemetry(0)) {
+      if (f->has_timing()) {
+        if (!have_timing0) {
+          rt_frames0 = f->timing().frames_received();
+          rt_gaps0 = f->timing().seq_gaps();
+          rt_jogs0 = f->timing().jogs_received();
+          have_timing0 = true;
+        }
+        rt_frames = f->timing().frames_received();
+        rt_gaps = f->timing().seq_gaps();
+        rt_jogs = f->timing().jogs_received();
+      }
+      if (!f->has_robot_state()) continue;
+      const auto* a = find_arm(f->robot_state(), arm);
+      if (a == nullptr || a->applied_seq() == last_applied || a->applied_sample_stamp_ns() == 0) continue;
+      last_applied = a->applied_seq();
+      lat_us.push_back(static_cast<double>(a->applied_stamp_ns() - a->applied_sample_stamp_ns()) * 1e-3);
+    }
+  };
+  const auto period = static_cast<std::int64_t>(1e9 / rate);
+  const std::int64_t t0 = realtime::monotonic_ns();
+  std::int64_t t = t0;
+  const auto end = t0 + static_cast<std::int64_t>(dur * 1e9);
+  std::uint64_t seq = 0, late = 0;
+  while (!g_stop.load() && t < end) {
+    v1::Frame f;
+    auto* j = f.mutable_jog();
+    j->set_arm(arm);
+    // A slow sine on the last joint, well inside its limits.
+    for (int k = 0; k < dof; ++k) {
+      j->add_velocity(k == dof - 1 ? 0.05 * std::sin(static_cast<double>(t - t0) * 1e-9 * 2.0) : 0.0);
+    }
+    j->set_sample_seq(++seq);
+    j->set_sample_stamp_ns(static_cast<std::uint64_t>(realtime::monotonic_ns()));
+    (void)c.send_async(f);
+    collect();
+    t += period;
+    // Late (the VM stalled): skip the missed periods, as a teleop device sends only its latest
+    // sample; skipped periods are counted, not sent in a burst.
+    const std::int64_t now = realtime::monotonic_ns();
+    if (now > t + period) {
+      late += static_cast<std::uint64_t>((now - t) / period);
+      t += ((now - t) / period) * period;
+    }
+    realtime::sleep_until_ns(t);
+  }
+  const double elapsed = static_cast<double>(realtime::monotonic_ns() - t0) * 1e-9;
+  c.poll_replies(2000);
+  // Wait for one more timing frame (1 Hz) so rt's receive count covers the whole run.
+  const auto wait_end = realtime::monotonic_ns() + 1500000000;
+  const std::uint64_t frames_before = rt_frames;
+  while (realtime::monotonic_ns() < wait_end && rt_frames == frames_before) collect();
+  (void)c.release_lease();
+  const auto p = percentiles(lat_us);
+  const std::uint64_t rt_recv = rt_frames - rt_frames0;
+  (void)rt_recv;
+  // Jog samples sai-rt accepted during the run (from its 1 Hz statistics; the first statistics
+  // frame may come up to 1 s after the start, so samples before it are counted as sent-before).
+  const std::uint64_t rt_jog = rt_jogs - rt_jogs0;
+  const std::uint64_t errors = c.async_errors();
+  if (o.json) {
+    std::printf("{\"arm\": \"%s\", \"rate_hz\": %.1f, \"duration_s\": %.2f, \"sent\": %llu, "
+                "\"error_replies\": %llu, \"rt_jogs_in_window\": %llu, \"rt_seq_gaps\": %llu, "
+                "\"late_sends\": %llu, \"latency_n\": %zu, \"latency_p50_us\": %.1f, "
+                "\"latency_p99_us\": %.1f, \"latency_max_us\": %.1f}\n",
+                arm.c_str(), rate, elapsed, static_cast<unsigned long long>(seq),
+                static_cast<unsigned long long>(errors), static_cast<unsigned long long>(rt_jog),
+                static_cast<unsigned long long>(rt_gaps - rt_gaps0),
+                static_cast<unsigned long long>(late), p.n, p.p50, p.p99, p.max);
+  } else {
+    std::printf("bench: %llu jog samples at %.0f Hz for %.2f s to arm %s: %llu error replies "
+                "(%s); sai-rt accepted %llu jog samples after its first statistics frame, %llu "
+                "frames lost by seq (host -> rt); %llu periods skipped by the sender (late)\n",
+                static_cast<unsigned long long>(seq), rate, elapsed, arm.c_str(),
+                static_cast<unsigned long long>(errors),
+                c.last_async_error() ? client::describe(*c.last_async_error()).c_str() : "none",
+                static_cast<unsigned long long>(rt_jog),
+                static_cast<unsigned long long>(rt_gaps - rt_gaps0),
+                static_cast<unsigned long long>(late));
+    std::printf("  end-to-end latency operator sample -> servo command applied: p50 %.0f us, p99 "
+                "%.0f us, max %.0f us (%zu samples matched by sequence number)\n",
+                p.p50, p.p99, p.max, p.n);
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Opts o;
+  if (const char* k = std::getenv("SAI_KEYS_DIR")) {
+    o.c.server_key_file = std::string(k) + "/server.pub";
+    o.c.key_file = std::string(k) + "/client.key";
+  }
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "-h" || a == "--help") {
+      std::cout << kUsage;
+      return 0;
+    }
+    if (a == "--insecure") { o.c.insecure = true; continue; }
+    if (a == "--json") { o.json = true; continue; }
+    if (a.rfind("--", 0) == 0) {
+      if (i + 1 >= argc) {
+        std::cerr << "saictl: " << a << " needs a value (see --help)\n";
+        return 2;
+      }
+      const std::string v = argv[++i];
+      if (a == "--server-key") o.c.server_key_file = v;
+      else if (a == "--key") o.c.key_file = v;
+      else if (a == "--connect") o.c.endpoint = v;
+      else if (a == "--name") o.c.name = v;
+      else o.kv[a.substr(2)] = v;
+      continue;
+    }
+    if (o.command.empty()) o.command = a;
+    else o.pos.push_back(a);
+  }
+  if (o.command.empty()) {
+    std::cerr << kUsage;
+    return 2;
+  }
+  if (o.command == "keygen") {
+    if (o.pos.empty()) {
+      std::cerr << "saictl keygen PREFIX (writes PREFIX.key and PREFIX.pub)\n";
+      return 2;
+    }
+    auto kp = proto::generate_curve_keypair();
+    if (!kp) return fail(kp.error());
+    auto w = proto::write_curve_keypair(*kp, o.pos[0]);
+    if (!w) return fail(w.error());
+    std::printf("wrote %s.key (secret) and %s.pub: %s\n", o.pos[0].c_str(), o.pos[0].c_str(),
+                kp->public_key.c_str());
+    return 0;
+  }
+  static const std::vector<std::string> kCommands{"status", "lease", "goal", "jog", "estop", "reset",
+                                                  "stream", "watch", "record", "bench"};
+  if (std::find(kCommands.begin(), kCommands.end(), o.command) == kCommands.end()) {
+    std::cerr << "saictl: unknown command '" << o.command << "' (see --help)\n";
+    return 2;
+  }
+  if (o.command == "status" || o.command == "watch" || o.command == "record") o.c.role = v1::ROLE_OBSERVER;
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  auto c = Client::connect(o.c);
+  if (!c) return fail(c.error());
+  Client& cl = **c;
+  if (o.command == "status") return cmd_status(cl, o);
+  if (o.command == "lease") return cmd_lease(cl, o);
+  if (o.command == "goal") return cmd_goal(cl, o);
+  if (o.command == "jog") return cmd_jog(cl, o);
+  if (o.command == "stream") return cmd_stream(cl, o);
+  if (o.command == "watch") return cmd_watch(cl, o, false);
+  if (o.command == "record") return cmd_watch(cl, o, true);
+  if (o.command == "bench") return cmd_bench(cl, o);
+  v1::Frame f;
+  if (o.command == "estop") {
+    f.mutable_estop();
+    auto r = cl.simple(f);
+    if (!r) return fail(r.error());
+    std::printf("e-stop sent\n");
+    return 0;
+  }
+  auto l = cl.acquire_lease();
+  if (!l) return fail(l.error());
+  f.mutable_reset();
+  auto r = cl.simple(f);
+  if (!r) return fail(r.error());
+  std::printf("reset sent\n");
+  return 0;
+}
