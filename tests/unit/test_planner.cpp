@@ -55,7 +55,7 @@ GoalPose offset_goal(const robot::ArmModel& arm, const Eigen::Vector3d& dp) {
 }
 
 void expect_reaches(const char* robot_file) {
-  auto model = robot::load_robot(std::string(SAI_CONFIG_DIR "/robots/") + robot_file);
+  auto model = robot::load_robot(std::filesystem::path(SAI_CONFIG_DIR) / "robots" / robot_file);
   ASSERT_TRUE(model.has_value()) << model.error().message;
   const auto& arm = model->arms[0];
   Closed c(arm);
