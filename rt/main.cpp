@@ -20,6 +20,8 @@
 #include "hal/mock/mock_ft_sensor.hpp"
 #include "rt/ft/ft_calibration_run.hpp"
 #include "rt/plan/planner_thread.hpp"
+#include "rt/nmpc/nmpc_planner.hpp"
+#include "rt/nmpc/scene.hpp"
 #include "rt/plan/rmrc_planner.hpp"
 #include "rt/runtime/rt_setup.hpp"
 #include "rt/servo/command_script.hpp"
@@ -53,8 +55,11 @@ constexpr const char* kUsage = R"(usage: sai-rt --robot FILE [options]
                           end-effector goal (world frame, m; orientation default: the home
                           orientation) for the arm named by --arm, reached by the planner
   --arm NAME              arm the goal is for (default: the first arm)
-  --planner rmrc          planner of the planner threads (sai-plan-<arm>, SCHED_FIFO 80):
-                          rmrc = resolved-rate pseudo-inverse (default)
+  --planner nmpc|rmrc     planner of the planner threads (sai-plan-<arm>, SCHED_FIFO 80):
+                          nmpc = NMPC-MP with hard collision constraints (default), rmrc =
+                          resolved-rate pseudo-inverse without obstacles (baseline)
+  --scene FILE            scene YAML (docs/scenes.md): its nmpc: parameters, static meshes /
+                          OctoMaps and, without a host link, its obstacle set
   --plan-rate HZ          planning rate (default 100)
   --ft-calibration FILE   F/T calibration YAML to load (default: the robot's servo.ft_calibration)
   --calibrate-ft FILE     drive the wrist through >= 12 static poses, fit bias, mass and centre
@@ -85,7 +90,8 @@ struct Args {
   std::optional<std::string> script;
   std::optional<std::vector<double>> goal;
   std::string goal_arm;
-  std::string planner = "rmrc";
+  std::string planner = "nmpc";
+  std::optional<std::string> scene;
   double plan_rate = 100.0;
   std::optional<std::string> ft_calibration;
   std::optional<std::string> calibrate_ft;
@@ -136,11 +142,13 @@ Result<Args> parse_args(int argc, char** argv) {
     } else if (f == "--arm") {
       a.goal_arm = *v;
     } else if (f == "--planner") {
-      if (*v != "rmrc") {
+      if (*v != "rmrc" && *v != "nmpc") {
         return make_error(ErrorCode::kInvalidArgument,
-                          "--planner: unknown planner '" + *v + "'; available: rmrc");
+                          "--planner: unknown planner '" + *v + "'; available: nmpc, rmrc");
       }
       a.planner = *v;
+    } else if (f == "--scene") {
+      a.scene = *v;
     } else if (f == "--goal") {
       std::vector<double> g;
       std::stringstream ss(*v);
@@ -348,8 +356,44 @@ int run(const Args& args) {
         rig.script = std::make_unique<rt::CommandScript>(std::move(*s));
       }
     }
-    rig.planner = std::make_unique<rt::RmrcPlanner>(arm);
     loops.push_back(rig.loop.get());
+  }
+
+  // Planners: NMPC-MP (parameters: Table 4.2 <- robot YAML nmpc: <- scene nmpc:) or RMRC.
+  std::optional<rt::nmpc::Scene> scene;
+  if (args.scene) {
+    auto sc = rt::nmpc::load_scene(*args.scene, *model);
+    if (!sc) {
+      std::cerr << "sai-rt: " << sc.error().message << "\n";
+      return 2;
+    }
+    scene = std::move(*sc);
+  }
+  std::vector<rt::nmpc::NmpcPlanner*> nmpc_planners;
+  for (std::size_t i = 0; i < rigs.size(); ++i) {
+    if (args.planner == "rmrc") {
+      rigs[i].planner = std::make_unique<rt::RmrcPlanner>(model->arms[i]);
+      continue;
+    }
+    std::filesystem::path scene_path;
+    if (args.scene) scene_path = *args.scene;
+    auto np = rt::nmpc::NmpcPlanner::create(*model, static_cast<int>(i),
+                                            args.scene ? &scene_path : nullptr);
+    if (!np) {
+      std::cerr << "sai-rt: " << np.error().message << "\n";
+      return 2;
+    }
+    if (scene) {
+      for (const auto& g : scene->geometry) (*np)->add_static_geometry(g);
+    }
+    nmpc_planners.push_back(np->get());
+    rigs[i].planner = std::move(*np);
+  }
+  // Dual arm: each arm's planner sees the other arm's capsules at their predicted poses.
+  for (std::size_t a = 0; a < nmpc_planners.size(); ++a) {
+    for (std::size_t b = 0; b < nmpc_planners.size(); ++b) {
+      if (a != b) nmpc_planners[a]->connect_peer(*nmpc_planners[b]);
+    }
   }
   if (args.goal) {
     int idx = 0;
@@ -508,6 +552,12 @@ int run(const Args& args) {
           g.stamp_ns = now;
           g.seq = seq;
           rig.planner_thread->submit_goal(g);
+          if (scene && seq == 1) {  // the scene's obstacles, as seen at the start
+            rt::ObstacleSet obs = scene->obstacles;
+            obs.stamp_ns = t_start;
+            obs.seq = 1;
+            rig.planner_thread->submit_obstacles(obs);
+          }
         }
         if (!rig.script) continue;
         rt::Setpoint sp;

@@ -125,6 +125,23 @@ TEST(SaiRtCli, CalibrateFtRecoversThePayload) {
   for (int i = 1; i <= 3; ++i) EXPECT_LT(std::abs(std::stod(m[i])), 0.3) << again.out;
 }
 
+double goal_error_m(const std::string& json) {
+  std::smatch m;
+  if (!std::regex_search(json, m, std::regex("\"goal_error_m\": ([-+0-9.eE]+)"))) return 1e9;
+  return std::stod(m[1]);
+}
+
+TEST(SaiRtCli, PlannersReachACartesianGoal) {
+  for (const char* planner : {"nmpc", "rmrc"}) {
+    const auto r = run("--robot " + kRobots + "jaco2.yaml --hal sim --planner " + planner +
+                       " --goal 0.3,0.3,0.6 --duration 8 --json");
+    ASSERT_EQ(r.rc, 0) << planner << ": " << r.out;
+    EXPECT_LT(goal_error_m(r.out), 0.02) << planner << ": " << r.out;
+    EXPECT_NE(r.out.find(std::string("\"name\": \"") + planner + "\""), std::string::npos) << r.out;
+    EXPECT_TRUE(all_commands_zero(r.out)) << r.out;
+  }
+}
+
 TEST(SaiRtCli, BadInputGetsClearErrors) {
   auto r = run("--robot " + kRobots + "jaco2.yaml --bogus 1");
   EXPECT_EQ(r.rc, 2);
@@ -144,6 +161,15 @@ TEST(SaiRtCli, BadInputGetsClearErrors) {
   r = run("--robot " + kRobots + "jaco2.yaml --script /nonexistent.csv");
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.out.find("/nonexistent.csv"), std::string::npos) << r.out;
+  r = run("--robot " + kRobots + "jaco2.yaml --planner rrt --goal 0.3,0.3,0.6");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.out.find("unknown planner 'rrt'"), std::string::npos) << r.out;
+  r = run("--robot " + kRobots + "jaco2.yaml --goal 0.3,0.3");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.out.find("expected X,Y,Z"), std::string::npos) << r.out;
+  r = run("--robot " + kRobots + "jaco2.yaml --goal 0.3,0.3,0.6 --scene /nonexistent/scene.yaml");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.out.find("/nonexistent/scene.yaml"), std::string::npos) << r.out;
   r = run("--robot " + kRobots + "jaco2.yaml --rt fast");
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.out.find("unknown mode 'fast'"), std::string::npos) << r.out;
