@@ -5,9 +5,10 @@ task: dynamic
 robot: ../robots/jaco2.yaml
 duration_s: 20
 planner_rate_hz: 100
-nmpc: {th: 0.05}
+# Weights as far-goals.yaml / static-obstacle.yaml (docs/nmpc.md, "Weights").
+nmpc: {th: 0.05, q_quat: 2, pf_quat: 20, r: 0.2, time_budget_ms: 6}
 obstacles:
   - {id: 1, shape: sphere, radius: 0.05, xyz: [0.466, -0.29, 1.0], velocity: [0.0, 0.0, -0.05]}
 goals:
   - {t: 0, offset: [0.0, -0.30, 0.0]}
-success: {pos_tol: 0.05, ori_tol: 0.35}
+success: {pos_tol: 0.05, ori_tol: 0.05}

@@ -5,7 +5,9 @@ task: i
 robot: ../robots/jaco2.yaml
 duration_s: 10
 planner_rate_hz: 100
-nmpc: {ph: 1, ch: 1}
+# Weights as far-goals.yaml (docs/nmpc.md, "Weights"); with Table 4.2's one 1-s step of ten
+# ended 2.1 cm short.
+nmpc: {ph: 1, ch: 1, q_quat: 2, pf_quat: 20, r: 0.2}
 goals:
   - {t: 0, offset: [0.02, 0.0, 0.0]}
   - {t: 1, offset: [0.04, 0.0, 0.0]}

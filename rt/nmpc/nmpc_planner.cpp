@@ -131,6 +131,25 @@ NmpcPlanner::NmpcPlanner(const robot::RobotModel& robot, int arm, NmpcParams par
     s.jq.resize(4, n_);
     s.j3.resize(3, n_);
   }
+  // Diagonal preconditioning of SLSQP (its BFGS matrix starts at the identity in every solve):
+  // y_k = d_k u_k with d_k^2 ~ the cost Hessian's diagonal for input k: 2 R_bar_k plus the pose
+  // terms through S_U (eq. 4.48) with a nominal |J|^2 of 0.1 m^2 (position) / 0.25 (quaternion).
+  scale_.assign(static_cast<std::size_t>(nu_), 1.0);
+  unscaled_.assign(static_cast<std::size_t>(nu_), 0.0);
+  slb_.assign(static_cast<std::size_t>(nu_), 0.0);
+  sub_.assign(static_cast<std::size_t>(nu_), 0.0);
+  for (int k = 0; k < params_.ch; ++k) {
+    const double nweight = static_cast<double>(params_.ph - params_.ch + 1);
+    double h = 2.0 * params_.r * (k == params_.ch - 1 ? nweight : 1.0);
+    for (int i = 1; i <= params_.ph; ++i) {
+      const double c = params_.ts * coef(i, k);
+      const bool term = i == params_.ph;
+      h += 2.0 * c * c * (0.1 * (term ? params_.pf_pos : params_.q_pos) +
+                          0.25 * (term ? params_.pf_quat : params_.q_quat));
+    }
+    const double d = std::sqrt(std::max(h, 1e-6));
+    for (int j = 0; j < n_; ++j) scale_[static_cast<std::size_t>(k * n_ + j)] = d;
+  }
   opt_ = nlopt_create(NLOPT_LD_SLSQP, static_cast<unsigned>(nu_));
   restore_opt_ = nlopt_create(NLOPT_LD_SLSQP, static_cast<unsigned>(nu_));
 }
@@ -623,13 +642,24 @@ double NmpcPlanner::max_violation(const double* u) noexcept {
   return m_ == 0 ? -1.0 : mx;
 }
 
-double NmpcPlanner::nlopt_cost(unsigned, const double* x, double* grad, void* data) {
+void NmpcPlanner::unscale(const double* y) noexcept {
+  for (int i = 0; i < nu_; ++i) {
+    unscaled_[static_cast<std::size_t>(i)] = y[i] / scale_[static_cast<std::size_t>(i)];
+  }
+}
+
+double NmpcPlanner::nlopt_cost(unsigned, const double* y, double* grad, void* data) {
   auto* self = static_cast<NmpcPlanner*>(data);
   ++self->evals_;
   if (self->deadline_ns_ != 0 && realtime::monotonic_ns() > self->deadline_ns_) {
     nlopt_force_stop(self->opt_);
   }
+  self->unscale(y);
+  const double* x = self->unscaled_.data();
   const double f = self->cost(x, grad);
+  if (grad != nullptr) {
+    for (int i = 0; i < self->nu_; ++i) grad[i] /= self->scale_[static_cast<std::size_t>(i)];
+  }
   self->record_if_feasible(x, f);
   return f;
 }
@@ -657,10 +687,19 @@ double NmpcPlanner::nlopt_zero(unsigned n, const double* x, double* grad, void* 
   return 0.0;
 }
 
-void NmpcPlanner::nlopt_cons(unsigned, double* result, unsigned, const double* x, double* grad,
+void NmpcPlanner::nlopt_cons(unsigned, double* result, unsigned, const double* y, double* grad,
                              void* data) {
   auto* self = static_cast<NmpcPlanner*>(data);
+  self->unscale(y);
+  const double* x = self->unscaled_.data();
   self->constraints(x, result, grad);
+  if (grad != nullptr) {
+    const int nu = self->nu_;
+    for (int c = 0; c < self->m_; ++c) {
+      double* row = grad + static_cast<std::size_t>(c) * static_cast<std::size_t>(nu);
+      for (int i = 0; i < nu; ++i) row[i] /= self->scale_[static_cast<std::size_t>(i)];
+    }
+  }
   if (self->restoring_) self->record_if_feasible(x, 0.0);
 }
 
@@ -672,8 +711,15 @@ int NmpcPlanner::run_nlopt(nlopt_opt_s* opt, bool restoration, double* x, int ma
     nlopt_add_inequality_mconstraint(opt, static_cast<unsigned>(m_), &NmpcPlanner::nlopt_cons,
                                      this, tol_.data());
   }
-  nlopt_set_lower_bounds(opt, lb_.data());
-  nlopt_set_upper_bounds(opt, ub_.data());
+  // SLSQP sees y = scale_ * u (scale_ > 0): bounds, start and result are mapped.
+  for (int i = 0; i < nu_; ++i) {
+    const auto ui = static_cast<std::size_t>(i);
+    slb_[ui] = lb_[ui] * scale_[ui];
+    sub_[ui] = ub_[ui] * scale_[ui];
+    x[i] *= scale_[ui];
+  }
+  nlopt_set_lower_bounds(opt, slb_.data());
+  nlopt_set_upper_bounds(opt, sub_.data());
   nlopt_set_min_objective(opt, restoration ? &NmpcPlanner::nlopt_zero : &NmpcPlanner::nlopt_cost,
                           this);
   nlopt_set_maxeval(opt, std::max(1, max_eval));
@@ -682,6 +728,7 @@ int NmpcPlanner::run_nlopt(nlopt_opt_s* opt, bool restoration, double* x, int ma
   nlopt_set_xtol_rel(opt, restoration ? 0.0 : 1e-8);
   double f = 0.0;
   const nlopt_result r = nlopt_optimize(opt, x, &f);
+  for (int i = 0; i < nu_; ++i) x[i] /= scale_[static_cast<std::size_t>(i)];
   restoring_ = false;
   return static_cast<int>(r);
 }
@@ -705,6 +752,9 @@ bool NmpcPlanner::solve(double* u) noexcept {
   deadline_ns_ = params_.time_budget_ms > 0
                      ? t0 + static_cast<std::int64_t>(params_.time_budget_ms * 1e6)
                      : 0;
+  // A repeated solve in the same plan() step (after a re-screen) gets what is left of the step's
+  // budget, so one step stays within time_budget_ms (plus the check).
+  if (deadline_ns_ != 0 && step_deadline_ns_ != 0) deadline_ns_ = std::min(deadline_ns_, step_deadline_ns_);
   stats_.restored = false;
   stats_.restore_evaluations = 0;
   stats_.evaluations = 0;
@@ -829,6 +879,10 @@ PlanStatus NmpcPlanner::plan(const PlannerInput& in, Plan& out) noexcept {
     publish_still();
     return PlanStatus::kFailed;
   }
+  step_deadline_ns_ = params_.time_budget_ms > 0
+                          ? realtime::monotonic_ns() +
+                                static_cast<std::int64_t>(params_.time_budget_ms * 1e6)
+                          : 0;
   bool solved = solve(x_.data());
   double min_sd = 0.0;
   bool ok = solved && check(x_.data(), min_sd);
@@ -848,6 +902,7 @@ PlanStatus NmpcPlanner::plan(const PlannerInput& in, Plan& out) noexcept {
     std::copy(guess_.begin(), guess_.end(), x_.begin());
     ok = check(x_.data(), min_sd);
   }
+  step_deadline_ns_ = 0;
   stats_.min_sd = min_sd;
   if (!ok) {
     stats_.failure = solved ? FailureReason::kCheckFailed : FailureReason::kInfeasible;

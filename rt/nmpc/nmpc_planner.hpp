@@ -11,6 +11,8 @@
 //   velocity bounds as box bounds; with acc_bounds |u_0 - v_cmd| <= a t_s (box bounds) and
 //   |u_k - u_{k-1}| <= a t_s (linear, screened); for limited joints q_min + m <= q_i <= q_max - m
 //   at every step (linear, screened to a band near the limit).
+// SLSQP runs on diagonally scaled inputs (y = d * U, d^2 ~ the cost Hessian's diagonal; see
+// docs/nmpc.md "Solver scaling"), so it converges within the evaluation cap.
 // Warm start by shifting the last solution by the elapsed time (§4.2.5); restoration (eq. 4.70,
 // constant cost) when the guess violates a constraint; evaluations spread over `threads`
 // pre-started workers (the horizon steps are split between them). The evaluation and time budget
@@ -246,11 +248,15 @@ class NmpcPlanner : public Planner {
   bool have_best_ = false;
   int evals_ = 0;
   std::int64_t deadline_ns_ = 0;
+  std::int64_t step_deadline_ns_ = 0;  // plan(): time_budget_ms covers all solves of one step
   bool restoring_ = false;
   bool have_prev_ = false;
   std::int64_t prev_stamp_ns_ = 0;
   NmpcStepStats stats_{};
   std::vector<double> cons_tmp_;
+  // SLSQP works on y = scale_ * u (diagonal preconditioning, see run_nlopt); unscaled_ holds u.
+  std::vector<double> scale_, unscaled_, slb_, sub_;
+  void unscale(const double* y) noexcept;
 };
 
 }  // namespace sai::rt::nmpc

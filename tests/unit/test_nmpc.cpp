@@ -147,3 +147,84 @@ TEST(NmpcParams, ParsesOverridesAndRejectsBadValuesNamingFileAndField) {
 
 }  // namespace
 }  // namespace sai::rt::nmpc
+
+namespace sai::rt::nmpc {
+namespace {
+
+// Orientation term only (positions weighted 0), goal rotated by `angle` about x from the home
+// pose, optionally with the goal quaternion negated (dot(xi_d, xi) < 0: same rotation).
+void check_orientation_gradient(double angle, bool flip) {
+  auto model = load("jaco2.yaml");
+  const auto& arm = model.arms[0];
+  NmpcParams p;
+  p.ph = 8;
+  p.ch = 4;
+  p.q_pos = 0.0;
+  p.pf_pos = 0.0;
+  p.r = 0.0;
+  NmpcPlanner planner(model, 0, p);
+  kinematics::ChainState fk;
+  arm.chain.forward(arm.home, fk);
+  Eigen::Quaterniond r(fk.ee.linear() * Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitX()));
+  if ((r.w() >= 0) == flip) r.coeffs() *= -1.0;
+  GoalPose g;
+  g.position = {fk.ee.translation().x(), fk.ee.translation().y(), fk.ee.translation().z()};
+  g.orientation = {r.w(), r.x(), r.y(), r.z()};
+  const std::vector<double> v0(7, 0.0);
+  planner.prepare(arm.home, v0, g, ObstacleSet{}, 0);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-0.1, 0.1);
+  const int n = planner.variables();
+  for (int trial = 0; trial < 3; ++trial) {
+    std::vector<double> x(static_cast<std::size_t>(n));
+    for (auto& v : x) v = u(rng);
+    std::vector<double> gr(static_cast<std::size_t>(n));
+    const double f = planner.cost(x.data(), gr.data());
+    EXPECT_GT(f, 0.1 * (p.ph * p.q_quat + p.pf_quat) * std::pow(std::sin(0.25 * angle), 2));
+    double gnorm = 0.0;
+    for (int i = 0; i < n; ++i) {
+      auto xp = x;
+      auto xm = x;
+      const double h = 1e-6;
+      xp[static_cast<std::size_t>(i)] += h;
+      xm[static_cast<std::size_t>(i)] -= h;
+      const double fd = (planner.cost(xp.data(), nullptr) - planner.cost(xm.data(), nullptr)) / (2 * h);
+      EXPECT_NEAR(gr[static_cast<std::size_t>(i)], fd, 1e-6 + 1e-5 * std::abs(fd))
+          << "angle " << angle << " flip " << flip << " var " << i;
+      gnorm += fd * fd;
+    }
+    EXPECT_GT(std::sqrt(gnorm), 1e-2);  // the orientation term really is in the gradient
+  }
+}
+
+TEST(NmpcGradient, OrientationTermMatchesFiniteDifferencesAtLargeAndFlippedErrors) {
+  check_orientation_gradient(M_PI / 2, false);
+  check_orientation_gradient(M_PI / 2, true);
+  check_orientation_gradient(2.5, true);
+}
+
+// The bug behind the slow orientation convergence (docs/nmpc.md, "Solver scaling"): SLSQP
+// starts every solve with an identity BFGS matrix, and on the raw inputs (cost Hessian diagonal
+// 4 ... 88 with Table 4.2's weights) 20 evaluations left |grad f| at ~2 with a 0.3 rad
+// orientation error (the solve stopped at the evaluation cap, u_0 ~60 % of the optimum). With the
+// diagonal preconditioning the same solve converges inside the budget.
+TEST(NmpcSolve, ConvergesWithinTheEvaluationBudgetOnAnOrientationError) {
+  auto model = load("jaco2.yaml");
+  const auto& arm = model.arms[0];
+  NmpcParams p;  // Table 4.2: ph 20, ch 10, 20 evaluations
+  p.time_budget_ms = 0;
+  NmpcPlanner planner(model, 0, p);
+  const std::vector<double> v0(7, 0.0);
+  planner.prepare(arm.home, v0, goal_from(arm, arm.home, {0.0, 0.0, 0.0}), ObstacleSet{}, 0);
+  std::vector<double> u(static_cast<std::size_t>(planner.variables()));
+  ASSERT_TRUE(planner.solve(u.data()));
+  std::vector<double> gr(u.size());
+  planner.cost(u.data(), gr.data());
+  double gn = 0.0;
+  for (double v : gr) gn += v * v;
+  EXPECT_LT(std::sqrt(gn), 1e-2);
+  EXPECT_LE(planner.last_stats().evaluations, p.max_iterations);
+}
+
+}  // namespace
+}  // namespace sai::rt::nmpc

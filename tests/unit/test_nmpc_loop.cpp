@@ -237,3 +237,35 @@ TEST(NmpcLoop, GoalInsideObstacleEndsInSafeHold) {
 
 }  // namespace
 }  // namespace sai::rt::nmpc
+
+namespace sai::rt::nmpc {
+namespace {
+
+// The far-goals bug: with the Table 4.2 weights the final orientation error was 0.05-0.1
+// (|Pi_d xi|^2) on every far goal. With the solver scaling and far-goals.yaml's weights, the
+// first two far goals (6 s each, the start orientation kept) end below 1e-3 in |Pi_d xi|^2 and
+// below 1 cm in position. Evaluation cap only (no wall-clock budget): deterministic.
+TEST(NmpcLoop, FarGoalsOrientationConverges) {
+  auto robot = load("jaco2.yaml");
+  const std::filesystem::path file = SAI_CONFIG_DIR "/scenes/far-goals.yaml";
+  auto scene = load_scene(file, robot);
+  ASSERT_TRUE(scene.has_value()) << scene.error().message;
+  auto params = NmpcPlanner::params_for(robot, &file);
+  ASSERT_TRUE(params.has_value()) << params.error().message;
+  NmpcParams p = *params;
+  p.time_budget_ms = 0;
+  Scene s = *scene;
+  s.goals.resize(2);
+  s.duration_s = 12.0;
+  const auto r = run(robot, s, p);
+  ASSERT_EQ(r.result.goals.size(), 2u);
+  for (const auto& g : r.result.goals) {
+    EXPECT_LT(g.quat_sq_err, 1e-3);
+    EXPECT_LT(g.pos_sq_err, 1e-4);
+    EXPECT_TRUE(g.success);
+  }
+  EXPECT_GE(r.result.min_clearance_m, 0.0);
+}
+
+}  // namespace
+}  // namespace sai::rt::nmpc
