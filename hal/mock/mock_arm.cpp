@@ -6,14 +6,10 @@
 #include <cmath>
 #include <limits>
 
+#include "shared/realtime/clock.hpp"
+
 namespace sai::hal {
 namespace {
-
-std::int64_t monotonic_now() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
 
 void sleep_ns(std::int64_t ns) {
   timespec ts{static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
@@ -24,7 +20,8 @@ void sleep_ns(std::int64_t ns) {
 }  // namespace
 
 MockArm::MockArm(int dof, std::size_t record_capacity, Clock clock)
-    : dof_(std::clamp(dof, 1, kMaxJoints)), clock_(clock ? std::move(clock) : Clock(monotonic_now)) {
+    : dof_(std::clamp(dof, 1, kMaxJoints)),
+      clock_(clock ? std::move(clock) : Clock(realtime::monotonic_ns)) {
   plant_.dof = dof_;
   plant_.state = DeviceState::kDisabled;
   last_ = plant_;

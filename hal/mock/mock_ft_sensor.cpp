@@ -1,17 +1,13 @@
 #include "hal/mock/mock_ft_sensor.hpp"
 
-#include <time.h>
+#include "shared/realtime/clock.hpp"
 
 #include <limits>
 
 namespace sai::hal {
 
 MockFtSensor::MockFtSensor(Clock clock)
-    : clock_(clock ? std::move(clock) : Clock([] {
-        timespec ts{};
-        clock_gettime(CLOCK_MONOTONIC, &ts);
-        return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-      })) {}
+    : clock_(clock ? std::move(clock) : Clock(realtime::monotonic_ns)) {}
 
 void MockFtSensor::set_wrench(const std::array<double, 3>& force,
                               const std::array<double, 3>& torque) {

@@ -1,26 +1,16 @@
 #include "sim/arm/sim_arm.hpp"
 
-#include <time.h>
-
 #include <algorithm>
 #include <cmath>
 #include <numbers>
 
+#include "shared/realtime/clock.hpp"
+
 namespace sai::sim {
-namespace {
-
-std::int64_t monotonic_now() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
-}  // namespace
-
 SimArm::SimArm(const robot::ArmModel& model, SimArmParams params, Clock clock)
     : model_(model),
       params_(params),
-      clock_(clock ? std::move(clock) : Clock(monotonic_now)),
+      clock_(clock ? std::move(clock) : Clock(realtime::monotonic_ns)),
       dof_(model.chain.dof()),
       rng_(params.seed) {
   for (int i = 0; i < dof_ && i < static_cast<int>(model.home.size()); ++i) q_[i] = model.home[i];

@@ -1,6 +1,6 @@
 #include "sim/arm/sim_ft_sensor.hpp"
 
-#include <time.h>
+#include "shared/realtime/clock.hpp"
 
 namespace sai::sim {
 
@@ -10,11 +10,7 @@ SimFtSensor::SimFtSensor(const SimArm& arm, const robot::ArmModel& model,
       model_(model),
       mount_(mount),
       params_(params),
-      clock_(clock ? std::move(clock) : Clock([] {
-        timespec ts{};
-        clock_gettime(CLOCK_MONOTONIC, &ts);
-        return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-      })),
+      clock_(clock ? std::move(clock) : Clock(realtime::monotonic_ns)),
       period_ns_(static_cast<std::int64_t>(1e9 / params.rate_hz)),
       rng_(params.seed) {}
 
