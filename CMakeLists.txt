@@ -30,15 +30,10 @@ set(SAI_DEFAULT_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Defa
 add_subdirectory(shared)
 add_subdirectory(hal)
 add_subdirectory(sim)
-if(EXISTS ${PROJECT_SOURCE_DIR}/proto/CMakeLists.txt)
-  add_subdirectory(proto)  # before rt/ and host/, which link sai_proto
-endif()
+add_subdirectory(proto)  # before rt/ and host/, which link sai_proto
 add_subdirectory(rt)
-foreach(dir host tools)
-  if(EXISTS ${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt)
-    add_subdirectory(${dir})
-  endif()
-endforeach()
+add_subdirectory(host)
+add_subdirectory(tools)
 
 if(SAI_BUILD_TESTS)
   enable_testing()

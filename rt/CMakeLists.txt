@@ -9,12 +9,9 @@ pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
 
 file(GLOB_RECURSE SAI_RT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
 add_library(sai_rt STATIC ${SAI_RT_SOURCES})
-target_link_libraries(sai_rt PUBLIC sai_hal sai_shared fcl NLopt::nlopt PkgConfig::CCD
+target_link_libraries(sai_rt PUBLIC sai_hal sai_shared sai_proto fcl NLopt::nlopt PkgConfig::CCD
                                     PkgConfig::ZMQ ${OCTOMAP_LIBRARIES})
 target_include_directories(sai_rt SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})
-if(TARGET sai_proto)
-  target_link_libraries(sai_rt PUBLIC sai_proto)
-endif()
 
 add_executable(sai-rt main.cpp)
 target_link_libraries(sai-rt PRIVATE sai_rt sai_sim sai_hal sai_shared)
