@@ -1,14 +1,19 @@
 // Skill-CPD micro-benchmarks (issue 5 §4): rigid CPD 200x200, non-rigid CPD 200x200 (direct and
-// low-rank kernel), one recognition update for 26 skills, and the whole switch (deadline fired ->
-// first refined goal: LQT reproduction + rigid/non-rigid CPD + closest step). Uses the letters2d
-// data (SAI_DATA_DIR) when present for the 26 skills, synthetic curves otherwise.
+// low-rank kernel; run to convergence with the run-time options, iterations and accuracy as
+// counters, an error when the transformation is not recovered), one recognition update for 26
+// skills, and the whole switch (deadline fired -> first refined goal: LQT reproduction +
+// rigid/non-rigid CPD + closest step). Uses the letters2d data (SAI_DATA_DIR) when present for the
+// 26 skills, synthetic curves otherwise.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <numbers>
 #include <random>
+#include <string>
+#include <vector>
 
 #include <Eigen/Geometry>
 
@@ -32,48 +37,111 @@ Eigen::MatrixXd curve(int m) {
   return y;
 }
 
-std::pair<Eigen::MatrixXd, Eigen::MatrixXd> similarity_pair() {
-  const Eigen::MatrixXd y = curve(200);
-  const Eigen::Matrix2d r = Eigen::Rotation2Dd(0.5).toRotationMatrix();
-  std::mt19937 rng(3);
-  std::normal_distribution<double> noise(0.0, 0.05);
-  Eigen::MatrixXd x = (1.2 * y * r.transpose()).rowwise() + Eigen::RowVector2d(3, -2);
-  for (int i = 0; i < x.rows(); ++i) x.row(i) += Eigen::RowVector2d(noise(rng), noise(rng));
-  return {x, y};
+// The CPD problems (keep in sync with tests/unit/test_cpd.cpp, which checks that they are solved
+// to the accuracy asserted here): letter N, demonstration 0, of letters2d resampled to 200 points
+// equally spaced along the path (as Skill-CPD's Delta_d resampling does; a polyline N when the data
+// are not there), a known similarity or a smooth deformation, 0.05 cm noise per axis.
+Eigen::MatrixXd letter(int m) {
+  const char* env = std::getenv("SAI_DATA_DIR");
+  const std::filesystem::path file =
+      std::filesystem::path(env ? env : SAI_DEFAULT_DATA_DIR) / "letters2d" / "csv" / "N.csv";
+  Eigen::MatrixXd p;
+  if (auto demos = sk::load_demos_csv(file); demos && !demos->empty()) {
+    p = demos->front().leftCols(2);
+  } else {
+    p.resize(4, 2);  // a polyline N, 10 cm x 8 cm
+    p << -4, -5, -4, 5, 4, -5, 4, 5;
+  }
+  std::vector<double> s(p.rows(), 0.0);
+  for (int i = 1; i < p.rows(); ++i) s[i] = s[i - 1] + (p.row(i) - p.row(i - 1)).norm();
+  Eigen::MatrixXd out(m, 2);
+  int j = 0;
+  for (int i = 0; i < m; ++i) {
+    const double t = s.back() * i / (m - 1);
+    while (j + 2 < p.rows() && s[j + 1] < t) ++j;
+    const double a = s[j + 1] > s[j] ? std::clamp((t - s[j]) / (s[j + 1] - s[j]), 0.0, 1.0) : 0.0;
+    out.row(i) = (1 - a) * p.row(j) + a * p.row(j + 1);
+  }
+  return out;
 }
 
+// The options Skill-CPD uses at run time (config/skills/skill_cpd.yaml), without the time budget
+// so that every run goes to convergence.
 sk::CpdOptions options() {
-  sk::CpdOptions o = sk::default_skill_config().params.rigid_cpd;
-  o.time_budget_s = 0.0;  // measure the full run
+  auto c = sk::load_skill_config(sk::default_skill_config_path());
+  sk::CpdOptions o = c ? c->params.rigid_cpd : sk::default_skill_config().params.rigid_cpd;
+  o.time_budget_s = 0.0;
   return o;
 }
 
+double set_distance(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  double s = 0.0;
+  for (int i = 0; i < a.rows(); ++i) s += (b.rowwise() - a.row(i)).rowwise().norm().minCoeff();
+  return s / static_cast<double>(a.rows());
+}
+
 void BM_CpdRigid200(benchmark::State& state) {
-  auto [x, y] = similarity_pair();
-  int iters = 0;
+  const Eigen::MatrixXd y = letter(200);
+  const Eigen::Matrix2d rot = Eigen::Rotation2Dd(0.5).toRotationMatrix();
+  const double scale = 1.2;
+  const Eigen::Vector2d shift(3.0, -2.0);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.05);
+  Eigen::MatrixXd x = (scale * y * rot.transpose()).rowwise() + shift.transpose();
+  for (int i = 0; i < x.rows(); ++i) x.row(i) += Eigen::RowVector2d(noise(rng), noise(rng));
+  const sk::CpdOptions o = options();
+  sai::Result<sk::CpdResult> r;
   for (auto _ : state) {
-    auto r = sk::cpd_register(x, y, sk::CpdTransform::kRigid, options());
-    iters = r->iterations;
+    r = sk::cpd_register(x, y, sk::CpdTransform::kRigid, o);
     benchmark::DoNotOptimize(r->transformed.data());
   }
-  state.counters["em_iterations"] = iters;
+  const double angle = std::atan2(r->rotation(1, 0), r->rotation(0, 0));
+  state.counters["em_iterations"] = r->iterations;
+  state.counters["rot_err_deg"] = std::abs(angle - 0.5) * 180.0 / std::numbers::pi;
+  state.counters["scale_err"] = std::abs(r->scale - scale);
+  state.counters["shift_err_cm"] = (r->translation - shift).norm();
+  state.counters["residual_cm"] = (r->transformed - x).rowwise().norm().mean();
+  // The accuracy tests/unit/test_cpd.cpp (CpdBench) requires.
+  if (r->stop != sk::CpdStop::kConverged || std::abs(r->scale - scale) > 0.005 ||
+      (r->rotation - rot).norm() > 0.005 || (r->translation - shift).norm() > 0.02) {
+    state.SkipWithError("rigid CPD did not recover the similarity");
+  }
 }
 BENCHMARK(BM_CpdRigid200)->Unit(benchmark::kMicrosecond);
 
 void BM_CpdNonRigid200(benchmark::State& state) {
-  const Eigen::MatrixXd y = curve(200);
+  const Eigen::MatrixXd y = letter(200);
+  std::mt19937 rng(4);
+  std::normal_distribution<double> noise(0.0, 0.05);
   Eigen::MatrixXd x = y;
-  for (int i = 0; i < x.rows(); ++i) x(i, 1) += 0.8 * std::sin(0.3 * y(i, 0));
+  for (int i = 0; i < x.rows(); ++i) {
+    x(i, 0) += 0.8 * std::sin(0.3 * y(i, 1)) + noise(rng);
+    x(i, 1) += 0.6 * std::cos(0.25 * y(i, 0)) + noise(rng);
+  }
   sk::CpdOptions o = options();
-  o.kernel = state.range(0) == 0 ? sk::GaussKernel::kDirect : sk::GaussKernel::kLowRank;
-  int iters = 0;
+  const sk::GaussKernel kernel =
+      state.range(0) == 0 ? sk::GaussKernel::kDirect : sk::GaussKernel::kLowRank;
+  std::string label =
+      state.range(0) == 0 ? "direct G" : "low-rank G (" + std::to_string(o.low_rank) + ")";
+  if (kernel == o.kernel) label += ", the config's kernel";
+  o.kernel = kernel;
+  sai::Result<sk::CpdResult> r;
   for (auto _ : state) {
-    auto r = sk::cpd_register(x, y, sk::CpdTransform::kNonRigid, o);
-    iters = r->iterations;
+    r = sk::cpd_register(x, y, sk::CpdTransform::kNonRigid, o);
     benchmark::DoNotOptimize(r->transformed.data());
   }
-  state.counters["em_iterations"] = iters;
-  state.SetLabel(state.range(0) == 0 ? "direct G" : "low-rank G (40)");
+  const double before = (y - x).rowwise().norm().mean();
+  const double residual = (r->transformed - x).rowwise().norm().mean();
+  const double set_err = set_distance(r->transformed, x);
+  state.counters["em_iterations"] = r->iterations;
+  state.counters["before_cm"] = before;
+  state.counters["residual_cm"] = residual;
+  state.counters["set_dist_cm"] = set_err;
+  // The accuracy tests/unit/test_cpd.cpp (CpdBench) requires.
+  if (r->stop != sk::CpdStop::kConverged || set_err > 0.1 || residual > 0.5 * before) {
+    state.SkipWithError("non-rigid CPD did not recover the deformation");
+  }
+  state.SetLabel(label);
 }
 BENCHMARK(BM_CpdNonRigid200)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 

@@ -1,6 +1,10 @@
 #include "host/skill/cpd.hpp"
 
+#include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <numbers>
 #include <vector>
@@ -26,38 +30,209 @@ struct EStep {
 
 using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-void e_step(const Eigen::MatrixXd& x, const RowMajorMatrix& ty_t /* D x M, rows contiguous */, double sigma2,
-            double w, EStep& out, Eigen::ArrayXd& work) {
-  const int n = static_cast<int>(x.rows());
-  const int m = static_cast<int>(ty_t.cols());
-  const int d = static_cast<int>(x.cols());
-  out.p1.setZero(m);
-  out.pt1.resize(n);
-  out.px.setZero(m, d);
-  const double c = w > 0.0 ? std::pow(2.0 * std::numbers::pi * sigma2, 0.5 * d) * w /
-                                 (1.0 - w) * static_cast<double>(m) / static_cast<double>(n)
-                           : 0.0;
-  const double k = -0.5 / sigma2;
-  double nll = 0.0;
-  work.resize(m);
-  for (int i = 0; i < n; ++i) {
-    work = (ty_t.row(0).array() - x(i, 0)).square();
-    for (int j = 1; j < d; ++j) work += (ty_t.row(j).array() - x(i, j)).square();
-    // Clamp the exponent: exp() of very negative numbers gives subnormals, which are ~50x slower
-    // and contribute nothing (e^-500 ~ 1e-217).
-    work = (work * k).max(-500.0).exp();
-    const double s = work.sum();
-    const double den = s + c;
-    if (!(den > 0.0)) {
-      out.pt1(i) = 0.0;
-      nll += 745.0;  // exp underflow: this point is far from every centroid
-      continue;
+// Buffers reused across the iterations of one registration: O(M D) memory.
+struct EStepWorkspace {
+  std::vector<int> order;  // centroid index by position along the sort axis
+  RowMajorMatrix ys;       // D x M, the centroids in `order`
+  RowMajorMatrix acc;      // (1 + D) x M, in `order`: row 0 = P1, rows 1.. = (P X)^T
+  Eigen::ArrayXd work;     // M + 4 (the kernels pad to a multiple of 4)
+};
+
+// The per-row kernels of the E-step, four doubles at a time with GCC vector extensions (SSE2
+// pairs on baseline x86-64, NEON elsewhere). On x86-64 they are also compiled for AVX2 and picked
+// at run time (target_clones), so the build stays baseline x86-64; neither clone has FMA, so
+// every CPU gets the same results.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define SAI_CPD_KERNEL [[gnu::target_clones("avx2", "default")]]
+#else
+#define SAI_CPD_KERNEL
+#endif
+
+// Internal functions only, so the 32-byte vector ABI note (-Wpsabi, reported at the end of the
+// file) does not matter.
+#pragma GCC diagnostic ignored "-Wpsabi"
+using V4d = double __attribute__((vector_size(32)));
+using V4i = std::int64_t __attribute__((vector_size(32)));
+
+inline V4d load4(const double* p) {
+  V4d v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void store4(double* p, V4d v) { std::memcpy(p, &v, sizeof v); }
+
+// e^x for x <= 0: x = n ln2 + r with |r| <= ln2 / 2, e^r by its degree-11 Taylor polynomial
+// (relative error < 1e-14; measured 8.8e-15 against std::exp on [-700, 0]), 2^n written into the
+// exponent bits. Arguments below -700 are clamped (e^-700 ~ 1e-304 is negligible next to the
+// row's largest term, which is 1).
+inline V4d exp_non_positive(V4d x) {
+  constexpr double kShifter = 0x1.8p52;  // adding it rounds to an integer, kept in the low bits
+  const V4d lo = {-700.0, -700.0, -700.0, -700.0};
+  x = x < lo ? lo : x;
+  const V4d t = x * 1.4426950408889634 + kShifter;  // log2(e)
+  const V4d n = t - kShifter;
+  const V4d r = (x - n * 0.693145751953125) - n * 1.42860682030941723212e-6;  // ln2 = hi + lo
+  V4d p = r * (1.0 / 39916800.0) + 1.0 / 3628800.0;
+  p = p * r + 1.0 / 362880.0;
+  p = p * r + 1.0 / 40320.0;
+  p = p * r + 1.0 / 5040.0;
+  p = p * r + 1.0 / 720.0;
+  p = p * r + 1.0 / 120.0;
+  p = p * r + 1.0 / 24.0;
+  p = p * r + 1.0 / 6.0;
+  p = p * r + 0.5;
+  p = p * r + 1.0;
+  p = p * r + 1.0;
+  const V4i bits = (std::bit_cast<V4i>(t) - std::bit_cast<std::int64_t>(kShifter) + 1023) << 52;
+  return p * std::bit_cast<V4d>(bits);
+}
+
+// e[j] = exp(k (|x - y_j|^2 - min_j |x - y_j|^2)) for the len centroids y (D rows of stride
+// `stride` from `y`, D = 2 or 3); returns the sum (>= 1) and the minimum squared distance in
+// *d2min. e must hold len rounded up to a multiple of 4.
+SAI_CPD_KERNEL double gauss_row(const double* y, long stride, int d, const double* x, int len,
+                                double k, double* e, double* d2min) {
+  const int padded = (len + 3) & ~3;
+  const double* y0 = y;
+  const double* y1 = y + stride;
+  const double* y2 = d == 3 ? y + 2 * stride : y1;
+  const double inf = std::numeric_limits<double>::infinity();
+  V4d mn = {inf, inf, inf, inf};
+  int j = 0;
+  for (; j + 4 <= len; j += 4) {
+    const V4d a = load4(y0 + j) - x[0];
+    const V4d b = load4(y1 + j) - x[1];
+    V4d s = a * a + b * b;
+    if (d == 3) {
+      const V4d c = load4(y2 + j) - x[2];
+      s += c * c;
     }
-    nll -= std::log(den);
-    work /= den;
-    out.pt1(i) = s / den;
-    out.p1 += work.matrix();
-    for (int j = 0; j < d; ++j) out.px.col(j) += work.matrix() * x(i, j);
+    mn = s < mn ? s : mn;
+    store4(e + j, s);
+  }
+  double m = std::min(std::min(mn[0], mn[1]), std::min(mn[2], mn[3]));
+  for (; j < len; ++j) {
+    double s = (y0[j] - x[0]) * (y0[j] - x[0]) + (y1[j] - x[1]) * (y1[j] - x[1]);
+    if (d == 3) s += (y2[j] - x[2]) * (y2[j] - x[2]);
+    e[j] = s;
+    m = std::min(m, s);
+  }
+  for (; j < padded; ++j) e[j] = inf;  // e^-inf is clamped to e^-700
+  V4d sum = {0.0, 0.0, 0.0, 0.0};
+  for (j = 0; j < padded; j += 4) {
+    const V4d v = exp_non_positive((load4(e + j) - m) * k);
+    sum += v;
+    store4(e + j, v);
+  }
+  *d2min = m;
+  return (sum[0] + sum[1]) + (sum[2] + sum[3]);  // the padding adds e^-700 ~ 1e-304 each
+}
+
+// acc_r[j] += e[j] * f_r for rows r = 0..rows-1 of acc (stride `stride`).
+SAI_CPD_KERNEL void accumulate_row(double* acc, long stride, int rows, const double* f,
+                                   const double* e, int len) {
+  for (int r = 0; r < rows; ++r) {
+    double* a = acc + r * stride;
+    const double fr = f[r];
+    int j = 0;
+    for (; j + 4 <= len; j += 4) store4(a + j, load4(a + j) + load4(e + j) * fr);
+    for (; j < len; ++j) a[j] += e[j] * fr;
+  }
+}
+
+// The E-step's Gauss transform, truncated with a bound: for target x_n only the centroids y_m with
+// |x_n - y_m|^2 <= u_n + 2 sigma^2 ln(M / truncation) are evaluated, where u_n >= the nearest
+// centroid's squared distance. Each skipped term is below truncation / M times the row's largest
+// term, so a row's skipped mass is at most `truncation` times its kept mass (relative error <=
+// truncation in P1, Pt1, PX and the objective). The centroids are sorted along their widest
+// axis, so a row's evaluated centroids are one contiguous run (two binary searches) and the run
+// is evaluated with the vectorised exp. Each row is scaled by its largest term (log-sum-exp), so
+// far points never underflow to 0/0. truncation = 0: every term, exactly.
+void e_step(const Eigen::MatrixXd& x, const Eigen::MatrixXd& ty, double sigma2, double w,
+            double truncation, EStep& out, EStepWorkspace& ws) {
+  const int n = static_cast<int>(x.rows());
+  const int m = static_cast<int>(ty.rows());
+  const int d = static_cast<int>(x.cols());
+  // Outlier term c = (2 pi sigma^2)^(D/2) w / (1 - w) M / N, kept as its log.
+  const double log_c = w > 0.0 ? 0.5 * d * std::log(2.0 * std::numbers::pi * sigma2) +
+                                     std::log(w / (1.0 - w)) +
+                                     std::log(static_cast<double>(m) / static_cast<double>(n))
+                               : -std::numeric_limits<double>::infinity();
+  const double k = -0.5 / sigma2;
+  int axis = 0;
+  double range = -1.0;
+  for (int j = 0; j < d; ++j) {
+    const double r = ty.col(j).maxCoeff() - ty.col(j).minCoeff();
+    if (r > range) {
+      range = r;
+      axis = j;
+    }
+  }
+  const double span = truncation > 0.0
+                          ? 2.0 * sigma2 * std::log(static_cast<double>(m) / truncation)
+                          : std::numeric_limits<double>::infinity();
+  const bool windowed = span < range * range;  // otherwise every centroid is within reach
+  ws.order.resize(m);
+  for (int j = 0; j < m; ++j) ws.order[j] = j;
+  if (windowed) {
+    std::sort(ws.order.begin(), ws.order.end(), [&](int a, int b) {
+      return ty(a, axis) < ty(b, axis) || (ty(a, axis) == ty(b, axis) && a < b);
+    });
+  }
+  ws.ys.resize(d, m);
+  for (int j = 0; j < m; ++j) {
+    for (int dd = 0; dd < d; ++dd) ws.ys(dd, j) = ty(ws.order[j], dd);
+  }
+  ws.acc.setZero(1 + d, m);
+  ws.work.resize(m + 4);
+  out.pt1.resize(n);
+  const double* key = ws.ys.row(axis).data();
+  double nll = 0.0;
+  double xi[3] = {0.0, 0.0, 0.0};
+  double f[4];
+  for (int i = 0; i < n; ++i) {
+    for (int dd = 0; dd < d; ++dd) xi[dd] = x(i, dd);
+    int lo = 0, hi = m;
+    if (windowed) {
+      const double xa = x(i, axis);
+      const int pos = static_cast<int>(std::lower_bound(key, key + m, xa) - key);
+      double u = std::numeric_limits<double>::infinity();
+      for (int j = std::max(0, pos - 2); j < std::min(m, pos + 2); ++j) {
+        double d2 = 0.0;
+        for (int dd = 0; dd < d; ++dd) d2 += (ws.ys(dd, j) - x(i, dd)) * (ws.ys(dd, j) - x(i, dd));
+        u = std::min(u, d2);
+      }
+      const double r = std::sqrt(u + span);
+      lo = static_cast<int>(std::lower_bound(key, key + m, xa - r) - key);
+      hi = static_cast<int>(std::upper_bound(key + lo, key + m, xa + r) - key);
+    }
+    const int len = hi - lo;
+    double d2min = 0.0;
+    const double s =
+        gauss_row(ws.ys.data() + lo, ws.ys.cols(), d, xi, len, k, ws.work.data(), &d2min);
+    const double a = k * d2min;  // log of the row's largest term
+    // Row denominator e^a s + c = e^a (s + e^b), b = log c - a.
+    const double b = log_c - a;
+    double scale, log_den;
+    if (b < 700.0) {
+      const double den = s + std::exp(b);
+      scale = 1.0 / den;
+      log_den = a + std::log(den);
+    } else {  // the outlier term dominates: this point is far from every centroid
+      scale = std::exp(-b);
+      log_den = log_c + std::log1p(s * scale);
+    }
+    nll -= log_den;
+    out.pt1(i) = s * scale;
+    f[0] = scale;
+    for (int dd = 0; dd < d; ++dd) f[1 + dd] = xi[dd] * scale;
+    accumulate_row(ws.acc.data() + lo, ws.acc.cols(), 1 + d, f, ws.work.data(), len);
+  }
+  out.p1.resize(m);
+  out.px.resize(m, d);
+  for (int j = 0; j < m; ++j) {
+    out.p1(ws.order[j]) = ws.acc(0, j);
+    for (int dd = 0; dd < d; ++dd) out.px(ws.order[j], dd) = ws.acc(1 + dd, j);
   }
   out.np = out.pt1.sum();
   out.neg_log_likelihood = nll + 0.5 * n * d * std::log(sigma2);
@@ -82,14 +257,149 @@ double initial_sigma2(const Eigen::MatrixXd& x, const Eigen::MatrixXd& y) {
   return std::max(0.0, total / (static_cast<double>(x.cols()) * m * n));
 }
 
+// Non-rigid kernel of the centres y: dense G or its low-rank Nystroem factor F (G ~ F F^T).
+struct Kernel {
+  Eigen::MatrixXd g, f;
+};
+
+Kernel make_kernel(CpdTransform transform, const Eigen::MatrixXd& y, const CpdOptions& o) {
+  Kernel kn;
+  if (transform != CpdTransform::kNonRigid) return kn;
+  const int m = static_cast<int>(y.rows());
+  const int d = static_cast<int>(y.cols());
+  if (o.kernel == GaussKernel::kDirect) {
+    kn.g = gauss_kernel(y, y, o.beta);
+    return kn;
+  }
+  const int k = std::min(o.low_rank, m);
+  Eigen::MatrixXd landmarks(k, d);
+  for (int i = 0; i < k; ++i) {
+    landmarks.row(i) = y.row(static_cast<int>((static_cast<long>(i) * m) / k));
+  }
+  const Eigen::MatrixXd c = gauss_kernel(y, landmarks, o.beta);
+  const Eigen::MatrixXd wl = gauss_kernel(landmarks, landmarks, o.beta);
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(wl);
+  const double top = es.eigenvalues().maxCoeff();
+  std::vector<int> keep;
+  for (int i = 0; i < k; ++i) {
+    if (es.eigenvalues()(i) > 1e-10 * top) keep.push_back(i);
+  }
+  kn.f.resize(m, static_cast<int>(keep.size()));
+  for (size_t j = 0; j < keep.size(); ++j) {
+    kn.f.col(static_cast<int>(j)) =
+        c * es.eigenvectors().col(keep[j]) / std::sqrt(es.eigenvalues()(keep[j]));
+  }
+  return kn;
+}
+
+// EM from r.transformed (= T(y)) and sigma2, updating both, r's transformation and r.iterations.
+Result<CpdStop> run_em(const Eigen::MatrixXd& x, const Eigen::MatrixXd& y, CpdTransform transform,
+                       const CpdOptions& o, const Kernel& kn, std::int64_t start_ns, double& sigma2,
+                       CpdResult& r) {
+  const int d = static_cast<int>(x.cols());
+  EStep e;
+  EStepWorkspace ws;
+  double prev = std::numeric_limits<double>::infinity();
+  while (r.iterations < o.max_iterations) {
+    e_step(x, r.transformed, sigma2, o.w, o.truncation, e, ws);
+    r.objective = e.neg_log_likelihood;
+    ++r.iterations;
+    if (std::abs(prev - r.objective) <= o.tolerance * std::abs(r.objective))
+      return CpdStop::kConverged;
+    prev = r.objective;
+    if (!(e.np > 1e-12)) return CpdStop::kDegenerate;
+    const double xpx = (e.pt1.asDiagonal() * x).cwiseProduct(x).sum();  // tr(X^T d(Pt1) X)
+    if (transform == CpdTransform::kNonRigid) {
+      const Eigen::VectorXd p1 = e.p1.cwiseMax(1e-12);
+      const Eigen::VectorXd dg = (o.lambda * sigma2) * p1.cwiseInverse();
+      const Eigen::MatrixXd rhs = p1.cwiseInverse().asDiagonal() * e.px - y;
+      Eigen::MatrixXd gw;
+      if (o.kernel == GaussKernel::kDirect) {
+        Eigen::MatrixXd a = kn.g;
+        a.diagonal() += dg;
+        r.coefficients = a.llt().solve(rhs);
+        gw = kn.g * r.coefficients;
+      } else {
+        // Woodbury: (F F^T + D)^-1 = D^-1 - D^-1 F (I + F^T D^-1 F)^-1 F^T D^-1, O(M k^2).
+        // I + F^T D^-1 F as a symmetric rank update (lower triangle, all LLT reads): half a GEMM.
+        const Eigen::VectorXd dinv = dg.cwiseInverse();
+        const Eigen::MatrixXd dr = dinv.asDiagonal() * rhs;
+        const Eigen::MatrixXd sf = dinv.cwiseSqrt().asDiagonal() * kn.f;
+        Eigen::MatrixXd inner = Eigen::MatrixXd::Identity(kn.f.cols(), kn.f.cols());
+        inner.selfadjointView<Eigen::Lower>().rankUpdate(sf.transpose());
+        r.coefficients = dr - dinv.asDiagonal() * (kn.f * inner.llt().solve(kn.f.transpose() * dr));
+        gw = kn.f * (kn.f.transpose() * r.coefficients);
+      }
+      r.transformed = y + gw;
+      const double t1 = (e.px.cwiseProduct(r.transformed)).sum();
+      const double t2 = (e.p1.asDiagonal() * r.transformed).cwiseProduct(r.transformed).sum();
+      sigma2 = (xpx - 2.0 * t1 + t2) / (e.np * d);
+    } else {
+      const Eigen::VectorXd mu_x = x.transpose() * e.pt1 / e.np;
+      const Eigen::VectorXd mu_y = y.transpose() * e.p1 / e.np;
+      const Eigen::MatrixXd a = e.px.transpose() * y - e.np * mu_x * mu_y.transpose();  // D x D
+      const Eigen::MatrixXd yc = y.rowwise() - mu_y.transpose();
+      const Eigen::MatrixXd yy = yc.transpose() * e.p1.asDiagonal() * yc;  // D x D
+      const double xx = xpx - e.np * mu_x.squaredNorm();
+      if (transform == CpdTransform::kRigid) {
+        Eigen::JacobiSVD<Eigen::MatrixXd> svd(a, Eigen::ComputeFullU | Eigen::ComputeFullV);
+        Eigen::MatrixXd c = Eigen::MatrixXd::Identity(d, d);
+        c(d - 1, d - 1) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
+        r.rotation = svd.matrixU() * c * svd.matrixV().transpose();
+        const double tr_ar = (a.transpose() * r.rotation).trace();
+        const double tr_yy = yy.trace();
+        r.scale = (o.scale && tr_yy > 1e-300) ? tr_ar / tr_yy : 1.0;
+        r.linear = r.scale * r.rotation;
+        sigma2 =
+            o.scale ? (xx - r.scale * tr_ar) / (e.np * d) : (xx - 2.0 * tr_ar + tr_yy) / (e.np * d);
+      } else {
+        Eigen::FullPivLU<Eigen::MatrixXd> lu(yy);
+        if (lu.rank() < d) {
+          return make_error(ErrorCode::kInvalidArgument,
+                            "CPD affine: the source points are collinear/coplanar (rank " +
+                                std::to_string(lu.rank()) + " < " + std::to_string(d) +
+                                "); use the rigid transformation instead");
+        }
+        r.linear = a * lu.inverse();
+        sigma2 = (xx - (a * r.linear.transpose()).trace()) / (e.np * d);
+      }
+      r.translation = mu_x - r.linear * mu_y;
+      r.transformed = (y * r.linear.transpose()).rowwise() + r.translation.transpose();
+    }
+    if (!(sigma2 > o.min_sigma2) || !std::isfinite(sigma2)) {
+      sigma2 = o.min_sigma2;
+      return CpdStop::kConverged;  // exact fit (noise-free)
+    }
+    if (o.time_budget_s > 0.0 &&
+        static_cast<double>(realtime::monotonic_ns() - start_ns) * 1e-9 > o.time_budget_s) {
+      return CpdStop::kTimeBudget;
+    }
+  }
+  return CpdStop::kIterations;
+}
+
+Result<CpdResult> finish(CpdResult& r, double sigma2) {
+  r.sigma2 = sigma2;
+  if (!r.transformed.allFinite()) {
+    return make_error(
+        ErrorCode::kInternal,
+        "CPD: the registration diverged (non-finite result); check the inputs' scale");
+  }
+  return std::move(r);
+}
+
 }  // namespace
 
 std::string_view to_string(CpdStop stop) {
   switch (stop) {
-    case CpdStop::kConverged: return "converged";
-    case CpdStop::kIterations: return "iteration cap";
-    case CpdStop::kTimeBudget: return "time budget";
-    case CpdStop::kDegenerate: return "degenerate (sigma^2 reached 0)";
+    case CpdStop::kConverged:
+      return "converged";
+    case CpdStop::kIterations:
+      return "iteration cap";
+    case CpdStop::kTimeBudget:
+      return "time budget";
+    case CpdStop::kDegenerate:
+      return "degenerate (sigma^2 reached 0)";
   }
   return "unknown";
 }
@@ -122,10 +432,11 @@ Result<CpdResult> cpd_register(const Eigen::MatrixXd& x, const Eigen::MatrixXd& 
                       "CPD: point sets contain NaN or Inf; drop those samples first");
   }
   if (!(o.w >= 0.0 && o.w < 1.0) || o.max_iterations < 1 || !(o.tolerance >= 0.0) ||
-      !(o.beta > 0.0) || !(o.lambda > 0.0) || o.low_rank < 1) {
+      !(o.beta > 0.0) || !(o.lambda > 0.0) || o.low_rank < 1 ||
+      !(o.truncation >= 0.0 && o.truncation < 1.0)) {
     return make_error(ErrorCode::kInvalidArgument,
                       "CPD: need 0 <= w < 1, max_iterations >= 1, tolerance >= 0, beta > 0, "
-                      "lambda > 0, low_rank >= 1");
+                      "lambda > 0, low_rank >= 1, 0 <= truncation < 1");
   }
   const std::int64_t start_ns = realtime::monotonic_ns();
   CpdResult r;
@@ -154,127 +465,10 @@ Result<CpdResult> cpd_register(const Eigen::MatrixXd& x, const Eigen::MatrixXd& 
     return r;
   }
 
-  // Non-rigid kernel: dense G or its low-rank factor F (G ~ F F^T).
-  Eigen::MatrixXd g, f;
-  if (transform == CpdTransform::kNonRigid) {
-    if (o.kernel == GaussKernel::kDirect) {
-      g = gauss_kernel(y, y, o.beta);
-    } else {
-      const int k = std::min(o.low_rank, m);
-      Eigen::MatrixXd landmarks(k, d);
-      for (int i = 0; i < k; ++i) {
-        landmarks.row(i) = y.row(static_cast<int>((static_cast<long>(i) * m) / k));
-      }
-      const Eigen::MatrixXd c = gauss_kernel(y, landmarks, o.beta);
-      const Eigen::MatrixXd wl = gauss_kernel(landmarks, landmarks, o.beta);
-      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(wl);
-      const double top = es.eigenvalues().maxCoeff();
-      std::vector<int> keep;
-      for (int i = 0; i < k; ++i) {
-        if (es.eigenvalues()(i) > 1e-10 * top) keep.push_back(i);
-      }
-      f.resize(m, static_cast<int>(keep.size()));
-      for (size_t j = 0; j < keep.size(); ++j) {
-        f.col(static_cast<int>(j)) = c * es.eigenvectors().col(keep[j]) /
-                                     std::sqrt(es.eigenvalues()(keep[j]));
-      }
-    }
-  }
-
-  EStep e;
-  Eigen::ArrayXd work;
-  RowMajorMatrix ty_t = y.transpose();
-  double prev = std::numeric_limits<double>::infinity();
-  r.stop = CpdStop::kIterations;
-  for (int iter = 0; iter < o.max_iterations; ++iter) {
-    e_step(x, ty_t, sigma2, o.w, e, work);
-    r.objective = e.neg_log_likelihood;
-    r.iterations = iter + 1;
-    if (std::abs(prev - r.objective) <= o.tolerance * std::abs(r.objective)) {
-      r.stop = CpdStop::kConverged;
-      break;
-    }
-    prev = r.objective;
-    if (!(e.np > 1e-12)) {
-      r.stop = CpdStop::kDegenerate;
-      break;
-    }
-    const double xpx = (e.pt1.asDiagonal() * x).cwiseProduct(x).sum();  // tr(X^T d(Pt1) X)
-    if (transform == CpdTransform::kNonRigid) {
-      const Eigen::VectorXd p1 = e.p1.cwiseMax(1e-12);
-      const Eigen::VectorXd dg = (o.lambda * sigma2) * p1.cwiseInverse();
-      const Eigen::MatrixXd rhs = p1.cwiseInverse().asDiagonal() * e.px - y;
-      Eigen::MatrixXd w_coef;
-      Eigen::MatrixXd gw;
-      if (o.kernel == GaussKernel::kDirect) {
-        Eigen::MatrixXd a = g;
-        a.diagonal() += dg;
-        w_coef = a.llt().solve(rhs);
-        gw = g * w_coef;
-      } else {
-        const Eigen::VectorXd dinv = dg.cwiseInverse();
-        const Eigen::MatrixXd dr = dinv.asDiagonal() * rhs;
-        const Eigen::MatrixXd df = dinv.asDiagonal() * f;
-        Eigen::MatrixXd inner = f.transpose() * df;
-        inner.diagonal().array() += 1.0;
-        w_coef = dr - df * inner.llt().solve(f.transpose() * dr);
-        gw = f * (f.transpose() * w_coef);
-      }
-      r.coefficients = w_coef;
-      r.transformed = y + gw;
-      const double t1 = (e.px.cwiseProduct(r.transformed)).sum();
-      const double t2 = (e.p1.asDiagonal() * r.transformed).cwiseProduct(r.transformed).sum();
-      sigma2 = (xpx - 2.0 * t1 + t2) / (e.np * d);
-    } else {
-      const Eigen::VectorXd mu_x = x.transpose() * e.pt1 / e.np;
-      const Eigen::VectorXd mu_y = y.transpose() * e.p1 / e.np;
-      const Eigen::MatrixXd a = e.px.transpose() * y - e.np * mu_x * mu_y.transpose();  // D x D
-      const Eigen::MatrixXd yc = y.rowwise() - mu_y.transpose();
-      const Eigen::MatrixXd yy = yc.transpose() * e.p1.asDiagonal() * yc;  // D x D
-      const double xx = xpx - e.np * mu_x.squaredNorm();
-      if (transform == CpdTransform::kRigid) {
-        Eigen::JacobiSVD<Eigen::MatrixXd> svd(a, Eigen::ComputeFullU | Eigen::ComputeFullV);
-        Eigen::MatrixXd c = Eigen::MatrixXd::Identity(d, d);
-        c(d - 1, d - 1) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
-        r.rotation = svd.matrixU() * c * svd.matrixV().transpose();
-        const double tr_ar = (a.transpose() * r.rotation).trace();
-        const double tr_yy = yy.trace();
-        r.scale = (o.scale && tr_yy > 1e-300) ? tr_ar / tr_yy : 1.0;
-        r.linear = r.scale * r.rotation;
-        sigma2 = o.scale ? (xx - r.scale * tr_ar) / (e.np * d)
-                         : (xx - 2.0 * tr_ar + tr_yy) / (e.np * d);
-      } else {
-        Eigen::FullPivLU<Eigen::MatrixXd> lu(yy);
-        if (lu.rank() < d) {
-          return make_error(ErrorCode::kInvalidArgument,
-                            "CPD affine: the source points are collinear/coplanar (rank " +
-                                std::to_string(lu.rank()) + " < " + std::to_string(d) +
-                                "); use the rigid transformation instead");
-        }
-        r.linear = a * lu.inverse();
-        sigma2 = (xx - (a * r.linear.transpose()).trace()) / (e.np * d);
-      }
-      r.translation = mu_x - r.linear * mu_y;
-      r.transformed = (y * r.linear.transpose()).rowwise() + r.translation.transpose();
-    }
-    ty_t = r.transformed.transpose();
-    if (!(sigma2 > o.min_sigma2) || !std::isfinite(sigma2)) {
-      sigma2 = o.min_sigma2;
-      r.stop = CpdStop::kConverged;  // exact fit (noise-free)
-      break;
-    }
-    if (o.time_budget_s > 0.0 &&
-        static_cast<double>(realtime::monotonic_ns() - start_ns) * 1e-9 > o.time_budget_s) {
-      r.stop = CpdStop::kTimeBudget;
-      break;
-    }
-  }
-  r.sigma2 = sigma2;
-  if (!r.transformed.allFinite()) {
-    return make_error(ErrorCode::kInternal,
-                      "CPD: the registration diverged (non-finite result); check the inputs' scale");
-  }
-  return r;
+  auto full = run_em(x, y, transform, o, make_kernel(transform, y, o), start_ns, sigma2, r);
+  if (!full) return std::unexpected(full.error());
+  r.stop = *full;
+  return finish(r, sigma2);
 }
 
 }  // namespace sai::host::skill

@@ -1,14 +1,22 @@
 // CPD (Myronenko & Song 2010): similarity exact noise-free, tolerant to noise and outliers, affine,
-// non-rigid smooth deformation, low-rank kernel agrees with the direct one, degenerate inputs.
+// non-rigid smooth deformation, low-rank kernel agrees with the direct one, degenerate inputs,
+// the truncated vectorised E-step against the exact one, and the benchmark's problems
+// (bench/bench_skill.cpp) solved with the run-time options of config/skills/skill_cpd.yaml.
 #include "host/skill/cpd.hpp"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <numbers>
 #include <random>
 
 #include <Eigen/Geometry>
+
+#include "host/skill/demo_io.hpp"
+#include "host/skill/skill_config.hpp"
 
 namespace sai::host::skill {
 namespace {
@@ -98,7 +106,8 @@ TEST_P(CpdDim, RecoversAnAffineMap) {
   Eigen::MatrixXd b = Eigen::MatrixXd::Identity(d, d);
   b(0, 1) = 0.3;
   b(1, 1) = 1.2;
-  const Eigen::MatrixXd x = (y * b.transpose()).rowwise() + Eigen::VectorXd::Constant(d, 1.0).transpose();
+  const Eigen::MatrixXd x =
+      (y * b.transpose()).rowwise() + Eigen::VectorXd::Constant(d, 1.0).transpose();
   CpdOptions o;
   o.max_iterations = 500;
   o.tolerance = 1e-12;
@@ -187,8 +196,8 @@ TEST(Cpd, DegenerateInputsAreErrorsOrSafe) {
     EXPECT_LT((res->transformed.rowwise() - Eigen::RowVector2d(2, 2)).norm(), 1e-8);
   }
   // One point each.
-  auto one = cpd_register(Eigen::MatrixXd::Constant(1, 2, 1.0), Eigen::MatrixXd::Constant(1, 2, 0.0),
-                          CpdTransform::kRigid);
+  auto one = cpd_register(Eigen::MatrixXd::Constant(1, 2, 1.0),
+                          Eigen::MatrixXd::Constant(1, 2, 0.0), CpdTransform::kRigid);
   ASSERT_TRUE(one.has_value());
   EXPECT_TRUE(one->transformed.allFinite());
   // Collinear source for affine: an error naming the problem.
@@ -197,6 +206,186 @@ TEST(Cpd, DegenerateInputsAreErrorsOrSafe) {
   auto aff = cpd_register(letter_like(10, 2, 8), line, CpdTransform::kAffine);
   ASSERT_FALSE(aff.has_value());
   EXPECT_NE(aff.error().message.find("collinear"), std::string::npos);
+}
+
+// --- The benchmark's problems (keep in sync with bench/bench_skill.cpp) -------------------------
+
+// Letter N, demonstration 0, of letters2d resampled to m points equally spaced along the path (as
+// Skill-CPD's Delta_d resampling does); a polyline N when the data are not there.
+Eigen::MatrixXd bench_letter(int m) {
+  const char* env = std::getenv("SAI_DATA_DIR");
+  const std::filesystem::path file =
+      std::filesystem::path(env ? env : SAI_DEFAULT_DATA_DIR) / "letters2d" / "csv" / "N.csv";
+  Eigen::MatrixXd p;
+  if (auto demos = load_demos_csv(file); demos && !demos->empty()) {
+    p = demos->front().leftCols(2);
+  } else {
+    p.resize(4, 2);  // a polyline N, 10 cm x 8 cm
+    p << -4, -5, -4, 5, 4, -5, 4, 5;
+  }
+  std::vector<double> s(p.rows(), 0.0);
+  for (int i = 1; i < p.rows(); ++i) s[i] = s[i - 1] + (p.row(i) - p.row(i - 1)).norm();
+  Eigen::MatrixXd out(m, 2);
+  int j = 0;
+  for (int i = 0; i < m; ++i) {
+    const double t = s.back() * i / (m - 1);
+    while (j + 2 < p.rows() && s[j + 1] < t) ++j;
+    const double a = s[j + 1] > s[j] ? std::clamp((t - s[j]) / (s[j + 1] - s[j]), 0.0, 1.0) : 0.0;
+    out.row(i) = (1 - a) * p.row(j) + a * p.row(j + 1);
+  }
+  return out;
+}
+
+struct BenchSimilarity {
+  Eigen::MatrixXd x, y;
+  Eigen::Matrix2d rotation = Eigen::Rotation2Dd(0.5).toRotationMatrix();
+  double scale = 1.2;
+  Eigen::Vector2d translation{3.0, -2.0};
+};
+
+BenchSimilarity bench_similarity() {
+  BenchSimilarity b;
+  b.y = bench_letter(200);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.05);  // cm
+  b.x = (b.scale * b.y * b.rotation.transpose()).rowwise() + b.translation.transpose();
+  for (int i = 0; i < b.x.rows(); ++i) b.x.row(i) += Eigen::RowVector2d(noise(rng), noise(rng));
+  return b;
+}
+
+std::pair<Eigen::MatrixXd, Eigen::MatrixXd> bench_deformation() {
+  const Eigen::MatrixXd y = bench_letter(200);
+  std::mt19937 rng(4);
+  std::normal_distribution<double> noise(0.0, 0.05);
+  Eigen::MatrixXd x = y;
+  for (int i = 0; i < x.rows(); ++i) {
+    x(i, 0) += 0.8 * std::sin(0.3 * y(i, 1)) + noise(rng);
+    x(i, 1) += 0.6 * std::cos(0.25 * y(i, 0)) + noise(rng);
+  }
+  return {x, y};
+}
+
+CpdOptions runtime_options() {
+  auto c = load_skill_config(default_skill_config_path());
+  EXPECT_TRUE(c.has_value()) << c.error().message;
+  CpdOptions o = c ? c->params.rigid_cpd : default_skill_config().params.rigid_cpd;
+  o.time_budget_s = 0.0;  // the benchmark runs to convergence
+  return o;
+}
+
+TEST(CpdBench, RigidProblemIsSolvedWithTheRuntimeOptions) {
+  const BenchSimilarity b = bench_similarity();
+  auto res = cpd_register(b.x, b.y, CpdTransform::kRigid, runtime_options());
+  ASSERT_TRUE(res.has_value()) << res.error().message;
+  EXPECT_EQ(res->stop, CpdStop::kConverged);
+  EXPECT_NEAR(res->scale, b.scale, 0.005);
+  EXPECT_LT((res->rotation - b.rotation).norm(), 0.005);
+  EXPECT_LT((res->translation - b.translation).norm(), 0.02);
+  // Residuals at the noise level (0.05 cm per axis: mean norm ~0.063).
+  EXPECT_LT((res->transformed - b.x).rowwise().norm().mean(), 0.08);
+}
+
+TEST(CpdBench, NonRigidProblemIsSolvedWithTheRuntimeOptionsAndBothKernels) {
+  auto [x, y] = bench_deformation();
+  CpdOptions o = runtime_options();
+  const double before = (y - x).rowwise().norm().mean();
+  Eigen::MatrixXd results[2];
+  for (GaussKernel kernel : {GaussKernel::kDirect, GaussKernel::kLowRank}) {
+    o.kernel = kernel;
+    auto res = cpd_register(x, y, CpdTransform::kNonRigid, o);
+    ASSERT_TRUE(res.has_value()) << res.error().message;
+    EXPECT_EQ(res->stop, CpdStop::kConverged);
+    const double after = set_distance(res->transformed, x);
+    EXPECT_LT(after, 0.1) << "before " << before;  // the deformation is 0.7 cm on average
+    EXPECT_LT((res->transformed - x).rowwise().norm().mean(), 0.5 * before);
+    results[kernel == GaussKernel::kLowRank] = res->transformed;
+  }
+  EXPECT_LT((results[0] - results[1]).rowwise().norm().maxCoeff(), 0.02);
+}
+
+// --- The truncated, vectorised E-step --------------------------------------------------------
+
+TEST(CpdEStep, TruncationChangesTheResultByLessThanItsBound) {
+  const BenchSimilarity b = bench_similarity();
+  CpdOptions o;
+  o.w = 0.1;
+  o.max_iterations = 60;
+  o.tolerance = 0.0;  // same number of iterations for both
+  o.truncation = 0.0;
+  auto exact = cpd_register(b.x, b.y, CpdTransform::kRigid, o);
+  o.truncation = 1e-12;
+  auto truncated = cpd_register(b.x, b.y, CpdTransform::kRigid, o);
+  ASSERT_TRUE(exact && truncated);
+  EXPECT_LT((exact->transformed - truncated->transformed).cwiseAbs().maxCoeff(), 1e-8);
+  EXPECT_NEAR(exact->sigma2, truncated->sigma2, 1e-9 * exact->sigma2);
+  auto [x, y] = bench_deformation();
+  o.truncation = 0.0;
+  auto nr_exact = cpd_register(x, y, CpdTransform::kNonRigid, o);
+  o.truncation = 1e-12;
+  auto nr_truncated = cpd_register(x, y, CpdTransform::kNonRigid, o);
+  ASSERT_TRUE(nr_exact && nr_truncated);
+  EXPECT_LT((nr_exact->transformed - nr_truncated->transformed).cwiseAbs().maxCoeff(), 1e-8);
+}
+
+TEST(CpdEStep, ObjectiveMatchesAScalarReferenceIn2DAnd3D) {
+  // One iteration: the objective is the negative log-likelihood at the initial sigma^2 and T(Y) =
+  // Y, here recomputed with std::exp term by term.
+  for (int d : {2, 3}) {
+    const Eigen::MatrixXd y = letter_like(37, d, 11);  // odd sizes: the kernels' scalar tails
+    Eigen::MatrixXd x = (y * rotation(d, 0.3).transpose()).array() + 0.5;
+    x.conservativeResize(41, d);
+    x.bottomRows(4) = cloud(4, d, 12);
+    for (double w : {0.0, 0.2}) {
+      CpdOptions o;
+      o.w = w;
+      o.max_iterations = 1;
+      auto res = cpd_register(x, y, CpdTransform::kRigid, o);
+      ASSERT_TRUE(res.has_value());
+      const double n = x.rows(), m = y.rows();
+      double sigma2 = 0.0;
+      for (int i = 0; i < n; ++i) sigma2 += (y.rowwise() - x.row(i)).rowwise().squaredNorm().sum();
+      sigma2 /= d * m * n;
+      const double c = std::pow(2.0 * std::numbers::pi * sigma2, 0.5 * d) * w / (1.0 - w) * m / n;
+      double nll = 0.5 * n * d * std::log(sigma2);
+      for (int i = 0; i < n; ++i) {
+        double s = c;
+        for (int j = 0; j < m; ++j)
+          s += std::exp(-(x.row(i) - y.row(j)).squaredNorm() / (2 * sigma2));
+        nll -= std::log(s);
+      }
+      EXPECT_NEAR(res->objective, nll, 1e-12 * std::abs(nll)) << "D = " << d << ", w = " << w;
+    }
+  }
+}
+
+TEST(CpdEStep, AFarPointGivesFiniteResults) {
+  // A target 1e4 cm away: once sigma has shrunk, every Gauss term of its row underflows in a
+  // naive E-step (0/0 with w = 0); rows are scaled by their largest term, so nothing is NaN.
+  const Eigen::MatrixXd y = letter_like(60, 2, 13);
+  Eigen::MatrixXd x = y.rowwise() + Eigen::RowVector2d(0.5, -0.3);
+  x.conservativeResize(61, 2);
+  x.row(60) << 1e4, 1e4;
+  for (double w : {0.0, 0.1}) {
+    for (auto tr : {CpdTransform::kRigid, CpdTransform::kNonRigid}) {
+      CpdOptions o;
+      o.w = w;
+      o.max_iterations = 200;
+      auto res = cpd_register(x, y, tr, o);
+      ASSERT_TRUE(res.has_value()) << res.error().message;
+      EXPECT_TRUE(res->transformed.allFinite());
+      EXPECT_TRUE(std::isfinite(res->objective));
+      EXPECT_TRUE(std::isfinite(res->sigma2));
+    }
+  }
+}
+
+TEST(CpdEStep, BadTruncationIsAnError) {
+  const Eigen::MatrixXd y = letter_like(20, 2, 14);
+  CpdOptions o;
+  o.truncation = 1.0;
+  EXPECT_FALSE(cpd_register(y, y, CpdTransform::kRigid, o).has_value());
+  o.truncation = -1e-3;
+  EXPECT_FALSE(cpd_register(y, y, CpdTransform::kRigid, o).has_value());
 }
 
 }  // namespace
