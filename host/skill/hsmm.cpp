@@ -20,7 +20,9 @@ constexpr double kLog2Pi = 1.8378770664093453;  // log(2 pi)
 bool all_finite(const Eigen::MatrixXd& m) { return m.allFinite(); }
 
 // Equal-time segmentation of every demo into K pieces (left-right initialisation).
-void init_left_right(const std::vector<Eigen::MatrixXd>& obs, int k, double eps, HsmmModel& m) {
+// psi / n0: the covariance prior, Sigma = (S + psi) / (N + n0).
+void init_left_right(const std::vector<Eigen::MatrixXd>& obs, int k, const Eigen::MatrixXd& psi,
+                     double n0, HsmmModel& m) {
   const int dim = static_cast<int>(obs.front().cols());
   m.means.assign(k, Eigen::VectorXd::Zero(dim));
   m.covariances.assign(k, Eigen::MatrixXd::Zero(dim, dim));
@@ -46,8 +48,7 @@ void init_left_right(const std::vector<Eigen::MatrixXd>& obs, int k, double eps,
     }
   }
   for (int s = 0; s < k; ++s) {
-    m.covariances[s] = (m.covariances[s] + eps * Eigen::MatrixXd::Identity(dim, dim)) /
-                       std::max(count[s], 1.0);
+    m.covariances[s] = (m.covariances[s] + psi) / (std::max(count[s], 1.0) + n0);
   }
   m.priors = Eigen::VectorXd::Zero(k);
   m.priors(0) = 1.0;
@@ -155,6 +156,23 @@ Result<std::vector<Eigen::VectorXd>> read_rows(const config::Node& parent, const
   return out;
 }
 
+// |L^{-1} (x - mu)|^2 for a column-major lower-triangular L^{-1}; D > 0 fixes the dimension.
+template <int D>
+double mahalanobis2(const double* li, const double* mu, const double* x, int dim = D,
+                    double* diff = nullptr) {
+  double fixed[D > 0 ? D : 1];
+  if constexpr (D > 0) diff = fixed;
+  const int n = D > 0 ? D : dim;
+  for (int r = 0; r < n; ++r) diff[r] = x[r] - mu[r];
+  double m2 = 0.0;
+  for (int r = 0; r < n; ++r) {
+    double y = 0.0;
+    for (int c = 0; c <= r; ++c) y += li[c * n + r] * diff[c];
+    m2 += y * y;
+  }
+  return m2;
+}
+
 }  // namespace
 
 Result<void> HsmmModel::validate() const {
@@ -207,6 +225,9 @@ Result<void> HsmmModel::validate() const {
       (duration_stddevs.array() <= 0.0).any()) {
     return bad("durations", "need K positive finite duration means and stddevs");
   }
+  if (!(emission_dof >= 0.0) || !std::isfinite(emission_dof)) {
+    return bad("emission_dof", "must be 0 (Gaussian) or a positive number of degrees of freedom");
+  }
   return {};
 }
 
@@ -234,14 +255,32 @@ StateGaussians::StateGaussians(const HsmmModel& model) {
     means_.push_back(model.means[i]);
     log_norm_.push_back(-0.5 * (dim * kLog2Pi) - l.diagonal().array().log().sum());
   }
+  dof_ = model.emission_dof;
+  if (dof_ > 0.0) {
+    // log Gamma((nu + D) / 2) - log Gamma(nu / 2) - D / 2 log(nu pi) - log |L|
+    const double nu = dof_;
+    for (int i = 0; i < model.states(); ++i) {
+      log_norm_[i] += 0.5 * dim * kLog2Pi + std::lgamma(0.5 * (nu + dim)) - std::lgamma(0.5 * nu) -
+                      0.5 * dim * std::log(nu * std::numbers::pi);
+    }
+  }
   work_.resize(dim);
 }
 
 void StateGaussians::log_densities(const Eigen::VectorXd& x, Eigen::VectorXd& out) const {
   out.resize(states());
+  const int dim = static_cast<int>(work_.size());
   for (int i = 0; i < states(); ++i) {
-    work_.noalias() = inv_chol_[i] * (x - means_[i]);
-    out(i) = log_norm_[i] - 0.5 * work_.squaredNorm();
+    // m2 = |L^{-1} (x - mu)|^2 with the lower-triangular L^{-1} (column-major), no temporaries;
+    // the 2-D case (dim 4) has fixed-size loops.
+    const double m2 = dim == 4 ? mahalanobis2<4>(inv_chol_[i].data(), means_[i].data(), x.data())
+                                : mahalanobis2<0>(inv_chol_[i].data(), means_[i].data(), x.data(),
+                                                  dim, work_.data());
+    if (dof_ > 0.0) {
+      out(i) = log_norm_[i] - 0.5 * (dof_ + static_cast<double>(dim)) * std::log1p(m2 / dof_);
+    } else {
+      out(i) = log_norm_[i] - 0.5 * m2;
+    }
   }
 }
 
@@ -284,8 +323,30 @@ Result<HsmmModel> train_hsmm(const std::string& name, const std::vector<Trajecto
     m.origin += demo.row(0).transpose() / static_cast<double>(demos.size());
   }
   const int dim = 2 * d;
-  const double eps = options.covariance_prior;
-  init_left_right(obs, k, eps, m);
+  if (!(options.covariance_prior >= 0.0) || !(options.shrinkage_count >= 0.0) ||
+      !(options.shrinkage_scale > 0.0) || !(options.emission_dof >= 0.0) ||
+      !std::isfinite(options.shrinkage_count + options.shrinkage_scale + options.emission_dof)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "skill '" + name +
+                          "': need covariance_prior >= 0, shrinkage_count >= 0, shrinkage_scale > "
+                          "0 and emission_dof >= 0");
+  }
+  // Covariance prior psi = eps I + n0 Sigma0, Sigma0 = scale * diag(variance of all samples).
+  const double n0 = options.shrinkage_count;
+  Eigen::MatrixXd psi = options.covariance_prior * Eigen::MatrixXd::Identity(dim, dim);
+  if (n0 > 0.0) {
+    Eigen::VectorXd sum = Eigen::VectorXd::Zero(dim), sq = Eigen::VectorXd::Zero(dim);
+    double count = 0.0;
+    for (const auto& o : obs) {
+      sum += o.colwise().sum().transpose();
+      sq += o.array().square().colwise().sum().matrix().transpose();
+      count += static_cast<double>(o.rows());
+    }
+    const Eigen::VectorXd var =
+        (sq / count - (sum / count).cwiseAbs2()).cwiseMax(1e-12);
+    psi.diagonal() += n0 * options.shrinkage_scale * var;
+  }
+  init_left_right(obs, k, psi, n0, m);
 
   HsmmTrainReport local;
   HsmmTrainReport& rep = report ? *report : local;
@@ -305,9 +366,16 @@ Result<HsmmModel> train_hsmm(const std::string& name, const std::vector<Trajecto
       }
       ll += forward_backward(logb, m, gammas[n], xi_sum);
     }
+    // log prior: -1/2 (tr(psi Sigma^-1) + n0 log|Sigma|) per state
     double penalty = 0.0;
-    for (int s = 0; s < k; ++s) penalty += m.covariances[s].inverse().trace();
-    const double objective = ll - 0.5 * eps * penalty;
+    for (int s = 0; s < k; ++s) {
+      Eigen::LLT<Eigen::MatrixXd> llt(m.covariances[s]);
+      penalty += (psi * llt.solve(Eigen::MatrixXd::Identity(dim, dim))).trace();
+      if (n0 > 0.0) {
+        penalty += n0 * 2.0 * Eigen::MatrixXd(llt.matrixL()).diagonal().array().log().sum();
+      }
+    }
+    const double objective = ll - 0.5 * penalty;
     rep.objective.push_back(objective);
     rep.iterations = iter + 1;
     if (!std::isfinite(objective)) {
@@ -337,13 +405,13 @@ Result<HsmmModel> train_hsmm(const std::string& name, const std::vector<Trajecto
       }
       if (nk < 1e-8) continue;  // empty state keeps its parameters
       mu /= nk;
-      Eigen::MatrixXd cov = eps * Eigen::MatrixXd::Identity(dim, dim);
+      Eigen::MatrixXd cov = psi;
       for (size_t n = 0; n < obs.size(); ++n) {
         const Eigen::MatrixXd c = obs[n].rowwise() - mu.transpose();
         cov += c.transpose() * gammas[n].col(s).asDiagonal() * c;
       }
       m.means[s] = mu;
-      m.covariances[s] = 0.5 * (cov + cov.transpose()) / nk;
+      m.covariances[s] = 0.5 * (cov + cov.transpose()) / (nk + n0);
     }
   }
   // Durations from the expected state occupancy per demonstration.
@@ -380,6 +448,7 @@ Result<HsmmModel> train_hsmm(const std::string& name, const std::vector<Trajecto
       m.transitions.row(i).setZero();
     }
   }
+  m.emission_dof = options.emission_dof;
   auto ok = m.validate();
   if (!ok) return std::unexpected(ok.error());
   return m;
@@ -426,7 +495,8 @@ Result<void> save_hsmm(const HsmmModel& model, const std::filesystem::path& file
   write_vector(os, model.duration_means);
   os << "\nduration_stddevs: ";
   write_vector(os, model.duration_stddevs);
-  os << "\n";
+  os << "\nemission_dof: " << fmt(model.emission_dof)
+     << "  # 0 = Gaussian, > 0 = Student-t\n";
   if (!os) return make_error(ErrorCode::kIo, "writing model file '" + file.string() + "' failed");
   return {};
 }
@@ -439,7 +509,7 @@ Result<HsmmModel> load_hsmm(const std::filesystem::path& file) {
   }
   auto keys = root->expect_keys({"format", "name", "position_dim", "dt", "states", "origin",
                                  "priors", "transitions", "means", "covariances",
-                                 "duration_means", "duration_stddevs"});
+                                 "duration_means", "duration_stddevs", "emission_dof"});
   if (!keys) return std::unexpected(keys.error());
   auto format = root->required_string("format");
   if (!format) return std::unexpected(format.error());
@@ -489,6 +559,9 @@ Result<HsmmModel> load_hsmm(const std::filesystem::path& file) {
   }
   m.duration_means = *dm;
   m.duration_stddevs = *ds;
+  auto dof = root->get_double("emission_dof", 0.0);  // optional: older files are Gaussian
+  if (!dof) return std::unexpected(dof.error());
+  m.emission_dof = *dof;
   auto ok = m.validate();
   if (!ok) {
     return make_error(ErrorCode::kParse, file.string() + ": " + ok.error().message);

@@ -5,7 +5,8 @@
 //    translated operator trajectory is still recognised) and the backward-difference velocity at
 //    the model's sample period `dt`. `origin` keeps the mean start of the demonstrations, so the
 //    skill can be reproduced in its learned frame (origin + relative means).
-//  * K states with full covariances and Gaussian state durations (in samples). Transitions are
+//  * K states with full covariances and Gaussian state durations (in samples); the covariance
+//    prior (HsmmTrainOptions) shrinks each towards a data-scaled diagonal. Transitions are
 //    left-right with no self-transitions (durations are explicit).
 //  * train_hsmm() runs EM (Baum-Welch, left-right initialisation by equal time segments) on the
 //    demonstrations; the objective (log-likelihood plus the covariance prior term) never decreases.
@@ -38,6 +39,10 @@ struct HsmmModel {
   std::vector<Eigen::MatrixXd> covariances;  // K x (2d x 2d), symmetric positive definite
   Eigen::VectorXd duration_means;    // K, samples
   Eigen::VectorXd duration_stddevs;  // K, samples
+  // Emission density used for recognition: 0 = Gaussian N(mu, Sigma); > 0 = multivariate
+  // Student-t with this many degrees of freedom and scale matrix Sigma (heavy tails: one sample
+  // far from every state costs O(log) instead of O(squared distance)).
+  double emission_dof = 0.0;
 
   int states() const { return static_cast<int>(priors.size()); }
   int observation_dim() const { return 2 * position_dim; }
@@ -52,6 +57,13 @@ struct HsmmTrainOptions {
   double tolerance = 1e-6;         // relative change of the EM objective
   double covariance_prior = 1e-2;  // eps in Sigma = (S + eps I) / N_k (MAP, keeps EM monotone)
   double min_duration_stddev = 2.0;  // samples
+  // Conjugate (inverse-Wishart-like) covariance prior: Sigma_k = (S_k + eps I + n0 Sigma0) /
+  // (N_k + n0), Sigma0 = shrinkage_scale * diag(variance of all observations of the skill), i.e.
+  // n0 = shrinkage_count pseudo-samples of a data-scaled covariance (0 = off). MAP-EM, still
+  // monotone in the penalised objective.
+  double shrinkage_count = 0.0;
+  double shrinkage_scale = 1.0;
+  double emission_dof = 0.0;  // copied to HsmmModel::emission_dof
 };
 
 struct HsmmTrainReport {
@@ -83,6 +95,7 @@ class StateGaussians {
   std::vector<Eigen::VectorXd> means_;
   std::vector<Eigen::MatrixXd> inv_chol_;  // L^{-1}, Sigma = L L^T
   std::vector<double> log_norm_;
+  double dof_ = 0.0;
   mutable Eigen::VectorXd work_;
 };
 

@@ -37,29 +37,33 @@ Result<SkillRecognizer> SkillRecognizer::create(std::span<const HsmmModel> model
     s.transitions_t = m.transitions.transpose();
     s.duration_means = m.duration_means;
     const int k = m.states();
-    int d_max = 1;
+    s.begin.assign(k + 1, 0);
     for (int i = 0; i < k; ++i) {
-      d_max = std::max(d_max, static_cast<int>(std::ceil(m.duration_means(i) +
-                                                         duration_sigmas * m.duration_stddevs(i))));
+      const double reach = m.duration_means(i) + duration_sigmas * m.duration_stddevs(i);
+      const int d_i = std::max(1, static_cast<int>(std::ceil(reach)));
+      s.begin[i + 1] = s.begin[i] + d_i;
     }
-    s.hazard = Eigen::MatrixXd::Zero(k, d_max);
+    const int total = s.begin[k];
+    s.hazard = Eigen::VectorXd::Zero(total);
     for (int i = 0; i < k; ++i) {
       const bool final_state = m.transitions.row(i).sum() == 0.0;
       if (final_state) continue;  // stays until the end
-      Eigen::VectorXd p(d_max);
-      for (int d = 0; d < d_max; ++d) {
+      const int b0 = s.begin[i], d_i = s.begin[i + 1] - b0;
+      Eigen::VectorXd p(d_i);
+      for (int d = 0; d < d_i; ++d) {
         const double z = (d + 1 - m.duration_means(i)) / m.duration_stddevs(i);
         p(d) = std::exp(-0.5 * z * z);
       }
       p /= std::max(p.sum(), 1e-300);
       double survive = 1.0;
-      for (int d = 0; d < d_max; ++d) {
-        s.hazard(i, d) = survive > 1e-300 ? std::clamp(p(d) / survive, 0.0, 1.0) : 1.0;
+      for (int d = 0; d < d_i; ++d) {
+        s.hazard(b0 + d) = survive > 1e-300 ? std::clamp(p(d) / survive, 0.0, 1.0) : 1.0;
         survive -= p(d);
       }
-      s.hazard(i, d_max - 1) = 1.0;
+      s.hazard(b0 + d_i - 1) = 1.0;
     }
-    s.alpha = Eigen::MatrixXd::Zero(k, d_max);
+    s.stay = (1.0 - s.hazard.array()).matrix();
+    s.alpha = Eigen::VectorXd::Zero(total);
     s.next = s.alpha;
     s.logb.resize(k);
     s.b.resize(k);
@@ -78,6 +82,7 @@ void SkillRecognizer::reset() {
   samples_ = 0;
   for (auto& s : skills_) {
     s.alpha.setZero();
+    s.scale = 1.0;
     s.log_likelihood = 0.0;
   }
   posterior_.setConstant(1.0 / skills());
@@ -103,29 +108,40 @@ Result<void> SkillRecognizer::update(const Eigen::VectorXd& position) {
     s.gaussians.log_densities(obs_, s.logb);
     const double offset = s.logb.maxCoeff();
     s.b = (s.logb.array() - offset).exp();
-    const int d_max = static_cast<int>(s.alpha.cols());
-    s.next.setZero();
+    const int k = static_cast<int>(s.b.size());
+    double* next = s.next.data();
     if (samples_ == 0) {
-      s.next.col(0) = s.priors.cwiseProduct(s.b);
+      s.next.setZero();
+      for (int i = 0; i < k; ++i) next[s.begin[i]] = s.priors(i) * s.b(i);
     } else {
-      s.leave = (s.alpha.cwiseProduct(s.hazard)).rowwise().sum();
-      s.enter.noalias() = s.transitions_t * s.leave;
-      s.next.col(0) = s.enter.cwiseProduct(s.b);
-      for (int d = 0; d + 1 < d_max; ++d) {
-        s.next.col(d + 1) =
-            s.alpha.col(d).cwiseProduct((1.0 - s.hazard.col(d).array()).matrix()).cwiseProduct(s.b);
+      // One pass per state: the probability of leaving it and the shift to the next duration
+      // bucket (the last bucket means ">= D_i": final states stay there); then the entries.
+      const double* alpha = s.alpha.data();
+      const double* hazard = s.hazard.data();
+      const double* stay = s.stay.data();
+      for (int i = 0; i < k; ++i) {
+        const int b0 = s.begin[i], last = s.begin[i + 1] - 1;
+        const double bi = s.b(i) * s.scale;
+        double leave = 0.0;
+        next[b0] = 0.0;
+        for (int j = b0; j < last; ++j) {
+          leave += alpha[j] * hazard[j];
+          next[j + 1] = alpha[j] * stay[j] * bi;
+        }
+        leave += alpha[last] * hazard[last];
+        next[last] += alpha[last] * stay[last] * bi;
+        s.leave(i) = leave * s.scale;
       }
-      // The last bucket means ">= D_max" (final states stay there).
-      s.next.col(d_max - 1) += s.alpha.col(d_max - 1)
-                                   .cwiseProduct((1.0 - s.hazard.col(d_max - 1).array()).matrix())
-                                   .cwiseProduct(s.b);
+      s.enter.noalias() = s.transitions_t * s.leave;
+      for (int i = 0; i < k; ++i) next[s.begin[i]] += s.enter(i) * s.b(i);
     }
     const double c = s.next.sum();
     if (!(c > 0.0) || !std::isfinite(c)) {
       s.log_likelihood = kNegInf;
       continue;
     }
-    s.alpha = s.next / c;
+    s.alpha.swap(s.next);
+    s.scale = 1.0 / c;
     s.log_likelihood += std::log(c) + offset;
   }
   ++samples_;
@@ -158,13 +174,14 @@ int SkillRecognizer::recognised() const {
 
 double SkillRecognizer::progress(int s) const {
   const auto& sk = skills_[s];
-  const int k = static_cast<int>(sk.alpha.rows());
+  const int k = static_cast<int>(sk.duration_means.size());
   const double total = sk.duration_means.sum();
   double elapsed = 0.0;
   double before = 0.0;
   for (int i = 0; i < k; ++i) {
-    for (int d = 0; d < sk.alpha.cols(); ++d) {
-      elapsed += sk.alpha(i, d) * (before + std::min<double>(d + 1, sk.duration_means(i)));
+    for (int j = sk.begin[i]; j < sk.begin[i + 1]; ++j) {
+      elapsed += sk.alpha(j) * sk.scale *
+                 (before + std::min<double>(j - sk.begin[i] + 1, sk.duration_means(i)));
     }
     before += sk.duration_means(i);
   }

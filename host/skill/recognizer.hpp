@@ -4,7 +4,9 @@
 //  * One explicit-duration forward variable per skill, alpha(i, d) = P(state i entered d+1 samples
 //    ago, o_1..o_t) scaled per sample; the scale factors are accumulated, so log_likelihood(s) is
 //    log p(o_1..o_t | skill s) and comparable across skills (no renormalisation across skills).
-//  * update() costs O(K * D_max + K^2) per skill and allocates nothing after construction.
+//  * update() costs O(sum_i D_i + K^2) <= O(K * D_max + K^2) per skill (state i keeps
+//    D_i = ceil(mu_i + n sigma_i) duration buckets) and allocates nothing after construction.
+//  * Emissions are the models' StateGaussians (Gaussian, or Student-t when emission_dof > 0).
 //  * posterior(s) = softmax of the log-likelihoods (uniform prior over skills); recognised() is the
 //    best skill once its posterior exceeds lambda_minconf, else -1.
 //  * Samples are positions at the models' sample period dt; a NaN/Inf sample is rejected with an
@@ -50,10 +52,15 @@ class SkillRecognizer {
     StateGaussians gaussians;
     Eigen::VectorXd priors;
     Eigen::MatrixXd transitions_t;  // transposed, for enter = A^T * leave
-    Eigen::MatrixXd hazard;         // K x D_max: P(leave after d+1 samples | stayed d)
+    // Duration buckets of state i are [begin[i], begin[i+1]) in the flat vectors below:
+    // D_i = ceil(mu_i + n sigma_i) buckets (the last one means ">= D_i"), sum D_i <= K * D_max.
+    std::vector<int> begin;
+    Eigen::VectorXd hazard;  // P(leave after d+1 samples | stayed d); 0 for a final state
+    Eigen::VectorXd stay;    // 1 - hazard
     Eigen::VectorXd duration_means;
-    Eigen::MatrixXd alpha;  // K x D_max
-    Eigen::MatrixXd next;
+    Eigen::VectorXd alpha;  // flat over (state, duration); the forward variable is alpha * scale
+    double scale = 1.0;     // 1 / sum(alpha), applied lazily by the next update
+    Eigen::VectorXd next;
     Eigen::VectorXd logb, b, leave, enter;
     double log_likelihood = 0.0;
   };

@@ -4,12 +4,18 @@
 
 namespace sai::host::skill {
 
+// The same values as config/skills/skill_cpd.yaml (test_hsmm checks they agree).
 SkillConfig default_skill_config() {
   SkillConfig c;
+  c.hsmm.states = 15;
+  c.hsmm.shrinkage_count = 50.0;
+  c.hsmm.shrinkage_scale = 0.005;
   c.params.rigid_cpd.w = 0.1;
-  c.params.rigid_cpd.tolerance = 1e-8;
+  c.params.rigid_cpd.tolerance = 1e-6;
   c.params.rigid_cpd.max_iterations = 150;
   c.params.rigid_cpd.time_budget_s = 0.008;
+  c.params.rigid_cpd.kernel = GaussKernel::kLowRank;
+  c.params.rigid_cpd.low_rank = 40;
   c.params.nonrigid_cpd = c.params.rigid_cpd;
   return c;
 }
@@ -47,7 +53,8 @@ Result<SkillConfig> load_skill_config(const std::filesystem::path& file) {
     auto s = section(*root, "hsmm");
     if (!s) return std::unexpected(s.error());
     auto k = s->expect_keys({"states", "sample_period_s", "max_iterations", "tolerance",
-                             "covariance_prior", "min_duration_stddev"});
+                             "covariance_prior", "min_duration_stddev", "shrinkage_count",
+                             "shrinkage_scale", "emission_dof"});
     if (!k) return std::unexpected(k.error());
     SAI_TRY_ASSIGN(c.hsmm.states, s->get_int("states", c.hsmm.states));
     SAI_TRY_ASSIGN(c.sample_period_s, s->get_double("sample_period_s", c.sample_period_s));
@@ -57,6 +64,19 @@ Result<SkillConfig> load_skill_config(const std::filesystem::path& file) {
                    s->get_double("covariance_prior", c.hsmm.covariance_prior));
     SAI_TRY_ASSIGN(c.hsmm.min_duration_stddev,
                    s->get_double("min_duration_stddev", c.hsmm.min_duration_stddev));
+    SAI_TRY_ASSIGN(c.hsmm.shrinkage_count,
+                   s->get_double("shrinkage_count", c.hsmm.shrinkage_count));
+    SAI_TRY_ASSIGN(c.hsmm.shrinkage_scale,
+                   s->get_double("shrinkage_scale", c.hsmm.shrinkage_scale));
+    SAI_TRY_ASSIGN(c.hsmm.emission_dof, s->get_double("emission_dof", c.hsmm.emission_dof));
+    if (!(c.hsmm.covariance_prior >= 0.0) || !(c.hsmm.shrinkage_count >= 0.0) ||
+        !(c.hsmm.shrinkage_scale > 0.0) || !(c.hsmm.emission_dof >= 0.0) ||
+        !(c.hsmm.min_duration_stddev > 0.0)) {
+      return std::unexpected(s->error(ErrorCode::kInvalidArgument,
+                                      "need covariance_prior >= 0, min_duration_stddev > 0, "
+                                      "shrinkage_count >= 0, shrinkage_scale > 0, "
+                                      "emission_dof >= 0"));
+    }
   }
   {
     auto s = section(*root, "recognition");

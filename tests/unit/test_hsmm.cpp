@@ -4,14 +4,19 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <random>
 
+#include <Eigen/LU>
+
 #include "host/skill/demo_io.hpp"
 #include "host/skill/recognizer.hpp"
+#include "host/skill/skill_config.hpp"
+#include "support/alloc_counter.hpp"
 
 namespace sai::host::skill {
 namespace {
@@ -79,6 +84,100 @@ TEST(Hsmm, EmNeverDecreasesOnRealLetters) {
   }
 }
 
+TEST(Hsmm, EmNeverDecreasesWithTheShrinkagePrior) {
+  // The data-scaled covariance prior (shrinkage_count pseudo-samples) is a conjugate prior:
+  // MAP-EM stays monotone in the penalised objective.
+  for (int shape = 0; shape < 4; ++shape) {
+    HsmmTrainOptions opt;
+    opt.states = 8;
+    opt.max_iterations = 40;
+    opt.tolerance = 0.0;
+    opt.shrinkage_count = 40.0;
+    opt.shrinkage_scale = 0.05;
+    HsmmTrainReport rep;
+    auto m = train_hsmm("s", synthetic_demos(shape, 6, 20 + shape), 0.01, opt, &rep);
+    ASSERT_TRUE(m.has_value()) << m.error().message;
+    ASSERT_GE(rep.objective.size(), 2u);
+    for (size_t i = 1; i < rep.objective.size(); ++i) {
+      EXPECT_GE(rep.objective[i], rep.objective[i - 1] - 1e-7 * std::abs(rep.objective[i - 1]))
+          << "shape " << shape << " iteration " << i;
+    }
+  }
+  auto demos = load_demos_csv(data_dir() / "B.csv");
+  if (!demos) GTEST_SKIP() << demos.error().message;
+  HsmmTrainOptions opt;
+  opt.states = 15;
+  opt.max_iterations = 30;
+  opt.tolerance = 0.0;
+  opt.shrinkage_count = 20.0;
+  opt.shrinkage_scale = 0.02;
+  HsmmTrainReport rep;
+  auto m = train_hsmm("B", *demos, 0.01, opt, &rep);
+  ASSERT_TRUE(m.has_value()) << m.error().message;
+  for (size_t i = 1; i < rep.objective.size(); ++i) {
+    EXPECT_GE(rep.objective[i], rep.objective[i - 1] - 1e-7 * std::abs(rep.objective[i - 1]));
+  }
+  // The prior widens the covariances: each is at least the prior's share n0 Sigma0 / (N_k + n0).
+  HsmmTrainOptions plain = opt;
+  plain.shrinkage_count = 0.0;
+  auto p = train_hsmm("B", *demos, 0.01, plain);
+  ASSERT_TRUE(p.has_value());
+  double det_prior = 0.0, det_plain = 0.0;
+  for (int i = 0; i < m->states(); ++i) {
+    det_prior += std::log(m->covariances[i].determinant());
+    det_plain += std::log(p->covariances[i].determinant());
+  }
+  EXPECT_GT(det_prior, det_plain);
+  EXPECT_FALSE(train_hsmm("B", *demos, 0.01, [] {
+                 HsmmTrainOptions o;
+                 o.shrinkage_scale = 0.0;
+                 return o;
+               }()).has_value());
+}
+
+TEST(Hsmm, StudentTEmissionTendsToTheGaussian) {
+  auto m = train_hsmm("circle", synthetic_demos(0, 5, 3), 0.01, {});
+  ASSERT_TRUE(m.has_value());
+  HsmmModel t = *m;
+  t.emission_dof = 1e7;
+  StateGaussians g(*m), gt(t);
+  Eigen::VectorXd a, b;
+  const Eigen::VectorXd x = m->means[1] + Eigen::VectorXd::Constant(4, 0.3);
+  g.log_densities(x, a);
+  gt.log_densities(x, b);
+  EXPECT_TRUE(a.isApprox(b, 1e-4)) << a.transpose() << " vs " << b.transpose();
+  // Heavy tails: far from a state the Student-t (nu = 3) costs much less than the Gaussian.
+  t.emission_dof = 3.0;
+  StateGaussians g3(t);
+  const Eigen::VectorXd far = m->means[1] + Eigen::VectorXd::Constant(4, 50.0);
+  g.log_densities(far, a);
+  g3.log_densities(far, b);
+  EXPECT_GT(b(1), a(1) + 10.0);
+}
+
+TEST(Hsmm, ConfigReadsTheCovariancePriorAndEmission) {
+  auto def = load_skill_config(default_skill_config_path());
+  ASSERT_TRUE(def.has_value()) << def.error().message;
+  const auto file = std::filesystem::temp_directory_path() / "sai_test_hsmm_config.yaml";
+  {
+    std::ofstream os(file);
+    os << "hsmm:\n  shrinkage_count: 12\n  shrinkage_scale: 0.25\n  emission_dof: 7\n";
+  }
+  auto c = load_skill_config(file);
+  ASSERT_TRUE(c.has_value()) << c.error().message;
+  EXPECT_EQ(c->hsmm.shrinkage_count, 12.0);
+  EXPECT_EQ(c->hsmm.shrinkage_scale, 0.25);
+  EXPECT_EQ(c->hsmm.emission_dof, 7.0);
+  {
+    std::ofstream os(file);
+    os << "hsmm:\n  shrinkage_scale: 0\n";
+  }
+  auto bad = load_skill_config(file);
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_NE(bad.error().message.find("shrinkage_scale"), std::string::npos) << bad.error().message;
+  std::filesystem::remove(file);
+}
+
 TEST(Hsmm, SaveLoadRoundTrip) {
   auto m = train_hsmm("circle", synthetic_demos(0, 5, 3), 0.01, {});
   ASSERT_TRUE(m.has_value());
@@ -94,6 +193,12 @@ TEST(Hsmm, SaveLoadRoundTrip) {
     EXPECT_TRUE(l->covariances[i].isApprox(m->covariances[i], 1e-14));
   }
   EXPECT_TRUE(l->duration_means.isApprox(m->duration_means, 1e-14));
+  EXPECT_EQ(l->emission_dof, 0.0);
+  m->emission_dof = 4.5;
+  ASSERT_TRUE(save_hsmm(*m, file).has_value());
+  l = load_hsmm(file);
+  ASSERT_TRUE(l.has_value()) << l.error().message;
+  EXPECT_EQ(l->emission_dof, 4.5);
   std::filesystem::remove(file);
 }
 
@@ -175,6 +280,41 @@ TEST(Recognizer, PicksTheRightSyntheticSkill) {
   EXPECT_FALSE(SkillRecognizer::create({}, 0.9).has_value());
 }
 
+TEST(Recognizer, UpdateAllocatesNothingAndTheStudentTVariantWorks) {
+  std::vector<HsmmModel> models;
+  for (int s = 0; s < 4; ++s) {
+    HsmmTrainOptions o;
+    o.states = 12;
+    o.shrinkage_count = 20.0;
+    o.shrinkage_scale = 0.01;
+    o.emission_dof = 5.0;
+    auto m = train_hsmm("shape" + std::to_string(s), synthetic_demos(s, 6, 300 + s), 0.01, o);
+    ASSERT_TRUE(m.has_value()) << m.error().message;
+    EXPECT_EQ(m->emission_dof, 5.0);
+    models.push_back(*m);
+  }
+  auto rec = SkillRecognizer::create(models, 0.9);
+  ASSERT_TRUE(rec.has_value());
+  for (int s = 0; s < 4; ++s) {
+    const Trajectory test = synthetic_demos(s, 1, 777 + s).front();
+    rec->reset();
+    std::uint64_t allocations = 0;
+    for (int t = 0; t < test.rows(); ++t) {
+      const Eigen::VectorXd p = test.row(t).transpose();
+      bool ok = false;
+      {
+        sai::test::AllocationGuard guard;
+        ok = rec->update(p).has_value();
+        allocations += guard.count();
+      }
+      ASSERT_TRUE(ok);
+    }
+    EXPECT_EQ(allocations, 0u);
+    EXPECT_EQ(rec->recognised(), s);
+    EXPECT_GT(rec->progress(s), 0.8);
+  }
+}
+
 TEST(Recognizer, PicksTheRightLetterOnHeldOutDemos) {
   // A fixed subset of letters with distinct shapes; the last two demos of each are held out.
   const std::vector<std::string> letters = {"C", "L", "O", "S", "W", "Z"};
@@ -200,6 +340,41 @@ TEST(Recognizer, PicksTheRightLetterOnHeldOutDemos) {
     if (rec->recognised() == truth) ++correct;
   }
   EXPECT_GE(correct, static_cast<int>(held_out.size()) - 1) << correct << "/" << held_out.size();
+}
+
+TEST(SkillConfig, BuiltInDefaultsMatchTheInstalledYaml) {
+  const auto d = default_skill_config();
+  auto y = load_skill_config(default_skill_config_path());
+  ASSERT_TRUE(y.has_value()) << y.error().message;
+  EXPECT_EQ(d.hsmm.states, y->hsmm.states);
+  EXPECT_DOUBLE_EQ(d.hsmm.tolerance, y->hsmm.tolerance);
+  EXPECT_DOUBLE_EQ(d.hsmm.covariance_prior, y->hsmm.covariance_prior);
+  EXPECT_DOUBLE_EQ(d.hsmm.shrinkage_count, y->hsmm.shrinkage_count);
+  EXPECT_DOUBLE_EQ(d.hsmm.shrinkage_scale, y->hsmm.shrinkage_scale);
+  EXPECT_DOUBLE_EQ(d.hsmm.emission_dof, y->hsmm.emission_dof);
+  EXPECT_DOUBLE_EQ(d.sample_period_s, y->sample_period_s);
+  const auto& a = d.params;
+  const auto& b = y->params;
+  EXPECT_DOUBLE_EQ(a.resample_step, b.resample_step);
+  EXPECT_EQ(a.window, b.window);
+  EXPECT_DOUBLE_EQ(a.rigid_error, b.rigid_error);
+  EXPECT_DOUBLE_EQ(a.alpha_step, b.alpha_step);
+  EXPECT_DOUBLE_EQ(a.min_confidence, b.min_confidence);
+  EXPECT_DOUBLE_EQ(a.deadline_s, b.deadline_s);
+  EXPECT_DOUBLE_EQ(a.update_period_s, b.update_period_s);
+  EXPECT_DOUBLE_EQ(a.lqt_control_weight, b.lqt_control_weight);
+  for (const auto* pair : {&a.rigid_cpd, &a.nonrigid_cpd}) {
+    const auto& o = *pair;
+    const auto& p = pair == &a.rigid_cpd ? b.rigid_cpd : b.nonrigid_cpd;
+    EXPECT_DOUBLE_EQ(o.w, p.w);
+    EXPECT_EQ(o.max_iterations, p.max_iterations);
+    EXPECT_DOUBLE_EQ(o.tolerance, p.tolerance);
+    EXPECT_DOUBLE_EQ(o.time_budget_s, p.time_budget_s);
+    EXPECT_DOUBLE_EQ(o.beta, p.beta);
+    EXPECT_DOUBLE_EQ(o.lambda, p.lambda);
+    EXPECT_EQ(o.kernel, p.kernel);
+    EXPECT_EQ(o.low_rank, p.low_rank);
+  }
 }
 
 }  // namespace
