@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/LU>
+
 #include "host/skill/lqt.hpp"
 
 namespace sai::host::skill {
@@ -116,13 +118,26 @@ Eigen::VectorXd Arbitrator::next_operator_point() {
   return path_[cursor_++];
 }
 
+Eigen::VectorXd Arbitrator::limit_step(const Eigen::VectorXd& target) const {
+  if (!last_goal_ || target.size() != last_goal_->size() || !target.allFinite()) return target;
+  const Eigen::VectorXd delta = target - *last_goal_;
+  const double n = delta.norm();
+  const double max_step = params_.resample_step;
+  if (!(n > max_step)) return target;
+  return *last_goal_ + (max_step / n) * delta;
+}
+
 Goal Arbitrator::emit(std::int64_t t_ns, const Eigen::VectorXd& p, double alpha) {
   Goal g;
   g.t_ns = t_ns;
   g.mode = mode_;
   g.alpha = alpha;
   if (p.size() > 0 && p.allFinite()) {
-    last_goal_ = p;
+    // Every goal outside direct teleoperation moves at most Delta_d per tick (the switch, the
+    // skill, the hand-back). kNone is the paper's "no shared autonomy" baseline and jumps back.
+    last_goal_ = (mode_ == ArbitrationMode::kDirect || policy_ == SharedAutonomy::kNone)
+                     ? p
+                     : limit_step(p);
   }
   if (last_goal_) {
     g.position = *last_goal_;
@@ -173,6 +188,28 @@ void Arbitrator::switch_to_skill() {
       return;
     }
     refined_ = reg->refined;
+    // The registration T (Algorithm 3) is estimated on the skill reproduced from its start; the
+    // skill's continuation is then re-synthesised by LQT from the robot's current state (mapped
+    // into the skill's frame by the inverse similarity) at the HSMM progress, and mapped by T:
+    // xi_c = T(LQT(T^-1 robot, progress)). It starts at the robot with the operator's velocity and
+    // converges onto the registered skill, as the standard reproduction does in the skill's own
+    // frame. Falls back to the closest-step continuation (eq. 5.9) if that fails.
+    const Eigen::MatrixXd& lin = reg->rigid.linear;
+    const Eigen::VectorXd& t = reg->rigid.translation;
+    if (lin.rows() == d && lin.cols() == d && t.size() == d && std::abs(lin.determinant()) > 1e-9) {
+      const Eigen::MatrixXd inv = lin.inverse();
+      Eigen::VectorXd x0l(2 * d);
+      x0l.head(d) = inv * (robot - t);
+      x0l.tail(d) = inv * ((last_raw_ - prev_raw_) / model.dt);
+      auto cont = reproduce_skill(model, x0l, progress, params_.lqt_control_weight);
+      if (cont && cont->rows() > 0 && cont->allFinite()) {
+        const Trajectory c = reg->apply(*cont);
+        if (c.allFinite()) {
+          const Trajectory r = resample_from(robot, c, params_.resample_step, true);
+          refined_ = r.bottomRows(std::max<Eigen::Index>(r.rows() - 1, 1));
+        }
+      }
+    }
     status_.registration_error = reg->error;
     status_.non_rigid = reg->non_rigid;
   }
@@ -183,9 +220,21 @@ void Arbitrator::switch_to_skill() {
   mode_ = ArbitrationMode::kSkill;
 }
 
+void Arbitrator::start_takeover() {
+  mode_ = ArbitrationMode::kTakeover;
+  alpha_ = 0.0;
+  if (refined_.rows() == 0 && last_goal_) {
+    // From a hold: nothing to blend, the held goal moves to the operator at Delta_d per tick.
+    refined_ = last_goal_->transpose();
+    step_ = 0;
+    alpha_ = 1.0;
+  }
+}
+
 Goal Arbitrator::tick(std::int64_t t_ns) {
   auto skill_point = [&]() -> Eigen::VectorXd {
-    const int i = std::min<int>(step_, static_cast<int>(refined_.rows()) - 1);
+    if (refined_.rows() == 0) return last_goal_ ? *last_goal_ : Eigen::VectorXd();
+    const int i = std::clamp<int>(step_, 0, static_cast<int>(refined_.rows()) - 1);
     return refined_.row(i).transpose();
   };
   Goal g;
@@ -207,43 +256,72 @@ Goal Arbitrator::tick(std::int64_t t_ns) {
       break;
     case ArbitrationMode::kToSkill:  // transient inside tick(); not observable
     case ArbitrationMode::kHold:
-      if (connected_) {
-        mode_ = ArbitrationMode::kDirect;
-        g = emit(t_ns, next_operator_point(), 1.0);
-      } else {
+      if (!connected_) {
         g = emit(t_ns, Eigen::VectorXd(), 0.0);
+        break;
       }
+      if (policy_ == SharedAutonomy::kNone || !last_goal_) {
+        mode_ = ArbitrationMode::kDirect;  // the baseline jumps back to the operator
+        g = emit(t_ns, next_operator_point(), 1.0);
+        break;
+      }
+      refined_.resize(0, 0);  // hand back from the held goal, as from a skill that stopped
+      start_takeover();
+      g = takeover_tick(t_ns);
       break;
     case ArbitrationMode::kSkill:
       if (connected_) {
-        mode_ = ArbitrationMode::kTakeover;
-        alpha_ = 0.0;
-        [[fallthrough]];
+        start_takeover();
+        g = takeover_tick(t_ns);
       } else {
         g = emit(t_ns, skill_point(), 0.0);
         ++step_;
-        break;
       }
-    case ArbitrationMode::kTakeover: {
-      if (!connected_) {  // dropped again during the takeover: back to the skill
+      break;
+    case ArbitrationMode::kTakeover:
+      if (!connected_) {  // dropped again during the takeover: back to the skill (rate-limited)
         mode_ = ArbitrationMode::kSkill;
         g = emit(t_ns, skill_point(), 0.0);
         ++step_;
         break;
       }
-      const Eigen::VectorXd h = next_operator_point();
-      const Eigen::VectorXd p = (1.0 - alpha_) * skill_point() + alpha_ * h;
-      g = emit(t_ns, p, alpha_);
-      ++step_;
-      alpha_ += params_.alpha_step;
-      if (alpha_ >= 1.0 - 1e-9) {
-        mode_ = ArbitrationMode::kDirect;
-        alpha_ = 1.0;
-      }
+      g = takeover_tick(t_ns);
       break;
-    }
   }
   status_.mode = mode_;
+  return g;
+}
+
+Goal Arbitrator::takeover_tick(std::int64_t t_ns) {
+  // Eq. 5.1 / 5.10: blend b = (1 - alpha) xi_c + alpha h with alpha = 0, 0.1, ..., 1, the skill
+  // still advancing; the goal moves towards b by at most Delta_d per tick (emit's rate limit).
+  // Once alpha = 1 the goal pursues the operator's resampled path point and the takeover ends
+  // (Direct) at the first tick where it reaches it, so direct teleoperation resumes without a
+  // jump. While the rate limit binds the mode stays kTakeover with alpha reported as 1.
+  const int i = refined_.rows() > 0
+                    ? std::clamp<int>(step_, 0, static_cast<int>(refined_.rows()) - 1)
+                    : -1;
+  const Eigen::VectorXd h = next_operator_point();
+  const Eigen::VectorXd s =
+      i >= 0 ? Eigen::VectorXd(refined_.row(i).transpose()) : (last_goal_ ? *last_goal_ : h);
+  const double a = std::min(alpha_, 1.0);
+  Eigen::VectorXd b = h;
+  if (h.size() == 0) {
+    b = s;
+  } else if (a < 1.0 && s.size() == h.size()) {
+    b = (1.0 - a) * s + a * h;
+  }
+  ++step_;
+  const bool done = a >= 1.0 - 1e-9 && h.size() > 0 &&
+                    (!last_goal_ || (h - *last_goal_).norm() <= params_.resample_step + 1e-12);
+  if (done) {
+    mode_ = ArbitrationMode::kDirect;
+    alpha_ = 1.0;
+    return emit(t_ns, h, 1.0);
+  }
+  Goal g = emit(t_ns, b, a);
+  alpha_ += params_.alpha_step;
+  if (alpha_ >= 1.0 - 1e-9) alpha_ = 1.0;
   return g;
 }
 

@@ -114,6 +114,12 @@ void refine_similarity(const Trajectory& h, const Trajectory& skill, int max_ind
 
 }  // namespace
 
+Trajectory SkillRegistration::apply(const Trajectory& points) const {
+  Trajectory r = rigid.apply(points);
+  if (non_rigid) r = nonrigid.apply(r);
+  return r;
+}
+
 Result<SkillRegistration> register_skill(const Trajectory& h, const Trajectory& skill,
                                          double progress, const SkillCpdParams& p) {
   const int d = static_cast<int>(h.cols());
@@ -218,6 +224,7 @@ Result<SkillRegistration> register_skill(const Trajectory& h, const Trajectory& 
       const double e = mean_distance(h, reg_prefix);
       if (e < out.rigid_error && candidate.allFinite()) {
         registered = candidate;
+        out.nonrigid = *nr;
         out.error = e;
         out.non_rigid = true;
       }

@@ -10,7 +10,10 @@
 //    the operator points to the registered skill exceeds P_rigid_error, a non-rigid CPD refines the
 //    rigidly registered prefix and its smooth displacement field is applied to the whole skill.
 //    Then the closest step to the robot position in a +-w window (eq. 5.9) and the refined
-//    trajectory is re-sampled from the robot position onwards, so its first goal is Delta_d away.
+//    trajectory is re-sampled from the robot position onwards, so its first goal is Delta_d away
+//    and every further step is Delta_d (the last one may be shorter).
+//  * SkillRegistration::apply() evaluates the registration used (similarity, then the non-rigid
+//    displacement field when it was kept) at any points, e.g. a new LQT continuation of the skill.
 #pragma once
 
 #include <vector>
@@ -72,6 +75,9 @@ struct SkillRegistration {
   double error = 0.0;        // E of the registration used
   int closest_dense_index = 0;
   CpdResult rigid;
+  CpdResult nonrigid;  // valid when non_rigid
+  // The registration T (rigid, then the non-rigid displacement field when used) at any points.
+  Trajectory apply(const Trajectory& points) const;
 };
 
 // operator_path: xi_h* resampled at Delta_d, last row = robot position. skill: dense LQT

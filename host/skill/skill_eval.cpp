@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <numbers>
 #include <random>
@@ -15,7 +16,7 @@ struct Variant {
   Eigen::Vector2d shift = Eigen::Vector2d::Zero();
 };
 
-std::vector<Variant> variants() {
+std::vector<Variant> variants(double translate_cm) {
   auto rot = [](double deg) {
     const double a = deg * std::numbers::pi / 180.0;
     Eigen::Matrix2d r;
@@ -24,8 +25,10 @@ std::vector<Variant> variants() {
   };
   std::vector<Variant> v;
   v.push_back({"identity", Eigen::Matrix2d::Identity(), {0, 0}});
-  v.push_back({"translate_10cm", Eigen::Matrix2d::Identity(), {10, 0}});
-  v.push_back({"translate_10cm", Eigen::Matrix2d::Identity(), {-10, 0}});
+  char tr[32];
+  std::snprintf(tr, sizeof(tr), "translate_%gcm", translate_cm);
+  v.push_back({tr, Eigen::Matrix2d::Identity(), {translate_cm, 0}});
+  v.push_back({tr, Eigen::Matrix2d::Identity(), {-translate_cm, 0}});
   v.push_back({"rotate_30deg", rot(30), {0, 0}});
   v.push_back({"rotate_30deg", rot(-30), {0, 0}});
   v.push_back({"scale_1.3", 1.3 * Eigen::Matrix2d::Identity(), {0, 0}});
@@ -68,6 +71,7 @@ RunResult run_one(Arbitrator& arb, const Trajectory& raw, const std::string& tru
   const int earliest = static_cast<int>(std::ceil(start_fraction * steps));
   const int latest = std::max(earliest, static_cast<int>(0.8 * steps));
   int drop_start = -1, drop_end = -1;
+  bool switching = false;
   int next_raw = 0;
   Eigen::VectorXd prev_goal;
   double sq = 0.0;
@@ -89,11 +93,15 @@ RunResult run_one(Arbitrator& arb, const Trajectory& raw, const std::string& tru
         (void)arb.push_sample(0, raw.row(next_raw).transpose());
       }
     }
+    if (k == drop_start) switching = true;
     const Goal g = arb.tick(0);
     if (!g.valid) continue;
-    // Displacement "at the switch": steps from the disconnection to the end of the hand-back
-    // (drop_end + 10 ticks of alpha ramp), not the direct-teleoperation steps before and after.
-    const bool at_switch = drop_start >= 0 && k >= drop_start && k <= drop_end + 11;
+    // Displacement "at the switch" (§5.4.5): the largest step of the robot's goal from the
+    // disconnection (the switch to the skill, or the hold) through the skill and the hand-back, up
+    // to and including the first direct-teleoperation goal after the reconnection; not the
+    // direct-teleoperation steps before and after.
+    const bool at_switch = switching;
+    if (switching && k >= drop_end && g.mode == ArbitrationMode::kDirect) switching = false;
     if (prev_goal.size() > 0 && at_switch) {
       res.max_step = std::max(res.max_step, (g.position - prev_goal).norm());
     }
@@ -163,7 +171,7 @@ Result<EvalReport> run_dropout_eval(const std::vector<HsmmModel>& models,
   std::map<std::pair<std::string, std::string>, EvalRow> rows;
   std::vector<std::pair<std::string, std::string>> order;
   for (const auto& demo : demos) {
-    for (const auto& v : variants()) {
+    for (const auto& v : variants(options.translate_cm)) {
       const Trajectory raw = apply_variant(demo.positions, v);
       std::vector<std::pair<double, double>> scenarios = {
           {options.disconnect_fraction, options.fixed_dropout_s}};

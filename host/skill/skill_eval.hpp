@@ -1,14 +1,22 @@
 // The dissertation's §5.4.2 dropout experiment (issue 5 §2), shared by the CLI and the tests.
 //
 // For every held-out operator trajectory: recognition on the untransformed trajectory, then per
-// transform (identity, +-10 cm translation, +-30 deg rotation about the centroid, x1.3, x1/1.3
+// transform (identity, +-translate_cm translation (10 cm), +-30 deg rotation about the centroid, x1.3, x1/1.3
 // about the centroid) and per disconnection scenario (one at 40 % lasting `fixed_dropout_s`, plus
 // `random_dropouts` starting uniformly in 40-80 % and lasting up to 5 s; a disconnection waits
 // until a skill is recognised, at most until 80 %), each mode (none / standard / skill_cpd) runs
-// through Arbitrator in steps of Delta_t, the operator advancing Delta_d per step. Metrics: the
-// largest step between consecutive goals from the disconnection to the end of the hand-back
-// (displacement at the switch) and the RMSE of the goals over the whole run against the
-// operator's own Delta_d-resampled trajectory.
+// through Arbitrator in steps of Delta_t, the operator advancing Delta_d per step. Metrics:
+//  * displacement at the switch (§5.4.5: the jump of the robot's goal at the disconnection point,
+//    which the paper reports when it exceeds Delta_d): the largest Euclidean step between
+//    consecutive goals from the tick of the disconnection (the switch to the skill, or the hold)
+//    through the skill and the hand-back, up to and including the first Direct goal after the
+//    reconnection (the end of the hand-back as the Arbitrator reports it, however long it takes);
+//    direct-teleoperation steps before and after are not counted. Per row: mean over runs of each
+//    run's maximum, and the worst run.
+//  * RMSE of the goals over the whole run against the operator's own Delta_d-resampled trajectory,
+//    time-indexed (goal of tick k vs the operator's k-th resampled point), mean over runs. After a
+//    reconnection the arbitrator re-samples the operator from its first new sample, so every mode
+//    carries a phase offset < Delta_d there.
 #pragma once
 
 #include <string>
@@ -25,6 +33,7 @@ struct EvalOptions {
   double fixed_dropout_s = 1.0;
   int random_dropouts = 2;
   double max_dropout_s = 5.0;
+  double translate_cm = 10.0;  // the +-translation transform (the paper: 10 cm in 2D, 15 cm in 3D)
   unsigned seed = 1;
 };
 
@@ -36,7 +45,7 @@ struct OperatorDemo {
 struct EvalRow {
   std::string transform;
   std::string mode;
-  double max_displacement_cm = 0.0;  // mean over runs of the run's largest step at the switch
+  double max_displacement_cm = 0.0;  // mean over runs of the run's largest goal step at the switch
   double worst_displacement_cm = 0.0;  // largest over runs
   double rmse_cm = 0.0;              // mean over runs
   int n = 0;

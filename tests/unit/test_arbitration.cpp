@@ -4,8 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include <cmath>
 #include <numbers>
+#include <limits>
 #include <random>
 
 namespace sai::host::skill {
@@ -83,21 +86,35 @@ TEST_P(ArbitrationTest, ScriptedDropoutSwitchesAndHandsBack) {
     EXPECT_GT((goals.back() - before).norm(), 3.0);  // kept drawing
     for (size_t k = 1; k < goals.size(); ++k) EXPECT_LE((goals[k] - goals[k - 1]).norm(), 0.6 + 1e-9);
   }
-  // Reconnection: takeover with alpha 0, 0.1, ..., 0.9, then direct.
+  // Reconnection: takeover with alpha 0, 0.1, ..., 0.9, then (alpha = 1) the goal reaches the
+  // operator at <= Delta_d per tick and direct teleoperation resumes.
   i = 100;
-  for (int k = 0; k < 12; ++k, ++i) {
+  Eigen::VectorXd prev = goals.back();
+  bool direct = false;
+  for (int k = 0; k < 40 && i < op.rows(); ++k, ++i) {
     ASSERT_TRUE(arb->push_sample(i, op.row(i).transpose()).has_value());
     const Goal g = arb->tick(i);
     ASSERT_TRUE(g.position.allFinite());
     if (GetParam() == SharedAutonomy::kNone) {
       EXPECT_EQ(g.mode, ArbitrationMode::kDirect);
-    } else if (k < 10) {
+      continue;
+    }
+    EXPECT_LE((g.position - prev).norm(), p.resample_step + 1e-9) << k;
+    prev = g.position;
+    if (k < 10) {
       EXPECT_EQ(g.mode, ArbitrationMode::kTakeover) << k;
       EXPECT_NEAR(g.alpha, 0.1 * k, 1e-9);
+    } else if (g.mode == ArbitrationMode::kTakeover) {
+      EXPECT_FALSE(direct) << "back to takeover after direct, tick " << k;
+      EXPECT_EQ(g.alpha, 1.0);
     } else {
       EXPECT_EQ(g.mode, ArbitrationMode::kDirect);
       EXPECT_EQ(g.alpha, 1.0);
+      direct = true;
     }
+  }
+  if (GetParam() != SharedAutonomy::kNone) {
+    EXPECT_TRUE(direct) << "the hand-back never reached the operator";
   }
 }
 
@@ -123,8 +140,87 @@ TEST(Arbitration, HoldsWhenNothingIsRecognisedAndRejectsNaN) {
     EXPECT_TRUE(g.position.isApprox(direct.position));
     EXPECT_EQ(g.mode, ArbitrationMode::kHold);
   }
+  // The operator is back within Delta_d of the held goal: direct at once.
   ASSERT_TRUE(arb->push_sample(9, Eigen::Vector2d(0.2, 0.0)).has_value());
   EXPECT_EQ(arb->tick(9).mode, ArbitrationMode::kDirect);
+}
+
+// The operator comes back far from a held goal (nothing recognised): the goal walks to the
+// operator at Delta_d per tick (kTakeover, alpha = 1), then direct; kNone jumps back at once.
+TEST(Arbitration, HoldHandsBackAtDeltaDPerTick) {
+  for (auto policy : {SharedAutonomy::kSkillCpd, SharedAutonomy::kStandard, SharedAutonomy::kNone}) {
+    SkillCpdParams p;
+    auto arb = Arbitrator::create(models(), p, policy);
+    ASSERT_TRUE(arb.has_value());
+    ASSERT_TRUE(arb->push_sample(0, Eigen::Vector2d(0.0, 0.0)).has_value());
+    Eigen::VectorXd prev = arb->tick(0).position;
+    arb->on_dropout(1);
+    EXPECT_EQ(arb->tick(1).mode, ArbitrationMode::kHold);
+    ASSERT_TRUE(arb->push_sample(2, Eigen::Vector2d(5.0, 0.0)).has_value());
+    int takeover = 0;
+    for (int k = 0; k < 20; ++k) {
+      const Goal g = arb->tick(2 + k);
+      ASSERT_TRUE(g.valid && g.position.allFinite());
+      if (policy == SharedAutonomy::kNone) {
+        EXPECT_EQ(g.mode, ArbitrationMode::kDirect);
+        EXPECT_TRUE(g.position.isApprox(Eigen::Vector2d(5.0, 0.0)));
+        break;
+      }
+      EXPECT_LE((g.position - prev).norm(), p.resample_step + 1e-9);
+      prev = g.position;
+      if (g.mode == ArbitrationMode::kTakeover) ++takeover;
+    }
+    if (policy != SharedAutonomy::kNone) {
+      EXPECT_EQ(takeover, 8);  // 5 cm at 0.6 cm per tick: 8 rate-limited ticks, then direct
+      EXPECT_EQ(arb->mode(), ArbitrationMode::kDirect);
+      EXPECT_TRUE(prev.isApprox(Eigen::Vector2d(5.0, 0.0)));
+    }
+  }
+}
+
+// Degenerate inputs: no samples, one sample, identical samples, NaN bursts, reconnection without
+// samples, repeated dropouts: never a NaN goal, never a crash.
+TEST(Arbitration, DegenerateInputsNeverGiveNaNGoals) {
+  for (auto policy : {SharedAutonomy::kSkillCpd, SharedAutonomy::kStandard, SharedAutonomy::kNone}) {
+    auto arb = Arbitrator::create(models(), SkillCpdParams{}, policy);
+    ASSERT_TRUE(arb.has_value());
+    // Dropout before any sample: no goal at all.
+    arb->on_dropout(0);
+    for (int k = 0; k < 3; ++k) EXPECT_FALSE(arb->tick(k).valid);
+    arb->on_reconnect(3);
+    EXPECT_FALSE(arb->tick(3).valid);
+    // One sample, then identical samples, then a dropout.
+    for (int k = 0; k < 30; ++k) {
+      ASSERT_TRUE(arb->push_sample(k, Eigen::Vector2d(1.0, 2.0)).has_value());
+      const Goal g = arb->tick(k);
+      ASSERT_TRUE(g.valid);
+      EXPECT_TRUE(g.position.isApprox(Eigen::Vector2d(1.0, 2.0)));
+    }
+    arb->on_dropout(30);
+    for (int k = 0; k < 10; ++k) {
+      const Goal g = arb->tick(30 + k);
+      ASSERT_TRUE(g.valid);
+      ASSERT_TRUE(g.position.allFinite());
+    }
+    // NaN / Inf samples while reconnecting are rejected; the goal stays finite.
+    EXPECT_FALSE(arb->push_sample(40, Eigen::Vector2d(std::nan(""), 1.0)).has_value());
+    EXPECT_FALSE(
+        arb->push_sample(40, Eigen::Vector2d(std::numeric_limits<double>::infinity(), 1.0)).has_value());
+    arb->on_reconnect(40);
+    for (int k = 0; k < 5; ++k) ASSERT_TRUE(arb->tick(40 + k).position.allFinite());
+    // Dropout / reconnection flapping every tick.
+    for (int k = 0; k < 40; ++k) {
+      if (k % 2 == 0) {
+        arb->on_dropout(50 + k);
+      } else {
+        ASSERT_TRUE(arb->push_sample(50 + k, Eigen::Vector2d(1.0 + 0.3 * k, 2.0)).has_value());
+      }
+      const Goal g = arb->tick(50 + k);
+      ASSERT_TRUE(g.valid);
+      ASSERT_TRUE(g.position.allFinite());
+    }
+    EXPECT_EQ(arb->status().rejected_samples, 2);
+  }
 }
 
 TEST(Arbitration, RejectsBadConfiguration) {
@@ -132,6 +228,79 @@ TEST(Arbitration, RejectsBadConfiguration) {
   p.alpha_step = 0.0;
   EXPECT_FALSE(Arbitrator::create(models(), p).has_value());
   EXPECT_FALSE(Arbitrator::create({}, SkillCpdParams{}).has_value());
+}
+
+
+// Issue 5 goal: the goal never moves more than Delta_d per tick through a dropout, the skill and
+// the hand-back, for every transform of the §5.4.2 experiment (the operator draws two samples,
+// ~0.5 cm, per tick; after the end of the stroke it stops and the hand-back must finish).
+TEST(Arbitration, GoalStepNeverExceedsDeltaDThroughDropoutAndHandBack) {
+  const auto ms = models();
+  const Trajectory base = demos(0, 1, 4242).front();
+  const Eigen::RowVector2d c = base.colwise().mean();
+  auto transformed = [&](const Eigen::Matrix2d& lin, const Eigen::RowVector2d& shift) {
+    return Trajectory(((base.rowwise() - c) * lin.transpose()).rowwise() + (c + shift));
+  };
+  auto rot = [](double deg) {
+    return Eigen::Matrix2d(Eigen::Rotation2Dd(deg * std::numbers::pi / 180.0).toRotationMatrix());
+  };
+  const std::vector<std::pair<std::string, Trajectory>> ops = {
+      {"identity", base},
+      {"translate +10", transformed(Eigen::Matrix2d::Identity(), {10, 0})},
+      {"translate -10", transformed(Eigen::Matrix2d::Identity(), {-10, 0})},
+      {"rotate +30", transformed(rot(30), {0, 0})},
+      {"rotate -30", transformed(rot(-30), {0, 0})},
+      {"scale 1.3", transformed(1.3 * Eigen::Matrix2d::Identity(), {0, 0})},
+      {"scale 1/1.3", transformed(Eigen::Matrix2d::Identity() / 1.3, {0, 0})},
+  };
+  for (auto policy : {SharedAutonomy::kStandard, SharedAutonomy::kSkillCpd}) {
+    int skill_ticks = 0, takeover_ticks = 0;
+    for (const auto& [name, op] : ops) {
+      for (int dropout_ticks : {5, 15, 40}) {
+        SkillCpdParams p;
+        auto arb = Arbitrator::create(ms, p, policy);
+        ASSERT_TRUE(arb.has_value());
+        const std::string what = std::string(to_string(policy)) + " " + name + " dropout " +
+                                 std::to_string(dropout_ticks);
+        int i = 0, tick = 0;
+        Eigen::VectorXd prev;
+        double worst = 0.0;
+        bool dropped = false, back_to_direct = false;
+        int drop_end = -1;
+        for (; tick < 400; ++tick) {
+          if (!dropped && i >= 60) {
+            arb->on_dropout(tick);
+            dropped = true;
+            drop_end = tick + dropout_ticks;
+          }
+          const bool disconnected = dropped && tick < drop_end;
+          for (int r = 0; r < 2 && i < op.rows(); ++r, ++i) {
+            if (!disconnected) {
+              ASSERT_TRUE(arb->push_sample(tick, op.row(i).transpose()).has_value());
+            }
+          }
+          if (dropped && !disconnected && tick == drop_end) arb->on_reconnect(tick);
+          const Goal g = arb->tick(tick);
+          ASSERT_TRUE(g.valid) << what;
+          ASSERT_TRUE(g.position.allFinite()) << what;
+          if (dropped && prev.size() > 0) worst = std::max(worst, (g.position - prev).norm());
+          skill_ticks += g.mode == ArbitrationMode::kSkill ? 1 : 0;
+          takeover_ticks += g.mode == ArbitrationMode::kTakeover ? 1 : 0;
+          prev = g.position;
+          if (dropped && tick >= drop_end && g.mode == ArbitrationMode::kDirect) {
+            back_to_direct = true;
+            if (i >= op.rows()) break;
+          }
+        }
+        EXPECT_LE(worst, p.resample_step + 1e-9) << what;
+        EXPECT_TRUE(back_to_direct) << what << ": mode " << to_string(arb->mode());
+        EXPECT_LT((prev - op.bottomRows(1).transpose()).norm(), p.resample_step)
+            << what << ": the goal did not end at the operator";
+      }
+    }
+    EXPECT_GT(skill_ticks, 100) << to_string(policy) << ": the scripted dropouts never used the skill";
+    EXPECT_GT(takeover_ticks, 50) << to_string(policy);
+  }
 }
 
 }  // namespace

@@ -61,6 +61,12 @@ TEST(RegisterSkill, TransformedCopyIsRegisteredAndTheSwitchIsOneStep) {
     EXPECT_LE((reg->refined.row(i) - reg->refined.row(i - 1)).norm(), 0.6 + 1e-9);
   }
   EXPECT_TRUE(reg->refined.allFinite());
+  // apply() evaluates the registration anywhere: the whole skill lands on the operator's path.
+  const Trajectory applied = reg->apply(skill);
+  ASSERT_EQ(applied.rows(), skill.rows());
+  for (int i = 0; i < applied.rows(); i += 30) {
+    EXPECT_LT(distance_to_polyline(applied.row(i).transpose(), op_dense), 1.0) << i;
+  }
 }
 
 TEST(RegisterSkill, DegenerateInputsAreErrors) {
