@@ -1,6 +1,7 @@
 #include "host/skill/skills_cli.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -9,6 +10,7 @@
 #include <vector>
 
 #include "host/skill/demo_io.hpp"
+#include "host/skill/feeding.hpp"
 #include "host/skill/hsmm.hpp"
 #include "host/skill/lqt.hpp"
 #include "host/skill/skill_config.hpp"
@@ -22,6 +24,14 @@ constexpr const char* kUsage =
     "  sai-skills train --demos DIR --out DIR [--states K] [--select SPEC] [--config FILE]\n"
     "  sai-skills eval --models DIR --demos DIR [--json] [--select SPEC] [--random N]\n"
     "                  [--seed S] [--config FILE] [--operator demos|reproduction]\n"
+    "                  [--dropout S] [--max-dropout S]   (fixed dropout 1 s, random up to 5 s)\n"
+    "                  [--translate CM]                   (the +-translation, default 10 cm)\n"
+    "  sai-skills feeding-operator --out DIR [--per-destination N] [--seed S]\n"
+    "                  [--destinations A,B] [--rate HZ] [--duration S] [--noise M]\n"
+    "                  scripted operator of the 3-D feeding task: DIR/DEST_I.csv (t,x,y,z in m,\n"
+    "                  for saictl stream) and DIR/commanded/DEST.csv (demo,t,x,y,z in cm)\n"
+    "  sai-skills import-record --out FILE.csv [--arm A] [--dt S] [--no-trim] REC.jsonl...\n"
+    "                  saictl record telemetry -> one demonstration per recording (cm, dt)\n"
     "SPEC picks demonstrations of every CSV: all | first:N | last:N | first:-N | last:-N\n"
     "(e.g. train on first:-2, evaluate on last:2). DIR may be the letters2d folder or its csv/.\n"
     "Defaults: config/skills/skill_cpd.yaml (Table 5.2). See docs/skills.md.\n";
@@ -77,6 +87,15 @@ Result<int> parse_int(const std::string& s, const std::string& what) {
                       what + " must be a non-negative integer, got '" + s + "'");
   }
   return static_cast<int>(v);
+}
+
+Result<double> parse_double(const std::string& s, const std::string& what) {
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || *end != '\0' || !std::isfinite(v)) {
+    return make_error(ErrorCode::kInvalidArgument, what + " must be a number, got '" + s + "'");
+  }
+  return v;
 }
 
 int train(int argc, char** argv) {
@@ -151,9 +170,19 @@ const std::map<std::string, PaperRow>& paper_table() {
   return t;
 }
 
+// Table 5.1's only 3-D rows (task iii, real Movo, +-15 cm translated: eval --translate 15); the
+// other transforms have no 3-D figure in the paper.
+const std::map<std::string, PaperRow>& paper_table_3d() {
+  static const std::map<std::string, PaperRow> t = {
+      {"translate_15cm", {"20.93", "14.58", "1.12", "12.34", "9.76", "0.56"}},
+  };
+  return t;
+}
+
 int eval(int argc, char** argv) {
   Args a = parse(argc, argv, 2,
-                 {"--models", "--demos", "--select", "--random", "--seed", "--config", "--operator"},
+                 {"--models", "--demos", "--select", "--random", "--seed", "--config", "--operator",
+                  "--dropout", "--max-dropout", "--translate"},
                  {"--json"});
   const std::string op_source = a.values.contains("--operator") ? a.values["--operator"] : "demos";
   if (op_source != "demos" && op_source != "reproduction") {
@@ -180,6 +209,27 @@ int eval(int argc, char** argv) {
     auto v = parse_int(a.values["--seed"], "--seed");
     if (!v) return fail(v.error());
     opt.seed = static_cast<unsigned>(*v);
+  }
+  for (const char* key : {"--dropout", "--max-dropout"}) {
+    if (!a.values.contains(key)) continue;
+    auto v = parse_double(a.values[key], key);
+    if (!v) return fail(v.error());
+    const double lo = std::string(key) == "--dropout" ? 0.0 : 0.1;  // random: 0.1 s .. max
+    if (!(*v > lo) || *v > 60.0) {
+      return fail({ErrorCode::kInvalidArgument, std::string(key) + " must be in (" +
+                                                    (lo > 0 ? "0.1" : "0") + ", 60] s, got " +
+                                                    a.values[key]});
+    }
+    (std::string(key) == "--dropout" ? opt.fixed_dropout_s : opt.max_dropout_s) = *v;
+  }
+  if (a.values.contains("--translate")) {
+    auto v = parse_double(a.values["--translate"], "--translate");
+    if (!v) return fail(v.error());
+    if (!(*v > 0.0 && *v <= 100.0)) {
+      return fail({ErrorCode::kInvalidArgument,
+                   "--translate must be in (0, 100] cm, got " + a.values["--translate"]});
+    }
+    opt.translate_cm = *v;
   }
   auto model_files = list_files(a.values["--models"], ".hsmm.yaml");
   if (!model_files) return fail(model_files.error());
@@ -239,9 +289,10 @@ int eval(int argc, char** argv) {
     for (size_t i = 0; i < rep->rows.size(); ++i) {
       const auto& r = rep->rows[i];
       std::printf("%s{\"transform\": \"%s\", \"mode\": \"%s\", \"max_displacement_cm\": %.6f, "
-                  "\"rmse_cm\": %.6f, \"n\": %d}",
+                  "\"worst_displacement_cm\": %.6f, \"rmse_cm\": %.6f, \"n\": %d, "
+                  "\"unrecognised\": %d, \"wrong\": %d}",
                   i ? ", " : "", r.transform.c_str(), r.mode.c_str(), r.max_displacement_cm,
-                  r.rmse_cm, r.n);
+                  r.worst_displacement_cm, r.rmse_cm, r.n, r.unrecognised, r.wrong);
     }
     std::printf("]}\n");
     return 0;
@@ -252,8 +303,11 @@ int eval(int argc, char** argv) {
               rep->mean_fraction_at_recognition, rep->never_recognised);
   std::printf("%-15s %-10s %5s | %10s %10s %12s | %8s %12s | %s\n", "transform", "mode", "n",
               "max_disp", "worst", "paper_disp", "rmse", "paper_rmse", "unrecog/wrong");
+  const bool three_d = !models.empty() && models.front().position_dim == 3;
+  static const PaperRow kNoFigure{"-", "-", "-", "-", "-", "-"};
   for (const auto& r : rep->rows) {
-    const PaperRow& p = paper_table().at(r.transform);
+    const auto& table = three_d ? paper_table_3d() : paper_table();
+    const PaperRow& p = table.contains(r.transform) ? table.at(r.transform) : kNoFigure;
     const bool none = r.mode == "none", std_mode = r.mode == "standard";
     std::printf("%-15s %-10s %5d | %10.3f %10.3f %12s | %8.4f %12s | %d/%d\n", r.transform.c_str(),
                 r.mode.c_str(), r.n, r.max_displacement_cm, r.worst_displacement_cm,
@@ -264,6 +318,146 @@ int eval(int argc, char** argv) {
               "the disconnection to the end of the hand-back, worst = largest over runs; rmse over "
               "the whole run; paper = dissertation Table 5.1; unrecog/wrong = runs with no / a wrong "
               "recognised skill at the disconnection)\n");
+  if (three_d) {
+    std::printf("(3-D: the transforms act on x, y; the paper's 3-D figures are Table 5.1 task iii, "
+                "real Movo, translated +-15 cm: --translate 15)\n");
+  }
+  return 0;
+}
+
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> out;
+  size_t b = 0;
+  while (b <= s.size()) {
+    const size_t e = s.find(',', b);
+    const std::string item = s.substr(b, e == std::string::npos ? std::string::npos : e - b);
+    if (!item.empty()) out.push_back(item);
+    if (e == std::string::npos) break;
+    b = e + 1;
+  }
+  return out;
+}
+
+int feeding_operator(int argc, char** argv) {
+  Args a = parse(argc, argv, 2,
+                 {"--out", "--per-destination", "--seed", "--destinations", "--rate", "--duration",
+                  "--noise"},
+                 {});
+  if (!a.error.empty() || !a.values.contains("--out")) {
+    std::fprintf(stderr, "sai-skills feeding-operator: %s\n%s",
+                 a.error.empty() ? "--out is required" : a.error.c_str(), kUsage);
+    return 2;
+  }
+  OperatorOptions opt;
+  if (a.values.contains("--per-destination")) {
+    auto v = parse_int(a.values["--per-destination"], "--per-destination");
+    if (!v) return fail(v.error());
+    opt.per_destination = *v;
+  }
+  if (a.values.contains("--seed")) {
+    auto v = parse_int(a.values["--seed"], "--seed");
+    if (!v) return fail(v.error());
+    opt.seed = static_cast<unsigned>(*v);
+  }
+  for (const char* key : {"--rate", "--duration", "--noise"}) {
+    if (!a.values.contains(key)) continue;
+    auto v = parse_double(a.values[key], key);
+    if (!v) return fail(v.error());
+    if (std::string(key) == "--rate") opt.rate_hz = *v;
+    if (std::string(key) == "--duration") opt.duration_s = *v;
+    if (std::string(key) == "--noise") opt.noise_m = *v;
+  }
+  if (a.values.contains("--destinations")) opt.only = split_list(a.values["--destinations"]);
+  const FeedingScene scene = default_feeding_scene();
+  auto reaches = generate_feeding_reaches(scene, opt);
+  if (!reaches) return fail(reaches.error());
+  const std::filesystem::path out = a.values["--out"];
+  std::error_code ec;
+  std::filesystem::create_directories(out / "commanded", ec);
+  if (ec) {
+    return fail({ErrorCode::kIo, "cannot create --out folder '" + out.string() + "': " + ec.message()});
+  }
+  std::map<std::string, std::vector<Trajectory>> commanded;
+  std::printf("%-12s %-5s %8s %8s  %-26s %-26s\n", "destination", "demo", "T [s]", "tv [s]",
+              "via [m]", "end [m]");
+  for (const auto& r : *reaches) {
+    const std::string name = r.destination + "_" + std::to_string(r.index) + ".csv";
+    auto w = write_reach_csv(r, out / name);
+    if (!w) return fail(w.error());
+    // The commanded reach as a demonstration (cm, resampled to 0.01 s like an import).
+    const int n = static_cast<int>(std::floor(r.duration_s / 0.01 + 1e-9)) + 1;
+    std::vector<double> t(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i) t[static_cast<size_t>(i)] = i * 0.01;
+    Trajectory cm(n, 3);
+    size_t k = 0;
+    for (int i = 0; i < n; ++i) {
+      while (k + 2 < r.t.size() && r.t[k + 1] < t[static_cast<size_t>(i)]) ++k;
+      const double dt = r.t[k + 1] - r.t[k];
+      const double u = dt > 0 ? std::clamp((t[static_cast<size_t>(i)] - r.t[k]) / dt, 0.0, 1.0) : 0.0;
+      cm.row(i) = 100.0 * ((1 - u) * r.positions.row(static_cast<Eigen::Index>(k)) +
+                           u * r.positions.row(static_cast<Eigen::Index>(k + 1)));
+    }
+    commanded[r.destination].push_back(std::move(cm));
+    std::printf("%-12s %-5d %8.3f %8.3f  (%.3f, %.3f, %.3f)    (%.3f, %.3f, %.3f)\n",
+                r.destination.c_str(), r.index, r.duration_s, r.via_time_s, r.via.x(), r.via.y(),
+                r.via.z(), r.end.x(), r.end.y(), r.end.z());
+  }
+  for (const auto& [dest, demos] : commanded) {
+    auto w = write_demos_csv(demos, out / "commanded" / (dest + ".csv"));
+    if (!w) return fail(w.error());
+  }
+  std::printf("wrote %zu reaches (arm %s, start (%.3f, %.3f, %.3f) m) to %s\n", reaches->size(),
+              scene.arm.c_str(), scene.start.x(), scene.start.y(), scene.start.z(),
+              out.string().c_str());
+  return 0;
+}
+
+int import_record_cmd(int argc, char** argv) {
+  ImportOptions opt;
+  std::filesystem::path out;
+  std::vector<std::filesystem::path> inputs;
+  for (int i = 2; i < argc; ++i) {
+    const std::string s = argv[i];
+    if (s == "--no-trim") {
+      opt.trim = false;
+    } else if (s == "--out" || s == "--arm" || s == "--dt") {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "sai-skills import-record: option %s needs a value\n%s", s.c_str(), kUsage);
+        return 2;
+      }
+      const std::string v = argv[++i];
+      if (s == "--out") out = v;
+      if (s == "--arm") opt.arm = v;
+      if (s == "--dt") {
+        auto d = parse_double(v, "--dt");
+        if (!d) return fail(d.error());
+        opt.dt_s = *d;
+      }
+    } else if (s.rfind("--", 0) == 0) {
+      std::fprintf(stderr, "sai-skills import-record: unknown argument '%s'\n%s", s.c_str(), kUsage);
+      return 2;
+    } else {
+      inputs.emplace_back(s);
+    }
+  }
+  if (out.empty() || inputs.empty()) {
+    std::fprintf(stderr, "sai-skills import-record: --out and at least one recording are required\n%s",
+                 kUsage);
+    return 2;
+  }
+  std::vector<Trajectory> demos;
+  for (const auto& f : inputs) {
+    auto d = import_record(f, opt);
+    if (!d) return fail(d.error());
+    std::printf("%s: %ld samples (%.2f s), start (%.1f, %.1f, %.1f) cm, end (%.1f, %.1f, %.1f) cm\n",
+                f.string().c_str(), static_cast<long>(d->rows()), (d->rows() - 1) * opt.dt_s,
+                (*d)(0, 0), (*d)(0, 1), (*d)(0, 2), (*d)(d->rows() - 1, 0), (*d)(d->rows() - 1, 1),
+                (*d)(d->rows() - 1, 2));
+    demos.push_back(std::move(*d));
+  }
+  auto w = write_demos_csv(demos, out);
+  if (!w) return fail(w.error());
+  std::printf("wrote %zu demonstrations to %s\n", demos.size(), out.string().c_str());
   return 0;
 }
 
@@ -277,6 +471,8 @@ int skills_cli(int argc, char** argv) {
   const std::string cmd = argv[1];
   if (cmd == "train") return train(argc, argv);
   if (cmd == "eval") return eval(argc, argv);
+  if (cmd == "feeding-operator") return feeding_operator(argc, argv);
+  if (cmd == "import-record") return import_record_cmd(argc, argv);
   if (cmd == "--help" || cmd == "-h" || cmd == "help") {
     std::fputs(kUsage, stdout);
     return 0;

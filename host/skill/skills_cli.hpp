@@ -3,7 +3,8 @@
 
 namespace sai::host::skill {
 
-// argv[0] is the program name, argv[1] the sub-command (train | eval). Returns the exit status.
+// argv[0] is the program name, argv[1] the sub-command (train | eval | feeding-operator |
+// import-record). Returns the exit status.
 int skills_cli(int argc, char** argv);
 
 }  // namespace sai::host::skill

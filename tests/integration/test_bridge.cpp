@@ -19,6 +19,7 @@
 #include <gtest/gtest.h>
 
 #include "proto/codec.hpp"
+#include "support/process.hpp"
 #include "proto/curve_keys.hpp"
 #include "tools/client/sai_client.hpp"
 
@@ -30,71 +31,9 @@ namespace fs = std::filesystem;
 const std::string kBin = SAI_BINARY_DIR;
 const std::string kRobot = SAI_CONFIG_DIR "/robots/jaco2.yaml";
 
-struct Proc {
-  pid_t pid = -1;
-  Proc() = default;
-  Proc(const Proc&) = delete;
-  Proc& operator=(const Proc&) = delete;
-  void start(const std::vector<std::string>& argv, const fs::path& log) {
-    pid = fork();
-    if (pid == 0) {
-      FILE* f = std::fopen(log.c_str(), "w");
-      if (f != nullptr) {
-        dup2(fileno(f), 1);
-        dup2(fileno(f), 2);
-      }
-      std::vector<char*> a;
-      for (const auto& s : argv) a.push_back(const_cast<char*>(s.c_str()));
-      a.push_back(nullptr);
-      execv(a[0], a.data());
-      _exit(127);
-    }
-  }
-  bool alive() const {
-    if (pid <= 0) return false;
-    int st = 0;
-    return waitpid(pid, &st, WNOHANG) == 0;
-  }
-  int stop(int sig = SIGTERM) {
-    if (pid <= 0) return -1;
-    kill(pid, sig);
-    int st = 0;
-    for (int i = 0; i < 200; ++i) {
-      if (waitpid(pid, &st, WNOHANG) == pid) {
-        pid = -1;
-        return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
-    kill(pid, SIGKILL);
-    waitpid(pid, &st, 0);
-    pid = -1;
-    return -1;
-  }
-  ~Proc() {
-    if (pid > 0) stop(SIGKILL);
-  }
-};
-
-std::string run_cmd(const std::string& cmd) {
-  std::string out;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  if (p == nullptr) return out;
-  std::array<char, 4096> buf{};
-  while (fgets(buf.data(), buf.size(), p) != nullptr) out += buf.data();
-  pclose(p);
-  return out;
-}
-
-std::string slurp(const fs::path& f) {
-  std::string s, line;
-  FILE* p = std::fopen(f.c_str(), "r");
-  if (p == nullptr) return s;
-  std::array<char, 4096> buf{};
-  while (fgets(buf.data(), buf.size(), p) != nullptr) s += buf.data();
-  std::fclose(p);
-  return s;
-}
+using test::Proc;
+using test::run_cmd;
+using test::slurp;
 
 class Bridge : public ::testing::Test {
  protected:

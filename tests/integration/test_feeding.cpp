@@ -1,0 +1,179 @@
+// The 3-D feeding task's recording path end to end (issue 5 §3, scripts/feeding-demos.sh): the
+// scripted operator's reaches streamed by saictl to sai-rt (simulated Movo, right arm) through
+// sai-host (CURVE), recorded by `saictl record`, imported by `sai-skills import-record`; the
+// demonstration is well-formed and follows the commanded reach. Two reaches, ~30 s.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "host/skill/demo_io.hpp"
+#include "host/skill/feeding.hpp"
+#include "support/process.hpp"
+
+namespace {
+
+using namespace sai::host::skill;
+namespace fs = std::filesystem;
+
+const std::string kBin = SAI_BINARY_DIR;
+const std::string kRobot = SAI_CONFIG_DIR "/robots/movo.yaml";
+
+using sai::test::Proc;
+using sai::test::run_cmd;
+using sai::test::slurp;
+
+// Distance from p to the polyline through the rows of `path` (same units).
+double distance_to_path(const Eigen::MatrixXd& path, const Eigen::RowVector3d& p) {
+  double best = 1e300;
+  for (Eigen::Index i = 0; i + 1 < path.rows(); ++i) {
+    const Eigen::RowVector3d a = path.row(i), b = path.row(i + 1);
+    const double ab2 = (b - a).squaredNorm();
+    const double u = ab2 > 0 ? std::clamp((p - a).dot(b - a) / ab2, 0.0, 1.0) : 0.0;
+    best = std::min(best, (a + u * (b - a) - p).norm());
+  }
+  return best;
+}
+
+class Feeding : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("sai_feeding_it_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override {
+    host_.stop();
+    rt_.stop();
+    if (HasFailure()) {
+      std::printf("--- sai-rt log ---\n%s\n--- sai-host log ---\n%s\n",
+                  slurp(dir_ / "rt.log").c_str(), slurp(dir_ / "host.log").c_str());
+    }
+    fs::remove_all(dir_);
+  }
+  fs::path dir_;
+  Proc rt_, host_;
+};
+
+TEST_F(Feeding, RecordedReachesAreWellFormedAndFollowTheCommand) {
+  const std::string saictl_bin = kBin + "/tools/saictl";
+  const std::string skills_bin = kBin + "/host/skill/sai-skills";
+  ASSERT_TRUE(fs::exists(skills_bin)) << "build sai-skills first";
+  ASSERT_EQ(run_cmd(saictl_bin + " keygen " + (dir_ / "keys/server").string()).find("wrote"), 0u);
+  ASSERT_EQ(run_cmd(saictl_bin + " keygen " + (dir_ / "keys/clients/op").string()).find("wrote"),
+            0u);
+  const std::string rt_ep = "ipc://" + (dir_ / "rt").string();
+  const std::string op_ep = "ipc://" + (dir_ / "op").string();
+  rt_.start({kBin + "/rt/sai-rt", "--robot", kRobot, "--hal", "sim", "--duration", "0", "--planner",
+             "rmrc", "--host-endpoint", rt_ep},
+            dir_ / "rt.log");
+  host_.start({kBin + "/host/sai-host", "serve", "--robot", kRobot, "--keys",
+               (dir_ / "keys").string(), "--listen", op_ep, "--rt", rt_ep},
+              dir_ / "host.log");
+  const std::string saictl = saictl_bin + " --connect " + op_ep + " --server-key " +
+                             (dir_ / "keys/server.pub").string() + " --key " +
+                             (dir_ / "keys/clients/op.key").string();
+  bool up = false;
+  for (int i = 0; i < 50 && !up; ++i) {
+    int rc = -1;
+    run_cmd(saictl + " status", &rc);
+    up = rc == 0;
+    if (!up) std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  ASSERT_TRUE(up) << "sai-host did not answer";
+
+  int rc = -1;
+  const std::string gen = run_cmd(skills_bin + " feeding-operator --out " + (dir_ / "op").string() +
+                                      " --per-destination 1 --seed 3 --destinations cup_a,cup_c",
+                                  &rc);
+  ASSERT_EQ(rc, 0) << gen;
+  OperatorOptions oo;
+  oo.per_destination = 1;
+  oo.seed = 3;
+  oo.only = {"cup_a", "cup_c"};
+  auto reaches = generate_feeding_reaches(default_feeding_scene(), oo);
+  ASSERT_TRUE(reaches);
+  ASSERT_EQ(reaches->size(), 2u);
+
+  for (const auto& r : *reaches) {
+    const std::string name = r.destination + "_0";
+    const fs::path csv = dir_ / "op" / (name + ".csv");
+    ASSERT_TRUE(fs::exists(csv)) << gen;
+    char start[96];
+    std::snprintf(start, sizeof(start), "%.4f,%.4f,%.4f", r.start.x(), r.start.y(), r.start.z());
+    const fs::path rec = dir_ / (name + ".jsonl");
+    const fs::path demo = dir_ / (r.destination + ".csv");
+    std::string imp;
+    // A reach the arm did not complete (a VM stall expired the lease or the host link: the
+    // importer rejects it) is recorded again, as scripts/feeding-demos.sh does.
+    for (int attempt = 1; attempt <= 3; ++attempt) {
+      run_cmd(saictl + " goal " + start + " --arm right --wait 3");
+      Proc recorder;
+      const double settle = 1.5;
+      recorder.start(
+          {saictl_bin, "--connect", op_ep, "--server-key", (dir_ / "keys/server.pub").string(),
+           "--key", (dir_ / "keys/clients/op.key").string(), "record", rec.string(), "--duration",
+           std::to_string(2.0 + r.duration_s + settle + 1.0)},
+          dir_ / "record.log");
+      std::this_thread::sleep_for(std::chrono::milliseconds(300));
+      const std::string out =
+          run_cmd(saictl + " stream " + csv.string() + " --arm right --settle 1.5 --json", &rc);
+      std::printf("%s (attempt %d): %s", name.c_str(), attempt, out.c_str());
+      ASSERT_EQ(rc, 0) << out;
+      EXPECT_NE(out.find("\"errors\": 0"), std::string::npos) << out;
+      ASSERT_EQ(recorder.wait_exit(10.0), 0) << slurp(dir_ / "record.log");
+      imp = run_cmd(
+          skills_bin + " import-record --arm right --out " + demo.string() + " " + rec.string(),
+          &rc);
+      if (rc == 0 || imp.find("record it again") == std::string::npos) break;
+      std::printf("  rejected: %s", imp.c_str());
+    }
+    ASSERT_EQ(rc, 0) << imp;
+    auto demos = load_demos_csv(demo);
+    ASSERT_TRUE(demos) << demos.error().message;
+    ASSERT_EQ(demos->size(), 1u);
+    const Trajectory& d = demos->front();
+    ASSERT_EQ(d.cols(), 3);
+    // 0.01 s samples: the reach (~2 s) plus the arm's lag and settling (< 1.5 s), no plateau.
+    EXPECT_GT(d.rows(), static_cast<Eigen::Index>(0.9 * r.duration_s / 0.01)) << imp;
+    EXPECT_LT(d.rows(), static_cast<Eigen::Index>((r.duration_s + 2.0) / 0.01)) << imp;
+    const Eigen::MatrixXd cmd_cm = 100.0 * r.positions;
+    const Eigen::RowVector3d cmd_start = cmd_cm.row(0), cmd_end = cmd_cm.row(cmd_cm.rows() - 1);
+    const double start_err = (d.row(0) - cmd_start).norm();
+    const double end_err = (d.row(d.rows() - 1) - cmd_end).norm();
+    double sq = 0.0, worst = 0.0;
+    for (Eigen::Index i = 0; i < d.rows(); ++i) {
+      const double e = distance_to_path(cmd_cm, d.row(i));
+      sq += e * e;
+      worst = std::max(worst, e);
+    }
+    const double rms = std::sqrt(sq / static_cast<double>(d.rows()));
+    std::printf(
+        "%s: %ld samples, start error %.2f cm, end error %.2f cm, distance to the commanded "
+        "path rms %.2f cm max %.2f cm, lift %.1f cm\n",
+        name.c_str(), static_cast<long>(d.rows()), start_err, end_err, rms, worst,
+        d.col(2).maxCoeff() - d(0, 2));
+    // Loose bounds (the VM stalls; the resolved-rate planner lags ~0.3 s and cuts the lift's
+    // corner), far below the reach's 25-30 cm.
+    EXPECT_LT(start_err, 2.0);
+    EXPECT_LT(end_err, 2.0);
+    EXPECT_LT(rms, 4.0);
+    EXPECT_LT(worst, 9.0);
+    EXPECT_GT(d.col(2).maxCoeff() - d(0, 2), 5.0);  // the lift is in the recording
+    // Consecutive samples move at most ~1 m/s * 0.01 s.
+    for (Eigen::Index i = 1; i < d.rows(); ++i) ASSERT_LT((d.row(i) - d.row(i - 1)).norm(), 1.0);
+  }
+  EXPECT_TRUE(rt_.alive());
+  EXPECT_TRUE(host_.alive());
+}
+
+}  // namespace
