@@ -1,6 +1,7 @@
 // sai-host: the host server (DESIGN.md §1). `sai-host [serve] ...` runs the operator gateway
 // (sessions, control lease, validation, rate limits, CURVE authentication) between operators
-// and sai-rt; `sai-host skills ...` trains and evaluates Skill-CPD skills (when built).
+// and sai-rt, with MODE_SHARED (Skill-CPD shared autonomy) when given --skills; `sai-host skills
+// ...` trains and evaluates Skill-CPD skills.
 #include <csignal>
 #include <cstdlib>
 #include <iostream>
@@ -10,9 +11,7 @@
 #include "host/gateway/gateway.hpp"
 #include "shared/realtime/clock.hpp"
 #include "shared/robot/robot_model.hpp"
-#if SAI_HOST_HAVE_SKILL
 #include "host/skill/skills_cli.hpp"
-#endif
 
 namespace {
 
@@ -20,7 +19,7 @@ std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop.store(true); }
 
 constexpr const char* kUsage = R"(usage: sai-host [serve] --robot FILE [--insecure | --keys DIR] [options]
-       sai-host skills train|eval ...   (Skill-CPD tools, when built)
+       sai-host skills train|eval ...   (Skill-CPD tools; `sai-host skills --help`)
 
   --robot FILE       robot model YAML (config/robots/*.yaml): arm names, joint limits
   --keys DIR         CURVE keys: DIR/server.key (secret), DIR/clients/*.pub (allowed clients)
@@ -32,11 +31,15 @@ constexpr const char* kUsage = R"(usage: sai-host [serve] --robot FILE [--insecu
   --rt ENDPOINT      sai-rt's --host-endpoint (default tcp://127.0.0.1:7600)
   --config FILE      gateway settings (default config/host/gateway.yaml)
   --duration S       serve S seconds then exit (default 0 = until SIGINT / SIGTERM)
+  --skills DIR       enable MODE_SHARED with the skill models DIR/*.hsmm.yaml
+  --skill-config F   Skill-CPD parameters (default config/skills/skill_cpd.yaml)
+  --policy P         shared-autonomy policy on a dropout: skill_cpd (default), standard, none
   -h, --help         this text
 )";
 
 int serve(int argc, char** argv, int first) {
-  std::string robot_file, listen, rt, keys, config_file;
+  std::string robot_file, listen, rt, keys, config_file, skills_dir, skill_config;
+  std::string policy = "skill_cpd";
   bool insecure = false;
   double duration = 0.0;
   for (int i = first; i < argc; ++i) {
@@ -59,6 +62,9 @@ int serve(int argc, char** argv, int first) {
     else if (f == "--rt") rt = v;
     else if (f == "--keys") keys = v;
     else if (f == "--config") config_file = v;
+    else if (f == "--skills") skills_dir = v;
+    else if (f == "--skill-config") skill_config = v;
+    else if (f == "--policy") policy = v;
     else if (f == "--duration") {
       char* end = nullptr;
       duration = std::strtod(v.c_str(), &end);
@@ -98,6 +104,22 @@ int serve(int argc, char** argv, int first) {
   }
   sai::host::GatewayOptions opts;
   opts.config = *cfg;
+  if (!skills_dir.empty()) {
+    sai::host::SharedModeOptions so;
+    so.models_dir = skills_dir;
+    so.skill_config = skill_config;
+    if (policy == "skill_cpd") so.policy = sai::host::skill::SharedAutonomy::kSkillCpd;
+    else if (policy == "standard") so.policy = sai::host::skill::SharedAutonomy::kStandard;
+    else if (policy == "none") so.policy = sai::host::skill::SharedAutonomy::kNone;
+    else {
+      std::cerr << "sai-host: --policy: '" << policy << "' is not skill_cpd, standard or none\n";
+      return 2;
+    }
+    opts.shared = so;
+  } else if (!skill_config.empty() || policy != "skill_cpd") {
+    std::cerr << "sai-host: --skill-config and --policy need --skills DIR\n";
+    return 2;
+  }
   opts.insecure = insecure;
   if (!insecure) {
     if (!keys.empty()) opts.keys_dir = keys;
@@ -143,12 +165,7 @@ int serve(int argc, char** argv, int first) {
 
 int main(int argc, char** argv) {
   if (argc >= 2 && std::string(argv[1]) == "skills") {
-#if SAI_HOST_HAVE_SKILL
     return sai::host::skill::skills_cli(argc - 1, argv + 1);
-#else
-    std::cerr << "sai-host: skills: this build has no Skill-CPD library (host/skill)\n";
-    return 2;
-#endif
   }
   if (argc >= 2 && std::string(argv[1]) == "serve") return serve(argc, argv, 2);
   if (argc >= 2 && argv[1][0] != '-') {

@@ -2,6 +2,7 @@
 #include <google/protobuf/util/json_util.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -9,6 +10,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -37,11 +39,15 @@ constexpr const char* kUsage = R"(usage: saictl [--insecure] [--server-key F --k
                                joint-velocity jog (rad/s) for S seconds (default 1)
   estop | reset                latch / clear the e-stop (reset takes the lease)
   stream FILE.csv|LETTER [--arm A] [--plane yz] [--scale M] [--center X,Y,Z] [--demo N]
-                         [--rate HZ] [--settle S] [--json]
+                         [--rate HZ] [--settle S] [--shared] [--drop-at F --drop-for S] [--json]
                                play a teleop trajectory at its recorded timing: a letters2d
                                letter (A..Z or its CSV) mapped onto a workspace plane (default
                                centred on the current end effector, 1 unit = 1 cm x --scale/0.01),
-                               or CSV t,x,y,z; prints tracking error and latency
+                               or CSV t,x,y,z; prints tracking error and latency.
+                               --shared: MODE_SHARED (sai-host --skills) while the trajectory
+                               plays, in the letter's frame (CSV t,x,y,z: world frame in cm);
+                               --drop-at F --drop-for S: send nothing for S seconds from
+                               fraction F of the trajectory (a simulated network dropout)
   watch [--duration S]         print telemetry (10 Hz)
   record FILE [--duration S]   write telemetry to FILE (JSON lines)
   bench [--arm A] [--rate HZ] [--duration S] [--json]
@@ -312,6 +318,14 @@ int cmd_stream(Client& c, const Opts& o) {
   }
   auto traj = client::load_trajectory(file, static_cast<int>(num(o, "demo", 0)), map);
   if (!traj) return fail(traj.error());
+  const bool shared = o.kv.count("shared") != 0;
+  const double drop_at = num(o, "drop-at", -1.0);
+  const double drop_for = num(o, "drop-for", 0.0);
+  if (o.kv.count("drop-at") != o.kv.count("drop-for") || (o.kv.count("drop-at") && !(drop_at >= 0.0 && drop_at < 1.0)) ||
+      drop_for < 0.0) {
+    std::cerr << "saictl stream: --drop-at F (0 <= F < 1) and --drop-for S (S >= 0) go together\n";
+    return 2;
+  }
   const double rate = num(o, "rate", 100.0);
   const auto samples = client::resample(*traj, rate);
   auto r = c.acquire_lease();
@@ -334,13 +348,53 @@ int cmd_stream(Client& c, const Opts& o) {
   };
   bool streaming = false;
   std::uint64_t last_goal_seq = 0;
+  // Dropout window [drop_t0, drop_t1) in trajectory time; "around" = the window plus 2 s after
+  // (the hand-back), where the goal's largest step and the end effector's travel are measured.
+  const double traj_s = samples.empty() ? 0.0 : samples.back().t;
+  const double drop_t0 = drop_at >= 0.0 ? drop_at * traj_s : -1.0;
+  const double drop_t1 = drop_t0 + drop_for;
+  std::int64_t t0 = 0;
+  double drop_travel = 0.0, drop_err_max = 0.0, drop_goal_err_max = 0.0, goal_step_max = 0.0;
+  double latency_max_us = 0.0, switch_step_max = 0.0;
+  std::optional<std::array<double, 3>> last_ee, last_goal;
+  std::vector<std::string> modes;
+  std::string skill_seen;
+  std::uint64_t dropouts_seen = 0;
+  auto traj_time = [&] { return t0 == 0 ? -1.0 : static_cast<double>(realtime::monotonic_ns() - t0) * 1e-9; };
   auto collect = [&] {
     c.poll_replies(0);
     while (auto f = c.next_telemetry(0)) {
+      if (f->has_skill_status()) {
+        const auto& ss = f->skill_status();
+        if (modes.empty() || modes.back() != ss.mode()) modes.push_back(ss.mode());
+        if (!ss.skill().empty() && ss.mode() != "direct") skill_seen = ss.skill();
+        latency_max_us = std::max(latency_max_us, ss.switch_latency_us());
+        switch_step_max = std::max(switch_step_max, ss.switch_step_max());
+        dropouts_seen = std::max<std::uint64_t>(dropouts_seen, ss.dropouts());
+        continue;
+      }
       if (!f->has_robot_state()) continue;
       const auto* a = find_arm(f->robot_state(), arm);
       if (a == nullptr) continue;
       const auto& p = a->ee_pose().position();
+      const double tt = traj_time();
+      const bool around = streaming && drop_t0 >= 0.0 && tt >= drop_t0 && tt < drop_t1 + 2.0;
+      const std::array<double, 3> ee{p.x(), p.y(), p.z()};
+      if (around && tt < drop_t1) {
+        if (last_ee) drop_travel += std::hypot(ee[0] - (*last_ee)[0], ee[1] - (*last_ee)[1], ee[2] - (*last_ee)[2]);
+        drop_err_max = std::max(drop_err_max, client::distance_to_path(samples, ee));
+      }
+      last_ee = ee;
+      if (a->goal_active()) {
+        const auto& g = a->goal().position();
+        const std::array<double, 3> gp{g.x(), g.y(), g.z()};
+        if (around && tt < drop_t1) drop_goal_err_max = std::max(drop_goal_err_max, client::distance_to_path(samples, gp));
+        if (around && last_goal) {
+          goal_step_max = std::max(goal_step_max, std::hypot(gp[0] - (*last_goal)[0], gp[1] - (*last_goal)[1],
+                                                             gp[2] - (*last_goal)[2]));
+        }
+        last_goal = gp;
+      }
       if (streaming) {
         path_err.push_back(client::distance_to_path(samples, {p.x(), p.y(), p.z()}));
         if (a->goal_active()) {
@@ -362,13 +416,33 @@ int cmd_stream(Client& c, const Opts& o) {
     t += period;
     realtime::sleep_until_ns(t);
   }
+  if (shared) {
+    // The skill frame: the letter's own frame (1 unit = 1 cm x scale / 0.01) or, for CSV
+    // t,x,y,z, the world frame in cm.
+    v1::Frame m;
+    auto* sm = m.mutable_set_mode();
+    sm->set_mode(v1::MODE_SHARED);
+    sm->set_arm(arm);
+    const bool letter = client::is_letter_file(file);
+    sm->mutable_skill_origin()->set_x(letter ? map.center[0] : 0.0);
+    sm->mutable_skill_origin()->set_y(letter ? map.center[1] : 0.0);
+    sm->mutable_skill_origin()->set_z(letter ? map.center[2] : 0.0);
+    sm->set_plane(letter ? map.plane : "xyz");
+    sm->set_scale(letter ? map.scale : 0.01);
+    if (auto r = c.simple(m); !r) return fail(r.error());
+  }
   streaming = true;
-  const std::int64_t t0 = realtime::monotonic_ns();
+  t0 = realtime::monotonic_ns();
   t = t0;
+  std::uint64_t dropped = 0;
   for (const auto& s : samples) {
     if (g_stop.load()) break;
     realtime::sleep_until_ns(t0 + static_cast<std::int64_t>(s.t * 1e9));
-    send(s);
+    if (drop_t0 >= 0.0 && s.t >= drop_t0 && s.t < drop_t1) {
+      ++dropped;  // the operator moves on, nothing reaches sai-host
+    } else {
+      send(s);
+    }
     collect();
   }
   const std::int64_t t_end = realtime::monotonic_ns();
@@ -382,6 +456,11 @@ int cmd_stream(Client& c, const Opts& o) {
   streaming = false;
   c.poll_replies(1000);
   collect();
+  if (shared) {
+    v1::Frame m;
+    m.mutable_set_mode()->set_mode(v1::MODE_DIRECT);
+    (void)c.simple(m);
+  }
   auto rs = c.latest_state(200);
   double final_err = -1;
   std::string state = "?";
@@ -406,11 +485,26 @@ int cmd_stream(Client& c, const Opts& o) {
     std::printf("{\"file\": \"%s\", \"arm\": \"%s\", \"samples\": %llu, \"errors\": %llu, "
                 "\"duration_s\": %.3f, \"path_error_rms_mm\": %.3f, \"path_error_max_mm\": %.3f, "
                 "\"lag_error_p50_mm\": %.3f, \"final_error_mm\": %.3f, \"state\": \"%s\", "
-                "\"delivery_p50_us\": %.1f, \"delivery_p99_us\": %.1f, \"telemetry\": %zu}\n",
+                "\"delivery_p50_us\": %.1f, \"delivery_p99_us\": %.1f, \"telemetry\": %zu",
                 file.c_str(), arm.c_str(), static_cast<unsigned long long>(seq),
                 static_cast<unsigned long long>(c.async_errors()),
                 static_cast<double>(t_end - t0) * 1e-9, rms * 1e3, mx * 1e3, lag.p50 * 1e3,
                 final_err * 1e3, state.c_str(), del.p50, del.p99, path_err.size());
+    if (shared || drop_t0 >= 0.0) {
+      std::string ms;
+      for (const auto& m : modes) ms += (ms.empty() ? "\"" : ", \"") + m + "\"";
+      std::printf(", \"shared\": %s, \"dropped_samples\": %llu, \"drop_start_s\": %.3f, "
+                  "\"drop_for_s\": %.3f, \"drop_travel_mm\": %.3f, \"drop_path_error_max_mm\": %.3f, "
+                  "\"drop_goal_path_error_max_mm\": %.3f, "
+                  "\"goal_step_max_mm\": %.3f, \"modes\": [%s], \"skill\": \"%s\", \"dropouts\": %llu, "
+                  "\"switch_latency_max_us\": %.1f, \"switch_step_max\": %.4f",
+                  shared ? "true" : "false", static_cast<unsigned long long>(dropped), drop_t0,
+                  drop_for, drop_travel * 1e3, drop_err_max * 1e3, drop_goal_err_max * 1e3,
+                  goal_step_max * 1e3, ms.c_str(),
+                  skill_seen.c_str(), static_cast<unsigned long long>(dropouts_seen), latency_max_us,
+                  switch_step_max);
+    }
+    std::printf("}\n");
   } else {
     std::printf("stream %s -> arm %s: %zu samples in %.2f s (%llu sent, %llu error replies%s%s)\n",
                 file.c_str(), arm.c_str(), samples.size(), static_cast<double>(t_end - t0) * 1e-9,
@@ -423,6 +517,19 @@ int cmd_stream(Client& c, const Opts& o) {
     std::printf("  latency operator sample -> sai-rt planner input: p50 %.0f us, p99 %.0f us (%zu "
                 "matched by sequence number)\n",
                 del.p50, del.p99, del.n);
+    if (drop_t0 >= 0.0) {
+      std::string ms;
+      for (const auto& m : modes) ms += (ms.empty() ? "" : " -> ") + m;
+      std::printf("  dropout %.2f s at %.2f s (%llu samples not sent): end effector moved %.1f mm, "
+                  "at most %.1f mm off the path (goals: %.1f mm); largest goal step %.2f mm; modes %s; "
+                  "skill '%s'; "
+                  "switch latency %.0f us; largest goal step from a dropout to direct again %.3f "
+                  "skill units (sai-host)\n",
+                  drop_for, drop_t0, static_cast<unsigned long long>(dropped), drop_travel * 1e3,
+                  drop_err_max * 1e3, drop_goal_err_max * 1e3, goal_step_max * 1e3,
+                  ms.empty() ? "(no shared mode)" : ms.c_str(),
+                  skill_seen.c_str(), latency_max_us, switch_step_max);
+    }
   }
   return 0;
 }
@@ -600,6 +707,7 @@ int main(int argc, char** argv) {
     }
     if (a == "--insecure") { o.c.insecure = true; continue; }
     if (a == "--json") { o.json = true; continue; }
+    if (a == "--shared") { o.kv["shared"] = "1"; continue; }
     if (a.rfind("--", 0) == 0) {
       if (i + 1 >= argc) {
         std::cerr << "saictl: " << a << " needs a value (see --help)\n";

@@ -15,3 +15,8 @@ workspace:
   jaco2: {min: [-0.9, -0.9, -0.3], max: [0.9, 0.9, 1.1]}
   panda: {min: [-0.9, -0.9, -0.2], max: [0.9, 0.9, 1.2]}
   movo:  {min: [-0.3, -1.1, 0.3], max: [1.2, 1.1, 1.6]}
+shared:                             # MODE_SHARED (sai-host --skills DIR; docs/skills.md)
+  plane: yz                         # world axes of 2D skills (3D skills use xyz)
+  scale: 0.01                       # m per skill unit (letters: 1 unit = 1 cm)
+  max_autonomy_s: 10                # a skill drives through a dropout this long, then the lease expires
+  status_hz: 10                     # SkillStatus telemetry

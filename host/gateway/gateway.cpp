@@ -104,7 +104,16 @@ Result<std::unique_ptr<Gateway>> Gateway::create(GatewayOptions options,
     if (!keys) return std::unexpected(keys.error());
     allow.insert(keys->begin(), keys->end());
   }
+  std::unique_ptr<SharedMode> shared;
+  if (options.shared) {
+    SharedModeOptions so = *options.shared;
+    so.config = options.config.shared;
+    auto sm = SharedMode::create(so);
+    if (!sm) return std::unexpected(sm.error());
+    shared = std::move(*sm);
+  }
   auto impl = std::make_unique<Impl>(std::move(options), model);
+  if (shared) impl->core.enable_shared(std::move(shared));
   impl->ops = *ops;
   impl->rt = *rt;
   impl->allowlist = std::move(allow);
@@ -141,11 +150,15 @@ Result<std::unique_ptr<Gateway>> Gateway::create(GatewayOptions options,
 
 std::string Gateway::describe() const {
   const auto& im = *impl_;
+  const auto* sh = im.core.shared();
   return "requests " + im.ops.first + ", telemetry " + im.ops.second + ", sai-rt " + im.rt.first +
          " / " + im.rt.second +
          (im.options.insecure ? ", INSECURE (no authentication)"
                               : ", CURVE with " + std::to_string(im.allowlist.size()) +
-                                    " allowed client key(s)");
+                                    " allowed client key(s)") +
+         (sh != nullptr ? ", shared mode with " + std::to_string(sh->arbitrator().models().size()) +
+                              " skills (" + std::string(skill::to_string(sh->policy())) + ")"
+                        : "");
 }
 
 GatewayStats Gateway::stats() const {
@@ -157,7 +170,7 @@ GatewayStats Gateway::stats() const {
 
 void Gateway::run(const std::atomic<bool>& stop) {
   auto& im = *impl_;
-  std::vector<v1::Frame> to_rt;
+  std::vector<v1::Frame> to_rt, to_ops;
   const auto hb_period = [&] { return static_cast<std::int64_t>(1e9 / im.core.config().heartbeat_hz); };
   std::int64_t next_hb = realtime::monotonic_ns();
   std::vector<zmq::message_t> parts;
@@ -224,6 +237,16 @@ void Gateway::run(const std::atomic<bool>& stop) {
     }
     for (auto& f : to_rt) im.send_rt(f);
     to_rt.clear();
+    im.core.drain_telemetry(to_ops);
+    for (auto& f : to_ops) {
+      proto::stamp(f, "sai-host", 0);
+      const std::string out = proto::encode(f);
+      try {
+        (void)im.pub.send(zmq::buffer(out), zmq::send_flags::dontwait);
+      } catch (const zmq::error_t&) {
+      }
+    }
+    to_ops.clear();
   }
 }
 

@@ -8,9 +8,11 @@
 #include <atomic>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "host/gateway/gateway_config.hpp"
+#include "host/gateway/shared_mode.hpp"
 #include "shared/error.hpp"
 #include "shared/robot/robot_model.hpp"
 
@@ -20,6 +22,8 @@ struct GatewayOptions {
   GatewayConfig config;
   bool insecure = false;
   std::filesystem::path keys_dir;  // server.key, server.pub, clients/*.pub
+  // MODE_SHARED: skill models and config (its `config` is replaced by config.shared).
+  std::optional<SharedModeOptions> shared;
 };
 
 struct GatewayStats {

@@ -13,7 +13,8 @@ Result<GatewayConfig> load_gateway_config(const std::filesystem::path& file) {
   if (!root) return std::unexpected(root.error());
   auto keys = root->expect_keys({"listen", "rt", "lease_timeout_s", "max_frame_bytes",
                                  "requests_per_s", "request_burst", "teleop_max_rate_hz",
-                                 "heartbeat_hz", "rt_timeout_ms", "max_sessions", "workspace"});
+                                 "heartbeat_hz", "rt_timeout_ms", "max_sessions", "workspace",
+                                 "shared"});
   if (!keys) return std::unexpected(keys.error());
   GatewayConfig c;
   auto str = [&](const char* k, std::string& out) -> Result<void> {
@@ -69,6 +70,40 @@ Result<GatewayConfig> load_gateway_config(const std::filesystem::path& file) {
         }
       }
       c.workspace[name] = b;
+    }
+  }
+  if (root->has("shared")) {
+    auto sh = root->child("shared");
+    if (!sh) return std::unexpected(sh.error());
+    auto k = sh->expect_keys({"plane", "scale", "max_autonomy_s", "status_hz"});
+    if (!k) return std::unexpected(k.error());
+    auto plane = sh->get_string("plane", c.shared.plane);
+    if (!plane) return std::unexpected(plane.error());
+    const bool two_axes = plane->size() == 2 && (*plane)[0] != (*plane)[1] &&
+                          (*plane)[0] >= 'x' && (*plane)[0] <= 'z' && (*plane)[1] >= 'x' &&
+                          (*plane)[1] <= 'z';
+    if (!two_axes) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        file.string() + ": shared.plane: '" + *plane +
+                            "' must name two world axes (xy, xz, yz, yx, zx, zy)");
+    }
+    c.shared.plane = *plane;
+    struct Field {
+      const char* key;
+      double* out;
+      double lo, hi;
+    };
+    for (const Field& f : {Field{"scale", &c.shared.scale, 1e-6, 1.0},
+                           Field{"max_autonomy_s", &c.shared.max_autonomy_s, 0.01, 600.0},
+                           Field{"status_hz", &c.shared.status_hz, 0.1, 1000.0}}) {
+      auto v = sh->get_double(f.key, *f.out);
+      if (!v) return std::unexpected(v.error());
+      if (!(*v >= f.lo && *v <= f.hi)) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          file.string() + ": shared." + f.key + ": " + std::to_string(*v) +
+                              " is outside " + std::to_string(f.lo) + ".." + std::to_string(f.hi));
+      }
+      *f.out = *v;
     }
   }
   return c;

@@ -19,6 +19,14 @@ struct WorkspaceBox {
   }
 };
 
+// `shared:`: MODE_SHARED defaults (docs/skills.md "Shared mode").
+struct SharedModeConfig {
+  std::string plane = "yz";      // skill axes for 2D skills (xy, xz, yz); 3D skills use xyz
+  double scale = 0.01;           // m per skill unit (1 unit = 1 cm)
+  double max_autonomy_s = 10.0;  // a skill drives through dropouts up to this long (lease kept)
+  double status_hz = 10.0;       // SkillStatus telemetry rate
+};
+
 struct GatewayConfig {
   std::string listen = "tcp://127.0.0.1:7500";
   std::string rt = "tcp://127.0.0.1:7600";
@@ -31,6 +39,7 @@ struct GatewayConfig {
   double rt_timeout_ms = 500.0;
   int max_sessions = 64;
   std::map<std::string, WorkspaceBox> workspace;  // by robot name
+  SharedModeConfig shared;
 };
 
 Result<GatewayConfig> load_gateway_config(const std::filesystem::path& file);

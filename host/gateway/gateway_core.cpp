@@ -41,8 +41,94 @@ int GatewayCore::arm_index(const std::string& name) const {
   return -1;
 }
 
+std::int64_t GatewayCore::lease_deadline_ns() const {
+  if (shared_ && shared_->autonomy_active()) {
+    return lease_expires_ns_ + static_cast<std::int64_t>(shared_->config().max_autonomy_s * 1e9);
+  }
+  return lease_expires_ns_;
+}
+
 bool GatewayCore::holds_lease(const std::string& id, std::int64_t now_ns) const {
-  return lease_holder_ && *lease_holder_ == id && now_ns <= lease_expires_ns_;
+  return lease_holder_ && *lease_holder_ == id && now_ns <= lease_deadline_ns();
+}
+
+void GatewayCore::end_shared(std::vector<v1::Frame>* to_rt) {
+  if (!shared_ || !shared_->active()) return;
+  shared_->end();
+  mode_ = v1::MODE_DIRECT;
+  if (to_rt != nullptr) {
+    v1::Frame m;
+    m.mutable_set_mode()->set_mode(v1::MODE_DIRECT);
+    to_rt->push_back(std::move(m));
+  }
+  v1::Frame st;
+  *st.mutable_skill_status() = shared_->status();
+  telemetry_.push_back(std::move(st));
+}
+
+void GatewayCore::drain_telemetry(std::vector<v1::Frame>& to_ops) {
+  for (auto& f : telemetry_) to_ops.push_back(std::move(f));
+  telemetry_.clear();
+}
+
+v1::Frame GatewayCore::set_mode(ClientRecord& c, const v1::Frame& f, std::vector<v1::Frame>& to_rt) {
+  using E = v1::Error;
+  auto err = [&](E::Code code, const std::string& msg) {
+    return error_reply(c, proto::wire_error(code, msg));
+  };
+  const auto& sm = f.set_mode();
+  const auto m = sm.mode();
+  if (m != v1::MODE_DIRECT && m != v1::MODE_SHARED && m != v1::MODE_AUTONOMOUS) {
+    return err(E::OUT_OF_RANGE, "set_mode.mode must be DIRECT, SHARED or AUTONOMOUS");
+  }
+  if (m == v1::MODE_AUTONOMOUS) {
+    return err(E::UNSUPPORTED, "MODE_AUTONOMOUS is not available in this version; use DIRECT or "
+                               "SHARED");
+  }
+  if (m == v1::MODE_DIRECT) {
+    end_shared(nullptr);
+    mode_ = m;
+    to_rt.push_back(f);
+    return ok_reply();
+  }
+  if (!shared_) {
+    return err(E::UNSUPPORTED, "MODE_SHARED needs skill models: start sai-host with --skills DIR "
+                               "(trained by `sai-host skills train`)");
+  }
+  const std::string arm = sm.arm().empty() ? arms_.front().name : sm.arm();
+  if (arm_index(arm) < 0) {
+    std::string known;
+    for (const auto& a : arms_) known += (known.empty() ? "" : ", ") + a.name;
+    return err(E::UNKNOWN_ARM, "set_mode.arm: unknown arm '" + arm + "'; " + robot_ + " has: " + known);
+  }
+  Eigen::Vector3d origin;
+  if (sm.has_skill_origin()) {
+    origin = {sm.skill_origin().x(), sm.skill_origin().y(), sm.skill_origin().z()};
+  } else {
+    const v1::ArmState* st = nullptr;
+    if (rt_state_) {
+      for (const auto& a : rt_state_->arms()) {
+        if (a.arm() == arm) st = &a;
+      }
+    }
+    if (st == nullptr) {
+      return err(E::RT_UNAVAILABLE, "set_mode: no state of arm '" + arm + "' from sai-rt yet to "
+                                    "anchor the skill frame; retry, or send skill_origin");
+    }
+    origin = {st->ee_pose().position().x(), st->ee_pose().position().y(),
+              st->ee_pose().position().z()};
+  }
+  const int dim = shared_->skill_dim();
+  const std::string plane = !sm.plane().empty() ? sm.plane()
+                            : dim == 3          ? std::string("xyz")
+                                                : shared_->config().plane;
+  const double scale = sm.scale() != 0.0 ? sm.scale() : shared_->config().scale;
+  auto frame = make_skill_frame(plane, origin, scale, dim);
+  if (!frame) return err(E::OUT_OF_RANGE, "set_mode: " + frame.error().message);
+  shared_->begin(arm, std::move(*frame));
+  mode_ = m;
+  to_rt.push_back(f);
+  return ok_reply("shared mode on arm '" + arm + "', skill plane " + plane);
 }
 
 bool GatewayCore::rt_link_ok(std::int64_t now_ns) const {
@@ -146,7 +232,7 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
 
   auto need_lease = [&]() -> std::optional<v1::Frame> {
     if (holds_lease(id, now_ns)) return std::nullopt;
-    if (lease_holder_ && now_ns <= lease_expires_ns_) {
+    if (lease_holder_ && now_ns <= lease_deadline_ns()) {
       return err(E::LEASE_HELD, "the control lease is held by '" +
                                     clients_[*lease_holder_].name + "'; wait for its release");
     }
@@ -200,7 +286,7 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
   switch (f.body_case()) {
     case v1::Frame::kLease: {
       const auto a = f.lease().action();
-      const bool expired = !lease_holder_ || now_ns > lease_expires_ns_;
+      const bool expired = !lease_holder_ || now_ns > lease_deadline_ns();
       if (a == v1::LeaseRequest::ACQUIRE || a == v1::LeaseRequest::RENEW) {
         if (c.role != v1::ROLE_OPERATOR) {
           return err(E::NOT_PERMITTED, "observers cannot take the control lease; hello as operator");
@@ -217,6 +303,7 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
       } else if (a == v1::LeaseRequest::RELEASE) {
         if (holds_lease(id, now_ns)) {
           lease_holder_.reset();
+          end_shared(&to_rt);
           v1::Frame h;
           h.mutable_hold();
           to_rt.push_back(h);
@@ -228,7 +315,7 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
       auto* lr = r.mutable_lease_reply();
       lr->set_held(holds_lease(id, now_ns));
       lr->set_holder(lease_holder_ ? clients_[*lease_holder_].name : "");
-      lr->set_expires_in_s(lease_holder_ ? static_cast<double>(lease_expires_ns_ - now_ns) * 1e-9 : 0.0);
+      lr->set_expires_in_s(lease_holder_ ? static_cast<double>(lease_deadline_ns() - now_ns) * 1e-9 : 0.0);
       return r;
     }
     case v1::Frame::kStatusRequest: {
@@ -280,17 +367,7 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
     }
     case v1::Frame::kSetMode: {
       if (auto e = need_lease()) return *e;
-      const auto m = f.set_mode().mode();
-      if (m != v1::MODE_DIRECT && m != v1::MODE_SHARED && m != v1::MODE_AUTONOMOUS) {
-        return err(E::OUT_OF_RANGE, "set_mode.mode must be DIRECT, SHARED or AUTONOMOUS");
-      }
-      if (m != v1::MODE_DIRECT) {
-        return err(E::UNSUPPORTED, "only MODE_DIRECT is available in this version (shared "
-                                   "autonomy comes with the skill issue)");
-      }
-      mode_ = m;
-      to_rt.push_back(f);
-      return ok_reply();
+      return set_mode(c, f, to_rt);
     }
     case v1::Frame::kTeleop:
     case v1::Frame::kGoal: {
@@ -304,6 +381,11 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
       }
       if (teleop) {
         if (auto e = check_rate(idx)) return *e;
+        if (shared_ && shared_->active() && shared_->arm() == f.teleop().arm()) {
+          // Shared mode: the sample goes to arbitration, which sends the robot's goals.
+          shared_->on_teleop(f.teleop(), now_ns);
+          return ok_reply();
+        }
       }
       v1::Frame out = f;
       if (teleop && out.teleop().sample_stamp_ns() == 0) {
@@ -369,9 +451,11 @@ void GatewayCore::on_rt_frame(const v1::Frame& f, std::int64_t now_ns) {
 }
 
 void GatewayCore::tick(std::int64_t now_ns, std::vector<v1::Frame>& to_rt) {
-  if (lease_holder_ && now_ns > lease_expires_ns_) {
+  if (shared_) shared_->tick(now_ns, to_rt, telemetry_);
+  if (lease_holder_ && now_ns > lease_deadline_ns()) {
     lease_holder_.reset();
     ++lease_expiries_;
+    end_shared(&to_rt);
     v1::Frame h;
     h.mutable_hold();
     to_rt.push_back(h);
@@ -382,11 +466,12 @@ v1::Status GatewayCore::status(std::int64_t now_ns) const {
   v1::Status s;
   s.set_robot(robot_);
   for (const auto& a : arms_) s.add_arms(a.name);
-  if (lease_holder_ && now_ns <= lease_expires_ns_) {
+  if (lease_holder_ && now_ns <= lease_deadline_ns()) {
     auto it = clients_.find(*lease_holder_);
     s.set_lease_holder(it != clients_.end() ? it->second.name : "");
-    s.set_lease_expires_in_s(static_cast<double>(lease_expires_ns_ - now_ns) * 1e-9);
+    s.set_lease_expires_in_s(static_cast<double>(lease_deadline_ns() - now_ns) * 1e-9);
   }
+  if (shared_) *s.mutable_skill() = shared_->status();
   s.set_mode(mode_);
   s.set_rt_link_ok(rt_link_ok(now_ns));
   if (rt_state_) *s.mutable_state() = *rt_state_;
@@ -397,7 +482,7 @@ v1::Status GatewayCore::status(std::int64_t now_ns) const {
     cs->set_requests(c.requests);
     cs->set_errors(c.errors);
     cs->set_rate_limited(c.rate_limited);
-    cs->set_lease_holder(lease_holder_ && *lease_holder_ == id && now_ns <= lease_expires_ns_);
+    cs->set_lease_holder(lease_holder_ && *lease_holder_ == id && now_ns <= lease_deadline_ns());
   }
   s.set_malformed_frames(malformed_);
   return s;

@@ -9,11 +9,13 @@
 
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "host/gateway/gateway_config.hpp"
+#include "host/gateway/shared_mode.hpp"
 #include "proto/codec.hpp"
 #include "shared/robot/robot_model.hpp"
 
@@ -50,8 +52,13 @@ class GatewayCore {
                        std::int64_t now_ns, std::vector<v1::Frame>& to_rt);
   // State and statistics from sai-rt.
   void on_rt_frame(const v1::Frame& f, std::int64_t now_ns);
-  // Periodic work: lease expiry (-> Hold to sai-rt), session clean-up.
+  // Periodic work: lease expiry (-> Hold to sai-rt), session clean-up, shared-mode arbitration.
   void tick(std::int64_t now_ns, std::vector<v1::Frame>& to_rt);
+  // Frames for operators (SkillStatus in shared mode) produced since the last call.
+  void drain_telemetry(std::vector<v1::Frame>& to_ops);
+  // Makes MODE_SHARED available (sai-host --skills DIR).
+  void enable_shared(std::unique_ptr<SharedMode> shared) { shared_ = std::move(shared); }
+  const SharedMode* shared() const { return shared_.get(); }
 
   v1::Status status(std::int64_t now_ns) const;
   const ClientRecord* client(const std::string& id) const;
@@ -67,6 +74,10 @@ class GatewayCore {
                      std::int64_t now_ns, std::vector<v1::Frame>& to_rt);
   int arm_index(const std::string& name) const;
   bool holds_lease(const std::string& id, std::int64_t now_ns) const;
+  // The lease expiry, extended by max_autonomy_s while a skill drives the shared arm.
+  std::int64_t lease_deadline_ns() const;
+  void end_shared(std::vector<v1::Frame>* to_rt);
+  v1::Frame set_mode(ClientRecord& c, const v1::Frame& f, std::vector<v1::Frame>& to_rt);
 
   GatewayConfig config_;
   std::string robot_;
@@ -81,6 +92,8 @@ class GatewayCore {
   std::optional<v1::RobotState> rt_state_;
   std::int64_t rt_last_ns_ = 0;
   std::uint64_t session_counter_ = 0;
+  std::unique_ptr<SharedMode> shared_;
+  std::vector<v1::Frame> telemetry_;
 };
 
 }  // namespace sai::host

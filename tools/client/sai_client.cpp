@@ -1,5 +1,7 @@
 #include "tools/client/sai_client.hpp"
 
+#include <cerrno>
+
 #include <zmq.hpp>
 
 #include "proto/curve_keys.hpp"
@@ -108,6 +110,22 @@ Result<void> Client::send_async(v1::Frame f) {
   return {};
 }
 
+namespace {
+
+// zmq::poll that reports a signal (EINTR, e.g. SIGINT during `saictl record`) as false instead
+// of throwing, so the callers' stop flags are looked at.
+bool wait_readable(zmq::pollitem_t* items, std::int64_t timeout_ms) {
+  try {
+    zmq::poll(items, 1, std::chrono::milliseconds(timeout_ms));
+    return true;
+  } catch (const zmq::error_t& e) {
+    if (e.num() == EINTR) return false;
+    throw;
+  }
+}
+
+}  // namespace
+
 Result<v1::Frame> Client::wait_reply(int timeout_ms) {
   zmq::pollitem_t items[] = {{static_cast<void*>(impl_->dealer), 0, ZMQ_POLLIN, 0}};
   const std::int64_t end = realtime::monotonic_ns() + std::int64_t{timeout_ms} * 1000000;
@@ -125,7 +143,9 @@ Result<v1::Frame> Client::wait_reply(int timeout_ms) {
                                                  " within " + std::to_string(timeout_ms) +
                                                  " ms; is it running (and is the key right)?");
     }
-    zmq::poll(items, 1, std::chrono::milliseconds(left));
+    if (!wait_readable(items, left)) {
+      return make_error(ErrorCode::kIo, "interrupted while waiting for a reply from sai-host");
+    }
   }
 }
 
@@ -216,7 +236,7 @@ std::optional<v1::Frame> Client::next_telemetry(int timeout_ms) {
     }
     const std::int64_t left = (end - realtime::monotonic_ns()) / 1000000;
     if (left <= 0) return std::nullopt;
-    zmq::poll(items, 1, std::chrono::milliseconds(left));
+    if (!wait_readable(items, left)) return std::nullopt;  // a signal: let the caller look
   }
 }
 

@@ -14,6 +14,12 @@ std::filesystem::path letter_file(char letter) {
   return root / "letters2d" / "csv" / (std::string(1, letter) + ".csv");
 }
 
+bool is_letter_file(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  std::string header;
+  return in && std::getline(in, header) && header.rfind("demo,t,x,y", 0) == 0;
+}
+
 Result<std::vector<TrajectorySample>> load_trajectory(const std::filesystem::path& file, int demo,
                                                       const PlaneMapping& map) {
   std::ifstream in(file);
@@ -23,7 +29,7 @@ Result<std::vector<TrajectorySample>> load_trajectory(const std::filesystem::pat
   }
   std::string header;
   std::getline(in, header);
-  const bool letter = header.rfind("demo,t,x,y", 0) == 0;
+  const bool letter = is_letter_file(file);
   int a0 = 0, a1 = 0;
   if (letter) {
     if (map.plane.size() != 2) {
