@@ -153,6 +153,7 @@ struct Skills {
 const Skills& skills() {
   static const Skills s = [] {
     Skills out;
+    const auto cfg = sk::default_skill_config();  // = config/skills/skill_cpd.yaml (K = 15, prior)
     const char* env = std::getenv("SAI_DATA_DIR");
     const std::filesystem::path dir =
         std::filesystem::path(env ? env : SAI_DEFAULT_DATA_DIR) / "letters2d" / "csv";
@@ -162,7 +163,7 @@ const Skills& skills() {
         auto demos = sk::load_demos_csv(f);
         if (!demos) continue;
         auto train = sk::select_demos(*demos, "first:-2");
-        auto m = sk::train_hsmm(f.stem().string(), *train, 0.01, {});
+        auto m = sk::train_hsmm(f.stem().string(), *train, cfg.sample_period_s, cfg.hsmm);
         if (!m) continue;
         out.models.push_back(*m);
         out.operators.push_back(demos->back());
@@ -175,7 +176,7 @@ const Skills& skills() {
         t.col(0) *= 1.0 + 0.02 * i + 0.01 * n;
         demos.push_back(t);
       }
-      out.models.push_back(*sk::train_hsmm("syn" + std::to_string(i), demos, 0.01, {}));
+      out.models.push_back(*sk::train_hsmm("syn" + std::to_string(i), demos, cfg.sample_period_s, cfg.hsmm));
       out.operators.push_back(demos.front());
     }
     return out;

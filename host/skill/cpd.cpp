@@ -32,7 +32,9 @@ using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eig
 
 // Buffers reused across the iterations of one registration: O(M D) memory.
 struct EStepWorkspace {
-  std::vector<int> order;  // centroid index by position along the sort axis
+  std::vector<int> order;   // centroid index by position along the sort axis
+  std::vector<int> xorder;  // target index by position along the sort axis
+  int xaxis = -1;           // the axis xorder is sorted along (-1: none; the targets are fixed)
   RowMajorMatrix ys;       // D x M, the centroids in `order`
   RowMajorMatrix acc;      // (1 + D) x M, in `order`: row 0 = P1, rows 1.. = (P X)^T
   Eigen::ArrayXd work;     // M + 4 (the kernels pad to a multiple of 4)
@@ -145,9 +147,11 @@ SAI_CPD_KERNEL void accumulate_row(double* acc, long stride, int rows, const dou
 // centroid's squared distance. Each skipped term is below truncation / M times the row's largest
 // term, so a row's skipped mass is at most `truncation` times its kept mass (relative error <=
 // truncation in P1, Pt1, PX and the objective). The centroids are sorted along their widest
-// axis, so a row's evaluated centroids are one contiguous run (two binary searches) and the run
-// is evaluated with the vectorised exp. Each row is scaled by its largest term (log-sum-exp), so
-// far points never underflow to 0/0. truncation = 0: every term, exactly.
+// axis, so a row's evaluated centroids are one contiguous run and the run is evaluated with the
+// vectorised exp; the targets are visited in order along the same axis, so the run's ends (and the
+// nearest-centroid guess) move a few places from one target to the next instead of being found
+// by binary searches (which cost ~15 % of a registration). Each row is scaled by its largest term
+// (log-sum-exp), so far points never underflow to 0/0. truncation = 0: every term, exactly.
 void e_step(const Eigen::MatrixXd& x, const Eigen::MatrixXd& ty, double sigma2, double w,
             double truncation, EStep& out, EStepWorkspace& ws) {
   const int n = static_cast<int>(x.rows());
@@ -190,12 +194,26 @@ void e_step(const Eigen::MatrixXd& x, const Eigen::MatrixXd& ty, double sigma2, 
   double nll = 0.0;
   double xi[3] = {0.0, 0.0, 0.0};
   double f[4];
-  for (int i = 0; i < n; ++i) {
+  // Windowed: the targets in order along the sort axis too, so each window bound moves a few
+  // places from the previous target's (the same bounds as binary searches, without them).
+  const int xaxis = windowed ? axis : -1;
+  if (ws.xaxis != xaxis || static_cast<int>(ws.xorder.size()) != n) {
+    ws.xorder.resize(n);
+    for (int i = 0; i < n; ++i) ws.xorder[i] = i;
+    if (windowed) {
+      std::sort(ws.xorder.begin(), ws.xorder.end(), [&](int a, int b) {
+        return x(a, axis) < x(b, axis) || (x(a, axis) == x(b, axis) && a < b);
+      });
+    }
+    ws.xaxis = xaxis;
+  }
+  int pos = 0, lo = 0, hi = m;
+  for (int ii = 0; ii < n; ++ii) {
+    const int i = ws.xorder[ii];
     for (int dd = 0; dd < d; ++dd) xi[dd] = x(i, dd);
-    int lo = 0, hi = m;
     if (windowed) {
       const double xa = x(i, axis);
-      const int pos = static_cast<int>(std::lower_bound(key, key + m, xa) - key);
+      while (pos < m && key[pos] < xa) ++pos;  // lower_bound: xa does not decrease
       double u = std::numeric_limits<double>::infinity();
       for (int j = std::max(0, pos - 2); j < std::min(m, pos + 2); ++j) {
         double d2 = 0.0;
@@ -203,8 +221,12 @@ void e_step(const Eigen::MatrixXd& x, const Eigen::MatrixXd& ty, double sigma2, 
         u = std::min(u, d2);
       }
       const double r = std::sqrt(u + span);
-      lo = static_cast<int>(std::lower_bound(key, key + m, xa - r) - key);
-      hi = static_cast<int>(std::upper_bound(key + lo, key + m, xa + r) - key);
+      // lo: the first key >= xa - r; hi: the first key > xa + r (lower / upper bound).
+      while (lo < m && key[lo] < xa - r) ++lo;
+      while (lo > 0 && key[lo - 1] >= xa - r) --lo;
+      while (hi < m && key[hi] <= xa + r) ++hi;
+      while (hi > 0 && key[hi - 1] > xa + r) --hi;
+      hi = std::max(hi, lo);
     }
     const int len = hi - lo;
     double d2min = 0.0;
