@@ -17,6 +17,7 @@
 
 #include <Eigen/Geometry>
 
+#include "bench/cpd_problems.hpp"
 #include "host/skill/arbitration.hpp"
 #include "host/skill/cpd.hpp"
 #include "host/skill/demo_io.hpp"
@@ -37,43 +38,6 @@ Eigen::MatrixXd curve(int m) {
   return y;
 }
 
-// The CPD problems (keep in sync with tests/unit/test_cpd.cpp, which checks that they are solved
-// to the accuracy asserted here): letter N, demonstration 0, of letters2d resampled to 200 points
-// equally spaced along the path (as Skill-CPD's Delta_d resampling does; a polyline N when the data
-// are not there), a known similarity or a smooth deformation, 0.05 cm noise per axis.
-Eigen::MatrixXd letter(int m) {
-  const char* env = std::getenv("SAI_DATA_DIR");
-  const std::filesystem::path file =
-      std::filesystem::path(env ? env : SAI_DEFAULT_DATA_DIR) / "letters2d" / "csv" / "N.csv";
-  Eigen::MatrixXd p;
-  if (auto demos = sk::load_demos_csv(file); demos && !demos->empty()) {
-    p = demos->front().leftCols(2);
-  } else {
-    p.resize(4, 2);  // a polyline N, 10 cm x 8 cm
-    p << -4, -5, -4, 5, 4, -5, 4, 5;
-  }
-  std::vector<double> s(p.rows(), 0.0);
-  for (int i = 1; i < p.rows(); ++i) s[i] = s[i - 1] + (p.row(i) - p.row(i - 1)).norm();
-  Eigen::MatrixXd out(m, 2);
-  int j = 0;
-  for (int i = 0; i < m; ++i) {
-    const double t = s.back() * i / (m - 1);
-    while (j + 2 < p.rows() && s[j + 1] < t) ++j;
-    const double a = s[j + 1] > s[j] ? std::clamp((t - s[j]) / (s[j + 1] - s[j]), 0.0, 1.0) : 0.0;
-    out.row(i) = (1 - a) * p.row(j) + a * p.row(j + 1);
-  }
-  return out;
-}
-
-// The options Skill-CPD uses at run time (config/skills/skill_cpd.yaml), without the time budget
-// so that every run goes to convergence.
-sk::CpdOptions options() {
-  auto c = sk::load_skill_config(sk::default_skill_config_path());
-  sk::CpdOptions o = c ? c->params.rigid_cpd : sk::default_skill_config().params.rigid_cpd;
-  o.time_budget_s = 0.0;
-  return o;
-}
-
 double set_distance(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
   double s = 0.0;
   for (int i = 0; i < a.rows(); ++i) s += (b.rowwise() - a.row(i)).rowwise().norm().minCoeff();
@@ -81,15 +45,13 @@ double set_distance(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
 }
 
 void BM_CpdRigid200(benchmark::State& state) {
-  const Eigen::MatrixXd y = letter(200);
-  const Eigen::Matrix2d rot = Eigen::Rotation2Dd(0.5).toRotationMatrix();
-  const double scale = 1.2;
-  const Eigen::Vector2d shift(3.0, -2.0);
-  std::mt19937 rng(3);
-  std::normal_distribution<double> noise(0.0, 0.05);
-  Eigen::MatrixXd x = (scale * y * rot.transpose()).rowwise() + shift.transpose();
-  for (int i = 0; i < x.rows(); ++i) x.row(i) += Eigen::RowVector2d(noise(rng), noise(rng));
-  const sk::CpdOptions o = options();
+  const sai::bench::SimilarityProblem b = sai::bench::similarity_problem();
+  const Eigen::MatrixXd& x = b.x;
+  const Eigen::MatrixXd& y = b.y;
+  const Eigen::Matrix2d& rot = b.rotation;
+  const double scale = b.scale;
+  const Eigen::Vector2d& shift = b.translation;
+  const sk::CpdOptions o = sai::bench::runtime_cpd_options();
   sai::Result<sk::CpdResult> r;
   for (auto _ : state) {
     r = sk::cpd_register(x, y, sk::CpdTransform::kRigid, o);
@@ -110,15 +72,8 @@ void BM_CpdRigid200(benchmark::State& state) {
 BENCHMARK(BM_CpdRigid200)->Unit(benchmark::kMicrosecond);
 
 void BM_CpdNonRigid200(benchmark::State& state) {
-  const Eigen::MatrixXd y = letter(200);
-  std::mt19937 rng(4);
-  std::normal_distribution<double> noise(0.0, 0.05);
-  Eigen::MatrixXd x = y;
-  for (int i = 0; i < x.rows(); ++i) {
-    x(i, 0) += 0.8 * std::sin(0.3 * y(i, 1)) + noise(rng);
-    x(i, 1) += 0.6 * std::cos(0.25 * y(i, 0)) + noise(rng);
-  }
-  sk::CpdOptions o = options();
+  const auto [x, y] = sai::bench::deformation_problem();
+  sk::CpdOptions o = sai::bench::runtime_cpd_options();
   const sk::GaussKernel kernel =
       state.range(0) == 0 ? sk::GaussKernel::kDirect : sk::GaussKernel::kLowRank;
   std::string label =

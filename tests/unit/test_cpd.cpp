@@ -15,6 +15,8 @@
 
 #include <Eigen/Geometry>
 
+#include "bench/cpd_problems.hpp"
+
 #include "host/skill/demo_io.hpp"
 #include "host/skill/skill_config.hpp"
 
@@ -208,74 +210,11 @@ TEST(Cpd, DegenerateInputsAreErrorsOrSafe) {
   EXPECT_NE(aff.error().message.find("collinear"), std::string::npos);
 }
 
-// --- The benchmark's problems (keep in sync with bench/bench_skill.cpp) -------------------------
-
-// Letter N, demonstration 0, of letters2d resampled to m points equally spaced along the path (as
-// Skill-CPD's Delta_d resampling does); a polyline N when the data are not there.
-Eigen::MatrixXd bench_letter(int m) {
-  const char* env = std::getenv("SAI_DATA_DIR");
-  const std::filesystem::path file =
-      std::filesystem::path(env ? env : SAI_DEFAULT_DATA_DIR) / "letters2d" / "csv" / "N.csv";
-  Eigen::MatrixXd p;
-  if (auto demos = load_demos_csv(file); demos && !demos->empty()) {
-    p = demos->front().leftCols(2);
-  } else {
-    p.resize(4, 2);  // a polyline N, 10 cm x 8 cm
-    p << -4, -5, -4, 5, 4, -5, 4, 5;
-  }
-  std::vector<double> s(p.rows(), 0.0);
-  for (int i = 1; i < p.rows(); ++i) s[i] = s[i - 1] + (p.row(i) - p.row(i - 1)).norm();
-  Eigen::MatrixXd out(m, 2);
-  int j = 0;
-  for (int i = 0; i < m; ++i) {
-    const double t = s.back() * i / (m - 1);
-    while (j + 2 < p.rows() && s[j + 1] < t) ++j;
-    const double a = s[j + 1] > s[j] ? std::clamp((t - s[j]) / (s[j + 1] - s[j]), 0.0, 1.0) : 0.0;
-    out.row(i) = (1 - a) * p.row(j) + a * p.row(j + 1);
-  }
-  return out;
-}
-
-struct BenchSimilarity {
-  Eigen::MatrixXd x, y;
-  Eigen::Matrix2d rotation = Eigen::Rotation2Dd(0.5).toRotationMatrix();
-  double scale = 1.2;
-  Eigen::Vector2d translation{3.0, -2.0};
-};
-
-BenchSimilarity bench_similarity() {
-  BenchSimilarity b;
-  b.y = bench_letter(200);
-  std::mt19937 rng(3);
-  std::normal_distribution<double> noise(0.0, 0.05);  // cm
-  b.x = (b.scale * b.y * b.rotation.transpose()).rowwise() + b.translation.transpose();
-  for (int i = 0; i < b.x.rows(); ++i) b.x.row(i) += Eigen::RowVector2d(noise(rng), noise(rng));
-  return b;
-}
-
-std::pair<Eigen::MatrixXd, Eigen::MatrixXd> bench_deformation() {
-  const Eigen::MatrixXd y = bench_letter(200);
-  std::mt19937 rng(4);
-  std::normal_distribution<double> noise(0.0, 0.05);
-  Eigen::MatrixXd x = y;
-  for (int i = 0; i < x.rows(); ++i) {
-    x(i, 0) += 0.8 * std::sin(0.3 * y(i, 1)) + noise(rng);
-    x(i, 1) += 0.6 * std::cos(0.25 * y(i, 0)) + noise(rng);
-  }
-  return {x, y};
-}
-
-CpdOptions runtime_options() {
-  auto c = load_skill_config(default_skill_config_path());
-  EXPECT_TRUE(c.has_value()) << c.error().message;
-  CpdOptions o = c ? c->params.rigid_cpd : default_skill_config().params.rigid_cpd;
-  o.time_budget_s = 0.0;  // the benchmark runs to convergence
-  return o;
-}
+// --- The benchmark's problems (bench/cpd_problems.hpp) are solved to the accuracy it reports ---
 
 TEST(CpdBench, RigidProblemIsSolvedWithTheRuntimeOptions) {
-  const BenchSimilarity b = bench_similarity();
-  auto res = cpd_register(b.x, b.y, CpdTransform::kRigid, runtime_options());
+  const sai::bench::SimilarityProblem b = sai::bench::similarity_problem();
+  auto res = cpd_register(b.x, b.y, CpdTransform::kRigid, sai::bench::runtime_cpd_options());
   ASSERT_TRUE(res.has_value()) << res.error().message;
   EXPECT_EQ(res->stop, CpdStop::kConverged);
   EXPECT_NEAR(res->scale, b.scale, 0.005);
@@ -286,8 +225,8 @@ TEST(CpdBench, RigidProblemIsSolvedWithTheRuntimeOptions) {
 }
 
 TEST(CpdBench, NonRigidProblemIsSolvedWithTheRuntimeOptionsAndBothKernels) {
-  auto [x, y] = bench_deformation();
-  CpdOptions o = runtime_options();
+  auto [x, y] = sai::bench::deformation_problem();
+  CpdOptions o = sai::bench::runtime_cpd_options();
   const double before = (y - x).rowwise().norm().mean();
   Eigen::MatrixXd results[2];
   for (GaussKernel kernel : {GaussKernel::kDirect, GaussKernel::kLowRank}) {
@@ -306,7 +245,7 @@ TEST(CpdBench, NonRigidProblemIsSolvedWithTheRuntimeOptionsAndBothKernels) {
 // --- The truncated, vectorised E-step --------------------------------------------------------
 
 TEST(CpdEStep, TruncationChangesTheResultByLessThanItsBound) {
-  const BenchSimilarity b = bench_similarity();
+  const sai::bench::SimilarityProblem b = sai::bench::similarity_problem();
   CpdOptions o;
   o.w = 0.1;
   o.max_iterations = 60;
@@ -318,7 +257,7 @@ TEST(CpdEStep, TruncationChangesTheResultByLessThanItsBound) {
   ASSERT_TRUE(exact && truncated);
   EXPECT_LT((exact->transformed - truncated->transformed).cwiseAbs().maxCoeff(), 1e-8);
   EXPECT_NEAR(exact->sigma2, truncated->sigma2, 1e-9 * exact->sigma2);
-  auto [x, y] = bench_deformation();
+  auto [x, y] = sai::bench::deformation_problem();
   o.truncation = 0.0;
   auto nr_exact = cpd_register(x, y, CpdTransform::kNonRigid, o);
   o.truncation = 1e-12;
