@@ -144,6 +144,8 @@ void SharedMode::on_teleop(const v1::TeleopSample& s, std::int64_t now_ns) {
   if (link_.on_sample(now_ns) == netmon::LinkEvent::kReconnected) {
     ++reconnections_;
     arb_.on_reconnect(now_ns);
+    recent_.clear();  // the speed window must not span the gap
+    recent_next_ = 0;
   }
   const auto& p = s.pose().position();
   last_world_ = Eigen::Vector3d(p.x(), p.y(), p.z());
