@@ -10,15 +10,7 @@ cd "$(dirname "$0")/.."
 bash scripts/build.sh sai-rt sai-host saictl >/dev/null
 BUILD_DIR=${SAI_BUILD_DIR:-build}
 ROBOT=${ROBOT:-config/robots/jaco2.yaml}
-RUN=$(mktemp -d /tmp/sai-demo.XXXXXX)
-PIDS=()
-stop_all() {
-  for p in "${PIDS[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
-  for p in "${PIDS[@]}"; do wait "$p" 2>/dev/null || true; done
-  PIDS=()
-}
-trap 'stop_all; rm -rf "$RUN"' EXIT
-trap 'exit 130' INT TERM
+source scripts/lib/processes.sh sai-demo
 
 PLANNER=rmrc
 if "$BUILD_DIR/rt/sai-rt" --help | grep -q nmpc; then PLANNER=nmpc; fi

@@ -32,15 +32,7 @@ CONFIG=${CONFIG:-config/skills/feeding3d.yaml}
 ROBOT=config/robots/movo.yaml
 ARM=right
 SKILLS="$BUILD_DIR/host/skill/sai-skills"
-RUN=$(mktemp -d /tmp/sai-feeding-run.XXXXXX)
-PIDS=()
-stop_all() {
-  for p in "${PIDS[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
-  for p in "${PIDS[@]}"; do wait "$p" 2>/dev/null || true; done
-  PIDS=()
-}
-trap 'stop_all; rm -rf "$RUN"' EXIT
-trap 'exit 130' INT TERM
+source scripts/lib/processes.sh sai-feeding-run
 
 rm -rf "$OUT/operator" "$OUT/rec" "$OUT/demos" "$OUT/models"
 mkdir -p "$OUT/rec" "$OUT/demos"
