@@ -55,8 +55,7 @@ class Feeding : public ::testing::Test {
     host_.stop();
     rt_.stop();
     if (HasFailure()) {
-      std::printf("--- sai-rt log ---\n%s\n--- sai-host log ---\n%s\n",
-                  slurp(dir_ / "rt.log").c_str(), slurp(dir_ / "host.log").c_str());
+      sai::test::print_process_logs(dir_);
     }
     fs::remove_all(dir_);
   }

@@ -18,7 +18,6 @@ using namespace sai;
 namespace fs = std::filesystem;
 using test::Proc;
 using test::run_cmd;
-using test::slurp;
 
 const std::string kBin = SAI_BINARY_DIR;
 const std::string kRobot = SAI_CONFIG_DIR "/robots/jaco2.yaml";
@@ -50,8 +49,7 @@ class SharedStream : public ::testing::Test {
     host_.stop();
     rt_.stop();
     if (HasFailure()) {
-      std::printf("--- sai-rt log ---\n%s\n--- sai-host log ---\n%s\n", slurp(dir_ / "rt.log").c_str(),
-                  slurp(dir_ / "host.log").c_str());
+      sai::test::print_process_logs(dir_);
     }
     fs::remove_all(dir_);
   }

@@ -92,4 +92,10 @@ inline std::string slurp(const std::filesystem::path& f) {
   return s;
 }
 
+// The logs of a failed process test: DIR/rt.log (sai-rt) and DIR/host.log (sai-host).
+inline void print_process_logs(const std::filesystem::path& dir) {
+  std::printf("--- sai-rt log ---\n%s\n--- sai-host log ---\n%s\n", slurp(dir / "rt.log").c_str(),
+              slurp(dir / "host.log").c_str());
+}
+
 }  // namespace sai::test
