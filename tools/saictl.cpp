@@ -359,6 +359,7 @@ int cmd_stream(Client& c, const Opts& o) {
   std::optional<std::array<double, 3>> last_ee, last_goal;
   std::vector<std::string> modes;
   std::string skill_seen;
+  bool skill_in_drop = false;
   std::uint64_t dropouts_seen = 0;
   auto traj_time = [&] { return t0 == 0 ? -1.0 : static_cast<double>(realtime::monotonic_ns() - t0) * 1e-9; };
   auto collect = [&] {
@@ -367,7 +368,14 @@ int cmd_stream(Client& c, const Opts& o) {
       if (f->has_skill_status()) {
         const auto& ss = f->skill_status();
         if (modes.empty() || modes.back() != ss.mode()) modes.push_back(ss.mode());
-        if (!ss.skill().empty() && ss.mode() != "direct") skill_seen = ss.skill();
+        // The skill that drove the robot: the first one in the --drop-at window (other, spurious
+        // dropouts, e.g. the sender stalling, may switch to other skills later), else the last.
+        const double tt = traj_time();
+        const bool in_drop = drop_t0 >= 0.0 && tt >= drop_t0 && tt < drop_t1;
+        if (!ss.skill().empty() && ss.mode() != "direct" && !skill_in_drop) {
+          skill_seen = ss.skill();
+          skill_in_drop = in_drop;
+        }
         latency_max_us = std::max(latency_max_us, ss.switch_latency_us());
         switch_step_max = std::max(switch_step_max, ss.switch_step_max());
         dropouts_seen = std::max<std::uint64_t>(dropouts_seen, ss.dropouts());
