@@ -77,11 +77,19 @@ Result<void> Arbitrator::push_sample(std::int64_t, const Eigen::VectorXd& positi
     return make_error(ErrorCode::kInvalidArgument, status_.last_error + "; sample dropped");
   }
   connected_ = true;
-  if (gap_) {  // first sample after a dropout: the path restarts where the operator is now
+  if (gap_) {
+    // First sample after a dropout. Within Delta_d of the robot's goal (the skill kept up with the
+    // operator), the operator's path resumes from that goal, so its Delta_d points continue the
+    // robot's (the paper's normalisation: a point is valid once it is Delta_d from the previous
+    // robot point) and the hand-back keeps the operator's phase. Otherwise it restarts where the
+    // operator is now and the hand-back (eq. 5.10, rate-limited) closes the gap.
     gap_ = false;
-    resampler_.start_at(position);
-    path_.push_back(position);
-    cursor_ = path_.size() - 1;
+    const bool resume = last_goal_ && last_goal_->size() == position.size() &&
+                        (position - *last_goal_).norm() <= params_.resample_step;
+    const Eigen::VectorXd start = resume ? *last_goal_ : position;
+    resampler_.start_at(start);
+    path_.push_back(start);
+    cursor_ = resume ? path_.size() : path_.size() - 1;  // the robot is at `start` already
     has_raw_ = false;
   }
   prev_raw_ = has_raw_ ? last_raw_ : position;

@@ -1,6 +1,7 @@
 // Arbitration on scripted dropouts (issue 5 §5): Direct -> Skill -> Takeover (alpha steps) ->
 // Direct; holds when nothing is recognised; never a NaN goal.
 #include "host/skill/arbitration.hpp"
+#include "host/skill/lqt.hpp"
 
 #include <gtest/gtest.h>
 
@@ -301,6 +302,72 @@ TEST(Arbitration, GoalStepNeverExceedsDeltaDThroughDropoutAndHandBack) {
     EXPECT_GT(skill_ticks, 100) << to_string(policy) << ": the scripted dropouts never used the skill";
     EXPECT_GT(takeover_ticks, 50) << to_string(policy);
   }
+}
+
+// The paper's "identical skill" case: the operator draws the skill's own reproduction, so the
+// skill keeps up with them through the dropout. At the reconnection the operator's Delta_d path
+// resumes from the robot's goal (not from the first new sample, which would shift every later
+// point by up to Delta_d), so the hand-back and the direct teleoperation after it stay on the
+// operator's own Delta_d points (the eval's time-indexed ground truth) up to one point.
+TEST(Arbitration, OperatorWhoKeepsUpWithTheSkillResumesOnTheRobotsDeltaDPoints) {
+  const auto ms = models();
+  SkillCpdParams p;
+  Eigen::VectorXd x0 = Eigen::VectorXd::Zero(4);
+  x0.head(2) = ms[0].origin;
+  auto repro = reproduce_skill(ms[0], x0, 0.0, p.lqt_control_weight);
+  ASSERT_TRUE(repro.has_value()) << repro.error().message;
+  const Trajectory& raw = *repro;
+  std::vector<Eigen::VectorXd> truth;
+  std::vector<int> emitted_at;
+  DistanceResampler rs(p.resample_step);
+  for (int i = 0; i < raw.rows(); ++i) {
+    const size_t before = truth.size();
+    rs.push(raw.row(i).transpose(), truth);
+    for (size_t j = before; j < truth.size(); ++j) emitted_at.push_back(i);
+  }
+  const int steps = static_cast<int>(truth.size());
+  ASSERT_GT(steps, 40);
+  auto arb = Arbitrator::create(ms, p, SharedAutonomy::kSkillCpd);
+  ASSERT_TRUE(arb.has_value());
+  const int drop_start = static_cast<int>(0.4 * steps), drop_end = drop_start + 10;
+  int next_raw = 0, skill_ticks = 0;
+  double worst_before = 0.0, worst_after = 0.0;
+  Eigen::VectorXd last_skill_goal;
+  for (int k = 0; k < steps; ++k) {
+    if (k == drop_start) arb->on_dropout(k);
+    const bool disconnected = k >= drop_start && k < drop_end;
+    if (disconnected) {
+      next_raw = emitted_at[k] + 1;  // lost
+    } else {
+      for (; next_raw <= emitted_at[k]; ++next_raw) {
+        ASSERT_TRUE(arb->push_sample(k, raw.row(next_raw).transpose()).has_value());
+      }
+      if (k == drop_end) {
+        // The path restarts at the robot's goal: the skill kept up with the operator.
+        const Trajectory path = arb->operator_path();
+        bool found = false;
+        for (int r = 0; r < path.rows(); ++r) {
+          found = found || (path.row(r).transpose() - last_skill_goal).norm() < 1e-12;
+        }
+        EXPECT_TRUE(found) << "the operator's path did not resume from the robot's goal";
+      }
+    }
+    const Goal g = arb->tick(k);
+    ASSERT_TRUE(g.valid);
+    const double err = (g.position - truth[k]).norm();
+    if (g.mode == ArbitrationMode::kSkill) {
+      ++skill_ticks;
+      last_skill_goal = g.position;
+      worst_before = std::max(worst_before, err);
+    }
+    if (k >= drop_end) worst_after = std::max(worst_after, err);
+  }
+  EXPECT_EQ(skill_ticks, drop_end - drop_start);
+  EXPECT_LT(worst_before, 0.1) << "the skill did not keep up with an operator drawing it";
+  // The hand-back keeps the operator's phase up to one point: where the resumed points lie a hair
+  // ahead of the operator's, each is emitted one sample later, and the goal, one point per tick,
+  // then stays one point (Delta_d) behind.
+  EXPECT_LT(worst_after, p.resample_step + 0.05) << "the hand-back slipped off the operator's phase";
 }
 
 }  // namespace
