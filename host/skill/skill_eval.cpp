@@ -115,6 +115,95 @@ RunResult run_one(Arbitrator& arb, const Trajectory& raw, const std::string& tru
 
 }  // namespace
 
+RecognitionScore score_recognition(SkillRecognizer& rec, const Trajectory& positions,
+                                   const std::string& truth, double at_fraction) {
+  RecognitionScore sc;
+  rec.reset();
+  const int t_len = static_cast<int>(positions.rows());
+  if (t_len == 0) return sc;
+  const int at = std::clamp(static_cast<int>(std::ceil(at_fraction * t_len)), 1, t_len);
+  int stays_from = -1;
+  for (int t = 0; t < t_len; ++t) {
+    (void)rec.update(positions.row(t).transpose());
+    const int r = rec.recognised();
+    const bool ok = r >= 0 && rec.name(r) == truth;
+    if (ok && stays_from < 0) stays_from = t;
+    if (!ok) stays_from = -1;
+    if (t + 1 == at) {
+      sc.correct_at = ok;
+      sc.recognised_at = r;
+    }
+  }
+  if (stays_from >= 0) sc.stays_from = static_cast<double>(stays_from + 1) / t_len;
+  return sc;
+}
+
+Result<CrossValReport> cross_validate_recognition(
+    const std::vector<std::string>& names, const std::vector<std::vector<Trajectory>>& demos,
+    double dt, const HsmmTrainOptions& train, const CrossValOptions& options) {
+  if (names.size() != demos.size() || names.size() < 2) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "cv: need at least 2 skills, each with a name and its demonstrations");
+  }
+  if (options.folds < 2) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "cv: --folds must be at least 2, got " + std::to_string(options.folds));
+  }
+  if (!(options.at_fraction > 0.0 && options.at_fraction <= 1.0)) {
+    return make_error(ErrorCode::kInvalidArgument, "cv: --at must be in (0, 1]");
+  }
+  for (size_t s = 0; s < demos.size(); ++s) {
+    if (static_cast<int>(demos[s].size()) < options.folds) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "cv: skill '" + names[s] + "' has " + std::to_string(demos[s].size()) +
+                            " demonstrations, fewer than --folds " + std::to_string(options.folds) +
+                            "; lower --folds");
+    }
+  }
+  CrossValReport report;
+  int correct = 0, frac_n = 0;
+  double frac_sum = 0.0;
+  for (int f = 0; f < options.folds; ++f) {
+    std::vector<HsmmModel> models;
+    for (size_t s = 0; s < demos.size(); ++s) {
+      std::vector<Trajectory> picked;
+      for (size_t i = 0; i < demos[s].size(); ++i) {
+        if (static_cast<int>(i % options.folds) != f) picked.push_back(demos[s][i]);
+      }
+      auto m = train_hsmm(names[s], picked, dt, train);
+      if (!m) return std::unexpected(m.error());
+      models.push_back(std::move(*m));
+    }
+    auto rec = SkillRecognizer::create(models, options.min_confidence, options.duration_sigmas);
+    if (!rec) return std::unexpected(rec.error());
+    int fold_correct = 0, fold_n = 0;
+    for (size_t s = 0; s < demos.size(); ++s) {
+      for (size_t i = f; i < demos[s].size(); i += options.folds) {
+        const RecognitionScore sc = score_recognition(*rec, demos[s][i], names[s], options.at_fraction);
+        ++fold_n;
+        if (sc.correct_at) {
+          ++fold_correct;
+        } else {
+          ++report.confusions[{names[s], sc.recognised_at >= 0 ? rec->name(sc.recognised_at) : "-"}];
+        }
+        if (sc.stays_from >= 0.0) {
+          frac_sum += sc.stays_from;
+          ++frac_n;
+        } else {
+          ++report.never_recognised;
+        }
+      }
+    }
+    correct += fold_correct;
+    report.n += fold_n;
+    report.fold_n.push_back(fold_n);
+    report.fold_accuracy.push_back(static_cast<double>(fold_correct) / std::max(fold_n, 1));
+  }
+  report.accuracy = static_cast<double>(correct) / std::max(report.n, 1);
+  report.mean_fraction_at_recognition = frac_n > 0 ? frac_sum / frac_n : 1.0;
+  return report;
+}
+
 Result<EvalReport> run_dropout_eval(const std::vector<HsmmModel>& models,
                                     const std::vector<OperatorDemo>& demos,
                                     const SkillCpdParams& params, const EvalOptions& options) {
@@ -140,23 +229,12 @@ Result<EvalReport> run_dropout_eval(const std::vector<HsmmModel>& models,
                         "eval: operator trajectory of '" + demo.truth +
                             "' needs at least 2 samples of the models' dimension");
     }
-    rec->reset();
-    const int t_len = static_cast<int>(demo.positions.rows());
-    const int at = std::clamp(static_cast<int>(std::ceil(options.disconnect_fraction * t_len)), 1, t_len);
-    int stays_from = -1;
-    bool correct_at = false;
-    for (int t = 0; t < t_len; ++t) {
-      (void)rec->update(demo.positions.row(t).transpose());
-      const int r = rec->recognised();
-      const bool ok = r >= 0 && rec->name(r) == demo.truth;
-      if (ok && stays_from < 0) stays_from = t;
-      if (!ok) stays_from = -1;
-      if (t + 1 == at) correct_at = ok;
-    }
+    const RecognitionScore sc =
+        score_recognition(*rec, demo.positions, demo.truth, options.disconnect_fraction);
     ++report.n;
-    if (correct_at) ++correct;
-    if (stays_from >= 0) {
-      frac_sum += static_cast<double>(stays_from + 1) / t_len;
+    if (sc.correct_at) ++correct;
+    if (sc.stays_from >= 0.0) {
+      frac_sum += sc.stays_from;
       ++frac_n;
     } else {
       ++report.never_recognised;

@@ -19,11 +19,14 @@
 //    carries a phase offset < Delta_d there.
 #pragma once
 
+#include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "host/skill/arbitration.hpp"
 #include "host/skill/hsmm.hpp"
+#include "host/skill/recognizer.hpp"
 #include "host/skill/skill_cpd.hpp"
 
 namespace sai::host::skill {
@@ -60,6 +63,38 @@ struct EvalReport {
   int never_recognised = 0;
   std::vector<EvalRow> rows;
 };
+
+// Recognition of one operator trajectory: is the truth recognised (posterior > lambda_minconf) at
+// `at_fraction` of it, and the first fraction from which it stays recognised (-1: never).
+struct RecognitionScore {
+  bool correct_at = false;
+  int recognised_at = -1;  // skill recognised at at_fraction (-1: none)
+  double stays_from = -1.0;
+};
+RecognitionScore score_recognition(SkillRecognizer& recognizer, const Trajectory& positions,
+                                   const std::string& truth, double at_fraction);
+
+// K-fold cross-validation of recognition (`sai-skills cv`): demonstration i of every skill is in
+// fold i mod `folds`; each fold trains one HSMM per skill on the other folds and recognises the
+// fold's demonstrations, so every demonstration is recognised once, by models that never saw it.
+struct CrossValOptions {
+  int folds = 4;
+  double at_fraction = 0.4;
+  double min_confidence = 0.9;
+  double duration_sigmas = 3.0;
+};
+struct CrossValReport {
+  double accuracy = 0.0;  // recognised skill == truth at at_fraction
+  int n = 0;
+  double mean_fraction_at_recognition = 0.0;
+  int never_recognised = 0;
+  std::vector<double> fold_accuracy;
+  std::vector<int> fold_n;
+  std::map<std::pair<std::string, std::string>, int> confusions;  // (truth, recognised or "-")
+};
+Result<CrossValReport> cross_validate_recognition(
+    const std::vector<std::string>& names, const std::vector<std::vector<Trajectory>>& demos,
+    double dt, const HsmmTrainOptions& train, const CrossValOptions& options);
 
 Result<EvalReport> run_dropout_eval(const std::vector<HsmmModel>& models,
                                     const std::vector<OperatorDemo>& demos,

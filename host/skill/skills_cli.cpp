@@ -26,6 +26,9 @@ constexpr const char* kUsage =
     "                  [--seed S] [--config FILE] [--operator demos|reproduction]\n"
     "                  [--dropout S] [--max-dropout S]   (fixed dropout 1 s, random up to 5 s)\n"
     "                  [--translate CM]                   (the +-translation, default 10 cm)\n"
+    "  sai-skills cv --demos DIR [--folds F] [--states K] [--at FRACTION] [--config FILE] [--json]\n"
+    "                  K-fold cross-validation of recognition: demo i of every skill is in fold\n"
+    "                  i mod F (default 4); accuracy at FRACTION (default 0.4) and confusions\n"
     "  sai-skills feeding-operator --out DIR [--per-destination N] [--seed S]\n"
     "                  [--destinations A,B] [--rate HZ] [--duration S] [--noise M]\n"
     "                  scripted operator of the 3-D feeding task: DIR/DEST_I.csv (t,x,y,z in m,\n"
@@ -325,6 +328,78 @@ int eval(int argc, char** argv) {
   return 0;
 }
 
+int cv(int argc, char** argv) {
+  Args a = parse(argc, argv, 2, {"--demos", "--folds", "--states", "--at", "--config"}, {"--json"});
+  if (!a.error.empty() || !a.values.contains("--demos")) {
+    std::fprintf(stderr, "sai-skills cv: %s\n%s",
+                 a.error.empty() ? "--demos is required" : a.error.c_str(), kUsage);
+    return 2;
+  }
+  auto cfg = config_from(a);
+  if (!cfg) return fail(cfg.error());
+  CrossValOptions opt;
+  opt.min_confidence = cfg->params.min_confidence;
+  if (a.values.contains("--states")) {
+    auto k = parse_int(a.values["--states"], "--states");
+    if (!k) return fail(k.error());
+    cfg->hsmm.states = *k;
+  }
+  if (a.values.contains("--folds")) {
+    auto f = parse_int(a.values["--folds"], "--folds");
+    if (!f) return fail(f.error());
+    opt.folds = *f;
+  }
+  if (a.values.contains("--at")) {
+    auto v = parse_double(a.values["--at"], "--at");
+    if (!v) return fail(v.error());
+    opt.at_fraction = *v;
+  }
+  auto files = list_files(demo_dir(a.values["--demos"]), ".csv");
+  if (!files) return fail(files.error());
+  std::vector<std::string> names;
+  std::vector<std::vector<Trajectory>> demos;
+  for (const auto& f : *files) {
+    auto d = load_demos_csv(f);
+    if (!d) return fail(d.error());
+    names.push_back(f.stem().string());
+    demos.push_back(std::move(*d));
+  }
+  auto rep = cross_validate_recognition(names, demos, cfg->sample_period_s, cfg->hsmm, opt);
+  if (!rep) return fail(rep.error());
+  if (!a.flags.empty()) {
+    std::printf("{\"accuracy\": %.6f, \"n\": %d, \"mean_fraction_at_recognition\": %.6f, "
+                "\"never_recognised\": %d, \"folds\": [",
+                rep->accuracy, rep->n, rep->mean_fraction_at_recognition, rep->never_recognised);
+    for (size_t i = 0; i < rep->fold_accuracy.size(); ++i) {
+      std::printf("%s{\"accuracy\": %.6f, \"n\": %d}", i ? ", " : "", rep->fold_accuracy[i],
+                  rep->fold_n[i]);
+    }
+    std::printf("], \"confusions\": [");
+    bool first = true;
+    for (const auto& [k, count] : rep->confusions) {
+      std::printf("%s{\"truth\": \"%s\", \"recognised\": \"%s\", \"n\": %d}", first ? "" : ", ",
+                  k.first.c_str(), k.second.c_str(), count);
+      first = false;
+    }
+    std::printf("]}\n");
+    return 0;
+  }
+  std::printf("%d-fold cross-validation, %zu skills, K = %d: %d demonstrations, accuracy at %.0f %% "
+              "of the trajectory %.1f %%, mean fraction at recognition %.3f, never recognised %d\n",
+              opt.folds, names.size(), cfg->hsmm.states, rep->n, opt.at_fraction * 100,
+              rep->accuracy * 100, rep->mean_fraction_at_recognition, rep->never_recognised);
+  for (size_t i = 0; i < rep->fold_accuracy.size(); ++i) {
+    std::printf("  fold %zu: %5.1f %% of %d\n", i, rep->fold_accuracy[i] * 100, rep->fold_n[i]);
+  }
+  std::printf("errors (truth -> recognised at %.0f %%, '-' = none above lambda_minconf):",
+              opt.at_fraction * 100);
+  for (const auto& [k, count] : rep->confusions) {
+    std::printf(" %s->%s x%d", k.first.c_str(), k.second.c_str(), count);
+  }
+  std::printf("\n");
+  return 0;
+}
+
 std::vector<std::string> split_list(const std::string& s) {
   std::vector<std::string> out;
   size_t b = 0;
@@ -471,6 +546,7 @@ int skills_cli(int argc, char** argv) {
   const std::string cmd = argv[1];
   if (cmd == "train") return train(argc, argv);
   if (cmd == "eval") return eval(argc, argv);
+  if (cmd == "cv") return cv(argc, argv);
   if (cmd == "feeding-operator") return feeding_operator(argc, argv);
   if (cmd == "import-record") return import_record_cmd(argc, argv);
   if (cmd == "--help" || cmd == "-h" || cmd == "help") {

@@ -112,4 +112,28 @@ TEST_F(SkillsCli, ErrorsAreClear) {
   EXPECT_NE(run("frobnicate").rc, 0);
 }
 
+TEST_F(SkillsCli, CrossValidationRecognisesEveryHeldOutDemoOnce) {
+  const auto d = dir_.string();
+  CliRun j = run("cv --demos " + d + "/demos --folds 3 --states 6 --json");
+  ASSERT_EQ(j.rc, 0) << j.out;
+  // 2 skills x 6 demos, each recognised once by models trained on the other two folds.
+  EXPECT_NE(j.out.find("\"n\": 12,"), std::string::npos) << j.out;
+  EXPECT_NE(j.out.find("\"accuracy\": 1.000000, \"n\": 12"), std::string::npos) << j.out;
+  EXPECT_NE(j.out.find("\"confusions\": []"), std::string::npos) << j.out;
+  EXPECT_NE(j.out.find("{\"accuracy\": 1.000000, \"n\": 4}"), std::string::npos) << j.out;
+  CliRun table = run("cv --demos " + d + "/demos --folds 2 --states 6 --at 0.3");
+  ASSERT_EQ(table.rc, 0) << table.out;
+  EXPECT_NE(table.out.find("2-fold cross-validation"), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("fold 1"), std::string::npos) << table.out;
+  // Clear errors: too few folds, more folds than demonstrations, a bad fraction, no folder.
+  CliRun one = run("cv --demos " + d + "/demos --folds 1");
+  EXPECT_EQ(one.rc, 2);
+  EXPECT_NE(one.out.find("--folds must be at least 2"), std::string::npos) << one.out;
+  CliRun many = run("cv --demos " + d + "/demos --folds 7");
+  EXPECT_EQ(many.rc, 2);
+  EXPECT_NE(many.out.find("fewer than --folds 7"), std::string::npos) << many.out;
+  EXPECT_EQ(run("cv --demos " + d + "/demos --at 1.5").rc, 2);
+  EXPECT_NE(run("cv --demos " + d + "/nope").rc, 0);
+}
+
 }  // namespace
