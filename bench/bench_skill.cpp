@@ -59,6 +59,7 @@ void BM_CpdRigid200(benchmark::State& state) {
   }
   const double angle = std::atan2(r->rotation(1, 0), r->rotation(0, 0));
   state.counters["em_iterations"] = r->iterations;
+  state.counters["coarse_iterations"] = r->coarse_iterations;  // of em_iterations, subsampled
   state.counters["rot_err_deg"] = std::abs(angle - 0.5) * 180.0 / std::numbers::pi;
   state.counters["scale_err"] = std::abs(r->scale - scale);
   state.counters["shift_err_cm"] = (r->translation - shift).norm();

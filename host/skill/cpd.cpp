@@ -33,11 +33,12 @@ using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eig
 // Buffers reused across the iterations of one registration: O(M D) memory.
 struct EStepWorkspace {
   std::vector<int> order;   // centroid index by position along the sort axis
+  int order_axis = -1;      // the axis `order` is sorted along (-1: identity)
   std::vector<int> xorder;  // target index by position along the sort axis
   int xaxis = -1;           // the axis xorder is sorted along (-1: none; the targets are fixed)
-  RowMajorMatrix ys;       // D x M, the centroids in `order`
-  RowMajorMatrix acc;      // (1 + D) x M, in `order`: row 0 = P1, rows 1.. = (P X)^T
-  Eigen::ArrayXd work;     // M + 4 (the kernels pad to a multiple of 4)
+  RowMajorMatrix ys;        // D x M, the centroids in `order`
+  RowMajorMatrix acc;       // (1 + D) x M, in `order`: row 0 = P1, rows 1.. = (P X)^T
+  Eigen::ArrayXd work;      // M + 4 (the kernels pad to a multiple of 4)
 };
 
 // The per-row kernels of the E-step, four doubles at a time with GCC vector extensions (SSE2
@@ -63,29 +64,40 @@ inline V4d load4(const double* p) {
 }
 inline void store4(double* p, V4d v) { std::memcpy(p, &v, sizeof v); }
 
-// e^x for x <= 0: x = n ln2 + r with |r| <= ln2 / 2, e^r by its degree-11 Taylor polynomial
-// (relative error < 1e-14; measured 8.8e-15 against std::exp on [-700, 0]), 2^n written into the
-// exponent bits. Arguments below -700 are clamped (e^-700 ~ 1e-304 is negligible next to the
-// row's largest term, which is 1).
+// 2^(j/32), j = 0..31, as bit patterns (correctly rounded by exp2; 2^k is added to the exponent).
+// Filled at static initialisation; only read by cpd_register's E-steps.
+struct Exp2Table {
+  std::int64_t bits[32];
+  Exp2Table() {
+    for (int j = 0; j < 32; ++j) bits[j] = std::bit_cast<std::int64_t>(std::exp2(j / 32.0));
+  }
+};
+const Exp2Table kExp2Table;
+
+// e^x for x <= 0: x = (32 k + j) ln2 / 32 + r with |r| <= ln2 / 64, e^x = 2^k 2^(j/32) e^r,
+// 2^(j/32) from a 32-entry table and e^r by its degree-5 Taylor polynomial (remainder <= r^6/720
+// = 2.2e-15; relative error < 1e-14: measured 2.6e-15 against std::exp on 2e7 points of [-700, 0],
+// where the degree-11 polynomial without the table gave 8.8e-15; 5 polynomial steps instead of 11;
+// ~12 % faster with AVX2). Arguments below -700 are clamped (e^-700 ~ 1e-304 is negligible next to
+// the row's largest term, which is 1; 2^k stays normal).
 inline V4d exp_non_positive(V4d x) {
   constexpr double kShifter = 0x1.8p52;  // adding it rounds to an integer, kept in the low bits
   const V4d lo = {-700.0, -700.0, -700.0, -700.0};
   x = x < lo ? lo : x;
-  const V4d t = x * 1.4426950408889634 + kShifter;  // log2(e)
+  const V4d t = x * 46.166241308446828 + kShifter;  // 32 / ln2
   const V4d n = t - kShifter;
-  const V4d r = (x - n * 0.693145751953125) - n * 1.42860682030941723212e-6;  // ln2 = hi + lo
-  V4d p = r * (1.0 / 39916800.0) + 1.0 / 3628800.0;
-  p = p * r + 1.0 / 362880.0;
-  p = p * r + 1.0 / 40320.0;
-  p = p * r + 1.0 / 5040.0;
-  p = p * r + 1.0 / 720.0;
-  p = p * r + 1.0 / 120.0;
-  p = p * r + 1.0 / 24.0;
+  // ln2 / 32 = hi + lo, hi with 16 significant bits (n hi is exact: |n| <= 32317).
+  const V4d r = (x - n * (0.693145751953125 / 32.0)) - n * (1.42860682030941723212e-6 / 32.0);
+  V4d p = r * (1.0 / 120.0) + 1.0 / 24.0;
   p = p * r + 1.0 / 6.0;
   p = p * r + 0.5;
   p = p * r + 1.0;
   p = p * r + 1.0;
-  const V4i bits = (std::bit_cast<V4i>(t) - std::bit_cast<std::int64_t>(kShifter) + 1023) << 52;
+  const V4i ni = std::bit_cast<V4i>(t) - std::bit_cast<std::int64_t>(kShifter);
+  const V4i j = ni & 31;
+  const V4i tab = {kExp2Table.bits[j[0]], kExp2Table.bits[j[1]], kExp2Table.bits[j[2]],
+                   kExp2Table.bits[j[3]]};
+  const V4i bits = tab + ((ni >> 5) << 52);
   return p * std::bit_cast<V4d>(bits);
 }
 
@@ -176,13 +188,25 @@ void e_step(const Eigen::MatrixXd& x, const Eigen::MatrixXd& ty, double sigma2, 
                           ? 2.0 * sigma2 * std::log(static_cast<double>(m) / truncation)
                           : std::numeric_limits<double>::infinity();
   const bool windowed = span < range * range;  // otherwise every centroid is within reach
-  ws.order.resize(m);
-  for (int j = 0; j < m; ++j) ws.order[j] = j;
-  if (windowed) {
-    std::sort(ws.order.begin(), ws.order.end(), [&](int a, int b) {
-      return ty(a, axis) < ty(b, axis) || (ty(a, axis) == ty(b, axis) && a < b);
-    });
+  // The centroids move little from one iteration to the next, so the previous order (same axis)
+  // is re-sorted by insertion, O(M + displacements), to the same order std::sort gives (the key
+  // with the index as tie-break is a strict total order).
+  const auto before = [&](int a, int b) {
+    return ty(a, axis) < ty(b, axis) || (ty(a, axis) == ty(b, axis) && a < b);
+  };
+  if (!windowed || ws.order_axis != axis || static_cast<int>(ws.order.size()) != m) {
+    ws.order.resize(m);
+    for (int j = 0; j < m; ++j) ws.order[j] = j;
+    if (windowed) std::sort(ws.order.begin(), ws.order.end(), before);
+  } else {
+    for (int j = 1; j < m; ++j) {
+      const int v = ws.order[j];
+      int i = j;
+      for (; i > 0 && before(v, ws.order[i - 1]); --i) ws.order[i] = ws.order[i - 1];
+      ws.order[i] = v;
+    }
   }
+  ws.order_axis = windowed ? axis : -1;
   ws.ys.resize(d, m);
   for (int j = 0; j < m; ++j) {
     for (int dd = 0; dd < d; ++dd) ws.ys(dd, j) = ty(ws.order[j], dd);
@@ -314,90 +338,308 @@ Kernel make_kernel(CpdTransform transform, const Eigen::MatrixXd& y, const CpdOp
   return kn;
 }
 
-// EM from r.transformed (= T(y)) and sigma2, updating both, r's transformation and r.iterations.
-Result<CpdStop> run_em(const Eigen::MatrixXd& x, const Eigen::MatrixXd& y, CpdTransform transform,
-                       const CpdOptions& o, const Kernel& kn, std::int64_t start_ns, double& sigma2,
-                       CpdResult& r) {
+// One M-step of Myronenko & Song 2010 on the level's (x, y) from the E-step sums e, updating r's
+// transformation, r.transformed (= T(y)) and sigma2. false: affine with a rank-deficient source
+// (r unchanged).
+bool m_step(const Eigen::MatrixXd& x, const Eigen::MatrixXd& y, CpdTransform transform,
+            const CpdOptions& o, const Kernel& kn, const EStep& e, double& sigma2, CpdResult& r,
+            int* rank) {
   const int d = static_cast<int>(x.cols());
+  const double xpx = (e.pt1.asDiagonal() * x).cwiseProduct(x).sum();  // tr(X^T d(Pt1) X)
+  if (transform == CpdTransform::kNonRigid) {
+    const Eigen::VectorXd p1 = e.p1.cwiseMax(1e-12);
+    const Eigen::VectorXd dg = (o.lambda * sigma2) * p1.cwiseInverse();
+    const Eigen::MatrixXd rhs = p1.cwiseInverse().asDiagonal() * e.px - y;
+    Eigen::MatrixXd gw;
+    if (o.kernel == GaussKernel::kDirect) {
+      Eigen::MatrixXd a = kn.g;
+      a.diagonal() += dg;
+      r.coefficients = a.llt().solve(rhs);
+      gw = kn.g * r.coefficients;
+    } else {
+      // Woodbury: (F F^T + D)^-1 = D^-1 - D^-1 F (I + F^T D^-1 F)^-1 F^T D^-1, O(M k^2).
+      // I + F^T D^-1 F as a symmetric rank update (lower triangle, all LLT reads): half a GEMM.
+      const Eigen::VectorXd dinv = dg.cwiseInverse();
+      const Eigen::MatrixXd dr = dinv.asDiagonal() * rhs;
+      const Eigen::MatrixXd sf = dinv.cwiseSqrt().asDiagonal() * kn.f;
+      Eigen::MatrixXd inner = Eigen::MatrixXd::Identity(kn.f.cols(), kn.f.cols());
+      inner.selfadjointView<Eigen::Lower>().rankUpdate(sf.transpose());
+      r.coefficients = dr - dinv.asDiagonal() * (kn.f * inner.llt().solve(kn.f.transpose() * dr));
+      gw = kn.f * (kn.f.transpose() * r.coefficients);
+    }
+    r.transformed = y + gw;
+    const double t1 = (e.px.cwiseProduct(r.transformed)).sum();
+    const double t2 = (e.p1.asDiagonal() * r.transformed).cwiseProduct(r.transformed).sum();
+    sigma2 = (xpx - 2.0 * t1 + t2) / (e.np * d);
+    return true;
+  }
+  const Eigen::VectorXd mu_x = x.transpose() * e.pt1 / e.np;
+  const Eigen::VectorXd mu_y = y.transpose() * e.p1 / e.np;
+  const Eigen::MatrixXd a = e.px.transpose() * y - e.np * mu_x * mu_y.transpose();  // D x D
+  const Eigen::MatrixXd yc = y.rowwise() - mu_y.transpose();
+  const Eigen::MatrixXd yy = yc.transpose() * e.p1.asDiagonal() * yc;  // D x D
+  const double xx = xpx - e.np * mu_x.squaredNorm();
+  if (transform == CpdTransform::kRigid) {
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(a, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::MatrixXd c = Eigen::MatrixXd::Identity(d, d);
+    c(d - 1, d - 1) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
+    r.rotation = svd.matrixU() * c * svd.matrixV().transpose();
+    const double tr_ar = (a.transpose() * r.rotation).trace();
+    const double tr_yy = yy.trace();
+    r.scale = (o.scale && tr_yy > 1e-300) ? tr_ar / tr_yy : 1.0;
+    r.linear = r.scale * r.rotation;
+    sigma2 =
+        o.scale ? (xx - r.scale * tr_ar) / (e.np * d) : (xx - 2.0 * tr_ar + tr_yy) / (e.np * d);
+  } else {
+    Eigen::FullPivLU<Eigen::MatrixXd> lu(yy);
+    if (lu.rank() < d) {
+      *rank = static_cast<int>(lu.rank());
+      return false;
+    }
+    r.linear = a * lu.inverse();
+    sigma2 = (xx - (a * r.linear.transpose()).trace()) / (e.np * d);
+  }
+  r.translation = mu_x - r.linear * mu_y;
+  r.transformed = (y * r.linear.transpose()).rowwise() + r.translation.transpose();
+  return true;
+}
+
+// Mean nearest-neighbour distance within p (a sweep along the first axis: O(n log n) for curves).
+double mean_spacing(const Eigen::MatrixXd& p) {
+  const int n = static_cast<int>(p.rows());
+  if (n < 2) return 0.0;
+  std::vector<int> idx(n);
+  for (int i = 0; i < n; ++i) idx[i] = i;
+  std::sort(idx.begin(), idx.end(), [&](int a, int b) { return p(a, 0) < p(b, 0); });
+  double sum = 0.0;
+  for (int i = 0; i < n; ++i) {
+    double best = std::numeric_limits<double>::infinity();
+    for (int step : {-1, 1}) {
+      for (int j = i + step; j >= 0 && j < n; j += step) {
+        const double dx = p(idx[j], 0) - p(idx[i], 0);
+        if (dx * dx >= best) break;
+        best = std::min(best, (p.row(idx[j]) - p.row(idx[i])).squaredNorm());
+      }
+    }
+    sum += std::sqrt(best);
+  }
+  return sum / n;
+}
+
+Eigen::MatrixXd every_kth(const Eigen::MatrixXd& p, int k) {
+  const int rows = (static_cast<int>(p.rows()) + k - 1) / k;
+  Eigen::MatrixXd out(rows, p.cols());
+  for (int i = 0; i < rows; ++i) out.row(i) = p.row(i * k);
+  return out;
+}
+
+// A coarse level needs this many target and source points (fewer: the full problem is cheap).
+constexpr long kCoarseMinPoints = 32;
+// A coarse level also ends when its objective's relative change falls below this (or the
+// `tolerance`, if larger): it has then done its job, which is only a starting point.
+constexpr double kCoarseTolerance = 1e-4;
+// SQUAREM: the largest step length |alpha| (1 = the plain EM step). Measured on the benchmark
+// (E-steps to convergence): 2 -> 27, 3 -> 26, 4 -> 25, 6 or 8 -> 32, 16 -> 32 with every
+// extrapolation rejected (the annealing sigma^2 overshoots); without SQUAREM 29.
+constexpr double kSquaremMaxStep = 4.0;
+
+// One resolution of the coarse-to-fine schedule: every `factor`-th target and source point.
+struct Level {
+  Eigen::MatrixXd x, y;        // empty for the full level (factor 1): use the inputs
+  double refine_sigma2 = 0.0;  // go to the next finer level once sigma^2 < this
+  int factor = 1;
+};
+
+// The coarse levels, coarsest first (see CpdOptions::coarse_levels; none for non-rigid), then the
+// full problem. A level is kept only while sigma^2 is above its switch point and that point is
+// above the next finer level's.
+std::vector<Level> make_levels(const Eigen::MatrixXd& x, const Eigen::MatrixXd& y,
+                               CpdTransform transform, const CpdOptions& o, double sigma2) {
+  std::vector<Level> levels;
+  const long smallest = std::min(x.rows(), y.rows());
+  const int top = transform == CpdTransform::kNonRigid ? 0 : o.coarse_levels;
+  if (top < 1 || smallest / 2 < kCoarseMinPoints) {
+    levels.emplace_back();
+    return levels;
+  }
+  const double h = std::max(mean_spacing(x), mean_spacing(y));
+  for (int l = top; l >= 1; --l) {
+    const int f = 1 << l;
+    if (smallest / f < kCoarseMinPoints) continue;
+    Level lv;
+    lv.factor = f;
+    lv.refine_sigma2 = std::pow(o.coarse_switch * f * h, 2);
+    if (!(h > 0.0) || !(sigma2 > lv.refine_sigma2)) continue;
+    lv.x = every_kth(x, f);
+    lv.y = every_kth(y, f);
+    levels.push_back(std::move(lv));
+  }
+  levels.emplace_back();
+  return levels;
+}
+
+// EM from r.transformed (= T(y)) and sigma2, updating both, r's transformation and r.iterations.
+// Coarse-to-fine: the iterations run on the coarsest level whose refine_sigma2 sigma^2 is still
+// above, moving to the next finer one when sigma^2 falls below it (or the level's objective
+// stalls); the stopping rule is only tested on the full problem.
+Result<CpdStop> run_em(const Eigen::MatrixXd& x, const Eigen::MatrixXd& y, CpdTransform transform,
+                       const CpdOptions& o, std::int64_t start_ns, double& sigma2, CpdResult& r) {
+  const std::vector<Level> levels = make_levels(x, y, transform, o, sigma2);
+  const Kernel kn = make_kernel(transform, y, o);
+  std::size_t li = 0;
+  auto lx = [&](std::size_t i) -> const Eigen::MatrixXd& {
+    return levels[i].factor == 1 ? x : levels[i].x;
+  };
+  auto ly = [&](std::size_t i) -> const Eigen::MatrixXd& {
+    return levels[i].factor == 1 ? y : levels[i].y;
+  };
+  if (levels.size() > 1) r.transformed = ly(0);  // T = identity so far
   EStep e;
   EStepWorkspace ws;
   double prev = std::numeric_limits<double>::infinity();
+  CpdStop stop = CpdStop::kIterations;
+  auto refine = [&] {  // rigid / affine: T(y) of the next level's source
+    r.transformed = (ly(li + 1) * r.linear.transpose()).rowwise() + r.translation.transpose();
+    ++li;
+    ws = EStepWorkspace{};
+    prev = std::numeric_limits<double>::infinity();
+  };
+  // SQUAREM (full level, rigid / affine): theta = (linear map, translation, log sigma^2).
+  const bool squarem = o.accelerate && transform != CpdTransform::kNonRigid;
+  struct Theta {
+    Eigen::MatrixXd linear, rotation;
+    Eigen::VectorXd translation;
+    double scale = 1.0, log_s2 = 0.0;
+  };
+  auto save = [&](Theta& t) {
+    t.linear = r.linear;
+    t.rotation = r.rotation;
+    t.translation = r.translation;
+    t.scale = r.scale;
+    t.log_s2 = std::log(sigma2);
+  };
+  auto load = [&](const Theta& t) {
+    r.linear = t.linear;
+    r.rotation = t.rotation;
+    r.translation = t.translation;
+    r.scale = t.scale;
+    sigma2 = std::exp(t.log_s2);
+    r.transformed = (y * r.linear.transpose()).rowwise() + r.translation.transpose();
+  };
+  Theta t0, t1, t2;
+  int phase = 0;         // 0: at theta0 (E-step done); 1: at theta1 = F(theta0); 2: extrapolated
+  double nll1 = 0.0;     // the objective at theta1
+  bool pending = false;  // r holds the extrapolated theta (not an M-step's output)
   while (r.iterations < o.max_iterations) {
-    e_step(x, r.transformed, sigma2, o.w, o.truncation, e, ws);
+    const bool coarse = li + 1 < levels.size();
+    e_step(lx(li), r.transformed, sigma2, o.w, o.truncation, e, ws);
     r.objective = e.neg_log_likelihood;
     ++r.iterations;
-    if (std::abs(prev - r.objective) <= o.tolerance * std::abs(r.objective))
-      return CpdStop::kConverged;
-    prev = r.objective;
-    if (!(e.np > 1e-12)) return CpdStop::kDegenerate;
-    const double xpx = (e.pt1.asDiagonal() * x).cwiseProduct(x).sum();  // tr(X^T d(Pt1) X)
-    if (transform == CpdTransform::kNonRigid) {
-      const Eigen::VectorXd p1 = e.p1.cwiseMax(1e-12);
-      const Eigen::VectorXd dg = (o.lambda * sigma2) * p1.cwiseInverse();
-      const Eigen::MatrixXd rhs = p1.cwiseInverse().asDiagonal() * e.px - y;
-      Eigen::MatrixXd gw;
-      if (o.kernel == GaussKernel::kDirect) {
-        Eigen::MatrixXd a = kn.g;
-        a.diagonal() += dg;
-        r.coefficients = a.llt().solve(rhs);
-        gw = kn.g * r.coefficients;
-      } else {
-        // Woodbury: (F F^T + D)^-1 = D^-1 - D^-1 F (I + F^T D^-1 F)^-1 F^T D^-1, O(M k^2).
-        // I + F^T D^-1 F as a symmetric rank update (lower triangle, all LLT reads): half a GEMM.
-        const Eigen::VectorXd dinv = dg.cwiseInverse();
-        const Eigen::MatrixXd dr = dinv.asDiagonal() * rhs;
-        const Eigen::MatrixXd sf = dinv.cwiseSqrt().asDiagonal() * kn.f;
-        Eigen::MatrixXd inner = Eigen::MatrixXd::Identity(kn.f.cols(), kn.f.cols());
-        inner.selfadjointView<Eigen::Lower>().rankUpdate(sf.transpose());
-        r.coefficients = dr - dinv.asDiagonal() * (kn.f * inner.llt().solve(kn.f.transpose() * dr));
-        gw = kn.f * (kn.f.transpose() * r.coefficients);
+    r.coarse_iterations += coarse;
+    if (phase == 2) {
+      if (!(r.objective <= nll1)) {  // not monotone: back to the EM step theta2 = F(theta1)
+        load(t2);
+        pending = false;
+        phase = 0;
+        prev = nll1;
+        continue;
       }
-      r.transformed = y + gw;
-      const double t1 = (e.px.cwiseProduct(r.transformed)).sum();
-      const double t2 = (e.p1.asDiagonal() * r.transformed).cwiseProduct(r.transformed).sum();
-      sigma2 = (xpx - 2.0 * t1 + t2) / (e.np * d);
+      // Accepted. No stopping test: the change from theta1 is not one EM step's.
+      prev = r.objective;
     } else {
-      const Eigen::VectorXd mu_x = x.transpose() * e.pt1 / e.np;
-      const Eigen::VectorXd mu_y = y.transpose() * e.p1 / e.np;
-      const Eigen::MatrixXd a = e.px.transpose() * y - e.np * mu_x * mu_y.transpose();  // D x D
-      const Eigen::MatrixXd yc = y.rowwise() - mu_y.transpose();
-      const Eigen::MatrixXd yy = yc.transpose() * e.p1.asDiagonal() * yc;  // D x D
-      const double xx = xpx - e.np * mu_x.squaredNorm();
-      if (transform == CpdTransform::kRigid) {
-        Eigen::JacobiSVD<Eigen::MatrixXd> svd(a, Eigen::ComputeFullU | Eigen::ComputeFullV);
-        Eigen::MatrixXd c = Eigen::MatrixXd::Identity(d, d);
-        c(d - 1, d - 1) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
-        r.rotation = svd.matrixU() * c * svd.matrixV().transpose();
-        const double tr_ar = (a.transpose() * r.rotation).trace();
-        const double tr_yy = yy.trace();
-        r.scale = (o.scale && tr_yy > 1e-300) ? tr_ar / tr_yy : 1.0;
-        r.linear = r.scale * r.rotation;
-        sigma2 =
-            o.scale ? (xx - r.scale * tr_ar) / (e.np * d) : (xx - 2.0 * tr_ar + tr_yy) / (e.np * d);
-      } else {
-        Eigen::FullPivLU<Eigen::MatrixXd> lu(yy);
-        if (lu.rank() < d) {
-          return make_error(ErrorCode::kInvalidArgument,
-                            "CPD affine: the source points are collinear/coplanar (rank " +
-                                std::to_string(lu.rank()) + " < " + std::to_string(d) +
-                                "); use the rigid transformation instead");
+      const double tol = coarse ? std::max(o.tolerance, kCoarseTolerance) : o.tolerance;
+      if (std::abs(prev - r.objective) <= tol * std::abs(r.objective)) {
+        if (!coarse) {
+          stop = CpdStop::kConverged;
+          break;
         }
-        r.linear = a * lu.inverse();
-        sigma2 = (xx - (a * r.linear.transpose()).trace()) / (e.np * d);
+        refine();
+        continue;
       }
-      r.translation = mu_x - r.linear * mu_y;
-      r.transformed = (y * r.linear.transpose()).rowwise() + r.translation.transpose();
+      prev = r.objective;
     }
+    if (!(e.np > 1e-12)) {
+      if (!coarse) {
+        stop = CpdStop::kDegenerate;
+        break;
+      }
+      refine();
+      continue;
+    }
+    const bool accel = squarem && !coarse;
+    if (accel) {
+      if (phase == 1) {
+        nll1 = r.objective;
+        save(t1);
+      } else {
+        save(t0);
+      }
+    }
+    double s2 = sigma2;
+    int rank = 0;
+    if (!m_step(lx(li), ly(li), transform, o, kn, e, s2, r, &rank)) {
+      if (!coarse) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "CPD affine: the source points are collinear/coplanar (rank " +
+                              std::to_string(rank) + " < " + std::to_string(x.cols()) +
+                              "); use the rigid transformation instead");
+      }
+      refine();  // a degenerate subsample: the full source decides
+      continue;
+    }
+    pending = false;
+    sigma2 = s2;
     if (!(sigma2 > o.min_sigma2) || !std::isfinite(sigma2)) {
-      sigma2 = o.min_sigma2;
-      return CpdStop::kConverged;  // exact fit (noise-free)
+      if (!coarse) {
+        sigma2 = o.min_sigma2;
+        stop = CpdStop::kConverged;  // exact fit (noise-free)
+        break;
+      }
+      sigma2 = levels[li].refine_sigma2;  // the subsample fits exactly: refine from there
     }
+    if (accel) {
+      if (phase != 1) {
+        phase = 1;
+      } else {
+        // theta2 = F(theta1) is in r. Step alpha = -|r| / |v| (Varadhan & Roland's SqS3), with
+        // r = theta1 - theta0, v = theta2 - 2 theta1 + theta0; alpha = -1 gives theta2.
+        save(t2);
+        const Eigen::MatrixXd rl = t1.linear - t0.linear,
+                              vl = t2.linear - 2 * t1.linear + t0.linear;
+        const Eigen::VectorXd rt = t1.translation - t0.translation,
+                              vt = t2.translation - 2 * t1.translation + t0.translation;
+        const double rs = t1.log_s2 - t0.log_s2, vs = t2.log_s2 - 2 * t1.log_s2 + t0.log_s2;
+        const double nr = std::sqrt(rl.squaredNorm() + rt.squaredNorm() + rs * rs);
+        const double nv = std::sqrt(vl.squaredNorm() + vt.squaredNorm() + vs * vs);
+        const double alpha = nv > 0.0 ? std::max(-nr / nv, -kSquaremMaxStep) : -1.0;
+        phase = 0;
+        if (alpha < -1.0) {
+          Theta tx = t2;
+          tx.linear = t0.linear - 2 * alpha * rl + alpha * alpha * vl;
+          tx.translation = t0.translation - 2 * alpha * rt + alpha * alpha * vt;
+          tx.log_s2 = t0.log_s2 - 2 * alpha * rs + alpha * alpha * vs;
+          if (tx.linear.allFinite() && tx.translation.allFinite() && std::isfinite(tx.log_s2) &&
+              std::exp(tx.log_s2) > o.min_sigma2) {
+            load(tx);
+            pending = true;
+            phase = 2;
+          }
+        }
+      }
+    }
+    if (coarse && sigma2 < levels[li].refine_sigma2) refine();
     if (o.time_budget_s > 0.0 &&
         static_cast<double>(realtime::monotonic_ns() - start_ns) * 1e-9 > o.time_budget_s) {
-      return CpdStop::kTimeBudget;
+      stop = CpdStop::kTimeBudget;
+      break;
     }
   }
-  return CpdStop::kIterations;
+  if (pending) load(t2);  // stopped before the extrapolated point was tested: the EM step
+  // Stopped on a coarse level (iteration cap / time budget): T of the full source.
+  if (li + 1 < levels.size()) {
+    r.transformed = (y * r.linear.transpose()).rowwise() + r.translation.transpose();
+  }
+  return stop;
 }
 
 Result<CpdResult> finish(CpdResult& r, double sigma2) {
@@ -460,6 +702,13 @@ Result<CpdResult> cpd_register(const Eigen::MatrixXd& x, const Eigen::MatrixXd& 
                       "CPD: need 0 <= w < 1, max_iterations >= 1, tolerance >= 0, beta > 0, "
                       "lambda > 0, low_rank >= 1, 0 <= truncation < 1");
   }
+  if (o.coarse_levels < 0 || o.coarse_levels > 8 ||
+      !(o.coarse_switch > 0.0 && std::isfinite(o.coarse_switch))) {
+    return make_error(ErrorCode::kInvalidArgument, "CPD: need 0 <= coarse_levels <= 8 (got " +
+                                                       std::to_string(o.coarse_levels) +
+                                                       ") and a finite coarse_switch > 0 (got " +
+                                                       std::to_string(o.coarse_switch) + ")");
+  }
   const std::int64_t start_ns = realtime::monotonic_ns();
   CpdResult r;
   r.transform = transform;
@@ -487,7 +736,7 @@ Result<CpdResult> cpd_register(const Eigen::MatrixXd& x, const Eigen::MatrixXd& 
     return r;
   }
 
-  auto full = run_em(x, y, transform, o, make_kernel(transform, y, o), start_ns, sigma2, r);
+  auto full = run_em(x, y, transform, o, start_ns, sigma2, r);
   if (!full) return std::unexpected(full.error());
   r.stop = *full;
   return finish(r, sigma2);

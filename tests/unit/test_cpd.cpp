@@ -1,6 +1,7 @@
 // CPD (Myronenko & Song 2010): similarity exact noise-free, tolerant to noise and outliers, affine,
 // non-rigid smooth deformation, low-rank kernel agrees with the direct one, degenerate inputs,
-// the truncated vectorised E-step against the exact one, and the benchmark's problems
+// the truncated vectorised E-step against the exact one, coarse-to-fine and SQUAREM against plain
+// full-resolution EM, and the benchmark's problems
 // (bench/bench_skill.cpp) solved with the run-time options of config/skills/skill_cpd.yaml.
 #include "host/skill/cpd.hpp"
 
@@ -10,6 +11,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <numbers>
 #include <random>
 
@@ -222,6 +224,19 @@ TEST(CpdBench, RigidProblemIsSolvedWithTheRuntimeOptions) {
   EXPECT_LT((res->translation - b.translation).norm(), 0.02);
   // Residuals at the noise level (0.05 cm per axis: mean norm ~0.063).
   EXPECT_LT((res->transformed - b.x).rowwise().norm().mean(), 0.08);
+  // The coarse levels ran the wide iterations; the full-resolution path gives the same answer.
+  EXPECT_GT(res->coarse_iterations, 0);
+  // The run-time options (coarse-to-fine) against plain full-resolution EM: the same answer, to
+  // well within the accuracy above.
+  CpdOptions plain = sai::bench::runtime_cpd_options();
+  plain.coarse_levels = 0;
+  plain.accelerate = false;
+  auto ref = cpd_register(b.x, b.y, CpdTransform::kRigid, plain);
+  ASSERT_TRUE(ref.has_value());
+  EXPECT_EQ(ref->stop, CpdStop::kConverged);
+  EXPECT_NEAR(res->scale, ref->scale, 1e-4);
+  EXPECT_LT((res->rotation - ref->rotation).norm(), 1e-4);
+  EXPECT_LT((res->translation - ref->translation).norm(), 1e-3);
 }
 
 TEST(CpdBench, NonRigidProblemIsSolvedWithTheRuntimeOptionsAndBothKernels) {
@@ -240,6 +255,172 @@ TEST(CpdBench, NonRigidProblemIsSolvedWithTheRuntimeOptionsAndBothKernels) {
     results[kernel == GaussKernel::kLowRank] = res->transformed;
   }
   EXPECT_LT((results[0] - results[1]).rowwise().norm().maxCoeff(), 0.02);
+}
+
+// --- Coarse-to-fine (CpdOptions::coarse_levels) ---------------------------------------------
+
+// 200 source points (so both coarse levels, every 4th and every 2nd point, are used), a map with
+// scale 0.8, noise 0.1 per axis and 20 outliers in a box.
+struct NoisyProblem {
+  Eigen::MatrixXd x, y, linear;
+};
+
+NoisyProblem noisy_problem(int d, bool curve, bool affine) {
+  NoisyProblem p;
+  p.y = curve ? letter_like(200, d, 2) : cloud(200, d, 3);
+  p.linear = 0.8 * rotation(d, -0.4);
+  if (affine) p.linear(0, 1) += 0.3;
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.1);
+  std::uniform_real_distribution<double> box(-15.0, 15.0);
+  p.x.resize(220, d);
+  p.x.topRows(200) = (p.y * p.linear.transpose()).rowwise() + Eigen::RowVectorXd::Constant(d, 3.0);
+  for (int i = 0; i < 200; ++i)
+    for (int j = 0; j < d; ++j) p.x(i, j) += noise(rng);
+  for (int i = 200; i < 220; ++i)
+    for (int j = 0; j < d; ++j) p.x(i, j) = box(rng);
+  return p;
+}
+
+TEST_P(CpdDim, CoarseToFineConvergesToTheFullResolutionFixedPoint) {
+  // Rigid on the curve; affine on the curve in 2-D and on the cloud in 3-D (an affine map of the
+  // 3-D curve, nearly planar, is ill-posed either way).
+  const int d = GetParam();
+  for (auto tr : {CpdTransform::kRigid, CpdTransform::kAffine}) {
+    const bool affine = tr == CpdTransform::kAffine;
+    const NoisyProblem p = noisy_problem(d, !(affine && d == 3), affine);
+    CpdOptions o;
+    o.w = 0.1;
+    o.max_iterations = 1000;
+    o.tolerance = 1e-10;   // both run to the fixed point
+    o.accelerate = false;  // coarse-to-fine alone (SQUAREM: the next test)
+    o.coarse_levels = 0;
+    auto plain = cpd_register(p.x, p.y, tr, o);
+    o.coarse_levels = 2;
+    auto coarse = cpd_register(p.x, p.y, tr, o);
+    ASSERT_TRUE(plain && coarse);
+    EXPECT_EQ(plain->coarse_iterations, 0);
+    EXPECT_GT(coarse->coarse_iterations, 0);
+    EXPECT_EQ(coarse->stop, CpdStop::kConverged);
+    EXPECT_EQ(coarse->transformed.rows(), p.y.rows());
+    EXPECT_LT((coarse->linear - plain->linear).norm(), 1e-6 * plain->linear.norm())
+        << "affine " << affine;
+    EXPECT_LT((coarse->translation - plain->translation).norm(),
+              1e-6 * (1.0 + plain->translation.norm()));
+    EXPECT_NEAR(coarse->sigma2, plain->sigma2, 1e-5 * plain->sigma2);
+    EXPECT_LT((coarse->transformed - plain->transformed).cwiseAbs().maxCoeff(), 1e-5);
+    EXPECT_LT((coarse->transformed - coarse->apply(p.y)).norm(), 1e-9);
+    EXPECT_LT((coarse->linear - p.linear).norm(), 0.02) << "affine " << affine;
+  }
+}
+
+TEST_P(CpdDim, SquaremReachesTheSameFixedPoint) {
+  // Everything on against plain full-resolution EM, both to tolerance 1e-10. Plain
+  // EM itself stops about step / (1 - rate) short of the fixed point, so 1e-5 relative.
+  const int d = GetParam();
+  for (auto tr : {CpdTransform::kRigid, CpdTransform::kAffine}) {
+    const bool affine = tr == CpdTransform::kAffine;
+    const NoisyProblem p = noisy_problem(d, !(affine && d == 3), affine);
+    CpdOptions o;
+    o.w = 0.1;
+    o.max_iterations = 2000;
+    o.tolerance = 1e-10;
+    o.accelerate = true;  // off by default (see cpd.hpp)
+    auto fast = cpd_register(p.x, p.y, tr, o);
+    o.accelerate = false;
+    o.coarse_levels = 0;
+    auto plain = cpd_register(p.x, p.y, tr, o);
+    ASSERT_TRUE(plain && fast);
+    EXPECT_EQ(fast->stop, CpdStop::kConverged);
+    EXPECT_LT((fast->linear - plain->linear).norm(), 1e-5 * plain->linear.norm())
+        << "affine " << affine;
+    EXPECT_LT((fast->translation - plain->translation).norm(),
+              1e-5 * (1.0 + plain->translation.norm()));
+    EXPECT_NEAR(fast->sigma2, plain->sigma2, 1e-4 * plain->sigma2);
+    EXPECT_LE(fast->objective, plain->objective + 1e-8 * std::abs(plain->objective));
+    EXPECT_LT((fast->transformed - fast->apply(p.y)).norm(), 1e-9);
+    if (affine) {
+      EXPECT_LT(fast->iterations, plain->iterations);  // slow EM: SQUAREM pays most
+    }
+  }
+}
+
+TEST_P(CpdDim, CoarseToFineAndSquaremLeaveNonRigidUnchanged) {
+  const int d = GetParam();
+  const NoisyProblem p = noisy_problem(d, true, false);
+  CpdOptions o;
+  o.w = 0.1;
+  o.max_iterations = 40;
+  o.accelerate = true;
+  auto fast = cpd_register(p.x, p.y, CpdTransform::kNonRigid, o);
+  o.coarse_levels = 0;
+  o.accelerate = false;
+  auto plain = cpd_register(p.x, p.y, CpdTransform::kNonRigid, o);
+  ASSERT_TRUE(plain && fast);
+  EXPECT_EQ(fast->coarse_iterations, 0);
+  EXPECT_EQ(fast->iterations, plain->iterations);
+  EXPECT_EQ((fast->transformed - plain->transformed).cwiseAbs().maxCoeff(), 0.0);
+}
+
+TEST(CpdSquarem, EveryStopGivesAnEmStepsSimilarity) {
+  // Whatever the iteration cap (including a stop right after an extrapolation), the rigid result
+  // is a similarity from an M-step, consistent with transformed / apply.
+  const sai::bench::SimilarityProblem b = sai::bench::similarity_problem();
+  CpdOptions o = sai::bench::runtime_cpd_options();
+  o.coarse_levels = 0;
+  o.accelerate = true;
+  for (int cap = 1; cap <= 30; ++cap) {
+    o.max_iterations = cap;
+    auto res = cpd_register(b.x, b.y, CpdTransform::kRigid, o);
+    ASSERT_TRUE(res.has_value());
+    const Eigen::Matrix2d rot = res->rotation;
+    EXPECT_LT((rot * rot.transpose() - Eigen::Matrix2d::Identity()).norm(), 1e-12) << cap;
+    EXPECT_NEAR(rot.determinant(), 1.0, 1e-12) << cap;
+    EXPECT_LT((res->linear - res->scale * rot).norm(), 1e-12) << cap;
+    EXPECT_LT((res->transformed - res->apply(b.y)).norm(), 1e-9) << cap;
+    EXPECT_TRUE(std::isfinite(res->sigma2) && res->sigma2 > 0.0) << cap;
+  }
+}
+
+TEST(CpdCoarse, StoppingOnACoarseLevelReturnsTheFullSourceTransformed) {
+  const NoisyProblem p = noisy_problem(2, true, false);
+  CpdOptions o;
+  o.w = 0.1;
+  o.max_iterations = 3;  // still on the every-4th-point level
+  auto res = cpd_register(p.x, p.y, CpdTransform::kRigid, o);
+  ASSERT_TRUE(res.has_value());
+  EXPECT_EQ(res->stop, CpdStop::kIterations);
+  EXPECT_EQ(res->iterations, 3);
+  EXPECT_EQ(res->coarse_iterations, 3);
+  ASSERT_EQ(res->transformed.rows(), p.y.rows());
+  EXPECT_LT((res->transformed - res->apply(p.y)).norm(), 1e-9);
+}
+
+TEST(CpdCoarse, SmallSetsRunAtFullResolution) {
+  // Fewer than 2 x 32 points in either set: no coarse level.
+  const Eigen::MatrixXd y = letter_like(60, 2, 15);
+  const Eigen::MatrixXd x = y.rowwise() + Eigen::RowVector2d(0.5, 1.0);
+  auto res = cpd_register(x, y, CpdTransform::kRigid);
+  ASSERT_TRUE(res.has_value());
+  EXPECT_EQ(res->coarse_iterations, 0);
+}
+
+TEST(CpdCoarse, BadCoarseOptionsAreErrorsNamingThem) {
+  const Eigen::MatrixXd y = letter_like(20, 2, 14);
+  for (int levels : {-1, 9}) {
+    CpdOptions o;
+    o.coarse_levels = levels;
+    auto res = cpd_register(y, y, CpdTransform::kRigid, o);
+    ASSERT_FALSE(res.has_value());
+    EXPECT_NE(res.error().message.find("coarse_levels"), std::string::npos) << res.error().message;
+  }
+  for (double sw : {0.0, -1.0, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    CpdOptions o;
+    o.coarse_switch = sw;
+    auto res = cpd_register(y, y, CpdTransform::kRigid, o);
+    ASSERT_FALSE(res.has_value());
+    EXPECT_NE(res.error().message.find("coarse_switch"), std::string::npos) << res.error().message;
+  }
 }
 
 // --- The truncated, vectorised E-step --------------------------------------------------------
