@@ -31,3 +31,6 @@ cpd:
   time_budget_ms: 8          # per registration step (the switch budget is 10 ms)
   kernel: low_rank           # direct | low_rank (Nystroem G ~ F F^T, O(M k^2) M-step)
   low_rank: 40               # k, landmarks of the low-rank kernel
+  coarse_levels: 2           # rigid/affine: EM on every 4th, then 2nd point while sigma is wide (0 = off)
+  coarse_switch: 1.0         # leave level l once sigma < coarse_switch * 2^l * mean point spacing
+  accelerate: false          # rigid/affine: SQUAREM extrapolation (off: other optima on partial letters)

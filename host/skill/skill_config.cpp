@@ -120,7 +120,8 @@ Result<SkillConfig> load_skill_config(const std::filesystem::path& file) {
     auto s = section(*root, "cpd");
     if (!s) return std::unexpected(s.error());
     auto k = s->expect_keys({"w", "beta", "lambda", "max_iterations", "tolerance",
-                             "time_budget_ms", "kernel", "low_rank"});
+                             "time_budget_ms", "kernel", "low_rank", "coarse_levels",
+                             "coarse_switch", "accelerate"});
     if (!k) return std::unexpected(k.error());
     CpdOptions& o = c.params.rigid_cpd;
     SAI_TRY_ASSIGN(o.w, s->get_double("w", o.w));
@@ -142,6 +143,13 @@ Result<SkillConfig> load_skill_config(const std::filesystem::path& file) {
                                       "kernel: expected 'direct' or 'low_rank', got '" + kernel + "'"));
     }
     SAI_TRY_ASSIGN(o.low_rank, s->get_int("low_rank", o.low_rank));
+    SAI_TRY_ASSIGN(o.coarse_levels, s->get_int("coarse_levels", o.coarse_levels));
+    SAI_TRY_ASSIGN(o.coarse_switch, s->get_double("coarse_switch", o.coarse_switch));
+    SAI_TRY_ASSIGN(o.accelerate, s->get_bool("accelerate", o.accelerate));
+    if (o.coarse_levels < 0 || o.coarse_levels > 8 || !(o.coarse_switch > 0.0)) {
+      return std::unexpected(s->error(ErrorCode::kInvalidArgument,
+                                      "need 0 <= coarse_levels <= 8 and coarse_switch > 0"));
+    }
     c.params.nonrigid_cpd = o;
   }
   if (!(c.params.min_confidence > 0.0 && c.params.min_confidence < 1.0) ||

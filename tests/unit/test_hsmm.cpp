@@ -374,7 +374,36 @@ TEST(SkillConfig, BuiltInDefaultsMatchTheInstalledYaml) {
     EXPECT_DOUBLE_EQ(o.lambda, p.lambda);
     EXPECT_EQ(o.kernel, p.kernel);
     EXPECT_EQ(o.low_rank, p.low_rank);
+    EXPECT_EQ(o.coarse_levels, p.coarse_levels);
+    EXPECT_DOUBLE_EQ(o.coarse_switch, p.coarse_switch);
+    EXPECT_EQ(o.accelerate, p.accelerate);
   }
+}
+
+TEST(SkillConfig, ReadsAndChecksTheCpdAccelerationKnobs) {
+  const auto file = std::filesystem::temp_directory_path() / "sai_test_cpd_knobs.yaml";
+  {
+    std::ofstream os(file);
+    os << "cpd:\n  coarse_levels: 0\n  coarse_switch: 2.5\n  accelerate: false\n";
+  }
+  auto c = load_skill_config(file);
+  ASSERT_TRUE(c.has_value()) << c.error().message;
+  for (const auto* o : {&c->params.rigid_cpd, &c->params.nonrigid_cpd}) {
+    EXPECT_EQ(o->coarse_levels, 0);
+    EXPECT_DOUBLE_EQ(o->coarse_switch, 2.5);
+    EXPECT_FALSE(o->accelerate);
+  }
+  for (const char* bad : {"cpd:\n  coarse_levels: 9\n", "cpd:\n  coarse_switch: 0\n",
+                          "cpd:\n  accelerate: maybe\n"}) {
+    {
+      std::ofstream os(file);
+      os << bad;
+    }
+    auto r = load_skill_config(file);
+    ASSERT_FALSE(r.has_value()) << bad;
+    EXPECT_NE(r.error().message.find(file.string()), std::string::npos) << r.error().message;
+  }
+  std::filesystem::remove(file);
 }
 
 }  // namespace
