@@ -282,6 +282,15 @@ NoisyProblem noisy_problem(int d, bool curve, bool affine) {
   return p;
 }
 
+// Outlier weight 0.1, run to tolerance 1e-10 (the fixed point, for comparing two EM paths).
+CpdOptions to_fixed_point(int max_iterations) {
+  CpdOptions o;
+  o.w = 0.1;
+  o.max_iterations = max_iterations;
+  o.tolerance = 1e-10;
+  return o;
+}
+
 TEST_P(CpdDim, CoarseToFineConvergesToTheFullResolutionFixedPoint) {
   // Rigid on the curve; affine on the curve in 2-D and on the cloud in 3-D (an affine map of the
   // 3-D curve, nearly planar, is ill-posed either way).
@@ -289,11 +298,8 @@ TEST_P(CpdDim, CoarseToFineConvergesToTheFullResolutionFixedPoint) {
   for (auto tr : {CpdTransform::kRigid, CpdTransform::kAffine}) {
     const bool affine = tr == CpdTransform::kAffine;
     const NoisyProblem p = noisy_problem(d, !(affine && d == 3), affine);
-    CpdOptions o;
-    o.w = 0.1;
-    o.max_iterations = 1000;
-    o.tolerance = 1e-10;   // both run to the fixed point
-    o.accelerate = false;  // coarse-to-fine alone (SQUAREM: the next test)
+    CpdOptions o = to_fixed_point(1000);  // both run to the fixed point
+    o.accelerate = false;                 // coarse-to-fine alone (SQUAREM: the next test)
     o.coarse_levels = 0;
     auto plain = cpd_register(p.x, p.y, tr, o);
     o.coarse_levels = 2;
@@ -321,10 +327,7 @@ TEST_P(CpdDim, SquaremReachesTheSameFixedPoint) {
   for (auto tr : {CpdTransform::kRigid, CpdTransform::kAffine}) {
     const bool affine = tr == CpdTransform::kAffine;
     const NoisyProblem p = noisy_problem(d, !(affine && d == 3), affine);
-    CpdOptions o;
-    o.w = 0.1;
-    o.max_iterations = 2000;
-    o.tolerance = 1e-10;
+    CpdOptions o = to_fixed_point(2000);
     o.accelerate = true;  // off by default (see cpd.hpp)
     auto fast = cpd_register(p.x, p.y, tr, o);
     o.accelerate = false;
