@@ -66,6 +66,11 @@ sk::Trajectory held_out(const std::string& letter) {
 class SharedModeTest : public ::testing::Test {
  protected:
   void SetUp() override {
+    // Without the letters the fixture's models cannot be trained: one clear failure per test.
+    if (!std::filesystem::is_regular_file(letters_dir() / "S.csv")) {
+      GTEST_FAIL() << "letters2d data not found in " << letters_dir()
+                   << " (set SAI_DATA_DIR to the folder holding letters2d/)";
+    }
     auto m = robot::load_robot(SAI_CONFIG_DIR "/robots/jaco2.yaml");
     ASSERT_TRUE(m.has_value()) << m.error().message;
     model_ = *m;
