@@ -57,6 +57,7 @@ void Arbitrator::reset() {
   gap_ = false;
   mode_ = ArbitrationMode::kDirect;
   refined_.resize(0, 0);
+  from_hold_ = false;
   step_ = 0;
   cursor_ = 0;
   alpha_ = 1.0;
@@ -231,6 +232,7 @@ void Arbitrator::switch_to_skill() {
 void Arbitrator::start_takeover() {
   mode_ = ArbitrationMode::kTakeover;
   alpha_ = 0.0;
+  from_hold_ = refined_.rows() == 0;
   if (refined_.rows() == 0 && last_goal_) {
     // From a hold: nothing to blend, the held goal moves to the operator at Delta_d per tick.
     refined_ = last_goal_->transpose();
@@ -287,6 +289,18 @@ Goal Arbitrator::tick(std::int64_t t_ns) {
       }
       break;
     case ArbitrationMode::kTakeover:
+      if (!connected_ && from_hold_) {
+        // Dropped again while handing back from a hold: nothing to go back to (refined() is the
+        // old held point), so switch as from Direct; the skill may be recognised by now.
+        switch_to_skill();
+        if (mode_ == ArbitrationMode::kSkill) {
+          g = emit(t_ns, skill_point(), 0.0);
+          ++step_;
+        } else {
+          g = emit(t_ns, Eigen::VectorXd(), 0.0);  // hold where the goal is now
+        }
+        break;
+      }
       if (!connected_) {  // dropped again during the takeover: back to the skill (rate-limited)
         mode_ = ArbitrationMode::kSkill;
         g = emit(t_ns, skill_point(), 0.0);

@@ -116,6 +116,7 @@ class Arbitrator {
   bool gap_ = false;  // a dropout happened: restart the resampler at the next sample
   ArbitrationMode mode_ = ArbitrationMode::kDirect;
   Trajectory refined_;
+  bool from_hold_ = false;  // the current takeover hands back from a hold (refined_ = held goal)
   int step_ = 0;
   size_t cursor_ = 0;  // next resampled operator point to send in Direct / Takeover
   double alpha_ = 1.0;

@@ -370,5 +370,49 @@ TEST(Arbitration, OperatorWhoKeepsUpWithTheSkillResumesOnTheRobotsDeltaDPoints) 
   EXPECT_LT(worst_after, p.resample_step + 0.05) << "the hand-back slipped off the operator's phase";
 }
 
+// A dropout before anything is recognised holds; the operator comes back far away, so the
+// hand-back from the hold takes many ticks; a second dropout during it must not send the goal back
+// to the old held point (the hand-back's "skill" is that point): it switches as from Direct (to
+// the skill if one is recognised by now, else a hold where the goal is).
+TEST(Arbitration, DropoutDuringTheHandBackFromAHoldDoesNotReturnToTheHeldPoint) {
+  for (auto policy : {SharedAutonomy::kSkillCpd, SharedAutonomy::kStandard}) {
+    SkillCpdParams p;
+    auto arb = Arbitrator::create(models(), p, policy);
+    ASSERT_TRUE(arb.has_value());
+    const Trajectory op = demos(1, 1, 99).front();  // x rises from -8 to 8
+    int tick = 0;
+    for (int i = 0; i < 3; ++i) {
+      ASSERT_TRUE(arb->push_sample(tick, op.row(i).transpose()).has_value());
+      (void)arb->tick(tick++);
+    }
+    arb->on_dropout(tick);
+    const Goal hold = arb->tick(tick++);
+    ASSERT_EQ(hold.mode, ArbitrationMode::kHold);
+    const Eigen::VectorXd held = hold.position;
+    // Back 6 cm further on: a rate-limited hand-back of ~10 ticks.
+    int i = 60;
+    Eigen::VectorXd at_redrop;
+    for (int k = 0; k < 4; ++k, ++tick) {
+      for (int r = 0; r < 2; ++r, ++i) ASSERT_TRUE(arb->push_sample(tick, op.row(i).transpose()).has_value());
+      const Goal g = arb->tick(tick);
+      ASSERT_EQ(g.mode, ArbitrationMode::kTakeover) << to_string(policy);
+      at_redrop = g.position;
+    }
+    ASSERT_GT(at_redrop(0), held(0) + 1.0);
+    arb->on_dropout(tick);
+    Eigen::VectorXd prev = at_redrop;
+    for (int k = 0; k < 15; ++k, ++tick) {
+      const Goal g = arb->tick(tick);
+      ASSERT_TRUE(g.valid && g.position.allFinite());
+      EXPECT_TRUE(g.mode == ArbitrationMode::kSkill || g.mode == ArbitrationMode::kHold)
+          << to_string(g.mode);
+      EXPECT_LE((g.position - prev).norm(), p.resample_step + 1e-9);
+      EXPECT_GT((g.position - held).norm(), (at_redrop - held).norm() - 1e-9)
+          << to_string(policy) << ": the goal went back towards the old held point";
+      prev = g.position;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace sai::host::skill
