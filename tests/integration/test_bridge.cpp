@@ -31,29 +31,12 @@ namespace fs = std::filesystem;
 const std::string kBin = SAI_BINARY_DIR;
 const std::string kRobot = SAI_CONFIG_DIR "/robots/jaco2.yaml";
 
-using test::Proc;
 using test::run_cmd;
 using test::slurp;
 
-class Bridge : public ::testing::Test {
+class Bridge : public test::ProcessTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("sai_bridge_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-    rt_ep_ = "ipc://" + (dir_ / "rt").string();
-    op_ep_ = "ipc://" + (dir_ / "op").string();
-  }
-  void TearDown() override {
-    host_.stop();
-    rt_.stop();
-    if (HasFailure()) {
-      sai::test::print_process_logs(dir_);
-    }
-    fs::remove_all(dir_);
-  }
+  Bridge() : ProcessTest("sai_bridge") {}
   void start_rt(std::vector<std::string> extra = {}) {
     std::vector<std::string> a{kBin + "/rt/sai-rt", "--robot", kRobot, "--hal", "sim",
                                "--duration", "120", "--host-endpoint", rt_ep_};
@@ -107,10 +90,6 @@ class Bridge : public ::testing::Test {
   std::string saictl(const std::string& args) {
     return run_cmd(kBin + "/tools/saictl --insecure --connect " + op_ep_ + " " + args);
   }
-
-  fs::path dir_;
-  std::string rt_ep_, op_ep_;
-  Proc rt_, host_;
 };
 
 TEST_F(Bridge, StreamedLetterIsTrackedAndLatencyIsReported) {

@@ -44,23 +44,9 @@ double distance_to_path(const Eigen::MatrixXd& path, const Eigen::RowVector3d& p
   return best;
 }
 
-class Feeding : public ::testing::Test {
+class Feeding : public sai::test::ProcessTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("sai_feeding_it_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    host_.stop();
-    rt_.stop();
-    if (HasFailure()) {
-      sai::test::print_process_logs(dir_);
-    }
-    fs::remove_all(dir_);
-  }
-  fs::path dir_;
-  Proc rt_, host_;
+  Feeding() : ProcessTest("sai_feeding_it") {}
 };
 
 TEST_F(Feeding, RecordedReachesAreWellFormedAndFollowTheCommand) {

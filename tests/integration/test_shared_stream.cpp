@@ -16,7 +16,6 @@ namespace {
 
 using namespace sai;
 namespace fs = std::filesystem;
-using test::Proc;
 using test::run_cmd;
 
 const std::string kBin = SAI_BINARY_DIR;
@@ -33,29 +32,16 @@ double number(const std::string& out, const std::string& key) {
   return std::stod(m[1]);
 }
 
-class SharedStream : public ::testing::Test {
+class SharedStream : public test::ProcessTest {
  protected:
+  SharedStream() : ProcessTest("sai_shared") {}
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("sai_shared_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
+    ProcessTest::SetUp();
     fs::create_directories(dir_ / "demos");
     for (const char* l : {"A", "C", "L", "S", "W"}) {
       fs::create_symlink(letters_dir() / (std::string(l) + ".csv"), dir_ / "demos" / (std::string(l) + ".csv"));
     }
-    rt_ep_ = "ipc://" + (dir_ / "rt").string();
-    op_ep_ = "ipc://" + (dir_ / "op").string();
   }
-  void TearDown() override {
-    host_.stop();
-    rt_.stop();
-    if (HasFailure()) {
-      sai::test::print_process_logs(dir_);
-    }
-    fs::remove_all(dir_);
-  }
-  fs::path dir_;
-  std::string rt_ep_, op_ep_;
-  Proc rt_, host_;
 };
 
 TEST_F(SharedStream, DroppedStreamIsContinuedByTheSkillAndHandedBack) {

@@ -12,7 +12,10 @@
 #include <filesystem>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 namespace sai::test {
 
@@ -97,5 +100,35 @@ inline void print_process_logs(const std::filesystem::path& dir) {
   std::printf("--- sai-rt log ---\n%s\n--- sai-host log ---\n%s\n", slurp(dir / "rt.log").c_str(),
               slurp(dir / "host.log").c_str());
 }
+
+// Base fixture of the tests that run sai-rt / sai-host: a fresh folder per test (logs, sockets:
+// rt_ep_ / op_ep_ are ipc endpoints in it), and at the end the processes are stopped, their logs
+// printed if the test failed, and the folder removed.
+class ProcessTest : public ::testing::Test {
+ protected:
+  explicit ProcessTest(std::string prefix) : prefix_(std::move(prefix)) {}
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           (prefix_ + "_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    rt_ep_ = "ipc://" + (dir_ / "rt").string();
+    op_ep_ = "ipc://" + (dir_ / "op").string();
+  }
+  void TearDown() override {
+    host_.stop();
+    rt_.stop();
+    if (HasFailure()) print_process_logs(dir_);
+    std::error_code ec;
+    std::filesystem::remove_all(dir_, ec);
+  }
+  std::filesystem::path dir_;
+  std::string rt_ep_, op_ep_;
+  Proc rt_, host_;
+
+ private:
+  std::string prefix_;
+};
 
 }  // namespace sai::test
