@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <map>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "host/skill/demo_io.hpp"
@@ -101,6 +102,24 @@ Result<double> parse_double(const std::string& s, const std::string& what) {
   return v;
 }
 
+// Option `key`, when given, parsed into `out` (int: a non-negative integer; double: a finite
+// number); absent leaves `out` as it is.
+template <typename T>
+Result<void> read_option(const Args& a, const std::string& key, T& out) {
+  const auto it = a.values.find(key);
+  if (it == a.values.end()) return {};
+  if constexpr (std::is_same_v<T, double>) {
+    auto v = parse_double(it->second, key);
+    if (!v) return std::unexpected(v.error());
+    out = *v;
+  } else {
+    auto v = parse_int(it->second, key);
+    if (!v) return std::unexpected(v.error());
+    out = static_cast<T>(*v);
+  }
+  return {};
+}
+
 int train(int argc, char** argv) {
   Args a = parse(argc, argv, 2, {"--demos", "--out", "--states", "--select", "--config"}, {});
   if (!a.error.empty() || !a.values.contains("--demos") || !a.values.contains("--out")) {
@@ -110,11 +129,7 @@ int train(int argc, char** argv) {
   }
   auto cfg = config_from(a);
   if (!cfg) return fail(cfg.error());
-  if (a.values.contains("--states")) {
-    auto k = parse_int(a.values["--states"], "--states");
-    if (!k) return fail(k.error());
-    cfg->hsmm.states = *k;
-  }
+  if (auto ok = read_option(a, "--states", cfg->hsmm.states); !ok) return fail(ok.error());
   const std::string spec = a.values.contains("--select") ? a.values["--select"] : "all";
   auto files = list_files(demo_dir(a.values["--demos"]), ".csv");
   if (!files) return fail(files.error());
@@ -203,15 +218,8 @@ int eval(int argc, char** argv) {
   auto cfg = config_from(a);
   if (!cfg) return fail(cfg.error());
   EvalOptions opt;
-  if (a.values.contains("--random")) {
-    auto v = parse_int(a.values["--random"], "--random");
-    if (!v) return fail(v.error());
-    opt.random_dropouts = *v;
-  }
-  if (a.values.contains("--seed")) {
-    auto v = parse_int(a.values["--seed"], "--seed");
-    if (!v) return fail(v.error());
-    opt.seed = static_cast<unsigned>(*v);
+  for (auto ok : {read_option(a, "--random", opt.random_dropouts), read_option(a, "--seed", opt.seed)}) {
+    if (!ok) return fail(ok.error());
   }
   for (const char* key : {"--dropout", "--max-dropout"}) {
     if (!a.values.contains(key)) continue;
@@ -339,20 +347,9 @@ int cv(int argc, char** argv) {
   if (!cfg) return fail(cfg.error());
   CrossValOptions opt;
   opt.min_confidence = cfg->params.min_confidence;
-  if (a.values.contains("--states")) {
-    auto k = parse_int(a.values["--states"], "--states");
-    if (!k) return fail(k.error());
-    cfg->hsmm.states = *k;
-  }
-  if (a.values.contains("--folds")) {
-    auto f = parse_int(a.values["--folds"], "--folds");
-    if (!f) return fail(f.error());
-    opt.folds = *f;
-  }
-  if (a.values.contains("--at")) {
-    auto v = parse_double(a.values["--at"], "--at");
-    if (!v) return fail(v.error());
-    opt.at_fraction = *v;
+  for (auto ok : {read_option(a, "--states", cfg->hsmm.states), read_option(a, "--folds", opt.folds),
+                  read_option(a, "--at", opt.at_fraction)}) {
+    if (!ok) return fail(ok.error());
   }
   auto files = list_files(demo_dir(a.values["--demos"]), ".csv");
   if (!files) return fail(files.error());
@@ -424,23 +421,10 @@ int feeding_operator(int argc, char** argv) {
     return 2;
   }
   OperatorOptions opt;
-  if (a.values.contains("--per-destination")) {
-    auto v = parse_int(a.values["--per-destination"], "--per-destination");
-    if (!v) return fail(v.error());
-    opt.per_destination = *v;
-  }
-  if (a.values.contains("--seed")) {
-    auto v = parse_int(a.values["--seed"], "--seed");
-    if (!v) return fail(v.error());
-    opt.seed = static_cast<unsigned>(*v);
-  }
-  for (const char* key : {"--rate", "--duration", "--noise"}) {
-    if (!a.values.contains(key)) continue;
-    auto v = parse_double(a.values[key], key);
-    if (!v) return fail(v.error());
-    if (std::string(key) == "--rate") opt.rate_hz = *v;
-    if (std::string(key) == "--duration") opt.duration_s = *v;
-    if (std::string(key) == "--noise") opt.noise_m = *v;
+  for (auto ok : {read_option(a, "--per-destination", opt.per_destination),
+                  read_option(a, "--seed", opt.seed), read_option(a, "--rate", opt.rate_hz),
+                  read_option(a, "--duration", opt.duration_s), read_option(a, "--noise", opt.noise_m)}) {
+    if (!ok) return fail(ok.error());
   }
   if (a.values.contains("--destinations")) opt.only = split_list(a.values["--destinations"]);
   const FeedingScene scene = default_feeding_scene();

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <numbers>
 #include <random>
+#include <string>
 
 #include <Eigen/LU>
 
@@ -53,6 +54,14 @@ std::filesystem::path data_dir() {
   return std::filesystem::path(env ? env : SAI_DEFAULT_DATA_DIR) / "letters2d" / "csv";
 }
 
+// EM's objective never decreases (up to rounding, 1e-7 relative) over the report's iterations.
+void expect_monotone(const HsmmTrainReport& rep, const std::string& what) {
+  for (size_t i = 1; i < rep.objective.size(); ++i) {
+    EXPECT_GE(rep.objective[i], rep.objective[i - 1] - 1e-7 * std::abs(rep.objective[i - 1]))
+        << what << " iteration " << i;
+  }
+}
+
 TEST(Hsmm, EmNeverDecreasesTheObjective) {
   for (int shape = 0; shape < 4; ++shape) {
     HsmmTrainOptions opt;
@@ -63,10 +72,7 @@ TEST(Hsmm, EmNeverDecreasesTheObjective) {
     auto m = train_hsmm("s", synthetic_demos(shape, 6, 10 + shape), 0.01, opt, &rep);
     ASSERT_TRUE(m.has_value()) << m.error().message;
     ASSERT_GE(rep.objective.size(), 2u);
-    for (size_t i = 1; i < rep.objective.size(); ++i) {
-      EXPECT_GE(rep.objective[i], rep.objective[i - 1] - 1e-7 * std::abs(rep.objective[i - 1]))
-          << "shape " << shape << " iteration " << i;
-    }
+    expect_monotone(rep, "shape " + std::to_string(shape));
   }
 }
 
@@ -79,9 +85,7 @@ TEST(Hsmm, EmNeverDecreasesOnRealLetters) {
   HsmmTrainReport rep;
   auto m = train_hsmm("S", *demos, 0.01, opt, &rep);
   ASSERT_TRUE(m.has_value()) << m.error().message;
-  for (size_t i = 1; i < rep.objective.size(); ++i) {
-    EXPECT_GE(rep.objective[i], rep.objective[i - 1] - 1e-7 * std::abs(rep.objective[i - 1]));
-  }
+  expect_monotone(rep, "letter data");
 }
 
 TEST(Hsmm, EmNeverDecreasesWithTheShrinkagePrior) {
@@ -98,10 +102,7 @@ TEST(Hsmm, EmNeverDecreasesWithTheShrinkagePrior) {
     auto m = train_hsmm("s", synthetic_demos(shape, 6, 20 + shape), 0.01, opt, &rep);
     ASSERT_TRUE(m.has_value()) << m.error().message;
     ASSERT_GE(rep.objective.size(), 2u);
-    for (size_t i = 1; i < rep.objective.size(); ++i) {
-      EXPECT_GE(rep.objective[i], rep.objective[i - 1] - 1e-7 * std::abs(rep.objective[i - 1]))
-          << "shape " << shape << " iteration " << i;
-    }
+    expect_monotone(rep, "shape " + std::to_string(shape));
   }
   auto demos = load_demos_csv(data_dir() / "B.csv");
   if (!demos) GTEST_SKIP() << demos.error().message;
@@ -114,9 +115,7 @@ TEST(Hsmm, EmNeverDecreasesWithTheShrinkagePrior) {
   HsmmTrainReport rep;
   auto m = train_hsmm("B", *demos, 0.01, opt, &rep);
   ASSERT_TRUE(m.has_value()) << m.error().message;
-  for (size_t i = 1; i < rep.objective.size(); ++i) {
-    EXPECT_GE(rep.objective[i], rep.objective[i - 1] - 1e-7 * std::abs(rep.objective[i - 1]));
-  }
+  expect_monotone(rep, "letter data");
   // The prior widens the covariances: each is at least the prior's share n0 Sigma0 / (N_k + n0).
   HsmmTrainOptions plain = opt;
   plain.shrinkage_count = 0.0;
