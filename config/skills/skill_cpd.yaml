@@ -19,6 +19,7 @@ arbitration:
   resample_step_cm: 0.6      # Delta_d; also the largest goal step outside direct teleoperation
   window_steps: 10           # w, closest-step window (eq. 5.9)
   rigid_error_cm: 0.1        # P_rigid_error (Algorithm 3)
+  on_skill_error_cm: 0.01    # time-aligned fit residual <= this: operator replays the skill; follow it (eq. 5.9)
   alpha_step: 0.1            # eq. 5.10 (hand-back blend; rate-limited to Delta_d, docs/skills.md)
 lqt:
   control_weight: 1.0e-5     # R = r I (u in cm/s^2; larger lags the reference)

@@ -46,12 +46,19 @@ Arbitrator::Arbitrator(std::vector<HsmmModel> models, SkillRecognizer rec,
       recognizer_(std::move(rec)),
       params_(params),
       policy_(policy),
-      resampler_(params.resample_step) {}
+      resampler_(params.resample_step) {
+  for (const auto& m : models_) {
+    timed_limit_ = std::max(timed_limit_, static_cast<size_t>(m.expected_length()) +
+                                              static_cast<size_t>(m.states()) + 1);
+  }
+}
 
 void Arbitrator::reset() {
   recognizer_.reset();
   resampler_.reset();
   path_.clear();
+  timed_.clear();
+  timed_ok_ = true;
   has_raw_ = false;
   connected_ = true;
   gap_ = false;
@@ -79,19 +86,35 @@ Result<void> Arbitrator::push_sample(std::int64_t, const Eigen::VectorXd& positi
   }
   connected_ = true;
   if (gap_) {
-    // First sample after a dropout. Within Delta_d of the robot's goal (the skill kept up with the
-    // operator), the operator's path resumes from that goal, so its Delta_d points continue the
-    // robot's (the paper's normalisation: a point is valid once it is Delta_d from the previous
-    // robot point) and the hand-back keeps the operator's phase. Otherwise it restarts where the
-    // operator is now and the hand-back (eq. 5.10, rate-limited) closes the gap.
+    // First sample after a dropout. Near the robot's goal (the skill kept up with the operator,
+    // who is then less than Delta_d plus one sample step past the robot's last Delta_d point;
+    // allowed: Delta_d + max(Delta_d, two sample steps at the speed before the dropout)), the
+    // operator's path resumes from that goal, so its Delta_d points continue the robot's (the
+    // paper's normalisation: a point is valid once it is Delta_d from the previous robot point)
+    // and the hand-back keeps the operator's phase. Otherwise it restarts where the operator is
+    // now and the hand-back (eq. 5.10, rate-limited) closes the gap.
     gap_ = false;
+    const double step = params_.resample_step;
+    const double near = step + std::max(step, has_raw_ ? 2.0 * (last_raw_ - prev_raw_).norm() : 0.0);
+    timed_ok_ = false;  // samples were lost: the operator's time index no longer matches the skill's
+    timed_.clear();
     const bool resume = last_goal_ && last_goal_->size() == position.size() &&
-                        (position - *last_goal_).norm() <= params_.resample_step;
+                        (position - *last_goal_).norm() <= near;
     const Eigen::VectorXd start = resume ? *last_goal_ : position;
     resampler_.start_at(start);
     path_.push_back(start);
     cursor_ = resume ? path_.size() : path_.size() - 1;  // the robot is at `start` already
     has_raw_ = false;
+  }
+  if (timed_ok_) {
+    // No skill's reproduction is longer than the longest expected skill length (plus one sample
+    // per state for rounding); beyond that the samples cannot be time-aligned, stop keeping them.
+    if (timed_.size() >= timed_limit_) {
+      timed_ok_ = false;
+      timed_.clear();
+    } else {
+      timed_.push_back(position);
+    }
   }
   prev_raw_ = has_raw_ ? last_raw_ : position;
   last_raw_ = position;
@@ -191,7 +214,8 @@ void Arbitrator::switch_to_skill() {
       h.conservativeResize(h.rows() + 1, Eigen::NoChange);
       h.row(h.rows() - 1) = robot.transpose();
     }
-    auto reg = register_skill(h, *skill, progress, params_);
+    const Trajectory timed = to_trajectory(timed_, d);
+    auto reg = register_skill(h, *skill, progress, params_, timed_ok_ ? &timed : nullptr);
     if (!reg) {
       status_.last_error = reg.error().message;
       return;
@@ -203,9 +227,12 @@ void Arbitrator::switch_to_skill() {
     // xi_c = T(LQT(T^-1 robot, progress)). It starts at the robot with the operator's velocity and
     // converges onto the registered skill, as the standard reproduction does in the skill's own
     // frame. Falls back to the closest-step continuation (eq. 5.9) if that fails.
+    // An operator drawing the registered skill itself (reg->on_skill) keeps the closest-step
+    // continuation: an LQT restart at the HSMM progress would re-time the skill and cut its corners.
     const Eigen::MatrixXd& lin = reg->rigid.linear;
     const Eigen::VectorXd& t = reg->rigid.translation;
-    if (lin.rows() == d && lin.cols() == d && t.size() == d && std::abs(lin.determinant()) > 1e-9) {
+    if (!reg->on_skill && lin.rows() == d && lin.cols() == d && t.size() == d &&
+        std::abs(lin.determinant()) > 1e-9) {
       const Eigen::MatrixXd inv = lin.inverse();
       Eigen::VectorXd x0l(2 * d);
       x0l.head(d) = inv * (robot - t);

@@ -21,8 +21,13 @@
 //    way, from the held goal (alpha = 1 at once; refined() is then that single held point).
 //  * kSkillCpd: the registration T of Algorithm 3 (register_skill) is applied to an LQT
 //    continuation of the skill from the robot's current state (T^-1 of position and velocity) at the
-//    HSMM progress: xi_c = T(LQT(...)), re-sampled at Delta_d from the robot. Falls back to
-//    register_skill's closest-step (eq. 5.9) continuation.
+//    HSMM progress: xi_c = T(LQT(...)), re-sampled at Delta_d from the robot. When the operator
+//    draws the registered skill itself (SkillRegistration::on_skill, from the operator's raw
+//    samples before the first dropout), and as the fallback, it is register_skill's closest-step
+//    (eq. 5.9) continuation of T(skill).
+//  * After a dropout the operator's resampled path resumes from the robot's goal when the first
+//    new sample is within Delta_d + max(Delta_d, two pre-dropout sample steps) of it (the skill
+//    kept up), keeping the operator's phase.
 //  * Never emits a non-finite goal: NaN/Inf samples are rejected with an error and counted; a
 //    non-finite computed goal is replaced by the last goal (hold). Before any sample, tick() returns
 //    a goal with valid = false.
@@ -110,6 +115,11 @@ class Arbitrator {
   SharedAutonomy policy_;
   DistanceResampler resampler_;
   std::vector<Eigen::VectorXd> path_;
+  // The operator's raw samples since reset, while none has been lost to a dropout (register_skill's
+  // time-aligned similarity); cleared and no longer kept after the first dropout.
+  std::vector<Eigen::VectorXd> timed_;
+  bool timed_ok_ = true;
+  size_t timed_limit_ = 0;  // longest skill reproduction, in samples
   Eigen::VectorXd last_raw_, prev_raw_;
   bool has_raw_ = false;
   bool connected_ = true;

@@ -98,7 +98,7 @@ Result<SkillConfig> load_skill_config(const std::filesystem::path& file) {
     auto s = section(*root, "arbitration");
     if (!s) return std::unexpected(s.error());
     auto k = s->expect_keys({"update_period_ms", "resample_step_cm", "window_steps",
-                             "rigid_error_cm", "alpha_step"});
+                             "rigid_error_cm", "on_skill_error_cm", "alpha_step"});
     if (!k) return std::unexpected(k.error());
     double ms = c.params.update_period_s * 1e3;
     SAI_TRY_ASSIGN(ms, s->get_double("update_period_ms", ms));
@@ -106,6 +106,8 @@ Result<SkillConfig> load_skill_config(const std::filesystem::path& file) {
     SAI_TRY_ASSIGN(c.params.resample_step, s->get_double("resample_step_cm", c.params.resample_step));
     SAI_TRY_ASSIGN(c.params.window, s->get_int("window_steps", c.params.window));
     SAI_TRY_ASSIGN(c.params.rigid_error, s->get_double("rigid_error_cm", c.params.rigid_error));
+    SAI_TRY_ASSIGN(c.params.on_skill_error,
+                   s->get_double("on_skill_error_cm", c.params.on_skill_error));
     SAI_TRY_ASSIGN(c.params.alpha_step, s->get_double("alpha_step", c.params.alpha_step));
   }
   {
@@ -154,11 +156,12 @@ Result<SkillConfig> load_skill_config(const std::filesystem::path& file) {
   }
   if (!(c.params.min_confidence > 0.0 && c.params.min_confidence < 1.0) ||
       !(c.params.resample_step > 0.0) || !(c.sample_period_s > 0.0) || c.params.window < 0 ||
-      !(c.params.alpha_step > 0.0 && c.params.alpha_step <= 1.0) || c.hsmm.states < 1) {
+      !(c.params.alpha_step > 0.0 && c.params.alpha_step <= 1.0) || c.hsmm.states < 1 ||
+      !(c.params.on_skill_error >= 0.0 && c.params.on_skill_error <= c.params.rigid_error)) {
     return std::unexpected(root->error(
         ErrorCode::kInvalidArgument,
         "need 0 < min_confidence < 1, resample_step_cm > 0, sample_period_s > 0, window_steps >= "
-        "0, 0 < alpha_step <= 1, states >= 1"));
+        "0, 0 < alpha_step <= 1, states >= 1, 0 <= on_skill_error_cm <= rigid_error_cm"));
   }
   return c;
 }

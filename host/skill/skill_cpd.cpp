@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include <Eigen/Geometry>
 
@@ -121,7 +122,8 @@ Trajectory SkillRegistration::apply(const Trajectory& points) const {
 }
 
 Result<SkillRegistration> register_skill(const Trajectory& h, const Trajectory& skill,
-                                         double progress, const SkillCpdParams& p) {
+                                         double progress, const SkillCpdParams& p,
+                                         const Trajectory* timed) {
   const int d = static_cast<int>(h.cols());
   if (h.rows() < 2 || skill.rows() < 2 || skill.cols() != d) {
     return make_error(ErrorCode::kInvalidArgument,
@@ -170,6 +172,27 @@ Result<SkillRegistration> register_skill(const Trajectory& h, const Trajectory& 
   const double dense_per_step = static_cast<double>(skill.rows()) / std::max(m, 1);
   const int half = static_cast<int>(std::ceil(p.window * dense_per_step));
   refine_similarity(h, skill, dense_split + half, *rigid);
+  // The time-aligned similarity (see the header): a candidate of its own, and the similarity
+  // candidate when it fits the path better than the CPD one.
+  std::optional<CpdResult> aligned;
+  double timed_residual = std::numeric_limits<double>::infinity();
+  if (timed != nullptr && timed->rows() >= 3 && timed->rows() <= skill.rows() &&
+      timed->cols() == d && timed->allFinite()) {
+    const int n = static_cast<int>(timed->rows());
+    const Eigen::MatrixXd tf = Eigen::umeyama(skill.topRows(n).transpose(), timed->transpose(), true);
+    const Eigen::MatrixXd lin = tf.topLeftCorner(d, d);
+    const double scale = std::pow(std::abs(lin.determinant()), 1.0 / d);
+    if (tf.allFinite() && scale > 1e-6) {
+      aligned = *rigid;
+      aligned->linear = lin;
+      aligned->scale = scale;
+      aligned->rotation = lin / scale;
+      aligned->translation = tf.topRightCorner(d, 1);
+      aligned->transformed = aligned->apply(skill);
+      timed_residual = (aligned->transformed.topRows(n) - *timed).rowwise().norm().mean();
+    }
+  }
+  const bool on_skill = aligned && timed_residual <= p.on_skill_error;
   {
     // Model selection: the untransformed skill unless the similarity explains the operator's path
     // better by more than P_rigid_error (a short, nearly straight prefix constrains rotation and
@@ -190,11 +213,21 @@ Result<SkillRegistration> register_skill(const Trajectory& h, const Trajectory& 
       shift += acc / static_cast<double>(h.rows());
     }
     const double e_tr = mean_distance(h, cand.rowwise() + shift.transpose());
+    const double e_aligned =
+        aligned ? mean_distance(h, aligned->apply(cand)) : std::numeric_limits<double>::infinity();
+    if (e_aligned < mean_distance(h, rigid->apply(cand))) *rigid = *aligned;
     const double e_sim = mean_distance(h, rigid->apply(cand));
     const double penalty = p.rigid_error;
     int choice = 2;  // similarity
     if (e_tr <= e_sim + penalty) choice = 1;
     if (e_id <= std::min(e_tr, e_sim) + penalty) choice = 0;
+    // The operator draws the transformed skill itself, at its pace: the time-aligned similarity
+    // is exact, and the simpler candidates (or a CPD similarity that fits the Delta_d chords a
+    // hair better) only approximate it.
+    if (on_skill) {
+      *rigid = *aligned;
+      choice = 2;
+    }
     if (choice < 2) {
       rigid->linear = Eigen::MatrixXd::Identity(dd, dd);
       rigid->rotation = rigid->linear;
@@ -215,7 +248,9 @@ Result<SkillRegistration> register_skill(const Trajectory& h, const Trajectory& 
   Trajectory reg_prefix = registered.topRows(std::clamp(dense_split + 1, 2, static_cast<int>(skill.rows())));
   out.rigid_error = mean_distance(h, reg_prefix);
   out.error = out.rigid_error;
-  if (out.rigid_error > p.rigid_error) {
+  out.on_skill = on_skill;
+  out.timed_residual = timed_residual;
+  if (out.rigid_error > p.rigid_error && !on_skill) {
     const Trajectory src = rigid->apply(prefix);
     auto nr = cpd_register(h, src, CpdTransform::kNonRigid, p.nonrigid_cpd);
     if (nr) {
@@ -242,6 +277,12 @@ Result<SkillRegistration> register_skill(const Trajectory& h, const Trajectory& 
       best_d = dist;
       best = i;
     }
+  }
+  if (on_skill && (timed->bottomRows(1).transpose() - robot).norm() < p.resample_step) {
+    // The robot is at the operator's last Delta_d point, so the skill continues from the
+    // operator's last sample: a closest step would be ambiguous where the skill passes the same
+    // place twice (a stroke drawn back over itself).
+    best = static_cast<int>(timed->rows()) - 1;
   }
   out.closest_dense_index = best;
   const Trajectory rest = registered.bottomRows(registered.rows() - best);

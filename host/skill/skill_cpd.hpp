@@ -12,10 +12,12 @@
 //    Then the closest step to the robot position in a +-w window (eq. 5.9) and the refined
 //    trajectory is re-sampled from the robot position onwards, so its first goal is Delta_d away
 //    and every further step is Delta_d (the last one may be shorter).
+//    With the operator's timed samples, the time-aligned similarity competes with the CPD one.
 //  * SkillRegistration::apply() evaluates the registration used (similarity, then the non-rigid
 //    displacement field when it was kept) at any points, e.g. a new LQT continuation of the skill.
 #pragma once
 
+#include <limits>
 #include <vector>
 
 #include <Eigen/Core>
@@ -30,6 +32,12 @@ struct SkillCpdParams {
   double resample_step = 0.6;     // Delta_d [data units, cm]
   int window = 10;                // w: closest-step window, +-steps
   double rigid_error = 0.1;       // P_rigid_error [cm]
+  // Mean residual [cm] of the time-aligned similarity (register_skill's `timed`) at or below which
+  // the operator is taken to be drawing the registered skill itself, at its pace (a replayed
+  // skill; no human comes near 0.1 mm): the robot continues on it from the closest step (eq. 5.9)
+  // instead of an LQT re-synthesis from its own state (which re-times the skill from the HSMM
+  // progress and cuts its corners).
+  double on_skill_error = 0.01;
   double alpha_step = 0.1;        // eq. 5.10
   double min_confidence = 0.9;    // lambda_minconf
   double deadline_s = 0.05;       // lambda_deadline
@@ -73,6 +81,11 @@ struct SkillRegistration {
   bool non_rigid = false;
   double rigid_error = 0.0;  // E after the rigid step
   double error = 0.0;        // E of the registration used
+  // The operator's timed samples matched the time-aligned similarity of the skill to within
+  // on_skill_error (mean residual): they draw the registered skill itself, at its pace, and the
+  // registration is that similarity (no non-rigid step).
+  bool on_skill = false;
+  double timed_residual = std::numeric_limits<double>::infinity();  // inf without timed samples
   int closest_dense_index = 0;
   CpdResult rigid;
   CpdResult nonrigid;  // valid when non_rigid
@@ -82,7 +95,15 @@ struct SkillRegistration {
 
 // operator_path: xi_h* resampled at Delta_d, last row = robot position. skill: dense LQT
 // reproduction (rows at the model's dt). progress: estimated fraction of the skill done.
+// timed (optional): the operator's raw samples since the start of the trajectory, one per model
+// dt and none lost. Under the paper's premise that the operator keeps the skill's velocity pattern
+// (§5.3.4.1), sample i corresponds to skill row i; the similarity fitted on those correspondences
+// (Umeyama) replaces the CPD similarity when it explains the operator's path better, and is the
+// registration outright when its mean residual on the samples is at most on_skill_error
+// (SkillRegistration::on_skill). It pins the scale and rotation that a nearly straight prefix
+// leaves loose.
 Result<SkillRegistration> register_skill(const Trajectory& operator_path, const Trajectory& skill,
-                                         double progress, const SkillCpdParams& params);
+                                         double progress, const SkillCpdParams& params,
+                                         const Trajectory* timed = nullptr);
 
 }  // namespace sai::host::skill

@@ -304,70 +304,93 @@ TEST(Arbitration, GoalStepNeverExceedsDeltaDThroughDropoutAndHandBack) {
   }
 }
 
-// The paper's "identical skill" case: the operator draws the skill's own reproduction, so the
-// skill keeps up with them through the dropout. At the reconnection the operator's Delta_d path
-// resumes from the robot's goal (not from the first new sample, which would shift every later
-// point by up to Delta_d), so the hand-back and the direct teleoperation after it stay on the
-// operator's own Delta_d points (the eval's time-indexed ground truth) up to one point.
-TEST(Arbitration, OperatorWhoKeepsUpWithTheSkillResumesOnTheRobotsDeltaDPoints) {
+// The paper's "identical skill" case (Table 5.1): the operator draws the skill's own reproduction,
+// untransformed, translated, rotated or scaled about its centroid, at the skill's pace. The
+// registration then explains the operator exactly (the time-aligned similarity), so the robot
+// continues on the operator's own Delta_d points through the dropout; at the reconnection the
+// operator's path resumes from the robot's goal (not from the first new sample, which would shift
+// every later point by up to Delta_d), so the hand-back and the direct teleoperation after it stay
+// on those points too (the eval's time-indexed ground truth).
+TEST(Arbitration, OperatorWhoDrawsTheSkillItselfIsFollowedOnItsOwnDeltaDPoints) {
   const auto ms = models();
   SkillCpdParams p;
-  Eigen::VectorXd x0 = Eigen::VectorXd::Zero(4);
-  x0.head(2) = ms[0].origin;
-  auto repro = reproduce_skill(ms[0], x0, 0.0, p.lqt_control_weight);
-  ASSERT_TRUE(repro.has_value()) << repro.error().message;
-  const Trajectory& raw = *repro;
-  std::vector<Eigen::VectorXd> truth;
-  std::vector<int> emitted_at;
-  DistanceResampler rs(p.resample_step);
-  for (int i = 0; i < raw.rows(); ++i) {
-    const size_t before = truth.size();
-    rs.push(raw.row(i).transpose(), truth);
-    for (size_t j = before; j < truth.size(); ++j) emitted_at.push_back(i);
-  }
-  const int steps = static_cast<int>(truth.size());
-  ASSERT_GT(steps, 40);
-  auto arb = Arbitrator::create(ms, p, SharedAutonomy::kSkillCpd);
-  ASSERT_TRUE(arb.has_value());
-  const int drop_start = static_cast<int>(0.4 * steps), drop_end = drop_start + 10;
-  int next_raw = 0, skill_ticks = 0;
-  double worst_before = 0.0, worst_after = 0.0;
-  Eigen::VectorXd last_skill_goal;
-  for (int k = 0; k < steps; ++k) {
-    if (k == drop_start) arb->on_dropout(k);
-    const bool disconnected = k >= drop_start && k < drop_end;
-    if (disconnected) {
-      next_raw = emitted_at[k] + 1;  // lost
-    } else {
-      for (; next_raw <= emitted_at[k]; ++next_raw) {
-        ASSERT_TRUE(arb->push_sample(k, raw.row(next_raw).transpose()).has_value());
+  p.rigid_cpd.time_budget_s = 0.0;
+  p.nonrigid_cpd.time_budget_s = 0.0;
+  struct Case {
+    const char* what;
+    double angle, scale;
+    Eigen::Vector2d shift;
+  };
+  const Case cases[] = {{"identity", 0.0, 1.0, {0, 0}},
+                        {"translated", 0.0, 1.0, {10, 0}},
+                        {"rotated", 30.0, 1.0, {0, 0}},
+                        {"scaled", 0.0, 1.3, {0, 0}}};
+  for (size_t m = 0; m < ms.size(); ++m) {
+    Eigen::VectorXd x0 = Eigen::VectorXd::Zero(4);
+    x0.head(2) = ms[m].origin;
+    auto repro = reproduce_skill(ms[m], x0, 0.0, p.lqt_control_weight);
+    ASSERT_TRUE(repro.has_value()) << repro.error().message;
+    for (const Case& c : cases) {
+      const std::string what = ms[m].name + " " + c.what;
+      const Eigen::RowVector2d centroid = repro->colwise().mean();
+      const Eigen::Matrix2d lin =
+          c.scale * Eigen::Rotation2Dd(c.angle * std::numbers::pi / 180.0).toRotationMatrix();
+      const Trajectory raw =
+          (((repro->rowwise() - centroid) * lin.transpose()).rowwise() + centroid).rowwise() +
+          c.shift.transpose();
+      std::vector<Eigen::VectorXd> truth;
+      std::vector<int> emitted_at;
+      DistanceResampler rs(p.resample_step);
+      for (int i = 0; i < raw.rows(); ++i) {
+        const size_t before = truth.size();
+        rs.push(raw.row(i).transpose(), truth);
+        for (size_t j = before; j < truth.size(); ++j) emitted_at.push_back(i);
       }
-      if (k == drop_end) {
-        // The path restarts at the robot's goal: the skill kept up with the operator.
-        const Trajectory path = arb->operator_path();
-        bool found = false;
-        for (int r = 0; r < path.rows(); ++r) {
-          found = found || (path.row(r).transpose() - last_skill_goal).norm() < 1e-12;
+      const int steps = static_cast<int>(truth.size());
+      ASSERT_GT(steps, 25) << what;
+      auto arb = Arbitrator::create(ms, p, SharedAutonomy::kSkillCpd);
+      ASSERT_TRUE(arb.has_value());
+      const int drop_start = static_cast<int>(0.4 * steps), drop_end = drop_start + 10;
+      int next_raw = 0, skill_ticks = 0;
+      double worst_skill = 0.0, worst_after = 0.0;
+      Eigen::VectorXd last_skill_goal;
+      for (int k = 0; k < steps; ++k) {
+        if (k == drop_start) {
+          ASSERT_EQ(arb->recognizer().recognised(), static_cast<int>(m)) << what;
+          arb->on_dropout(k);
         }
-        EXPECT_TRUE(found) << "the operator's path did not resume from the robot's goal";
+        const bool disconnected = k >= drop_start && k < drop_end;
+        if (disconnected) {
+          next_raw = emitted_at[k] + 1;  // lost
+        } else {
+          for (; next_raw <= emitted_at[k]; ++next_raw) {
+            ASSERT_TRUE(arb->push_sample(k, raw.row(next_raw).transpose()).has_value());
+          }
+          if (k == drop_end) {
+            // The path restarts at the robot's goal: the skill kept up with the operator.
+            const Trajectory path = arb->operator_path();
+            bool found = false;
+            for (int r = 0; r < path.rows(); ++r) {
+              found = found || (path.row(r).transpose() - last_skill_goal).norm() < 1e-12;
+            }
+            EXPECT_TRUE(found) << what << ": the operator's path did not resume from the robot's goal";
+          }
+        }
+        const Goal g = arb->tick(k);
+        ASSERT_TRUE(g.valid);
+        const double err = (g.position - truth[k]).norm();
+        if (g.mode == ArbitrationMode::kSkill) {
+          ++skill_ticks;
+          last_skill_goal = g.position;
+          worst_skill = std::max(worst_skill, err);
+        }
+        if (k >= drop_end) worst_after = std::max(worst_after, err);
       }
+      EXPECT_EQ(skill_ticks, drop_end - drop_start) << what;
+      EXPECT_LT(worst_skill, 1e-6) << what << ": the robot left the operator's Delta_d points";
+      EXPECT_LT(worst_after, 1e-6) << what << ": the hand-back slipped off the operator's phase";
     }
-    const Goal g = arb->tick(k);
-    ASSERT_TRUE(g.valid);
-    const double err = (g.position - truth[k]).norm();
-    if (g.mode == ArbitrationMode::kSkill) {
-      ++skill_ticks;
-      last_skill_goal = g.position;
-      worst_before = std::max(worst_before, err);
-    }
-    if (k >= drop_end) worst_after = std::max(worst_after, err);
   }
-  EXPECT_EQ(skill_ticks, drop_end - drop_start);
-  EXPECT_LT(worst_before, 0.1) << "the skill did not keep up with an operator drawing it";
-  // The hand-back keeps the operator's phase up to one point: where the resumed points lie a hair
-  // ahead of the operator's, each is emitted one sample later, and the goal, one point per tick,
-  // then stays one point (Delta_d) behind.
-  EXPECT_LT(worst_after, p.resample_step + 0.05) << "the hand-back slipped off the operator's phase";
 }
 
 // A dropout before anything is recognised holds; the operator comes back far away, so the

@@ -357,6 +357,7 @@ TEST(SkillConfig, BuiltInDefaultsMatchTheInstalledYaml) {
   EXPECT_DOUBLE_EQ(a.resample_step, b.resample_step);
   EXPECT_EQ(a.window, b.window);
   EXPECT_DOUBLE_EQ(a.rigid_error, b.rigid_error);
+  EXPECT_DOUBLE_EQ(a.on_skill_error, b.on_skill_error);
   EXPECT_DOUBLE_EQ(a.alpha_step, b.alpha_step);
   EXPECT_DOUBLE_EQ(a.min_confidence, b.min_confidence);
   EXPECT_DOUBLE_EQ(a.deadline_s, b.deadline_s);
@@ -394,6 +395,30 @@ TEST(SkillConfig, ReadsAndChecksTheCpdAccelerationKnobs) {
   }
   for (const char* bad : {"cpd:\n  coarse_levels: 9\n", "cpd:\n  coarse_switch: 0\n",
                           "cpd:\n  accelerate: maybe\n"}) {
+    {
+      std::ofstream os(file);
+      os << bad;
+    }
+    auto r = load_skill_config(file);
+    ASSERT_FALSE(r.has_value()) << bad;
+    EXPECT_NE(r.error().message.find(file.string()), std::string::npos) << r.error().message;
+  }
+  std::filesystem::remove(file);
+}
+
+TEST(SkillConfig, ReadsAndChecksTheOnSkillError) {
+  const auto file = std::filesystem::temp_directory_path() / "sai_test_on_skill.yaml";
+  {
+    std::ofstream os(file);
+    os << "arbitration:\n  on_skill_error_cm: 0.002\n";
+  }
+  auto c = load_skill_config(file);
+  ASSERT_TRUE(c.has_value()) << c.error().message;
+  EXPECT_DOUBLE_EQ(c->params.on_skill_error, 0.002);
+  // Negative, above P_rigid_error (it is a far tighter test), or not a number: clear errors.
+  for (const char* bad : {"arbitration:\n  on_skill_error_cm: -0.01\n",
+                          "arbitration:\n  on_skill_error_cm: 0.5\n",
+                          "arbitration:\n  on_skill_error_cm: tiny\n"}) {
     {
       std::ofstream os(file);
       os << bad;
