@@ -268,6 +268,10 @@ Result<EvalReport> run_dropout_eval(const std::vector<HsmmModel>& models,
           row.max_displacement_cm += r.max_step;
           row.worst_displacement_cm = std::max(row.worst_displacement_cm, r.max_step);
           row.rmse_cm += r.rmse;
+          if (r.recognised && !r.wrong) {
+            row.rmse_recognised_cm += r.rmse;
+            ++row.n_recognised;
+          }
           row.n += 1;
           row.unrecognised += r.recognised ? 0 : 1;
           row.wrong += r.wrong ? 1 : 0;
@@ -279,6 +283,7 @@ Result<EvalReport> run_dropout_eval(const std::vector<HsmmModel>& models,
     EvalRow row = rows[key];
     row.max_displacement_cm /= std::max(row.n, 1);
     row.rmse_cm /= std::max(row.n, 1);
+    row.rmse_recognised_cm /= std::max(row.n_recognised, 1);
     report.rows.push_back(row);
   }
   return report;

@@ -14,9 +14,10 @@
 //    direct-teleoperation steps before and after are not counted. Per row: mean over runs of each
 //    run's maximum, and the worst run.
 //  * RMSE of the goals over the whole run against the operator's own Delta_d-resampled trajectory,
-//    time-indexed (goal of tick k vs the operator's k-th resampled point), mean over runs. After a
-//    reconnection the arbitrator re-samples the operator from its first new sample, so every mode
-//    carries a phase offset < Delta_d there.
+//    time-indexed (goal of tick k vs the operator's k-th resampled point), mean over runs, and the
+//    same over the runs that recognised the right skill at the disconnection. After a reconnection
+//    the arbitrator re-samples the operator from the robot's goal when the skill kept up, else
+//    from the first new sample (a phase offset < Delta_d there, in every mode).
 #pragma once
 
 #include <map>
@@ -51,6 +52,10 @@ struct EvalRow {
   double max_displacement_cm = 0.0;  // mean over runs of the run's largest goal step at the switch
   double worst_displacement_cm = 0.0;  // largest over runs
   double rmse_cm = 0.0;              // mean over runs
+  // Mean RMSE over the runs whose recognised skill at the disconnection was the truth (Table 5.1's
+  // premise: "assuming ... the predicted skill from HSMMs is correct"); 0 when there is none.
+  double rmse_recognised_cm = 0.0;
+  int n_recognised = 0;
   int n = 0;
   int unrecognised = 0;  // runs where no skill was recognised at the disconnection
   int wrong = 0;         // runs where the recognised skill was not the truth

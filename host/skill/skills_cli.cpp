@@ -300,10 +300,12 @@ int eval(int argc, char** argv) {
     for (size_t i = 0; i < rep->rows.size(); ++i) {
       const auto& r = rep->rows[i];
       std::printf("%s{\"transform\": \"%s\", \"mode\": \"%s\", \"max_displacement_cm\": %.6f, "
-                  "\"worst_displacement_cm\": %.6f, \"rmse_cm\": %.6f, \"n\": %d, "
+                  "\"worst_displacement_cm\": %.6f, \"rmse_cm\": %.6f, "
+                  "\"rmse_recognised_cm\": %.6f, \"n\": %d, \"n_recognised\": %d, "
                   "\"unrecognised\": %d, \"wrong\": %d}",
                   i ? ", " : "", r.transform.c_str(), r.mode.c_str(), r.max_displacement_cm,
-                  r.worst_displacement_cm, r.rmse_cm, r.n, r.unrecognised, r.wrong);
+                  r.worst_displacement_cm, r.rmse_cm, r.rmse_recognised_cm, r.n, r.n_recognised,
+                  r.unrecognised, r.wrong);
     }
     std::printf("]}\n");
     return 0;
@@ -312,23 +314,25 @@ int eval(int argc, char** argv) {
               "mean fraction at recognition %.3f, never recognised %d\n\n",
               rep->n, opt.disconnect_fraction * 100, rep->accuracy * 100,
               rep->mean_fraction_at_recognition, rep->never_recognised);
-  std::printf("%-15s %-10s %5s | %10s %10s %12s | %8s %12s | %s\n", "transform", "mode", "n",
-              "max_disp", "worst", "paper_disp", "rmse", "paper_rmse", "unrecog/wrong");
+  std::printf("%-15s %-10s %5s | %10s %10s %12s | %8s %10s %12s | %s\n", "transform", "mode", "n",
+              "max_disp", "worst", "paper_disp", "rmse", "rmse_recog", "paper_rmse", "unrecog/wrong");
   const bool three_d = !models.empty() && models.front().position_dim == 3;
   static const PaperRow kNoFigure{"-", "-", "-", "-", "-", "-"};
   for (const auto& r : rep->rows) {
     const auto& table = three_d ? paper_table_3d() : paper_table();
     const PaperRow& p = table.contains(r.transform) ? table.at(r.transform) : kNoFigure;
     const bool none = r.mode == "none", std_mode = r.mode == "standard";
-    std::printf("%-15s %-10s %5d | %10.3f %10.3f %12s | %8.4f %12s | %d/%d\n", r.transform.c_str(),
-                r.mode.c_str(), r.n, r.max_displacement_cm, r.worst_displacement_cm,
-                none ? p.none_disp : std_mode ? p.std_disp : p.cpd_disp, r.rmse_cm,
+    std::printf("%-15s %-10s %5d | %10.3f %10.3f %12s | %8.4f %10.4f %12s | %d/%d\n",
+                r.transform.c_str(), r.mode.c_str(), r.n, r.max_displacement_cm,
+                r.worst_displacement_cm, none ? p.none_disp : std_mode ? p.std_disp : p.cpd_disp,
+                r.rmse_cm, r.rmse_recognised_cm,
                 none ? p.none_rmse : std_mode ? p.std_rmse : p.cpd_rmse, r.unrecognised, r.wrong);
   }
   std::printf("\n(cm; max_disp = mean over runs of the largest step between consecutive goals from "
               "the disconnection to the end of the hand-back, worst = largest over runs; rmse over "
-              "the whole run; paper = dissertation Table 5.1; unrecog/wrong = runs with no / a wrong "
-              "recognised skill at the disconnection)\n");
+              "the whole run, rmse_recog = over the runs that recognised the right skill at the disconnection "
+              "(the premise of Table 5.1); paper = dissertation Table 5.1; unrecog/wrong = runs with "
+              "no / a wrong recognised skill at the disconnection)\n");
   if (three_d) {
     std::printf("(3-D: the transforms act on x, y; the paper's 3-D figures are Table 5.1 task iii, "
                 "real Movo, translated +-15 cm: --translate 15)\n");

@@ -92,6 +92,39 @@ TEST_F(SkillsCli, TrainThenEvalJson) {
   EXPECT_NE(table.out.find("paper_disp"), std::string::npos);
 }
 
+// The paper's "identical skill" protocol (Table 5.1): each skill's own reproduction, transformed,
+// is the operator. Where the right skill is recognised at the disconnection, Skill-CPD follows the
+// operator's own Delta_d points exactly, so the time-indexed RMSE is zero up to rounding (the
+// paper reports 0.0010-0.0014 cm).
+TEST_F(SkillsCli, ReproductionOperatorIsFollowedExactlyWhenRecognised) {
+  const auto d = dir_.string();
+  ASSERT_EQ(run("train --demos " + d + "/demos --out " + d + "/models --states 6").rc, 0);
+  CliRun e = run("eval --models " + d + "/models --operator reproduction --json --random 2");
+  ASSERT_EQ(e.rc, 0) << e.out;
+  EXPECT_NE(e.out.find("\"rmse_recognised_cm\""), std::string::npos) << e.out;
+  int rows = 0;
+  for (const char* transform :
+       {"identity", "translate_10cm", "rotate_30deg", "scale_1.3", "scale_1/1.3"}) {
+    const std::string key =
+        std::string("\"transform\": \"") + transform + "\", \"mode\": \"skill_cpd\"";
+    const size_t at = e.out.find(key);
+    ASSERT_NE(at, std::string::npos) << key << " missing in " << e.out;
+    const size_t end = e.out.find('}', at);
+    const std::string row = e.out.substr(at, end - at);
+    auto number = [&](const std::string& field) {
+      const size_t f = row.find("\"" + field + "\": ");
+      EXPECT_NE(f, std::string::npos) << field << " missing in " << row;
+      return f == std::string::npos ? -1.0 : std::stod(row.substr(f + field.size() + 4));
+    };
+    if (number("n_recognised") > 0) {
+      ++rows;
+      EXPECT_LT(number("rmse_recognised_cm"), 1e-3) << row;
+    }
+    EXPECT_LE(number("worst_displacement_cm"), 0.6 + 1e-6) << row;
+  }
+  EXPECT_GE(rows, 4) << "too few transforms recognised the right skill: " << e.out;
+}
+
 TEST_F(SkillsCli, ErrorsAreClear) {
   const auto d = dir_.string();
   ASSERT_EQ(run("train --demos " + d + "/demos --out " + d + "/models").rc, 0);
