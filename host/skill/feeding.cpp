@@ -537,8 +537,10 @@ Result<Trajectory> import_record(const std::filesystem::path& file, const Import
       size_t j = i;
       while (j > i2 && s[i].t - s[j].t < 0.02) --j;
       const double dt = s[i].t - s[j].t;
+      // Settled means arrived: a pause short of the goal (a VM stall, the planner creeping)
+      // does not end the reach.
       if (dt >= 0.02 && (s[i].ee - s[j].ee).norm() / dt < o.settle_speed_m_s &&
-          s[i].t - t_last > 0.1) {
+          s[i].t - t_last > 0.1 && (s[i].ee - s[i2].goal).norm() <= o.settle_distance_m) {
         break;
       }
     }

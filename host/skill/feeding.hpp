@@ -12,8 +12,9 @@
 //
 // Importer: the end-effector positions of one arm from RobotState frames, time-stamped by the
 // servo, trimmed to the streamed reach (from the first frame whose goal leaves the start plateau
-// that `saictl stream` holds for 2 s, to when the arm has settled after the last goal change, at
-// most max_tail_s, or is held because saictl released the lease after its settle time) and
+// that `saictl stream` holds for 2 s, to when the arm has settled at the last goal (slower than
+// settle_speed_m_s and within settle_distance_m of it) after the last goal change, at most
+// max_tail_s, or is held because saictl released the lease after its settle time) and
 // resampled to dt; written as `demo,t,x,y,z` (t = sample index, cm) like letters2d.
 #pragma once
 
@@ -105,6 +106,7 @@ struct ImportOptions {
   bool trim = true;                // trim to the streamed reach (see the file comment)
   double goal_eps_m = 0.0005;      // goal motion threshold
   double settle_speed_m_s = 0.01;  // the arm has settled below this speed...
+  double settle_distance_m = 0.01; // ...within this distance of the last goal (not a pause)...
   double max_tail_s = 1.5;         // ...or this long after the last goal change
   bool require_enabled = true;     // a reach during which the arm left Enabled is an error
 };

@@ -182,7 +182,10 @@ std::string state_line(double t, const Eigen::Vector3d& ee, bool goal, const Eig
   return buf;
 }
 
-fs::path write_recording(const fs::path& f, bool with_goal = true, double hold_at = 1e9) {
+// `lag_s`: the first-order lag's time constant; [pause_from, pause_to): the end effector stands
+// still (a VM stall, the planner creeping) while the stamps go on.
+fs::path write_recording(const fs::path& f, bool with_goal = true, double hold_at = 1e9,
+                         double lag_s = 0.1, double pause_from = 1e9, double pause_to = 1e9) {
   std::ofstream os(f);
   const Eigen::Vector3d a(0.75, -0.40, 0.58), b(0.60, -0.20, 0.62);
   Eigen::Vector3d ee = a;
@@ -190,7 +193,7 @@ fs::path write_recording(const fs::path& f, bool with_goal = true, double hold_a
     const double t = 100.0 + i * 0.004;
     const double u = std::clamp((t - 101.0) / 1.0, 0.0, 1.0);
     const Eigen::Vector3d g = a + u * (b - a);
-    ee += (g - ee) * (0.004 / 0.1);
+    if (t < pause_from || t >= pause_to) ee += (g - ee) * (0.004 / lag_s);
     if (i % 250 == 0) os << "{\"header\":{\"seq\":\"3\"},\"timing\":{\"servoCycles\":\"1000\"}}\n";
     os << state_line(t, ee, with_goal && t > 100.2, g, t >= hold_at) << "\n";
   }
@@ -223,6 +226,19 @@ TEST(ImportRecord, TrimsToTheReachAndResamples) {
   auto coarse = import_record(f, o);
   ASSERT_TRUE(coarse);
   EXPECT_EQ(coarse->rows(), 201);
+}
+
+// A pause short of the goal is not the end of the reach: the arm (lag 0.3 s, ~5 cm behind when
+// the goal stops) stands still for 0.1 s right after the last goal change, then arrives.
+TEST(ImportRecord, APauseShortOfTheGoalDoesNotEndTheReach) {
+  TempDir tmp;
+  const fs::path f = write_recording(tmp.path() / "rec.jsonl", true, 1e9, 0.3, 102.1, 102.2);
+  auto tr = import_record(f, ImportOptions{});
+  ASSERT_TRUE(tr) << tr.error().message;
+  const Eigen::Index n = tr->rows();
+  EXPECT_LT((tr->row(n - 1).transpose() - Eigen::Vector3d(60, -20, 62)).norm(), 1.0)
+      << "the reach was cut at the pause, " << n << " samples";
+  EXPECT_LE(n, 1 + 250);  // still within max_tail_s (1.5 s) of the last goal change
 }
 
 TEST(ImportRecord, DemosCsvRoundTripsThroughTheReader) {
