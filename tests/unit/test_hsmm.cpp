@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <numbers>
 #include <random>
 #include <string>
@@ -380,54 +381,50 @@ TEST(SkillConfig, BuiltInDefaultsMatchTheInstalledYaml) {
   }
 }
 
-TEST(SkillConfig, ReadsAndChecksTheCpdAccelerationKnobs) {
-  const auto file = std::filesystem::temp_directory_path() / "sai_test_cpd_knobs.yaml";
+// Writes `text` to a temporary skill config file and loads it (the file is removed again).
+Result<SkillConfig> load_config_text(const std::string& name, const std::string& text) {
+  const auto file = std::filesystem::temp_directory_path() / name;
   {
     std::ofstream os(file);
-    os << "cpd:\n  coarse_levels: 0\n  coarse_switch: 2.5\n  accelerate: false\n";
+    os << text;
   }
   auto c = load_skill_config(file);
+  std::filesystem::remove(file);
+  return c;
+}
+
+// Each of `bad` is rejected with an error that names the file.
+void expect_config_errors(const std::string& name, std::initializer_list<const char*> bad) {
+  const auto file = (std::filesystem::temp_directory_path() / name).string();
+  for (const char* text : bad) {
+    auto r = load_config_text(name, text);
+    ASSERT_FALSE(r.has_value()) << text;
+    EXPECT_NE(r.error().message.find(file), std::string::npos) << r.error().message;
+  }
+}
+
+TEST(SkillConfig, ReadsAndChecksTheCpdAccelerationKnobs) {
+  auto c = load_config_text("sai_test_cpd_knobs.yaml",
+                            "cpd:\n  coarse_levels: 0\n  coarse_switch: 2.5\n  accelerate: false\n");
   ASSERT_TRUE(c.has_value()) << c.error().message;
   for (const auto* o : {&c->params.rigid_cpd, &c->params.nonrigid_cpd}) {
     EXPECT_EQ(o->coarse_levels, 0);
     EXPECT_DOUBLE_EQ(o->coarse_switch, 2.5);
     EXPECT_FALSE(o->accelerate);
   }
-  for (const char* bad : {"cpd:\n  coarse_levels: 9\n", "cpd:\n  coarse_switch: 0\n",
-                          "cpd:\n  accelerate: maybe\n"}) {
-    {
-      std::ofstream os(file);
-      os << bad;
-    }
-    auto r = load_skill_config(file);
-    ASSERT_FALSE(r.has_value()) << bad;
-    EXPECT_NE(r.error().message.find(file.string()), std::string::npos) << r.error().message;
-  }
-  std::filesystem::remove(file);
+  expect_config_errors("sai_test_cpd_knobs.yaml",
+                       {"cpd:\n  coarse_levels: 9\n", "cpd:\n  coarse_switch: 0\n",
+                        "cpd:\n  accelerate: maybe\n"});
 }
 
 TEST(SkillConfig, ReadsAndChecksTheOnSkillError) {
-  const auto file = std::filesystem::temp_directory_path() / "sai_test_on_skill.yaml";
-  {
-    std::ofstream os(file);
-    os << "arbitration:\n  on_skill_error_cm: 0.002\n";
-  }
-  auto c = load_skill_config(file);
+  auto c = load_config_text("sai_test_on_skill.yaml", "arbitration:\n  on_skill_error_cm: 0.002\n");
   ASSERT_TRUE(c.has_value()) << c.error().message;
   EXPECT_DOUBLE_EQ(c->params.on_skill_error, 0.002);
   // Negative, above P_rigid_error (it is a far tighter test), or not a number: clear errors.
-  for (const char* bad : {"arbitration:\n  on_skill_error_cm: -0.01\n",
-                          "arbitration:\n  on_skill_error_cm: 0.5\n",
-                          "arbitration:\n  on_skill_error_cm: tiny\n"}) {
-    {
-      std::ofstream os(file);
-      os << bad;
-    }
-    auto r = load_skill_config(file);
-    ASSERT_FALSE(r.has_value()) << bad;
-    EXPECT_NE(r.error().message.find(file.string()), std::string::npos) << r.error().message;
-  }
-  std::filesystem::remove(file);
+  expect_config_errors("sai_test_on_skill.yaml", {"arbitration:\n  on_skill_error_cm: -0.01\n",
+                                                  "arbitration:\n  on_skill_error_cm: 0.5\n",
+                                                  "arbitration:\n  on_skill_error_cm: tiny\n"});
 }
 
 }  // namespace
