@@ -172,8 +172,8 @@ Result<SkillRegistration> register_skill(const Trajectory& h, const Trajectory& 
   const double dense_per_step = static_cast<double>(skill.rows()) / std::max(m, 1);
   const int half = static_cast<int>(std::ceil(p.window * dense_per_step));
   refine_similarity(h, skill, dense_split + half, *rigid);
-  // The time-aligned similarity (see the header): a candidate of its own, and the similarity
-  // candidate when it fits the path better than the CPD one.
+  // The time-aligned similarity (see the header): the similarity candidate when it fits the path
+  // better than the CPD one, and the registration when it fits the timed samples (on_skill).
   std::optional<CpdResult> aligned;
   double timed_residual = std::numeric_limits<double>::infinity();
   if (timed != nullptr && timed->rows() >= 3 && timed->rows() <= skill.rows() &&
