@@ -11,6 +11,7 @@
 # Options (environment): OUT=DIR (default /tmp/sai-feeding), PER_DESTINATION=5, SEED=1,
 # DESTINATIONS=cup_a,cup_b (default all), PLANNER=rmrc|nmpc (default rmrc: NMPC-MP with Table 4.2
 # weights lags a 2 s reach by more than a second), SETTLE=1.5, TRAIN=0 (record only), LOO=1,
+# RECORD=0 (re-train and re-evaluate the demonstrations already in OUT/demos),
 # SHORT="--dropout 0.3 --max-dropout 0.5" (eval dropouts; see below), TRANSLATE=15 (cm, the
 # eval's +-translation: Table 5.1's 3-D rows use 15 cm),
 # CONFIG=config/skills/feeding3d.yaml, GATEWAY_CONFIG=FILE (sai-host --config), SAI_BUILD_DIR.
@@ -34,71 +35,78 @@ ARM=right
 SKILLS="$BUILD_DIR/host/skill/sai-skills"
 source scripts/lib/processes.sh sai-feeding-run
 
-rm -rf "$OUT/operator" "$OUT/rec" "$OUT/demos" "$OUT/models"
-mkdir -p "$OUT/rec" "$OUT/demos"
-echo "== scripted operator: $PER_DESTINATION reaches per destination, seed $SEED"
-OP_ARGS=(--out "$OUT/operator" --per-destination "$PER_DESTINATION" --seed "$SEED")
-[[ -n "${DESTINATIONS:-}" ]] && OP_ARGS+=(--destinations "$DESTINATIONS")
-"$SKILLS" feeding-operator "${OP_ARGS[@]}"
+if [[ "${RECORD:-1}" != 0 ]]; then
+  rm -rf "$OUT/operator" "$OUT/rec" "$OUT/demos" "$OUT/models"
+  mkdir -p "$OUT/rec" "$OUT/demos"
+  echo "== scripted operator: $PER_DESTINATION reaches per destination, seed $SEED"
+  OP_ARGS=(--out "$OUT/operator" --per-destination "$PER_DESTINATION" --seed "$SEED")
+  [[ -n "${DESTINATIONS:-}" ]] && OP_ARGS+=(--destinations "$DESTINATIONS")
+  "$SKILLS" feeding-operator "${OP_ARGS[@]}"
 
-SAICTL="$BUILD_DIR/tools/saictl --connect ipc://$RUN/op --server-key $RUN/keys/server.pub --key $RUN/keys/clients/feeding.key"
-"$BUILD_DIR/tools/saictl" keygen "$RUN/keys/server" >/dev/null
-"$BUILD_DIR/tools/saictl" keygen "$RUN/keys/clients/feeding" >/dev/null
-"$BUILD_DIR/rt/sai-rt" --robot "$ROBOT" --hal sim --duration 0 --planner "$PLANNER" \
-  --host-endpoint "ipc://$RUN/rt" >"$RUN/rt.log" 2>&1 &
-PIDS+=($!)
-HOST_ARGS=(serve --robot "$ROBOT" --keys "$RUN/keys" --listen "ipc://$RUN/op" --rt "ipc://$RUN/rt")
-[[ -n "${GATEWAY_CONFIG:-}" ]] && HOST_ARGS+=(--config "$GATEWAY_CONFIG")
-"$BUILD_DIR/host/sai-host" "${HOST_ARGS[@]}" >"$RUN/host.log" 2>&1 &
-PIDS+=($!)
-up=0
-for _ in $(seq 50); do
-  if $SAICTL status >/dev/null 2>&1; then up=1; break; fi
-  sleep 0.2
-done
-if [[ $up != 1 ]]; then
-  echo "feeding-demos: sai-host did not answer; logs:" >&2
-  cat "$RUN/rt.log" "$RUN/host.log" >&2
-  exit 1
-fi
-echo "== sai-rt ($ROBOT, sim HAL, planner $PLANNER) + sai-host (CURVE) up"
-
-for csv in "$OUT"/operator/*.csv; do
-  name=$(basename "$csv" .csv)
-  start=$(sed -n 2p "$csv" | cut -d, -f2-4)
-  T=$(tail -n 1 "$csv" | cut -d, -f1)
-  dur=$(awk -v t="$T" -v s="$SETTLE" 'BEGIN { printf "%.2f", 2.0 + t + s + 1.0 }')
-  ok=0
-  for attempt in 1 2 3; do
-    # Bring the arm to this reach's start (the bowl), then record while saictl streams the reach
-    # (saictl holds the first sample for 2 s, plays, then holds the last for SETTLE s).
-    $SAICTL goal "$start" --arm "$ARM" --wait 3 >/dev/null || true
-    $SAICTL record "$OUT/rec/$name.jsonl" --duration "$dur" >"$RUN/record.log" 2>&1 &
-    rec=$!
-    sleep 0.3
-    printf "%-10s " "$name"
-    $SAICTL stream "$csv" --arm "$ARM" --settle "$SETTLE" --json || true
-    wait "$rec" || true
-    # A reach the arm did not complete (a hold: a VM stall expired the lease or the host link)
-    # is recorded again.
-    if msg=$("$SKILLS" import-record --arm "$ARM" --out "$RUN/check.csv" "$OUT/rec/$name.jsonl" 2>&1); then
-      ok=1
-      break
-    fi
-    echo "  attempt $attempt rejected: $msg"
+  SAICTL="$BUILD_DIR/tools/saictl --connect ipc://$RUN/op --server-key $RUN/keys/server.pub --key $RUN/keys/clients/feeding.key"
+  "$BUILD_DIR/tools/saictl" keygen "$RUN/keys/server" >/dev/null
+  "$BUILD_DIR/tools/saictl" keygen "$RUN/keys/clients/feeding" >/dev/null
+  "$BUILD_DIR/rt/sai-rt" --robot "$ROBOT" --hal sim --duration 0 --planner "$PLANNER" \
+    --host-endpoint "ipc://$RUN/rt" >"$RUN/rt.log" 2>&1 &
+  PIDS+=($!)
+  HOST_ARGS=(serve --robot "$ROBOT" --keys "$RUN/keys" --listen "ipc://$RUN/op" --rt "ipc://$RUN/rt")
+  [[ -n "${GATEWAY_CONFIG:-}" ]] && HOST_ARGS+=(--config "$GATEWAY_CONFIG")
+  "$BUILD_DIR/host/sai-host" "${HOST_ARGS[@]}" >"$RUN/host.log" 2>&1 &
+  PIDS+=($!)
+  up=0
+  for _ in $(seq 50); do
+    if $SAICTL status >/dev/null 2>&1; then up=1; break; fi
+    sleep 0.2
   done
-  if [[ $ok != 1 ]]; then
-    echo "feeding-demos: $name failed 3 times; logs in $RUN" >&2
-    trap - EXIT
+  if [[ $up != 1 ]]; then
+    echo "feeding-demos: sai-host did not answer; logs:" >&2
+    cat "$RUN/rt.log" "$RUN/host.log" >&2
     exit 1
   fi
-done
-stop_all
+  echo "== sai-rt ($ROBOT, sim HAL, planner $PLANNER) + sai-host (CURVE) up"
 
-echo "== import: one demonstration per recording (end effector, cm, dt 0.01 s)"
-for dest in $(ls "$OUT"/operator/*.csv | sed 's#.*/##; s#_[0-9]*\.csv$##' | sort -u); do
-  "$SKILLS" import-record --arm "$ARM" --out "$OUT/demos/$dest.csv" $(ls "$OUT"/rec/"${dest}"_*.jsonl | sort -V)
-done
+  for csv in "$OUT"/operator/*.csv; do
+    name=$(basename "$csv" .csv)
+    start=$(sed -n 2p "$csv" | cut -d, -f2-4)
+    T=$(tail -n 1 "$csv" | cut -d, -f1)
+    dur=$(awk -v t="$T" -v s="$SETTLE" 'BEGIN { printf "%.2f", 2.0 + t + s + 1.0 }')
+    ok=0
+    for attempt in 1 2 3; do
+      # Bring the arm to this reach's start (the bowl), then record while saictl streams the reach
+      # (saictl holds the first sample for 2 s, plays, then holds the last for SETTLE s).
+      $SAICTL goal "$start" --arm "$ARM" --wait 3 >/dev/null || true
+      $SAICTL record "$OUT/rec/$name.jsonl" --duration "$dur" >"$RUN/record.log" 2>&1 &
+      rec=$!
+      sleep 0.3
+      printf "%-10s " "$name"
+      $SAICTL stream "$csv" --arm "$ARM" --settle "$SETTLE" --json || true
+      wait "$rec" || true
+      # A reach the arm did not complete (a hold: a VM stall expired the lease or the host link)
+      # is recorded again.
+      if msg=$("$SKILLS" import-record --arm "$ARM" --out "$RUN/check.csv" "$OUT/rec/$name.jsonl" 2>&1); then
+        ok=1
+        break
+      fi
+      echo "  attempt $attempt rejected: $msg"
+    done
+    if [[ $ok != 1 ]]; then
+      echo "feeding-demos: $name failed 3 times; logs in $RUN" >&2
+      trap - EXIT
+      exit 1
+    fi
+  done
+  stop_all
+
+  echo "== import: one demonstration per recording (end effector, cm, dt 0.01 s)"
+  for dest in $(ls "$OUT"/operator/*.csv | sed 's#.*/##; s#_[0-9]*\.csv$##' | sort -u); do
+    "$SKILLS" import-record --arm "$ARM" --out "$OUT/demos/$dest.csv" $(ls "$OUT"/rec/"${dest}"_*.jsonl | sort -V)
+  done
+else
+  ls "$OUT"/demos/*.csv >/dev/null 2>&1 ||
+    { echo "feeding-demos: RECORD=0 needs the recordings of an earlier run in $OUT/demos" >&2; exit 2; }
+  rm -rf "$OUT/models"
+  echo "== RECORD=0: re-using the demonstrations in $OUT/demos"
+fi
 [[ "${TRAIN:-1}" == 0 ]] && exit 0
 
 N=$PER_DESTINATION
