@@ -140,9 +140,12 @@ const Skills& skills() {
   return s;
 }
 
+// Arg 0: HSMM only (template_sigma 0); 1: with the nearest-demonstration term (the default).
 void BM_RecognitionUpdate26(benchmark::State& state) {
   const auto& s = skills();
-  auto rec = sk::SkillRecognizer::create(s.models, 0.9);
+  sk::RecognitionOptions opt = sk::default_skill_config().params.recognition;
+  if (state.range(0) == 0) opt.template_sigma = 0.0;
+  auto rec = sk::SkillRecognizer::create(s.models, opt);
   const sk::Trajectory& op = s.operators.front();
   int t = 0;
   for (auto _ : state) {
@@ -156,8 +159,11 @@ void BM_RecognitionUpdate26(benchmark::State& state) {
     benchmark::DoNotOptimize(ok);
   }
   state.counters["skills"] = rec->skills();
+  std::size_t templates = 0;
+  for (const auto& m : s.models) templates += m.templates.size();
+  state.counters["templates"] = state.range(0) == 0 ? 0.0 : static_cast<double>(templates);
 }
-BENCHMARK(BM_RecognitionUpdate26)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_RecognitionUpdate26)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 void BM_SwitchDeadlineToFirstGoal(benchmark::State& state) {
   const auto& s = skills();

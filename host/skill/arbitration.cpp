@@ -35,7 +35,7 @@ Result<Arbitrator> Arbitrator::create(std::vector<HsmmModel> models, const Skill
     return make_error(ErrorCode::kInvalidArgument,
                       "arbitration: resample_step must be > 0 and alpha_step in (0, 1]");
   }
-  auto rec = SkillRecognizer::create(models, params.min_confidence);
+  auto rec = SkillRecognizer::create(models, params.recognition);
   if (!rec) return std::unexpected(rec.error());
   return Arbitrator(std::move(models), std::move(*rec), params, policy);
 }

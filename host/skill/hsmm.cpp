@@ -106,15 +106,15 @@ double forward_backward(const Eigen::MatrixXd& logb, const HsmmModel& m, Eigen::
   return ll;
 }
 
-std::string fmt(double v) {
+std::string fmt(double v, int digits = 17) {
   std::ostringstream os;
-  os << std::setprecision(17) << v;
+  os << std::setprecision(digits) << v;
   return os.str();
 }
 
-void write_vector(std::ostream& os, const Eigen::VectorXd& v) {
+void write_vector(std::ostream& os, const Eigen::VectorXd& v, int digits = 17) {
   os << "[";
-  for (int i = 0; i < v.size(); ++i) os << (i ? ", " : "") << fmt(v(i));
+  for (int i = 0; i < v.size(); ++i) os << (i ? ", " : "") << fmt(v(i), digits);
   os << "]";
 }
 
@@ -228,6 +228,13 @@ Result<void> HsmmModel::validate() const {
   if (!(emission_dof >= 0.0) || !std::isfinite(emission_dof)) {
     return bad("emission_dof", "must be 0 (Gaussian) or a positive number of degrees of freedom");
   }
+  for (size_t n = 0; n < templates.size(); ++n) {
+    const auto& t = templates[n];
+    if (t.rows() < 1 || t.cols() != position_dim || !t.allFinite()) {
+      return bad("templates[" + std::to_string(n) + "]",
+                 "must be a non-empty list of finite " + std::to_string(position_dim) + "-D points");
+    }
+  }
   return {};
 }
 
@@ -321,6 +328,7 @@ Result<HsmmModel> train_hsmm(const std::string& name, const std::vector<Trajecto
     }
     obs.push_back(observation_sequence(demo, dt));
     m.origin += demo.row(0).transpose() / static_cast<double>(demos.size());
+    m.templates.push_back(demo.rowwise() - demo.row(0));
   }
   const int dim = 2 * d;
   if (!(options.covariance_prior >= 0.0) || !(options.shrinkage_count >= 0.0) ||
@@ -497,6 +505,16 @@ Result<void> save_hsmm(const HsmmModel& model, const std::filesystem::path& file
   write_vector(os, model.duration_stddevs);
   os << "\nemission_dof: " << fmt(model.emission_dof)
      << "  # 0 = Gaussian, > 0 = Student-t\n";
+  if (!model.templates.empty()) {
+    // 10 significant digits: 1e-9 of a letter's size, and a third of the file size of 17.
+    os << "templates:  # training demonstrations minus their first sample, row-major points\n";
+    for (const auto& t : model.templates) {
+      const Eigen::MatrixXd tt = t.transpose();
+      os << "  - ";
+      write_vector(os, Eigen::Map<const Eigen::VectorXd>(tt.data(), tt.size()), 10);
+      os << "\n";
+    }
+  }
   if (!os) return make_error(ErrorCode::kIo, "writing model file '" + file.string() + "' failed");
   return {};
 }
@@ -509,7 +527,8 @@ Result<HsmmModel> load_hsmm(const std::filesystem::path& file) {
   }
   auto keys = root->expect_keys({"format", "name", "position_dim", "dt", "states", "origin",
                                  "priors", "transitions", "means", "covariances",
-                                 "duration_means", "duration_stddevs", "emission_dof"});
+                                 "duration_means", "duration_stddevs", "emission_dof",
+                                 "templates"});
   if (!keys) return std::unexpected(keys.error());
   auto format = root->required_string("format");
   if (!format) return std::unexpected(format.error());
@@ -562,6 +581,27 @@ Result<HsmmModel> load_hsmm(const std::filesystem::path& file) {
   auto dof = root->get_double("emission_dof", 0.0);  // optional: older files are Gaussian
   if (!dof) return std::unexpected(dof.error());
   m.emission_dof = *dof;
+  if (root->has("templates")) {  // optional: older files have none
+    auto list = root->child("templates");
+    if (!list) return std::unexpected(list.error());
+    if (!list->is_sequence()) {
+      return std::unexpected(list->error(ErrorCode::kParse, "expected a list of demonstrations"));
+    }
+    for (int n = 0; n < static_cast<int>(list->size()); ++n) {
+      auto row = list->at(n);
+      if (!row) return std::unexpected(row.error());
+      auto values = row->as_doubles();
+      if (!values) return std::unexpected(values.error());
+      if (values->empty() || values->size() % *pd != 0) {
+        return std::unexpected(row->error(
+            ErrorCode::kParse, "expected a non-empty multiple of " + std::to_string(*pd) +
+                                   " numbers, got " + std::to_string(values->size())));
+      }
+      const int len = static_cast<int>(values->size()) / *pd;
+      m.templates.push_back(
+          Eigen::Map<const Eigen::MatrixXd>(values->data(), *pd, len).transpose());
+    }
+  }
   auto ok = m.validate();
   if (!ok) {
     return make_error(ErrorCode::kParse, file.string() + ": " + ok.error().message);

@@ -11,6 +11,8 @@
 //  * train_hsmm() runs EM (Baum-Welch, left-right initialisation by equal time segments) on the
 //    demonstrations; the objective (log-likelihood plus the covariance prior term) never decreases.
 //    Durations are then the mean / stddev over demonstrations of the expected state occupancy.
+//  * train_hsmm() also keeps the demonstrations relative to their first sample (`templates`), which
+//    recognition's nearest-demonstration term matches against (recognizer.hpp).
 //  * save/load use a YAML text format (docs/skills.md); load validates every field and reports the
 //    file and field that is wrong.
 #pragma once
@@ -43,6 +45,9 @@ struct HsmmModel {
   // Student-t with this many degrees of freedom and scale matrix Sigma (heavy tails: one sample
   // far from every state costs O(log) instead of O(squared distance)).
   double emission_dof = 0.0;
+  // The training demonstrations relative to their first sample (T_n x position_dim each), for the
+  // recognizer's nearest-demonstration term; empty in model files written before it existed.
+  std::vector<Trajectory> templates;
 
   int states() const { return static_cast<int>(priors.size()); }
   int observation_dim() const { return 2 * position_dim; }

@@ -7,18 +7,31 @@
 namespace sai::host::skill {
 
 Result<SkillRecognizer> SkillRecognizer::create(std::span<const HsmmModel> models,
-                                                double min_confidence, double duration_sigmas) {
+                                                const RecognitionOptions& options) {
   if (models.empty()) {
     return make_error(ErrorCode::kInvalidArgument,
                       "recognizer: no skill models given; train some with `sai-skills train`");
   }
-  if (!(min_confidence > 0.0 && min_confidence < 1.0)) {
+  if (!(options.min_confidence > 0.0 && options.min_confidence < 1.0)) {
     return make_error(ErrorCode::kInvalidArgument,
                       "recognizer: lambda_minconf must be in (0, 1), got " +
-                          std::to_string(min_confidence));
+                          std::to_string(options.min_confidence));
   }
+  if (!(options.duration_sigmas > 0.0 && options.duration_sigmas < 100.0) ||
+      !(options.template_sigma >= 0.0 && std::isfinite(options.template_sigma)) ||
+      options.template_band < 0 || options.template_band > 1000 ||
+      !(options.template_velocity_s >= 0.0 && std::isfinite(options.template_velocity_s))) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "recognizer: need 0 < duration_sigmas < 100, template_sigma >= 0, "
+                      "0 <= template_band <= 1000 and template_velocity_s >= 0");
+  }
+  const double duration_sigmas = options.duration_sigmas;
   SkillRecognizer r;
-  r.min_confidence_ = min_confidence;
+  r.min_confidence_ = options.min_confidence;
+  r.band_ = options.template_band;
+  if (options.template_sigma > 0.0) {
+    r.template_weight_ = 1.0 / (2.0 * options.template_sigma * options.template_sigma);
+  }
   r.dt_ = models.front().dt;
   const int pd = models.front().position_dim;
   for (const auto& m : models) {
@@ -69,9 +82,31 @@ Result<SkillRecognizer> SkillRecognizer::create(std::span<const HsmmModel> model
     s.b.resize(k);
     s.leave.resize(k);
     s.enter.resize(k);
+    if (r.template_weight_ > 0.0) {
+      if (m.templates.empty()) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "recognizer: skill '" + m.name +
+                              "' has no templates (a model file from before they were kept); "
+                              "re-train it with `sai-skills train`, or set "
+                              "recognition.template_sigma_cm: 0");
+      }
+      for (const auto& t : m.templates) {
+        Eigen::MatrixXd f(2 * pd, t.rows());
+        for (int j = 0; j < t.rows(); ++j) {
+          f.col(j).head(pd) = t.row(j).transpose();
+          f.col(j).tail(pd) = j == 0 ? Eigen::VectorXd::Zero(pd)
+                                     : Eigen::VectorXd(options.template_velocity_s *
+                                                       (t.row(j) - t.row(j - 1)).transpose() / m.dt);
+        }
+        s.templates.push_back(std::move(f));
+        s.dtw_rows.push_back(Eigen::VectorXd::Zero(2 * (2 * r.band_ + 1)));
+      }
+    }
     r.skills_.push_back(std::move(s));
   }
   r.posterior_ = Eigen::VectorXd::Constant(r.skills(), 1.0 / r.skills());
+  r.feature_.resize(2 * pd);
+  r.velocity_weight_ = options.template_velocity_s;
   r.obs_.resize(2 * pd);
   r.first_.resize(pd);
   r.previous_.resize(pd);
@@ -84,8 +119,50 @@ void SkillRecognizer::reset() {
     s.alpha.setZero();
     s.scale = 1.0;
     s.log_likelihood = 0.0;
+    s.template_cost = 0.0;
   }
   posterior_.setConstant(1.0 / skills());
+}
+
+// Row t = samples_ of each template's banded DTW: cells j in [c - W, c + W] of the template,
+// c = min(t, L - 1); D(t, j) = |f - f_j|^2 + min(D(t-1, j), D(t-1, j-1), D(t, j-1)), D(0, j) only
+// from the left. The skill's cost is min over templates of D(t, c).
+void SkillRecognizer::update_templates(Skill& s) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const int t = static_cast<int>(samples_);
+  const int width = 2 * band_ + 1;
+  const int dim = static_cast<int>(feature_.size());
+  const double* f = feature_.data();
+  double best = kInf;
+  for (size_t n = 0; n < s.templates.size(); ++n) {
+    const Eigen::MatrixXd& tmpl = s.templates[n];
+    const int len = static_cast<int>(tmpl.cols());
+    const int c = std::min(t, len - 1);
+    const int lo = std::max(0, c - band_), hi = std::min(len - 1, c + band_);
+    const int pc = std::min(t - 1, len - 1);
+    const int plo = std::max(0, pc - band_), phi = std::min(len - 1, pc + band_);
+    double* cur = s.dtw_rows[n].data() + (t % 2) * width;
+    const double* prev = s.dtw_rows[n].data() + ((t + 1) % 2) * width;
+    for (int j = lo; j <= hi; ++j) {
+      const double* fj = tmpl.data() + static_cast<std::ptrdiff_t>(j) * dim;
+      double cost = 0.0;
+      for (int e = 0; e < dim; ++e) cost += (f[e] - fj[e]) * (f[e] - fj[e]);
+      double from = j > lo ? cur[j - 1 - lo] : kInf;
+      if (t == 0) {
+        if (j == 0) from = 0.0;
+      } else {
+        if (j >= plo && j <= phi) from = std::min(from, prev[j - plo]);
+        if (j - 1 >= plo && j - 1 <= phi) from = std::min(from, prev[j - 1 - plo]);
+      }
+      cur[j - lo] = cost + from;
+    }
+    best = std::min(best, cur[c - lo]);
+  }
+  s.template_cost = best;
+}
+
+double SkillRecognizer::score(int s) const {
+  return skills_[s].log_likelihood - template_weight_ * skills_[s].template_cost;
 }
 
 Result<void> SkillRecognizer::update(const Eigen::VectorXd& position) {
@@ -102,9 +179,12 @@ Result<void> SkillRecognizer::update(const Eigen::VectorXd& position) {
   obs_.head(pd) = position - first_;
   obs_.tail(pd) = (position - previous_) / dt_;
   previous_ = position;
+  feature_.head(pd) = obs_.head(pd);
+  feature_.tail(pd) = velocity_weight_ * obs_.tail(pd);
   constexpr double kNegInf = -std::numeric_limits<double>::infinity();
   for (auto& s : skills_) {
     if (s.log_likelihood == kNegInf) continue;
+    if (template_weight_ > 0.0) update_templates(s);
     s.gaussians.log_densities(obs_, s.logb);
     const double offset = s.logb.maxCoeff();
     s.b = (s.logb.array() - offset).exp();
@@ -146,14 +226,14 @@ Result<void> SkillRecognizer::update(const Eigen::VectorXd& position) {
   }
   ++samples_;
   double best = kNegInf;
-  for (const auto& s : skills_) best = std::max(best, s.log_likelihood);
+  for (int i = 0; i < skills(); ++i) best = std::max(best, score(i));
   if (best == kNegInf) {
     posterior_.setConstant(1.0 / skills());
     return {};
   }
   double sum = 0.0;
   for (int i = 0; i < skills(); ++i) {
-    posterior_(i) = std::exp(skills_[i].log_likelihood - best);
+    posterior_(i) = std::exp(score(i) - best);
     sum += posterior_(i);
   }
   posterior_ /= sum;

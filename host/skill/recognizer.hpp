@@ -7,8 +7,17 @@
 //  * update() costs O(sum_i D_i + K^2) <= O(K * D_max + K^2) per skill (state i keeps
 //    D_i = ceil(mu_i + n sigma_i) duration buckets) and allocates nothing after construction.
 //  * Emissions are the models' StateGaussians (Gaussian, or Student-t when emission_dof > 0).
-//  * posterior(s) = softmax of the log-likelihoods (uniform prior over skills); recognised() is the
-//    best skill once its posterior exceeds lambda_minconf, else -1.
+//  * Nearest-demonstration term (RecognitionOptions::template_sigma > 0): every skill also keeps its
+//    training demonstrations (HsmmModel::templates). Per template, a banded dynamic time warping
+//    (DTW) cost C_n(t) = sum of |f_op - f_n|^2 over the best warping path of the operator's
+//    features f = [p - p_0, tau v] against the template's, ending at the template's own sample t
+//    (the operator's elapsed time; the band keeps the warp within +-W samples of it).
+//    score(s) = log_likelihood(s) - min_n C_n(t) / (2 sigma^2): a nearest-neighbour likelihood
+//    with an isotropic sigma, multiplied with the HSMM's. It adds the shape detail and the
+//    drawing styles that K Gaussian states average out (docs/skills.md).
+//    O(N_s (2W + 1)) more per skill and sample, N_s its templates.
+//  * posterior(s) = softmax of the scores (uniform prior over skills); recognised() is the best
+//    skill once its posterior exceeds lambda_minconf, else -1.
 //  * Samples are positions at the models' sample period dt; a NaN/Inf sample is rejected with an
 //    error and leaves the state unchanged.
 #pragma once
@@ -24,19 +33,32 @@
 
 namespace sai::host::skill {
 
+// Config section `recognition:` (config/skills/skill_cpd.yaml).
+struct RecognitionOptions {
+  double min_confidence = 0.9;   // lambda_minconf
+  double duration_sigmas = 3.0;  // state i keeps D_i = ceil(mu_i + n sigma_i) duration buckets
+  // Nearest-demonstration term: sigma [position units] of its isotropic likelihood (0 = HSMM
+  // only), the DTW band half width W [samples], and tau [s], the weight of velocity in f.
+  double template_sigma = 0.7;
+  int template_band = 10;
+  double template_velocity_s = 0.2;
+};
+
 class SkillRecognizer {
  public:
-  // All models must share position_dim and dt. duration_sigmas bounds D_max = max(mu + n sigma).
+  // All models must share position_dim and dt; with template_sigma > 0 every model needs
+  // templates (re-train older model files).
   static Result<SkillRecognizer> create(std::span<const HsmmModel> models,
-                                        double min_confidence = 0.9,
-                                        double duration_sigmas = 3.0);
+                                        const RecognitionOptions& options = {});
 
   void reset();
   Result<void> update(const Eigen::VectorXd& position);
 
   int skills() const { return static_cast<int>(skills_.size()); }
   const std::string& name(int s) const { return skills_[s].name; }
-  double log_likelihood(int s) const { return skills_[s].log_likelihood; }
+  double log_likelihood(int s) const { return skills_[s].log_likelihood; }  // the HSMM's
+  double template_cost(int s) const { return skills_[s].template_cost; }  // min_n C_n(t)
+  double score(int s) const;  // what the posterior is a softmax of
   double posterior(int s) const { return posterior_(s); }
   const Eigen::VectorXd& posteriors() const { return posterior_; }
   int best() const;
@@ -63,12 +85,22 @@ class SkillRecognizer {
     Eigen::VectorXd next;
     Eigen::VectorXd logb, b, leave, enter;
     double log_likelihood = 0.0;
+    // Templates: features (2 pd) x L_n, column j = [p_j, tau v_j]; the DTW rows of the previous
+    // and the current sample, 2W + 1 cells each, ping-ponged by the sample's parity.
+    std::vector<Eigen::MatrixXd> templates;
+    std::vector<Eigen::VectorXd> dtw_rows;
+    double template_cost = 0.0;
   };
+  void update_templates(Skill& s);
+
   std::vector<Skill> skills_;
   Eigen::VectorXd posterior_;
-  Eigen::VectorXd obs_, first_, previous_;
+  Eigen::VectorXd obs_, first_, previous_, feature_;
   double dt_ = 0.01;
   double min_confidence_ = 0.9;
+  double template_weight_ = 0.0;  // 1 / (2 sigma^2), 0 = off
+  int band_ = 10;
+  double velocity_weight_ = 0.0;  // tau [s], set by create()
   long samples_ = 0;
 };
 

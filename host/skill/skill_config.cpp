@@ -1,5 +1,7 @@
 #include "host/skill/skill_config.hpp"
 
+#include <cmath>
+
 #include "shared/config/yaml_util.hpp"
 
 namespace sai::host::skill {
@@ -81,9 +83,22 @@ Result<SkillConfig> load_skill_config(const std::filesystem::path& file) {
   {
     auto s = section(*root, "recognition");
     if (!s) return std::unexpected(s.error());
-    auto k = s->expect_keys({"min_confidence"});
+    auto k = s->expect_keys({"min_confidence", "template_sigma_cm", "template_band",
+                             "template_velocity_s"});
     if (!k) return std::unexpected(k.error());
-    SAI_TRY_ASSIGN(c.params.min_confidence, s->get_double("min_confidence", c.params.min_confidence));
+    RecognitionOptions& r = c.params.recognition;
+    SAI_TRY_ASSIGN(r.min_confidence, s->get_double("min_confidence", r.min_confidence));
+    SAI_TRY_ASSIGN(r.template_sigma, s->get_double("template_sigma_cm", r.template_sigma));
+    SAI_TRY_ASSIGN(r.template_band, s->get_int("template_band", r.template_band));
+    SAI_TRY_ASSIGN(r.template_velocity_s,
+                   s->get_double("template_velocity_s", r.template_velocity_s));
+    if (!(r.template_sigma >= 0.0) || r.template_band < 0 || r.template_band > 1000 ||
+        !(r.template_velocity_s >= 0.0) ||
+        !std::isfinite(r.template_sigma + r.template_velocity_s)) {
+      return std::unexpected(s->error(ErrorCode::kInvalidArgument,
+                                      "need template_sigma_cm >= 0 (0 = off), 0 <= "
+                                      "template_band <= 1000 and template_velocity_s >= 0"));
+    }
   }
   {
     auto s = section(*root, "netmon");
@@ -154,7 +169,7 @@ Result<SkillConfig> load_skill_config(const std::filesystem::path& file) {
     }
     c.params.nonrigid_cpd = o;
   }
-  if (!(c.params.min_confidence > 0.0 && c.params.min_confidence < 1.0) ||
+  if (!(c.params.recognition.min_confidence > 0.0 && c.params.recognition.min_confidence < 1.0) ||
       !(c.params.resample_step > 0.0) || !(c.sample_period_s > 0.0) || c.params.window < 0 ||
       !(c.params.alpha_step > 0.0 && c.params.alpha_step <= 1.0) || c.hsmm.states < 1 ||
       !(c.params.on_skill_error >= 0.0 && c.params.on_skill_error <= c.params.rigid_error)) {

@@ -24,6 +24,7 @@
 
 #include "host/skill/cpd.hpp"
 #include "host/skill/hsmm.hpp"
+#include "host/skill/recognizer.hpp"
 #include "shared/error.hpp"
 
 namespace sai::host::skill {
@@ -39,7 +40,7 @@ struct SkillCpdParams {
   // progress and cuts its corners).
   double on_skill_error = 0.01;
   double alpha_step = 0.1;        // eq. 5.10
-  double min_confidence = 0.9;    // lambda_minconf
+  RecognitionOptions recognition;  // lambda_minconf, the nearest-demonstration term
   double deadline_s = 0.05;       // lambda_deadline
   double update_period_s = 0.033;  // Delta_t
   double lqt_control_weight = 1e-5;

@@ -174,7 +174,7 @@ Result<CrossValReport> cross_validate_recognition(
       if (!m) return std::unexpected(m.error());
       models.push_back(std::move(*m));
     }
-    auto rec = SkillRecognizer::create(models, options.min_confidence, options.duration_sigmas);
+    auto rec = SkillRecognizer::create(models, options.recognition);
     if (!rec) return std::unexpected(rec.error());
     int fold_correct = 0, fold_n = 0;
     for (size_t s = 0; s < demos.size(); ++s) {
@@ -218,7 +218,7 @@ Result<EvalReport> run_dropout_eval(const std::vector<HsmmModel>& models,
     if (!a) return std::unexpected(a.error());
     arbs.push_back(std::move(*a));
   }
-  auto rec = SkillRecognizer::create(models, params.min_confidence);
+  auto rec = SkillRecognizer::create(models, params.recognition);
   if (!rec) return std::unexpected(rec.error());
   EvalReport report;
   double frac_sum = 0.0;

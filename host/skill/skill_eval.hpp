@@ -85,8 +85,7 @@ RecognitionScore score_recognition(SkillRecognizer& recognizer, const Trajectory
 struct CrossValOptions {
   int folds = 4;
   double at_fraction = 0.4;
-  double min_confidence = 0.9;
-  double duration_sigmas = 3.0;
+  RecognitionOptions recognition;
 };
 struct CrossValReport {
   double accuracy = 0.0;  // recognised skill == truth at at_fraction

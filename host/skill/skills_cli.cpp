@@ -27,7 +27,8 @@ constexpr const char* kUsage =
     "                  [--seed S] [--config FILE] [--operator demos|reproduction]\n"
     "                  [--dropout S] [--max-dropout S]   (fixed dropout 1 s, random up to 5 s)\n"
     "                  [--translate CM]                   (the +-translation, default 10 cm)\n"
-    "  sai-skills cv --demos DIR [--folds F] [--states K] [--at FRACTION] [--config FILE] [--json]\n"
+    "  sai-skills cv --demos DIR [--folds F] [--states K] [--at FRACTION] [--select SPEC]\n"
+    "                  [--config FILE] [--json]\n"
     "                  K-fold cross-validation of recognition: demo i of every skill is in fold\n"
     "                  i mod F (default 4); accuracy at FRACTION (default 0.4) and confusions\n"
     "  sai-skills feeding-operator --out DIR [--per-destination N] [--seed S]\n"
@@ -341,7 +342,8 @@ int eval(int argc, char** argv) {
 }
 
 int cv(int argc, char** argv) {
-  Args a = parse(argc, argv, 2, {"--demos", "--folds", "--states", "--at", "--config"}, {"--json"});
+  Args a = parse(argc, argv, 2, {"--demos", "--folds", "--states", "--at", "--select", "--config"},
+                 {"--json"});
   if (!a.error.empty() || !a.values.contains("--demos")) {
     std::fprintf(stderr, "sai-skills cv: %s\n%s",
                  a.error.empty() ? "--demos is required" : a.error.c_str(), kUsage);
@@ -350,20 +352,23 @@ int cv(int argc, char** argv) {
   auto cfg = config_from(a);
   if (!cfg) return fail(cfg.error());
   CrossValOptions opt;
-  opt.min_confidence = cfg->params.min_confidence;
+  opt.recognition = cfg->params.recognition;
   for (auto ok : {read_option(a, "--states", cfg->hsmm.states), read_option(a, "--folds", opt.folds),
                   read_option(a, "--at", opt.at_fraction)}) {
     if (!ok) return fail(ok.error());
   }
   auto files = list_files(demo_dir(a.values["--demos"]), ".csv");
   if (!files) return fail(files.error());
+  const std::string spec = a.values.contains("--select") ? a.values["--select"] : "all";
   std::vector<std::string> names;
   std::vector<std::vector<Trajectory>> demos;
   for (const auto& f : *files) {
     auto d = load_demos_csv(f);
     if (!d) return fail(d.error());
+    auto picked = select_demos(*d, spec);
+    if (!picked) return fail({picked.error().code, f.string() + ": " + picked.error().message});
     names.push_back(f.stem().string());
-    demos.push_back(std::move(*d));
+    demos.push_back(std::move(*picked));
   }
   auto rep = cross_validate_recognition(names, demos, cfg->sample_period_s, cfg->hsmm, opt);
   if (!rep) return fail(rep.error());

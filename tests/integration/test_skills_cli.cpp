@@ -158,6 +158,13 @@ TEST_F(SkillsCli, CrossValidationRecognisesEveryHeldOutDemoOnce) {
   ASSERT_EQ(table.rc, 0) << table.out;
   EXPECT_NE(table.out.find("2-fold cross-validation"), std::string::npos) << table.out;
   EXPECT_NE(table.out.find("fold 1"), std::string::npos) << table.out;
+  // --select cross-validates a subset only (e.g. the training split): 2 skills x 4 demos.
+  CliRun subset = run("cv --demos " + d + "/demos --folds 2 --states 6 --select first:-2 --json");
+  ASSERT_EQ(subset.rc, 0) << subset.out;
+  EXPECT_NE(subset.out.find("\"n\": 8,"), std::string::npos) << subset.out;
+  CliRun bad_select = run("cv --demos " + d + "/demos --select middle:3");
+  EXPECT_NE(bad_select.rc, 0);
+  EXPECT_NE(bad_select.out.find("arc.csv"), std::string::npos) << bad_select.out;
   // Clear errors: too few folds, more folds than demonstrations, a bad fraction, no folder.
   CliRun one = run("cv --demos " + d + "/demos --folds 1");
   EXPECT_EQ(one.rc, 2);

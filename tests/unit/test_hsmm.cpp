@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <string>
@@ -194,6 +195,15 @@ TEST(Hsmm, SaveLoadRoundTrip) {
   }
   EXPECT_TRUE(l->duration_means.isApprox(m->duration_means, 1e-14));
   EXPECT_EQ(l->emission_dof, 0.0);
+  // The training demonstrations are kept relative to their first sample, to 10 digits.
+  ASSERT_EQ(m->templates.size(), 5u);
+  ASSERT_EQ(l->templates.size(), 5u);
+  const auto demos = synthetic_demos(0, 5, 3);
+  for (size_t n = 0; n < demos.size(); ++n) {
+    EXPECT_TRUE(m->templates[n].isApprox(demos[n].rowwise() - demos[n].row(0), 1e-15));
+    EXPECT_EQ(l->templates[n].rows(), demos[n].rows());
+    EXPECT_LT((l->templates[n] - m->templates[n]).cwiseAbs().maxCoeff(), 1e-8);
+  }
   m->emission_dof = 4.5;
   ASSERT_TRUE(save_hsmm(*m, file).has_value());
   l = load_hsmm(file);
@@ -232,6 +242,24 @@ TEST(Hsmm, CorruptModelFileIsAClearError) {
     ASSERT_FALSE(r2.has_value());
     EXPECT_NE(r2.error().message.find("covariances[0]"), std::string::npos) << r2.error().message;
   }
+  // A template whose number count is not a multiple of position_dim, and one with a NaN.
+  {
+    std::string t = text;
+    auto pos = t.find("templates:");
+    ASSERT_NE(pos, std::string::npos);
+    auto line = t.find("  - [", pos);
+    t.erase(line + 5, t.find(", ", line) + 2 - (line + 5));  // drop the first number
+    write(t);
+    auto r4 = load_hsmm(file);
+    ASSERT_FALSE(r4.has_value());
+    EXPECT_NE(r4.error().message.find("templates"), std::string::npos) << r4.error().message;
+    t = text;
+    t.replace(t.find("  - [", pos) + 5, 1, ".nan");  // the first point is exactly 0
+    write(t);
+    auto r5 = load_hsmm(file);
+    ASSERT_FALSE(r5.has_value());
+    EXPECT_NE(r5.error().message.find("templates"), std::string::npos) << r5.error().message;
+  }
   // Garbage and a missing file.
   write("format: [\n");
   EXPECT_FALSE(load_hsmm(file).has_value());
@@ -263,7 +291,7 @@ TEST(Recognizer, PicksTheRightSyntheticSkill) {
     ASSERT_TRUE(m.has_value());
     models.push_back(*m);
   }
-  auto rec = SkillRecognizer::create(models, 0.9);
+  auto rec = SkillRecognizer::create(models);
   ASSERT_TRUE(rec.has_value());
   for (int s = 0; s < 4; ++s) {
     const Trajectory test = synthetic_demos(s, 1, 999 + s).front();
@@ -277,7 +305,7 @@ TEST(Recognizer, PicksTheRightSyntheticSkill) {
   const double before = rec->log_likelihood(0);
   EXPECT_FALSE(rec->update(Eigen::Vector2d(std::nan(""), 0.0)).has_value());
   EXPECT_EQ(rec->log_likelihood(0), before);
-  EXPECT_FALSE(SkillRecognizer::create({}, 0.9).has_value());
+  EXPECT_FALSE(SkillRecognizer::create({}).has_value());
 }
 
 TEST(Recognizer, UpdateAllocatesNothingAndTheStudentTVariantWorks) {
@@ -293,7 +321,7 @@ TEST(Recognizer, UpdateAllocatesNothingAndTheStudentTVariantWorks) {
     EXPECT_EQ(m->emission_dof, 5.0);
     models.push_back(*m);
   }
-  auto rec = SkillRecognizer::create(models, 0.9);
+  auto rec = SkillRecognizer::create(models);
   ASSERT_TRUE(rec.has_value());
   for (int s = 0; s < 4; ++s) {
     const Trajectory test = synthetic_demos(s, 1, 777 + s).front();
@@ -315,6 +343,89 @@ TEST(Recognizer, UpdateAllocatesNothingAndTheStudentTVariantWorks) {
   }
 }
 
+// Independent DTW: the full (t+1) x L cost matrix of [p - p_0, tau v] with the band |i - j| <= W
+// around the diagonal (clamped to the template's end), ending at (t, min(t, L - 1)).
+double brute_force_dtw(const Trajectory& op, int t, const Trajectory& tmpl, int band, double tau,
+                       double dt) {
+  auto feature = [&](const Trajectory& x, int i) {
+    Eigen::Vector4d f;
+    f.head(2) = (x.row(i) - x.row(0)).transpose();
+    f.tail(2) = i == 0 ? Eigen::Vector2d::Zero()
+                       : Eigen::Vector2d(tau * (x.row(i) - x.row(i - 1)).transpose() / dt);
+    return f;
+  };
+  const int len = static_cast<int>(tmpl.rows());
+  const double inf = std::numeric_limits<double>::infinity();
+  Eigen::MatrixXd d = Eigen::MatrixXd::Constant(t + 1, len, inf);
+  for (int i = 0; i <= t; ++i) {
+    const int c = std::min(i, len - 1);
+    for (int j = std::max(0, c - band); j <= std::min(len - 1, c + band); ++j) {
+      double from = i == 0 && j == 0 ? 0.0 : inf;
+      if (j > 0) from = std::min(from, d(i, j - 1));
+      if (i > 0) from = std::min(from, d(i - 1, j));
+      if (i > 0 && j > 0) from = std::min(from, d(i - 1, j - 1));
+      d(i, j) = (feature(op, i) - feature(tmpl, j)).squaredNorm() + from;
+    }
+  }
+  return d(t, std::min(t, len - 1));
+}
+
+TEST(Recognizer, TheNearestDemonstrationTermIsABandedDtw) {
+  std::vector<HsmmModel> models;
+  for (int s = 0; s < 2; ++s) {
+    auto m = train_hsmm("shape" + std::to_string(s), synthetic_demos(s, 4, 40 + s), 0.01, {});
+    ASSERT_TRUE(m.has_value());
+    models.push_back(*m);
+  }
+  // A template shorter than the operator, so the band clamps at its end.
+  models[1].templates[2].conservativeResize(90, Eigen::NoChange);
+  RecognitionOptions opt;
+  opt.template_sigma = 0.5;
+  opt.template_band = 7;
+  opt.template_velocity_s = 0.05;
+  auto rec = SkillRecognizer::create(models, opt);
+  ASSERT_TRUE(rec.has_value()) << rec.error().message;
+  const Trajectory op = synthetic_demos(1, 1, 7).front();
+  int checked = 0;
+  for (int t = 0; t < op.rows(); ++t) {
+    ASSERT_TRUE(rec->update(op.row(t).transpose()).has_value());
+    if (t % 17 != 0 && t != op.rows() - 1) continue;
+    for (int s = 0; s < 2; ++s) {
+      if (!std::isfinite(rec->log_likelihood(s))) continue;  // ruled out: no longer updated
+      double expected = std::numeric_limits<double>::infinity();
+      for (const auto& tm : models[s].templates) {
+        expected = std::min(expected, brute_force_dtw(op, t, tm, 7, 0.05, 0.01));
+      }
+      EXPECT_NEAR(rec->template_cost(s), expected, 1e-9 * (1.0 + expected)) << "t " << t;
+      EXPECT_NEAR(rec->score(s), rec->log_likelihood(s) - expected / (2 * 0.25), 1e-6);
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 9);  // every checked sample of skill 1, the first ones of skill 0
+  // sigma 0 switches the term off: the posterior is the HSMM's alone.
+  opt.template_sigma = 0.0;
+  auto hsmm_only = SkillRecognizer::create(models, opt);
+  ASSERT_TRUE(hsmm_only.has_value());
+  for (int t = 0; t < op.rows(); ++t) ASSERT_TRUE(hsmm_only->update(op.row(t).transpose()).has_value());
+  EXPECT_EQ(hsmm_only->template_cost(0), 0.0);
+  EXPECT_EQ(hsmm_only->score(0), hsmm_only->log_likelihood(0));
+  // A model without templates (an older file) is a clear error unless the term is off; bad
+  // options are errors too.
+  models[0].templates.clear();
+  EXPECT_TRUE(SkillRecognizer::create(models, opt).has_value());
+  opt.template_sigma = 0.5;
+  auto no_templates = SkillRecognizer::create(models, opt);
+  ASSERT_FALSE(no_templates.has_value());
+  EXPECT_NE(no_templates.error().message.find("shape0"), std::string::npos);
+  EXPECT_NE(no_templates.error().message.find("template_sigma_cm: 0"), std::string::npos);
+  for (auto bad : {RecognitionOptions{.template_sigma = -1.0},
+                   RecognitionOptions{.template_band = -1},
+                   RecognitionOptions{.template_velocity_s = std::nan("")},
+                   RecognitionOptions{.min_confidence = 1.0}}) {
+    EXPECT_FALSE(SkillRecognizer::create(models, bad).has_value());
+  }
+}
+
 TEST(Recognizer, PicksTheRightLetterOnHeldOutDemos) {
   // A fixed subset of letters with distinct shapes; the last two demos of each are held out.
   const std::vector<std::string> letters = {"C", "L", "O", "S", "W", "Z"};
@@ -331,7 +442,7 @@ TEST(Recognizer, PicksTheRightLetterOnHeldOutDemos) {
     models.push_back(*m);
     for (const auto& t : *test) held_out.emplace_back(static_cast<int>(i), t);
   }
-  auto rec = SkillRecognizer::create(models, 0.9);
+  auto rec = SkillRecognizer::create(models);
   ASSERT_TRUE(rec.has_value());
   int correct = 0;
   for (const auto& [truth, traj] : held_out) {
@@ -360,7 +471,10 @@ TEST(SkillConfig, BuiltInDefaultsMatchTheInstalledYaml) {
   EXPECT_DOUBLE_EQ(a.rigid_error, b.rigid_error);
   EXPECT_DOUBLE_EQ(a.on_skill_error, b.on_skill_error);
   EXPECT_DOUBLE_EQ(a.alpha_step, b.alpha_step);
-  EXPECT_DOUBLE_EQ(a.min_confidence, b.min_confidence);
+  EXPECT_DOUBLE_EQ(a.recognition.min_confidence, b.recognition.min_confidence);
+  EXPECT_DOUBLE_EQ(a.recognition.template_sigma, b.recognition.template_sigma);
+  EXPECT_EQ(a.recognition.template_band, b.recognition.template_band);
+  EXPECT_DOUBLE_EQ(a.recognition.template_velocity_s, b.recognition.template_velocity_s);
   EXPECT_DOUBLE_EQ(a.deadline_s, b.deadline_s);
   EXPECT_DOUBLE_EQ(a.update_period_s, b.update_period_s);
   EXPECT_DOUBLE_EQ(a.lqt_control_weight, b.lqt_control_weight);
@@ -425,6 +539,23 @@ TEST(SkillConfig, ReadsAndChecksTheOnSkillError) {
   expect_config_errors("sai_test_on_skill.yaml", {"arbitration:\n  on_skill_error_cm: -0.01\n",
                                                   "arbitration:\n  on_skill_error_cm: 0.5\n",
                                                   "arbitration:\n  on_skill_error_cm: tiny\n"});
+}
+
+TEST(SkillConfig, ReadsAndChecksTheNearestDemonstrationTerm) {
+  auto c = load_config_text("sai_test_templates.yaml",
+                            "recognition:\n  template_sigma_cm: 0\n  template_band: 4\n"
+                            "  template_velocity_s: 0.2\n");
+  ASSERT_TRUE(c.has_value()) << c.error().message;
+  EXPECT_EQ(c->params.recognition.template_sigma, 0.0);
+  EXPECT_EQ(c->params.recognition.template_band, 4);
+  EXPECT_DOUBLE_EQ(c->params.recognition.template_velocity_s, 0.2);
+  expect_config_errors("sai_test_templates.yaml",
+                       {"recognition:\n  template_sigma_cm: -0.1\n",
+                        "recognition:\n  template_sigma_cm: .inf\n",
+                        "recognition:\n  template_band: -1\n",
+                        "recognition:\n  template_band: 2.5\n",
+                        "recognition:\n  template_velocity_s: fast\n",
+                        "recognition:\n  template_width: 3\n"});
 }
 
 }  // namespace
