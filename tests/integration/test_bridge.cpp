@@ -307,9 +307,13 @@ TEST_F(Bridge, SilentOperatorLosesTheLeaseAndTheRobotHolds) {
     if (!expired) std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   ASSERT_TRUE(expired);
-  auto held = wait_state(*obs, [](const v1::ArmState& a) { return a.state() == v1::SAFETY_HOLD; });
-  ASSERT_TRUE(held.has_value());
-  EXPECT_EQ(held->reason(), "user-hold");
+  // The lease expiry's hold is user-hold. A stall of this VM longer than sai-rt's 100 ms
+  // staleness timeout can also hold the arm for a moment (stale-command, re-enabled by the next
+  // fresh setpoint), and such a frame may still be queued: wait for the user-hold itself.
+  auto held = wait_state(*obs, [](const v1::ArmState& a) {
+    return a.state() == v1::SAFETY_HOLD && a.reason() == "user-hold";
+  });
+  ASSERT_TRUE(held.has_value()) << "no user-hold after the lease expired";
   // Its next command is refused.
   v1::Frame f = teleop(p.x(), p.y(), p.z(), s0->ee_pose().orientation(), ++seq);
   auto r = op->request(f);
