@@ -12,9 +12,10 @@ hsmm:
   emission_dof: 0            # 0 = Gaussian emissions; > 0 = Student-t (not better on letters2d)
 recognition:
   min_confidence: 0.9        # lambda_minconf (Table 5.2, 2D Sim)
-  template_sigma_cm: 0.7     # nearest-demonstration term (DTW against the training demos); 0 = HSMM only
+  template_sigma_cm: 0.2     # nearest-demonstration term (DTW against the training demos); 0 = HSMM only
   template_band: 10          # DTW band half width [samples]
   template_velocity_s: 0.2   # weight of velocity in the DTW features [s]
+  template_memory_s: 0.05    # the DTW cost forgets older samples with this time constant
 netmon:
   deadline_ms: 50            # lambda_deadline
 arbitration:

@@ -20,10 +20,12 @@ Result<SkillRecognizer> SkillRecognizer::create(std::span<const HsmmModel> model
   if (!(options.duration_sigmas > 0.0 && options.duration_sigmas < 100.0) ||
       !(options.template_sigma >= 0.0 && std::isfinite(options.template_sigma)) ||
       options.template_band < 0 || options.template_band > 1000 ||
-      !(options.template_velocity_s >= 0.0 && std::isfinite(options.template_velocity_s))) {
+      !(options.template_velocity_s >= 0.0 && std::isfinite(options.template_velocity_s)) ||
+      !(options.template_memory_s >= 0.0 && std::isfinite(options.template_memory_s))) {
     return make_error(ErrorCode::kInvalidArgument,
                       "recognizer: need 0 < duration_sigmas < 100, template_sigma >= 0, "
-                      "0 <= template_band <= 1000 and template_velocity_s >= 0");
+                      "0 <= template_band <= 1000, template_velocity_s >= 0 and "
+                      "template_memory_s >= 0");
   }
   const double duration_sigmas = options.duration_sigmas;
   SkillRecognizer r;
@@ -33,6 +35,7 @@ Result<SkillRecognizer> SkillRecognizer::create(std::span<const HsmmModel> model
     r.template_weight_ = 1.0 / (2.0 * options.template_sigma * options.template_sigma);
   }
   r.dt_ = models.front().dt;
+  r.discount_ = options.template_memory_s > 0.0 ? std::exp(-r.dt_ / options.template_memory_s) : 0.0;
   const int pd = models.front().position_dim;
   for (const auto& m : models) {
     auto ok = m.validate();
@@ -125,8 +128,8 @@ void SkillRecognizer::reset() {
 }
 
 // Row t = samples_ of each template's banded DTW: cells j in [c - W, c + W] of the template,
-// c = min(t, L - 1); D(t, j) = |f - f_j|^2 + min(D(t-1, j), D(t-1, j-1), D(t, j-1)), D(0, j) only
-// from the left. The skill's cost is min over templates of D(t, c).
+// c = min(t, L - 1); D(t, j) = |f - f_j|^2 + gamma min(D(t-1, j), D(t-1, j-1), D(t, j-1)),
+// D(0, j) only from the left. The skill's cost is min over templates of D(t, c).
 void SkillRecognizer::update_templates(Skill& s) {
   constexpr double kInf = std::numeric_limits<double>::infinity();
   const int t = static_cast<int>(samples_);
@@ -154,7 +157,7 @@ void SkillRecognizer::update_templates(Skill& s) {
         if (j >= plo && j <= phi) from = std::min(from, prev[j - plo]);
         if (j - 1 >= plo && j - 1 <= phi) from = std::min(from, prev[j - 1 - plo]);
       }
-      cur[j - lo] = cost + from;
+      cur[j - lo] = from < kInf ? cost + discount_ * from : kInf;
     }
     best = std::min(best, cur[c - lo]);
   }

@@ -9,9 +9,11 @@
 //  * Emissions are the models' StateGaussians (Gaussian, or Student-t when emission_dof > 0).
 //  * Nearest-demonstration term (RecognitionOptions::template_sigma > 0): every skill also keeps its
 //    training demonstrations (HsmmModel::templates). Per template, a banded dynamic time warping
-//    (DTW) cost C_n(t) = sum of |f_op - f_n|^2 over the best warping path of the operator's
-//    features f = [p - p_0, tau v] against the template's, ending at the template's own sample t
-//    (the operator's elapsed time; the band keeps the warp within +-W samples of it).
+//    (DTW) cost C_n(t) of the operator's features f = [p - p_0, tau v] against the template's,
+//    ending at the template's own sample t (the operator's elapsed time; the band keeps the warp
+//    within +-W samples of it). Older cells are discounted by gamma = exp(-dt / memory) per
+//    sample: C_n(t) = |f_t - f_j|^2 + gamma min(predecessors), so C weighs the last ~memory
+//    seconds (memory 0: the current sample against the template's at the same time).
 //    score(s) = log_likelihood(s) - min_n C_n(t) / (2 sigma^2): a nearest-neighbour likelihood
 //    with an isotropic sigma, multiplied with the HSMM's. It adds the shape detail and the
 //    drawing styles that K Gaussian states average out (docs/skills.md).
@@ -38,10 +40,12 @@ struct RecognitionOptions {
   double min_confidence = 0.9;   // lambda_minconf
   double duration_sigmas = 3.0;  // state i keeps D_i = ceil(mu_i + n sigma_i) duration buckets
   // Nearest-demonstration term: sigma [position units] of its isotropic likelihood (0 = HSMM
-  // only), the DTW band half width W [samples], and tau [s], the weight of velocity in f.
-  double template_sigma = 0.7;
+  // only), the DTW band half width W [samples], tau [s], the weight of velocity in f, and the
+  // memory [s] of the discounted DTW cost.
+  double template_sigma = 0.2;
   int template_band = 10;
   double template_velocity_s = 0.2;
+  double template_memory_s = 0.05;
 };
 
 class SkillRecognizer {
@@ -101,6 +105,7 @@ class SkillRecognizer {
   double template_weight_ = 0.0;  // 1 / (2 sigma^2), 0 = off
   int band_ = 10;
   double velocity_weight_ = 0.0;  // tau [s], set by create()
+  double discount_ = 1.0;         // gamma = exp(-dt / memory), set by create()
   long samples_ = 0;
 };
 

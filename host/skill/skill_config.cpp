@@ -84,7 +84,7 @@ Result<SkillConfig> load_skill_config(const std::filesystem::path& file) {
     auto s = section(*root, "recognition");
     if (!s) return std::unexpected(s.error());
     auto k = s->expect_keys({"min_confidence", "template_sigma_cm", "template_band",
-                             "template_velocity_s"});
+                             "template_velocity_s", "template_memory_s"});
     if (!k) return std::unexpected(k.error());
     RecognitionOptions& r = c.params.recognition;
     SAI_TRY_ASSIGN(r.min_confidence, s->get_double("min_confidence", r.min_confidence));
@@ -92,12 +92,14 @@ Result<SkillConfig> load_skill_config(const std::filesystem::path& file) {
     SAI_TRY_ASSIGN(r.template_band, s->get_int("template_band", r.template_band));
     SAI_TRY_ASSIGN(r.template_velocity_s,
                    s->get_double("template_velocity_s", r.template_velocity_s));
+    SAI_TRY_ASSIGN(r.template_memory_s, s->get_double("template_memory_s", r.template_memory_s));
     if (!(r.template_sigma >= 0.0) || r.template_band < 0 || r.template_band > 1000 ||
-        !(r.template_velocity_s >= 0.0) ||
-        !std::isfinite(r.template_sigma + r.template_velocity_s)) {
+        !(r.template_velocity_s >= 0.0) || !(r.template_memory_s >= 0.0) ||
+        !std::isfinite(r.template_sigma + r.template_velocity_s + r.template_memory_s)) {
       return std::unexpected(s->error(ErrorCode::kInvalidArgument,
                                       "need template_sigma_cm >= 0 (0 = off), 0 <= "
-                                      "template_band <= 1000 and template_velocity_s >= 0"));
+                                      "template_band <= 1000, template_velocity_s >= 0 and "
+                                      "template_memory_s >= 0"));
     }
   }
   {

@@ -344,9 +344,10 @@ TEST(Recognizer, UpdateAllocatesNothingAndTheStudentTVariantWorks) {
 }
 
 // Independent DTW: the full (t+1) x L cost matrix of [p - p_0, tau v] with the band |i - j| <= W
-// around the diagonal (clamped to the template's end), ending at (t, min(t, L - 1)).
+// around the diagonal (clamped to the template's end), predecessors discounted by gamma, ending
+// at (t, min(t, L - 1)).
 double brute_force_dtw(const Trajectory& op, int t, const Trajectory& tmpl, int band, double tau,
-                       double dt) {
+                       double dt, double gamma) {
   auto feature = [&](const Trajectory& x, int i) {
     Eigen::Vector4d f;
     f.head(2) = (x.row(i) - x.row(0)).transpose();
@@ -364,7 +365,7 @@ double brute_force_dtw(const Trajectory& op, int t, const Trajectory& tmpl, int 
       if (j > 0) from = std::min(from, d(i, j - 1));
       if (i > 0) from = std::min(from, d(i - 1, j));
       if (i > 0 && j > 0) from = std::min(from, d(i - 1, j - 1));
-      d(i, j) = (feature(op, i) - feature(tmpl, j)).squaredNorm() + from;
+      d(i, j) = from == inf ? inf : (feature(op, i) - feature(tmpl, j)).squaredNorm() + gamma * from;
     }
   }
   return d(t, std::min(t, len - 1));
@@ -383,25 +384,31 @@ TEST(Recognizer, TheNearestDemonstrationTermIsABandedDtw) {
   opt.template_sigma = 0.5;
   opt.template_band = 7;
   opt.template_velocity_s = 0.05;
-  auto rec = SkillRecognizer::create(models, opt);
-  ASSERT_TRUE(rec.has_value()) << rec.error().message;
   const Trajectory op = synthetic_demos(1, 1, 7).front();
-  int checked = 0;
-  for (int t = 0; t < op.rows(); ++t) {
-    ASSERT_TRUE(rec->update(op.row(t).transpose()).has_value());
-    if (t % 17 != 0 && t != op.rows() - 1) continue;
-    for (int s = 0; s < 2; ++s) {
-      if (!std::isfinite(rec->log_likelihood(s))) continue;  // ruled out: no longer updated
-      double expected = std::numeric_limits<double>::infinity();
-      for (const auto& tm : models[s].templates) {
-        expected = std::min(expected, brute_force_dtw(op, t, tm, 7, 0.05, 0.01));
+  // memory 0: the current sample only; 0.05 s: gamma = exp(-0.2); 1000 s: nearly plain DTW.
+  for (double memory : {0.0, 0.05, 1000.0}) {
+    opt.template_memory_s = memory;
+    const double gamma = memory > 0.0 ? std::exp(-0.01 / memory) : 0.0;
+    auto rec = SkillRecognizer::create(models, opt);
+    ASSERT_TRUE(rec.has_value()) << rec.error().message;
+    int checked = 0;
+    for (int t = 0; t < op.rows(); ++t) {
+      ASSERT_TRUE(rec->update(op.row(t).transpose()).has_value());
+      if (t % 17 != 0 && t != op.rows() - 1) continue;
+      for (int s = 0; s < 2; ++s) {
+        if (!std::isfinite(rec->log_likelihood(s))) continue;  // ruled out: no longer updated
+        double expected = std::numeric_limits<double>::infinity();
+        for (const auto& tm : models[s].templates) {
+          expected = std::min(expected, brute_force_dtw(op, t, tm, 7, 0.05, 0.01, gamma));
+        }
+        EXPECT_NEAR(rec->template_cost(s), expected, 1e-9 * (1.0 + expected))
+            << "t " << t << " memory " << memory;
+        EXPECT_NEAR(rec->score(s), rec->log_likelihood(s) - expected / (2 * 0.25), 1e-6);
+        ++checked;
       }
-      EXPECT_NEAR(rec->template_cost(s), expected, 1e-9 * (1.0 + expected)) << "t " << t;
-      EXPECT_NEAR(rec->score(s), rec->log_likelihood(s) - expected / (2 * 0.25), 1e-6);
-      ++checked;
     }
+    EXPECT_GE(checked, 9);  // every checked sample of skill 1, the first ones of skill 0
   }
-  EXPECT_GE(checked, 9);  // every checked sample of skill 1, the first ones of skill 0
   // sigma 0 switches the term off: the posterior is the HSMM's alone.
   opt.template_sigma = 0.0;
   auto hsmm_only = SkillRecognizer::create(models, opt);
@@ -421,6 +428,7 @@ TEST(Recognizer, TheNearestDemonstrationTermIsABandedDtw) {
   for (auto bad : {RecognitionOptions{.template_sigma = -1.0},
                    RecognitionOptions{.template_band = -1},
                    RecognitionOptions{.template_velocity_s = std::nan("")},
+                   RecognitionOptions{.template_memory_s = -0.1},
                    RecognitionOptions{.min_confidence = 1.0}}) {
     EXPECT_FALSE(SkillRecognizer::create(models, bad).has_value());
   }
@@ -475,6 +483,7 @@ TEST(SkillConfig, BuiltInDefaultsMatchTheInstalledYaml) {
   EXPECT_DOUBLE_EQ(a.recognition.template_sigma, b.recognition.template_sigma);
   EXPECT_EQ(a.recognition.template_band, b.recognition.template_band);
   EXPECT_DOUBLE_EQ(a.recognition.template_velocity_s, b.recognition.template_velocity_s);
+  EXPECT_DOUBLE_EQ(a.recognition.template_memory_s, b.recognition.template_memory_s);
   EXPECT_DOUBLE_EQ(a.deadline_s, b.deadline_s);
   EXPECT_DOUBLE_EQ(a.update_period_s, b.update_period_s);
   EXPECT_DOUBLE_EQ(a.lqt_control_weight, b.lqt_control_weight);
@@ -544,17 +553,19 @@ TEST(SkillConfig, ReadsAndChecksTheOnSkillError) {
 TEST(SkillConfig, ReadsAndChecksTheNearestDemonstrationTerm) {
   auto c = load_config_text("sai_test_templates.yaml",
                             "recognition:\n  template_sigma_cm: 0\n  template_band: 4\n"
-                            "  template_velocity_s: 0.2\n");
+                            "  template_velocity_s: 0.2\n  template_memory_s: 0.5\n");
   ASSERT_TRUE(c.has_value()) << c.error().message;
   EXPECT_EQ(c->params.recognition.template_sigma, 0.0);
   EXPECT_EQ(c->params.recognition.template_band, 4);
   EXPECT_DOUBLE_EQ(c->params.recognition.template_velocity_s, 0.2);
+  EXPECT_DOUBLE_EQ(c->params.recognition.template_memory_s, 0.5);
   expect_config_errors("sai_test_templates.yaml",
                        {"recognition:\n  template_sigma_cm: -0.1\n",
                         "recognition:\n  template_sigma_cm: .inf\n",
                         "recognition:\n  template_band: -1\n",
                         "recognition:\n  template_band: 2.5\n",
                         "recognition:\n  template_velocity_s: fast\n",
+                        "recognition:\n  template_memory_s: -1\n",
                         "recognition:\n  template_width: 3\n"});
 }
 
