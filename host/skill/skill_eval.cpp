@@ -138,6 +138,46 @@ RecognitionScore score_recognition(SkillRecognizer& rec, const Trajectory& posit
   return sc;
 }
 
+namespace {
+
+// Whether the recognised skill at at_fraction of the trajectory is `truth` (stops there).
+bool recognised_at(SkillRecognizer& rec, const Trajectory& positions, int truth,
+                   double at_fraction) {
+  rec.reset();
+  const int t_len = static_cast<int>(positions.rows());
+  if (t_len == 0) return false;
+  const int at = std::clamp(static_cast<int>(std::ceil(at_fraction * t_len)), 1, t_len);
+  for (int t = 0; t < at; ++t) (void)rec.update(positions.row(t).transpose());
+  return rec.recognised() == truth;
+}
+
+Result<std::vector<HsmmModel>> train_all(const std::vector<std::string>& names,
+                                         const std::vector<std::vector<Trajectory>>& demos,
+                                         double dt, const HsmmTrainOptions& train) {
+  std::vector<HsmmModel> models;
+  for (size_t s = 0; s < demos.size(); ++s) {
+    auto m = train_hsmm(names[s], demos[s], dt, train);
+    if (!m) return std::unexpected(m.error());
+    models.push_back(std::move(*m));
+  }
+  return models;
+}
+
+// Demonstration i of every skill goes to `in` when i mod folds == fold, else to `out`.
+void split_folds(const std::vector<std::vector<Trajectory>>& demos, int folds, int fold,
+                 std::vector<std::vector<Trajectory>>& in,
+                 std::vector<std::vector<Trajectory>>& out) {
+  in.assign(demos.size(), {});
+  out.assign(demos.size(), {});
+  for (size_t s = 0; s < demos.size(); ++s) {
+    for (size_t i = 0; i < demos[s].size(); ++i) {
+      (static_cast<int>(i % folds) == fold ? in : out)[s].push_back(demos[s][i]);
+    }
+  }
+}
+
+}  // namespace
+
 Result<CrossValReport> cross_validate_recognition(
     const std::vector<std::string>& names, const std::vector<std::vector<Trajectory>>& demos,
     double dt, const HsmmTrainOptions& train, const CrossValOptions& options) {
@@ -163,23 +203,17 @@ Result<CrossValReport> cross_validate_recognition(
   CrossValReport report;
   int correct = 0, frac_n = 0;
   double frac_sum = 0.0;
+  std::vector<std::vector<Trajectory>> test, rest;
   for (int f = 0; f < options.folds; ++f) {
-    std::vector<HsmmModel> models;
-    for (size_t s = 0; s < demos.size(); ++s) {
-      std::vector<Trajectory> picked;
-      for (size_t i = 0; i < demos[s].size(); ++i) {
-        if (static_cast<int>(i % options.folds) != f) picked.push_back(demos[s][i]);
-      }
-      auto m = train_hsmm(names[s], picked, dt, train);
-      if (!m) return std::unexpected(m.error());
-      models.push_back(std::move(*m));
-    }
-    auto rec = SkillRecognizer::create(models, options.recognition);
+    split_folds(demos, options.folds, f, test, rest);
+    auto models = train_all(names, rest, dt, train);
+    if (!models) return std::unexpected(models.error());
+    auto rec = SkillRecognizer::create(*models, options.recognition);
     if (!rec) return std::unexpected(rec.error());
     int fold_correct = 0, fold_n = 0;
     for (size_t s = 0; s < demos.size(); ++s) {
-      for (size_t i = f; i < demos[s].size(); i += options.folds) {
-        const RecognitionScore sc = score_recognition(*rec, demos[s][i], names[s], options.at_fraction);
+      for (const auto& q : test[s]) {
+        const RecognitionScore sc = score_recognition(*rec, q, names[s], options.at_fraction);
         ++fold_n;
         if (sc.correct_at) {
           ++fold_correct;
@@ -201,6 +235,99 @@ Result<CrossValReport> cross_validate_recognition(
   }
   report.accuracy = static_cast<double>(correct) / std::max(report.n, 1);
   report.mean_fraction_at_recognition = frac_n > 0 ? frac_sum / frac_n : 1.0;
+  return report;
+}
+
+std::vector<RecognitionOptions> template_search_grid(const RecognitionOptions& base) {
+  std::vector<RecognitionOptions> grid;
+  for (double sigma : {0.2, 0.3, 0.5, 0.7}) {
+    for (double memory : {0.0, 0.05, 0.2, 1000.0}) {
+      for (int band : {5, 10, 20}) {
+        for (double tau : {0.1, 0.2}) {
+          RecognitionOptions o = base;
+          o.template_sigma = sigma;
+          o.template_memory_s = memory;
+          o.template_band = band;
+          o.template_velocity_s = tau;
+          grid.push_back(o);
+        }
+      }
+    }
+  }
+  return grid;
+}
+
+Result<NestedCrossValReport> nested_cross_validate_recognition(
+    const std::vector<std::string>& names, const std::vector<std::vector<Trajectory>>& demos,
+    double dt, const HsmmTrainOptions& train, const CrossValOptions& options,
+    const std::vector<RecognitionOptions>& grid, int inner_folds) {
+  if (grid.empty() || inner_folds < 2) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "cv --nested: need candidates and at least 2 inner folds");
+  }
+  // The outer checks (skills, folds, fraction) are cross_validate_recognition's.
+  if (names.size() != demos.size() || names.size() < 2 || options.folds < 2 ||
+      !(options.at_fraction > 0.0 && options.at_fraction <= 1.0)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "cv --nested: need at least 2 skills, --folds >= 2 and --at in (0, 1]");
+  }
+  for (size_t s = 0; s < demos.size(); ++s) {
+    // The smallest outer-training set has n - ceil(n / folds) demonstrations.
+    const int n = static_cast<int>(demos[s].size());
+    if (n - (n + options.folds - 1) / options.folds < inner_folds || n < options.folds) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "cv --nested: skill '" + names[s] + "' has " + std::to_string(n) +
+                            " demonstrations, too few for --folds " + std::to_string(options.folds) +
+                            " with " + std::to_string(inner_folds) + " inner folds");
+    }
+  }
+  NestedCrossValReport report;
+  report.candidates = static_cast<int>(grid.size());
+  RecognitionOptions hsmm_only = options.recognition;
+  hsmm_only.template_sigma = 0.0;
+  int correct = 0, correct_hsmm = 0;
+  std::vector<std::vector<Trajectory>> test, rest, inner_test, inner_train;
+  for (int f = 0; f < options.folds; ++f) {
+    split_folds(demos, options.folds, f, test, rest);
+    std::vector<int> score(grid.size(), 0);
+    for (int g = 0; g < inner_folds; ++g) {
+      split_folds(rest, inner_folds, g, inner_test, inner_train);
+      auto models = train_all(names, inner_train, dt, train);
+      if (!models) return std::unexpected(models.error());
+      for (size_t c = 0; c < grid.size(); ++c) {
+        auto rec = SkillRecognizer::create(*models, grid[c]);
+        if (!rec) return std::unexpected(rec.error());
+        for (size_t s = 0; s < inner_test.size(); ++s) {
+          for (const auto& q : inner_test[s]) {
+            score[c] += recognised_at(*rec, q, static_cast<int>(s), options.at_fraction);
+          }
+        }
+      }
+    }
+    const size_t best = static_cast<size_t>(
+        std::max_element(score.begin(), score.end()) - score.begin());
+    auto models = train_all(names, rest, dt, train);
+    if (!models) return std::unexpected(models.error());
+    auto rec = SkillRecognizer::create(*models, grid[best]);
+    auto rec_hsmm = SkillRecognizer::create(*models, hsmm_only);
+    if (!rec) return std::unexpected(rec.error());
+    if (!rec_hsmm) return std::unexpected(rec_hsmm.error());
+    int fold_correct = 0, fold_n = 0;
+    for (size_t s = 0; s < test.size(); ++s) {
+      for (const auto& q : test[s]) {
+        fold_correct += recognised_at(*rec, q, static_cast<int>(s), options.at_fraction);
+        correct_hsmm += recognised_at(*rec_hsmm, q, static_cast<int>(s), options.at_fraction);
+        ++fold_n;
+      }
+    }
+    correct += fold_correct;
+    report.n += fold_n;
+    report.chosen.push_back(grid[best]);
+    report.fold_n.push_back(fold_n);
+    report.fold_accuracy.push_back(static_cast<double>(fold_correct) / std::max(fold_n, 1));
+  }
+  report.accuracy = static_cast<double>(correct) / std::max(report.n, 1);
+  report.hsmm_only_accuracy = static_cast<double>(correct_hsmm) / std::max(report.n, 1);
   return report;
 }
 

@@ -100,6 +100,31 @@ Result<CrossValReport> cross_validate_recognition(
     const std::vector<std::string>& names, const std::vector<std::vector<Trajectory>>& demos,
     double dt, const HsmmTrainOptions& train, const CrossValOptions& options);
 
+// Nested cross-validation of the recognition procedure "pick the recognition options by CV, then
+// train on everything" (`sai-skills cv --nested`): the outer folds are those of
+// cross_validate_recognition; in each, every candidate of `grid` is scored by an inner
+// `inner_folds`-fold CV on the outer fold's training demonstrations only (the HSMMs trained once
+// per inner fold), the best (first on ties) is used with HSMMs trained on all of them, and scored
+// on the outer fold. The accuracy is an unbiased estimate of that procedure on unseen
+// demonstrations; `hsmm_only_accuracy` is the HSMM alone (template_sigma 0) on the same folds.
+struct NestedCrossValReport {
+  double accuracy = 0.0;
+  double hsmm_only_accuracy = 0.0;
+  int n = 0;
+  int candidates = 0;
+  std::vector<RecognitionOptions> chosen;  // per outer fold
+  std::vector<double> fold_accuracy;
+  std::vector<int> fold_n;
+};
+Result<NestedCrossValReport> nested_cross_validate_recognition(
+    const std::vector<std::string>& names, const std::vector<std::vector<Trajectory>>& demos,
+    double dt, const HsmmTrainOptions& train, const CrossValOptions& options,
+    const std::vector<RecognitionOptions>& grid, int inner_folds = 3);
+// The candidates `cv --nested` searches: base with template_sigma_cm {0.2, 0.3, 0.5, 0.7} x
+// template_memory_s {0, 0.05, 0.2, 1000} x template_band {5, 10, 20} x template_velocity_s
+// {0.1, 0.2} (docs/skills.md, Known limitations).
+std::vector<RecognitionOptions> template_search_grid(const RecognitionOptions& base);
+
 Result<EvalReport> run_dropout_eval(const std::vector<HsmmModel>& models,
                                     const std::vector<OperatorDemo>& demos,
                                     const SkillCpdParams& params, const EvalOptions& options);

@@ -28,9 +28,10 @@ constexpr const char* kUsage =
     "                  [--dropout S] [--max-dropout S]   (fixed dropout 1 s, random up to 5 s)\n"
     "                  [--translate CM]                   (the +-translation, default 10 cm)\n"
     "  sai-skills cv --demos DIR [--folds F] [--states K] [--at FRACTION] [--select SPEC]\n"
-    "                  [--config FILE] [--json]\n"
+    "                  [--config FILE] [--nested] [--json]\n"
     "                  K-fold cross-validation of recognition: demo i of every skill is in fold\n"
-    "                  i mod F (default 4); accuracy at FRACTION (default 0.4) and confusions\n"
+    "                  i mod F (default 4); accuracy at FRACTION (default 0.4) and confusions;\n"
+    "                  --nested: the template knobs picked by an inner 3-fold CV per fold\n"
     "  sai-skills feeding-operator --out DIR [--per-destination N] [--seed S]\n"
     "                  [--destinations A,B] [--rate HZ] [--duration S] [--noise M]\n"
     "                  scripted operator of the 3-D feeding task: DIR/DEST_I.csv (t,x,y,z in m,\n"
@@ -343,7 +344,7 @@ int eval(int argc, char** argv) {
 
 int cv(int argc, char** argv) {
   Args a = parse(argc, argv, 2, {"--demos", "--folds", "--states", "--at", "--select", "--config"},
-                 {"--json"});
+                 {"--json", "--nested"});
   if (!a.error.empty() || !a.values.contains("--demos")) {
     std::fprintf(stderr, "sai-skills cv: %s\n%s",
                  a.error.empty() ? "--demos is required" : a.error.c_str(), kUsage);
@@ -370,9 +371,42 @@ int cv(int argc, char** argv) {
     names.push_back(f.stem().string());
     demos.push_back(std::move(*picked));
   }
+  const bool json = std::find(a.flags.begin(), a.flags.end(), "--json") != a.flags.end();
+  if (std::find(a.flags.begin(), a.flags.end(), "--nested") != a.flags.end()) {
+    auto rep = nested_cross_validate_recognition(names, demos, cfg->sample_period_s, cfg->hsmm, opt,
+                                                 template_search_grid(opt.recognition));
+    if (!rep) return fail(rep.error());
+    if (json) {
+      std::printf("{\"nested\": true, \"accuracy\": %.6f, \"hsmm_only_accuracy\": %.6f, \"n\": %d, "
+                  "\"candidates\": %d, \"folds\": [",
+                  rep->accuracy, rep->hsmm_only_accuracy, rep->n, rep->candidates);
+      for (size_t i = 0; i < rep->chosen.size(); ++i) {
+        const auto& c = rep->chosen[i];
+        std::printf("%s{\"accuracy\": %.6f, \"n\": %d, \"template_sigma_cm\": %g, "
+                    "\"template_memory_s\": %g, \"template_band\": %d, \"template_velocity_s\": %g}",
+                    i ? ", " : "", rep->fold_accuracy[i], rep->fold_n[i], c.template_sigma,
+                    c.template_memory_s, c.template_band, c.template_velocity_s);
+      }
+      std::printf("]}\n");
+      return 0;
+    }
+    std::printf("nested %d-fold cross-validation (inner 3-fold over %d template settings), %zu "
+                "skills, K = %d: %d demonstrations, accuracy at %.0f %% of the trajectory %.1f %% "
+                "(HSMM alone %.1f %%)\n",
+                opt.folds, rep->candidates, names.size(), cfg->hsmm.states, rep->n,
+                opt.at_fraction * 100, rep->accuracy * 100, rep->hsmm_only_accuracy * 100);
+    for (size_t i = 0; i < rep->chosen.size(); ++i) {
+      const auto& c = rep->chosen[i];
+      std::printf("  fold %zu: %5.1f %% of %d with template_sigma_cm %g, template_memory_s %g, "
+                  "template_band %d, template_velocity_s %g\n",
+                  i, rep->fold_accuracy[i] * 100, rep->fold_n[i], c.template_sigma,
+                  c.template_memory_s, c.template_band, c.template_velocity_s);
+    }
+    return 0;
+  }
   auto rep = cross_validate_recognition(names, demos, cfg->sample_period_s, cfg->hsmm, opt);
   if (!rep) return fail(rep.error());
-  if (!a.flags.empty()) {
+  if (json) {
     std::printf("{\"accuracy\": %.6f, \"n\": %d, \"mean_fraction_at_recognition\": %.6f, "
                 "\"never_recognised\": %d, \"folds\": [",
                 rep->accuracy, rep->n, rep->mean_fraction_at_recognition, rep->never_recognised);

@@ -2,6 +2,7 @@
 // corrupt model files and unknown skill files are clear errors.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -162,6 +163,17 @@ TEST_F(SkillsCli, CrossValidationRecognisesEveryHeldOutDemoOnce) {
   CliRun subset = run("cv --demos " + d + "/demos --folds 2 --states 6 --select first:-2 --json");
   ASSERT_EQ(subset.rc, 0) << subset.out;
   EXPECT_NE(subset.out.find("\"n\": 8,"), std::string::npos) << subset.out;
+  // --nested: the template knobs chosen per outer fold by an inner 3-fold CV.
+  CliRun nested = run("cv --demos " + d + "/demos --folds 3 --states 6 --nested --json");
+  ASSERT_EQ(nested.rc, 0) << nested.out;
+  EXPECT_NE(nested.out.find("\"nested\": true, \"accuracy\": 1.000000"), std::string::npos)
+      << nested.out;
+  EXPECT_NE(nested.out.find("\"n\": 12, \"candidates\": 96"), std::string::npos) << nested.out;
+  EXPECT_EQ(std::count(nested.out.begin(), nested.out.end(), '{'), 4) << nested.out;  // + 3 folds
+  EXPECT_NE(nested.out.find("\"template_memory_s\""), std::string::npos) << nested.out;
+  CliRun nested_many = run("cv --demos " + d + "/demos --folds 7 --nested");
+  EXPECT_NE(nested_many.rc, 0);
+  EXPECT_NE(nested_many.out.find("too few for --folds 7"), std::string::npos) << nested_many.out;
   CliRun bad_select = run("cv --demos " + d + "/demos --select middle:3");
   EXPECT_NE(bad_select.rc, 0);
   EXPECT_NE(bad_select.out.find("arc.csv"), std::string::npos) << bad_select.out;
