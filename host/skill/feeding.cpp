@@ -13,6 +13,8 @@
 
 #include <Eigen/Dense>
 
+#include "shared/io/atomic_file.hpp"
+
 namespace sai::host::skill {
 
 FeedingScene default_feeding_scene() {
@@ -180,17 +182,14 @@ Result<std::vector<Reach>> generate_feeding_reaches(const FeedingScene& scene,
 }
 
 Result<void> write_reach_csv(const Reach& reach, const std::filesystem::path& file) {
-  std::ofstream os(file);
-  if (!os) return make_error(ErrorCode::kIo, "cannot write '" + file.string() + "'");
-  os << "t,x,y,z\n";
+  std::string os = "t,x,y,z\n";
   char buf[128];
   for (Eigen::Index i = 0; i < reach.positions.rows(); ++i) {
     std::snprintf(buf, sizeof(buf), "%.4f,%.6f,%.6f,%.6f\n", reach.t[static_cast<size_t>(i)],
                   reach.positions(i, 0), reach.positions(i, 1), reach.positions(i, 2));
-    os << buf;
+    os += buf;
   }
-  if (!os) return make_error(ErrorCode::kIo, "write to '" + file.string() + "' failed");
-  return {};
+  return io::write_file_atomic(file, os);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -587,9 +586,7 @@ Result<void> write_demos_csv(const std::vector<Trajectory>& demos,
   if (dim != 2 && dim != 3) {
     return make_error(ErrorCode::kInvalidArgument, "demonstrations must have 2 or 3 columns");
   }
-  std::ofstream os(file);
-  if (!os) return make_error(ErrorCode::kIo, "cannot write '" + file.string() + "'");
-  os << (dim == 3 ? "demo,t,x,y,z\n" : "demo,t,x,y\n");
+  std::string os = dim == 3 ? "demo,t,x,y,z\n" : "demo,t,x,y\n";
   char buf[160];
   for (size_t d = 0; d < demos.size(); ++d) {
     if (demos[d].cols() != dim) {
@@ -604,11 +601,10 @@ Result<void> write_demos_csv(const std::vector<Trajectory>& demos,
         std::snprintf(buf, sizeof(buf), "%zu,%ld,%.4f,%.4f\n", d, static_cast<long>(i),
                       demos[d](i, 0), demos[d](i, 1));
       }
-      os << buf;
+      os += buf;
     }
   }
-  if (!os) return make_error(ErrorCode::kIo, "write to '" + file.string() + "' failed");
-  return {};
+  return io::write_file_atomic(file, os);
 }
 
 }  // namespace sai::host::skill

@@ -11,6 +11,7 @@
 #include <Eigen/LU>
 
 #include "shared/config/yaml_util.hpp"
+#include "shared/io/atomic_file.hpp"
 
 namespace sai::host::skill {
 namespace {
@@ -465,11 +466,7 @@ Result<HsmmModel> train_hsmm(const std::string& name, const std::vector<Trajecto
 Result<void> save_hsmm(const HsmmModel& model, const std::filesystem::path& file) {
   auto ok = model.validate();
   if (!ok) return std::unexpected(ok.error());
-  std::ofstream os(file);
-  if (!os) {
-    return make_error(ErrorCode::kIo, "cannot write model file '" + file.string() +
-                                          "'; check that the folder exists and is writable");
-  }
+  std::ostringstream os;
   os << "# sai HSMM skill model (docs/skills.md)\n";
   os << "format: sai-hsmm-1\n";
   os << "name: \"" << model.name << "\"\n";
@@ -515,7 +512,11 @@ Result<void> save_hsmm(const HsmmModel& model, const std::filesystem::path& file
       os << "\n";
     }
   }
-  if (!os) return make_error(ErrorCode::kIo, "writing model file '" + file.string() + "' failed");
+  auto w = io::write_file_atomic(file, os.str());
+  if (!w) {
+    return make_error(w.error().code, "model file: " + w.error().message +
+                                          " (check that the folder exists and is writable)");
+  }
   return {};
 }
 

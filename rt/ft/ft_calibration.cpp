@@ -4,10 +4,12 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <sstream>
 
 #include <Eigen/Dense>
 
 #include "shared/config/yaml_util.hpp"
+#include "shared/io/atomic_file.hpp"
 #include "shared/math/quaternion.hpp"
 
 namespace sai::rt {
@@ -78,11 +80,7 @@ void write_vec(std::ostream& os, const char* key, const Eigen::Vector3d& v) {
 }  // namespace
 
 Result<void> save_ft_calibration(const FtCalibration& cal, const std::filesystem::path& file) {
-  std::ofstream os(file);
-  if (!os) {
-    return make_error(ErrorCode::kIo, "cannot write F/T calibration '" + file.string() +
-                                          "': " + std::strerror(errno));
-  }
+  std::ostringstream os;
   os.precision(10);
   os << "# F/T calibration written by sai-rt --calibrate-ft (static least squares, "
      << cal.poses << " poses)\n";
@@ -93,7 +91,8 @@ Result<void> save_ft_calibration(const FtCalibration& cal, const std::filesystem
   write_vec(os, "gravity_world", cal.gravity_world);
   os << "force_rms: " << cal.force_rms << "\ntorque_rms: " << cal.torque_rms << "\n";
   os << "poses: " << cal.poses << "\n";
-  if (!os) return make_error(ErrorCode::kIo, "write to '" + file.string() + "' failed");
+  auto w = io::write_file_atomic(file, os.str());
+  if (!w) return make_error(w.error().code, "F/T calibration: " + w.error().message);
   return {};
 }
 

@@ -2,7 +2,9 @@
 
 #include <cerrno>
 #include <cstring>
-#include <fstream>
+#include <sstream>
+
+#include "shared/io/atomic_file.hpp"
 
 namespace sai::rt {
 
@@ -24,12 +26,7 @@ std::vector<FlightRecord> FlightRecorder::snapshot() const {
 }
 
 Result<void> FlightRecorder::dump_csv(const std::filesystem::path& file, int dof) const {
-  std::ofstream os(file);
-  if (!os) {
-    return make_error(ErrorCode::kIo, "flight recorder: cannot write '" + file.string() +
-                                          "': " + std::strerror(errno) +
-                                          "; pass a writable --flight-dump path");
-  }
+  std::ostringstream os;
   os << "cycle,stamp_ns,state,reason";
   for (const char* p : {"q", "dq", "cmd"}) {
     for (int j = 0; j < dof; ++j) os << ',' << p << j;
@@ -43,7 +40,11 @@ Result<void> FlightRecorder::dump_csv(const std::filesystem::path& file, int dof
     }
     os << '\n';
   }
-  if (!os) return make_error(ErrorCode::kIo, "flight recorder: write to '" + file.string() + "' failed");
+  auto w = io::write_file_atomic(file, os.str());
+  if (!w) {
+    return make_error(w.error().code, "flight recorder: " + w.error().message +
+                                          "; pass a writable --flight-dump path");
+  }
   return {};
 }
 

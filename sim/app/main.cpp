@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "shared/io/atomic_file.hpp"
 #include "shared/robot/robot_model.hpp"
 #include "sim/pour/render.hpp"
 #include "sim/pour/scripted_pour.hpp"
@@ -177,17 +178,15 @@ void print_json(const pour::PourResult& r, const Run& run, const pour::PourScene
 }
 
 bool write_csv(const std::string& file, const pour::PourScene& scene, std::string& err) {
-  std::ofstream f(file);
-  if (!f) {
-    err = file + ": cannot open for writing";
-    return false;
-  }
+  std::ostringstream f;
   f << "t_s,tilt_deg,source_g,receiver_g,spilled_g,measured_receiver_g\n";
   for (const auto& s : scene.history()) {
     f << s.t << ',' << s.tilt_rad * 180.0 / 3.141592653589793 << ',' << s.source_g << ','
       << s.receiver_g << ',' << s.spilled_g << ',' << s.measured_g << '\n';
   }
-  return static_cast<bool>(f);
+  auto w = io::write_file_atomic(file, f.str());
+  if (!w) err = w.error().message;
+  return w.has_value();
 }
 
 std::optional<robot::RobotModel> load_arm(const Options& o, std::string& err) {
@@ -253,7 +252,7 @@ int cmd_render(const Options& o) {
   }
   std::vector<pour::PlotSeries> series;
   double t_max = 0, g_max = 50;
-  std::ofstream legend(dir / "mass_vs_time.txt");
+  std::ostringstream legend;
   legend << "mass_vs_time.png: receiver mass (true, thin lines at the top: colour boxes in this "
             "order)\n";
   for (std::size_t k = 0; k < names.size(); ++k) {
@@ -293,6 +292,10 @@ int cmd_render(const Options& o) {
            << " g\n";
     std::printf("%s: %d frames, poured %.1f g, spilled %.1f g, remaining %.1f g\n", names[k].c_str(),
                 frame, r.poured_g, r.spilled_g, r.remaining_g);
+  }
+  if (auto lw = io::write_file_atomic(dir / "mass_vs_time.txt", legend.str()); !lw) {
+    std::cerr << "sai-sim render: " << lw.error().message << "\n";
+    return 1;
   }
   auto w = pour::plot_series(series, std::ceil(t_max), std::ceil(g_max / 50.0) * 50.0)
                .write_png(dir / "mass_vs_time.png");

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <fstream>
 
+#include "shared/io/atomic_file.hpp"
+
 namespace sai::sim::pour {
 namespace {
 
@@ -119,11 +121,8 @@ Result<void> Image::write_png(const std::filesystem::path& file) const {
   chunk(out, "IHDR", ihdr);
   chunk(out, "IDAT", z);
   chunk(out, "IEND", {});
-  std::ofstream f(file, std::ios::binary);
-  if (!f) return make_error(ErrorCode::kIo, file.string() + ": cannot open for writing");
-  f.write(reinterpret_cast<const char*>(out.data()), static_cast<std::streamsize>(out.size()));
-  if (!f) return make_error(ErrorCode::kIo, file.string() + ": write failed");
-  return {};
+  return io::write_file_atomic(
+      file, std::string_view(reinterpret_cast<const char*>(out.data()), out.size()));
 }
 
 Image render_side_view(const PourScene& scene) {
