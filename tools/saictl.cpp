@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "proto/curve_keys.hpp"
+#include "shared/io/atomic_file.hpp"
 #include "shared/realtime/clock.hpp"
 #include "tools/client/sai_client.hpp"
 #include "tools/client/trajectory.hpp"
@@ -53,7 +54,10 @@ constexpr const char* kUsage = R"(usage: saictl [--insecure] [--server-key F --k
   bench [--arm A] [--rate HZ] [--duration S] [--json]
                                stream jog samples at HZ: end-to-end latency (sample sent ->
                                servo command applied, by sequence number) and loss
-  keygen PREFIX                write a CURVE key pair PREFIX.key / PREFIX.pub
+  keygen PREFIX [--force]      write a CURVE key pair PREFIX.key (mode 0600) / PREFIX.pub;
+                               an existing pair is kept unless --force. Clients that may
+                               operate: KEYS/clients/operators/NAME; watch-only clients:
+                               KEYS/clients/observers/NAME
 
   --connect ADDR   sai-host (default tcp://127.0.0.1:7500; telemetry on port + 1)
   --insecure       no authentication (against sai-host --insecure)
@@ -543,14 +547,17 @@ int cmd_stream(Client& c, const Opts& o) {
 }
 
 int cmd_watch(Client& c, const Opts& o, bool record) {
-  std::ofstream out;
+  // record: the lines go to a temporary file beside FILE, which becomes FILE only when every
+  // conversion and write succeeded (sai::io::AtomicFile); any failure exits 1, FILE untouched.
+  std::optional<io::AtomicFile> out;
   if (record) {
     if (o.pos.empty()) {
       std::cerr << "saictl record: give FILE\n";
       return 2;
     }
-    out.open(o.pos[0]);
-    if (!out) return fail({ErrorCode::kIo, "cannot write " + o.pos[0]});
+    auto f = io::AtomicFile::create(o.pos[0]);
+    if (!f) return fail({ErrorCode::kIo, "saictl record: " + f.error().message});
+    out = std::move(*f);
   }
   const double dur = num(o, "duration", 0.0);
   const auto end = realtime::monotonic_ns() + static_cast<std::int64_t>(dur * 1e9);
@@ -562,8 +569,18 @@ int cmd_watch(Client& c, const Opts& o, bool record) {
     ++n;
     if (record) {
       std::string js;
-      (void)google::protobuf::util::MessageToJsonString(*f, &js);
-      out << js << "\n";
+      const auto st = google::protobuf::util::MessageToJsonString(*f, &js);
+      if (!st.ok()) {
+        return fail({ErrorCode::kInternal, "saictl record: telemetry frame " + std::to_string(n) +
+                                               " could not be converted to JSON (" +
+                                               st.ToString() + "); " + o.pos[0] +
+                                               " was not written"});
+      }
+      js += '\n';
+      if (auto w = out->write(js); !w) {
+        return fail({w.error().code, "saictl record: " + w.error().message + "; " + o.pos[0] +
+                                         " was not written"});
+      }
       continue;
     }
     const auto now = realtime::monotonic_ns();
@@ -592,7 +609,14 @@ int cmd_watch(Client& c, const Opts& o, bool record) {
     }
     std::fflush(stdout);
   }
-  if (record) std::printf("recorded %llu telemetry frames to %s\n", static_cast<unsigned long long>(n), o.pos[0].c_str());
+  if (record) {
+    if (auto c = out->commit(); !c) {
+      return fail({c.error().code, "saictl record: " + c.error().message + "; " + o.pos[0] +
+                                       " was not written"});
+    }
+    std::printf("recorded %llu telemetry frames to %s\n", static_cast<unsigned long long>(n),
+                o.pos[0].c_str());
+  }
   return 0;
 }
 
@@ -716,6 +740,7 @@ int main(int argc, char** argv) {
     if (a == "--insecure") { o.c.insecure = true; continue; }
     if (a == "--json") { o.json = true; continue; }
     if (a == "--shared") { o.kv["shared"] = "1"; continue; }
+    if (a == "--force") { o.kv["force"] = "1"; continue; }
     if (a.rfind("--", 0) == 0) {
       if (i + 1 >= argc) {
         std::cerr << "saictl: " << a << " needs a value (see --help)\n";
@@ -743,7 +768,7 @@ int main(int argc, char** argv) {
     }
     auto kp = proto::generate_curve_keypair();
     if (!kp) return fail(kp.error());
-    auto w = proto::write_curve_keypair(*kp, o.pos[0]);
+    auto w = proto::write_curve_keypair(*kp, o.pos[0], o.kv.contains("force"));
     if (!w) return fail(w.error());
     std::printf("wrote %s.key (secret) and %s.pub: %s\n", o.pos[0].c_str(), o.pos[0].c_str(),
                 kp->public_key.c_str());

@@ -53,7 +53,7 @@ Result<std::unique_ptr<Client>> Client::connect(const ClientOptions& options) {
       }
       auto server = proto::read_curve_key(options.server_key_file);
       if (!server) return std::unexpected(server.error());
-      auto secret = proto::read_curve_key(options.key_file);
+      auto secret = proto::read_curve_secret_key(options.key_file);
       if (!secret) return std::unexpected(secret.error());
       auto pub = proto::curve_public_of(*secret);
       if (!pub) return std::unexpected(pub.error());
@@ -88,7 +88,8 @@ Result<std::unique_ptr<Client>> Client::connect(const ClientOptions& options) {
                                                             : " (with CURVE on, an unknown or wrong "
                                                               "key looks like this: check that "
                                                               "your .pub is in the server's "
-                                                              "clients/ directory)"));
+                                                              "clients/operators/ or "
+                                                              "clients/observers/ folder)"));
   }
   if (r->has_error()) return make_error(ErrorCode::kInvalidArgument, describe(r->error()));
   if (!r->has_welcome()) return make_error(ErrorCode::kParse, "hello: expected a Welcome reply");
