@@ -28,7 +28,7 @@ endforeach()
 set_source_files_properties(${SAI_PROTO_SRCS} PROPERTIES COMPILE_OPTIONS "-Wno-error;-w")
 
 pkg_check_modules(SAI_PROTO_ZMQ REQUIRED IMPORTED_TARGET libzmq)
-add_library(sai_proto STATIC ${SAI_PROTO_SRCS} codec.cpp endpoint.cpp curve_keys.cpp)
+add_library(sai_proto STATIC ${SAI_PROTO_SRCS} codec.cpp command_checks.cpp endpoint.cpp curve_keys.cpp)
 target_include_directories(sai_proto SYSTEM PUBLIC ${SAI_PROTO_GEN_DIR} ${Protobuf_INCLUDE_DIRS})
 target_include_directories(sai_proto PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sai_proto PUBLIC protobuf::libprotobuf sai_shared PkgConfig::SAI_PROTO_ZMQ)

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "proto/command_checks.hpp"
+
 namespace sai::host {
 
 namespace {
@@ -150,9 +152,23 @@ v1::Frame GatewayCore::error_reply(ClientRecord& c, v1::Error e) {
   return f;
 }
 
-v1::Frame GatewayCore::on_request(const std::string& id, const void* data, std::size_t size,
-                                  std::int64_t now_ns, std::vector<v1::Frame>& to_rt) {
+v1::Frame GatewayCore::on_request(const std::string& id, const PeerCredentials& peer,
+                                  const void* data, std::size_t size, std::int64_t now_ns,
+                                  std::vector<v1::Frame>& to_rt) {
   auto it = clients_.find(id);
+  if (it != clients_.end() && it->second.peer.user_id != peer.user_id) {
+    // Another key on a known routing id (a reconnect with a chosen ZMQ_ROUTING_ID): nothing of
+    // the old session carries over, least of all its role and lease.
+    if (lease_holder_ && *lease_holder_ == id) {
+      lease_holder_.reset();
+      end_shared(&to_rt);
+      v1::Frame h;
+      h.mutable_hold();
+      to_rt.push_back(h);
+    }
+    clients_.erase(it);
+    it = clients_.end();
+  }
   if (it == clients_.end()) {
     if (static_cast<int>(clients_.size()) >= config_.max_sessions) {
       // Full: evict the longest-silent client that does not hold the lease.
@@ -168,6 +184,7 @@ v1::Frame GatewayCore::on_request(const std::string& id, const void* data, std::
     rec.last_refill_ns = now_ns;
     rec.last_sample_ns.assign(arms_.size(), 0);
     rec.sample_tokens.assign(arms_.size(), 0.0);
+    rec.peer = peer;
     it = clients_.emplace(id, std::move(rec)).first;
   }
   ClientRecord& c = it->second;
@@ -212,6 +229,12 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
     if (h.role() != v1::ROLE_OBSERVER && h.role() != v1::ROLE_OPERATOR) {
       return err(E::OUT_OF_RANGE, "hello.role must be ROLE_OBSERVER or ROLE_OPERATOR");
     }
+    if (h.role() == v1::ROLE_OPERATOR && c.peer.max_role != v1::ROLE_OPERATOR) {
+      return err(E::NOT_PERMITTED,
+                 "hello.role: this client's key is an observer key (KEYS/clients/observers/ or "
+                 "the old flat KEYS/clients/); hello as ROLE_OBSERVER, or have the robot's "
+                 "administrator move its .pub to KEYS/clients/operators/");
+    }
     if (h.client_name().empty() || h.client_name().size() > 64) {
       return err(E::OUT_OF_RANGE, "hello.client_name must be 1..64 characters, got " +
                                       std::to_string(h.client_name().size()));
@@ -231,6 +254,10 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
   if (!c.hello) return err(E::NO_SESSION, "send hello first (client name, version, role)");
 
   auto need_lease = [&]() -> std::optional<v1::Frame> {
+    if (c.role != v1::ROLE_OPERATOR) {
+      return err(E::NOT_PERMITTED, std::string(proto::body_name(f)) +
+                                       " is an operator action; this session is an observer");
+    }
     if (holds_lease(id, now_ns)) return std::nullopt;
     if (lease_holder_ && now_ns <= lease_deadline_ns()) {
       return err(E::LEASE_HELD, "the control lease is held by '" +
@@ -399,19 +426,7 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
       int idx = -1;
       if (auto e = check_arm(f.jog().arm(), idx)) return *e;
       const auto& arm = arms_[static_cast<std::size_t>(idx)];
-      if (f.jog().velocity_size() != arm.dof) {
-        return err(E::OUT_OF_RANGE, "jog.velocity has " + std::to_string(f.jog().velocity_size()) +
-                                        " values; arm '" + arm.name + "' has " +
-                                        std::to_string(arm.dof) + " joints");
-      }
-      for (int j = 0; j < arm.dof; ++j) {
-        const double v = f.jog().velocity(j);
-        if (std::abs(v) > arm.vel_max[static_cast<std::size_t>(j)]) {
-          return err(E::OUT_OF_RANGE, "jog.velocity[" + std::to_string(j) + "] = " +
-                                          std::to_string(v) + " exceeds the joint limit " +
-                                          std::to_string(arm.vel_max[static_cast<std::size_t>(j)]));
-        }
-      }
+      if (auto e = proto::check_jog(f.jog(), arm.vel_max)) return error_reply(c, *e);
       if (auto e = check_rate(idx)) return *e;
       v1::Frame out = f;
       if (out.jog().sample_stamp_ns() == 0) out.mutable_jog()->set_sample_stamp_ns(f.header().stamp_ns());
@@ -425,17 +440,7 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
       if (!os.arm().empty()) {
         if (auto e = check_arm(os.arm(), idx)) return *e;
       }
-      if (os.obstacles_size() > 32) {
-        return err(E::OUT_OF_RANGE, std::to_string(os.obstacles_size()) +
-                                        " obstacles; at most 32 per set");
-      }
-      for (int i = 0; i < os.obstacles_size(); ++i) {
-        const auto& s = os.obstacles(i).size();
-        if (s.x() < 0 || s.y() < 0 || s.z() < 0 || s.x() > 10 || s.y() > 10 || s.z() > 10) {
-          return err(E::OUT_OF_RANGE, "obstacles[" + std::to_string(i) +
-                                          "].size must be within 0..10 m on each axis");
-        }
-      }
+      if (auto e = proto::check_obstacles(os)) return error_reply(c, *e);
       to_rt.push_back(f);
       return ok_reply();
     }

@@ -21,9 +21,19 @@
 
 namespace sai::host {
 
+// Who is behind a request, as established by the transport: the ZAP User-Id (the client's
+// CURVE public key, Z85) and the highest role that key may take (its allowlist folder:
+// KEYS/clients/operators/ -> operator, KEYS/clients/observers/ -> observer). Without
+// authentication (--insecure) there is no User-Id and every client may operate.
+struct PeerCredentials {
+  std::string user_id;
+  v1::Role max_role = v1::ROLE_OPERATOR;
+};
+
 struct ClientRecord {
   std::string name;  // from hello; empty before it
   v1::Role role = v1::ROLE_UNSPECIFIED;
+  PeerCredentials peer;  // bound when the session is created; a request with another is refused
   bool hello = false;
   std::uint64_t requests = 0;
   std::uint64_t errors = 0;
@@ -48,8 +58,17 @@ class GatewayCore {
 
   // One request from client `id` (the ROUTER routing id). Returns the reply; commands for
   // sai-rt are appended to `to_rt` (header not yet stamped).
+  // `peer`: the transport's credentials of this request. A session is bound to the User-Id it
+  // was created with: a request on the same routing id with another User-Id ends the old
+  // session (and its lease) and starts a new one, and hello may not claim a role above
+  // peer.max_role (NOT_PERMITTED).
+  v1::Frame on_request(const std::string& id, const PeerCredentials& peer, const void* data,
+                       std::size_t size, std::int64_t now_ns, std::vector<v1::Frame>& to_rt);
+  // Without credentials (insecure transport): any role.
   v1::Frame on_request(const std::string& id, const void* data, std::size_t size,
-                       std::int64_t now_ns, std::vector<v1::Frame>& to_rt);
+                       std::int64_t now_ns, std::vector<v1::Frame>& to_rt) {
+    return on_request(id, PeerCredentials{}, data, size, now_ns, to_rt);
+  }
   // State and statistics from sai-rt.
   void on_rt_frame(const v1::Frame& f, std::int64_t now_ns);
   // Periodic work: lease expiry (-> Hold to sai-rt), session clean-up, shared-mode arbitration.

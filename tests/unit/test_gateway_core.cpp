@@ -202,3 +202,71 @@ TEST_F(GatewayCoreTest, ParamsAndStatus) {
 }
 
 }  // namespace
+
+// Roles come from the key's allowlist folder, not from what hello says (issue 13 §2).
+namespace {
+
+class GatewayRoles : public GatewayCoreTest {
+ protected:
+  v1::Frame send_as(const std::string& id, const host::PeerCredentials& peer, v1::Frame f) {
+    proto::stamp(f, id, ++seq_);
+    const auto s = proto::encode(f);
+    now_ += kMs;
+    return core_->on_request(id, peer, s.data(), s.size(), now_, to_rt_);
+  }
+  v1::Frame hello_as(const std::string& id, const host::PeerCredentials& peer, v1::Role role) {
+    v1::Frame f;
+    f.mutable_hello()->set_client_name(id);
+    f.mutable_hello()->set_role(role);
+    return send_as(id, peer, f);
+  }
+  v1::Frame lease_as(const std::string& id, const host::PeerCredentials& peer) {
+    v1::Frame f;
+    f.mutable_lease()->set_action(v1::LeaseRequest::ACQUIRE);
+    return send_as(id, peer, f);
+  }
+  const host::PeerCredentials op_key_{"OPERATORKEY", v1::ROLE_OPERATOR};
+  const host::PeerCredentials obs_key_{"OBSERVERKEY", v1::ROLE_OBSERVER};
+};
+
+TEST_F(GatewayRoles, ObserverKeyCannotClaimTheOperatorRole) {
+  const auto r = hello_as("bob", obs_key_, v1::ROLE_OPERATOR);
+  ASSERT_TRUE(r.has_error()) << r.DebugString();
+  EXPECT_EQ(r.error().code(), v1::Error::NOT_PERMITTED);
+  EXPECT_NE(r.error().message().find("observers"), std::string::npos) << r.error().message();
+  // As an observer it gets a session and may watch, but no operator action goes through.
+  EXPECT_TRUE(hello_as("bob", obs_key_, v1::ROLE_OBSERVER).has_welcome());
+  v1::Frame st;
+  st.mutable_status_request();
+  EXPECT_TRUE(send_as("bob", obs_key_, st).has_status());
+  EXPECT_EQ(lease_as("bob", obs_key_).error().code(), v1::Error::NOT_PERMITTED);
+  v1::Frame reset;
+  reset.mutable_reset();
+  EXPECT_EQ(send_as("bob", obs_key_, reset).error().code(), v1::Error::NOT_PERMITTED);
+  EXPECT_TRUE(to_rt_.empty());
+  // An operator key may do both.
+  EXPECT_TRUE(hello_as("alice", op_key_, v1::ROLE_OPERATOR).has_welcome());
+  EXPECT_TRUE(lease_as("alice", op_key_).lease_reply().held());
+}
+
+TEST_F(GatewayRoles, SessionIsBoundToTheKeyThatOpenedIt) {
+  ASSERT_TRUE(hello_as("id-1", op_key_, v1::ROLE_OPERATOR).has_welcome());
+  ASSERT_TRUE(lease_as("id-1", op_key_).lease_reply().held());
+  // Another key arrives on the same routing id (a client that chose ZMQ_ROUTING_ID): it does
+  // not inherit the operator session or its lease.
+  v1::Frame goal;
+  goal.mutable_goal()->set_arm("arm");
+  goal.mutable_goal()->mutable_pose()->mutable_position()->set_x(0.4);
+  goal.mutable_goal()->mutable_pose()->mutable_position()->set_z(0.5);
+  goal.mutable_goal()->mutable_pose()->mutable_orientation()->set_w(1);
+  to_rt_.clear();
+  const auto r = send_as("id-1", obs_key_, goal);
+  ASSERT_TRUE(r.has_error()) << r.DebugString();
+  EXPECT_EQ(r.error().code(), v1::Error::NO_SESSION);
+  EXPECT_FALSE(core_->lease_holder().has_value());
+  // The robot was held when the lease went with the old session; no goal went out.
+  ASSERT_EQ(to_rt_.size(), 1u);
+  EXPECT_TRUE(to_rt_[0].has_hold());
+}
+
+}  // namespace
