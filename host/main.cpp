@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "host/gateway/gateway.hpp"
+#include "proto/curve_keys.hpp"
 #include "shared/realtime/clock.hpp"
 #include "shared/robot/robot_model.hpp"
 #include "host/skill/skills_cli.hpp"
@@ -22,13 +23,19 @@ constexpr const char* kUsage = R"(usage: sai-host [serve] --robot FILE [--insecu
        sai-host skills train|eval ...   (Skill-CPD tools; `sai-host skills --help`)
 
   --robot FILE       robot model YAML (config/robots/*.yaml): arm names, joint limits
-  --keys DIR         CURVE keys: DIR/server.key (secret), DIR/clients/*.pub (allowed clients)
+  --keys DIR         CURVE keys: DIR/server.key (secret, mode 0600), and the allowed clients:
+                     DIR/clients/operators/*.pub (may operate), DIR/clients/observers/*.pub
+                     (watch only; the old flat DIR/clients/*.pub counts as observers)
                      (default $SAI_KEYS_DIR, else ~/.config/sai/keys); make them with
-                     `saictl keygen DIR/server` and `saictl keygen DIR/clients/NAME`
-  --insecure         no authentication, plain TCP: local development only
+                     `saictl keygen DIR/server` and `saictl keygen DIR/clients/operators/NAME`
+  --insecure         no authentication, plain TCP: local development only; loopback or
+                     ipc:// --listen addresses only
   --listen ADDR      requests (ROUTER) on ADDR, telemetry (PUB) on port + 1
                      (default tcp://127.0.0.1:7500; ipc://PATH -> PATH.req / PATH.pub)
-  --rt ENDPOINT      sai-rt's --host-endpoint (default tcp://127.0.0.1:7600)
+  --rt ENDPOINT      sai-rt's --host-endpoint (default: sai-rt --host's private
+                     ipc://$XDG_RUNTIME_DIR/sai/rt, else ipc:///tmp/sai-UID/rt)
+  --rt-keys DIR      CURVE on the sai-rt link: DIR/host.key (this side's secret key) and
+                     DIR/rt.pub (sai-rt's public key); needed for a non-loopback tcp:// --rt
   --config FILE      gateway settings (default config/host/gateway.yaml)
   --duration S       serve S seconds then exit (default 0 = until SIGINT / SIGTERM)
   --skills DIR       enable MODE_SHARED with the skill models DIR/*.hsmm.yaml
@@ -38,7 +45,7 @@ constexpr const char* kUsage = R"(usage: sai-host [serve] --robot FILE [--insecu
 )";
 
 int serve(int argc, char** argv, int first) {
-  std::string robot_file, listen, rt, keys, config_file, skills_dir, skill_config;
+  std::string robot_file, listen, rt, rt_keys, keys, config_file, skills_dir, skill_config;
   std::string policy = "skill_cpd";
   bool insecure = false;
   double duration = 0.0;
@@ -60,6 +67,7 @@ int serve(int argc, char** argv, int first) {
     if (f == "--robot") robot_file = v;
     else if (f == "--listen") listen = v;
     else if (f == "--rt") rt = v;
+    else if (f == "--rt-keys") rt_keys = v;
     else if (f == "--keys") keys = v;
     else if (f == "--config") config_file = v;
     else if (f == "--skills") skills_dir = v;
@@ -121,10 +129,18 @@ int serve(int argc, char** argv, int first) {
     return 2;
   }
   opts.insecure = insecure;
+  opts.rt_keys_dir = rt_keys;
   if (!insecure) {
-    if (!keys.empty()) opts.keys_dir = keys;
-    else if (const char* e = std::getenv("SAI_KEYS_DIR")) opts.keys_dir = e;
-    else if (const char* h = std::getenv("HOME")) opts.keys_dir = std::filesystem::path(h) / ".config/sai/keys";
+    if (!keys.empty()) {
+      opts.keys_dir = keys;
+    } else {
+      auto dir = sai::proto::default_keys_dir();  // never the current folder
+      if (!dir) {
+        std::cerr << "sai-host: " << dir.error().message << "\n";
+        return 2;
+      }
+      opts.keys_dir = *dir;
+    }
   } else {
     std::cerr << "\n"
                  "  ****************************************************************\n"
@@ -138,6 +154,7 @@ int serve(int argc, char** argv, int first) {
     std::cerr << "sai-host: " << gw.error().message << "\n";
     return 2;
   }
+  for (const auto& w : (*gw)->warnings()) std::cerr << "sai-host: warning: " << w << "\n";
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   std::cerr << "sai-host: serving " << model->name << ": " << (*gw)->describe() << std::endl;

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "hal/mock/mock_arm.hpp"
+#include "proto/endpoint.hpp"
 #include "rt/comms/comms_thread.hpp"
 #include "hal/mock/mock_ft_sensor.hpp"
 #include "rt/ft/ft_calibration_run.hpp"
@@ -66,10 +67,17 @@ constexpr const char* kUsage = R"(usage: sai-rt --robot FILE [options]
                           of mass, write FILE, and exit
   --flight-dump PREFIX    where a fault's flight recorder is dumped (PREFIX-<arm>.csv;
                           default sai-rt-fault)
-  --host-endpoint EP      serve sai-host on EP (tcp://127.0.0.1:7600 = commands on 7600, state
-                          on 7601; or ipc://PATH): the comms thread takes goals, teleop samples,
-                          jog, obstacles and e-stop from the host; planner threads run for every
-                          arm; --script defaults to none
+  --host                  serve sai-host on the default link, ipc://$XDG_RUNTIME_DIR/sai/rt
+                          (else ipc:///tmp/sai-UID/rt; the folder is created with mode 0700):
+                          the comms thread takes goals, teleop samples, jog, obstacles and
+                          e-stop from the host; planner threads run for every arm; --script
+                          defaults to none. Needs the robot YAML's workspace: box
+  --host-endpoint EP      as --host, on EP: ipc://PATH (PATH.cmd / PATH.state, in a folder only
+                          this user may enter) or tcp://H:P (commands on P, state on P+1); a
+                          tcp:// address other than loopback needs --rt-keys
+  --rt-keys DIR           CURVE on the host link: DIR/rt.key (this side's secret key) and
+                          DIR/host.pub (the one host admitted); make them with `saictl keygen
+                          DIR/rt` and `saictl keygen DIR/host`
   --state-rate HZ         state publication rate to the host (default 250; stats at 1 Hz)
   --host-timeout MS       host silent this long (after first contact) -> every arm holds
                           (default: 2.5 x the servo staleness, 250 ms; the host heartbeats
@@ -99,6 +107,7 @@ struct Args {
   std::uint64_t seed = 1;
   bool json = false;
   std::optional<std::string> host_endpoint;
+  std::optional<std::string> rt_keys;
   double state_rate = 250.0;
   std::optional<double> host_timeout_ms;
 };
@@ -125,6 +134,10 @@ Result<Args> parse_args(int argc, char** argv) {
     }
     if (f == "--json") {
       a.json = true;
+      continue;
+    }
+    if (f == "--host") {
+      a.host_endpoint = proto::default_rt_endpoint();
       continue;
     }
     auto v = need(i, f);
@@ -179,6 +192,8 @@ Result<Args> parse_args(int argc, char** argv) {
       a.flight_dump = *v;
     } else if (f == "--host-endpoint") {
       a.host_endpoint = *v;
+    } else if (f == "--rt-keys") {
+      a.rt_keys = *v;
     } else if (f == "--state-rate" || f == "--host-timeout") {
       auto d = number(f, *v);
       if (!d) return std::unexpected(d.error());
@@ -229,6 +244,9 @@ Result<Args> parse_args(int argc, char** argv) {
   }
   if (a.robot.empty()) {
     return make_error(ErrorCode::kInvalidArgument, "--robot FILE is required (see --help)");
+  }
+  if (a.rt_keys && !a.host_endpoint) {
+    return make_error(ErrorCode::kInvalidArgument, "--rt-keys needs --host or --host-endpoint");
   }
   return a;
 }
@@ -281,6 +299,13 @@ int run(const Args& args) {
     return 2;
   }
   const double rate = args.rate.value_or(model->servo.rate_hz);
+  if (args.host_endpoint && !args.calibrate_ft && !model->workspace) {
+    std::cerr << "sai-rt: robot '" << model->name << "' (" << args.robot
+              << ") has no workspace: box; sai-rt will not take commands from a host that it "
+                 "cannot bound. Add `workspace: {min: [x, y, z], max: [x, y, z]}` (m, world "
+                 "frame) to the robot YAML (docs/robots.md)\n";
+    return 2;
+  }
 
   // F/T calibration: explicit file, else the robot's, else none (compensation of bias only 0).
   std::optional<rt::FtCalibration> calibration;
@@ -472,6 +497,13 @@ int run(const Args& args) {
     }
     rt::CommsOptions co;
     co.endpoint = *args.host_endpoint;
+    if (args.rt_keys) co.keys_dir = *args.rt_keys;
+    proto::Box3 box;
+    for (int k = 0; k < 3; ++k) {
+      box.min[static_cast<std::size_t>(k)] = model->workspace->min[k];
+      box.max[static_cast<std::size_t>(k)] = model->workspace->max[k];
+    }
+    co.workspace = box;
     co.robot_name = model->name;
     co.state_rate_hz = args.state_rate;
     co.host_timeout_ms = args.host_timeout_ms.value_or(2.5 * model->servo.staleness_ms);
@@ -489,7 +521,13 @@ int run(const Args& args) {
       servo.join();
       return 2;
     }
-    std::cerr << "sai-rt: serving the host on " << *args.host_endpoint << "\n";
+    std::cerr << "sai-rt: serving the host on " << *args.host_endpoint
+              << (args.rt_keys ? " (CURVE, admitting " + *args.rt_keys + "/host.pub only)"
+                  : proto::is_loopback(*args.host_endpoint) && args.host_endpoint->rfind("tcp://", 0) == 0
+                      ? " (loopback tcp without CURVE: any local process may connect; prefer "
+                        "--host or --rt-keys)"
+                      : "")
+              << "\n";
   }
 
   int rc = 0;

@@ -14,10 +14,10 @@ source scripts/lib/processes.sh sai-demo
 
 PLANNER=rmrc
 if "$BUILD_DIR/rt/sai-rt" --help | grep -q nmpc; then PLANNER=nmpc; fi
-SAICTL="$BUILD_DIR/tools/saictl --connect ipc://$RUN/op --server-key $RUN/keys/server.pub --key $RUN/keys/clients/demo.key"
+SAICTL="$BUILD_DIR/tools/saictl --connect ipc://$RUN/op --server-key $RUN/keys/server.pub --key $RUN/keys/clients/operators/demo.key"
 
 "$BUILD_DIR/tools/saictl" keygen "$RUN/keys/server" >/dev/null
-"$BUILD_DIR/tools/saictl" keygen "$RUN/keys/clients/demo" >/dev/null
+"$BUILD_DIR/tools/saictl" keygen "$RUN/keys/clients/operators/demo" >/dev/null
 "$BUILD_DIR/rt/sai-rt" --robot "$ROBOT" --hal sim --duration 0 --planner "$PLANNER" \
   --host-endpoint "ipc://$RUN/rt" >"$RUN/rt.log" 2>&1 &
 PIDS+=($!)

@@ -43,9 +43,9 @@ if [[ "${RECORD:-1}" != 0 ]]; then
   [[ -n "${DESTINATIONS:-}" ]] && OP_ARGS+=(--destinations "$DESTINATIONS")
   "$SKILLS" feeding-operator "${OP_ARGS[@]}"
 
-  SAICTL="$BUILD_DIR/tools/saictl --connect ipc://$RUN/op --server-key $RUN/keys/server.pub --key $RUN/keys/clients/feeding.key"
+  SAICTL="$BUILD_DIR/tools/saictl --connect ipc://$RUN/op --server-key $RUN/keys/server.pub --key $RUN/keys/clients/operators/feeding.key"
   "$BUILD_DIR/tools/saictl" keygen "$RUN/keys/server" >/dev/null
-  "$BUILD_DIR/tools/saictl" keygen "$RUN/keys/clients/feeding" >/dev/null
+  "$BUILD_DIR/tools/saictl" keygen "$RUN/keys/clients/operators/feeding" >/dev/null
   "$BUILD_DIR/rt/sai-rt" --robot "$ROBOT" --hal sim --duration 0 --planner "$PLANNER" \
     --host-endpoint "ipc://$RUN/rt" >"$RUN/rt.log" 2>&1 &
   PIDS+=($!)

@@ -2,7 +2,9 @@
 # listen / rt. Workspace boxes are in the world frame of the robot YAML (m); a teleop sample or
 # goal outside its robot's box is refused with OUT_OF_RANGE.
 listen: tcp://127.0.0.1:7500        # ROUTER for requests; PUB telemetry on port + 1
-rt: tcp://127.0.0.1:7600            # sai-rt: commands on 7600, state on 7601
+# rt: sai-rt's link (default: ipc://$XDG_RUNTIME_DIR/sai/rt, else ipc:///tmp/sai-UID/rt, the
+# same default as `sai-rt --host`); tcp://H:P = commands on P, state on P+1 (not loopback:
+# needs --rt-keys on both sides)
 lease_timeout_s: 1.0                # lease holder silent this long -> lease expires, robot holds
 max_frame_bytes: 65536              # size cap of any received frame
 requests_per_s: 5000                # per-client token bucket (rate), all requests

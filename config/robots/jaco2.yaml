@@ -57,3 +57,6 @@ servo:
   ft_cutoff_hz: 1.0
   ft_sample_hz: 100       # SensONE serial rate
   # ft_calibration: jaco2_ft_calibration.yaml   # written by sai-rt --calibrate-ft
+# The box (m, world frame) every end-effector goal and teleop sample must lie in: sai-rt refuses
+# commands outside it (sai-host's config/host/gateway.yaml may set a tighter one).
+workspace: {min: [-0.9, -0.9, -0.3], max: [0.9, 0.9, 1.1]}

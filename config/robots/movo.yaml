@@ -30,3 +30,6 @@ servo:
   ft_filter_order: 2
   ft_cutoff_hz: 1.0
   ft_sample_hz: 100
+# The box (m, world frame) every end-effector goal and teleop sample must lie in: sai-rt refuses
+# commands outside it (sai-host's config/host/gateway.yaml may set a tighter one).
+workspace: {min: [-0.3, -1.1, 0.3], max: [1.2, 1.1, 1.6]}

@@ -47,3 +47,6 @@ servo:
   staleness_ms: 100
   stop_decel_scale: 1.0
   flight_recorder_len: 2000
+# The box (m, world frame) every end-effector goal and teleop sample must lie in: sai-rt refuses
+# commands outside it (sai-host's config/host/gateway.yaml may set a tighter one).
+workspace: {min: [-0.9, -0.9, -0.2], max: [0.9, 0.9, 1.2]}

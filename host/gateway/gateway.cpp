@@ -1,6 +1,6 @@
 #include "host/gateway/gateway.hpp"
 
-#include <set>
+#include <map>
 #include <thread>
 #include <vector>
 #include <zmq.hpp>
@@ -24,14 +24,27 @@ struct Gateway::Impl {
   zmq::socket_t pub{ctx, zmq::socket_type::pub};
   zmq::socket_t rt_pub{ctx, zmq::socket_type::pub};
   zmq::socket_t rt_sub{ctx, zmq::socket_type::sub};
-  std::set<std::string> allowlist;  // Z85 public keys
+  std::map<std::string, v1::Role> allowlist;  // Z85 public key -> the highest role it may take
+  std::vector<std::string> warnings;
   std::uint64_t rt_seq = 0;
   GatewayStats stats;
+
+  // The credentials the transport established for a request (its first part carries the ZAP
+  // User-Id with CURVE on).
+  PeerCredentials peer_of(const zmq::message_t& m) const {
+    PeerCredentials p;
+    if (options.insecure) return p;  // no authentication: any role (local development)
+    const char* uid = zmq_msg_gets(const_cast<zmq_msg_t*>(m.handle()), "User-Id");
+    p.user_id = uid != nullptr ? uid : "";
+    const auto it = allowlist.find(p.user_id);
+    p.max_role = it != allowlist.end() ? it->second : v1::ROLE_OBSERVER;
+    return p;
+  }
 
   Impl(GatewayOptions o, const robot::RobotModel& m) : options(std::move(o)), core(options.config, m) {}
 
   void send_rt(v1::Frame& f) {
-    proto::stamp(f, "sai-host", ++rt_seq);
+    proto::stamp(f, proto::kHostSource, ++rt_seq);
     const std::string s = proto::encode(f);
     try {
       (void)rt_pub.send(zmq::buffer(s), zmq::send_flags::dontwait);
@@ -57,7 +70,7 @@ struct Gateway::Impl {
       if (parts.size() >= 7 && parts[5].to_string() == "CURVE" && parts[6].size() == 32) {
         char z85[41] = {};
         zmq_z85_encode(z85, static_cast<const std::uint8_t*>(parts[6].data()), 32);
-        if (allowlist.count(z85) != 0) {
+        if (allowlist.contains(z85)) {
           status = "200";
           text = "OK";
           user = z85;
@@ -83,12 +96,41 @@ Result<std::unique_ptr<Gateway>> Gateway::create(GatewayOptions options,
                                                  const robot::RobotModel& model) {
   auto ops = proto::operator_endpoints(options.config.listen);
   if (!ops) return std::unexpected(ops.error());
+  if (options.config.rt.empty()) options.config.rt = proto::default_rt_endpoint();
   auto rt = proto::rt_endpoints(options.config.rt);
   if (!rt) return std::unexpected(rt.error());
+  if (options.insecure && !proto::is_loopback(options.config.listen)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "--insecure with --listen " + options.config.listen +
+                          ": without authentication sai-host only listens on loopback "
+                          "(tcp://127.0.0.1:PORT) or ipc://; drop --insecure and use --keys DIR "
+                          "to serve other machines");
+  }
+  if (!proto::is_loopback(options.config.rt) && options.rt_keys_dir.empty()) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "--rt " + options.config.rt +
+                          " is not loopback: commands to sai-rt over the network need CURVE "
+                          "(--rt-keys DIR with DIR/host.key and DIR/rt.pub; sai-rt --rt-keys "
+                          "with rt.key and host.pub), or use the default ipc:// link");
+  }
+  std::string rt_secret, rt_public, rt_server;
+  if (!options.rt_keys_dir.empty()) {
+    auto sec = proto::read_curve_secret_key(options.rt_keys_dir / "host.key");
+    if (!sec) return make_error(sec.error().code, "--rt-keys: " + sec.error().message);
+    auto pub = proto::curve_public_of(*sec);
+    if (!pub) return make_error(pub.error().code, "--rt-keys: host.key: " + pub.error().message);
+    auto srv = proto::read_curve_key(options.rt_keys_dir / "rt.pub");
+    if (!srv) return make_error(srv.error().code, "--rt-keys: " + srv.error().message);
+    rt_secret = *sec;
+    rt_public = *pub;
+    rt_server = *srv;
+  }
   std::string server_secret;
-  std::set<std::string> allow;
+  std::map<std::string, v1::Role> allow;
+  std::vector<std::string> warnings;
   if (!options.insecure) {
-    auto sec = proto::read_curve_key(options.keys_dir / "server.key");
+    auto sec = proto::read_curve_secret_key(options.keys_dir / "server.key");
+    if (!sec && sec.error().code == ErrorCode::kPermission) return std::unexpected(sec.error());
     if (!sec) {
       return make_error(ErrorCode::kNotFound,
                         sec.error().message + "; authentication is on by default: create " +
@@ -96,13 +138,54 @@ Result<std::unique_ptr<Gateway>> Gateway::create(GatewayOptions options,
                             ".{key,pub} with `saictl keygen " +
                             (options.keys_dir / "server").string() +
                             "` and put client .pub files in " +
-                            (options.keys_dir / "clients").string() +
+                            (options.keys_dir / "clients/operators").string() + "/ or " +
+                            (options.keys_dir / "clients/observers").string() +
                             "/, or pass --insecure for local development");
     }
     server_secret = *sec;
-    auto keys = proto::read_public_keys(options.keys_dir / "clients");
-    if (!keys) return std::unexpected(keys.error());
-    allow.insert(keys->begin(), keys->end());
+    const auto clients = options.keys_dir / "clients";
+    std::error_code ec;
+    bool any_dir = false;
+    // Observers first, so that a key listed as both is caught below.
+    for (const auto& [sub, role] : {std::pair{"observers", v1::ROLE_OBSERVER},
+                                    std::pair{"operators", v1::ROLE_OPERATOR}}) {
+      const auto dir = clients / sub;
+      if (!std::filesystem::is_directory(dir, ec)) continue;
+      any_dir = true;
+      auto keys = proto::read_public_keys(dir);
+      if (!keys) return std::unexpected(keys.error());
+      for (const auto& k : *keys) {
+        if (allow.contains(k) && allow[k] != role) {
+          return make_error(ErrorCode::kInvalidArgument,
+                            "client key " + k + " is in both " + (clients / "observers").string() +
+                                " and " + (clients / "operators").string() +
+                                "; a key has one role: remove one of the two .pub files");
+        }
+        allow[k] = role;
+      }
+    }
+    // The old flat folder: still admitted, as observers only.
+    if (std::filesystem::is_directory(clients, ec)) {
+      auto flat = proto::read_public_keys(clients);
+      if (!flat) return std::unexpected(flat.error());
+      if (!flat->empty()) {
+        any_dir = true;
+        warnings.push_back(std::to_string(flat->size()) + " client key(s) in the old flat " +
+                           clients.string() +
+                           "/*.pub are admitted as OBSERVERS only; move operators' keys to " +
+                           (clients / "operators").string() + "/ and the others to " +
+                           (clients / "observers").string() + "/");
+      }
+      for (const auto& k : *flat) allow.try_emplace(k, v1::ROLE_OBSERVER);
+    }
+    if (!any_dir) {
+      return make_error(ErrorCode::kNotFound,
+                        "no client allowlist: create " + (clients / "operators").string() +
+                            "/ (keys that may operate) and/or " +
+                            (clients / "observers").string() +
+                            "/ (watch only) with the clients' .pub files (`saictl keygen " +
+                            (clients / "operators" / "NAME").string() + "`)");
+    }
   }
   std::unique_ptr<SharedMode> shared;
   if (options.shared) {
@@ -117,6 +200,10 @@ Result<std::unique_ptr<Gateway>> Gateway::create(GatewayOptions options,
   impl->ops = *ops;
   impl->rt = *rt;
   impl->allowlist = std::move(allow);
+  impl->warnings = std::move(warnings);
+  for (const auto& [k, r] : impl->allowlist) {
+    ++(r == v1::ROLE_OPERATOR ? impl->stats.operator_keys : impl->stats.observer_keys);
+  }
   auto& im = *impl;
   try {
     if (!im.options.insecure) {
@@ -136,6 +223,14 @@ Result<std::unique_ptr<Gateway>> Gateway::create(GatewayOptions options,
     im.rt_pub.set(zmq::sockopt::sndhwm, 10000);
     im.rt_sub.set(zmq::sockopt::linger, 0);
     im.rt_sub.set(zmq::sockopt::subscribe, "");
+    im.rt_sub.set(zmq::sockopt::maxmsgsize, proto::kRtLinkMaxMessageBytes * 16);
+    if (!rt_secret.empty()) {
+      for (auto* s : {&im.rt_pub, &im.rt_sub}) {
+        s->set(zmq::sockopt::curve_serverkey, rt_server);
+        s->set(zmq::sockopt::curve_secretkey, rt_secret);
+        s->set(zmq::sockopt::curve_publickey, rt_public);
+      }
+    }
     im.router.bind(im.ops.first);
     im.pub.bind(im.ops.second);
     im.rt_pub.connect(im.rt.first);
@@ -152,14 +247,17 @@ std::string Gateway::describe() const {
   const auto& im = *impl_;
   const auto* sh = im.core.shared();
   return "requests " + im.ops.first + ", telemetry " + im.ops.second + ", sai-rt " + im.rt.first +
-         " / " + im.rt.second +
+         " / " + im.rt.second + (im.options.rt_keys_dir.empty() ? "" : " (CURVE)") +
          (im.options.insecure ? ", INSECURE (no authentication)"
-                              : ", CURVE with " + std::to_string(im.allowlist.size()) +
-                                    " allowed client key(s)") +
+                              : ", CURVE with " + std::to_string(im.stats.operator_keys) +
+                                    " operator and " + std::to_string(im.stats.observer_keys) +
+                                    " observer key(s)") +
          (sh != nullptr ? ", shared mode with " + std::to_string(sh->arbitrator().models().size()) +
                               " skills (" + std::string(skill::to_string(sh->policy())) + ")"
                         : "");
 }
+
+const std::vector<std::string>& Gateway::warnings() const { return impl_->warnings; }
 
 GatewayStats Gateway::stats() const {
   auto s = impl_->stats;
@@ -199,10 +297,11 @@ void Gateway::run(const std::atomic<bool>& stop) {
         const std::int64_t now = realtime::monotonic_ns();
         ++im.stats.requests;
         v1::Frame reply;
+        const PeerCredentials peer = im.peer_of(payload);
         if (parts.size() > (delimited ? 3u : 2u)) {
-          reply = im.core.on_request(id, "", 0, now, to_rt);  // multipart: malformed
+          reply = im.core.on_request(id, peer, "", 0, now, to_rt);  // multipart: malformed
         } else {
-          reply = im.core.on_request(id, payload.data(), payload.size(), now, to_rt);
+          reply = im.core.on_request(id, peer, payload.data(), payload.size(), now, to_rt);
         }
         if (reply.has_error()) ++im.stats.errors;
         proto::stamp(reply, "sai-host", 0);

@@ -2,7 +2,12 @@
 // request gets exactly one reply) and a PUB (telemetry re-published from sai-rt) for operators,
 // and connects PUB (commands, heartbeat) / SUB (state) to sai-rt. Authentication is on by
 // default: both operator sockets are CURVE servers and a ZAP handler admits only the public
-// keys in KEYS/clients/*.pub; `insecure` turns CURVE off (plain TCP, for local development).
+// keys in KEYS/clients/operators/*.pub (may take the operator role) and
+// KEYS/clients/observers/*.pub (observers only; the old flat KEYS/clients/*.pub counts as
+// observers, with a warning). The ZAP User-Id (the client's key) is bound to its session.
+// `insecure` turns CURVE off (plain TCP, for local development) and is refused with a listen
+// address other than loopback. The sai-rt link is CURVE too when `rt_keys_dir` is set
+// (host.key + rt.pub), and a non-loopback tcp:// link without it is refused.
 #pragma once
 
 #include <atomic>
@@ -10,6 +15,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "host/gateway/gateway_config.hpp"
 #include "host/gateway/shared_mode.hpp"
@@ -21,7 +27,8 @@ namespace sai::host {
 struct GatewayOptions {
   GatewayConfig config;
   bool insecure = false;
-  std::filesystem::path keys_dir;  // server.key, server.pub, clients/*.pub
+  std::filesystem::path keys_dir;  // server.key, server.pub, clients/{operators,observers}/*.pub
+  std::filesystem::path rt_keys_dir;  // CURVE on the sai-rt link: host.key, rt.pub; empty: none
   // MODE_SHARED: skill models and config (its `config` is replaced by config.shared).
   std::optional<SharedModeOptions> shared;
 };
@@ -34,6 +41,8 @@ struct GatewayStats {
   std::uint64_t from_rt = 0;
   std::uint64_t zap_allowed = 0;
   std::uint64_t zap_denied = 0;
+  std::uint64_t operator_keys = 0;  // allowlist sizes
+  std::uint64_t observer_keys = 0;
   std::uint64_t lease_expiries = 0;
 };
 
@@ -46,6 +55,8 @@ class Gateway {
   void run(const std::atomic<bool>& stop);
   GatewayStats stats() const;
   std::string describe() const;  // endpoints and security, for the start-up line
+  // Start-up warnings (e.g. the old flat allowlist folder), for the log.
+  const std::vector<std::string>& warnings() const;
 
  private:
   struct Impl;

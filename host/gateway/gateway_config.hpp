@@ -29,7 +29,7 @@ struct SharedModeConfig {
 
 struct GatewayConfig {
   std::string listen = "tcp://127.0.0.1:7500";
-  std::string rt = "tcp://127.0.0.1:7600";
+  std::string rt;  // sai-rt's endpoint; empty: proto::default_rt_endpoint() (private ipc://)
   double lease_timeout_s = 1.0;
   std::size_t max_frame_bytes = 65536;
   double requests_per_s = 5000.0;

@@ -2,12 +2,12 @@
 
 #include <cmath>
 #include <cstdio>
-#include <map>
 #include <zmq.hpp>
 
 #include <Eigen/Geometry>
 
 #include "proto/codec.hpp"
+#include "proto/curve_keys.hpp"
 #include "proto/endpoint.hpp"
 #include "shared/realtime/clock.hpp"
 #include "shared/realtime/latency_histogram.hpp"
@@ -71,11 +71,18 @@ void summary_to_wire(const realtime::LatencyHistogram::Summary& s, v1::Histogram
 
 struct CommsThread::Impl {
   zmq::context_t ctx{1};
+  zmq::socket_t zap{ctx, zmq::socket_type::rep};
   zmq::socket_t sub{ctx, zmq::socket_type::sub};
   zmq::socket_t pub{ctx, zmq::socket_type::pub};
   std::vector<ArmComms> arms;
+  std::vector<std::vector<double>> vel_max;  // per arm and joint
   realtime::LatencyHistogram latency{100000};
-  std::map<std::string, std::uint64_t> last_seq;  // per source
+  bool curve = false;
+  std::string host_key;  // Z85 public key of the one admitted host (CURVE)
+  // Sequence of the host's stream. One sender is accepted, so one counter: nothing here grows
+  // with what a sender chooses to put in its header.
+  std::uint64_t last_seq = 0;
+  std::uint64_t reports = 0;  // rejections reported on stderr
   std::uint64_t out_seq = 0;
   std::int64_t last_host_ns = 0;
   bool heard_host = false;
@@ -100,11 +107,59 @@ Result<void> CommsThread::start() {
   if (!(options_.host_timeout_ms > 0.0)) {
     return make_error(ErrorCode::kInvalidArgument, "host timeout must be > 0 ms");
   }
+  if (options_.endpoint.empty()) options_.endpoint = proto::default_rt_endpoint();
   auto eps = proto::rt_endpoints(options_.endpoint);
   if (!eps) return std::unexpected(eps.error());
+  if (!proto::is_loopback(options_.endpoint) && options_.keys_dir.empty()) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "sai-rt comms: " + options_.endpoint +
+                          " is reachable from other machines, and anyone who reaches it could "
+                          "drive the robot: a non-loopback tcp:// link needs CURVE "
+                          "authentication with the host's key (--rt-keys DIR with DIR/rt.key "
+                          "and DIR/host.pub; docs/safety.md), or use the default ipc:// link");
+  }
+  if (auto d = proto::ensure_private_ipc_dir(options_.endpoint); !d) {
+    return make_error(d.error().code, "sai-rt comms: " + d.error().message);
+  }
   impl_ = std::make_unique<Impl>();
   impl_->arms.resize(arms_.size());
+  for (const auto& a : arms_) {
+    std::vector<double> v;
+    for (const auto& l : a.model->limits) v.push_back(l.vel_max);
+    impl_->vel_max.push_back(std::move(v));
+  }
+  std::string secret;
+  if (!options_.keys_dir.empty()) {
+    auto sec = proto::read_curve_secret_key(options_.keys_dir / "rt.key");
+    if (!sec) {
+      impl_.reset();
+      return make_error(sec.error().code,
+                        "sai-rt comms: --rt-keys: " + sec.error().message +
+                            " (make the pair with `saictl keygen " +
+                            (options_.keys_dir / "rt").string() + "`)");
+    }
+    auto host = proto::read_curve_key(options_.keys_dir / "host.pub");
+    if (!host) {
+      impl_.reset();
+      return make_error(host.error().code,
+                        "sai-rt comms: --rt-keys: " + host.error().message +
+                            " (copy sai-host's host.pub there; `saictl keygen " +
+                            (options_.keys_dir / "host").string() + "` makes one)");
+    }
+    secret = *sec;
+    impl_->host_key = *host;
+    impl_->curve = true;
+  }
   try {
+    if (impl_->curve) {
+      impl_->zap.bind("inproc://zeromq.zap.01");
+      for (auto* s : {&impl_->sub, &impl_->pub}) {
+        s->set(zmq::sockopt::curve_server, 1);
+        s->set(zmq::sockopt::curve_secretkey, secret);
+        s->set(zmq::sockopt::zap_domain, "sai-rt");
+      }
+    }
+    impl_->sub.set(zmq::sockopt::maxmsgsize, proto::kRtLinkMaxMessageBytes);
     impl_->sub.set(zmq::sockopt::subscribe, "");
     impl_->sub.set(zmq::sockopt::rcvhwm, 10000);
     impl_->sub.set(zmq::sockopt::linger, 0);
@@ -137,6 +192,7 @@ CommsStats CommsThread::stats() const {
   s.jogs = jogs_.load();
   s.events = events_.load();
   s.link_losses = link_losses_.load();
+  s.foreign = foreign_.load();
   return s;
 }
 
@@ -162,16 +218,116 @@ void CommsThread::run() noexcept {
     events_.fetch_add(1, std::memory_order_relaxed);
   };
 
+  // A dropped frame: counted, and the first ones (then every 1000th) named on stderr.
+  auto reject = [&](const std::string& why) {
+    rejected_.fetch_add(1, std::memory_order_relaxed);
+    if (im.reports < 20 || im.reports % 1000 == 0) {
+      std::fprintf(stderr, "sai-rt comms: dropped a frame from the host link: %s\n", why.c_str());
+    }
+    ++im.reports;
+  };
+  // ZAP (RFC 27) for the CURVE link: only the host's key completes the handshake.
+  auto serve_zap = [&] {
+    std::vector<zmq::message_t> parts;
+    while (true) {
+      zmq::message_t m;
+      if (!im.zap.recv(m, zmq::recv_flags::dontwait)) break;
+      parts.clear();
+      parts.push_back(std::move(m));
+      while (parts.back().more()) {
+        zmq::message_t p;
+        if (!im.zap.recv(p, zmq::recv_flags::none)) break;
+        parts.push_back(std::move(p));
+      }
+      std::string status = "400", text = "not the host's key", user;
+      if (parts.size() >= 7 && parts[5].to_string() == "CURVE" && parts[6].size() == 32) {
+        char z85[41] = {};
+        zmq_z85_encode(z85, static_cast<const std::uint8_t*>(parts[6].data()), 32);
+        if (im.host_key == z85) {
+          status = "200";
+          text = "OK";
+          user = z85;
+        }
+      }
+      if (status != "200") {
+        foreign_.fetch_add(1, std::memory_order_relaxed);
+        reject("CURVE handshake from a key that is not --rt-keys host.pub");
+      }
+      const std::string version = !parts.empty() ? parts[0].to_string() : "1.0";
+      const std::string id = parts.size() > 1 ? parts[1].to_string() : "";
+      im.zap.send(zmq::buffer(version), zmq::send_flags::sndmore);
+      im.zap.send(zmq::buffer(id), zmq::send_flags::sndmore);
+      im.zap.send(zmq::buffer(status), zmq::send_flags::sndmore);
+      im.zap.send(zmq::buffer(text), zmq::send_flags::sndmore);
+      im.zap.send(zmq::buffer(user), zmq::send_flags::sndmore);
+      im.zap.send(zmq::str_buffer(""), zmq::send_flags::none);
+    }
+  };
+
+  // The fields the gateway validates, validated again (defence in depth); a message when bad.
+  auto invalid = [&](const v1::Frame& f) -> std::optional<std::string> {
+    auto arm_known = [&](const std::string& name) -> std::optional<std::string> {
+      if (arm_index(name) >= 0) return std::nullopt;
+      return std::string(proto::body_name(f)) + ": unknown arm '" + name + "'";
+    };
+    switch (f.body_case()) {
+      case v1::Frame::kTeleop:
+      case v1::Frame::kGoal: {
+        const bool teleop = f.body_case() == v1::Frame::kTeleop;
+        const auto& pose = teleop ? f.teleop().pose() : f.goal().pose();
+        const std::string what = teleop ? "teleop.pose" : "goal.pose";
+        if (auto e = arm_known(teleop ? f.teleop().arm() : f.goal().arm())) return e;
+        if (auto e = proto::check_orientation(pose, what)) return e->message();
+        if (options_.workspace) {
+          if (auto e = proto::check_position(pose, what, *options_.workspace,
+                                             "robot " + options_.robot_name + " (robot YAML)")) {
+            return e->message();
+          }
+        }
+        return std::nullopt;
+      }
+      case v1::Frame::kJog: {
+        if (auto e = arm_known(f.jog().arm())) return e;
+        const int idx = arm_index(f.jog().arm());
+        if (auto e = proto::check_jog(f.jog(), im.vel_max[static_cast<std::size_t>(idx)])) {
+          return e->message();
+        }
+        return std::nullopt;
+      }
+      case v1::Frame::kObstacles:
+        if (!f.obstacles().arm().empty()) {
+          if (auto e = arm_known(f.obstacles().arm())) return e;
+        }
+        if (auto e = proto::check_obstacles(f.obstacles())) return e->message();
+        return std::nullopt;
+      case v1::Frame::kSetMode:
+        if (auto e = proto::check_mode(f.set_mode().mode())) return e->message();
+        return std::nullopt;
+      default:
+        return std::nullopt;
+    }
+  };
+
   auto handle = [&](const v1::Frame& f, std::int64_t now) {
+    if (f.header().source() != proto::kHostSource) {
+      foreign_.fetch_add(1, std::memory_order_relaxed);
+      reject("header.source '" + f.header().source().substr(0, 64) + "' is not '" +
+             proto::kHostSource + "'");
+      return;
+    }
     frames_.fetch_add(1, std::memory_order_relaxed);
     im.last_host_ns = now;
     im.heard_host = true;
     if (im.host_stale) im.host_stale = false;  // link back; arms stay in Hold until a reset
-    auto& last = im.last_seq[f.header().source()];
-    if (last != 0 && f.header().seq() > last + 1) {
-      seq_gaps_.fetch_add(f.header().seq() - last - 1, std::memory_order_relaxed);
+    // A restarted host counts from 1 again: only a forward jump is loss.
+    if (im.last_seq != 0 && f.header().seq() > im.last_seq + 1) {
+      seq_gaps_.fetch_add(f.header().seq() - im.last_seq - 1, std::memory_order_relaxed);
     }
-    last = f.header().seq();
+    im.last_seq = f.header().seq();
+    if (auto why = invalid(f)) {
+      reject(*why);
+      return;
+    }
     switch (f.body_case()) {
       case v1::Frame::kHeartbeat:
         break;
@@ -226,7 +382,7 @@ void CommsThread::run() noexcept {
       case v1::Frame::kObstacles: {
         ObstacleSet set;
         const auto& os = f.obstacles();
-        set.count = std::min(os.obstacles_size(), kMaxObstacles);
+        set.count = std::min(os.obstacles_size(), kMaxObstacles);  // <= 32: checked above
         for (int i = 0; i < set.count; ++i) {
           const auto& o = os.obstacles(i);
           auto& d = set.items[static_cast<std::size_t>(i)];
@@ -242,7 +398,7 @@ void CommsThread::run() noexcept {
         }
         set.stamp_ns = now;
         set.seq = f.header().seq();
-        const int idx = os.arm().empty() ? -1 : arm_index(os.arm());
+        const int idx = os.arm().empty() ? -1 : arm_index(os.arm());  // known: checked above
         for (std::size_t i = 0; i < arms_.size(); ++i) {
           if ((idx < 0 || static_cast<std::size_t>(idx) == i) && arms_[i].planner != nullptr) {
             arms_[i].planner->submit_obstacles(set);
@@ -273,13 +429,23 @@ void CommsThread::run() noexcept {
     std::int64_t now = realtime::monotonic_ns();
     // Receive everything queued, then wait at most 1 ms.
     try {
-      zmq::pollitem_t items[] = {{static_cast<void*>(im.sub), 0, ZMQ_POLLIN, 0}};
-      zmq::poll(items, 1, std::chrono::milliseconds(1));
+      zmq::pollitem_t items[] = {{static_cast<void*>(im.sub), 0, ZMQ_POLLIN, 0},
+                                 {static_cast<void*>(im.zap), 0, ZMQ_POLLIN, 0}};
+      zmq::poll(items, im.curve ? 2 : 1, std::chrono::milliseconds(1));
+      if (im.curve) serve_zap();
       while (im.sub.recv(msg, zmq::recv_flags::dontwait)) {
         now = realtime::monotonic_ns();
-        auto f = proto::decode(msg.data(), msg.size());
+        if (im.curve) {
+          const char* uid = zmq_msg_gets(msg.handle(), "User-Id");
+          if (uid == nullptr || im.host_key != uid) {
+            foreign_.fetch_add(1, std::memory_order_relaxed);
+            reject("CURVE User-Id is not the host's key");
+            continue;
+          }
+        }
+        auto f = proto::decode(msg.data(), msg.size(), proto::kRtLinkMaxMessageBytes);
         if (!f) {
-          rejected_.fetch_add(1, std::memory_order_relaxed);
+          reject(f.error().message());
           continue;
         }
         handle(*f, now);

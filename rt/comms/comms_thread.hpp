@@ -10,15 +10,26 @@
 // into Hold (reason user-hold; RobotState.host_link_ok = false) -- resuming needs a reset.
 // Jog samples applied by the servo loop are matched by sequence number: the first snapshot that
 // shows a sample's seq gives its applied time, published in ArmState.applied_*.
+// Who may command (issue 13 §2, docs/safety.md): the default endpoint is ipc:// in a private
+// folder (proto::default_rt_endpoint, mode 0700); a non-loopback tcp:// endpoint is refused
+// unless `keys_dir` is set, which makes both sockets CURVE servers (keys_dir/rt.key) admitting
+// only the host's key (keys_dir/host.pub, checked by a ZAP handler and on every frame's User-Id).
+// Frames are capped at ZMQ_MAXMSGSIZE, must carry Header.source == proto::kHostSource, and every
+// field is validated again here (proto/command_checks.hpp: known arms, unit quaternions, the
+// robot's workspace box, joint velocity limits, obstacle shapes/sizes/count, modes) before it
+// reaches a planner or servo loop; a bad frame is counted in `rejected` and dropped.
 #pragma once
 
 #include <atomic>
 #include <cstdint>
+#include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "proto/command_checks.hpp"
 #include "rt/plan/planner_thread.hpp"
 #include "rt/servo/servo_loop.hpp"
 #include "rt/servo/servo_thread.hpp"
@@ -34,7 +45,11 @@ struct CommsArm {
 };
 
 struct CommsOptions {
-  std::string endpoint = "tcp://127.0.0.1:7600";  // base; see proto/endpoint.hpp
+  std::string endpoint;  // base (proto/endpoint.hpp); empty: proto::default_rt_endpoint()
+  std::filesystem::path keys_dir;  // CURVE: rt.key + host.pub; empty: no CURVE (loopback only)
+  // Goals and teleop samples outside this box (world frame, m) are refused; unset: any
+  // position (tests only: sai-rt will not serve a host without the robot's workspace).
+  std::optional<proto::Box3> workspace;
   std::string robot_name;
   double state_rate_hz = 250.0;
   double stats_rate_hz = 1.0;
@@ -50,6 +65,7 @@ struct CommsStats {
   std::uint64_t jogs = 0;
   std::uint64_t events = 0;
   std::uint64_t link_losses = 0;
+  std::uint64_t foreign = 0;  // frames dropped for another Header.source or CURVE User-Id
 };
 
 class CommsThread {
@@ -76,7 +92,7 @@ class CommsThread {
   std::unique_ptr<Impl> impl_;
   std::atomic<bool> stop_{false};
   std::atomic<std::uint64_t> frames_{0}, rejected_{0}, seq_gaps_{0}, states_{0}, goals_{0},
-      jogs_{0}, events_{0}, link_losses_{0};
+      jogs_{0}, events_{0}, link_losses_{0}, foreign_{0};
   std::thread thread_;
 };
 

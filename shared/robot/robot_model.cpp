@@ -7,6 +7,7 @@
 #include <set>
 
 #include "shared/config/yaml_util.hpp"
+#include "shared/io/atomic_file.hpp"
 #include "shared/math/quaternion.hpp"
 
 namespace sai::robot {
@@ -387,7 +388,7 @@ Result<FtSensorModel> parse_ft_sensor(const Node& n, const std::vector<ArmModel>
 }
 
 Result<RobotModel> load_impl(const Node& root, const fs::path& source, int depth) {
-  SAI_CHECK(root.expect_keys({"name", "arms", "static_boxes", "servo", "ft_sensor"}));
+  SAI_CHECK(root.expect_keys({"name", "arms", "static_boxes", "servo", "ft_sensor", "workspace"}));
   const fs::path dir = source.parent_path();
   RobotModel m;
   m.source = source;
@@ -409,6 +410,16 @@ Result<RobotModel> load_impl(const Node& root, const fs::path& source, int depth
     SAI_TRY(n, root.child("ft_sensor"));
     SAI_TRY(ft, parse_ft_sensor(n, m.arms));
     m.ft_sensor = ft;
+  }
+  if (root.has("workspace")) {
+    SAI_TRY(n, root.child("workspace"));
+    SAI_CHECK(n.expect_keys({"min", "max"}));
+    SAI_TRY(mn, n.required_vec3("min"));
+    SAI_TRY(mx, n.required_vec3("max"));
+    if (!(mn.x() < mx.x() && mn.y() < mx.y() && mn.z() < mx.z())) {
+      return invalid(n, "min must be < max on every axis");
+    }
+    m.workspace = WorkspaceBox{mn, mx};
   }
   return m;
 }
@@ -485,11 +496,7 @@ std::string urdf_text(const ArmModel& arm, const std::string& robot_name) {
 }
 
 Result<void> write_urdf(const ArmModel& arm, const std::string& robot_name, const fs::path& file) {
-  std::ofstream out(file, std::ios::binary | std::ios::trunc);
-  if (!out) return make_error(ErrorCode::kIo, file.string() + ": cannot open for writing");
-  out << urdf_text(arm, robot_name);
-  if (!out) return make_error(ErrorCode::kIo, file.string() + ": write failed");
-  return {};
+  return io::write_file_atomic(file, urdf_text(arm, robot_name));
 }
 
 }  // namespace sai::robot

@@ -74,6 +74,14 @@ struct FtSensorModel {
   Eigen::Isometry3d pose_in_link = Eigen::Isometry3d::Identity();
 };
 
+// `workspace:` {min: [x, y, z], max: [x, y, z]} (m, world frame): the box that end-effector
+// goals and teleop samples must lie in. sai-rt refuses a command outside it whatever sai-host
+// let through (issue 13 §2, defence in depth) and will not serve a host without one.
+struct WorkspaceBox {
+  Eigen::Vector3d min = Eigen::Vector3d::Zero();
+  Eigen::Vector3d max = Eigen::Vector3d::Zero();
+};
+
 struct RobotModel {
   std::string name;
   std::filesystem::path source;  // the YAML file it came from
@@ -81,6 +89,7 @@ struct RobotModel {
   std::vector<Box> static_boxes;
   ServoConfig servo;
   std::optional<FtSensorModel> ft_sensor;
+  std::optional<WorkspaceBox> workspace;
 
   int total_dof() const;
   // Index of the arm with this name, or -1.

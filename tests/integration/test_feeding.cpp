@@ -54,7 +54,7 @@ TEST_F(Feeding, RecordedReachesAreWellFormedAndFollowTheCommand) {
   const std::string skills_bin = kBin + "/host/skill/sai-skills";
   ASSERT_TRUE(fs::exists(skills_bin)) << "build sai-skills first";
   ASSERT_EQ(run_cmd(saictl_bin + " keygen " + (dir_ / "keys/server").string()).find("wrote"), 0u);
-  ASSERT_EQ(run_cmd(saictl_bin + " keygen " + (dir_ / "keys/clients/op").string()).find("wrote"),
+  ASSERT_EQ(run_cmd(saictl_bin + " keygen " + (dir_ / "keys/clients/operators/op").string()).find("wrote"),
             0u);
   const std::string rt_ep = "ipc://" + (dir_ / "rt").string();
   const std::string op_ep = "ipc://" + (dir_ / "op").string();
@@ -66,7 +66,7 @@ TEST_F(Feeding, RecordedReachesAreWellFormedAndFollowTheCommand) {
               dir_ / "host.log");
   const std::string saictl = saictl_bin + " --connect " + op_ep + " --server-key " +
                              (dir_ / "keys/server.pub").string() + " --key " +
-                             (dir_ / "keys/clients/op.key").string();
+                             (dir_ / "keys/clients/operators/op.key").string();
   bool up = false;
   for (int i = 0; i < 50 && !up; ++i) {
     int rc = -1;
@@ -106,7 +106,7 @@ TEST_F(Feeding, RecordedReachesAreWellFormedAndFollowTheCommand) {
       const double settle = 1.5;
       recorder.start(
           {saictl_bin, "--connect", op_ep, "--server-key", (dir_ / "keys/server.pub").string(),
-           "--key", (dir_ / "keys/clients/op.key").string(), "record", rec.string(), "--duration",
+           "--key", (dir_ / "keys/clients/operators/op.key").string(), "record", rec.string(), "--duration",
            std::to_string(2.0 + r.duration_s + settle + 1.0)},
           dir_ / "record.log");
       std::this_thread::sleep_for(std::chrono::milliseconds(300));

@@ -102,7 +102,8 @@ inline void print_process_logs(const std::filesystem::path& dir) {
 }
 
 // Base fixture of the tests that run sai-rt / sai-host: a fresh folder per test (logs, sockets:
-// rt_ep_ / op_ep_ are ipc endpoints in it), and at the end the processes are stopped, their logs
+// rt_ep_ / op_ep_ are ipc endpoints in it; mode 0700, as sai-rt requires of its ipc folder),
+// and at the end the processes are stopped, their logs
 // printed if the test failed, and the folder removed.
 class ProcessTest : public ::testing::Test {
  protected:
@@ -113,6 +114,8 @@ class ProcessTest : public ::testing::Test {
             ::testing::UnitTest::GetInstance()->current_test_info()->name());
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
+    std::filesystem::permissions(dir_, std::filesystem::perms::owner_all,
+                                 std::filesystem::perm_options::replace);
     rt_ep_ = "ipc://" + (dir_ / "rt").string();
     op_ep_ = "ipc://" + (dir_ / "op").string();
   }
