@@ -16,6 +16,7 @@
 #include "host/skill/lqt.hpp"
 #include "host/skill/skill_config.hpp"
 #include "host/skill/skill_eval.hpp"
+#include "shared/io/atomic_file.hpp"
 
 namespace sai::host::skill {
 namespace {
@@ -135,12 +136,41 @@ int train(int argc, char** argv) {
   const std::string spec = a.values.contains("--select") ? a.values["--select"] : "all";
   auto files = list_files(demo_dir(a.values["--demos"]), ".csv");
   if (!files) return fail(files.error());
-  const std::filesystem::path out = a.values["--out"];
+  // The model set is written whole or not at all: into a staging folder beside --out, swapped
+  // in for --out only when every model is trained and saved (sai::io::commit_directory). An
+  // existing --out must be a model set (only *.hsmm.yaml), since it is replaced as a whole.
+  std::filesystem::path out = std::filesystem::path(a.values["--out"]).lexically_normal();
+  if (!out.has_filename()) out = out.parent_path();
   std::error_code ec;
-  std::filesystem::create_directories(out, ec);
-  if (ec) {
-    return fail({ErrorCode::kIo, "cannot create --out folder '" + out.string() + "': " + ec.message()});
+  if (std::filesystem::exists(out, ec)) {
+    if (!std::filesystem::is_directory(out, ec)) {
+      return fail({ErrorCode::kInvalidArgument, "--out '" + out.string() + "' is not a folder"});
+    }
+    for (const auto& e : std::filesystem::directory_iterator(out, ec)) {
+      const std::string n = e.path().filename().string();
+      if (!e.is_regular_file(ec) || n.size() < 10 || n.substr(n.size() - 10) != ".hsmm.yaml") {
+        return fail({ErrorCode::kInvalidArgument,
+                     "--out '" + out.string() + "' holds '" + n +
+                         "', which is not a model; the folder is replaced by the new model set "
+                         "as a whole: give a new folder or one that holds only *.hsmm.yaml"});
+      }
+    }
+  } else if (out.has_parent_path()) {
+    std::filesystem::create_directories(out.parent_path(), ec);
+    if (ec) {
+      return fail({ErrorCode::kIo, "cannot create the folder of --out '" + out.string() +
+                                       "': " + ec.message()});
+    }
   }
+  auto staging = io::stage_directory(out);
+  if (!staging) return fail(staging.error());
+  struct StagingGuard {
+    std::filesystem::path dir;
+    ~StagingGuard() {
+      std::error_code e;
+      if (!dir.empty()) std::filesystem::remove_all(dir, e);
+    }
+  } guard{*staging};
   std::printf("%-8s %5s %6s %5s %9s %14s  %s\n", "skill", "demos", "states", "iters", "converged",
               "loglik/sample", "state durations [samples]");
   for (const auto& f : *files) {
@@ -152,7 +182,7 @@ int train(int argc, char** argv) {
     HsmmTrainReport rep;
     auto model = train_hsmm(name, *picked, cfg->sample_period_s, cfg->hsmm, &rep);
     if (!model) return fail(model.error());
-    auto ok = save_hsmm(*model, out / (name + ".hsmm.yaml"));
+    auto ok = save_hsmm(*model, *staging / (name + ".hsmm.yaml"));
     if (!ok) return fail(ok.error());
     double samples = 0;
     for (const auto& d : *picked) samples += static_cast<double>(d.rows());
@@ -165,6 +195,11 @@ int train(int argc, char** argv) {
     std::printf("%-8s %5zu %6d %5d %9s %14.3f  %s\n", name.c_str(), picked->size(),
                 model->states(), rep.iterations, rep.converged ? "yes" : "no",
                 rep.objective.back() / samples, durs.c_str());
+  }
+  guard.dir.clear();  // commit_directory removes it on failure
+  if (auto c = io::commit_directory(*staging, out); !c) {
+    return fail({c.error().code, c.error().message + "; the previous models in '" + out.string() +
+                                     "' (if any) are unchanged"});
   }
   std::printf("wrote %zu models to %s\n", files->size(), out.string().c_str());
   return 0;

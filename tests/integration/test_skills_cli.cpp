@@ -10,6 +10,7 @@
 #include <fstream>
 #include <numbers>
 #include <random>
+#include <sstream>
 #include <string>
 
 #include <sys/wait.h>
@@ -186,6 +187,50 @@ TEST_F(SkillsCli, CrossValidationRecognisesEveryHeldOutDemoOnce) {
   EXPECT_NE(many.out.find("fewer than --folds 7"), std::string::npos) << many.out;
   EXPECT_EQ(run("cv --demos " + d + "/demos --at 1.5").rc, 2);
   EXPECT_NE(run("cv --demos " + d + "/nope").rc, 0);
+}
+
+}  // namespace
+
+namespace {
+
+std::string file_text(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// train writes a whole model set or nothing (issue 13 §3): a failure half way (the second of
+// three demonstration files is broken) leaves the previous set exactly as it was, and no
+// staging folder behind; an --out holding other files is refused before anything is written.
+TEST_F(SkillsCli, TrainWritesAWholeModelSetOrNothing) {
+  const auto d = dir_.string();
+  ASSERT_EQ(run("train --demos " + d + "/demos --out " + d + "/models --states 6").rc, 0);
+  const std::string arc = file_text(dir_ / "models" / "arc.hsmm.yaml");
+  const std::string wave = file_text(dir_ / "models" / "wave.hsmm.yaml");
+  ASSERT_FALSE(arc.empty());
+  // "b.csv" sorts between arc and wave: arc is retrained (other states) before the failure.
+  std::ofstream(dir_ / "demos" / "b.csv") << "demo,t,x,y\n0,0,1\n";
+  CliRun t = run("train --demos " + d + "/demos --out " + d + "/models --states 4");
+  EXPECT_NE(t.rc, 0) << t.out;
+  EXPECT_EQ(file_text(dir_ / "models" / "arc.hsmm.yaml"), arc) << "the old set was changed";
+  EXPECT_EQ(file_text(dir_ / "models" / "wave.hsmm.yaml"), wave);
+  int entries = 0;
+  for (const auto& e : fs::directory_iterator(dir_ / "models")) entries += e.is_regular_file();
+  EXPECT_EQ(entries, 2);
+  for (const auto& e : fs::directory_iterator(dir_)) {
+    EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
+  }
+  // A successful run replaces the whole set.
+  fs::remove(dir_ / "demos" / "b.csv");
+  ASSERT_EQ(run("train --demos " + d + "/demos --out " + d + "/models --states 4").rc, 0);
+  EXPECT_NE(file_text(dir_ / "models" / "arc.hsmm.yaml"), arc);
+  // An --out with other files in it is not a model set: refused, untouched.
+  std::ofstream(dir_ / "demos" / "notes.txt") << "mine";
+  CliRun other = run("train --demos " + d + "/demos --out " + d + "/demos --states 4");
+  EXPECT_NE(other.rc, 0);
+  EXPECT_NE(other.out.find("not a model"), std::string::npos) << other.out;
+  EXPECT_TRUE(fs::exists(dir_ / "demos" / "arc.csv"));
 }
 
 }  // namespace
