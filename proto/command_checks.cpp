@@ -39,8 +39,9 @@ std::optional<v1::Error> check_position(const v1::Pose& pose, const std::string&
   if (!box.contains(v.x(), v.y(), v.z())) {
     return wire_error(v1::Error::OUT_OF_RANGE,
                       what + ".position " + fmt3(v.x(), v.y(), v.z()) +
-                          " m is outside the workspace " + fmt3(box.min[0], box.min[1], box.min[2]) +
-                          " .. " + fmt3(box.max[0], box.max[1], box.max[2]) + " of " + where);
+                          " m is outside the workspace " +
+                          fmt3(box.min[0], box.min[1], box.min[2]) + " .. " +
+                          fmt3(box.max[0], box.max[1], box.max[2]) + " of " + where);
   }
   return std::nullopt;
 }
@@ -54,8 +55,8 @@ std::optional<v1::Error> check_jog(const v1::JointJog& jog, std::span<const doub
   for (std::size_t j = 0; j < vel_max.size(); ++j) {
     const double v = jog.velocity(static_cast<int>(j));
     if (!(std::abs(v) <= vel_max[j])) {
-      return wire_error(v1::Error::OUT_OF_RANGE, "jog.velocity[" + std::to_string(j) + "] = " +
-                                                     num(v) + " exceeds the joint limit " +
+      return wire_error(v1::Error::OUT_OF_RANGE, "jog.velocity[" + std::to_string(j) +
+                                                     "] = " + num(v) + " exceeds the joint limit " +
                                                      num(vel_max[j]));
     }
   }
@@ -64,9 +65,9 @@ std::optional<v1::Error> check_jog(const v1::JointJog& jog, std::span<const doub
 
 std::optional<v1::Error> check_obstacles(const v1::ObstacleSet& set) {
   if (set.obstacles_size() > kMaxObstaclesPerSet) {
-    return wire_error(v1::Error::OUT_OF_RANGE, std::to_string(set.obstacles_size()) +
-                                                   " obstacles; at most " +
-                                                   std::to_string(kMaxObstaclesPerSet) + " per set");
+    return wire_error(v1::Error::OUT_OF_RANGE,
+                      std::to_string(set.obstacles_size()) + " obstacles; at most " +
+                          std::to_string(kMaxObstaclesPerSet) + " per set");
   }
   for (int i = 0; i < set.obstacles_size(); ++i) {
     const auto& o = set.obstacles(i);

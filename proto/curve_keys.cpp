@@ -53,8 +53,9 @@ Result<void> write_curve_keypair(const CurveKeyPair& kp, const fs::path& prefix,
     for (const auto& f : {secf, pubf}) {
       if (fs::exists(fs::symlink_status(f, ec))) {
         return make_error(ErrorCode::kInvalidArgument,
-                          f.string() + " exists; refusing to overwrite a key (a lost secret key "
-                                       "locks its owner out); pass --force to replace the pair");
+                          f.string() +
+                              " exists; refusing to overwrite a key (a lost secret key "
+                              "locks its owner out); pass --force to replace the pair");
       }
     }
   }
@@ -77,7 +78,8 @@ Result<std::string> read_curve_key(const fs::path& file) {
   std::string k;
   in >> k;
   if (k.size() != 40) {
-    return make_error(ErrorCode::kParse, file.string() + ": expected a 40-character Z85 CURVE key, got " +
+    return make_error(ErrorCode::kParse, file.string() +
+                                             ": expected a 40-character Z85 CURVE key, got " +
                                              std::to_string(k.size()) + " characters");
   }
   unsigned char bin[32];
@@ -104,7 +106,8 @@ Result<std::string> read_curve_secret_key(const fs::path& file) {
     return make_error(ErrorCode::kPermission,
                       "secret key " + file.string() + " has mode " + mode +
                           ": group or others may read it, so it must be taken as known; run "
-                          "`chmod 600 " + file.string() +
+                          "`chmod 600 " +
+                          file.string() +
                           "` (and make a new key pair if others may have copied it)");
   }
   return read_curve_key(file);
@@ -122,8 +125,9 @@ Result<std::vector<std::string>> read_public_keys(const fs::path& dir) {
   std::vector<std::string> keys;
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) {
-    return make_error(ErrorCode::kNotFound, "allowlist directory " + dir.string() +
-                                                " does not exist; put the clients' .pub files there");
+    return make_error(ErrorCode::kNotFound,
+                      "allowlist directory " + dir.string() +
+                          " does not exist; put the clients' .pub files there");
   }
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     if (e.path().extension() != ".pub" || !e.is_regular_file(ec)) continue;

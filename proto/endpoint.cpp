@@ -72,8 +72,8 @@ Result<void> ensure_private_ipc_dir(const std::string& endpoint) {
     for (const auto& part : dir) {
       p /= part;
       if (::mkdir(p.c_str(), 0700) != 0 && errno != EEXIST) {
-        return make_error(ErrorCode::kIo, "cannot create the folder '" + p.string() +
-                                              "' for " + endpoint + ": " + std::strerror(errno));
+        return make_error(ErrorCode::kIo, "cannot create the folder '" + p.string() + "' for " +
+                                              endpoint + ": " + std::strerror(errno));
       }
     }
   }
@@ -85,10 +85,9 @@ Result<void> ensure_private_ipc_dir(const std::string& endpoint) {
   const std::string why_it_matters =
       ": another local user could then connect to the robot's command socket " + endpoint;
   if (!S_ISDIR(st.st_mode)) {
-    return make_error(ErrorCode::kPermission, "'" + dir.string() +
-                                                  "' is not a folder (a symlink?)" +
-                                                  why_it_matters +
-                                                  "; give an ipc:// path in a folder of your own");
+    return make_error(ErrorCode::kPermission,
+                      "'" + dir.string() + "' is not a folder (a symlink?)" + why_it_matters +
+                          "; give an ipc:// path in a folder of your own");
   }
   if (st.st_uid != ::geteuid()) {
     return make_error(ErrorCode::kPermission,

@@ -20,10 +20,14 @@ std::string errno_text(int e) { return std::strerror(e); }
 
 Error io_error(const std::string& what, const fs::path& p, int e) {
   std::string hint;
-  if (e == ENOSPC || e == EDQUOT) hint = "; free some space on that filesystem";
-  else if (e == EFBIG) hint = "; the file is larger than allowed (ulimit -f / filesystem limit)";
-  else if (e == EACCES || e == EPERM || e == EROFS) hint = "; choose a writable folder";
-  else if (e == ENOENT) hint = "; create the folder first";
+  if (e == ENOSPC || e == EDQUOT)
+    hint = "; free some space on that filesystem";
+  else if (e == EFBIG)
+    hint = "; the file is larger than allowed (ulimit -f / filesystem limit)";
+  else if (e == EACCES || e == EPERM || e == EROFS)
+    hint = "; choose a writable folder";
+  else if (e == ENOENT)
+    hint = "; create the folder first";
   return Error{ErrorCode::kIo, what + " '" + p.string() + "': " + errno_text(e) + hint};
 }
 
@@ -54,8 +58,9 @@ Result<AtomicFile> AtomicFile::create(const fs::path& target, WriteOptions optio
     struct stat st {};
     if (::lstat(target.c_str(), &st) == 0) {
       return make_error(ErrorCode::kInvalidArgument,
-                        "'" + target.string() + "' exists; refusing to overwrite it (remove it, "
-                        "or ask for an overwrite, e.g. --force)");
+                        "'" + target.string() +
+                            "' exists; refusing to overwrite it (remove it, "
+                            "or ask for an overwrite, e.g. --force)");
     }
   }
   AtomicFile f;
@@ -187,7 +192,8 @@ Result<void> AtomicFile::commit() {
   return fsync_directory(parent_of(target_));
 }
 
-Result<void> write_file_atomic(const fs::path& target, std::string_view data, WriteOptions options) {
+Result<void> write_file_atomic(const fs::path& target, std::string_view data,
+                               WriteOptions options) {
   auto f = AtomicFile::create(target, options);
   if (!f) return std::unexpected(f.error());
   if (auto w = f->write(data); !w) return w;
@@ -231,14 +237,15 @@ Result<void> commit_directory(const fs::path& staging, const fs::path& target, m
   if (::lstat(target.c_str(), &st) != 0) {
     if (errno != ENOENT) return fail(io_error("cannot inspect", target, errno));
     if (::renameat2(AT_FDCWD, staging.c_str(), AT_FDCWD, target.c_str(), RENAME_NOREPLACE) != 0 &&
-        !((errno == EINVAL || errno == ENOSYS) && std::rename(staging.c_str(), target.c_str()) == 0)) {
+        !((errno == EINVAL || errno == ENOSYS) &&
+          std::rename(staging.c_str(), target.c_str()) == 0)) {
       return fail(io_error("cannot move the new folder to", target, errno));
     }
     return fsync_directory(parent_of(target));
   }
   if (!S_ISDIR(st.st_mode)) {
-    return fail(Error{ErrorCode::kInvalidArgument,
-                      "'" + target.string() + "' exists and is not a folder"});
+    return fail(
+        Error{ErrorCode::kInvalidArgument, "'" + target.string() + "' exists and is not a folder"});
   }
   if (::renameat2(AT_FDCWD, staging.c_str(), AT_FDCWD, target.c_str(), RENAME_EXCHANGE) != 0) {
     if (errno != EINVAL && errno != ENOSYS) {

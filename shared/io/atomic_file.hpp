@@ -22,8 +22,8 @@
 namespace sai::io {
 
 struct WriteOptions {
-  mode_t mode = 0644;      // permissions of the new file (the umask can only remove bits)
-  bool overwrite = true;   // false: refuse (kInvalidArgument) when the target exists; race-free
+  mode_t mode = 0644;     // permissions of the new file (the umask can only remove bits)
+  bool overwrite = true;  // false: refuse (kInvalidArgument) when the target exists; race-free
 };
 
 class AtomicFile {

@@ -104,22 +104,22 @@ TEST_F(Access, ObserverKeysCannotOperate) {
 
 TEST_F(Access, InsecureServesLoopbackOnly) {
   int rc = -1;
-  const std::string out = run_cmd(kBin + "/host/sai-host serve --robot " + kRobot +
-                                      " --insecure --listen tcp://0.0.0.0:17540 --rt " + rt_ep_ +
-                                      " --duration 1",
-                                  &rc);
+  const std::string out =
+      run_cmd(kBin + "/host/sai-host serve --robot " + kRobot +
+                  " --insecure --listen tcp://0.0.0.0:17540 --rt " + rt_ep_ + " --duration 1",
+              &rc);
   EXPECT_EQ(rc, 2) << out;
   EXPECT_NE(out.find("loopback"), std::string::npos) << out;
-  const std::string lan = run_cmd(kBin + "/host/sai-host serve --robot " + kRobot +
-                                      " --insecure --listen tcp://192.0.2.10:17540 --rt " + rt_ep_ +
-                                      " --duration 1",
-                                  &rc);
+  const std::string lan =
+      run_cmd(kBin + "/host/sai-host serve --robot " + kRobot +
+                  " --insecure --listen tcp://192.0.2.10:17540 --rt " + rt_ep_ + " --duration 1",
+              &rc);
   EXPECT_EQ(rc, 2) << lan;
   // Loopback is fine.
-  const std::string lo = run_cmd(kBin + "/host/sai-host serve --robot " + kRobot +
-                                     " --insecure --listen ipc://" + (dir_ / "lo").string() +
-                                     " --rt " + rt_ep_ + " --duration 0.3",
-                                 &rc);
+  const std::string lo =
+      run_cmd(kBin + "/host/sai-host serve --robot " + kRobot + " --insecure --listen ipc://" +
+                  (dir_ / "lo").string() + " --rt " + rt_ep_ + " --duration 0.3",
+              &rc);
   EXPECT_EQ(rc, 0) << lo;
 }
 

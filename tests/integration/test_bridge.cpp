@@ -204,7 +204,7 @@ TEST_F(Bridge, LeaseConflictBetweenTwoOperators) {
 }
 
 TEST_F(Bridge, UnauthorizedCurveKeyIsRefused) {
-  for (const auto& p : {dir_ / "keys" / "server", dir_ / "keys" / "clients" / "good", dir_ / "rogue"}) {
+  for (const auto& p : {dir_ / "keys" / "server", dir_ / "keys" / "clients" / "operators" / "good", dir_ / "rogue"}) {
     auto kp = proto::generate_curve_keypair();
     ASSERT_TRUE(kp.has_value());
     ASSERT_TRUE(proto::write_curve_keypair(*kp, p).has_value());
@@ -214,7 +214,7 @@ TEST_F(Bridge, UnauthorizedCurveKeyIsRefused) {
   auto o = opts("good");
   o.insecure = false;
   o.server_key_file = (dir_ / "keys" / "server.pub").string();
-  o.key_file = (dir_ / "keys" / "clients" / "good.key").string();
+  o.key_file = (dir_ / "keys" / "clients" / "operators" / "good.key").string();
   auto good = connect(o);
   ASSERT_NE(good, nullptr);
   EXPECT_TRUE(good->status().has_value());

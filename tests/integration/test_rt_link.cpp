@@ -86,16 +86,14 @@ v1::Frame goal(double x, double y, double z, double w = 1.0, const std::string& 
   return f;
 }
 
-bool has_arm(const v1::Frame& f) {
-  return f.has_robot_state() && f.robot_state().arms_size() > 0;
-}
+bool has_arm(const v1::Frame& f) { return f.has_robot_state() && f.robot_state().arms_size() > 0; }
 
 class RtLink : public test::ProcessTest {
  protected:
   RtLink() : ProcessTest("sai_rt_link") {}
   void start_rt(std::vector<std::string> extra) {
-    std::vector<std::string> a{kBin + "/rt/sai-rt", "--robot", kRobot, "--hal",     "sim",
-                               "--duration",        "120",   "--planner", "rmrc"};
+    std::vector<std::string> a{kBin + "/rt/sai-rt", "--robot", kRobot,      "--hal", "sim",
+                               "--duration",        "120",     "--planner", "rmrc"};
     a.insert(a.end(), extra.begin(), extra.end());
     rt_.start(a, dir_ / "rt.log");
   }
@@ -119,18 +117,17 @@ TEST_F(RtLink, DirectClientGetsEveryFieldValidatedBySaiRt) {
   std::optional<v1::Frame> t0;
   for (int i = 0; i < 100 && !t0; ++i) {
     p.send(hb);
-    t0 = p.wait([](const v1::Frame& f) {
-      return f.has_timing() && f.timing().frames_received() > 0;
-    }, 0.2);
+    t0 = p.wait(
+        [](const v1::Frame& f) { return f.has_timing() && f.timing().frames_received() > 0; }, 0.2);
   }
   ASSERT_TRUE(t0.has_value()) << "sai-rt never heard the raw peer";
   const std::uint64_t rejected0 = t0->timing().frames_rejected();
 
   // Each of these passes the old sai-rt and moves (or could move) the arm.
   std::vector<v1::Frame> bad;
-  bad.push_back(goal(5.0, 0.0, 0.5));                // outside the workspace box
-  bad.push_back(goal(home.x(), home.y(), -2.0));     // below the table
-  bad.push_back(goal(home.x(), home.y(), home.z(), 0.5));  // quaternion norm 0.5
+  bad.push_back(goal(5.0, 0.0, 0.5));                              // outside the workspace box
+  bad.push_back(goal(home.x(), home.y(), -2.0));                   // below the table
+  bad.push_back(goal(home.x(), home.y(), home.z(), 0.5));          // quaternion norm 0.5
   bad.push_back(goal(home.x(), home.y(), home.z(), 1.0, "left"));  // no such arm
   {
     v1::Frame j;
@@ -147,7 +144,8 @@ TEST_F(RtLink, DirectClientGetsEveryFieldValidatedBySaiRt) {
   }
   {
     v1::Frame o;
-    for (int k = 0; k < 40; ++k) o.mutable_obstacles()->add_obstacles()->mutable_size()->set_x(0.01);
+    for (int k = 0; k < 40; ++k)
+      o.mutable_obstacles()->add_obstacles()->mutable_size()->set_x(0.01);
     bad.push_back(o);  // more than 32 (was silently truncated)
   }
   {
@@ -170,8 +168,8 @@ TEST_F(RtLink, DirectClientGetsEveryFieldValidatedBySaiRt) {
   auto t1 = p.wait([&](const v1::Frame& f) {
     return f.has_timing() && f.timing().frames_rejected() >= expected;
   });
-  ASSERT_TRUE(t1.has_value()) << "sai-rt did not reject all " << bad.size() + 1
-                              << " bad frames\n" << slurp(dir_ / "rt.log");
+  ASSERT_TRUE(t1.has_value()) << "sai-rt did not reject all " << bad.size() + 1 << " bad frames\n"
+                              << slurp(dir_ / "rt.log");
   EXPECT_EQ(t1->timing().frames_rejected(), expected);
   EXPECT_EQ(t1->timing().goals_received(), 0u);
   EXPECT_EQ(t1->timing().jogs_received(), 0u);
@@ -190,7 +188,8 @@ TEST_F(RtLink, DirectClientGetsEveryFieldValidatedBySaiRt) {
 
   // The channel works: the same goal from the host's source id is taken.
   p.send(goal(home.x(), home.y() + 0.05, home.z()));
-  auto s2 = p.wait([](const v1::Frame& f) { return has_arm(f) && f.robot_state().arms(0).goal_active(); });
+  auto s2 = p.wait(
+      [](const v1::Frame& f) { return has_arm(f) && f.robot_state().arms(0).goal_active(); });
   EXPECT_TRUE(s2.has_value()) << "a valid goal from sai-host's source id was not taken";
 }
 
@@ -199,9 +198,9 @@ TEST_F(RtLink, DefaultLinkIsPrivateIpcAndSaiHostFindsIt) {
   fs::create_directories(xdg);
   ::setenv("XDG_RUNTIME_DIR", xdg.c_str(), 1);  // inherited by the children
   start_rt({"--host"});
-  host_.start({kBin + "/host/sai-host", "serve", "--robot", kRobot, "--insecure", "--listen",
-               op_ep_},
-              dir_ / "host.log");
+  host_.start(
+      {kBin + "/host/sai-host", "serve", "--robot", kRobot, "--insecure", "--listen", op_ep_},
+      dir_ / "host.log");
   ::unsetenv("XDG_RUNTIME_DIR");
   client::ClientOptions o;
   o.endpoint = op_ep_;
@@ -211,8 +210,10 @@ TEST_F(RtLink, DefaultLinkIsPrivateIpcAndSaiHostFindsIt) {
   std::unique_ptr<client::Client> c;
   for (int i = 0; i < 20 && !c; ++i) {
     auto r = client::Client::connect(o);
-    if (r) c = std::move(*r);
-    else std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    if (r)
+      c = std::move(*r);
+    else
+      std::this_thread::sleep_for(std::chrono::milliseconds(250));
   }
   ASSERT_NE(c, nullptr);
   bool linked = false;
@@ -235,14 +236,15 @@ TEST_F(RtLink, OpenFoldersAndNonLoopbackTcpAreRefused) {
   fs::create_directories(open_dir);
   ASSERT_EQ(::chmod(open_dir.c_str(), 0755), 0);
   int rc = -1;
-  std::string out = run_cmd(kBin + "/rt/sai-rt --robot " + kRobot + " --duration 1 --host-endpoint ipc://" +
-                                (open_dir / "rt").string(),
+  std::string out = run_cmd(kBin + "/rt/sai-rt --robot " + kRobot +
+                                " --duration 1 --host-endpoint ipc://" + (open_dir / "rt").string(),
                             &rc);
   EXPECT_EQ(rc, 2) << out;
   EXPECT_NE(out.find("chmod 700 " + open_dir.string()), std::string::npos) << out;
   // tcp:// on every interface, without CURVE.
-  out = run_cmd(kBin + "/rt/sai-rt --robot " + kRobot + " --duration 1 --host-endpoint tcp://0.0.0.0:17650",
-                &rc);
+  out = run_cmd(
+      kBin + "/rt/sai-rt --robot " + kRobot + " --duration 1 --host-endpoint tcp://0.0.0.0:17650",
+      &rc);
   EXPECT_EQ(rc, 2) << out;
   EXPECT_NE(out.find("--rt-keys"), std::string::npos) << out;
   // sai-host's side: commands to a remote sai-rt without CURVE.
@@ -266,9 +268,10 @@ TEST_F(RtLink, CurveLinkAdmitsOnlyTheHostKey) {
   // A group-readable rt.key is refused, with the fix.
   ASSERT_EQ(::chmod((keys / "rt.key").c_str(), 0640), 0);
   int rc = -1;
-  std::string out = run_cmd(kBin + "/rt/sai-rt --robot " + kRobot + " --duration 1 --host-endpoint " +
-                                ep + " --rt-keys " + keys.string(),
-                            &rc);
+  std::string out =
+      run_cmd(kBin + "/rt/sai-rt --robot " + kRobot + " --duration 1 --host-endpoint " + ep +
+                  " --rt-keys " + keys.string(),
+              &rc);
   EXPECT_EQ(rc, 2) << out;
   EXPECT_NE(out.find("chmod 600 " + (keys / "rt.key").string()), std::string::npos) << out;
   ASSERT_EQ(::chmod((keys / "rt.key").c_str(), 0600), 0);
@@ -281,11 +284,10 @@ TEST_F(RtLink, CurveLinkAdmitsOnlyTheHostKey) {
   const std::string rt_pub = *proto::read_curve_key(keys / "rt.pub");
   RawPeer host_like(ep, "tcp://127.0.0.1:" + std::to_string(port + 1), rt_pub,
                     *proto::read_curve_key(keys / "host.key"));
-  auto s = host_like.wait([](const v1::Frame& f) {
-    return has_arm(f) && f.robot_state().host_link_ok();
-  }, 15.0);
-  ASSERT_TRUE(s.has_value()) << "no state with the host's key\n" << slurp(dir_ / "rt.log")
-                             << slurp(dir_ / "host.log");
+  auto s = host_like.wait(
+      [](const v1::Frame& f) { return has_arm(f) && f.robot_state().host_link_ok(); }, 15.0);
+  ASSERT_TRUE(s.has_value()) << "no state with the host's key\n"
+                             << slurp(dir_ / "rt.log") << slurp(dir_ / "host.log");
   const auto home = s->robot_state().arms(0).ee_pose().position();
   // Another key never completes the handshake: no state, and its goal is never taken.
   RawPeer rogue(ep, "tcp://127.0.0.1:" + std::to_string(port + 1), rt_pub,

@@ -69,7 +69,7 @@ TEST_F(AtomicFileTest, StreamedWritesAppearOnlyOnCommit) {
   auto w = io::AtomicFile::create(f);
   ASSERT_TRUE(w.has_value()) << w.error().message;
   for (int i = 0; i < 1000; ++i) ASSERT_TRUE(w->write(std::to_string(i) + "\n").has_value());
-  EXPECT_EQ(read_all(f), "old\n");  // a reader still sees the old file
+  EXPECT_EQ(read_all(f), "old\n");                // a reader still sees the old file
   EXPECT_EQ(w->temp_path().parent_path(), dir_);  // the temporary file is beside the target
   ASSERT_TRUE(w->commit().has_value());
   const std::string s = read_all(f);
@@ -115,7 +115,7 @@ TEST_F(AtomicFileTest, MissingFolderIsAClearError) {
   auto r = io::write_file_atomic(dir_ / "no" / "such" / "x.txt", "x");
   ASSERT_FALSE(r.has_value());
   EXPECT_EQ(r.error().code, ErrorCode::kIo);
-  EXPECT_NE(r.error().message.find(( dir_ / "no" / "such").string()), std::string::npos)
+  EXPECT_NE(r.error().message.find((dir_ / "no" / "such").string()), std::string::npos)
       << r.error().message;
 }
 

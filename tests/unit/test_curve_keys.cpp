@@ -47,8 +47,10 @@ struct EnvGuard {
     if (const char* v = std::getenv(name.c_str())) old = v;
   }
   ~EnvGuard() {
-    if (old) ::setenv(name.c_str(), old->c_str(), 1);
-    else ::unsetenv(name.c_str());
+    if (old)
+      ::setenv(name.c_str(), old->c_str(), 1);
+    else
+      ::unsetenv(name.c_str());
   }
 };
 

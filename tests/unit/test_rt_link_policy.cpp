@@ -22,15 +22,15 @@ namespace fs = std::filesystem;
 using namespace sai;
 
 TEST(RtLinkPolicy, LoopbackEndpoints) {
-  for (const char* ep : {"ipc:///tmp/x/rt", "inproc://a", "tcp://127.0.0.1:7600",
-                         "tcp://127.1.2.3:7600", "tcp://localhost:7600", "tcp://[::1]:7600",
-                         "tcp://lo:7600"}) {
+  for (const char* ep :
+       {"ipc:///tmp/x/rt", "inproc://a", "tcp://127.0.0.1:7600", "tcp://127.1.2.3:7600",
+        "tcp://localhost:7600", "tcp://[::1]:7600", "tcp://lo:7600"}) {
     EXPECT_TRUE(proto::is_loopback(ep)) << ep;
   }
-  for (const char* ep : {"tcp://0.0.0.0:7600", "tcp://*:7600", "tcp://192.168.1.2:7600",
-                         "tcp://eth0:7600", "tcp://robot.local:7600", "tcp://128.0.0.1:7600",
-                         "tcp://127.0.0.1.evil:7600", "tcp://[::]:7600", "udp://127.0.0.1:1",
-                         "tcp://127.0.0.1"}) {
+  for (const char* ep :
+       {"tcp://0.0.0.0:7600", "tcp://*:7600", "tcp://192.168.1.2:7600", "tcp://eth0:7600",
+        "tcp://robot.local:7600", "tcp://128.0.0.1:7600", "tcp://127.0.0.1.evil:7600",
+        "tcp://[::]:7600", "udp://127.0.0.1:1", "tcp://127.0.0.1"}) {
     EXPECT_FALSE(proto::is_loopback(ep)) << ep;
   }
 }
@@ -41,8 +41,7 @@ TEST(RtLinkPolicy, DefaultEndpointIsIpcInTheUsersRunFolder) {
   ::setenv("XDG_RUNTIME_DIR", "/run/user/1000", 1);
   EXPECT_EQ(proto::default_rt_endpoint(), "ipc:///run/user/1000/sai/rt");
   ::unsetenv("XDG_RUNTIME_DIR");
-  EXPECT_EQ(proto::default_rt_endpoint(),
-            "ipc:///tmp/sai-" + std::to_string(::geteuid()) + "/rt");
+  EXPECT_EQ(proto::default_rt_endpoint(), "ipc:///tmp/sai-" + std::to_string(::geteuid()) + "/rt");
   if (saved) ::setenv("XDG_RUNTIME_DIR", saved->c_str(), 1);
 }
 
