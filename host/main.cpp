@@ -98,9 +98,9 @@ int serve(int argc, char** argv, int first) {
   }
   if (!listen.empty()) cfg->listen = listen;
   if (!rt.empty()) cfg->rt = rt;
-  if (cfg->workspace.find(model->name) == cfg->workspace.end()) {
-    std::cerr << "sai-host: warning: no workspace box for robot '" << model->name
-              << "' in the gateway config; poses are only checked for finiteness\n";
+  if (auto ws = sai::host::workspace_for(*cfg, model->name); !ws) {
+    std::cerr << "sai-host: " << ws.error().message << "\n";
+    return 2;
   }
   sai::host::GatewayOptions opts;
   opts.config = *cfg;

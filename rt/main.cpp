@@ -64,8 +64,8 @@ constexpr const char* kUsage = R"(usage: sai-rt --robot FILE [options]
   --ft-calibration FILE   F/T calibration YAML to load (default: the robot's servo.ft_calibration)
   --calibrate-ft FILE     drive the wrist through >= 12 static poses, fit bias, mass and centre
                           of mass, write FILE, and exit
-  --flight-dump PREFIX    where a fault's flight recorder is dumped (PREFIX-<arm>.csv;
-                          default sai-rt-fault)
+  --flight-dump PREFIX    where each fault's flight recorder is dumped
+                          (PREFIX-<arm>-<UTC time>-<pid>-<n>.csv; default sai-rt-fault)
   --host-endpoint EP      serve sai-host on EP (tcp://127.0.0.1:7600 = commands on 7600, state
                           on 7601; or ipc://PATH): the comms thread takes goals, teleop samples,
                           jog, obstacles and e-stop from the host; planner threads run for every
@@ -243,7 +243,7 @@ struct ArmRig {
   std::unique_ptr<rt::Planner> planner;
   std::unique_ptr<rt::PlannerThread> planner_thread;
   std::optional<rt::GoalPose> goal;
-  bool dumped = false;
+  std::uint64_t dumped = 0;  // faults dumped so far
 };
 
 std::string fmt_summary(const realtime::LatencyHistogram::Summary& s) {
@@ -457,14 +457,18 @@ int run(const Args& args) {
 
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  for (auto& rig : rigs) rig.loop->post_event(rt::EventType::kEnable);
+  for (auto& rig : rigs) rig.loop->post_event(rt::EventType::kEnable, realtime::monotonic_ns());
 
   // Comms thread (normal priority): from here on it is the one writer of setpoints, goals,
   // obstacles and events, and the one reader of the comms snapshots.
   std::unique_ptr<rt::CommsThread> comms;
   if (args.host_endpoint && !args.calibrate_ft) {
     for (auto& rig : rigs) {
-      if (rig.goal && rig.planner_thread) rig.planner_thread->submit_goal(*rig.goal);
+      if (rig.goal && rig.planner_thread) {
+        rt::GoalPose g = *rig.goal;  // given after the enable: it has the authority to move
+        g.stamp_ns = realtime::monotonic_ns();
+        rig.planner_thread->submit_goal(g);
+      }
     }
     std::vector<rt::CommsArm> carms;
     for (std::size_t i = 0; i < rigs.size(); ++i) {
@@ -497,12 +501,15 @@ int run(const Args& args) {
   auto dump_faults = [&] {
     for (std::size_t i = 0; i < rigs.size(); ++i) {
       auto& rec = rigs[i].loop->flight_recorder();
-      if (rec.frozen() && !rigs[i].dumped) {
-        const std::string file = args.flight_dump + "-" + model->arms[i].name + ".csv";
+      // Every fault is dumped (a reset releases the recorder, the next fault freezes it again),
+      // each to its own timestamped file.
+      if (rec.frozen() && rigs[i].dumped != rec.freezes()) {
+        rigs[i].dumped = rec.freezes();
+        const std::string file =
+            rt::flight_dump_path(args.flight_dump, model->arms[i].name, rigs[i].dumped).string();
         auto r = rec.dump_csv(file, model->arms[i].chain.dof());
         std::cerr << "sai-rt: arm '" << model->arms[i].name << "' faulted; flight recorder "
                   << (r ? "dumped to " + file : r.error().message) << "\n";
-        rigs[i].dumped = true;
       }
     }
   };
@@ -533,6 +540,11 @@ int run(const Args& args) {
   } else if (comms) {
     // The comms thread drives the arms; this thread only watches the clock and the faults.
     while (!g_stop.load()) {
+      if (comms->failed()) {  // it has held the arms; stop under control
+        std::cerr << "sai-rt: stopping: the comms thread failed\n";
+        rc = 6;
+        break;
+      }
       const double t = static_cast<double>(realtime::monotonic_ns() - t_start) * 1e-9;
       if (args.duration > 0.0 && t >= args.duration) break;
       dump_faults();

@@ -37,7 +37,10 @@ constexpr const char* kUsage = R"(usage: saictl [--insecure] [--server-key F --k
                                send an end-effector goal and keep the lease until reached
   jog V1,...,Vn [--arm A] [--duration S] [--rate HZ]
                                joint-velocity jog (rad/s) for S seconds (default 1)
-  estop | reset                latch / clear the e-stop (reset takes the lease)
+  estop [--timeout-ms MS]      latch the e-stop and wait until sai-rt's state shows the latch on
+                               every arm; exits 1 if that is not confirmed within MS (default 250)
+  reset                        clear the e-stop (takes the lease); never re-drives an old goal
+  cancel [--arm A]             cancel the goal of arm A (default: every arm); the arm holds
   stream FILE.csv|LETTER [--arm A] [--plane yz] [--scale M] [--center X,Y,Z] [--demo N]
                          [--rate HZ] [--settle S] [--shared] [--drop-at F --drop-for S] [--json]
                                play a teleop trajectory at its recorded timing: a letters2d
@@ -749,8 +752,9 @@ int main(int argc, char** argv) {
                 kp->public_key.c_str());
     return 0;
   }
-  static const std::vector<std::string> kCommands{"status", "lease", "goal", "jog", "estop", "reset",
-                                                  "stream", "watch", "record", "bench"};
+  static const std::vector<std::string> kCommands{"status", "lease", "goal", "jog",
+                                                  "estop", "reset", "cancel", "stream",
+                                                  "watch", "record", "bench"};
   if (std::find(kCommands.begin(), kCommands.end(), o.command) == kCommands.end()) {
     std::cerr << "saictl: unknown command '" << o.command << "' (see --help)\n";
     return 2;
@@ -771,14 +775,39 @@ int main(int argc, char** argv) {
   if (o.command == "bench") return cmd_bench(cl, o);
   v1::Frame f;
   if (o.command == "estop") {
+    // sai-host answers only once sai-rt's state shows the latch on every arm.
+    const double timeout_ms = num(o, "timeout-ms", 250.0);
+    if (!(timeout_ms > 0.0 && timeout_ms <= 60000.0)) {
+      std::cerr << "saictl estop: --timeout-ms " << timeout_ms << " is outside (0, 60000]\n";
+      return 2;
+    }
     f.mutable_estop();
-    auto r = cl.simple(f);
-    if (!r) return fail(r.error());
-    std::printf("e-stop sent\n");
+    const std::int64_t t0 = realtime::monotonic_ns();
+    auto r = cl.request(f, static_cast<int>(timeout_ms));
+    if (!r) {
+      std::cerr << "saictl: e-stop NOT confirmed within " << timeout_ms << " ms ("
+                << r.error().message
+                << "); the robot may still be moving: use the hardware e-stop\n";
+      return 1;
+    }
+    if (r->has_error()) {
+      std::cerr << "saictl: e-stop NOT confirmed: " << client::describe(r->error())
+                << "; use the hardware e-stop\n";
+      return 1;
+    }
+    std::printf("e-stop latched (confirmed by sai-rt in %.1f ms)\n",
+                static_cast<double>(realtime::monotonic_ns() - t0) * 1e-6);
     return 0;
   }
   auto l = cl.acquire_lease();
   if (!l) return fail(l.error());
+  if (o.command == "cancel") {
+    f.mutable_cancel_goal()->set_arm(str(o, "arm", ""));
+    auto r = cl.simple(f);
+    if (!r) return fail(r.error());
+    std::printf("goal cancelled\n");
+    return 0;
+  }
   f.mutable_reset();
   auto r = cl.simple(f);
   if (!r) return fail(r.error());

@@ -1,6 +1,7 @@
 # sai-host gateway defaults (issue 4 §3, docs/protocol.md). Command-line flags override
 # listen / rt. Workspace boxes are in the world frame of the robot YAML (m); a teleop sample or
-# goal outside its robot's box is refused with OUT_OF_RANGE.
+# goal outside its robot's box is refused with OUT_OF_RANGE (operator and shared-mode goals and
+# skill_origin alike); every robot needs a box (sai-host refuses to start without one).
 listen: tcp://127.0.0.1:7500        # ROUTER for requests; PUB telemetry on port + 1
 rt: tcp://127.0.0.1:7600            # sai-rt: commands on 7600, state on 7601
 lease_timeout_s: 1.0                # lease holder silent this long -> lease expires, robot holds
@@ -10,6 +11,7 @@ request_burst: 500                  # per-client token bucket (depth)
 teleop_max_rate_hz: 2000            # per client and arm: teleop / jog samples faster -> RATE_LIMITED
 heartbeat_hz: 50                    # host -> rt liveness (sai-rt holds on silence)
 rt_timeout_ms: 500                  # no state from sai-rt this long -> rt_link_ok = false
+estop_ack_timeout_ms: 1000          # e-stop Ok only once sai-rt shows the latch; else Error after this
 max_sessions: 64
 workspace:
   jaco2: {min: [-0.9, -0.9, -0.3], max: [0.9, 0.9, 1.1]}

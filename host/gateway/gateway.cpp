@@ -1,5 +1,6 @@
 #include "host/gateway/gateway.hpp"
 
+#include <map>
 #include <set>
 #include <thread>
 #include <vector>
@@ -27,6 +28,22 @@ struct Gateway::Impl {
   std::set<std::string> allowlist;  // Z85 public keys
   std::uint64_t rt_seq = 0;
   GatewayStats stats;
+  std::map<std::string, bool> delimited;  // per client id: REQ-style empty delimiter frame
+
+  void reply(const std::string& id, v1::Frame& f) {
+    proto::stamp(f, "sai-host", 0);
+    const std::string out = proto::encode(f);
+    const auto d = delimited.find(id);
+    try {
+      im_send(id, d != delimited.end() && d->second, out);
+    } catch (const zmq::error_t&) {
+    }
+  }
+  void im_send(const std::string& id, bool delim, const std::string& out) {
+    router.send(zmq::buffer(id), zmq::send_flags::sndmore | zmq::send_flags::dontwait);
+    if (delim) router.send(zmq::str_buffer(""), zmq::send_flags::sndmore | zmq::send_flags::dontwait);
+    (void)router.send(zmq::buffer(out), zmq::send_flags::dontwait);
+  }
 
   Impl(GatewayOptions o, const robot::RobotModel& m) : options(std::move(o)), core(options.config, m) {}
 
@@ -81,6 +98,7 @@ Gateway::~Gateway() = default;
 
 Result<std::unique_ptr<Gateway>> Gateway::create(GatewayOptions options,
                                                  const robot::RobotModel& model) {
+  if (auto ws = workspace_for(options.config, model.name); !ws) return std::unexpected(ws.error());
   auto ops = proto::operator_endpoints(options.config.listen);
   if (!ops) return std::unexpected(ops.error());
   auto rt = proto::rt_endpoints(options.config.rt);
@@ -174,6 +192,7 @@ void Gateway::run(const std::atomic<bool>& stop) {
   const auto hb_period = [&] { return static_cast<std::int64_t>(1e9 / im.core.config().heartbeat_hz); };
   std::int64_t next_hb = realtime::monotonic_ns();
   std::vector<zmq::message_t> parts;
+  std::vector<std::pair<std::string, v1::Frame>> deferred;
   while (!stop.load()) {
     zmq::pollitem_t items[] = {{static_cast<void*>(im.router), 0, ZMQ_POLLIN, 0},
                                {static_cast<void*>(im.rt_sub), 0, ZMQ_POLLIN, 0},
@@ -205,11 +224,9 @@ void Gateway::run(const std::atomic<bool>& stop) {
           reply = im.core.on_request(id, payload.data(), payload.size(), now, to_rt);
         }
         if (reply.has_error()) ++im.stats.errors;
-        proto::stamp(reply, "sai-host", 0);
-        const std::string out = proto::encode(reply);
-        im.router.send(zmq::buffer(id), zmq::send_flags::sndmore | zmq::send_flags::dontwait);
-        if (delimited) im.router.send(zmq::str_buffer(""), zmq::send_flags::sndmore | zmq::send_flags::dontwait);
-        (void)im.router.send(zmq::buffer(out), zmq::send_flags::dontwait);
+        if (im.delimited.size() < 4096 || im.delimited.count(id) != 0) im.delimited[id] = delimited;
+        // A reply with no body is deferred (e-stop: sent once sai-rt shows the latch).
+        if (reply.body_case() != v1::Frame::BODY_NOT_SET) im.reply(id, reply);
         for (auto& f : to_rt) im.send_rt(f);
         to_rt.clear();
       }
@@ -229,6 +246,12 @@ void Gateway::run(const std::atomic<bool>& stop) {
     }
     const std::int64_t now = realtime::monotonic_ns();
     im.core.tick(now, to_rt);
+    deferred.clear();
+    im.core.drain_replies(deferred);
+    for (auto& [id, f] : deferred) {
+      if (f.has_error()) ++im.stats.errors;
+      im.reply(id, f);
+    }
     if (now >= next_hb) {
       next_hb = now + hb_period();
       v1::Frame hb;

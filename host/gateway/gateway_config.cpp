@@ -8,13 +8,28 @@ std::filesystem::path default_gateway_config() {
   return std::filesystem::path(SAI_SOURCE_DIR) / "config" / "host" / "gateway.yaml";
 }
 
+Result<WorkspaceBox> workspace_for(const GatewayConfig& config, const std::string& robot) {
+  auto it = config.workspace.find(robot);
+  if (it == config.workspace.end()) {
+    std::string known;
+    for (const auto& [name, box] : config.workspace) known += (known.empty() ? "" : ", ") + name;
+    return make_error(ErrorCode::kInvalidArgument,
+                      "gateway config: no workspace box for robot '" + robot + "' (boxes for: " +
+                          (known.empty() ? std::string("none") : known) +
+                          "); add `workspace: {" + robot +
+                          ": {min: [x, y, z], max: [x, y, z]}}` (world frame, m) to the gateway "
+                          "config (config/host/gateway.yaml)");
+  }
+  return it->second;
+}
+
 Result<GatewayConfig> load_gateway_config(const std::filesystem::path& file) {
   auto root = config::Node::load_file(file);
   if (!root) return std::unexpected(root.error());
   auto keys = root->expect_keys({"listen", "rt", "lease_timeout_s", "max_frame_bytes",
                                  "requests_per_s", "request_burst", "teleop_max_rate_hz",
                                  "heartbeat_hz", "rt_timeout_ms", "max_sessions", "workspace",
-                                 "shared"});
+                                 "shared", "estop_ack_timeout_ms"});
   if (!keys) return std::unexpected(keys.error());
   GatewayConfig c;
   auto str = [&](const char* k, std::string& out) -> Result<void> {
@@ -43,6 +58,7 @@ Result<GatewayConfig> load_gateway_config(const std::filesystem::path& file) {
                  positive("requests_per_s", c.requests_per_s), positive("request_burst", c.request_burst),
                  positive("teleop_max_rate_hz", c.teleop_max_rate_hz),
                  positive("heartbeat_hz", c.heartbeat_hz), positive("rt_timeout_ms", c.rt_timeout_ms),
+                 positive("estop_ack_timeout_ms", c.estop_ack_timeout_ms),
                  positive("max_sessions", sessions)}) {
     if (!r) return std::unexpected(r.error());
   }

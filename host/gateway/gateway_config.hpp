@@ -11,9 +11,10 @@
 
 namespace sai::host {
 
+// A default-constructed box contains nothing (fail closed): every robot needs its entry.
 struct WorkspaceBox {
-  std::array<double, 3> min{-1e9, -1e9, -1e9};
-  std::array<double, 3> max{1e9, 1e9, 1e9};
+  std::array<double, 3> min{1.0, 1.0, 1.0};
+  std::array<double, 3> max{-1.0, -1.0, -1.0};
   bool contains(double x, double y, double z) const {
     return x >= min[0] && x <= max[0] && y >= min[1] && y <= max[1] && z >= min[2] && z <= max[2];
   }
@@ -37,12 +38,18 @@ struct GatewayConfig {
   double teleop_max_rate_hz = 2000.0;
   double heartbeat_hz = 50.0;
   double rt_timeout_ms = 500.0;
+  // E-stop acknowledgement: the Ok reply waits for sai-rt's state to show every arm's latch;
+  // without it within this time the reply is an Error.
+  double estop_ack_timeout_ms = 1000.0;
   int max_sessions = 64;
   std::map<std::string, WorkspaceBox> workspace;  // by robot name
   SharedModeConfig shared;
 };
 
 Result<GatewayConfig> load_gateway_config(const std::filesystem::path& file);
+
+// The robot's workspace box; a robot without a `workspace` entry is a configuration error.
+Result<WorkspaceBox> workspace_for(const GatewayConfig& config, const std::string& robot);
 
 // The installed default (SAI_SOURCE_DIR/config/host/gateway.yaml).
 std::filesystem::path default_gateway_config();

@@ -66,6 +66,27 @@ void GatewayCore::end_shared(std::vector<v1::Frame>* to_rt) {
   telemetry_.push_back(std::move(st));
 }
 
+void GatewayCore::cancel_all_goals(std::vector<v1::Frame>& to_rt) {
+  v1::Frame c;
+  c.mutable_cancel_goal();  // empty arm: every arm
+  to_rt.push_back(std::move(c));
+}
+
+std::optional<std::string> GatewayCore::outside_workspace(const v1::Pose& p,
+                                                          const std::string& what) const {
+  const auto& v = p.position();
+  if (workspace_.contains(v.x(), v.y(), v.z())) return std::nullopt;
+  return what + " " + fmt3(v.x(), v.y(), v.z()) + " m is outside the workspace " +
+         fmt3(workspace_.min[0], workspace_.min[1], workspace_.min[2]) + " .. " +
+         fmt3(workspace_.max[0], workspace_.max[1], workspace_.max[2]) + " of " + robot_ +
+         " (config/host/gateway.yaml)";
+}
+
+void GatewayCore::drain_replies(std::vector<std::pair<std::string, v1::Frame>>& out) {
+  for (auto& r : replies_) out.push_back(std::move(r));
+  replies_.clear();
+}
+
 void GatewayCore::drain_telemetry(std::vector<v1::Frame>& to_ops) {
   for (auto& f : telemetry_) to_ops.push_back(std::move(f));
   telemetry_.clear();
@@ -104,6 +125,9 @@ v1::Frame GatewayCore::set_mode(ClientRecord& c, const v1::Frame& f, std::vector
   Eigen::Vector3d origin;
   if (sm.has_skill_origin()) {
     origin = {sm.skill_origin().x(), sm.skill_origin().y(), sm.skill_origin().z()};
+    v1::Pose op;
+    *op.mutable_position() = sm.skill_origin();
+    if (auto e = outside_workspace(op, "set_mode.skill_origin")) return err(E::OUT_OF_RANGE, *e);
   } else {
     const v1::ArmState* st = nullptr;
     if (rt_state_) {
@@ -246,14 +270,7 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
       return err(E::OUT_OF_RANGE, what + ".orientation has norm " + std::to_string(n) +
                                       "; send a unit quaternion (w, x, y, z)");
     }
-    const auto& v = p.position();
-    if (!workspace_.contains(v.x(), v.y(), v.z())) {
-      return err(E::OUT_OF_RANGE,
-                 what + ".position " + fmt3(v.x(), v.y(), v.z()) + " m is outside the workspace " +
-                     fmt3(workspace_.min[0], workspace_.min[1], workspace_.min[2]) + " .. " +
-                     fmt3(workspace_.max[0], workspace_.max[1], workspace_.max[2]) + " of " +
-                     robot_ + " (config/host/gateway.yaml)");
-    }
+    if (auto e = outside_workspace(p, what + ".position")) return err(E::OUT_OF_RANGE, *e);
     return std::nullopt;
   };
   auto check_arm = [&](const std::string& name, int& idx) -> std::optional<v1::Frame> {
@@ -298,12 +315,15 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
         if (a == v1::LeaseRequest::RENEW && expired) {
           return err(E::NO_LEASE, "no lease to renew (expired or never acquired); acquire it");
         }
+        // A new holder never inherits a goal: whatever was being driven is cancelled.
+        if (!holds_lease(id, now_ns)) cancel_all_goals(to_rt);
         lease_holder_ = id;
         lease_expires_ns_ = now_ns + static_cast<std::int64_t>(config_.lease_timeout_s * 1e9);
       } else if (a == v1::LeaseRequest::RELEASE) {
         if (holds_lease(id, now_ns)) {
           lease_holder_.reset();
           end_shared(&to_rt);
+          cancel_all_goals(to_rt);
           v1::Frame h;
           h.mutable_hold();
           to_rt.push_back(h);
@@ -353,11 +373,24 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
       return r;
     }
     case v1::Frame::kEstop: {
-      // Any session may stop the robot, lease or not.
+      // Any session may stop the robot, lease or not. The reply waits for sai-rt's state to show
+      // the latch on every arm (on_rt_frame), or becomes an Error after estop_ack_timeout_ms.
       v1::Frame e;
       e.mutable_estop();
       to_rt.push_back(e);
-      return ok_reply("e-stop sent");
+      pending_estops_.push_back({id, now_ns});
+      return v1::Frame{};  // deferred
+    }
+    case v1::Frame::kCancelGoal: {
+      if (auto e = need_lease()) return *e;
+      if (!f.cancel_goal().arm().empty()) {
+        int idx = -1;
+        if (auto e = check_arm(f.cancel_goal().arm(), idx)) return *e;
+      }
+      to_rt.push_back(f);
+      return ok_reply(f.cancel_goal().arm().empty() ? "goals cancelled on every arm"
+                                                    : "goal cancelled on arm '" +
+                                                          f.cancel_goal().arm() + "'");
     }
     case v1::Frame::kReset:
     case v1::Frame::kHold: {
@@ -430,6 +463,14 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
                                         " obstacles; at most 32 per set");
       }
       for (int i = 0; i < os.obstacles_size(); ++i) {
+        // Unknown shapes fail closed: the planner could not keep the arm away from them.
+        const int shape = static_cast<int>(os.obstacles(i).shape());
+        if (!v1::Obstacle::Shape_IsValid(shape)) {
+          return err(E::OUT_OF_RANGE, "obstacles[" + std::to_string(i) + "].shape = " +
+                                          std::to_string(shape) +
+                                          " is not a known shape; send SPHERE (0), BOX (1), "
+                                          "CAPSULE (2) or CYLINDER (3)");
+        }
         const auto& s = os.obstacles(i).size();
         if (s.x() < 0 || s.y() < 0 || s.z() < 0 || s.x() > 10 || s.y() > 10 || s.z() > 10) {
           return err(E::OUT_OF_RANGE, "obstacles[" + std::to_string(i) +
@@ -447,15 +488,61 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
 
 void GatewayCore::on_rt_frame(const v1::Frame& f, std::int64_t now_ns) {
   rt_last_ns_ = now_ns;
-  if (f.has_robot_state()) rt_state_ = f.robot_state();
+  if (!f.has_robot_state()) return;
+  rt_state_ = f.robot_state();
+  // E-stop acknowledgement: this state arrived after the requests; does it show every arm's
+  // latch?
+  if (pending_estops_.empty()) return;
+  bool latched = rt_state_->arms_size() == static_cast<int>(arms_.size());
+  for (const auto& a : rt_state_->arms()) latched = latched && a.estop_latched();
+  if (!latched) return;
+  for (const auto& p : pending_estops_) {
+    replies_.emplace_back(p.id, ok_reply("e-stop latched on every arm (sai-rt confirmed)"));
+  }
+  pending_estops_.clear();
 }
 
 void GatewayCore::tick(std::int64_t now_ns, std::vector<v1::Frame>& to_rt) {
-  if (shared_) shared_->tick(now_ns, to_rt, telemetry_);
+  const auto ack_timeout = static_cast<std::int64_t>(config_.estop_ack_timeout_ms * 1e6);
+  for (auto it = pending_estops_.begin(); it != pending_estops_.end();) {
+    if (now_ns - it->sent_ns <= ack_timeout) {
+      ++it;
+      continue;
+    }
+    auto c = clients_.find(it->id);
+    v1::Error e = proto::wire_error(
+        v1::Error::RT_UNAVAILABLE,
+        "e-stop sent to sai-rt, but its state did not show the latch on every arm within " +
+            std::to_string(static_cast<int>(config_.estop_ack_timeout_ms)) +
+            " ms; the robot may still be moving: use the hardware e-stop and check sai-rt");
+    if (c != clients_.end()) {
+      replies_.emplace_back(it->id, error_reply(c->second, std::move(e)));
+    } else {
+      v1::Frame f;
+      *f.mutable_error() = std::move(e);
+      replies_.emplace_back(it->id, std::move(f));
+    }
+    it = pending_estops_.erase(it);
+  }
+  if (shared_) {
+    // Shared-mode goals pass the same workspace box as operator goals.
+    std::vector<v1::Frame> produced;
+    shared_->tick(now_ns, produced, telemetry_);
+    for (auto& f : produced) {
+      const v1::Pose* p = f.has_goal() ? &f.goal().pose() : f.has_teleop() ? &f.teleop().pose()
+                                                                            : nullptr;
+      if (p != nullptr && outside_workspace(*p, "shared-mode goal")) {
+        ++shared_goals_refused_;
+        continue;
+      }
+      to_rt.push_back(std::move(f));
+    }
+  }
   if (lease_holder_ && now_ns > lease_deadline_ns()) {
     lease_holder_.reset();
     ++lease_expiries_;
     end_shared(&to_rt);
+    cancel_all_goals(to_rt);
     v1::Frame h;
     h.mutable_hold();
     to_rt.push_back(h);

@@ -3,8 +3,13 @@
 // client name, role), the control lease (one operator per robot; expires when its holder is
 // silent for lease_timeout_s), per-client token-bucket rate limits and error counters, and
 // validates everything (size cap, parse, version, finite, known arm, workspace box, joint
-// velocity limits, sample rate) before a command is queued for sai-rt. A bad request is an
-// Error reply and a counter; nothing throws.
+// velocity limits, sample rate, obstacle shapes) before a command is queued for sai-rt. A bad
+// request is an Error reply and a counter; nothing throws.
+// Motion authority (docs/safety.md): every lease change (a new holder, release, expiry) sends
+// sai-rt a CancelGoal for every arm (release and expiry also a Hold), shared-mode goals pass the
+// same workspace box as operator goals, and an Estop is answered only once sai-rt's state shows
+// every arm's estop_latched (deferred reply, drain_replies) or with an Error after
+// estop_ack_timeout_ms.
 #pragma once
 
 #include <cstdint>
@@ -47,7 +52,8 @@ class GatewayCore {
   GatewayCore(GatewayConfig config, const robot::RobotModel& model);
 
   // One request from client `id` (the ROUTER routing id). Returns the reply; commands for
-  // sai-rt are appended to `to_rt` (header not yet stamped).
+  // sai-rt are appended to `to_rt` (header not yet stamped). A frame with no body means the reply
+  // is deferred (Estop): it comes later from drain_replies.
   v1::Frame on_request(const std::string& id, const void* data, std::size_t size,
                        std::int64_t now_ns, std::vector<v1::Frame>& to_rt);
   // State and statistics from sai-rt.
@@ -56,6 +62,10 @@ class GatewayCore {
   void tick(std::int64_t now_ns, std::vector<v1::Frame>& to_rt);
   // Frames for operators (SkillStatus in shared mode) produced since the last call.
   void drain_telemetry(std::vector<v1::Frame>& to_ops);
+  // Deferred replies that are due: (client id, reply).
+  void drain_replies(std::vector<std::pair<std::string, v1::Frame>>& out);
+  std::size_t pending_estops() const { return pending_estops_.size(); }
+  std::uint64_t shared_goals_refused() const { return shared_goals_refused_; }
   // Makes MODE_SHARED available (sai-host --skills DIR).
   void enable_shared(std::unique_ptr<SharedMode> shared) { shared_ = std::move(shared); }
   const SharedMode* shared() const { return shared_.get(); }
@@ -77,6 +87,9 @@ class GatewayCore {
   // The lease expiry, extended by max_autonomy_s while a skill drives the shared arm.
   std::int64_t lease_deadline_ns() const;
   void end_shared(std::vector<v1::Frame>* to_rt);
+  // Lease changed hands (or ended): no goal of the previous holder survives.
+  void cancel_all_goals(std::vector<v1::Frame>& to_rt);
+  std::optional<std::string> outside_workspace(const v1::Pose& p, const std::string& what) const;
   v1::Frame set_mode(ClientRecord& c, const v1::Frame& f, std::vector<v1::Frame>& to_rt);
 
   GatewayConfig config_;
@@ -94,6 +107,13 @@ class GatewayCore {
   std::uint64_t session_counter_ = 0;
   std::unique_ptr<SharedMode> shared_;
   std::vector<v1::Frame> telemetry_;
+  struct PendingEstop {
+    std::string id;
+    std::int64_t sent_ns = 0;
+  };
+  std::vector<PendingEstop> pending_estops_;
+  std::vector<std::pair<std::string, v1::Frame>> replies_;
+  std::uint64_t shared_goals_refused_ = 0;
 };
 
 }  // namespace sai::host

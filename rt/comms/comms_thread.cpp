@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <exception>
+#include <stdexcept>
 #include <map>
 #include <zmq.hpp>
 
@@ -141,6 +143,25 @@ CommsStats CommsThread::stats() const {
 }
 
 void CommsThread::run() noexcept {
+  // Whatever goes wrong in here (an exception from ZeroMQ, protobuf or an allocation), the arms
+  // are held -- without the event queue -- and the failure is reported; sai-rt then stops
+  // (main watches failed()).
+  const char* what = nullptr;
+  try {
+    serve();
+    return;
+  } catch (const std::exception& e) {
+    what = e.what();
+    std::fprintf(stderr, "sai-rt: comms thread failed: %s; holding every arm\n", what);
+  } catch (...) {
+    std::fprintf(stderr, "sai-rt: comms thread failed (unknown exception); holding every arm\n");
+  }
+  const std::int64_t now = realtime::monotonic_ns();
+  for (auto& a : arms_) a.loop->hold_all(now);
+  failed_.store(true, std::memory_order_release);
+}
+
+void CommsThread::serve() {
   auto& im = *impl_;
   const auto state_period = static_cast<std::int64_t>(1e9 / options_.state_rate_hz);
   const auto stats_period = static_cast<std::int64_t>(1e9 / options_.stats_rate_hz);
@@ -158,7 +179,11 @@ void CommsThread::run() noexcept {
     return -1;
   };
   auto post_all = [&](EventType t, std::int64_t now) {
-    for (auto& a : arms_) a.loop->post_event(t, now);
+    for (auto& a : arms_) a.loop->post_event(t, now);  // a full queue counts events_dropped
+    events_.fetch_add(1, std::memory_order_relaxed);
+  };
+  auto hold_all = [&](std::int64_t now) {
+    for (auto& a : arms_) a.loop->hold_all(now);
     events_.fetch_add(1, std::memory_order_relaxed);
   };
 
@@ -250,9 +275,26 @@ void CommsThread::run() noexcept {
         }
         break;
       }
-      case v1::Frame::kEstop: post_all(EventType::kEstop, now); break;
+      case v1::Frame::kEstop:
+        // No queue in between: the sticky atomic is read by the servo loop every cycle.
+        for (auto& a : arms_) a.loop->request_estop(now);
+        events_.fetch_add(1, std::memory_order_relaxed);
+        break;
       case v1::Frame::kReset: post_all(EventType::kReset, now); break;
-      case v1::Frame::kHold: post_all(EventType::kHold, now); break;
+      case v1::Frame::kHold: hold_all(now); break;
+      case v1::Frame::kCancelGoal: {
+        const auto& arm = f.cancel_goal().arm();
+        const int idx = arm.empty() ? -1 : arm_index(arm);
+        if (!arm.empty() && idx < 0) {
+          rejected_.fetch_add(1, std::memory_order_relaxed);
+          break;
+        }
+        for (std::size_t i = 0; i < arms_.size(); ++i) {
+          if (idx < 0 || static_cast<std::size_t>(idx) == i) arms_[i].loop->cancel_goals(now);
+        }
+        events_.fetch_add(1, std::memory_order_relaxed);
+        break;
+      }
       case v1::Frame::kSetMode: im.mode = f.set_mode().mode(); break;
       default:
         rejected_.fetch_add(1, std::memory_order_relaxed);
@@ -270,6 +312,7 @@ void CommsThread::run() noexcept {
   };
 
   while (!stop_.load(std::memory_order_acquire)) {
+    if (inject_failure_.exchange(false)) throw std::runtime_error("injected failure (test hook)");
     std::int64_t now = realtime::monotonic_ns();
     // Receive everything queued, then wait at most 1 ms.
     try {
@@ -311,7 +354,7 @@ void CommsThread::run() noexcept {
     if (im.heard_host && !im.host_stale && now - im.last_host_ns > host_timeout) {
       im.host_stale = true;
       link_losses_.fetch_add(1, std::memory_order_relaxed);
-      post_all(EventType::kHold, now);
+      hold_all(now);
     }
 
     if (now >= next_state) {
@@ -351,8 +394,14 @@ void CommsThread::run() noexcept {
         a->set_applied_stamp_ns(ac.applied_stamp_ns);
         a->set_plan_seq(sn.plan_seq);
         if (arms_[i].planner != nullptr) a->set_plan_status(to_string(arms_[i].planner->stats().last_status));
-        a->set_goal_active(ac.goal_active);
-        if (ac.goal_active) {
+        // A goal is active until the servo loop clears it (e-stop, fault, hold, reset, cancel, a
+        // newer jog): motion authority, docs/safety.md.
+        const bool goal_active =
+            ac.goal_active && static_cast<std::int64_t>(ac.goal_received_ns) >= sn.goal_floor_ns;
+        a->set_goal_active(goal_active);
+        a->set_events_dropped(sn.counters.events_dropped);
+        a->set_plan_goal_seq(sn.plan_goal_seq);
+        if (goal_active) {
           set_pose(a->mutable_goal(), ac.goal.position, ac.goal.orientation);
           a->set_goal_seq(ac.goal_seq);
           a->set_goal_sample_stamp_ns(ac.goal_sample_stamp_ns);

@@ -8,6 +8,10 @@
 // lock-free buffers.
 // Link loss: once the host has been heard, silence longer than host_timeout_ms puts every arm
 // into Hold (reason user-hold; RobotState.host_link_ok = false) -- resuming needs a reset.
+// Motion authority (docs/safety.md): e-stop goes to ServoLoop::request_estop (a sticky atomic, no
+// queue), hold and link loss to hold_all, CancelGoal to cancel_goals; a full event queue counts
+// events_dropped (ArmState.events_dropped). An exception inside the thread holds every arm and
+// sets failed().
 // Jog samples applied by the servo loop are matched by sequence number: the first snapshot that
 // shows a sample's seq gives its applied time, published in ArmState.applied_*.
 #pragma once
@@ -65,16 +69,23 @@ class CommsThread {
   void request_stop() noexcept { stop_.store(true, std::memory_order_release); }
   void join();
   CommsStats stats() const;
+  // True once the thread has died of an exception (the arms were held); sai-rt stops.
+  bool failed() const noexcept { return failed_.load(std::memory_order_acquire); }
+  // Test hook: the next loop iteration throws (proves the catch-all holds the arms).
+  void inject_failure() noexcept { inject_failure_.store(true, std::memory_order_release); }
 
  private:
   struct Impl;
   void run() noexcept;
+  void serve();
 
   std::vector<CommsArm> arms_;
   const ServoThread* servo_;
   CommsOptions options_;
   std::unique_ptr<Impl> impl_;
   std::atomic<bool> stop_{false};
+  std::atomic<bool> failed_{false};
+  std::atomic<bool> inject_failure_{false};
   std::atomic<std::uint64_t> frames_{0}, rejected_{0}, seq_gaps_{0}, states_{0}, goals_{0},
       jogs_{0}, events_{0}, link_losses_{0};
   std::thread thread_;

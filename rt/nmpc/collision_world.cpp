@@ -125,7 +125,8 @@ double ClearanceMonitor::min_distance_arm(int arm, std::span<const hal::JointArr
     for (int l = 0; l < obstacles.count && l < kMaxObstacles; ++l) {
       const auto& o = obstacles.items[static_cast<std::size_t>(l)];
       const auto* g = slots_[static_cast<std::size_t>(l)].set(o);
-      if (g == nullptr) continue;
+      // An unknown shape fails closed: its distance is unknown, so it counts as a collision.
+      if (g == nullptr) return -std::numeric_limits<double>::infinity();
       best = std::min(best, signed_distance(c.shape.get(), tc, g, obstacle_pose(o, dt), pa, pb));
     }
     for (std::size_t b = 0; b < boxes_.size(); ++b) {

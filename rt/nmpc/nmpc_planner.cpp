@@ -31,6 +31,7 @@ const char* to_string(FailureReason r) {
     case FailureReason::kGoalInCollision: return "goal-in-collision";
     case FailureReason::kInfeasible: return "infeasible";
     case FailureReason::kCheckFailed: return "check-failed";
+    case FailureReason::kUnknownObstacle: return "unknown-obstacle";
   }
   return "unknown";
 }
@@ -861,6 +862,16 @@ PlanStatus NmpcPlanner::plan(const PlannerInput& in, Plan& out) noexcept {
       !finite_span(goal.orientation.data(), 4)) {
     stats_.failure = FailureReason::kBadInput;
     return PlanStatus::kFailed;
+  }
+  // Unknown obstacle shapes fail closed: a plan that cannot be checked against an obstacle is
+  // no plan (the servo holds once the last checked plan runs out).
+  const int n_obstacles = std::clamp(in.obstacles->count, 0, kMaxObstacles);
+  for (int l = 0; l < n_obstacles; ++l) {
+    if (static_cast<int>(in.obstacles->items[static_cast<std::size_t>(l)].shape) >
+        static_cast<int>(ObstacleShape::kCylinder)) {
+      stats_.failure = FailureReason::kUnknownObstacle;
+      return PlanStatus::kFailed;
+    }
   }
   const std::span<const double> q0(st.position.data(), static_cast<std::size_t>(n_));
   const std::span<const double> v0(st.command.data(), static_cast<std::size_t>(n_));

@@ -55,6 +55,7 @@ enum class FailureReason : std::uint8_t {
   kGoalInCollision,   // goal position within TH of a static obstacle
   kInfeasible,        // no feasible iterate (restoration failed too)
   kCheckFailed,       // the independent check rejected the solution (and the fallback)
+  kUnknownObstacle,   // an obstacle of unknown shape: no plan can be checked against it
 };
 const char* to_string(FailureReason r);
 

@@ -42,6 +42,7 @@ PlannerStats PlannerThread::stats() const {
   s.failures = failures_.load();
   s.missed_deadlines = missed_.load();
   s.last_status = last_status_.load();
+  s.goals_dropped = goals_dropped_.load();
   return s;
 }
 
@@ -54,6 +55,13 @@ PlanStatus PlannerThread::step(std::int64_t now_ns) noexcept {
   if (obstacles_.update()) obstacle_set_ = obstacles_.read();
   if (loop_.planner_snapshot(state_)) have_state_ = true;
   if (!have_state_) return PlanStatus::kNoGoal;
+  // Motion authority: a goal the servo loop has cleared (e-stop, fault, hold, reset, cancel, a
+  // newer jog) is dropped here, so it is never planned again.
+  if (have_goal_ && goal_.stamp_ns < state_.goal_floor_ns) {
+    have_goal_ = false;
+    goals_dropped_.fetch_add(1, std::memory_order_relaxed);
+    loop_.report_planner_failure(false);
+  }
 
   PlannerInput in;
   in.now_ns = now_ns;
@@ -62,9 +70,11 @@ PlanStatus PlannerThread::step(std::int64_t now_ns) noexcept {
   in.obstacles = &obstacle_set_;
   const PlanStatus st = planner_.plan(in, plan_);
   last_status_.store(st, std::memory_order_relaxed);
-  if (st == PlanStatus::kOk || st == PlanStatus::kReached) {
+  if ((st == PlanStatus::kOk || st == PlanStatus::kReached) && have_goal_) {
     plan_.seq = ++plan_seq_;
     if (plan_.stamp_ns == 0) plan_.stamp_ns = now_ns;
+    plan_.goal_stamp_ns = goal_.stamp_ns;  // the goal this plan serves (never the clock)
+    plan_.goal_seq = goal_.seq;
     loop_.submit_plan(plan_);
     loop_.report_planner_failure(false);
     plans_.fetch_add(1, std::memory_order_relaxed);

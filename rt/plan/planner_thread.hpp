@@ -4,7 +4,8 @@
 // triple buffers (one writer thread each, normally comms). Planning time goes into a 1 us-bin
 // histogram; a step that overruns its period is counted as a missed deadline; failures are
 // counted and reported to the servo loop (Hold with reason planner-failure once the last plan
-// runs out).
+// runs out). Motion authority: the goal is dropped as soon as the servo snapshot's goal floor
+// passes its stamp; every plan carries the stamp and seq of the goal it serves.
 #pragma once
 
 #include <atomic>
@@ -30,6 +31,7 @@ struct PlannerStats {
   std::uint64_t failures = 0;
   std::uint64_t missed_deadlines = 0;
   PlanStatus last_status = PlanStatus::kNoGoal;
+  std::uint64_t goals_dropped = 0;  // goals cleared by the servo loop (motion authority)
 };
 
 class PlannerThread {
@@ -74,6 +76,7 @@ class PlannerThread {
   std::atomic<std::uint64_t> plans_{0};
   std::atomic<std::uint64_t> failures_{0};
   std::atomic<std::uint64_t> missed_{0};
+  std::atomic<std::uint64_t> goals_dropped_{0};
   std::atomic<PlanStatus> last_status_{PlanStatus::kNoGoal};
   std::atomic<bool> stop_{false};
   std::thread thread_;

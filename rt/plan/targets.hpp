@@ -43,13 +43,19 @@ struct ObstacleSet {
 inline constexpr int kMaxPlanSteps = 64;
 
 // Joint-velocity plan: velocity[k] applies during [stamp + k dt, stamp + (k+1) dt); the last one
-// is held after the end (until the plan goes stale).
+// is held after the end (until the plan goes stale). `stamp_ns` is the plan's time origin (the
+// planning step it was computed in: interpolation and planner liveness); `goal_stamp_ns` /
+// `goal_seq` name the goal it serves (motion authority, docs/safety.md): the servo loop executes
+// a plan only while that goal is current (not cleared by an e-stop, fault, hold, reset, cancel or
+// a later jog). The PlannerThread fills the goal fields, not the planners.
 struct Plan {
   int steps = 0;
   double dt = 0.0;  // s
   std::array<hal::JointArray, kMaxPlanSteps> velocity{};
   std::int64_t stamp_ns = 0;
   std::uint64_t seq = 0;
+  std::int64_t goal_stamp_ns = 0;  // GoalPose::stamp_ns of the goal served (0: none, never runs)
+  std::uint64_t goal_seq = 0;
 };
 
 }  // namespace sai::rt

@@ -1,10 +1,24 @@
 #include "rt/servo/flight_recorder.hpp"
 
+#include <unistd.h>
+
 #include <cerrno>
 #include <cstring>
+#include <ctime>
 #include <fstream>
 
 namespace sai::rt {
+
+std::filesystem::path flight_dump_path(const std::string& prefix, const std::string& arm,
+                                       std::uint64_t n) {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char stamp[32];
+  std::strftime(stamp, sizeof(stamp), "%Y%m%dT%H%M%S", &tm);
+  return prefix + "-" + arm + "-" + stamp + "-" + std::to_string(::getpid()) + "-" +
+         std::to_string(n) + ".csv";
+}
 
 FlightRecorder::FlightRecorder(std::size_t capacity) : ring_(capacity == 0 ? 1 : capacity) {}
 

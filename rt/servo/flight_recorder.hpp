@@ -1,12 +1,15 @@
 // Flight recorder: a preallocated ring of the last N servo states. The servo thread appends one
 // record per cycle (no allocation, no I/O) and freezes the ring when it enters Fault; a non-RT
 // thread then dumps it (CSV) and releases it. Appends while frozen are dropped, so the dump
-// shows exactly the cycles before the fault.
+// shows exactly the cycles before the fault. Every fault freezes it again after a reset has
+// released it (freezes() counts them), and each dump gets its own timestamped name
+// (flight_dump_path), so the next fault or the next run never overwrites an earlier dump.
 #pragma once
 
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include "hal/types.hpp"
@@ -31,7 +34,13 @@ class FlightRecorder {
 
   // Servo thread.
   void append(const FlightRecord& r) noexcept;
-  void freeze() noexcept { frozen_.store(true, std::memory_order_release); }
+  void freeze() noexcept {
+    if (!frozen_.exchange(true, std::memory_order_acq_rel)) {
+      freezes_.fetch_add(1, std::memory_order_release);
+    }
+  }
+  // Faults recorded so far (one freeze each).
+  std::uint64_t freezes() const noexcept { return freezes_.load(std::memory_order_acquire); }
 
   // Non-RT side: true once frozen (a dump is due).
   bool frozen() const noexcept { return frozen_.load(std::memory_order_acquire); }
@@ -46,6 +55,12 @@ class FlightRecorder {
   std::size_t next_ = 0;
   std::size_t count_ = 0;
   std::atomic<bool> frozen_{false};
+  std::atomic<std::uint64_t> freezes_{0};
 };
+
+// "<prefix>-<arm>-<UTC YYYYmmddTHHMMSS>-<pid>-<n>.csv": the n-th fault of this run, never the
+// name of an earlier dump of this or another run.
+std::filesystem::path flight_dump_path(const std::string& prefix, const std::string& arm,
+                                       std::uint64_t n);
 
 }  // namespace sai::rt

@@ -38,16 +38,22 @@ void JointLimiter::step(const hal::JointArray& target, const hal::JointArray& q,
   accel_scale = std::clamp(accel_scale, 1e-3, 1.0);
   for (int i = 0; i < dof_; ++i) {
     const auto& lim = limits_[static_cast<std::size_t>(i)];
-    const double acc = lim.acc_max * accel_scale;
+    double acc = lim.acc_max * accel_scale;  // the deceleration in force (Hold: scaled)
     const double jerk = lim.jerk_max;
     double vt = std::clamp(target[i], -lim.vel_max, lim.vel_max);
 
     if (!lim.continuous) {
-      // Braking envelope from where the joint will be once the actuator catches up.
+      // Braking envelope from where the joint will be once the actuator catches up, for the
+      // deceleration in force.
       const double q_pred = q[i] + dq_measured[i] * config_.lookahead_s;
       const double up = lim.pos_max - config_.limit_margin - q_pred;
       const double down = q_pred - (lim.pos_min + config_.limit_margin);
-      vt = std::clamp(vt, -stop_speed(down, lim.acc_max, jerk), stop_speed(up, lim.acc_max, jerk));
+      const double v_up = stop_speed(up, acc, jerk);
+      const double v_down = stop_speed(down, acc, jerk);
+      vt = std::clamp(vt, -v_down, v_up);
+      // Already beyond that envelope (the scale dropped on entering Hold near a limit): brake
+      // for the limit with everything the joint has.
+      if (v_[i] > v_up || -v_[i] > v_down) acc = lim.acc_max;
     }
 
     // Jerk-limited, overshoot-free velocity tracking: with a = n * jerk * dt the velocity
@@ -58,16 +64,24 @@ void JointLimiter::step(const hal::JointArray& target, const hal::JointArray& q,
     const double ratio = std::abs(dv) / (jdt * dt);
     const double n = std::floor((std::sqrt(1.0 + 8.0 * ratio) - 1.0) / 2.0);
     const double a_ramp = std::max(n * jdt, std::min(std::abs(dv) / dt, jdt));
-    double a_des = std::copysign(std::min({acc, a_ramp, std::abs(dv) / dt}), dv);
+    const double a_des = std::copysign(std::min({acc, a_ramp, std::abs(dv) / dt}), dv);
+    // The jerk bound is applied after the acceleration clamp, so it always holds: the result
+    // lies between a_[i] and a_des, both within +-acc_max (when the scale drops, e.g. on
+    // entering Hold, the acceleration ramps down to the scaled value at the jerk limit).
     double a = std::clamp(a_des, a_[i] - jdt, a_[i] + jdt);
-    a = std::clamp(a, -acc, acc);
     double v = v_[i] + a * dt;
     if (std::abs(vt - v) < 1e-9) v = vt;  // land exactly (a stop ends on an exact zero)
     v = std::clamp(v, -lim.vel_max, lim.vel_max);
 
     if (!lim.continuous) {
-      // Last resort: never step past a limit within one cycle.
-      v = std::clamp(v, (lim.pos_min - q[i]) / dt, (lim.pos_max - q[i]) / dt);
+      // Last resort: head for the one-cycle bound of each limit, but never change the velocity
+      // by more than acc_max * dt in one cycle (no velocity step; the envelope above normally
+      // keeps this from engaging at all).
+      const double max_step = lim.acc_max * dt;
+      const double hi = (lim.pos_max - q[i]) / dt;
+      const double lo = (lim.pos_min - q[i]) / dt;
+      v = std::min(v, std::max(hi, v_[i] - max_step));
+      v = std::max(v, std::min(lo, v_[i] + max_step));
       v = std::clamp(v, -lim.vel_max, lim.vel_max);
     }
     a_[i] = (v - v_[i]) / dt;

@@ -1,8 +1,12 @@
 // Per-joint command limiter: turns a target joint velocity into a command that respects, in
-// this priority, position limits (never crossed: braking envelope from the predicted position,
-// then a hard one-cycle clamp), velocity, acceleration and jerk limits. The velocity tracker is
-// jerk-limited and overshoot-free (the acceleration toward the target is capped so that it can
-// be ramped back to zero, at the jerk limit, before the target velocity is reached). Allocation-free.
+// this priority, position limits (braking envelope from the predicted position for the
+// deceleration in force -- acc_max * accel_scale -- then a last-resort clamp toward the one-cycle
+// bound that never changes the velocity by more than acc_max * dt), velocity, acceleration and
+// jerk limits. Every command satisfies |a| <= acc_max and, except where the last-resort clamp
+// engages, |da/dt| <= jerk_max (the jerk bound is applied after the acceleration clamp). The
+// velocity tracker is jerk-limited and overshoot-free (the acceleration toward the target is
+// capped so that it can be ramped back to zero, at the jerk limit, before the target velocity is
+// reached). Allocation-free.
 #pragma once
 
 #include <span>

@@ -33,8 +33,45 @@ ServoLoop::ServoLoop(const robot::ArmModel& arm, const ServoOptions& options, ha
   if (!ft_pipeline_) ft_ = nullptr;
 }
 
+namespace {
+
+void store_max(std::atomic<std::int64_t>& a, std::int64_t v) noexcept {
+  std::int64_t cur = a.load(std::memory_order_relaxed);
+  while (cur < v && !a.compare_exchange_weak(cur, v, std::memory_order_release,
+                                             std::memory_order_relaxed)) {
+  }
+}
+
+}  // namespace
+
 bool ServoLoop::post_event(EventType type, std::int64_t stamp_ns) noexcept {
-  return events_.try_push(ServoEvent{type, stamp_ns});
+  if (events_.try_push(ServoEvent{type, stamp_ns})) return true;
+  events_dropped_.fetch_add(1, std::memory_order_relaxed);
+  return false;
+}
+
+void ServoLoop::request_estop(std::int64_t stamp_ns) noexcept {
+  store_max(estop_request_ns_, std::max<std::int64_t>(stamp_ns, 1));
+}
+
+void ServoLoop::cancel_goals(std::int64_t stamp_ns) noexcept {
+  store_max(cancel_request_ns_, std::max<std::int64_t>(stamp_ns, 1));
+}
+
+void ServoLoop::hold_all(std::int64_t stamp_ns) noexcept {
+  store_max(hold_request_ns_, std::max<std::int64_t>(stamp_ns, 1));
+}
+
+void ServoLoop::disable_hal() noexcept {
+  if (!hal_disabled_) {
+    hal_.disable();
+    hal_disabled_ = true;
+  }
+}
+
+void ServoLoop::clear_commands(std::int64_t stamp_ns) noexcept {
+  goal_floor_ns_ = std::max(goal_floor_ns_, stamp_ns);
+  jog_floor_ns_ = std::max(jog_floor_ns_, stamp_ns);
 }
 
 bool ServoLoop::stopped() const noexcept {
@@ -46,11 +83,14 @@ void ServoLoop::enter(SafetyState s, Reason r) noexcept {
     return;  // a fault keeps its first (root-cause) reason until reset
   }
   if (state_ == s && reason_ == r) return;
+  // Hold and Fault end the authority of every command given so far.
+  if (s == SafetyState::kHold || s == SafetyState::kFault) clear_commands(now_ns_);
   state_ = s;
   reason_ = r;
 }
 
 void ServoLoop::handle_event(const ServoEvent& e, std::int64_t now_ns) noexcept {
+  const std::int64_t t = e.stamp_ns > 0 ? e.stamp_ns : now_ns;
   switch (e.type) {
     case EventType::kEnable:
       if (state_ == SafetyState::kDisabled && !shutdown_.load(std::memory_order_acquire)) {
@@ -58,7 +98,8 @@ void ServoLoop::handle_event(const ServoEvent& e, std::int64_t now_ns) noexcept 
           limiter_.reset();
           disable_pending_ = false;
           hal_disabled_after_fault_ = false;
-          resume_after_ns_ = now_ns;
+          hal_disabled_ = false;
+          clear_commands(t);
           enter(SafetyState::kReady, Reason::kNone);
         }
       }
@@ -69,15 +110,16 @@ void ServoLoop::handle_event(const ServoEvent& e, std::int64_t now_ns) noexcept 
       if (state_ != SafetyState::kFault) enter(SafetyState::kHold, Reason::kUserHold);
       break;
     case EventType::kEstop:
-      estop_ = true;
-      if (state_ != SafetyState::kFault && state_ != SafetyState::kDisabled) {
-        enter(SafetyState::kHold, Reason::kEstop);
-      }
+      request_estop(t);  // latched below, with the requests that came without the queue
       break;
     case EventType::kReset:
       if (shutdown_.load(std::memory_order_acquire)) break;
-      estop_ = false;
-      resume_after_ns_ = now_ns;
+      // A faulted arm still braking keeps its latch and its fault until it has stopped.
+      if (state_ == SafetyState::kFault && !limiter_.stopped()) break;
+      estop_cleared_ns_ = std::max(estop_cleared_ns_, t);
+      estop_ = estop_request_ns_.load(std::memory_order_acquire) > estop_cleared_ns_;
+      clear_commands(t);  // a reset never re-drives an earlier goal or jog
+      if (estop_) break;  // an e-stop requested after this reset stays latched
       if (state_ == SafetyState::kHold) {
         enter(SafetyState::kReady, Reason::kNone);
       } else if (state_ == SafetyState::kFault && limiter_.stopped()) {
@@ -86,6 +128,7 @@ void ServoLoop::handle_event(const ServoEvent& e, std::int64_t now_ns) noexcept 
           read_errors_in_row_ = 0;
           write_errors_in_row_ = 0;
           hal_disabled_after_fault_ = false;
+          hal_disabled_ = false;
           recorder_.release();
           state_ = SafetyState::kReady;
           reason_ = Reason::kNone;
@@ -153,11 +196,27 @@ bool ServoLoop::read_and_validate(std::int64_t now_ns) noexcept {
 
 void ServoLoop::step(std::int64_t now_ns) noexcept {
   ++counters_.cycles;
+  now_ns_ = now_ns;
   const bool was_fault = state_ == SafetyState::kFault;
 
-  // 1. Events, then the shutdown request.
+  // 1. Events, the lock-free requests (e-stop, cancel, hold), then the shutdown request.
   ServoEvent ev;
   while (events_.try_pop(ev)) handle_event(ev, now_ns);
+  if (estop_request_ns_.load(std::memory_order_acquire) > estop_cleared_ns_) {
+    if (!estop_) clear_commands(now_ns);
+    estop_ = true;
+    if (state_ != SafetyState::kFault && state_ != SafetyState::kDisabled) {
+      enter(SafetyState::kHold, Reason::kEstop);
+    }
+  }
+  goal_floor_ns_ = std::max(goal_floor_ns_, cancel_request_ns_.load(std::memory_order_acquire));
+  if (const std::int64_t h = hold_request_ns_.load(std::memory_order_acquire); h > hold_seen_ns_) {
+    hold_seen_ns_ = h;
+    clear_commands(h);
+    if (state_ == SafetyState::kReady || state_ == SafetyState::kEnabled) {
+      enter(SafetyState::kHold, Reason::kUserHold);
+    }
+  }
   if (shutdown_.load(std::memory_order_acquire) && state_ != SafetyState::kFault &&
       state_ != SafetyState::kDisabled) {
     enter(SafetyState::kHold, Reason::kShutdown);
@@ -186,13 +245,16 @@ void ServoLoop::step(std::int64_t now_ns) noexcept {
     }
   }
 
-  // 4. Command selection (the fresher of jog setpoint and plan) and the staleness watchdog.
+  // 4. Command selection and the staleness watchdog. Motion authority: a setpoint or a plan's
+  // goal stamped before its floor is void; the latest command kind wins (a valid jog newer
+  // than the goal cancels the goal; a valid plan for a goal newer than the jog voids the jog).
   if (setpoints_.update()) {
     const Setpoint& sp = setpoints_.read();
     bool finite = true;
     for (int j = 0; j < dof_; ++j) finite = finite && std::isfinite(sp.velocity[j]);
     if (finite) {
       setpoint_ = sp;
+      if (sp.stamp_ns >= jog_floor_ns_) goal_floor_ns_ = std::max(goal_floor_ns_, sp.stamp_ns + 1);
     } else {
       ++counters_.non_finite_inputs;  // rejected; the previous setpoint ages out normally
     }
@@ -203,26 +265,30 @@ void ServoLoop::step(std::int64_t now_ns) noexcept {
     for (int k = 0; ok && k < p.steps; ++k) {
       for (int j = 0; j < dof_; ++j) ok = ok && std::isfinite(p.velocity[static_cast<std::size_t>(k)][j]);
     }
-    if (ok) {
-      plan_ = p;
-    } else {
+    if (!ok) {
       ++counters_.plans_rejected;
+    } else if (p.goal_stamp_ns <= 0 || p.goal_stamp_ns < goal_floor_ns_) {
+      ++counters_.plans_void;
+    } else {
+      plan_ = p;
+      jog_floor_ns_ = std::max(jog_floor_ns_, p.goal_stamp_ns + 1);
     }
   }
   auto is_fresh = [&](std::int64_t stamp) {
     const std::int64_t age = now_ns - stamp;
     return stamp != 0 && age <= staleness_ns_ && age >= -staleness_ns_;
   };
-  const bool sp_fresh = is_fresh(setpoint_.stamp_ns);
-  const bool plan_fresh = plan_.steps > 0 && is_fresh(plan_.stamp_ns);
-  const bool use_plan = plan_fresh && (!sp_fresh || plan_.stamp_ns >= setpoint_.stamp_ns);
+  const bool sp_fresh = setpoint_.stamp_ns >= jog_floor_ns_ && is_fresh(setpoint_.stamp_ns);
+  const bool plan_fresh = plan_.steps > 0 && plan_.goal_stamp_ns > 0 &&
+                          plan_.goal_stamp_ns >= goal_floor_ns_ && is_fresh(plan_.stamp_ns);
+  const bool use_plan = plan_fresh && (!sp_fresh || plan_.goal_stamp_ns > setpoint_.stamp_ns);
   const bool fresh = sp_fresh || plan_fresh;
-  const std::int64_t input_stamp = use_plan ? plan_.stamp_ns : setpoint_.stamp_ns;
-  const bool can_run = !estop_ && !disable_pending_ && !shutdown_.load(std::memory_order_acquire);
-  // Leaving Ready needs an input produced after the enable/reset: a stream from before an
-  // e-stop or fault does not restart the arm.
+  const bool can_run = !estop_ && !disable_pending_ && !shutdown_.load(std::memory_order_acquire) &&
+                       !force_stop_.load(std::memory_order_acquire);
+  // Leaving Ready needs an input given after the enable/reset (the floors): a stream from before
+  // an e-stop or fault does not restart the arm.
   if (fresh && can_run && have_state_ &&
-      ((state_ == SafetyState::kReady && input_stamp >= resume_after_ns_) ||
+      (state_ == SafetyState::kReady ||
        (state_ == SafetyState::kHold &&
         (reason_ == Reason::kStaleCommand || reason_ == Reason::kPlannerFailure)))) {
     enter(SafetyState::kEnabled, Reason::kNone);
@@ -243,7 +309,13 @@ void ServoLoop::step(std::int64_t now_ns) noexcept {
       target = setpoint_.velocity;
     }
   }
-  const double accel_scale = state_ == SafetyState::kEnabled ? 1.0 : options_.stop_decel_scale;
+  if (force_stop_.load(std::memory_order_acquire) && state_ == SafetyState::kEnabled) {
+    enter(SafetyState::kHold, Reason::kShutdown);
+    target.fill(0.0);
+  }
+  const double accel_scale = state_ == SafetyState::kEnabled || force_stop_.load(std::memory_order_acquire)
+                                 ? 1.0
+                                 : options_.stop_decel_scale;
 
   // 5. Limiter (position, velocity, acceleration, jerk), from the last valid state.
   if (state_ != SafetyState::kDisabled && have_state_) {
@@ -267,7 +339,8 @@ void ServoLoop::step(std::int64_t now_ns) noexcept {
   // 7. HAL write.
   command_.stamp_ns = now_ns;
   command_.seq = counters_.cycles;
-  if (state_ != SafetyState::kDisabled && have_state_ && !hal_disabled_after_fault_) {
+  if (state_ != SafetyState::kDisabled && have_state_ && !hal_disabled_after_fault_ &&
+      !hal_disabled_) {
     if (hal_.write(command_) != hal::HalStatus::kOk) {
       ++counters_.hal_write_errors;
       if (++write_errors_in_row_ >= options_.hal_error_limit) fault(Reason::kWriteFailed);
@@ -311,6 +384,11 @@ void ServoLoop::step(std::int64_t now_ns) noexcept {
   snap_.plan_seq = plan_.seq;
   snap_.setpoint_seq = setpoint_.seq;
   snap_.setpoint_stamp_ns = setpoint_.stamp_ns;
+  snap_.goal_floor_ns = goal_floor_ns_;
+  snap_.jog_floor_ns = jog_floor_ns_;
+  snap_.plan_goal_stamp_ns = plan_.goal_stamp_ns;
+  snap_.plan_goal_seq = plan_.goal_seq;
+  counters_.events_dropped = events_dropped_.load(std::memory_order_relaxed);
   snap_.counters = counters_;
   snapshots_.write(snap_);
   planner_snapshots_.write(snap_);

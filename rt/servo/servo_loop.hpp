@@ -6,9 +6,18 @@
 //   flight recorder -> state snapshot (triple buffer).
 // step() never allocates, locks, logs or does I/O except through the HAL (tests prove it).
 // Inputs: jog setpoints (one writer thread, e.g. comms or a script) and plans (one writer: the
-// planner thread), each through a TripleBuffer; the fresher of the two fresh inputs drives the
-// arm. Events through an SpscQueue (one producer thread); snapshots through a TripleBuffer (one
-// reader thread).
+// planner thread), each through a TripleBuffer. Events through an SpscQueue (one producer
+// thread); snapshots through a TripleBuffer (one reader thread).
+// Motion authority (docs/safety.md): an input drives the arm only while the command behind it is
+// current. The loop keeps two floors, one for goals (plans carry their goal's stamp) and one for
+// jog setpoints; an input stamped before its floor is void. E-stop, Fault, every entry into
+// Hold, enable, reset and hold_all() raise both floors (nothing asked for before them moves the
+// arm again); cancel_goals() raises the goal floor; the latest command kind wins: a jog newer
+// than the goal cancels the goal, a plan for a goal newer than the jog voids the jog. The
+// planner thread reads the goal floor from its snapshot and drops a cleared goal.
+// E-stop is a sticky atomic (request_estop), read every cycle with no queue in between; the
+// latch shows in the snapshot and is cleared only by a reset stamped after the request (and not
+// while the arm is in Fault and still moving).
 #pragma once
 
 #include <atomic>
@@ -52,7 +61,8 @@ struct ServoCounters {
   std::uint64_t plans_rejected = 0;
   std::uint64_t ft_samples = 0;
   std::uint64_t ft_rejected = 0;
-  std::uint64_t events_dropped = 0;
+  std::uint64_t events_dropped = 0;  // post_event on a full queue
+  std::uint64_t plans_void = 0;      // plans for a goal that was already cleared
 };
 
 struct ServoSnapshot {
@@ -70,6 +80,10 @@ struct ServoSnapshot {
   std::uint64_t plan_seq = 0;          // last plan applied
   std::uint64_t setpoint_seq = 0;      // last setpoint applied
   std::int64_t setpoint_stamp_ns = 0;
+  std::int64_t goal_floor_ns = 0;      // goals stamped before this are void (cleared)
+  std::int64_t jog_floor_ns = 0;       // jog setpoints stamped before this are void
+  std::int64_t plan_goal_stamp_ns = 0; // goal served by the last plan accepted
+  std::uint64_t plan_goal_seq = 0;
   bool ft_valid = false;
   Wrench6 wrench{};                    // compensated + filtered external wrench
   Wrench6 wrench_raw{};                // last raw sensor sample
@@ -102,7 +116,20 @@ class ServoLoop {
   void report_planner_failure(bool failing) noexcept {
     planner_failing_.store(failing, std::memory_order_release);
   }
+  // `stamp_ns`: when the producer received the command (CLOCK_MONOTONIC; 0 = the servo cycle's
+  // time). False (and counters.events_dropped + 1) when the queue is full.
   bool post_event(EventType type, std::int64_t stamp_ns = 0) noexcept;
+  // Sticky e-stop, no queue: the servo loop latches it in its next cycle. `stamp_ns` orders it
+  // against resets (a reset stamped earlier does not clear it). Any thread; lock-free.
+  void request_estop(std::int64_t stamp_ns) noexcept;
+  // Goals stamped before `stamp_ns` are void (CancelGoal). Any thread; lock-free.
+  void cancel_goals(std::int64_t stamp_ns) noexcept;
+  // Hold (reason user-hold) and clear goals and jogs stamped before `stamp_ns`, without the
+  // event queue (link loss, a failing comms thread). Any thread; lock-free.
+  void hold_all(std::int64_t stamp_ns) noexcept;
+  // Exit path (ServoThread): brake at the full acc_max from now on, and the HAL disabled.
+  void force_stop() noexcept { force_stop_.store(true, std::memory_order_release); }
+  void disable_hal() noexcept;
   // --- consumer side ---
   // Two single-reader snapshot channels: one for the comms / monitoring thread, one for the
   // planner thread.
@@ -131,6 +158,8 @@ class ServoLoop {
   void fault(Reason r) noexcept { enter(SafetyState::kFault, r); }
   void handle_event(const ServoEvent& e, std::int64_t now_ns) noexcept;
   bool read_and_validate(std::int64_t now_ns) noexcept;
+  // Voids every goal and jog stamped before `stamp_ns` (floors only rise).
+  void clear_commands(std::int64_t stamp_ns) noexcept;
 
   const robot::ArmModel& arm_;
   ServoOptions options_;
@@ -147,6 +176,11 @@ class ServoLoop {
   realtime::TripleBuffer<Plan> plans_;
   std::atomic<bool> planner_failing_{false};
   realtime::SpscQueue<ServoEvent, 64> events_;
+  std::atomic<std::uint64_t> events_dropped_{0};
+  std::atomic<std::int64_t> estop_request_ns_{0};
+  std::atomic<std::int64_t> cancel_request_ns_{0};
+  std::atomic<std::int64_t> hold_request_ns_{0};
+  std::atomic<bool> force_stop_{false};
   realtime::TripleBuffer<ServoSnapshot> snapshots_;
   realtime::TripleBuffer<ServoSnapshot> planner_snapshots_;
   std::atomic<bool> shutdown_{false};
@@ -155,7 +189,12 @@ class ServoLoop {
   Reason reason_ = Reason::kNone;
   bool estop_ = false;
   bool disable_pending_ = false;
-  std::int64_t resume_after_ns_ = 0;  // setpoints older than the last enable/reset are ignored
+  std::int64_t now_ns_ = 0;            // this cycle's time
+  std::int64_t goal_floor_ns_ = 0;     // motion authority floors (see the header comment)
+  std::int64_t jog_floor_ns_ = 0;
+  std::int64_t estop_cleared_ns_ = 0;  // e-stop requests stamped at or before this are reset
+  std::int64_t hold_seen_ns_ = 0;
+  bool hal_disabled_ = false;
   bool hal_disabled_after_fault_ = false;
   Setpoint setpoint_{};
   Plan plan_{};

@@ -1,5 +1,6 @@
 #include "rt/servo/servo_thread.hpp"
 
+#include <algorithm>
 #include <future>
 
 #include "shared/realtime/clock.hpp"
@@ -47,6 +48,7 @@ void ServoThread::run() noexcept {
   start_ns_ = realtime::monotonic_ns() + period_ns_;
   realtime::PeriodicTimer timer(period_ns_, start_ns_);
   std::int64_t stop_deadline = 0;
+  bool forcing = false;
   while (true) {
     last_deadline_.store(timer.next_deadline(), std::memory_order_relaxed);
     const std::int64_t latency = timer.wait();
@@ -65,9 +67,20 @@ void ServoThread::run() noexcept {
       }
       bool all_stopped = true;
       for (auto* l : loops_) all_stopped = all_stopped && l->stopped();
-      if (all_stopped || t1 > stop_deadline) break;
+      if (all_stopped) break;
+      if (t1 > stop_deadline) {
+        if (forcing) break;  // a second timeout: the HAL is disabled below regardless
+        // Still moving after the stop timeout: brake at the full acc_max rather than leave a
+        // moving arm behind, for at most another timeout (at least 2 s: enough from vel_max).
+        forcing = true;
+        forced_stops_.fetch_add(1, std::memory_order_relaxed);
+        for (auto* l : loops_) l->force_stop();
+        stop_deadline = t1 + static_cast<std::int64_t>(std::max(options_.stop_timeout_s, 2.0) * 1e9);
+      }
     }
   }
+  // Every exit leaves the drives disabled.
+  for (auto* l : loops_) l->disable_hal();
 }
 
 ServoTiming ServoThread::timing() const {

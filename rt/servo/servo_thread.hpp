@@ -2,7 +2,9 @@
 // absolute-deadline sleep (clock_nanosleep TIMER_ABSTIME). On overrun the missed periods are
 // skipped and counted, keeping the phase. Wake-up latency (wake - deadline) and execution time
 // go into fixed 1 us-bin histograms. A stop request puts every loop into Hold(shutdown); the
-// thread exits once all arms have stopped (or after `stop_timeout_s`).
+// thread exits once all arms have stopped. An arm still moving after `stop_timeout_s` is braked
+// at its full acc_max (ServoLoop::force_stop) for up to another timeout (at least 2 s). Every exit disables the
+// HAL of every arm.
 #pragma once
 
 #include <atomic>
@@ -51,6 +53,7 @@ class ServoThread {
   const realtime::LatencyHistogram& exec_histogram() const { return exec_; }
   std::uint64_t overruns() const { return overruns_.load(); }
   std::uint64_t cycles() const { return cycles_.load(); }
+  std::uint64_t forced_stops() const { return forced_stops_.load(); }
   // First deadline and period, for phase checks.
   std::int64_t start_ns() const { return start_ns_; }
   std::int64_t period_ns() const { return period_ns_; }
@@ -67,6 +70,7 @@ class ServoThread {
   realtime::LatencyHistogram exec_;
   std::atomic<std::uint64_t> overruns_{0};
   std::atomic<std::uint64_t> cycles_{0};
+  std::atomic<std::uint64_t> forced_stops_{0};
   std::atomic<std::int64_t> last_deadline_{0};
   std::atomic<bool> stop_{false};
   std::atomic<bool> running_{false};

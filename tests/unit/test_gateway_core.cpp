@@ -60,6 +60,7 @@ class GatewayCoreTest : public ::testing::Test {
 TEST_F(GatewayCoreTest, HelloThenLeaseThenTeleopIsForwarded) {
   EXPECT_TRUE(hello("a").has_welcome());
   EXPECT_TRUE(lease("a").lease_reply().held());
+  to_rt_.clear();  // the lease change's CancelGoal
   const auto r = teleop("a", 0.4, 0.0, 0.5);
   EXPECT_TRUE(r.has_ok()) << r.DebugString();
   ASSERT_EQ(to_rt_.size(), 1u);
@@ -76,12 +77,142 @@ TEST_F(GatewayCoreTest, RequestsWithoutSessionOrLeaseAreRefused) {
   EXPECT_EQ(send("x", reset).error().code(), v1::Error::NO_LEASE);
   EXPECT_TRUE(to_rt_.empty());
   EXPECT_EQ(core_->client("x")->errors, 3u);
-  // An e-stop needs no lease.
+  // An e-stop needs no lease (its Ok waits for sai-rt's latch: EstopIsAcknowledged...).
   v1::Frame e;
   e.mutable_estop();
-  EXPECT_TRUE(send("x", e).has_ok());
+  EXPECT_EQ(send("x", e).body_case(), v1::Frame::BODY_NOT_SET);
   ASSERT_EQ(to_rt_.size(), 1u);
   EXPECT_TRUE(to_rt_[0].has_estop());
+}
+
+v1::Frame rt_state(bool latched, int arms = 1) {
+  v1::Frame f;
+  for (int i = 0; i < arms; ++i) {
+    auto* a = f.mutable_robot_state()->add_arms();
+    a->set_arm("arm");
+    a->set_estop_latched(latched);
+  }
+  return f;
+}
+
+TEST_F(GatewayCoreTest, EstopIsAcknowledgedOnlyOnceRtShowsTheLatch) {
+  hello("x");
+  v1::Frame e;
+  e.mutable_estop();
+  EXPECT_EQ(send("x", e).body_case(), v1::Frame::BODY_NOT_SET);  // deferred
+  std::vector<std::pair<std::string, v1::Frame>> replies;
+  core_->tick(now_, to_rt_);
+  core_->drain_replies(replies);
+  EXPECT_TRUE(replies.empty());
+  core_->on_rt_frame(rt_state(false), now_ + kMs);  // sai-rt has not latched yet
+  core_->drain_replies(replies);
+  EXPECT_TRUE(replies.empty());
+  core_->on_rt_frame(rt_state(true), now_ + 2 * kMs);
+  core_->drain_replies(replies);
+  ASSERT_EQ(replies.size(), 1u);
+  EXPECT_EQ(replies[0].first, "x");
+  EXPECT_TRUE(replies[0].second.has_ok());
+  EXPECT_EQ(core_->pending_estops(), 0u);
+}
+
+TEST_F(GatewayCoreTest, EstopWithoutTheLatchIsAnErrorAfterTheTimeout) {
+  hello("x");
+  v1::Frame e;
+  e.mutable_estop();
+  send("x", e);
+  core_->on_rt_frame(rt_state(false), now_);
+  std::vector<std::pair<std::string, v1::Frame>> replies;
+  core_->tick(now_ + 900 * kMs, to_rt_);
+  core_->drain_replies(replies);
+  EXPECT_TRUE(replies.empty());
+  core_->tick(now_ + 1100 * kMs, to_rt_);  // estop_ack_timeout_ms = 1000
+  core_->drain_replies(replies);
+  ASSERT_EQ(replies.size(), 1u);
+  ASSERT_TRUE(replies[0].second.has_error());
+  EXPECT_EQ(replies[0].second.error().code(), v1::Error::RT_UNAVAILABLE);
+  EXPECT_NE(replies[0].second.error().message().find("latch"), std::string::npos);
+}
+
+TEST_F(GatewayCoreTest, EveryLeaseChangeCancelsTheGoals) {
+  auto cancels = [&] {
+    int n = 0;
+    for (const auto& f : to_rt_) n += f.has_cancel_goal() && f.cancel_goal().arm().empty();
+    to_rt_.clear();
+    return n;
+  };
+  hello("a");
+  hello("b");
+  lease("a");
+  EXPECT_EQ(cancels(), 1);  // a new holder
+  lease("a", v1::LeaseRequest::RENEW);
+  EXPECT_EQ(cancels(), 0);  // the same holder
+  EXPECT_TRUE(teleop("a", 0.4, 0, 0.5).has_ok());
+  now_ += 1100 * kMs;
+  core_->tick(now_, to_rt_);
+  EXPECT_EQ(cancels(), 1);  // expiry
+  lease("b");
+  EXPECT_EQ(cancels(), 1);  // the next holder never inherits a's goal
+  lease("b", v1::LeaseRequest::RELEASE);
+  EXPECT_EQ(cancels(), 1);  // release
+}
+
+TEST_F(GatewayCoreTest, CancelGoalNeedsTheLeaseAndAKnownArm) {
+  hello("a");
+  v1::Frame c;
+  c.mutable_cancel_goal()->set_arm("arm");
+  EXPECT_EQ(send("a", c).error().code(), v1::Error::NO_LEASE);
+  lease("a");
+  to_rt_.clear();
+  EXPECT_TRUE(send("a", c).has_ok());
+  ASSERT_EQ(to_rt_.size(), 1u);
+  EXPECT_EQ(to_rt_[0].cancel_goal().arm(), "arm");
+  c.mutable_cancel_goal()->set_arm("nope");
+  EXPECT_EQ(send("a", c).error().code(), v1::Error::UNKNOWN_ARM);
+}
+
+TEST_F(GatewayCoreTest, UnknownObstacleShapeIsRefused) {
+  hello("a");
+  lease("a");
+  to_rt_.clear();
+  v1::Frame f;
+  auto* o = f.mutable_obstacles()->add_obstacles();
+  o->set_shape(static_cast<v1::Obstacle::Shape>(7));
+  o->mutable_size()->set_x(0.1);
+  const auto r = send("a", f);
+  ASSERT_TRUE(r.has_error());
+  EXPECT_EQ(r.error().code(), v1::Error::OUT_OF_RANGE);
+  EXPECT_NE(r.error().message().find("obstacles[0].shape = 7"), std::string::npos);
+  EXPECT_TRUE(to_rt_.empty());
+  o->set_shape(v1::Obstacle::CYLINDER);
+  EXPECT_TRUE(send("a", f).has_ok());
+}
+
+TEST_F(GatewayCoreTest, RobotWithoutAWorkspaceBoxIsAConfigurationError) {
+  host::GatewayConfig c;  // no workspace entries
+  auto w = host::workspace_for(c, model_.name);
+  ASSERT_FALSE(w.has_value());
+  EXPECT_NE(w.error().message.find("no workspace box for robot 'jaco2'"), std::string::npos);
+  // A core built anyway fails closed: no pose is inside an absent box.
+  host::GatewayCore core(c, model_);
+  std::vector<v1::Frame> to_rt;
+  auto req = [&](v1::Frame f) {
+    proto::stamp(f, "a", ++seq_);
+    const auto s = proto::encode(f);
+    now_ += kMs;
+    return core.on_request("a", s.data(), s.size(), now_, to_rt);
+  };
+  v1::Frame h;
+  h.mutable_hello()->set_client_name("a");
+  h.mutable_hello()->set_role(v1::ROLE_OPERATOR);
+  req(h);
+  v1::Frame l;
+  l.mutable_lease()->set_action(v1::LeaseRequest::ACQUIRE);
+  req(l);
+  v1::Frame g;
+  g.mutable_goal()->set_arm("arm");
+  g.mutable_goal()->mutable_pose()->mutable_position()->set_x(0.1);
+  g.mutable_goal()->mutable_pose()->mutable_orientation()->set_w(1.0);
+  EXPECT_EQ(req(g).error().code(), v1::Error::OUT_OF_RANGE);
 }
 
 TEST_F(GatewayCoreTest, LeaseConflictBetweenTwoOperators) {
@@ -115,8 +246,9 @@ TEST_F(GatewayCoreTest, LeaseExpiresOnSilenceAndTheRobotIsHeld) {
   to_rt_.clear();
   now_ += 1100 * kMs;
   core_->tick(now_, to_rt_);
-  ASSERT_EQ(to_rt_.size(), 1u);
-  EXPECT_TRUE(to_rt_[0].has_hold());
+  ASSERT_EQ(to_rt_.size(), 2u);
+  EXPECT_TRUE(to_rt_[0].has_cancel_goal());
+  EXPECT_TRUE(to_rt_[1].has_hold());
   EXPECT_FALSE(core_->lease_holder().has_value());
   EXPECT_EQ(core_->lease_expiries(), 1u);
   to_rt_.clear();

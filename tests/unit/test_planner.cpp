@@ -1,6 +1,6 @@
 // Plans through the servo loop: RMRC reaches a goal on Jaco2 and Panda (virtual time, mock
-// HAL), the fresher of plan and jog setpoint wins, bad plans are rejected, planner failure is
-// the Hold reason once the last plan runs out.
+// HAL), the latest command kind (jog or goal) wins, plans for a cleared goal are void, bad plans
+// are rejected, planner failure is the Hold reason once the last plan runs out.
 #include <cmath>
 #include <limits>
 #include <thread>
@@ -50,7 +50,7 @@ GoalPose offset_goal(const robot::ArmModel& arm, const Eigen::Vector3d& dp) {
   const Eigen::Quaterniond q(fk.ee.linear());
   g.position = {p.x(), p.y(), p.z()};
   g.orientation = {q.w(), q.x(), q.y(), q.z()};
-  g.stamp_ns = 1;
+  g.stamp_ns = 1;  // callers give it after the enable (motion authority)
   return g;
 }
 
@@ -63,7 +63,8 @@ void expect_reaches(const char* robot_file) {
   PlannerThread planner(c.loop, rmrc, {});
   c.loop.post_event(EventType::kEnable);
   c.loop.step(c.now);
-  const GoalPose g = offset_goal(arm, {0.08, -0.05, 0.06});
+  GoalPose g = offset_goal(arm, {0.08, -0.05, 0.06});
+  g.stamp_ns = c.now;
   planner.submit_goal(g);
   c.run(planner, 6.0);
   kinematics::ChainState fk;
@@ -80,7 +81,7 @@ void expect_reaches(const char* robot_file) {
 TEST(RmrcPlanner, ReachesGoalThroughServoOnJaco2) { expect_reaches("jaco2.yaml"); }
 TEST(RmrcPlanner, ReachesGoalThroughServoOnPanda) { expect_reaches("panda.yaml"); }
 
-TEST(ServoPlanInput, FresherInputWinsAndBadPlansAreRejected) {
+TEST(ServoPlanInput, LatestCommandKindWinsAndBadPlansAreRejected) {
   auto arm = test::make_test_arm(3, true, 1.0, 50.0, 5000.0);  // agile: ramps take a few ms
   std::int64_t now = 1'000'000'000;
   hal::MockArm hal(3, 10000, [&] { return now; });
@@ -94,6 +95,7 @@ TEST(ServoPlanInput, FresherInputWinsAndBadPlansAreRejected) {
   p.velocity[0] = {0.1, 0.1, 0.1};
   p.velocity[1] = {0.2, 0.2, 0.2};
   p.stamp_ns = now - 45'000'000;  // 5 ms into the plan's second step
+  p.goal_stamp_ns = now;          // a goal given after the enable
   loop.submit_plan(p);
   for (int i = 0; i < 50; ++i) loop.step(now += 1'000'000);  // age 95 ms: still fresh
   // In the plan's second step its second velocity applies (ramped by the limiter).
@@ -101,16 +103,32 @@ TEST(ServoPlanInput, FresherInputWinsAndBadPlansAreRejected) {
   Setpoint sp;
   sp.velocity = {-0.1, -0.1, -0.1};
   sp.stamp_ns = now;
-  loop.submit_setpoint(sp);  // newer than the plan: the jog wins
+  loop.submit_setpoint(sp);  // a jog newer than the goal: the jog wins and cancels the goal
   for (int i = 0; i < 50; ++i) loop.step(now += 1'000'000);
   EXPECT_NEAR(loop.last_snapshot().command[0], -0.1, 1e-9);
-  Plan bad = p;
+  EXPECT_GT(loop.last_snapshot().goal_floor_ns, p.goal_stamp_ns);
+  // A fresh plan for the cancelled goal is void; one for a goal newer than the jog wins.
+  Plan old_goal = p;
+  old_goal.stamp_ns = now;
+  loop.submit_plan(old_goal);
+  loop.step(now += 1'000'000);
+  EXPECT_EQ(loop.counters().plans_void, 1u);
+  Plan new_goal = p;
+  new_goal.stamp_ns = now;
+  new_goal.goal_stamp_ns = now;
+  sp.stamp_ns = now - 2'000'000;  // the jog stream is still fresh, but older than the goal
+  loop.submit_setpoint(sp);
+  loop.step(now += 1'000'000);
+  loop.submit_plan(new_goal);
+  for (int i = 0; i < 40; ++i) loop.step(now += 1'000'000);
+  EXPECT_NEAR(loop.last_snapshot().command[0], 0.1, 1e-9);  // the new goal's first step
+  Plan bad = new_goal;
   bad.stamp_ns = now;
   bad.velocity[1][2] = std::numeric_limits<double>::infinity();
   loop.submit_plan(bad);
   loop.step(now += 1'000'000);
   EXPECT_EQ(loop.counters().plans_rejected, 1u);
-  Plan zero_dt = p;
+  Plan zero_dt = new_goal;
   zero_dt.dt = 0.0;
   loop.submit_plan(zero_dt);
   loop.step(now += 1'000'000);
@@ -128,11 +146,13 @@ TEST(PlannerThread, FailureBecomesTheHoldReason) {
   c.loop.post_event(EventType::kEnable);
   c.loop.step(c.now);
   GoalPose g = offset_goal(arm, {0.05, 0.0, 0.0});
+  g.stamp_ns = c.now;
   good.submit_goal(g);
   c.run(good, 0.2);
   ASSERT_EQ(c.loop.state(), SafetyState::kEnabled);
   FailingPlanner failing;
   PlannerThread bad(c.loop, failing, {});
+  bad.submit_goal(g);  // the same goal, now failing to plan
   c.run(bad, 0.5);
   EXPECT_EQ(c.loop.state(), SafetyState::kHold);
   EXPECT_EQ(c.loop.reason(), Reason::kPlannerFailure);

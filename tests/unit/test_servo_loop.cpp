@@ -317,5 +317,97 @@ TEST(ServoLoop, DisableWaitsForStop) {
   EXPECT_FALSE(r.hal.enabled());
 }
 
+// E-stop needs no queue: with the event queue full (the drop is counted), the sticky request
+// still latches in the next cycle.
+TEST(ServoLoop, EstopLatchesEvenWhenTheEventQueueIsFull) {
+  Rig r(test::make_test_arm());
+  r.loop.post_event(EventType::kEnable);
+  r.tick();
+  r.loop.submit_setpoint(r.sp(0.5));
+  r.tick(50);
+  ASSERT_EQ(r.loop.state(), SafetyState::kEnabled);
+  std::uint64_t dropped = 0;
+  for (int i = 0; i < 100; ++i) {
+    if (!r.loop.post_event(EventType::kEnable)) ++dropped;  // no-ops, filling the queue
+  }
+  ASSERT_GT(dropped, 0u);
+  EXPECT_FALSE(r.loop.post_event(EventType::kEstop));  // the old path would lose it
+  ++dropped;
+  r.loop.request_estop(r.now);
+  r.loop.submit_setpoint(r.sp(0.5));
+  r.tick();
+  EXPECT_TRUE(r.loop.estop_latched());
+  EXPECT_TRUE(r.loop.last_snapshot().estop_latched);
+  EXPECT_EQ(r.loop.state(), SafetyState::kHold);
+  EXPECT_EQ(r.loop.reason(), Reason::kEstop);
+  EXPECT_EQ(r.loop.last_snapshot().counters.events_dropped, dropped);
+}
+
+// A reset received before an e-stop (by stamp) does not clear it, even in the same cycle.
+TEST(ServoLoop, ResetOlderThanTheEstopDoesNotClearIt) {
+  Rig r(test::make_test_arm());
+  r.loop.post_event(EventType::kEnable);
+  r.tick();
+  r.loop.post_event(EventType::kReset, r.now + 1);
+  r.loop.request_estop(r.now + 2);
+  r.tick();
+  EXPECT_TRUE(r.loop.estop_latched());
+  r.loop.post_event(EventType::kReset, r.now);
+  r.tick();
+  EXPECT_FALSE(r.loop.estop_latched());
+}
+
+// CancelGoal: the plan for the cancelled goal stops driving at once (Hold, decelerating), and
+// later plans for it are void.
+TEST(ServoLoop, CancelGoalsVoidsTheirPlans) {
+  Rig r(test::make_test_arm());
+  r.loop.post_event(EventType::kEnable);
+  r.tick();
+  Plan p;
+  p.steps = 1;
+  p.dt = 0.01;
+  p.velocity[0] = {0.3, 0.3, 0.3};
+  p.goal_stamp_ns = r.now;
+  p.goal_seq = 7;
+  for (int i = 0; i < 200; ++i) {
+    p.stamp_ns = r.now;
+    r.loop.submit_plan(p);
+    r.tick();
+  }
+  ASSERT_EQ(r.loop.state(), SafetyState::kEnabled);
+  EXPECT_EQ(r.loop.last_snapshot().plan_goal_seq, 7u);
+  r.loop.cancel_goals(r.now);
+  for (int i = 0; i < 500; ++i) {
+    p.stamp_ns = r.now;
+    r.loop.submit_plan(p);  // the planner has not noticed yet
+    r.tick();
+  }
+  EXPECT_EQ(r.loop.state(), SafetyState::kHold);
+  EXPECT_TRUE(r.loop.stopped());
+  EXPECT_GE(r.loop.counters().plans_void, 499u);
+  EXPECT_GT(r.loop.last_snapshot().goal_floor_ns, p.goal_stamp_ns);
+}
+
+// hold_all (link loss, a failing comms thread): Hold without the queue; nothing older resumes.
+TEST(ServoLoop, HoldAllHoldsAndVoidsOlderJogs) {
+  Rig r(test::make_test_arm());
+  r.loop.post_event(EventType::kEnable);
+  r.tick();
+  r.loop.submit_setpoint(r.sp(0.5));
+  r.tick(20);
+  ASSERT_EQ(r.loop.state(), SafetyState::kEnabled);
+  Setpoint old = r.sp(0.5);
+  r.loop.hold_all(r.now + 1);
+  r.tick();
+  EXPECT_EQ(r.loop.state(), SafetyState::kHold);
+  EXPECT_EQ(r.loop.reason(), Reason::kUserHold);
+  r.loop.post_event(EventType::kReset);
+  r.tick();
+  old.seq = 99;
+  r.loop.submit_setpoint(old);  // stamped before the hold: void
+  r.tick(10);
+  EXPECT_EQ(r.loop.state(), SafetyState::kReady);
+}
+
 }  // namespace
 }  // namespace sai::rt

@@ -1,6 +1,7 @@
 // ServoThread on the real clock with the mock HAL. Asserts behaviour only (overruns counted,
 // phase kept, stop brings the arm to rest), never absolute timing: this VM stalls at random.
 #include <chrono>
+#include <cmath>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -58,6 +59,43 @@ TEST(ServoThread, StopBringsMovingArmToRest) {
   thread.request_stop();
   thread.join();
   EXPECT_TRUE(loop.stopped());
+  ASSERT_GT(hal.command_count(), 0u);
+  const auto last = hal.commands().back();
+  for (int j = 0; j < 3; ++j) EXPECT_EQ(last.velocity[static_cast<std::size_t>(j)], 0.0);
+}
+
+// Exit path: an arm still moving when the stop timeout passes (a Hold deceleration far too low
+// to stop within it) is braked at its full acc_max, and the HAL is disabled before the thread
+// leaves -- never a moving, enabled arm left behind.
+TEST(ServoThread, StopTimeoutBrakesToZeroAndDisablesTheHal) {
+  auto arm = test::make_test_arm(3, true, 1.0, 5.0, 200.0);
+  hal::MockArm hal(3, 200000);
+  ServoOptions so;
+  so.stop_decel_scale = 0.001;  // 0.005 rad/s^2: 160 s to stop from 0.8 rad/s
+  ServoLoop loop(arm, so, hal);
+  ServoThreadOptions opts;
+  opts.thread.priority = 0;
+  opts.stop_timeout_s = 0.05;
+  ServoThread thread({&loop}, opts);
+  ASSERT_TRUE(thread.start().has_value());
+  loop.post_event(EventType::kEnable);
+  std::uint64_t seq = 0;
+  ServoSnapshot snap;
+  for (int i = 0; i < 10000 && std::abs(snap.command[0]) < 0.79; ++i) {  // up to speed
+    Setpoint sp;
+    sp.velocity = {0.8, -0.8, 0.5};
+    sp.stamp_ns = realtime::monotonic_ns();
+    sp.seq = ++seq;
+    loop.submit_setpoint(sp);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    loop.latest_snapshot(snap);
+  }
+  ASSERT_GT(std::abs(snap.command[0]), 0.79);
+  thread.request_stop();
+  thread.join();
+  EXPECT_EQ(thread.forced_stops(), 1u);
+  EXPECT_TRUE(loop.stopped());
+  EXPECT_FALSE(hal.enabled());
   ASSERT_GT(hal.command_count(), 0u);
   const auto last = hal.commands().back();
   for (int j = 0; j < 3; ++j) EXPECT_EQ(last.velocity[static_cast<std::size_t>(j)], 0.0);

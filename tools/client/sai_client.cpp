@@ -176,6 +176,13 @@ Result<v1::Frame> Client::request(v1::Frame f) {
   return wait_reply(options_.timeout_ms);
 }
 
+Result<v1::Frame> Client::request(v1::Frame f, int timeout_ms) {
+  if (outstanding_ > 0) poll_replies(options_.timeout_ms);
+  auto s = send_async(std::move(f));
+  if (!s) return std::unexpected(s.error());
+  return wait_reply(timeout_ms);
+}
+
 Result<v1::Frame> Client::request_raw(const std::string& bytes) {
   if (outstanding_ > 0) poll_replies(options_.timeout_ms);
   try {

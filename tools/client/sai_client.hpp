@@ -36,6 +36,8 @@ class Client {
   // Sends one request and waits for its reply (earlier async replies are collected first).
   // An Error reply is returned as a frame (has_error()); transport failure / timeout as Error.
   Result<v1::Frame> request(v1::Frame f);
+  // The same with its own reply timeout (e.g. the e-stop acknowledgement).
+  Result<v1::Frame> request(v1::Frame f, int timeout_ms);
   // Sends without waiting; the reply is counted by poll_replies.
   Result<void> send_async(v1::Frame f);
   // Collects replies of async requests for up to timeout_ms; returns how many arrived.
