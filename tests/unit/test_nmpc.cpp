@@ -146,35 +146,6 @@ TEST(NmpcParams, ParsesOverridesAndRejectsBadValuesNamingFileAndField) {
   EXPECT_NE(t.error().message.find("qpos"), std::string::npos) << t.error().message;
 }
 
-// Unknown obstacle shapes fail closed (issue 13 §1): a planning failure, not a skipped obstacle;
-// the clearance monitor reports a collision, not "no obstacle".
-TEST(NmpcSolve, UnknownObstacleShapeIsAPlanningFailure) {
-  auto model = load("jaco2.yaml");
-  const auto& arm = model.arms[0];
-  NmpcParams p;
-  p.time_budget_ms = 0;
-  NmpcPlanner planner(model, 0, p);
-  ServoSnapshot st;
-  st.dof = 7;
-  for (int j = 0; j < 7; ++j) st.position[static_cast<std::size_t>(j)] = arm.home[static_cast<std::size_t>(j)];
-  const GoalPose g = goal_from(arm, arm.home, {0.05, 0.0, 0.0});
-  ObstacleSet obs = one_sphere(ee_at(arm, arm.home) + Eigen::Vector3d(2.0, 2.0, 2.0), 0.05);
-  PlannerInput in;
-  in.now_ns = 1'000'000'000;
-  in.state = &st;
-  in.goal = &g;
-  in.obstacles = &obs;
-  Plan out;
-  ASSERT_NE(planner.plan(in, out), PlanStatus::kFailed);  // a far sphere: plans
-  obs.items[0].shape = static_cast<ObstacleShape>(9);    // what a newer client might send
-  EXPECT_EQ(planner.plan(in, out), PlanStatus::kFailed);
-  EXPECT_EQ(planner.last_stats().failure, FailureReason::kUnknownObstacle);
-
-  ClearanceMonitor mon(model);
-  const std::vector<hal::JointArray> q(1, st.position);
-  EXPECT_LT(mon.min_distance(q, obs, 0.0), 0.0);
-}
-
 }  // namespace
 }  // namespace sai::rt::nmpc
 

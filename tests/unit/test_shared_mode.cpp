@@ -99,6 +99,7 @@ class SharedModeTest : public ::testing::Test {
     v1::Frame l;
     l.mutable_lease()->set_action(v1::LeaseRequest::ACQUIRE);
     ASSERT_TRUE(send(l).lease_reply().held());
+    to_rt_.clear();  // the lease change's CancelGoal
   }
   v1::Frame set_shared(const std::string& plane = "yz", double scale = 0.01, bool origin = true) {
     v1::Frame f;
@@ -279,6 +280,18 @@ TEST_F(SharedModeTest, BadSetModeRequestsAreRefused) {
   EXPECT_EQ(send(f).error().code(), v1::Error::UNKNOWN_ARM);
   f.mutable_set_mode()->set_mode(v1::MODE_AUTONOMOUS);
   EXPECT_EQ(send(f).error().code(), v1::Error::UNSUPPORTED);
+  EXPECT_FALSE(core_->shared()->active());
+  EXPECT_TRUE(to_rt_.empty());
+}
+
+// skill_origin passes the same workspace box as operator goals (issue 13 §1).
+TEST_F(SharedModeTest, SkillOriginOutsideTheWorkspaceIsRefused) {
+  connect();
+  origin_ = {0.45, 2.5, 0.6};  // jaco2's box is y in [-0.9, 0.9]
+  const auto r = set_shared();
+  ASSERT_TRUE(r.has_error());
+  EXPECT_EQ(r.error().code(), v1::Error::OUT_OF_RANGE);
+  EXPECT_NE(r.error().message().find("skill_origin"), std::string::npos) << r.error().message();
   EXPECT_FALSE(core_->shared()->active());
   EXPECT_TRUE(to_rt_.empty());
 }
