@@ -87,8 +87,8 @@ class Bridge : public test::ProcessTest {
     t->set_sample_seq(seq);
     return f;
   }
-  std::string saictl(const std::string& args) {
-    return run_cmd(kBin + "/tools/saictl --insecure --connect " + op_ep_ + " " + args);
+  std::string saictl(const std::string& args, int* rc = nullptr) {
+    return run_cmd(kBin + "/tools/saictl --insecure --connect " + op_ep_ + " " + args, rc);
   }
 };
 
@@ -323,3 +323,88 @@ TEST_F(Bridge, SilentOperatorLosesTheLeaseAndTheRobotHolds) {
 }
 
 }  // namespace
+
+// Motion authority end to end (issue 13 §1): `saictl estop` returns only once sai-rt's state
+// shows the latch; after the reset the arm does not drive back to the goal it had before.
+TEST_F(Bridge, EstopIsConfirmedAndResetDoesNotRedriveTheOldGoal) {
+  start_rt();
+  start_host();
+  auto c = connect(opts("op"));
+  ASSERT_NE(c, nullptr);
+  auto s0 = wait_state(*c, [](const v1::ArmState&) { return true; });
+  ASSERT_TRUE(s0.has_value());
+  ASSERT_TRUE(c->acquire_lease().has_value());
+  // Renews the lease while waiting (bounded) for an arm state satisfying pred.
+  auto pump = [&](auto pred, double seconds) -> std::optional<v1::ArmState> {
+    const auto end = std::chrono::steady_clock::now() +
+                     std::chrono::milliseconds(static_cast<int>(seconds * 1000));
+    auto renew = std::chrono::steady_clock::now();
+    while (std::chrono::steady_clock::now() < end) {
+      if (std::chrono::steady_clock::now() >= renew) {
+        v1::Frame l;
+        l.mutable_lease()->set_action(v1::LeaseRequest::RENEW);
+        (void)c->send_async(l);
+        renew += std::chrono::milliseconds(200);
+      }
+      c->poll_replies(0);
+      auto f = c->next_telemetry(20);
+      if (f && f->has_robot_state() && f->robot_state().arms_size() > 0 &&
+          pred(f->robot_state().arms(0))) {
+        return f->robot_state().arms(0);
+      }
+    }
+    return std::nullopt;
+  };
+  const auto p = s0->ee_pose().position();
+  v1::Frame g;
+  g.mutable_goal()->set_arm("arm");
+  const auto& q = s0->ee_pose().orientation();
+  *g.mutable_goal()->mutable_pose() =
+      client::make_pose(p.x(), p.y() + 0.15, p.z(), q.w(), q.x(), q.y(), q.z());
+  ASSERT_TRUE(c->simple(g).has_value());
+  auto moving = [](const v1::ArmState& a) {
+    double m = 0.0;
+    for (double v : a.command()) m = std::max(m, std::abs(v));
+    return a.state() == v1::SAFETY_ENABLED && m > 0.01;
+  };
+  ASSERT_TRUE(pump(moving, 15.0).has_value()) << "the goal did not start the arm";
+  int rc = -1;
+  const std::string out = saictl("estop --timeout-ms 2000", &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("e-stop latched"), std::string::npos) << out;
+  auto stopped = [](const v1::ArmState& a) {
+    double m = 0.0;
+    for (double v : a.command()) m = std::max(m, std::abs(v));
+    return a.estop_latched() && a.state() == v1::SAFETY_HOLD && m == 0.0;
+  };
+  ASSERT_TRUE(pump(stopped, 10.0).has_value());
+  v1::Frame r;
+  r.mutable_reset();
+  ASSERT_TRUE(c->simple(r).has_value());
+  ASSERT_TRUE(pump([](const v1::ArmState& a) { return !a.estop_latched(); }, 5.0).has_value());
+  // 2 s after the reset: the old goal never moves the arm again.
+  const auto redriven = pump(
+      [](const v1::ArmState& a) {
+        double m = 0.0;
+        for (double v : a.command()) m = std::max(m, std::abs(v));
+        return a.state() == v1::SAFETY_ENABLED || m > 0.0;
+      },
+      2.0);
+  EXPECT_FALSE(redriven.has_value()) << "after the reset the arm moved: "
+                                     << (redriven ? redriven->DebugString() : "");
+}
+
+// Without sai-rt nothing confirms the latch: saictl estop says so and exits non-zero.
+TEST_F(Bridge, EstopWithoutSaiRtIsNotConfirmed) {
+  start_host();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  int rc = 0;
+  std::string out;
+  for (int i = 0; i < 4; ++i) {  // the host may still be starting: retry a connect failure
+    out = saictl("estop", &rc);
+    if (out.find("NOT confirmed") != std::string::npos) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  }
+  EXPECT_EQ(rc, 1) << out;
+  EXPECT_NE(out.find("NOT confirmed"), std::string::npos) << out;
+}

@@ -85,6 +85,9 @@ TEST(ServoLoop, StepDoesNotAllocateOver100kCycles) {
       }
       if (i == 50000) loop.post_event(EventType::kEstop);
       if (i == 60000) loop.post_event(EventType::kReset);
+      if (i == 70000) loop.cancel_goals(now);  // motion authority paths, inside the guard too
+      if (i == 75000) loop.request_estop(now);
+      if (i == 80000) loop.post_event(EventType::kReset);
       loop.step(now);
     }
     Eigen::internal::set_is_malloc_allowed(true);
