@@ -41,7 +41,9 @@ struct Gateway::Impl {
   }
   void im_send(const std::string& id, bool delim, const std::string& out) {
     router.send(zmq::buffer(id), zmq::send_flags::sndmore | zmq::send_flags::dontwait);
-    if (delim) router.send(zmq::str_buffer(""), zmq::send_flags::sndmore | zmq::send_flags::dontwait);
+    if (delim) {
+      router.send(zmq::str_buffer(""), zmq::send_flags::sndmore | zmq::send_flags::dontwait);
+    }
     (void)router.send(zmq::buffer(out), zmq::send_flags::dontwait);
   }
 

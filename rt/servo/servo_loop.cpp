@@ -83,8 +83,11 @@ void ServoLoop::enter(SafetyState s, Reason r) noexcept {
     return;  // a fault keeps its first (root-cause) reason until reset
   }
   if (state_ == s && reason_ == r) return;
-  // Hold and Fault end the authority of every command given so far.
-  if (s == SafetyState::kHold || s == SafetyState::kFault) clear_commands(now_ns_);
+  // Fault and every stopping Hold end the authority of every command given so far. The two
+  // pauses of the input stream (stale-command, planner-failure) keep the goal: the arm resumes
+  // only on a fresh, checked plan for the goal still asked for (a reset clears it anyway).
+  const bool pause = r == Reason::kStaleCommand || r == Reason::kPlannerFailure;
+  if (s == SafetyState::kFault || (s == SafetyState::kHold && !pause)) clear_commands(now_ns_);
   state_ = s;
   reason_ = r;
 }
@@ -313,9 +316,9 @@ void ServoLoop::step(std::int64_t now_ns) noexcept {
     enter(SafetyState::kHold, Reason::kShutdown);
     target.fill(0.0);
   }
-  const double accel_scale = state_ == SafetyState::kEnabled || force_stop_.load(std::memory_order_acquire)
-                                 ? 1.0
-                                 : options_.stop_decel_scale;
+  const bool full_decel =
+      state_ == SafetyState::kEnabled || force_stop_.load(std::memory_order_acquire);
+  const double accel_scale = full_decel ? 1.0 : options_.stop_decel_scale;
 
   // 5. Limiter (position, velocity, acceleration, jerk), from the last valid state.
   if (state_ != SafetyState::kDisabled && have_state_) {

@@ -10,8 +10,9 @@
 // thread); snapshots through a TripleBuffer (one reader thread).
 // Motion authority (docs/safety.md): an input drives the arm only while the command behind it is
 // current. The loop keeps two floors, one for goals (plans carry their goal's stamp) and one for
-// jog setpoints; an input stamped before its floor is void. E-stop, Fault, every entry into
-// Hold, enable, reset and hold_all() raise both floors (nothing asked for before them moves the
+// jog setpoints; an input stamped before its floor is void. E-stop, Fault, Hold (user-hold,
+// e-stop, shutdown; not the input pauses stale-command / planner-failure), enable, reset and
+// hold_all() raise both floors (nothing asked for before them moves the
 // arm again); cancel_goals() raises the goal floor; the latest command kind wins: a jog newer
 // than the goal cancels the goal, a plan for a goal newer than the jog voids the jog. The
 // planner thread reads the goal floor from its snapshot and drops a cleared goal.

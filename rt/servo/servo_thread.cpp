@@ -75,7 +75,8 @@ void ServoThread::run() noexcept {
         forcing = true;
         forced_stops_.fetch_add(1, std::memory_order_relaxed);
         for (auto* l : loops_) l->force_stop();
-        stop_deadline = t1 + static_cast<std::int64_t>(std::max(options_.stop_timeout_s, 2.0) * 1e9);
+        const double more_s = std::max(options_.stop_timeout_s, 2.0);
+        stop_deadline = t1 + static_cast<std::int64_t>(more_s * 1e9);
       }
     }
   }

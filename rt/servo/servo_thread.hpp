@@ -3,8 +3,8 @@
 // skipped and counted, keeping the phase. Wake-up latency (wake - deadline) and execution time
 // go into fixed 1 us-bin histograms. A stop request puts every loop into Hold(shutdown); the
 // thread exits once all arms have stopped. An arm still moving after `stop_timeout_s` is braked
-// at its full acc_max (ServoLoop::force_stop) for up to another timeout (at least 2 s). Every exit disables the
-// HAL of every arm.
+// at its full acc_max (ServoLoop::force_stop) for up to another timeout (at least 2 s). Every
+// exit disables the HAL of every arm.
 #pragma once
 
 #include <atomic>

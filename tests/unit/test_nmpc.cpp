@@ -237,7 +237,7 @@ TEST(NmpcSolve, UnknownObstacleShapeIsAPlanningFailure) {
   NmpcPlanner planner(model, 0, p);
   ServoSnapshot st;
   st.dof = 7;
-  for (int j = 0; j < 7; ++j) st.position[static_cast<std::size_t>(j)] = arm.home[static_cast<std::size_t>(j)];
+  for (std::size_t j = 0; j < 7; ++j) st.position[j] = arm.home[j];
   const GoalPose g = goal_from(arm, arm.home, {0.05, 0.0, 0.0});
   ObstacleSet obs = one_sphere(ee_at(arm, arm.home) + Eigen::Vector3d(2.0, 2.0, 2.0), 0.05);
   PlannerInput in;

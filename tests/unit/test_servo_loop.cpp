@@ -1,6 +1,8 @@
 // ServoLoop behaviour on the mock HAL with a virtual clock: allocation-free stepping, the
 // staleness watchdog, e-stop latching, NaN handling, limit clamping, the state machine.
 #define EIGEN_RUNTIME_NO_MALLOC
+#include <unistd.h>
+
 #include <cmath>
 #include <limits>
 
@@ -318,6 +320,29 @@ TEST(ServoLoop, DisableWaitsForStop) {
   r.tick(2000);
   EXPECT_EQ(r.loop.state(), SafetyState::kDisabled);
   EXPECT_FALSE(r.hal.enabled());
+}
+
+// Every fault is recorded (not only the first per arm), and each dump gets its own name.
+TEST(ServoLoop, EveryFaultFreezesTheFlightRecorderAgain) {
+  Rig r(test::make_test_arm());
+  r.loop.post_event(EventType::kEnable);
+  r.tick();
+  for (int n = 1; n <= 2; ++n) {
+    r.hal.inject(hal::MockArm::Fault::kNaN, 1);
+    r.tick(5);
+    ASSERT_EQ(r.loop.state(), SafetyState::kFault);
+    EXPECT_TRUE(r.loop.flight_recorder().frozen());
+    EXPECT_EQ(r.loop.flight_recorder().freezes(), static_cast<std::uint64_t>(n));
+    r.loop.post_event(EventType::kReset);
+    r.tick();
+    ASSERT_EQ(r.loop.state(), SafetyState::kReady);
+    EXPECT_FALSE(r.loop.flight_recorder().frozen());
+  }
+  const auto a = flight_dump_path("/tmp/x", "arm", 1).string();
+  const auto b = flight_dump_path("/tmp/x", "arm", 2).string();
+  EXPECT_NE(a, b);
+  EXPECT_EQ(a.rfind("/tmp/x-arm-", 0), 0u) << a;
+  EXPECT_NE(a.find("-" + std::to_string(::getpid()) + "-1.csv"), std::string::npos) << a;
 }
 
 // E-stop needs no queue: with the event queue full (the drop is counted), the sticky request
