@@ -1,6 +1,8 @@
 // ServoLoop behaviour on the mock HAL with a virtual clock: allocation-free stepping, the
 // staleness watchdog, e-stop latching, NaN handling, limit clamping, the state machine.
 #define EIGEN_RUNTIME_NO_MALLOC
+#include <unistd.h>
+
 #include <cmath>
 #include <limits>
 
@@ -85,6 +87,9 @@ TEST(ServoLoop, StepDoesNotAllocateOver100kCycles) {
       }
       if (i == 50000) loop.post_event(EventType::kEstop);
       if (i == 60000) loop.post_event(EventType::kReset);
+      if (i == 70000) loop.cancel_goals(now);  // motion authority paths, inside the guard too
+      if (i == 75000) loop.request_estop(now);
+      if (i == 80000) loop.post_event(EventType::kReset);
       loop.step(now);
     }
     Eigen::internal::set_is_malloc_allowed(true);
@@ -315,6 +320,121 @@ TEST(ServoLoop, DisableWaitsForStop) {
   r.tick(2000);
   EXPECT_EQ(r.loop.state(), SafetyState::kDisabled);
   EXPECT_FALSE(r.hal.enabled());
+}
+
+// Every fault is recorded (not only the first per arm), and each dump gets its own name.
+TEST(ServoLoop, EveryFaultFreezesTheFlightRecorderAgain) {
+  Rig r(test::make_test_arm());
+  r.loop.post_event(EventType::kEnable);
+  r.tick();
+  for (int n = 1; n <= 2; ++n) {
+    r.hal.inject(hal::MockArm::Fault::kNaN, 1);
+    r.tick(5);
+    ASSERT_EQ(r.loop.state(), SafetyState::kFault);
+    EXPECT_TRUE(r.loop.flight_recorder().frozen());
+    EXPECT_EQ(r.loop.flight_recorder().freezes(), static_cast<std::uint64_t>(n));
+    r.loop.post_event(EventType::kReset);
+    r.tick();
+    ASSERT_EQ(r.loop.state(), SafetyState::kReady);
+    EXPECT_FALSE(r.loop.flight_recorder().frozen());
+  }
+  const auto a = flight_dump_path("/tmp/x", "arm", 1).string();
+  const auto b = flight_dump_path("/tmp/x", "arm", 2).string();
+  EXPECT_NE(a, b);
+  EXPECT_EQ(a.rfind("/tmp/x-arm-", 0), 0u) << a;
+  EXPECT_NE(a.find("-" + std::to_string(::getpid()) + "-1.csv"), std::string::npos) << a;
+}
+
+// E-stop needs no queue: with the event queue full (the drop is counted), the sticky request
+// still latches in the next cycle.
+TEST(ServoLoop, EstopLatchesEvenWhenTheEventQueueIsFull) {
+  Rig r(test::make_test_arm());
+  r.loop.post_event(EventType::kEnable);
+  r.tick();
+  r.loop.submit_setpoint(r.sp(0.5));
+  r.tick(50);
+  ASSERT_EQ(r.loop.state(), SafetyState::kEnabled);
+  std::uint64_t dropped = 0;
+  for (int i = 0; i < 100; ++i) {
+    if (!r.loop.post_event(EventType::kEnable)) ++dropped;  // no-ops, filling the queue
+  }
+  ASSERT_GT(dropped, 0u);
+  EXPECT_FALSE(r.loop.post_event(EventType::kEstop));  // the old path would lose it
+  ++dropped;
+  r.loop.request_estop(r.now);
+  r.loop.submit_setpoint(r.sp(0.5));
+  r.tick();
+  EXPECT_TRUE(r.loop.estop_latched());
+  EXPECT_TRUE(r.loop.last_snapshot().estop_latched);
+  EXPECT_EQ(r.loop.state(), SafetyState::kHold);
+  EXPECT_EQ(r.loop.reason(), Reason::kEstop);
+  EXPECT_EQ(r.loop.last_snapshot().counters.events_dropped, dropped);
+}
+
+// A reset received before an e-stop (by stamp) does not clear it, even in the same cycle.
+TEST(ServoLoop, ResetOlderThanTheEstopDoesNotClearIt) {
+  Rig r(test::make_test_arm());
+  r.loop.post_event(EventType::kEnable);
+  r.tick();
+  r.loop.post_event(EventType::kReset, r.now + 1);
+  r.loop.request_estop(r.now + 2);
+  r.tick();
+  EXPECT_TRUE(r.loop.estop_latched());
+  r.loop.post_event(EventType::kReset, r.now);
+  r.tick();
+  EXPECT_FALSE(r.loop.estop_latched());
+}
+
+// CancelGoal: the plan for the cancelled goal stops driving at once (Hold, decelerating), and
+// later plans for it are void.
+TEST(ServoLoop, CancelGoalsVoidsTheirPlans) {
+  Rig r(test::make_test_arm());
+  r.loop.post_event(EventType::kEnable);
+  r.tick();
+  Plan p;
+  p.steps = 1;
+  p.dt = 0.01;
+  p.velocity[0] = {0.3, 0.3, 0.3};
+  p.goal_stamp_ns = r.now;
+  p.goal_seq = 7;
+  for (int i = 0; i < 200; ++i) {
+    p.stamp_ns = r.now;
+    r.loop.submit_plan(p);
+    r.tick();
+  }
+  ASSERT_EQ(r.loop.state(), SafetyState::kEnabled);
+  EXPECT_EQ(r.loop.last_snapshot().plan_goal_seq, 7u);
+  r.loop.cancel_goals(r.now);
+  for (int i = 0; i < 500; ++i) {
+    p.stamp_ns = r.now;
+    r.loop.submit_plan(p);  // the planner has not noticed yet
+    r.tick();
+  }
+  EXPECT_EQ(r.loop.state(), SafetyState::kHold);
+  EXPECT_TRUE(r.loop.stopped());
+  EXPECT_GE(r.loop.counters().plans_void, 499u);
+  EXPECT_GT(r.loop.last_snapshot().goal_floor_ns, p.goal_stamp_ns);
+}
+
+// hold_all (link loss, a failing comms thread): Hold without the queue; nothing older resumes.
+TEST(ServoLoop, HoldAllHoldsAndVoidsOlderJogs) {
+  Rig r(test::make_test_arm());
+  r.loop.post_event(EventType::kEnable);
+  r.tick();
+  r.loop.submit_setpoint(r.sp(0.5));
+  r.tick(20);
+  ASSERT_EQ(r.loop.state(), SafetyState::kEnabled);
+  Setpoint old = r.sp(0.5);
+  r.loop.hold_all(r.now + 1);
+  r.tick();
+  EXPECT_EQ(r.loop.state(), SafetyState::kHold);
+  EXPECT_EQ(r.loop.reason(), Reason::kUserHold);
+  r.loop.post_event(EventType::kReset);
+  r.tick();
+  old.seq = 99;
+  r.loop.submit_setpoint(old);  // stamped before the hold: void
+  r.tick(10);
+  EXPECT_EQ(r.loop.state(), SafetyState::kReady);
 }
 
 }  // namespace
