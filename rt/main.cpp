@@ -19,6 +19,7 @@
 #include "rt/comms/comms_thread.hpp"
 #include "hal/mock/mock_ft_sensor.hpp"
 #include "rt/ft/ft_calibration_run.hpp"
+#include "rt/plan/fault_injecting_planner.hpp"
 #include "rt/plan/planner_thread.hpp"
 #include "rt/nmpc/nmpc_planner.hpp"
 #include "rt/nmpc/scene.hpp"
@@ -28,6 +29,7 @@
 #include "rt/servo/servo_thread.hpp"
 #include "shared/realtime/clock.hpp"
 #include "shared/robot/robot_model.hpp"
+#include "sim/arm/fault_injecting_arm.hpp"
 #include "sim/arm/sim_arm.hpp"
 #include "sim/arm/sim_ft_sensor.hpp"
 
@@ -75,6 +77,12 @@ constexpr const char* kUsage = R"(usage: sai-rt --robot FILE [options]
                           (default: 2.5 x the servo staleness, 250 ms; the host heartbeats
                           at 50 Hz)
   --seed N                seed of the sim's noise (default 1)
+  --inject KIND@T[+D][:ARM]
+                          inject a fault (sim and mock HALs only; repeatable): read_error,
+                          frozen_encoder, nan_sensor, write_dropped (in the HAL) or planner_fail
+                          (around the planner), T s after the arm's first motion, for D s
+                          (default: until the end), on arm ARM (default: every arm); see
+                          docs/safety.md "Fault campaign"
   --json                  print the report as one JSON object
   -h, --help              this text
 )";
@@ -101,6 +109,7 @@ struct Args {
   std::optional<std::string> host_endpoint;
   double state_rate = 250.0;
   std::optional<double> host_timeout_ms;
+  std::vector<sim::FaultSpec> inject;
 };
 
 Result<Args> parse_args(int argc, char** argv) {
@@ -137,6 +146,10 @@ Result<Args> parse_args(int argc, char** argv) {
                           "--hal: unknown backend '" + *v + "'; use sim or mock");
       }
       a.hal = *v;
+    } else if (f == "--inject") {
+      auto spec = sim::parse_fault_spec(*v);
+      if (!spec) return std::unexpected(spec.error());
+      a.inject.push_back(*spec);
     } else if (f == "--script") {
       a.script = *v;
     } else if (f == "--arm") {
@@ -230,6 +243,11 @@ Result<Args> parse_args(int argc, char** argv) {
   if (a.robot.empty()) {
     return make_error(ErrorCode::kInvalidArgument, "--robot FILE is required (see --help)");
   }
+  if (!a.inject.empty() && a.hal != "sim" && a.hal != "mock") {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "--inject: fault injection is only for the sim and mock HALs, not '" + a.hal +
+                          "' (never inject faults into a real arm)");
+  }
   return a;
 }
 
@@ -244,6 +262,8 @@ struct ArmRig {
   std::unique_ptr<rt::PlannerThread> planner_thread;
   std::optional<rt::GoalPose> goal;
   bool dumped = false;
+  std::unique_ptr<sim::FaultTrigger> fault_trigger;  // with --inject for this arm
+  std::vector<sim::FaultSpec> faults;
 };
 
 std::string fmt_summary(const realtime::LatencyHistogram::Summary& s) {
@@ -281,6 +301,13 @@ int run(const Args& args) {
     return 2;
   }
   const double rate = args.rate.value_or(model->servo.rate_hz);
+  for (const auto& spec : args.inject) {
+    if (!spec.arm.empty() && model->arm_index(spec.arm) < 0) {
+      std::cerr << "sai-rt: --inject " << sim::to_string(spec.kind) << ": no arm named '"
+                << spec.arm << "' in " << args.robot << "\n";
+      return 2;
+    }
+  }
 
   // F/T calibration: explicit file, else the robot's, else none (compensation of bias only 0).
   std::optional<rt::FtCalibration> calibration;
@@ -327,6 +354,18 @@ int run(const Args& args) {
       m->set_position(arm.home);
       rig.arm = std::move(m);
       if (has_ft) rig.ft = std::make_unique<hal::MockFtSensor>();
+    }
+    for (const auto& spec : args.inject) {
+      if (spec.arm.empty() || spec.arm == arm.name) rig.faults.push_back(spec);
+    }
+    if (!rig.faults.empty()) {
+      rig.fault_trigger = std::make_unique<sim::FaultTrigger>();
+      rig.arm = std::make_unique<sim::FaultInjectingArm>(std::move(rig.arm), rig.faults,
+                                                         *rig.fault_trigger);
+      for (const auto& spec : rig.faults) {
+        std::cerr << "sai-rt: FAULT INJECTION on arm '" << arm.name << "': " << spec.describe()
+                  << "\n";
+      }
     }
     std::optional<rt::FtPipeline> pipeline;
     if (has_ft) {
@@ -394,6 +433,19 @@ int run(const Args& args) {
     for (std::size_t b = 0; b < nmpc_planners.size(); ++b) {
       if (a != b) nmpc_planners[a]->connect_peer(*nmpc_planners[b]);
     }
+  }
+  // Planner-failure injection: around the planner, in the planner thread's interface.
+  for (auto& rig : rigs) {
+    std::vector<rt::InjectionWindow> windows;
+    for (const auto& spec : rig.faults) {
+      if (spec.kind != sim::FaultKind::kPlannerFail) continue;
+      const auto w = sim::to_window(spec);
+      windows.push_back({w.start_ns, w.end_ns});
+    }
+    if (windows.empty()) continue;
+    const sim::FaultTrigger* trigger = rig.fault_trigger.get();
+    rig.planner = std::make_unique<rt::FaultInjectingPlanner>(
+        std::move(rig.planner), std::move(windows), [trigger] { return trigger->t0(); });
   }
   if (args.goal) {
     int idx = 0;
