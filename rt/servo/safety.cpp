@@ -28,6 +28,7 @@ const char* to_string(Reason r) {
     case Reason::kWriteFailed: return "write-failed";
     case Reason::kShutdown: return "shutdown";
     case Reason::kPlannerFailure: return "planner-failure";
+    case Reason::kEncoderFrozen: return "encoder-frozen";
   }
   return "unknown";
 }

@@ -85,6 +85,7 @@ void ServoLoop::handle_event(const ServoEvent& e, std::int64_t now_ns) noexcept 
         if (hal_.enable() == hal::HalStatus::kOk) {
           read_errors_in_row_ = 0;
           write_errors_in_row_ = 0;
+          frozen_travel_.fill(0.0);
           hal_disabled_after_fault_ = false;
           recorder_.release();
           state_ = SafetyState::kReady;
@@ -145,6 +146,19 @@ bool ServoLoop::read_and_validate(std::int64_t now_ns) noexcept {
       fault(Reason::kPositionOutOfRange);
     }
   }
+  // Frozen encoder: commanded motion without any change of the reading.
+  if (have_state_ && options_.frozen_travel_rad > 0.0) {
+    const double dt = static_cast<double>(now_ns - last_valid_ns_) * 1e-9;
+    for (int j = 0; j < dof_; ++j) {
+      if (hal_state_.position[j] != q_[j]) {
+        frozen_travel_[j] = 0.0;
+      } else {
+        frozen_travel_[j] += std::abs(command_.velocity[j]) * dt;
+        if (frozen_travel_[j] > options_.frozen_travel_rad && active) fault(Reason::kEncoderFrozen);
+      }
+    }
+  }
+  last_valid_ns_ = now_ns;
   q_ = hal_state_.position;
   dq_ = hal_state_.velocity;
   have_state_ = true;

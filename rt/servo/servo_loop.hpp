@@ -85,6 +85,10 @@ struct ServoOptions {
   double lookahead_s = 0.03;
   int hal_error_limit = 5;           // consecutive failed reads/writes before Fault
   double hal_stale_ms = 20.0;        // stamp not advancing for this long -> Fault
+  // A joint whose reading stays bit-identical while the commands written since its last change
+  // add up to this much travel -> Fault(encoder-frozen): the stamps advance but the encoder (or
+  // the drive's reporting) is stuck, and the arm would run on blind. 0 disables the check.
+  double frozen_travel_rad = 0.01;
   std::size_t flight_recorder_len = 2000;
   static ServoOptions from_config(const robot::ServoConfig& c);
 };
@@ -165,8 +169,10 @@ class ServoLoop {
   bool have_state_ = false;
   std::int64_t last_stamp_ns_ = 0;
   std::int64_t last_stamp_change_ns_ = 0;
+  std::int64_t last_valid_ns_ = 0;
   int read_errors_in_row_ = 0;
   int write_errors_in_row_ = 0;
+  hal::JointArray frozen_travel_{};  // commanded travel since each joint's reading last changed
   hal::WrenchSample wrench_{};
   std::int64_t last_wrench_stamp_ = 0;
   kinematics::ChainState fk_{};
