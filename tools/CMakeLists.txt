@@ -7,3 +7,11 @@ target_link_libraries(sai_client PUBLIC sai_proto sai_shared)
 
 add_executable(saictl saictl.cpp)
 target_link_libraries(saictl PRIVATE sai_client)
+
+# sai-netem: network impairment proxy between operator clients and sai-host (delay, jitter,
+# loss, reordering; seeded), for testing GUIs and the fault campaign (docs/safety.md).
+add_library(sai_netem STATIC netem/netem.cpp)
+target_include_directories(sai_netem PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(sai_netem PUBLIC sai_proto sai_shared)
+add_executable(sai-netem netem/main.cpp)
+target_link_libraries(sai-netem PRIVATE sai_netem)
