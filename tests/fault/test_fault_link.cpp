@@ -106,15 +106,21 @@ TEST_F(LinkFault, SilentOperatorLosesTheLeaseAndTheArmHolds) {
   renew.mutable_lease()->set_action(v1::LeaseRequest::RENEW);
   ASSERT_TRUE(send_simple(*op_, renew));
   const std::int64_t t_silent = test::mono_ns();
+  const std::int64_t expiry = t_silent + 1000000000;  // lease_timeout_s = 1 s
   const std::size_t i0 = watcher_->size();
   std::size_t i_react = 0;
+  // The expiry cancels the goal and holds: the reason is user-hold, or stale-command when the
+  // cancelled goal's plans ran out first. (A VM stall before the expiry can also hold for a
+  // moment with stale-command, so only a hold from the expiry on counts.)
   auto react = watcher_->wait_for(
-      i0, [](const Sample& s) { return held(s) && s.reason == "user-hold"; }, 10, {}, &i_react);
-  ASSERT_TRUE(react.has_value()) << "no user-hold after the operator fell silent";
+      i0, [&](const Sample& s) { return held(s) && s.servo_ns >= expiry - 20000000; }, 10, {},
+      &i_react);
+  ASSERT_TRUE(react.has_value()) << "no hold after the operator fell silent";
+  std::printf("operator silence: hold reason %s\n", react->reason.c_str());
+  EXPECT_TRUE(react->reason == "user-hold" || react->reason == "stale-command") << react->reason;
   auto stop = wait_stopped(i_react, 10);
   ASSERT_TRUE(stop.has_value());
-  // Reaction counted from the lease expiry (lease_timeout_s = 1 s after the last request).
-  const std::int64_t expiry = t_silent + 1000000000;
+  // Reaction counted from the lease expiry.
   const double reaction_ms = static_cast<double>(react->servo_ns - expiry) * 1e-6;
   const double stop_ms = static_cast<double>(stop->servo_ns - expiry) * 1e-6;
   expect_still(watcher_->size(), 0.5, nullptr, "lease expired");
