@@ -54,8 +54,10 @@ std::string FaultSpec::describe() const {
 }
 
 Result<FaultSpec> parse_fault_spec(const std::string& text) {
-  const std::string usage = "; expected KIND@T[+D][:ARM] (T, D in seconds, T after the arm's "
-                            "first motion), KIND one of " + kind_list();
+  const std::string usage =
+      "; expected KIND@T[+D][:ARM] (T, D in seconds, T after the arm's "
+      "first motion), KIND one of " +
+      kind_list();
   const auto at = text.find('@');
   if (at == std::string::npos) {
     return make_error(ErrorCode::kInvalidArgument, "--inject '" + text + "': no '@'" + usage);
@@ -86,16 +88,18 @@ Result<FaultSpec> parse_fault_spec(const std::string& text) {
   const auto plus = rest.find('+');
   const std::string t = rest.substr(0, plus);
   if (!parse_seconds(t, spec.at_s)) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      "--inject '" + text + "': start time '" + t + "' is not a number of "
-                      "seconds >= 0" + usage);
+    return make_error(ErrorCode::kInvalidArgument, "--inject '" + text + "': start time '" + t +
+                                                       "' is not a number of "
+                                                       "seconds >= 0" +
+                                                       usage);
   }
   if (plus != std::string::npos) {
     const std::string d = rest.substr(plus + 1);
     if (!parse_seconds(d, spec.duration_s) || spec.duration_s <= 0.0) {
-      return make_error(ErrorCode::kInvalidArgument,
-                        "--inject '" + text + "': duration '" + d + "' is not a number of "
-                        "seconds > 0" + usage);
+      return make_error(ErrorCode::kInvalidArgument, "--inject '" + text + "': duration '" + d +
+                                                         "' is not a number of "
+                                                         "seconds > 0" +
+                                                         usage);
     }
   }
   return spec;

@@ -163,9 +163,20 @@ class FaultTest : public ProcessTest {
   }
 
   void start_rt(const std::vector<std::string>& extra = {}) {
-    std::vector<std::string> a{kBin + "/rt/sai-rt", "--robot", kRobot, "--hal", "sim",
-                               "--duration", "120", "--planner", "rmrc", "--state-rate", "500",
-                               "--host-endpoint", rt_ep_, "--flight-dump",
+    std::vector<std::string> a{kBin + "/rt/sai-rt",
+                               "--robot",
+                               kRobot,
+                               "--hal",
+                               "sim",
+                               "--duration",
+                               "120",
+                               "--planner",
+                               "rmrc",
+                               "--state-rate",
+                               "500",
+                               "--host-endpoint",
+                               rt_ep_,
+                               "--flight-dump",
                                (dir_ / "flight").string()};
     a.insert(a.end(), extra.begin(), extra.end());
     rt_.start(a, dir_ / "rt.log");

@@ -41,8 +41,8 @@ class HalFault : public test::FaultTest {
     // Nothing else happened first: between the motion and the reaction the arm was Enabled.
     const auto before = watcher_->since(i_move);
     for (std::size_t k = 0; k + i_move < i_react && k < before.size(); ++k) {
-      EXPECT_NE(before[k].state, v1::SAFETY_FAULT) << e.name << ": another fault first ("
-                                                   << before[k].reason << ")";
+      EXPECT_NE(before[k].state, v1::SAFETY_FAULT)
+          << e.name << ": another fault first (" << before[k].reason << ")";
     }
     std::size_t i_stop = 0;
     auto stop = e.blind ? watcher_->wait_for(
@@ -60,8 +60,7 @@ class HalFault : public test::FaultTest {
     const double stop_ms = static_cast<double>(stop->servo_ns - onset) * 1e-6;
     // The reaction holds: no motion from rest until the reset.
     if (!e.reset_during_window) {
-      const std::int64_t window_end =
-          onset + static_cast<std::int64_t>((e.duration_s + 0.2) * 1e9);
+      const std::int64_t window_end = onset + static_cast<std::int64_t>((e.duration_s + 0.2) * 1e9);
       auto ka = keepalive(op_.get());
       while (test::mono_ns() < window_end) {
         ka();
@@ -85,11 +84,13 @@ class HalFault : public test::FaultTest {
     ASSERT_TRUE(send_simple(*op_, reset_frame())) << e.name << ": reset refused";
     auto ready = watcher_->wait_for(
         i_reset,
-        [](const Sample& s) { return s.state == v1::SAFETY_READY || s.state == v1::SAFETY_ENABLED; },
+        [](const Sample& s) {
+          return s.state == v1::SAFETY_READY || s.state == v1::SAFETY_ENABLED;
+        },
         10, keepalive(op_.get()));
     ASSERT_TRUE(ready.has_value()) << e.name << ": the reset did not leave " << e.reason;
-    const double moved =
-        expect_still(i_reset, e.reset_during_window ? 2.5 : 1.0, op_.get(), e.name + " after reset");
+    const double moved = expect_still(i_reset, e.reset_during_window ? 2.5 : 1.0, op_.get(),
+                                      e.name + " after reset");
     report(e.name, reaction_ms, stop_ms, moved >= 2e-3);
     // A new goal does move it.
     drive_to_goal(*op_, -0.1);
@@ -97,8 +98,8 @@ class HalFault : public test::FaultTest {
 };
 
 TEST_F(HalFault, ReadErrorFaultsAndStops) {
-  run_case({"read_error", "read_error@0.2+0.2", 0.2, 0.2, v1::SAFETY_FAULT, "hal-read-error",
-            false, true});
+  run_case({"read_error", "read_error@0.2+0.2", 0.2, 0.2, v1::SAFETY_FAULT, "hal-read-error", false,
+            true});
 }
 
 TEST_F(HalFault, FrozenEncoderFaultsAndStops) {
@@ -113,15 +114,14 @@ TEST_F(HalFault, NanSensorFaultsAndStops) {
 }
 
 TEST_F(HalFault, DroppedWritesFaultAndStop) {
-  run_case({"write_dropped", "write_dropped@0.2+0.3", 0.2, 0.3, v1::SAFETY_FAULT,
-            "write-failed"});
+  run_case({"write_dropped", "write_dropped@0.2+0.3", 0.2, 0.3, v1::SAFETY_FAULT, "write-failed"});
 }
 
 TEST_F(HalFault, PlannerFailureHoldsAndResetDoesNotRedrive) {
   // Long enough for the arm to come to rest while the planner still fails; the reset comes inside
   // the window, and the planner's recovery afterwards must not re-drive the old goal.
-  run_case({"planner_fail", "planner_fail@0.2+2", 0.2, 2.0, v1::SAFETY_HOLD, "planner-failure",
-            true});
+  run_case(
+      {"planner_fail", "planner_fail@0.2+2", 0.2, 2.0, v1::SAFETY_HOLD, "planner-failure", true});
 }
 
 }  // namespace

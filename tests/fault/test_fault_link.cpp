@@ -88,7 +88,8 @@ TEST_F(LinkFault, HostStoppedHoldsAndStaysStillAfterSigcont) {
   ASSERT_TRUE(stop.has_value());
   // The host comes back (its queued requests and heartbeats arrive): the link is up again, but
   // the arm stays where it is -- resuming needs a reset.
-  auto back = watcher_->wait_for(i_cont, [](const Sample& s) { return s.link_ok; }, 10);
+  auto back = watcher_->wait_for(
+      i_cont, [](const Sample& s) { return s.link_ok; }, 10);
   ASSERT_TRUE(back.has_value()) << "the host link did not come back after SIGCONT";
   expect_still(i_cont, 1.0, nullptr, "after SIGCONT");
   const double reaction_ms = static_cast<double>(react->servo_ns - t_stop) * 1e-6;
@@ -163,8 +164,8 @@ TEST_F(LinkFault, SecondOperatorCannotTakeOverNorInheritTheGoal) {
   const std::int64_t t_rel = test::mono_ns();
   ASSERT_TRUE(op_->release_lease().has_value());
   std::size_t i_react = 0;
-  auto react = watcher_->wait_for(i_rel, [](const Sample& s) { return held(s) && s.reason == "user-hold"; },
-                                  10, {}, &i_react);
+  auto react = watcher_->wait_for(
+      i_rel, [](const Sample& s) { return held(s) && s.reason == "user-hold"; }, 10, {}, &i_react);
   ASSERT_TRUE(react.has_value()) << "no hold after the lease was released";
   auto stop = wait_stopped(i_react, 10);
   ASSERT_TRUE(stop.has_value());
@@ -245,8 +246,8 @@ TEST_F(LinkFault, EstopLatchesUnderA2kHzJogFlood) {
   // Reset after the flood: nothing moves until a new jog.
   const std::size_t i_reset = watcher_->size();
   ASSERT_TRUE(send_simple(*op_, reset_frame()));
-  auto ready = watcher_->wait_for(i_reset, [](const Sample& s) { return !s.estop; }, 10,
-                                  keepalive(op_.get()));
+  auto ready = watcher_->wait_for(
+      i_reset, [](const Sample& s) { return !s.estop; }, 10, keepalive(op_.get()));
   ASSERT_TRUE(ready.has_value()) << "the reset did not clear the e-stop";
   const double moved = expect_still(i_reset, 1.0, op_.get(), "estop_flood after reset");
   report("estop_jog_flood", reaction_ms, stop_ms, moved >= 2e-3);

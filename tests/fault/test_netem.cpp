@@ -77,8 +77,8 @@ class NetemLink : public test::FaultTest {
   test::Proc netem_;
   void start_netem(const std::vector<std::string>& knobs) {
     via_ = "ipc://" + (dir_ / "netem").string();
-    std::vector<std::string> a{test::kBin + "/tools/sai-netem", "--listen", via_, "--connect",
-                               op_ep_, "--seed", "5"};
+    std::vector<std::string> a{
+        test::kBin + "/tools/sai-netem", "--listen", via_, "--connect", op_ep_, "--seed", "5"};
     a.insert(a.end(), knobs.begin(), knobs.end());
     netem_.start(a, dir_ / "netem.log");
   }
@@ -115,7 +115,8 @@ TEST_F(NetemLink, ImpairedOperatorStillDrivesSafelyAndEstopLatches) {
   o.timeout_ms = 500;
   op_ = connect(o);
   ASSERT_NE(op_, nullptr) << "no session through sai-netem";
-  auto ready = watcher_->wait_for(0, [](const Sample& s) { return s.state == v1::SAFETY_READY; }, 20);
+  auto ready = watcher_->wait_for(
+      0, [](const Sample& s) { return s.state == v1::SAFETY_READY; }, 20);
   ASSERT_TRUE(ready.has_value());
   v1::Frame lease;
   lease.mutable_lease()->set_action(v1::LeaseRequest::ACQUIRE);
@@ -140,7 +141,8 @@ TEST_F(NetemLink, ImpairedOperatorStillDrivesSafelyAndEstopLatches) {
     v1::Frame f;
     auto* t = f.mutable_teleop();
     t->set_arm("arm");
-    *t->mutable_pose() = client::make_pose(p.x(), p.y() + 0.1 * s, p.z(), q.w(), q.x(), q.y(), q.z());
+    *t->mutable_pose() =
+        client::make_pose(p.x(), p.y() + 0.1 * s, p.z(), q.w(), q.x(), q.y(), q.z());
     t->set_sample_seq(++seq);
     t->set_sample_stamp_ns(static_cast<std::uint64_t>(test::mono_ns()));
     (void)op_->send_async(f);
@@ -165,7 +167,8 @@ TEST_F(NetemLink, ImpairedOperatorStillDrivesSafelyAndEstopLatches) {
   const std::int64_t t_e = test::mono_ns();
   auto er = request_retry(*op_, estop_frame());
   ASSERT_TRUE(er.has_value()) << er.error().message;
-  auto latched = watcher_->wait_for(i_e, [](const Sample& s) { return s.estop; }, 10);
+  auto latched = watcher_->wait_for(
+      i_e, [](const Sample& s) { return s.estop; }, 10);
   ASSERT_TRUE(latched.has_value()) << "the e-stop through sai-netem did not latch";
   auto stop = wait_stopped(i_e, 10);
   ASSERT_TRUE(stop.has_value());
@@ -177,14 +180,16 @@ TEST_F(NetemLink, ImpairedOperatorStillDrivesSafelyAndEstopLatches) {
   const std::string log = test::slurp(dir_ / "netem.log");
   std::printf("%s", log.c_str());
   std::smatch m;
-  ASSERT_TRUE(std::regex_search(log, m, std::regex("requests: ([0-9]+) in, ([0-9]+) out, ([0-9]+) "
-                                                   "dropped, ([0-9]+) reordered")))
+  ASSERT_TRUE(std::regex_search(log, m,
+                                std::regex("requests: ([0-9]+) in, ([0-9]+) out, ([0-9]+) "
+                                           "dropped, ([0-9]+) reordered")))
       << log;
   EXPECT_GT(std::stoull(m[1]), 100u);
   EXPECT_GT(std::stoull(m[3]), 0u);
   EXPECT_GT(std::stoull(m[4]), 0u);
-  ASSERT_TRUE(std::regex_search(log, m, std::regex("telemetry: ([0-9]+) in, ([0-9]+) out, ([0-9]+) "
-                                                   "dropped")))
+  ASSERT_TRUE(std::regex_search(log, m,
+                                std::regex("telemetry: ([0-9]+) in, ([0-9]+) out, ([0-9]+) "
+                                           "dropped")))
       << log;
   EXPECT_GT(std::stoull(m[3]), 0u);
 }

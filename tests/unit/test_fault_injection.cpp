@@ -43,12 +43,11 @@ TEST(FaultSpec, BadSpecsSayWhatWasWrong) {
     const char* spec;
     const char* says;
   };
-  for (const auto& c : {Case{"read_error", "no '@'"}, Case{"melt@1", "unknown fault kind 'melt'"},
-                        Case{"nan_sensor@x", "start time 'x'"},
-                        Case{"nan_sensor@-1", "start time '-1'"},
-                        Case{"nan_sensor@1+0", "duration '0'"},
-                        Case{"nan_sensor@1+nan", "duration 'nan'"},
-                        Case{"nan_sensor@1:", "empty arm name"}}) {
+  for (const auto& c :
+       {Case{"read_error", "no '@'"}, Case{"melt@1", "unknown fault kind 'melt'"},
+        Case{"nan_sensor@x", "start time 'x'"}, Case{"nan_sensor@-1", "start time '-1'"},
+        Case{"nan_sensor@1+0", "duration '0'"}, Case{"nan_sensor@1+nan", "duration 'nan'"},
+        Case{"nan_sensor@1:", "empty arm name"}}) {
     auto r = parse_fault_spec(c.spec);
     ASSERT_FALSE(r.has_value()) << c.spec;
     EXPECT_NE(r.error().message.find(c.says), std::string::npos) << r.error().message;
@@ -215,7 +214,8 @@ TEST(ServoFrozenEncoder, FaultsAndStopsTheTrueArm) {
     sp.seq = ++seq;
     loop.submit_setpoint(sp);  // the operator goes on asking for motion
     loop.step(now);
-    if (trigger.t0() != 0 && now - trigger.t0() == 200'000'000) q_at_freeze = mock->plant().position[0];
+    if (trigger.t0() != 0 && now - trigger.t0() == 200'000'000)
+      q_at_freeze = mock->plant().position[0];
   }
   EXPECT_EQ(loop.state(), rt::SafetyState::kFault);
   EXPECT_EQ(loop.reason(), rt::Reason::kEncoderFrozen);

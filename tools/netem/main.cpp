@@ -1,7 +1,7 @@
 // sai-netem: network impairment proxy between operator clients and sai-host (tools/netem/
 // netem.hpp). Clients connect to --listen instead of sai-host's endpoint.
-#include <csignal>
 #include <cmath>
+#include <csignal>
 #include <cstdlib>
 #include <iostream>
 #include <thread>
@@ -86,16 +86,18 @@ int main(int argc, char** argv) {
         std::cerr << "sai-netem: " << f << ": '" << v << "' must be a number >= 0\n";
         return 2;
       }
-      if (f == "--seed") o.seed = static_cast<std::uint64_t>(*d);
-      else duration = *d;
+      if (f == "--seed")
+        o.seed = static_cast<std::uint64_t>(*d);
+      else
+        duration = *d;
       continue;
     }
     // Impairment knobs: --KNOB or --DIR-KNOB.
     std::string name = f.substr(0, 2) == "--" ? f.substr(2) : f;
     std::vector<ImpairmentConfig*> dirs{&o.requests, &o.replies, &o.telemetry};
-    for (const auto& [prefix, dir] : {std::pair{"request-", &o.requests},
-                                      std::pair{"reply-", &o.replies},
-                                      std::pair{"telemetry-", &o.telemetry}}) {
+    for (const auto& [prefix, dir] :
+         {std::pair{"request-", &o.requests}, std::pair{"reply-", &o.replies},
+          std::pair{"telemetry-", &o.telemetry}}) {
       const std::string p = prefix;
       if (name.rfind(p, 0) == 0) {
         name = name.substr(p.size());
@@ -113,10 +115,14 @@ int main(int argc, char** argv) {
       return 2;
     }
     for (auto* c : dirs) {
-      if (name == "delay") c->delay_ms = *d;
-      else if (name == "jitter") c->jitter_ms = *d;
-      else if (name == "loss") c->loss = *d;
-      else c->reorder = *d;
+      if (name == "delay")
+        c->delay_ms = *d;
+      else if (name == "jitter")
+        c->jitter_ms = *d;
+      else if (name == "loss")
+        c->loss = *d;
+      else
+        c->reorder = *d;
       if (auto ok = validate(*c); !ok) {
         std::cerr << "sai-netem: " << f << ": " << ok.error().message << "\n";
         return 2;

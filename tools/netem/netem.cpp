@@ -175,10 +175,9 @@ Result<NetemStats> run_proxy(const NetemOptions& o, const std::atomic<bool>& sto
         m.frames.assign(parts.begin() + 1, parts.end());
         if (sessions.find(m.session) == sessions.end()) {
           if (static_cast<int>(sessions.size()) >= o.max_sessions) {
-            auto victim = std::min_element(sessions.begin(), sessions.end(),
-                                           [](const auto& a, const auto& b) {
-                                             return a.second.last_ns < b.second.last_ns;
-                                           });
+            auto victim = std::min_element(
+                sessions.begin(), sessions.end(),
+                [](const auto& a, const auto& b) { return a.second.last_ns < b.second.last_ns; });
             sessions.erase(victim);
           }
           Session s;
