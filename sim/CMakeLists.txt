@@ -9,3 +9,8 @@ foreach(dir liquid pour train app)
     add_subdirectory(${dir})
   endif()
 endforeach()
+
+# The `sim` HAL backend's registration (hal/registry.hpp). An object library, so that its static
+# registrar is always linked into the binaries that list it (sai-rt, tests, benches).
+add_library(sai_sim_backend OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/backend/sim_backend.cpp)
+target_link_libraries(sai_sim_backend PUBLIC sai_sim sai_hal sai_shared)
