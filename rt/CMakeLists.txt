@@ -1,6 +1,7 @@
 # sai_rt: RT runtime, servo loop, F/T pipeline, planners (plan/, nmpc/), comms (every
 # rt/<component>/*.cpp); the sai-rt binary (main.cpp). Depends on shared, hal, proto, FCL, libccd,
-# NLopt, OctoMap, ZeroMQ (DESIGN.md §2); main.cpp also on sim for the --hal sim backend.
+# NLopt, OctoMap, ZeroMQ (DESIGN.md §2). main.cpp picks the HAL backend by name through
+# hal/registry.hpp and includes no backend header; the sim backend comes from sai_sim_backend.
 find_package(fcl REQUIRED)
 find_package(NLopt REQUIRED)
 find_package(octomap REQUIRED)
@@ -14,4 +15,4 @@ target_link_libraries(sai_rt PUBLIC sai_hal sai_shared sai_proto fcl NLopt::nlop
 target_include_directories(sai_rt SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})
 
 add_executable(sai-rt main.cpp)
-target_link_libraries(sai-rt PRIVATE sai_rt sai_sim sai_hal sai_shared)
+target_link_libraries(sai-rt PRIVATE sai_rt sai_sim_backend sai_sim sai_hal sai_shared)

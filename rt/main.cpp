@@ -1,8 +1,9 @@
 // sai-rt: the real-time process. Owns the robot: runs the servo loop of every arm on the chosen
-// HAL backend (sim | mock), with RT set-up per DESIGN.md §3. Without a host connection it plays
+// HAL backend (sim | mock | canopen, from the hal/registry.hpp registry), with RT set-up per DESIGN.md §3. Without a host connection it plays
 // a scripted joint-velocity sequence (--script), or runs the F/T calibration (--calibrate-ft).
 // On exit (end of --duration, SIGINT, SIGTERM) every arm is brought to zero velocity first;
 // then the timing report is printed.
+#include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -15,9 +16,8 @@
 #include <thread>
 #include <vector>
 
-#include "hal/mock/mock_arm.hpp"
+#include "hal/registry.hpp"
 #include "rt/comms/comms_thread.hpp"
-#include "hal/mock/mock_ft_sensor.hpp"
 #include "rt/ft/ft_calibration_run.hpp"
 #include "rt/plan/planner_thread.hpp"
 #include "rt/nmpc/nmpc_planner.hpp"
@@ -28,8 +28,6 @@
 #include "rt/servo/servo_thread.hpp"
 #include "shared/realtime/clock.hpp"
 #include "shared/robot/robot_model.hpp"
-#include "sim/arm/sim_arm.hpp"
-#include "sim/arm/sim_ft_sensor.hpp"
 
 namespace {
 
@@ -41,7 +39,9 @@ void on_signal(int) { g_stop.store(true); }
 constexpr const char* kUsage = R"(usage: sai-rt --robot FILE [options]
 
   --robot FILE            robot model YAML (config/robots/jaco2.yaml, panda.yaml, movo.yaml)
-  --hal sim|mock          hardware backend (default sim: the digital twin)
+  --hal sim|mock|canopen  hardware backend (default sim: the digital twin; mock: ideal plant;
+                          canopen: CiA 402 drives over SocketCAN, needs --hal-config)
+  --hal-config FILE       backend configuration (canopen: config/hal/*.yaml, docs/canopen.md)
   --rate HZ               servo rate (default: the robot's servo.rate_hz, 1000)
   --duration S            run for S seconds, then stop the arm and exit (default 5; 0 = until
                           SIGINT/SIGTERM)
@@ -82,6 +82,7 @@ constexpr const char* kUsage = R"(usage: sai-rt --robot FILE [options]
 struct Args {
   std::string robot;
   std::string hal = "sim";
+  std::string hal_config;
   std::optional<double> rate;
   double duration = 5.0;
   std::string rt_mode = "best-effort";
@@ -132,11 +133,15 @@ Result<Args> parse_args(int argc, char** argv) {
     if (f == "--robot") {
       a.robot = *v;
     } else if (f == "--hal") {
-      if (*v != "sim" && *v != "mock") {
+      if (!hal::has_arm_backend(*v)) {
+        std::string known;
+        for (const auto& n : hal::arm_backend_names()) known += (known.empty() ? "" : ", ") + n;
         return make_error(ErrorCode::kInvalidArgument,
-                          "--hal: unknown backend '" + *v + "'; use sim or mock");
+                          "--hal: unknown backend '" + *v + "'; available: " + known);
       }
       a.hal = *v;
+    } else if (f == "--hal-config") {
+      a.hal_config = *v;
     } else if (f == "--script") {
       a.script = *v;
     } else if (f == "--arm") {
@@ -230,6 +235,14 @@ Result<Args> parse_args(int argc, char** argv) {
   if (a.robot.empty()) {
     return make_error(ErrorCode::kInvalidArgument, "--robot FILE is required (see --help)");
   }
+  if (a.hal == "canopen" && a.hal_config.empty()) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "--hal canopen needs --hal-config FILE (e.g. config/hal/jaco2-emulated.yaml)");
+  }
+  if (a.hal != "canopen" && !a.hal_config.empty()) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "--hal-config is only read by --hal canopen (this run uses --hal " + a.hal + ")");
+  }
   return a;
 }
 
@@ -237,7 +250,6 @@ Result<Args> parse_args(int argc, char** argv) {
 struct ArmRig {
   std::unique_ptr<hal::Arm> arm;
   std::unique_ptr<hal::FtSensor> ft;
-  sim::SimArm* sim = nullptr;
   std::unique_ptr<rt::ServoLoop> loop;
   std::unique_ptr<rt::CommandScript> script;
   std::unique_ptr<rt::Planner> planner;
@@ -310,24 +322,23 @@ int run(const Args& args) {
   for (std::size_t i = 0; i < model->arms.size(); ++i) {
     const auto& arm = model->arms[i];
     auto& rig = rigs[i];
-    const bool has_ft = model->ft_sensor && model->ft_sensor->arm == static_cast<int>(i);
-    if (args.hal == "sim") {
-      sim::SimArmParams p;
-      p.seed = args.seed + i;
-      auto s = std::make_unique<sim::SimArm>(arm, p);
-      rig.sim = s.get();
-      if (has_ft) {
-        sim::SimFtParams fp;
-        fp.seed = args.seed + 100 + i;
-        rig.ft = std::make_unique<sim::SimFtSensor>(*s, arm, *model->ft_sensor, fp);
-      }
-      rig.arm = std::move(s);
-    } else {
-      auto m = std::make_unique<hal::MockArm>(arm.chain.dof(), 0);
-      m->set_position(arm.home);
-      rig.arm = std::move(m);
-      if (has_ft) rig.ft = std::make_unique<hal::MockFtSensor>();
+    hal::ArmBackendConfig bc;
+    bc.robot = &*model;
+    bc.arm_index = static_cast<int>(i);
+    bc.hal_config = args.hal_config;
+    bc.rate_hz = rate;
+    bc.seed = args.seed;
+    auto backend = hal::make_arm(args.hal, bc);
+    if (!backend) {
+      std::cerr << "sai-rt: --hal " << args.hal << ": " << backend.error().message << "\n";
+      return 2;
     }
+    for (const auto& n : backend->notes) std::cerr << "sai-rt: " << n << "\n";
+    const double stale_window_ms = backend->stale_window_ms;
+    rig.arm = std::move(backend->arm);
+    rig.ft = std::move(backend->ft);
+    const bool has_ft = rig.ft != nullptr && model->ft_sensor &&
+                        model->ft_sensor->arm == static_cast<int>(i);
     std::optional<rt::FtPipeline> pipeline;
     if (has_ft) {
       auto pl = rt::FtPipeline::create(*model->ft_sensor, calibration.value_or(rt::FtCalibration{}),
@@ -341,6 +352,7 @@ int run(const Args& args) {
     }
     auto opts = rt::ServoOptions::from_config(model->servo);
     opts.rate_hz = rate;
+    opts.hal_stale_ms = std::max(opts.hal_stale_ms, stale_window_ms);
     rig.loop = std::make_unique<rt::ServoLoop>(arm, opts, *rig.arm, rig.ft.get(), std::move(pipeline));
     const std::string script =
         args.script.value_or(args.goal || args.host_endpoint ? "none" : "demo");
@@ -500,8 +512,10 @@ int run(const Args& args) {
       if (rec.frozen() && !rigs[i].dumped) {
         const std::string file = args.flight_dump + "-" + model->arms[i].name + ".csv";
         auto r = rec.dump_csv(file, model->arms[i].chain.dof());
-        std::cerr << "sai-rt: arm '" << model->arms[i].name << "' faulted; flight recorder "
-                  << (r ? "dumped to " + file : r.error().message) << "\n";
+        const auto code = rigs[i].loop->last_snapshot().hal_fault_code;
+        std::cerr << "sai-rt: arm '" << model->arms[i].name << "' faulted"
+                  << (code != 0 ? " (" + rigs[i].arm->describe_fault(code) + ")" : "")
+                  << "; flight recorder " << (r ? "dumped to " + file : r.error().message) << "\n";
         rigs[i].dumped = true;
       }
     }
@@ -624,6 +638,13 @@ int run(const Args& args) {
            << ", \"failures\": " << ps.failures << ", \"missed_deadlines\": " << ps.missed_deadlines
            << ", \"plan_time\": " << json_summary(rigs[i].planner_thread->plan_time().summary()) << "}";
       }
+      if (s.hal_fault_code != 0) {
+        std::string text = rigs[i].arm->describe_fault(s.hal_fault_code);
+        for (auto& ch : text) {
+          if (ch == '"' || ch == '\\') ch = '\'';
+        }
+        os << ", \"hal_fault_code\": " << s.hal_fault_code << ", \"hal_fault\": \"" << text << "\"";
+      }
       os << ", \"hal_read_errors\": " << s.counters.hal_read_errors
          << ", \"non_finite_inputs\": " << s.counters.non_finite_inputs << "}";
     }
@@ -656,6 +677,9 @@ int run(const Args& args) {
                   rt::to_string(s.state), rt::to_string(s.reason));
       for (int j = 0; j < s.dof; ++j) std::printf("%s%.4f", j ? ", " : "", s.position[static_cast<std::size_t>(j)]);
       std::printf("] rad\n");
+      if (s.hal_fault_code != 0) {
+        std::printf("           HAL fault: %s\n", rigs[i].arm->describe_fault(s.hal_fault_code).c_str());
+      }
       std::printf("           final command [");
       for (int j = 0; j < s.dof; ++j) std::printf("%s%.1e", j ? ", " : "", s.command[static_cast<std::size_t>(j)]);
       std::printf("] rad/s\n");

@@ -5,7 +5,7 @@ find_package(orocos_kdl REQUIRED)
 # every tests/integration/test_*.cpp one labelled `integration` (real processes / sim).
 # Every project library that exists is linked into every test.
 set(SAI_TEST_LIBS)
-foreach(lib sai_client sai_host sai_skill sai_host_pour sai_pour sai_liquid sai_nmpc sai_rt sai_sim sai_hal sai_proto sai_shared)
+foreach(lib sai_client sai_host sai_skill sai_host_pour sai_pour sai_liquid sai_nmpc sai_rt sai_sim_backend sai_sim sai_hal sai_proto sai_shared)
   if(TARGET ${lib})
     list(APPEND SAI_TEST_LIBS ${lib})
   endif()
@@ -23,7 +23,7 @@ function(sai_add_gtest_dir dir label)
                                                SAI_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
     if(label STREQUAL "integration")
       # Integration tests start the real binaries.
-      foreach(exe sai-rt sai-host saictl sai-sim sai-bench)
+      foreach(exe sai-rt sai-host saictl sai-sim sai-bench sai-canopen)
         if(TARGET ${exe})
           add_dependencies(${name} ${exe})
         endif()

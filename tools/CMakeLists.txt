@@ -7,3 +7,7 @@ target_link_libraries(sai_client PUBLIC sai_proto sai_shared)
 
 add_executable(saictl saictl.cpp)
 target_link_libraries(saictl PRIVATE sai_client)
+
+# sai-canopen: CANopen bring-up tool (emulate, scan, nmt, sdo, dump; issue 17 §3).
+add_executable(sai-canopen sai_canopen.cpp)
+target_link_libraries(sai-canopen PRIVATE sai_hal sai_shared)

@@ -1,6 +1,7 @@
 #include "rt/servo/flight_recorder.hpp"
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 
@@ -34,14 +35,16 @@ Result<void> FlightRecorder::dump_csv(const std::filesystem::path& file, int dof
   for (const char* p : {"q", "dq", "cmd"}) {
     for (int j = 0; j < dof; ++j) os << ',' << p << j;
   }
-  os << '\n';
+  os << ",hal_fault_code\n";
   os.precision(9);
   for (const auto& r : snapshot()) {
+    char code[16];
+    std::snprintf(code, sizeof(code), "0x%08X", r.hal_fault_code);
     os << r.cycle << ',' << r.stamp_ns << ',' << to_string(r.state) << ',' << to_string(r.reason);
     for (const auto* arr : {&r.q, &r.dq, &r.command}) {
       for (int j = 0; j < dof; ++j) os << ',' << (*arr)[static_cast<std::size_t>(j)];
     }
-    os << '\n';
+    os << ',' << code << '\n';
   }
   if (!os) return make_error(ErrorCode::kIo, "flight recorder: write to '" + file.string() + "' failed");
   return {};

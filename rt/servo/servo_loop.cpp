@@ -264,7 +264,15 @@ void ServoLoop::step(std::int64_t now_ns) noexcept {
     }
   }
 
-  // 7. HAL write.
+  // 7. The stop state for devices with a stop function of their own (CiA 402 quick stop), then
+  // the HAL write.
+  const hal::StopRequest stop = estop_ ? hal::StopRequest::kEstop
+                                       : (state_ == SafetyState::kHold ? hal::StopRequest::kHold
+                                                                       : hal::StopRequest::kNone);
+  if (stop != stop_sent_) {
+    hal_.request_stop(stop);
+    stop_sent_ = stop;
+  }
   command_.stamp_ns = now_ns;
   command_.seq = counters_.cycles;
   if (state_ != SafetyState::kDisabled && have_state_ && !hal_disabled_after_fault_) {
@@ -295,6 +303,7 @@ void ServoLoop::step(std::int64_t now_ns) noexcept {
   rec.q = hal_state_.position;
   rec.dq = hal_state_.velocity;
   rec.command = command_.velocity;
+  rec.hal_fault_code = hal_state_.fault_code;
   recorder_.append(rec);
   if (!was_fault && state_ == SafetyState::kFault) recorder_.freeze();
 

@@ -2,8 +2,9 @@
 //   drain events (enable / disable / e-stop / reset / hold) -> HAL read -> validate (status,
 //   stamp advancing, finite, within limits) -> F/T pipeline on a new sensor sample -> command
 //   selection (fresh setpoint, else hold) -> limiter (position, velocity, acceleration, jerk)
-//   -> staleness watchdog -> safety state machine -> never-non-finite guard -> HAL write ->
-//   flight recorder -> state snapshot (triple buffer).
+//   -> staleness watchdog -> safety state machine -> never-non-finite guard -> stop request to
+//   the HAL when it changes (hal::Arm::request_stop) -> HAL write -> flight recorder -> state
+//   snapshot (triple buffer).
 // step() never allocates, locks, logs or does I/O except through the HAL (tests prove it).
 // Inputs: jog setpoints (one writer thread, e.g. comms or a script) and plans (one writer: the
 // planner thread), each through a TripleBuffer; the fresher of the two fresh inputs drives the
@@ -157,6 +158,7 @@ class ServoLoop {
   bool disable_pending_ = false;
   std::int64_t resume_after_ns_ = 0;  // setpoints older than the last enable/reset are ignored
   bool hal_disabled_after_fault_ = false;
+  hal::StopRequest stop_sent_ = hal::StopRequest::kNone;
   Setpoint setpoint_{};
   Plan plan_{};
   hal::ArmState hal_state_{};

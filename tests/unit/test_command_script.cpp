@@ -73,7 +73,7 @@ TEST(FlightRecorder, KeepsTheLastNAndFreezes) {
   std::ifstream is(file);
   std::string header;
   std::getline(is, header);
-  EXPECT_EQ(header, "cycle,stamp_ns,state,reason,q0,q1,dq0,dq1,cmd0,cmd1");
+  EXPECT_EQ(header, "cycle,stamp_ns,state,reason,q0,q1,dq0,dq1,cmd0,cmd1,hal_fault_code");
   auto bad = rec.dump_csv("/nonexistent/dir/x.csv", 2);
   EXPECT_FALSE(bad.has_value());
 }
