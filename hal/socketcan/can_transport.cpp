@@ -9,6 +9,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 
@@ -110,6 +111,68 @@ IoResult CanTransport::receive_fd(int fd, CanFrame& frame) noexcept {
   if (n < 0 && errno == EINTR) return IoResult::kEmpty;
   counters_.rx_errors.fetch_add(1, std::memory_order_relaxed);
   return IoResult::kError;  // short record or a closed peer (n == 0)
+}
+
+int CanTransport::send_batch(const CanFrame* frames, int n) noexcept {
+  n = std::min(n, kMaxBatch);
+  if (n <= 0) return 0;
+  mmsghdr msgs[kMaxBatch];
+  iovec iov[kMaxBatch];
+  std::memset(msgs, 0, sizeof(mmsghdr) * static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    iov[i].iov_base = const_cast<CanFrame*>(&frames[i]);
+    iov[i].iov_len = sizeof(CanFrame);
+    msgs[i].msg_hdr.msg_iov = &iov[i];
+    msgs[i].msg_hdr.msg_iovlen = 1;
+  }
+  const int r = ::sendmmsg(fd(), msgs, static_cast<unsigned>(n), MSG_DONTWAIT | MSG_NOSIGNAL);
+  if (r < 0) {
+    if (errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOBUFS) {
+      counters_.tx_would_block.fetch_add(static_cast<std::uint64_t>(n), std::memory_order_relaxed);
+      return 0;
+    }
+    counters_.tx_errors.fetch_add(1, std::memory_order_relaxed);
+    return -1;
+  }
+  counters_.tx_frames.fetch_add(static_cast<std::uint64_t>(r), std::memory_order_relaxed);
+  if (r < n) counters_.tx_would_block.fetch_add(static_cast<std::uint64_t>(n - r), std::memory_order_relaxed);
+  return r;
+}
+
+int CanTransport::receive_batch(CanFrame* frames, int max) noexcept {
+  max = std::min(max, kMaxBatch);
+  if (max <= 0) return 0;
+  mmsghdr msgs[kMaxBatch];
+  iovec iov[kMaxBatch];
+  std::memset(msgs, 0, sizeof(mmsghdr) * static_cast<std::size_t>(max));
+  for (int i = 0; i < max; ++i) {
+    iov[i].iov_base = &frames[i];
+    iov[i].iov_len = sizeof(CanFrame);
+    msgs[i].msg_hdr.msg_iov = &iov[i];
+    msgs[i].msg_hdr.msg_iovlen = 1;
+  }
+  const int r = ::recvmmsg(fd(), msgs, static_cast<unsigned>(max), MSG_DONTWAIT, nullptr);
+  if (r < 0) {
+    if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) return 0;
+    counters_.rx_errors.fetch_add(1, std::memory_order_relaxed);
+    return -1;
+  }
+  int out = 0;
+  for (int i = 0; i < r; ++i) {
+    if (msgs[i].msg_len != sizeof(CanFrame)) {
+      counters_.rx_errors.fetch_add(1, std::memory_order_relaxed);
+      continue;
+    }
+    if (is_error_frame(frames[i])) {
+      note_error_frame(frames[i]);
+    } else {
+      counters_.rx_frames.fetch_add(1, std::memory_order_relaxed);
+    }
+    if (out != i) frames[out] = frames[i];
+    ++out;
+  }
+  if (r == 0) return -1;  // never for a non-blocking recvmmsg unless the peer closed
+  return out;
 }
 
 // --- SocketCanTransport ---

@@ -49,6 +49,13 @@ class CanTransport {
   virtual IoResult send(const CanFrame& frame) noexcept = 0;
   // Next received frame (data or error frame), kEmpty when none is waiting.
   virtual IoResult receive(CanFrame& frame) noexcept = 0;
+  // Up to kMaxBatch frames in one syscall each way (sendmmsg / recvmmsg): the servo cycle's
+  // RPDOs + SYNC, and the drain of its TPDOs. send_batch returns how many were queued (the rest
+  // were dropped: TX queue full, counted) or -1 on an error; receive_batch how many were read
+  // (0: none waiting) or -1 on an error. Error frames are decoded as in receive().
+  static constexpr int kMaxBatch = 32;
+  int send_batch(const CanFrame* frames, int n) noexcept;
+  int receive_batch(CanFrame* frames, int max) noexcept;
   // File descriptor to poll() for input (non-RT users: SDO client, emulator, tools).
   virtual int fd() const noexcept = 0;
   virtual const std::string& name() const noexcept = 0;

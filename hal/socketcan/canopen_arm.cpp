@@ -125,23 +125,9 @@ void CanopenArm::dispatch(const CanFrame& f, std::int64_t now) noexcept {
   }
 }
 
-void CanopenArm::send_frame(const CanFrame& f) noexcept {
-  const IoResult r = transport_->send(f);
-  if (r == IoResult::kOk) {
-    tx_errors_in_row_ = 0;
-    return;
-  }
-  if (r == IoResult::kWouldBlock) {
-    tx_dropped_.fetch_add(1, std::memory_order_relaxed);
-  } else {
-    tx_errors_.fetch_add(1, std::memory_order_relaxed);
-  }
-  if (++tx_errors_in_row_ >= kTransportErrorLimit) {
-    latch(FaultKind::kTransport, 0, static_cast<std::uint16_t>(std::min(tx_errors_in_row_, 0xFFFF)));
-  }
-}
-
 void CanopenArm::send_cycle(bool with_sync) noexcept {
+  std::array<CanFrame, kMaxJoints + 1> frames{};
+  int n = 0;
   for (int j = 0; j < dof_; ++j) {
     auto& d = drives_[static_cast<std::size_t>(j)];
     const DriveState ds = decode_statusword(d.statusword.load(std::memory_order_relaxed));
@@ -169,22 +155,36 @@ void CanopenArm::send_cycle(bool with_sync) noexcept {
     } else {
       target = moving ? target_[static_cast<std::size_t>(j)] : 0;
     }
-    CanFrame f{};
+    CanFrame& f = frames[static_cast<std::size_t>(n++)];
     f.can_id = rpdo_cob(config_.rpdo, d.node);
     f.can_dlc = 6;
     put_u16(f.data, cw);
     put_u32(f.data + 2, static_cast<std::uint32_t>(target));
-    send_frame(f);
-    rpdos_.fetch_add(1, std::memory_order_relaxed);
   }
   if (with_sync) {
-    CanFrame s{};
+    CanFrame& s = frames[static_cast<std::size_t>(n++)];
     s.can_id = kCobSync;
     s.can_dlc = 0;
-    send_frame(s);
+  }
+  // One sendmmsg for the RPDOs and the SYNC (the SYNC last, after every drive's RPDO).
+  const int sent = transport_->send_batch(frames.data(), n);
+  rpdos_.fetch_add(static_cast<std::uint64_t>(dof_), std::memory_order_relaxed);
+  if (with_sync) {
     syncs_.fetch_add(1, std::memory_order_relaxed);
     sync_pending_ = true;
     sync_sent_this_cycle_ = true;
+  }
+  if (sent == n) {
+    tx_errors_in_row_ = 0;
+    return;
+  }
+  if (sent < 0) {
+    tx_errors_.fetch_add(1, std::memory_order_relaxed);
+  } else {
+    tx_dropped_.fetch_add(static_cast<std::uint64_t>(n - sent), std::memory_order_relaxed);
+  }
+  if (++tx_errors_in_row_ >= kTransportErrorLimit) {
+    latch(FaultKind::kTransport, 0, static_cast<std::uint16_t>(std::min(tx_errors_in_row_, 0xFFFF)));
   }
 }
 
@@ -198,17 +198,17 @@ HalStatus CanopenArm::read(ArmState& out) noexcept {
   sync_sent_this_cycle_ = false;
 
   // 1. Drain everything that arrived since the last cycle.
-  CanFrame f;
   while (true) {
-    const IoResult r = transport_->receive(f);
-    if (r == IoResult::kEmpty) break;
-    if (r == IoResult::kError) {
+    const int n = transport_->receive_batch(rx_.data(), static_cast<int>(rx_.size()));
+    if (n < 0) {
       if (++rx_errors_in_row_ >= kTransportErrorLimit) latch(FaultKind::kTransport, 0, 0);
       break;
     }
     rx_errors_in_row_ = 0;
-    if (is_error_frame(f)) continue;  // decoded into bus_state() by the transport
-    dispatch(f, now);
+    for (int i = 0; i < n; ++i) {
+      if (!is_error_frame(rx_[static_cast<std::size_t>(i)])) dispatch(rx_[static_cast<std::size_t>(i)], now);
+    }
+    if (n < static_cast<int>(rx_.size())) break;  // drained
   }
   if (transport_->bus_state() == BusState::kBusOff) latch(FaultKind::kBusOff, 0, 0);
 

@@ -8,7 +8,7 @@
 //  * the servo cycle (RT: no allocation, no locks, no blocking): read() drains the socket and
 //    decodes TPDOs (statusword, position, torque / velocity, 0x603F error code), EMCYs and
 //    heartbeats; write() sends one RPDO per drive (controlword + target velocity or position)
-//    and the SYNC. If a cycle had no write (arm disabled), the next read() sends them, so the
+//    and the SYNC (one sendmmsg; the drain uses recvmmsg). If a cycle had no write (arm disabled), the next read() sends them, so the
 //    drives are sampled every cycle. The 402 state machine follows enable()/disable() and
 //    request_stop() (quick stop as configured); the first fault is latched with a fault code
 //    (canopen.hpp: kind, node, detail) until a reset (disable() + enable(), which also sends the
@@ -107,7 +107,6 @@ class CanopenArm : public Arm {
   void dispatch(const CanFrame& f, std::int64_t now) noexcept;
   void latch(FaultKind kind, int node, std::uint16_t detail) noexcept;
   void send_cycle(bool with_sync) noexcept;
-  void send_frame(const CanFrame& f) noexcept;
   Result<void> configure(int joint);
 
   std::unique_ptr<CanTransport> transport_;
@@ -120,6 +119,7 @@ class CanopenArm : public Arm {
   std::array<Drive, kMaxJoints> drives_;
   std::array<std::uint16_t, 0x800> cob_slot_{};  // COB-ID -> (kind << 8) | (joint + 1)
   std::array<std::int32_t, kMaxJoints> target_{};  // counts/s
+  std::array<CanFrame, CanTransport::kMaxBatch> rx_{};
   std::unique_ptr<DriveEmulator> emulator_;
 
   bool brought_up_ = false;
