@@ -3,9 +3,11 @@
 // servo thread; and the CANopen master alone (read + write: drain the socket, decode 14 TPDOs,
 // send 7 RPDOs + SYNC). Manual time = the wall time of step() (or read + write); counters:
 // p50_us / p99_us of that time within the run, cpu_us = thread CPU time per cycle,
-// tx_frames / rx_frames per cycle. Figures in docs/canopen.md come from
+// tx_frames / rx_frames per cycle, fifo = 1 when the thread got SCHED_FIFO 90. Figures in docs/canopen.md come from
 //   bench_canopen --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
+#include <pthread.h>
+#include <sched.h>
 #include <time.h>
 
 #include <algorithm>
@@ -33,6 +35,14 @@ std::int64_t thread_cpu_ns() {
   timespec ts{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return realtime::to_ns(ts);
+}
+
+// The servo thread runs at SCHED_FIFO 90 (sai-rt); so does the measuring thread when allowed, so
+// that the emulator thread (FIFO 85) does not preempt what is measured. Counter fifo = 1 if so.
+double servo_priority() {
+  sched_param sp{};
+  sp.sched_priority = 90;
+  return pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) == 0 ? 1.0 : 0.0;
 }
 
 struct Pacer {
@@ -67,6 +77,7 @@ hal::ArmBackend make(const char* kind) {
 }
 
 void servo_bench(benchmark::State& state, const char* kind) {
+  const double fifo = servo_priority();
   auto backend = make(kind);
   rt::ServoOptions opts = rt::ServoOptions::from_config(jaco2().servo);
   opts.hal_stale_ms = 1000;
@@ -101,6 +112,7 @@ void servo_bench(benchmark::State& state, const char* kind) {
     ++i;
   }
   report(state, us, cpu);
+  state.counters["fifo"] = fifo;
   if (loop.state() != rt::SafetyState::kEnabled) state.SkipWithError(rt::to_string(loop.reason()));
 }
 
@@ -112,6 +124,7 @@ BENCHMARK(BM_ServoCycleSimHal)->UseManualTime()->Iterations(kIterations)->Unit(b
 
 // The master alone: what the canopen HAL costs the servo thread per cycle.
 void BM_CanopenMasterCycle(benchmark::State& state) {
+  const double fifo = servo_priority();
   auto backend = make("canopen");
   auto* arm = dynamic_cast<hal::socketcan::CanopenArm*>(backend.arm.get());
   hal::ArmState s;
@@ -148,6 +161,7 @@ void BM_CanopenMasterCycle(benchmark::State& state) {
   state.counters["tx_frames"] = static_cast<double>(arm->transport().counters().tx_frames.load() - tx0) / n;
   state.counters["rx_frames"] = static_cast<double>(arm->transport().counters().rx_frames.load() - rx0) / n;
   state.counters["tpdo_missed"] = static_cast<double>(arm->stats().tpdo_missed);
+  state.counters["fifo"] = fifo;
   if (s.fault_code != 0) state.SkipWithError(arm->describe_fault(s.fault_code).c_str());
 }
 BENCHMARK(BM_CanopenMasterCycle)->UseManualTime()->Iterations(kIterations)->Unit(benchmark::kMicrosecond);
