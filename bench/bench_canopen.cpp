@@ -3,7 +3,8 @@
 // servo thread; and the CANopen master alone (read + write: drain the socket, decode 14 TPDOs,
 // send 7 RPDOs + SYNC). Manual time = the wall time of step() (or read + write); counters:
 // p50_us / p99_us of that time within the run, cpu_us = thread CPU time per cycle,
-// tx_frames / rx_frames per cycle, fifo = 1 when the thread got SCHED_FIFO 90. Figures in docs/canopen.md come from
+// tx_frames / rx_frames per cycle, fifo = 1 when the thread got SCHED_FIFO 90. Figures in
+// docs/canopen.md come from
 //   bench_canopen --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 #include <pthread.h>
@@ -59,7 +60,8 @@ void report(benchmark::State& state, std::vector<double>& us, double cpu_ns_tota
   std::sort(us.begin(), us.end());
   if (us.empty()) return;
   state.counters["p50_us"] = us[us.size() / 2];
-  state.counters["p99_us"] = us[std::min(us.size() - 1, static_cast<std::size_t>(0.99 * static_cast<double>(us.size())))];
+  state.counters["p99_us"] =
+      us[std::min(us.size() - 1, static_cast<std::size_t>(0.99 * static_cast<double>(us.size())))];
   state.counters["cpu_us"] = cpu_ns_total * 1e-3 / static_cast<double>(us.size());
 }
 
@@ -99,7 +101,9 @@ void servo_bench(benchmark::State& state, const char* kind) {
     if (i % 10 == 0) {
       sp.stamp_ns = now;
       sp.seq = i + 1;
-      for (int j = 0; j < 7; ++j) sp.velocity[static_cast<std::size_t>(j)] = 0.1 * std::sin(1e-3 * static_cast<double>(i) + j);
+      for (int j = 0; j < 7; ++j)
+        sp.velocity[static_cast<std::size_t>(j)] =
+            0.1 * std::sin(1e-3 * static_cast<double>(i) + j);
       loop.submit_setpoint(sp);
     }
     const std::int64_t c0 = thread_cpu_ns();
@@ -117,10 +121,16 @@ void servo_bench(benchmark::State& state, const char* kind) {
 }
 
 void BM_ServoCycleCanopenHal(benchmark::State& state) { servo_bench(state, "canopen"); }
-BENCHMARK(BM_ServoCycleCanopenHal)->UseManualTime()->Iterations(kIterations)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ServoCycleCanopenHal)
+    ->UseManualTime()
+    ->Iterations(kIterations)
+    ->Unit(benchmark::kMicrosecond);
 
 void BM_ServoCycleSimHal(benchmark::State& state) { servo_bench(state, "sim"); }
-BENCHMARK(BM_ServoCycleSimHal)->UseManualTime()->Iterations(kIterations)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ServoCycleSimHal)
+    ->UseManualTime()
+    ->Iterations(kIterations)
+    ->Unit(benchmark::kMicrosecond);
 
 // The master alone: what the canopen HAL costs the servo thread per cycle.
 void BM_CanopenMasterCycle(benchmark::State& state) {
@@ -145,7 +155,9 @@ void BM_CanopenMasterCycle(benchmark::State& state) {
   std::uint64_t i = 0;
   for (auto _ : state) {
     pace.wait();
-    for (int j = 0; j < 7; ++j) cmd.velocity[static_cast<std::size_t>(j)] = 0.05 * std::sin(1e-3 * static_cast<double>(i) + j);
+    for (int j = 0; j < 7; ++j)
+      cmd.velocity[static_cast<std::size_t>(j)] =
+          0.05 * std::sin(1e-3 * static_cast<double>(i) + j);
     const std::int64_t c0 = thread_cpu_ns();
     const std::int64_t t0 = realtime::monotonic_ns();
     arm->read(s);
@@ -158,13 +170,18 @@ void BM_CanopenMasterCycle(benchmark::State& state) {
   }
   report(state, us, cpu);
   const double n = static_cast<double>(us.size());
-  state.counters["tx_frames"] = static_cast<double>(arm->transport().counters().tx_frames.load() - tx0) / n;
-  state.counters["rx_frames"] = static_cast<double>(arm->transport().counters().rx_frames.load() - rx0) / n;
+  state.counters["tx_frames"] =
+      static_cast<double>(arm->transport().counters().tx_frames.load() - tx0) / n;
+  state.counters["rx_frames"] =
+      static_cast<double>(arm->transport().counters().rx_frames.load() - rx0) / n;
   state.counters["tpdo_missed"] = static_cast<double>(arm->stats().tpdo_missed);
   state.counters["fifo"] = fifo;
   if (s.fault_code != 0) state.SkipWithError(arm->describe_fault(s.fault_code).c_str());
 }
-BENCHMARK(BM_CanopenMasterCycle)->UseManualTime()->Iterations(kIterations)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_CanopenMasterCycle)
+    ->UseManualTime()
+    ->Iterations(kIterations)
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

@@ -45,8 +45,7 @@ Registry& registry() {
 
 }  // namespace
 
-bool register_arm_backend(const std::string& name, const std::string& summary,
-                          ArmFactory factory) {
+bool register_arm_backend(const std::string& name, const std::string& summary, ArmFactory factory) {
   auto& r = registry();
   std::lock_guard lock(r.mutex);
   r.entries[name] = {summary, std::move(factory)};

@@ -80,11 +80,13 @@ std::vector<int> node_range(const std::string& spec, const std::string& what) {
   std::size_t start = 0;
   while (start <= spec.size()) {
     const std::size_t comma = spec.find(',', start);
-    const std::string part = spec.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    const std::string part =
+        spec.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
     const std::size_t dash = part.find('-');
     const long a = number(what, dash == std::string::npos ? part : part.substr(0, dash));
     const long b = dash == std::string::npos ? a : number(what, part.substr(dash + 1));
-    if (a < 1 || b > 127 || a > b) fail(what + ": '" + part + "' is not a node range within 1..127");
+    if (a < 1 || b > 127 || a > b)
+      fail(what + ": '" + part + "' is not a node range within 1..127");
     for (long n = a; n <= b; ++n) out.push_back(static_cast<int>(n));
     if (comma == std::string::npos) break;
     start = comma + 1;
@@ -121,7 +123,8 @@ Args parse(int argc, char** argv) {
       if (a.size != 1 && a.size != 2 && a.size != 4) fail("--size must be 1, 2 or 4");
     } else if (f == "--string") {
       a.string = true;
-    } else if (f.size() > 1 && f[0] == '-' && !(f.size() > 1 && std::isdigit(static_cast<unsigned char>(f[1])))) {
+    } else if (f.size() > 1 && f[0] == '-' &&
+               !(f.size() > 1 && std::isdigit(static_cast<unsigned char>(f[1])))) {
       fail("unknown option '" + f + "' (see --help)");
     } else {
       a.pos.push_back(f);
@@ -143,7 +146,8 @@ Bus open_bus(const Args& a) {
     auto pair = SocketPairTransport::create_pair("emulator");
     if (!pair) fail(pair.error().message, 3);
     std::vector<EmulatedDriveParams> drives;
-    for (int n : node_range(a.emulate_nodes, "--emulate-nodes")) drives.push_back({n, 0.005, 0, "sai emulated CiA 402 drive"});
+    for (int n : node_range(a.emulate_nodes, "--emulate-nodes"))
+      drives.push_back({n, 0.005, 0, "sai emulated CiA 402 drive"});
     b.emulator = std::make_unique<DriveEmulator>(std::move(pair->second), drives);
     b.emulator->start();
     b.transport = std::move(pair->first);
@@ -160,7 +164,8 @@ int cmd_emulate(const Args& a) {
   auto t = SocketCanTransport::open(a.iface);
   if (!t) fail(t.error().message, 3);
   std::vector<EmulatedDriveParams> drives;
-  for (int n : node_range(a.nodes.empty() ? "1-7" : a.nodes, "--nodes")) drives.push_back({n, 0.005, 0, "sai emulated CiA 402 drive"});
+  for (int n : node_range(a.nodes.empty() ? "1-7" : a.nodes, "--nodes"))
+    drives.push_back({n, 0.005, 0, "sai emulated CiA 402 drive"});
   DriveEmulator emu(std::move(*t), drives);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
@@ -197,15 +202,22 @@ int cmd_scan(const Args& a) {
 }
 
 int cmd_nmt(const Args& a) {
-  if (a.pos.size() != 3) fail("nmt needs a command and a node: nmt start|stop|preop|reset|reset-comm NODE|all");
+  if (a.pos.size() != 3)
+    fail("nmt needs a command and a node: nmt start|stop|preop|reset|reset-comm NODE|all");
   const std::string& c = a.pos[1];
   NmtCommand cmd;
-  if (c == "start") cmd = NmtCommand::kStart;
-  else if (c == "stop") cmd = NmtCommand::kStop;
-  else if (c == "preop") cmd = NmtCommand::kPreOperational;
-  else if (c == "reset") cmd = NmtCommand::kResetNode;
-  else if (c == "reset-comm") cmd = NmtCommand::kResetCommunication;
-  else fail("nmt: unknown command '" + c + "'; use start, stop, preop, reset or reset-comm");
+  if (c == "start")
+    cmd = NmtCommand::kStart;
+  else if (c == "stop")
+    cmd = NmtCommand::kStop;
+  else if (c == "preop")
+    cmd = NmtCommand::kPreOperational;
+  else if (c == "reset")
+    cmd = NmtCommand::kResetNode;
+  else if (c == "reset-comm")
+    cmd = NmtCommand::kResetCommunication;
+  else
+    fail("nmt: unknown command '" + c + "'; use start, stop, preop, reset or reset-comm");
   const int node = a.pos[2] == "all" ? 0 : static_cast<int>(number("node", a.pos[2]));
   if (node < 0 || node > 127) fail("nmt: node " + a.pos[2] + " is outside 1..127 (or all)");
   Bus b = open_bus(a);
@@ -213,10 +225,12 @@ int cmd_nmt(const Args& a) {
   if (auto r = bus.nmt(cmd, node); !r) fail(r.error().message, 3);
   std::printf("%s\n", describe_frame(nmt_frame(cmd, node)).c_str());
   // Show the answers (boot-ups, heartbeats) for a moment.
-  bus.wait_for([](const CanFrame& f) {
-    std::printf("%s\n", describe_frame(f).c_str());
-    return false;
-  }, 300);
+  bus.wait_for(
+      [](const CanFrame& f) {
+        std::printf("%s\n", describe_frame(f).c_str());
+        return false;
+      },
+      300);
   return 0;
 }
 
@@ -227,7 +241,8 @@ int cmd_sdo(const Args& a) {
   const long index = number("index", a.pos[3]);
   const long sub = number("sub-index", a.pos[4]);
   if (node < 1 || node > 127) fail("sdo: node " + a.pos[2] + " is outside 1..127");
-  if (index < 0 || index > 0xFFFF || sub < 0 || sub > 0xFF) fail("sdo: index must be 0..0xFFFF, sub 0..0xFF");
+  if (index < 0 || index > 0xFFFF || sub < 0 || sub > 0xFF)
+    fail("sdo: index must be 0..0xFFFF, sub 0..0xFF");
   Bus b = open_bus(a);
   SdoClient sdo(*b.transport, a.timeout_ms.value_or(200));
   const auto i = static_cast<std::uint16_t>(index);
@@ -239,7 +254,8 @@ int cmd_sdo(const Args& a) {
       std::printf("%s\n", std::string(d->begin(), d->end()).c_str());
     } else if (d->size() <= 4 && !d->empty()) {
       std::uint32_t v = 0;
-      for (std::size_t k = 0; k < d->size(); ++k) v |= static_cast<std::uint32_t>((*d)[k]) << (8 * k);
+      for (std::size_t k = 0; k < d->size(); ++k)
+        v |= static_cast<std::uint32_t>((*d)[k]) << (8 * k);
       std::printf("0x%04lX:%02lX = %u (0x%X, %zu bytes)\n", index, sub, v, v, d->size());
     } else {
       std::printf("0x%04lX:%02lX = %zu bytes:", index, sub, d->size());
@@ -254,7 +270,8 @@ int cmd_sdo(const Args& a) {
     if (a.string) {
       r = sdo.download(static_cast<int>(node), i, s, {a.pos[5].begin(), a.pos[5].end()});
     } else {
-      r = sdo.write(static_cast<int>(node), i, s, static_cast<std::uint32_t>(number("value", a.pos[5])), a.size);
+      r = sdo.write(static_cast<int>(node), i, s,
+                    static_cast<std::uint32_t>(number("value", a.pos[5])), a.size);
     }
     if (!r) fail(r.error().message, 3);
     std::printf("0x%04lX:%02lX written\n", index, sub);
@@ -275,7 +292,8 @@ int cmd_dump(const Args& a) {
     if (a.seconds > 0 && t >= a.seconds) break;
     if (!b.transport->wait_readable(50)) continue;
     while (b.transport->receive(f) == IoResult::kOk && (a.count < 0 || n < a.count)) {
-      std::printf("%10.6f  %s\n", (realtime::monotonic_ns() - t0) * 1e-9, describe_frame(f).c_str());
+      std::printf("%10.6f  %s\n", (realtime::monotonic_ns() - t0) * 1e-9,
+                  describe_frame(f).c_str());
       ++n;
     }
     std::fflush(stdout);

@@ -17,10 +17,14 @@ namespace sai::hal::socketcan {
 
 const char* to_string(BusState s) {
   switch (s) {
-    case BusState::kActive: return "error-active";
-    case BusState::kWarning: return "error-warning";
-    case BusState::kPassive: return "error-passive";
-    case BusState::kBusOff: return "bus-off";
+    case BusState::kActive:
+      return "error-active";
+    case BusState::kWarning:
+      return "error-warning";
+    case BusState::kPassive:
+      return "error-passive";
+    case BusState::kBusOff:
+      return "bus-off";
   }
   return "unknown";
 }
@@ -135,7 +139,9 @@ int CanTransport::send_batch(const CanFrame* frames, int n) noexcept {
     return -1;
   }
   counters_.tx_frames.fetch_add(static_cast<std::uint64_t>(r), std::memory_order_relaxed);
-  if (r < n) counters_.tx_would_block.fetch_add(static_cast<std::uint64_t>(n - r), std::memory_order_relaxed);
+  if (r < n)
+    counters_.tx_would_block.fetch_add(static_cast<std::uint64_t>(n - r),
+                                       std::memory_order_relaxed);
   return r;
 }
 
@@ -237,9 +243,8 @@ Result<std::pair<std::unique_ptr<SocketPairTransport>, std::unique_ptr<SocketPai
 SocketPairTransport::create_pair(const std::string& name) {
   int fds[2];
   if (::socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_NONBLOCK | SOCK_CLOEXEC, 0, fds) < 0) {
-    return make_error(ErrorCode::kIo,
-                      std::string("socketpair(AF_UNIX, SOCK_SEQPACKET) failed: ") +
-                          std::strerror(errno));
+    return make_error(ErrorCode::kIo, std::string("socketpair(AF_UNIX, SOCK_SEQPACKET) failed: ") +
+                                          std::strerror(errno));
   }
   // Room for bursts (a full SDO segment train or a few cycles of PDOs) without dropping.
   const int buf = 1 << 20;
@@ -247,8 +252,9 @@ SocketPairTransport::create_pair(const std::string& name) {
     ::setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &buf, sizeof(buf));
     ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &buf, sizeof(buf));
   }
-  return std::pair{std::unique_ptr<SocketPairTransport>(new SocketPairTransport(fds[0], name + ".a")),
-                   std::unique_ptr<SocketPairTransport>(new SocketPairTransport(fds[1], name + ".b"))};
+  return std::pair{
+      std::unique_ptr<SocketPairTransport>(new SocketPairTransport(fds[0], name + ".a")),
+      std::unique_ptr<SocketPairTransport>(new SocketPairTransport(fds[1], name + ".b"))};
 }
 
 SocketPairTransport::~SocketPairTransport() {

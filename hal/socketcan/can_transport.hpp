@@ -94,7 +94,8 @@ class SocketCanTransport : public CanTransport {
 class SocketPairTransport : public CanTransport {
  public:
   // Two connected ends; frames sent on one are received on the other.
-  static Result<std::pair<std::unique_ptr<SocketPairTransport>, std::unique_ptr<SocketPairTransport>>>
+  static Result<
+      std::pair<std::unique_ptr<SocketPairTransport>, std::unique_ptr<SocketPairTransport>>>
   create_pair(const std::string& name = "socketpair");
   ~SocketPairTransport() override;
   IoResult send(const CanFrame& frame) noexcept override;

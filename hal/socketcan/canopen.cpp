@@ -6,22 +6,32 @@ namespace sai::hal::socketcan {
 
 const char* to_string(NmtCommand c) {
   switch (c) {
-    case NmtCommand::kStart: return "start";
-    case NmtCommand::kStop: return "stop";
-    case NmtCommand::kPreOperational: return "enter pre-operational";
-    case NmtCommand::kResetNode: return "reset node";
-    case NmtCommand::kResetCommunication: return "reset communication";
+    case NmtCommand::kStart:
+      return "start";
+    case NmtCommand::kStop:
+      return "stop";
+    case NmtCommand::kPreOperational:
+      return "enter pre-operational";
+    case NmtCommand::kResetNode:
+      return "reset node";
+    case NmtCommand::kResetCommunication:
+      return "reset communication";
   }
   return "unknown command";
 }
 
 const char* to_string(NmtState s) {
   switch (s) {
-    case NmtState::kBootUp: return "boot-up";
-    case NmtState::kStopped: return "stopped";
-    case NmtState::kOperational: return "operational";
-    case NmtState::kPreOperational: return "pre-operational";
-    case NmtState::kUnknown: return "unknown";
+    case NmtState::kBootUp:
+      return "boot-up";
+    case NmtState::kStopped:
+      return "stopped";
+    case NmtState::kOperational:
+      return "operational";
+    case NmtState::kPreOperational:
+      return "pre-operational";
+    case NmtState::kUnknown:
+      return "unknown";
   }
   return "unknown";
 }
@@ -32,48 +42,84 @@ CanFrame nmt_frame(NmtCommand c, int node) {
 
 const char* describe_abort(std::uint32_t code) {
   switch (code) {
-    case kAbortToggle: return "toggle bit not alternated";
-    case kAbortTimeout: return "SDO protocol timed out";
-    case kAbortCommand: return "client/server command specifier not valid or unknown";
-    case 0x05040002: return "invalid block size";
-    case 0x05040005: return "out of memory";
-    case kAbortUnsupported: return "unsupported access to an object";
-    case kAbortWriteOnly: return "attempt to read a write only object";
-    case kAbortReadOnly: return "attempt to write a read only object";
-    case kAbortNoObject: return "object does not exist in the object dictionary";
-    case kAbortNotMappable: return "object cannot be mapped to the PDO";
-    case kAbortPdoLength: return "the number and length of the objects to be mapped would exceed PDO length";
-    case kAbortParamIncompatible: return "general parameter incompatibility";
-    case 0x06040047: return "general internal incompatibility in the device";
-    case kAbortHardware: return "access failed due to a hardware error";
-    case kAbortLength: return "data type does not match, length of service parameter does not match";
-    case kAbortLengthHigh: return "data type does not match, length of service parameter too high";
-    case kAbortLengthLow: return "data type does not match, length of service parameter too low";
-    case kAbortNoSubindex: return "sub-index does not exist";
-    case kAbortInvalidValue: return "invalid value for parameter";
-    case kAbortValueHigh: return "value of parameter written too high";
-    case kAbortValueLow: return "value of parameter written too low";
-    case 0x06090036: return "maximum value is less than minimum value";
-    case kAbortGeneral: return "general error";
-    case kAbortTransfer: return "data cannot be transferred or stored to the application";
-    case kAbortLocalControl: return "data cannot be transferred or stored because of local control";
-    case kAbortDeviceState: return "data cannot be transferred or stored because of the present device state";
-    case 0x08000023: return "object dictionary dynamic generation fails or no object dictionary is present";
-    case 0x08000024: return "no data available";
+    case kAbortToggle:
+      return "toggle bit not alternated";
+    case kAbortTimeout:
+      return "SDO protocol timed out";
+    case kAbortCommand:
+      return "client/server command specifier not valid or unknown";
+    case 0x05040002:
+      return "invalid block size";
+    case 0x05040005:
+      return "out of memory";
+    case kAbortUnsupported:
+      return "unsupported access to an object";
+    case kAbortWriteOnly:
+      return "attempt to read a write only object";
+    case kAbortReadOnly:
+      return "attempt to write a read only object";
+    case kAbortNoObject:
+      return "object does not exist in the object dictionary";
+    case kAbortNotMappable:
+      return "object cannot be mapped to the PDO";
+    case kAbortPdoLength:
+      return "the number and length of the objects to be mapped would exceed PDO length";
+    case kAbortParamIncompatible:
+      return "general parameter incompatibility";
+    case 0x06040047:
+      return "general internal incompatibility in the device";
+    case kAbortHardware:
+      return "access failed due to a hardware error";
+    case kAbortLength:
+      return "data type does not match, length of service parameter does not match";
+    case kAbortLengthHigh:
+      return "data type does not match, length of service parameter too high";
+    case kAbortLengthLow:
+      return "data type does not match, length of service parameter too low";
+    case kAbortNoSubindex:
+      return "sub-index does not exist";
+    case kAbortInvalidValue:
+      return "invalid value for parameter";
+    case kAbortValueHigh:
+      return "value of parameter written too high";
+    case kAbortValueLow:
+      return "value of parameter written too low";
+    case 0x06090036:
+      return "maximum value is less than minimum value";
+    case kAbortGeneral:
+      return "general error";
+    case kAbortTransfer:
+      return "data cannot be transferred or stored to the application";
+    case kAbortLocalControl:
+      return "data cannot be transferred or stored because of local control";
+    case kAbortDeviceState:
+      return "data cannot be transferred or stored because of the present device state";
+    case 0x08000023:
+      return "object dictionary dynamic generation fails or no object dictionary is present";
+    case 0x08000024:
+      return "no data available";
   }
   return "unknown abort code";
 }
 
 const char* to_string(DriveState s) {
   switch (s) {
-    case DriveState::kNotReadyToSwitchOn: return "not ready to switch on";
-    case DriveState::kSwitchOnDisabled: return "switch on disabled";
-    case DriveState::kReadyToSwitchOn: return "ready to switch on";
-    case DriveState::kSwitchedOn: return "switched on";
-    case DriveState::kOperationEnabled: return "operation enabled";
-    case DriveState::kQuickStopActive: return "quick stop active";
-    case DriveState::kFaultReactionActive: return "fault reaction active";
-    case DriveState::kFault: return "fault";
+    case DriveState::kNotReadyToSwitchOn:
+      return "not ready to switch on";
+    case DriveState::kSwitchOnDisabled:
+      return "switch on disabled";
+    case DriveState::kReadyToSwitchOn:
+      return "ready to switch on";
+    case DriveState::kSwitchedOn:
+      return "switched on";
+    case DriveState::kOperationEnabled:
+      return "operation enabled";
+    case DriveState::kQuickStopActive:
+      return "quick stop active";
+    case DriveState::kFaultReactionActive:
+      return "fault reaction active";
+    case DriveState::kFault:
+      return "fault";
   }
   return "unknown";
 }
@@ -92,14 +138,22 @@ DriveState decode_statusword(std::uint16_t sw) {
 
 std::uint16_t statusword_for(DriveState s) {
   switch (s) {
-    case DriveState::kNotReadyToSwitchOn: return 0x0000;
-    case DriveState::kSwitchOnDisabled: return 0x0040;
-    case DriveState::kReadyToSwitchOn: return 0x0021 | 0x0010;
-    case DriveState::kSwitchedOn: return 0x0023 | 0x0010;
-    case DriveState::kOperationEnabled: return 0x0027 | 0x0010;
-    case DriveState::kQuickStopActive: return 0x0007 | 0x0010;
-    case DriveState::kFaultReactionActive: return 0x000F | 0x0010;
-    case DriveState::kFault: return 0x0008;
+    case DriveState::kNotReadyToSwitchOn:
+      return 0x0000;
+    case DriveState::kSwitchOnDisabled:
+      return 0x0040;
+    case DriveState::kReadyToSwitchOn:
+      return 0x0021 | 0x0010;
+    case DriveState::kSwitchedOn:
+      return 0x0023 | 0x0010;
+    case DriveState::kOperationEnabled:
+      return 0x0027 | 0x0010;
+    case DriveState::kQuickStopActive:
+      return 0x0007 | 0x0010;
+    case DriveState::kFaultReactionActive:
+      return 0x000F | 0x0010;
+    case DriveState::kFault:
+      return 0x0008;
   }
   return 0;
 }
@@ -138,15 +192,24 @@ std::uint16_t next_controlword(DriveState s, bool enable, bool quick_stop) {
 
 const char* to_string(FaultKind k) {
   switch (k) {
-    case FaultKind::kNone: return "none";
-    case FaultKind::kHeartbeat: return "heartbeat timeout";
-    case FaultKind::kNodeState: return "node left operational";
-    case FaultKind::kEmcy: return "emergency";
-    case FaultKind::kDriveFault: return "drive fault";
-    case FaultKind::kTpdoMissing: return "TPDO missing";
-    case FaultKind::kBusOff: return "bus-off";
-    case FaultKind::kEnableTimeout: return "enable timeout";
-    case FaultKind::kTransport: return "transport error";
+    case FaultKind::kNone:
+      return "none";
+    case FaultKind::kHeartbeat:
+      return "heartbeat timeout";
+    case FaultKind::kNodeState:
+      return "node left operational";
+    case FaultKind::kEmcy:
+      return "emergency";
+    case FaultKind::kDriveFault:
+      return "drive fault";
+    case FaultKind::kTpdoMissing:
+      return "TPDO missing";
+    case FaultKind::kBusOff:
+      return "bus-off";
+    case FaultKind::kEnableTimeout:
+      return "enable timeout";
+    case FaultKind::kTransport:
+      return "transport error";
   }
   return "unknown";
 }
@@ -154,20 +217,30 @@ const char* to_string(FaultKind k) {
 const char* describe_emcy_class(std::uint16_t c) {
   if (c == 0) return "error reset / no error";
   switch (c >> 12) {
-    case 0x1: return "generic error";
-    case 0x2: return "current";
-    case 0x3: return "voltage";
-    case 0x4: return "temperature";
-    case 0x5: return "device hardware";
-    case 0x6: return "device software";
-    case 0x7: return "additional modules";
+    case 0x1:
+      return "generic error";
+    case 0x2:
+      return "current";
+    case 0x3:
+      return "voltage";
+    case 0x4:
+      return "temperature";
+    case 0x5:
+      return "device hardware";
+    case 0x6:
+      return "device software";
+    case 0x7:
+      return "additional modules";
     case 0x8:
       if ((c & 0xFF00) == 0x8100) return "communication";
       if ((c & 0xFF00) == 0x8200) return "protocol error";
       return "monitoring";
-    case 0x9: return "external error";
-    case 0xF: return "additional functions";
-    case 0xFF: return "device specific";
+    case 0x9:
+      return "external error";
+    case 0xF:
+      return "additional functions";
+    case 0xFF:
+      return "device specific";
   }
   return (c & 0xFF00) == 0xFF00 ? "device specific" : "unknown class";
 }
@@ -201,11 +274,13 @@ std::string describe_fault_code(std::uint32_t code) {
       std::snprintf(buf, sizeof(buf), "CAN bus-off");
       break;
     case FaultKind::kEnableTimeout:
-      std::snprintf(buf, sizeof(buf), "drive of node %d did not reach operation enabled (stuck in %s)",
-                    node, to_string(static_cast<DriveState>(d)));
+      std::snprintf(buf, sizeof(buf),
+                    "drive of node %d did not reach operation enabled (stuck in %s)", node,
+                    to_string(static_cast<DriveState>(d)));
       break;
     case FaultKind::kTransport:
-      std::snprintf(buf, sizeof(buf), "CAN transport refused %u frames in a row", static_cast<unsigned>(d));
+      std::snprintf(buf, sizeof(buf), "CAN transport refused %u frames in a row",
+                    static_cast<unsigned>(d));
       break;
     default:
       std::snprintf(buf, sizeof(buf), "unknown canopen fault 0x%08X", code);
@@ -225,9 +300,9 @@ std::string describe_frame(const CanFrame& f) {
     const std::uint32_t cls = f.can_id & CAN_ERR_MASK;
     std::snprintf(head, sizeof(head), "ERR   [%d] %-24s", f.can_dlc, data);
     std::snprintf(what, sizeof(what), "error frame:%s%s%s%s%s", (cls & 0x40) ? " bus-off" : "",
-                  (cls & 0x04) ? (f.data[1] & 0x30 ? " controller error-passive"
-                                                    : (f.data[1] & 0x0C ? " controller warning"
-                                                                        : " controller"))
+                  (cls & 0x04) ? (f.data[1] & 0x30
+                                      ? " controller error-passive"
+                                      : (f.data[1] & 0x0C ? " controller warning" : " controller"))
                                : "",
                   (cls & 0x100) ? " restarted" : "", (cls & 0x20) ? " no-ack" : "",
                   (cls & 0x08) ? " protocol violation" : "");
@@ -239,7 +314,8 @@ std::string describe_frame(const CanFrame& f) {
   const std::uint32_t fn = id & 0x780;
   if (id == kCobNmt) {
     if (f.can_dlc >= 2) {
-      std::snprintf(what, sizeof(what), "NMT %s %s%d", to_string(static_cast<NmtCommand>(f.data[0])),
+      std::snprintf(what, sizeof(what), "NMT %s %s%d",
+                    to_string(static_cast<NmtCommand>(f.data[0])),
                     f.data[1] == 0 ? "all nodes" : "node ", f.data[1] == 0 ? 0 : f.data[1]);
       if (f.data[1] == 0) what[std::char_traits<char>::length(what) - 1] = '\0';
     } else {
@@ -280,8 +356,8 @@ std::string describe_frame(const CanFrame& f) {
         std::snprintf(what, sizeof(what), "%s node %d: download 0x%04X:%02X = 0x%X (%d bytes)", dir,
                       node, idx, sub, v, n);
       } else {
-        std::snprintf(what, sizeof(what), "%s node %d: segmented download 0x%04X:%02X, %u bytes", dir,
-                      node, idx, sub, get_u32(f.data + 4));
+        std::snprintf(what, sizeof(what), "%s node %d: segmented download 0x%04X:%02X, %u bytes",
+                      dir, node, idx, sub, get_u32(f.data + 4));
       }
     } else if (!req && cs == kSdoScsInitUpload) {
       std::snprintf(what, sizeof(what), "%s node %d: 0x%04X:%02X %s", dir, node, idx, sub,
@@ -294,8 +370,9 @@ std::string describe_frame(const CanFrame& f) {
     }
   } else if (fn == kCobHeartbeat) {
     const auto st = static_cast<NmtState>(f.data[0] & 0x7F);
-    std::snprintf(what, sizeof(what), "%s node %d%s%s", st == NmtState::kBootUp ? "boot-up" : "heartbeat",
-                  node, st == NmtState::kBootUp ? "" : ": ", st == NmtState::kBootUp ? "" : to_string(st));
+    std::snprintf(
+        what, sizeof(what), "%s node %d%s%s", st == NmtState::kBootUp ? "boot-up" : "heartbeat",
+        node, st == NmtState::kBootUp ? "" : ": ", st == NmtState::kBootUp ? "" : to_string(st));
   } else {
     std::snprintf(what, sizeof(what), "(not a CANopen pre-defined COB-ID)");
   }

@@ -21,10 +21,12 @@ inline constexpr std::uint32_t kCobSdoTx = 0x580;      // server -> client, + no
 inline constexpr std::uint32_t kCobSdoRx = 0x600;      // client -> server, + node
 inline constexpr std::uint32_t kCobHeartbeat = 0x700;  // + node
 inline constexpr std::uint32_t tpdo_cob(int pdo, int node) {
-  return kCobTpdo1 + 0x100u * static_cast<std::uint32_t>(pdo - 1) + static_cast<std::uint32_t>(node);
+  return kCobTpdo1 + 0x100u * static_cast<std::uint32_t>(pdo - 1) +
+         static_cast<std::uint32_t>(node);
 }
 inline constexpr std::uint32_t rpdo_cob(int pdo, int node) {
-  return kCobRpdo1 + 0x100u * static_cast<std::uint32_t>(pdo - 1) + static_cast<std::uint32_t>(node);
+  return kCobRpdo1 + 0x100u * static_cast<std::uint32_t>(pdo - 1) +
+         static_cast<std::uint32_t>(node);
 }
 
 // --- NMT ---
@@ -135,14 +137,14 @@ std::uint16_t next_controlword(DriveState s, bool enable, bool quick_stop);
 // --- faults the canopen HAL reports in ArmState::fault_code ---
 enum class FaultKind : std::uint8_t {
   kNone = 0,
-  kHeartbeat = 1,    // no heartbeat within the consumer time
-  kNodeState = 2,    // node left Operational (boot-up, pre-operational, stopped)
-  kEmcy = 3,         // emergency message with a non-zero error code
-  kDriveFault = 4,   // statusword Fault; detail = 0x603F error code
-  kTpdoMissing = 5,  // TPDOs missing for tpdo_miss_limit consecutive cycles
-  kBusOff = 6,       // the CAN controller went bus-off
+  kHeartbeat = 1,      // no heartbeat within the consumer time
+  kNodeState = 2,      // node left Operational (boot-up, pre-operational, stopped)
+  kEmcy = 3,           // emergency message with a non-zero error code
+  kDriveFault = 4,     // statusword Fault; detail = 0x603F error code
+  kTpdoMissing = 5,    // TPDOs missing for tpdo_miss_limit consecutive cycles
+  kBusOff = 6,         // the CAN controller went bus-off
   kEnableTimeout = 7,  // drive did not reach Operation Enabled in time
-  kTransport = 8,    // the transport refused frames repeatedly / was closed
+  kTransport = 8,      // the transport refused frames repeatedly / was closed
 };
 const char* to_string(FaultKind k);
 inline constexpr std::uint32_t make_fault_code(FaultKind k, int node, std::uint16_t detail) {
@@ -152,7 +154,9 @@ inline constexpr std::uint32_t make_fault_code(FaultKind k, int node, std::uint1
 inline constexpr FaultKind fault_kind(std::uint32_t code) {
   return static_cast<FaultKind>(code >> 24);
 }
-inline constexpr int fault_node(std::uint32_t code) { return static_cast<int>((code >> 16) & 0xFF); }
+inline constexpr int fault_node(std::uint32_t code) {
+  return static_cast<int>((code >> 16) & 0xFF);
+}
 inline constexpr std::uint16_t fault_detail(std::uint32_t code) {
   return static_cast<std::uint16_t>(code & 0xFFFF);
 }

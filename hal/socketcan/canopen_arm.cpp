@@ -22,7 +22,8 @@ constexpr int kTransportErrorLimit = 50;
 }  // namespace
 
 CanopenArm::CanopenArm(std::unique_ptr<CanTransport> transport, const CanopenConfig& config,
-                       const CanopenArmConfig& arm_config, const robot::ArmModel& model, Clock clock)
+                       const CanopenArmConfig& arm_config, const robot::ArmModel& model,
+                       Clock clock)
     : transport_(std::move(transport)),
       config_(config),
       arm_config_(arm_config),
@@ -36,13 +37,16 @@ CanopenArm::CanopenArm(std::unique_ptr<CanTransport> transport, const CanopenCon
     d.units = jc.units;
     d.rated_torque_nm = jc.rated_torque_nm;
     const auto slot = static_cast<std::uint16_t>(j + 1);
-    cob_slot_[tpdo_cob(config.tpdo_state, d.node)] = static_cast<std::uint16_t>((kSlotState << 8) | slot);
+    cob_slot_[tpdo_cob(config.tpdo_state, d.node)] =
+        static_cast<std::uint16_t>((kSlotState << 8) | slot);
     cob_slot_[tpdo_cob(config.tpdo_velocity, d.node)] =
         static_cast<std::uint16_t>((kSlotVelocity << 8) | slot);
-    cob_slot_[kCobEmcy + static_cast<std::uint32_t>(d.node)] = static_cast<std::uint16_t>((kSlotEmcy << 8) | slot);
+    cob_slot_[kCobEmcy + static_cast<std::uint32_t>(d.node)] =
+        static_cast<std::uint16_t>((kSlotEmcy << 8) | slot);
     cob_slot_[kCobHeartbeat + static_cast<std::uint32_t>(d.node)] =
         static_cast<std::uint16_t>((kSlotHeartbeat << 8) | slot);
-    cob_slot_[kCobSdoTx + static_cast<std::uint32_t>(d.node)] = static_cast<std::uint16_t>((kSlotSdo << 8) | slot);
+    cob_slot_[kCobSdoTx + static_cast<std::uint32_t>(d.node)] =
+        static_cast<std::uint16_t>((kSlotSdo << 8) | slot);
   }
 }
 
@@ -101,7 +105,8 @@ void CanopenArm::dispatch(const CanFrame& f, std::int64_t now) noexcept {
         return;
       }
       std::uint64_t raw = 0;
-      for (int i = 0; i < 8; ++i) raw |= static_cast<std::uint64_t>(i < f.can_dlc ? f.data[i] : 0) << (8 * i);
+      for (int i = 0; i < 8; ++i)
+        raw |= static_cast<std::uint64_t>(i < f.can_dlc ? f.data[i] : 0) << (8 * i);
       d.last_emcy.store(raw, std::memory_order_relaxed);
       emcys_.fetch_add(1, std::memory_order_relaxed);
       const std::uint16_t code = get_u16(f.data);
@@ -184,7 +189,8 @@ void CanopenArm::send_cycle(bool with_sync) noexcept {
     tx_dropped_.fetch_add(static_cast<std::uint64_t>(n - sent), std::memory_order_relaxed);
   }
   if (++tx_errors_in_row_ >= kTransportErrorLimit) {
-    latch(FaultKind::kTransport, 0, static_cast<std::uint16_t>(std::min(tx_errors_in_row_, 0xFFFF)));
+    latch(FaultKind::kTransport, 0,
+          static_cast<std::uint16_t>(std::min(tx_errors_in_row_, 0xFFFF)));
   }
 }
 
@@ -206,7 +212,8 @@ HalStatus CanopenArm::read(ArmState& out) noexcept {
     }
     rx_errors_in_row_ = 0;
     for (int i = 0; i < n; ++i) {
-      if (!is_error_frame(rx_[static_cast<std::size_t>(i)])) dispatch(rx_[static_cast<std::size_t>(i)], now);
+      if (!is_error_frame(rx_[static_cast<std::size_t>(i)]))
+        dispatch(rx_[static_cast<std::size_t>(i)], now);
     }
     if (n < static_cast<int>(rx_.size())) break;  // drained
   }
@@ -225,7 +232,8 @@ HalStatus CanopenArm::read(ArmState& out) noexcept {
       } else {
         tpdo_missed_.fetch_add(1, std::memory_order_relaxed);
         if (++d.missed >= config_.tpdo_miss_limit && brought_up_) {
-          latch(FaultKind::kTpdoMissing, d.node, static_cast<std::uint16_t>(std::min(d.missed, 0xFFFF)));
+          latch(FaultKind::kTpdoMissing, d.node,
+                static_cast<std::uint16_t>(std::min(d.missed, 0xFFFF)));
         }
       }
       d.got_state = false;
@@ -239,7 +247,8 @@ HalStatus CanopenArm::read(ArmState& out) noexcept {
   for (int j = 0; j < dof_; ++j) {
     auto& d = drives_[static_cast<std::size_t>(j)];
     if (brought_up_ && now - d.last_heartbeat_ns > hb_timeout) {
-      latch(FaultKind::kHeartbeat, d.node, static_cast<std::uint16_t>(config_.heartbeat_timeout_ms));
+      latch(FaultKind::kHeartbeat, d.node,
+            static_cast<std::uint16_t>(config_.heartbeat_timeout_ms));
     }
     const DriveState ds = decode_statusword(d.statusword.load(std::memory_order_relaxed));
     if ((ds == DriveState::kFault || ds == DriveState::kFaultReactionActive) && d.have_sample &&
@@ -328,9 +337,15 @@ HalStatus CanopenArm::disable() noexcept {
 
 void CanopenArm::request_stop(StopRequest r) noexcept {
   switch (config_.quick_stop) {
-    case QuickStopOn::kEstop: quick_stop_ = r == StopRequest::kEstop; break;
-    case QuickStopOn::kHold: quick_stop_ = r != StopRequest::kNone; break;
-    case QuickStopOn::kNever: quick_stop_ = false; break;
+    case QuickStopOn::kEstop:
+      quick_stop_ = r == StopRequest::kEstop;
+      break;
+    case QuickStopOn::kHold:
+      quick_stop_ = r != StopRequest::kNone;
+      break;
+    case QuickStopOn::kNever:
+      quick_stop_ = false;
+      break;
   }
   if (!quick_stop_) enable_since_ns_ = clock_();  // leaving quick stop restarts the enable timer
 }
@@ -345,13 +360,14 @@ std::string CanopenArm::describe_fault(std::uint32_t code) const {
       const std::uint64_t e = d.last_emcy.load(std::memory_order_relaxed);
       if (e == 0) break;
       char buf[160];
-      std::snprintf(buf, sizeof(buf),
-                    "; last EMCY: code 0x%04X, error register 0x%02X, manufacturer bytes "
-                    "%02X %02X %02X %02X %02X",
-                    static_cast<unsigned>(e & 0xFFFF), static_cast<unsigned>((e >> 16) & 0xFF),
-                    static_cast<unsigned>((e >> 24) & 0xFF), static_cast<unsigned>((e >> 32) & 0xFF),
-                    static_cast<unsigned>((e >> 40) & 0xFF), static_cast<unsigned>((e >> 48) & 0xFF),
-                    static_cast<unsigned>((e >> 56) & 0xFF));
+      std::snprintf(
+          buf, sizeof(buf),
+          "; last EMCY: code 0x%04X, error register 0x%02X, manufacturer bytes "
+          "%02X %02X %02X %02X %02X",
+          static_cast<unsigned>(e & 0xFFFF), static_cast<unsigned>((e >> 16) & 0xFF),
+          static_cast<unsigned>((e >> 24) & 0xFF), static_cast<unsigned>((e >> 32) & 0xFF),
+          static_cast<unsigned>((e >> 40) & 0xFF), static_cast<unsigned>((e >> 48) & 0xFF),
+          static_cast<unsigned>((e >> 56) & 0xFF));
       s += buf;
     }
   }
@@ -384,7 +400,8 @@ CanopenStats CanopenArm::stats() const {
 }
 
 DriveState CanopenArm::drive_state(int joint) const {
-  return decode_statusword(drives_[static_cast<std::size_t>(joint)].statusword.load(std::memory_order_relaxed));
+  return decode_statusword(
+      drives_[static_cast<std::size_t>(joint)].statusword.load(std::memory_order_relaxed));
 }
 
 std::uint16_t CanopenArm::controlword(int joint) const {
@@ -402,7 +419,8 @@ Result<void> CanopenArm::configure(int j) {
   if (!type) return std::unexpected(type.error());
   if ((*type & 0xFFFF) != 402) {
     char buf[96];
-    std::snprintf(buf, sizeof(buf), "device type 0x%08X is not a CiA 402 drive profile (402)", *type);
+    std::snprintf(buf, sizeof(buf), "device type 0x%08X is not a CiA 402 drive profile (402)",
+                  *type);
     return make_error(ErrorCode::kUnsupported, "node " + std::to_string(node) + ": " + buf);
   }
   struct W {
@@ -436,14 +454,17 @@ Result<void> CanopenArm::configure(int j) {
   w.push_back({kObjModes, 0, static_cast<std::uint8_t>(config_.mode), 1});
   w.push_back({kObjEncoderResolution, 1, static_cast<std::uint32_t>(d.units.counts_per_rev), 4});
   w.push_back({kObjEncoderResolution, 2, 1, 4});
-  w.push_back({kObjGearRatio, 1, static_cast<std::uint32_t>(std::lround(d.units.gear_ratio * 1000.0)), 4});
+  w.push_back(
+      {kObjGearRatio, 1, static_cast<std::uint32_t>(std::lround(d.units.gear_ratio * 1000.0)), 4});
   w.push_back({kObjGearRatio, 2, 1000, 4});
   const auto& lim = model_.limits[static_cast<std::size_t>(j)];
   const double cpr = d.units.counts_per_rad();
   w.push_back({kObjMaxProfileVelocity, 0,
-               static_cast<std::uint32_t>(std::min(4.0e9, std::ceil(lim.vel_max * cpr * 1.05))), 4});
-  w.push_back({kObjQuickStopDecel, 0,
-               static_cast<std::uint32_t>(std::min(4.0e9, std::ceil(config_.quick_stop_decel * cpr))), 4});
+               static_cast<std::uint32_t>(std::min(4.0e9, std::ceil(lim.vel_max * cpr * 1.05))),
+               4});
+  w.push_back(
+      {kObjQuickStopDecel, 0,
+       static_cast<std::uint32_t>(std::min(4.0e9, std::ceil(config_.quick_stop_decel * cpr))), 4});
   if (!lim.continuous) {
     const std::int32_t a = d.units.to_counts(lim.pos_min - 0.01);
     const std::int32_t b = d.units.to_counts(lim.pos_max + 0.01);
@@ -470,7 +491,7 @@ Result<void> CanopenArm::bring_up() {
     for (int j = 0; j < dof_; ++j) drives_[static_cast<std::size_t>(j)].booted = false;
     for (int n : nodes) {
       auto r = bus.nmt(config_.reset == BringUpReset::kNode ? NmtCommand::kResetNode
-                                                             : NmtCommand::kResetCommunication,
+                                                            : NmtCommand::kResetCommunication,
                        n);
       if (!r) return make_error(r.error().code, who + ": " + r.error().message);
     }
@@ -502,8 +523,8 @@ Result<void> CanopenArm::bring_up() {
   // 2. SDO configuration of every drive, each value read back.
   for (int j = 0; j < dof_; ++j) {
     if (auto r = configure(j); !r) {
-      return make_error(r.error().code, who + ", joint " + std::to_string(j + 1) + ": " +
-                                            r.error().message);
+      return make_error(r.error().code,
+                        who + ", joint " + std::to_string(j + 1) + ": " + r.error().message);
     }
   }
 
@@ -531,7 +552,8 @@ Result<void> CanopenArm::bring_up() {
     for (int j = 0; j < dof_; ++j) {
       const auto& d = drives_[static_cast<std::size_t>(j)];
       if (d.nmt != NmtState::kOperational) {
-        missing += (missing.empty() ? "" : ", ") + std::to_string(d.node) + " (" + to_string(d.nmt) + ")";
+        missing +=
+            (missing.empty() ? "" : ", ") + std::to_string(d.node) + " (" + to_string(d.nmt) + ")";
       }
     }
     return make_error(ErrorCode::kTimeout, who + ": node(s) " + missing +

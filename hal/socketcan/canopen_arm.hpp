@@ -8,12 +8,13 @@
 //  * the servo cycle (RT: no allocation, no locks, no blocking): read() drains the socket and
 //    decodes TPDOs (statusword, position, torque / velocity, 0x603F error code), EMCYs and
 //    heartbeats; write() sends one RPDO per drive (controlword + target velocity or position)
-//    and the SYNC (one sendmmsg; the drain uses recvmmsg). If a cycle had no write (arm disabled), the next read() sends them, so the
-//    drives are sampled every cycle. The 402 state machine follows enable()/disable() and
-//    request_stop() (quick stop as configured); the first fault is latched with a fault code
-//    (canopen.hpp: kind, node, detail) until a reset (disable() + enable(), which also sends the
-//    drives' fault-reset edge): heartbeat timeout, node leaving Operational, EMCY, drive fault,
-//    TPDOs missing tpdo_miss_limit cycles in a row, bus-off, enable timeout, transport errors.
+//    and the SYNC (one sendmmsg; the drain uses recvmmsg). If a cycle had no write (arm disabled),
+//    the next read() sends them, so the drives are sampled every cycle. The 402 state machine
+//    follows enable()/disable() and request_stop() (quick stop as configured); the first fault is
+//    latched with a fault code (canopen.hpp: kind, node, detail) until a reset (disable() +
+//    enable(), which also sends the drives' fault-reset edge): heartbeat timeout, node leaving
+//    Operational, EMCY, drive fault, TPDOs missing tpdo_miss_limit cycles in a row, bus-off, enable
+//    timeout, transport errors.
 #pragma once
 
 #include <array>
@@ -37,11 +38,11 @@ struct CanopenStats {
   std::uint64_t syncs = 0;
   std::uint64_t rpdos = 0;
   std::uint64_t tpdos = 0;
-  std::uint64_t tpdo_missed = 0;    // (node, cycle) pairs without both TPDOs
-  std::uint64_t bad_frames = 0;     // PDOs of the wrong length, unknown COB-IDs of our nodes
+  std::uint64_t tpdo_missed = 0;  // (node, cycle) pairs without both TPDOs
+  std::uint64_t bad_frames = 0;   // PDOs of the wrong length, unknown COB-IDs of our nodes
   std::uint64_t emcys = 0;
   std::uint64_t heartbeats = 0;
-  std::uint64_t tx_dropped = 0;     // TX queue full
+  std::uint64_t tx_dropped = 0;  // TX queue full
   std::uint64_t tx_errors = 0;
   std::uint32_t fault_code = 0;
   BusState bus = BusState::kActive;
@@ -98,8 +99,8 @@ class CanopenArm : public Arm {
     std::int64_t last_heartbeat_ns = 0;
     NmtState nmt = NmtState::kUnknown;
     bool booted = false;
-    int reset_phase = 0;       // fault-reset edge: 2 = send 0, 1 = send 0x80
-    double csp_target = 0.0;   // CSP: integrated target position (counts)
+    int reset_phase = 0;      // fault-reset edge: 2 = send 0, 1 = send 0x80
+    double csp_target = 0.0;  // CSP: integrated target position (counts)
     bool csp_tracking = false;
     std::atomic<std::uint64_t> last_emcy{0};  // the 8 data bytes of the last EMCY
   };
@@ -117,7 +118,7 @@ class CanopenArm : public Arm {
   int dof_;
   double period_s_ = 0.001;
   std::array<Drive, kMaxJoints> drives_;
-  std::array<std::uint16_t, 0x800> cob_slot_{};  // COB-ID -> (kind << 8) | (joint + 1)
+  std::array<std::uint16_t, 0x800> cob_slot_{};    // COB-ID -> (kind << 8) | (joint + 1)
   std::array<std::int32_t, kMaxJoints> target_{};  // counts/s
   std::array<CanFrame, CanTransport::kMaxBatch> rx_{};
   std::unique_ptr<DriveEmulator> emulator_;

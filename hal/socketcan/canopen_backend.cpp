@@ -52,19 +52,20 @@ Result<ArmBackend> make_canopen_arm(const ArmBackendConfig& c) {
   ArmBackend b;
   const BusLoad load = bus_load(static_cast<int>(ac.joints.size()), c.rate_hz, cfg->bitrate);
   char buf[320];
-  std::snprintf(buf, sizeof(buf),
-                "canopen: arm '%s': %zu drives on '%s' %s: %d frames per cycle, %d bits (worst-case "
-                "stuffing) = %.0f%% of %.0f kbit/s at %.0f Hz; at most %.0f Hz fit",
-                model.name.c_str(), ac.joints.size(), ac.interface.c_str(),
-                ac.interface == "emulator" ? "(in-process emulated drives; no bus bandwidth limit)"
-                                           : "",
-                load.frames_per_cycle, load.bits_per_cycle, 100.0 * load.load, cfg->bitrate / 1000.0,
-                c.rate_hz, load.max_rate_hz);
+  std::snprintf(
+      buf, sizeof(buf),
+      "canopen: arm '%s': %zu drives on '%s' %s: %d frames per cycle, %d bits (worst-case "
+      "stuffing) = %.0f%% of %.0f kbit/s at %.0f Hz; at most %.0f Hz fit",
+      model.name.c_str(), ac.joints.size(), ac.interface.c_str(),
+      ac.interface == "emulator" ? "(in-process emulated drives; no bus bandwidth limit)" : "",
+      load.frames_per_cycle, load.bits_per_cycle, 100.0 * load.load, cfg->bitrate / 1000.0,
+      c.rate_hz, load.max_rate_hz);
   b.notes.push_back(buf);
   if (ac.interface != "emulator" && load.load > 0.8) {
-    b.notes.push_back("warning: the bus is overloaded at this servo rate; lower --rate to at most " +
-                      std::to_string(static_cast<int>(0.8 * load.max_rate_hz)) +
-                      " Hz or split the drives over more buses");
+    b.notes.push_back(
+        "warning: the bus is overloaded at this servo rate; lower --rate to at most " +
+        std::to_string(static_cast<int>(0.8 * load.max_rate_hz)) +
+        " Hz or split the drives over more buses");
   }
   b.stale_window_ms = 1000.0 * cfg->tpdo_miss_limit / c.rate_hz;
   b.arm = std::move(arm);

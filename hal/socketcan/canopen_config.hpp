@@ -16,7 +16,8 @@
 
 namespace sai::hal::socketcan {
 
-// counts = direction * (q - offset) * counts_per_rad;  q = direction * counts / counts_per_rad + offset
+// counts = direction * (q - offset) * counts_per_rad;  q = direction * counts / counts_per_rad +
+// offset
 struct JointUnits {
   double counts_per_rev = 4096;  // encoder increments per motor revolution (0x608F)
   double gear_ratio = 1.0;       // motor revolutions per joint revolution (0x6091)
@@ -60,20 +61,20 @@ struct CanopenConfig {
   std::string file;
   std::string interface = "emulator";
   int bitrate = 1000000;
-  std::int8_t mode = 9;  // 9 = cyclic synchronous velocity, 8 = cyclic synchronous position
-  int heartbeat_ms = 50;           // producer time written to 0x1017
+  std::int8_t mode = 9;   // 9 = cyclic synchronous velocity, 8 = cyclic synchronous position
+  int heartbeat_ms = 50;  // producer time written to 0x1017
   int heartbeat_timeout_ms = 200;  // consumer: no heartbeat this long -> Fault
   int boot_timeout_ms = 2000;
   int sdo_timeout_ms = 200;
-  int tpdo_miss_limit = 20;        // consecutive cycles without a node's TPDOs -> Fault
+  int tpdo_miss_limit = 20;  // consecutive cycles without a node's TPDOs -> Fault
   int enable_timeout_ms = 1000;
   int fault_reset_grace_ms = 200;  // after a reset, a drive has this long to leave Fault
   QuickStopOn quick_stop = QuickStopOn::kEstop;
   double quick_stop_decel = 10.0;  // rad/s^2 at the joint, written to 0x6085
   BringUpReset reset = BringUpReset::kCommunication;
-  int rpdo = 1;            // RPDO number: controlword + target velocity (CSV) or position (CSP)
-  int tpdo_state = 1;      // TPDO number: statusword + position actual + torque actual
-  int tpdo_velocity = 2;   // TPDO number: velocity actual + error code
+  int rpdo = 1;           // RPDO number: controlword + target velocity (CSV) or position (CSP)
+  int tpdo_state = 1;     // TPDO number: statusword + position actual + torque actual
+  int tpdo_velocity = 2;  // TPDO number: velocity actual + error code
   EmulatorOptions emulator;
   std::vector<CanopenArmConfig> arms;
 };
@@ -88,10 +89,10 @@ Result<const CanopenArmConfig*> arm_config_for(const CanopenConfig& config,
 // Frames per servo cycle and bus load for `drives` drives with this config's PDO layout.
 struct BusLoad {
   int frames_per_cycle = 0;
-  int bits_per_cycle = 0;       // worst-case bit stuffing
-  int bits_per_cycle_min = 0;   // no stuffing
-  double load = 0.0;            // fraction of the bitrate at `rate_hz`, worst case
-  double max_rate_hz = 0.0;     // highest cycle rate at 100 % load, worst case
+  int bits_per_cycle = 0;      // worst-case bit stuffing
+  int bits_per_cycle_min = 0;  // no stuffing
+  double load = 0.0;           // fraction of the bitrate at `rate_hz`, worst case
+  double max_rate_hz = 0.0;    // highest cycle rate at 100 % load, worst case
 };
 BusLoad bus_load(int drives, double rate_hz, int bitrate);
 

@@ -55,12 +55,12 @@ Result<CanFrame> SdoClient::exchange(int node, const CanFrame& request, std::uin
       timeout_ms_);
   if (!got) {
     CanFrame abort = make_frame(kCobSdoRx + static_cast<std::uint32_t>(node),
-                                {0x80, static_cast<std::uint8_t>(index), static_cast<std::uint8_t>(index >> 8),
-                                 sub, 0, 0, 0, 0});
+                                {0x80, static_cast<std::uint8_t>(index),
+                                 static_cast<std::uint8_t>(index >> 8), sub, 0, 0, 0, 0});
     put_u32(abort.data + 4, kAbortTimeout);
     (void)t_.send(abort);
-    return make_error(ErrorCode::kTimeout, "SDO " + where(node, index, sub) + ": no answer within " +
-                                               std::to_string(timeout_ms_) +
+    return make_error(ErrorCode::kTimeout, "SDO " + where(node, index, sub) +
+                                               ": no answer within " + std::to_string(timeout_ms_) +
                                                " ms; is the node powered, its id right and the "
                                                "bitrate the bus's?");
   }
@@ -68,24 +68,26 @@ Result<CanFrame> SdoClient::exchange(int node, const CanFrame& request, std::uin
     const std::uint32_t code = get_u32(reply.data + 4);
     char buf[48];
     std::snprintf(buf, sizeof(buf), "abort code 0x%08X", code);
-    return make_error(ErrorCode::kIo, "SDO " + where(node, index, sub) + ": the drive answered " + buf +
-                                          " (" + describe_abort(code) + ")");
+    return make_error(ErrorCode::kIo, "SDO " + where(node, index, sub) + ": the drive answered " +
+                                          buf + " (" + describe_abort(code) + ")");
   }
   return reply;
 }
 
-Result<std::vector<std::uint8_t>> SdoClient::upload(int node, std::uint16_t index, std::uint8_t sub) {
+Result<std::vector<std::uint8_t>> SdoClient::upload(int node, std::uint16_t index,
+                                                    std::uint8_t sub) {
   const std::uint32_t rx = kCobSdoRx + static_cast<std::uint32_t>(node);
-  CanFrame req = make_frame(rx, {static_cast<std::uint8_t>(kSdoCcsInitUpload << 5),
-                                 static_cast<std::uint8_t>(index), static_cast<std::uint8_t>(index >> 8),
-                                 sub, 0, 0, 0, 0});
+  CanFrame req = make_frame(
+      rx, {static_cast<std::uint8_t>(kSdoCcsInitUpload << 5), static_cast<std::uint8_t>(index),
+           static_cast<std::uint8_t>(index >> 8), sub, 0, 0, 0, 0});
   auto r = exchange(node, req, index, sub);
   if (!r) return std::unexpected(r.error());
   const std::uint8_t cmd = r->data[0];
   if ((cmd >> 5) != kSdoScsInitUpload || get_u16(r->data + 1) != index || r->data[3] != sub) {
-    return make_error(ErrorCode::kParse, "SDO " + where(node, index, sub) +
-                                             ": unexpected answer to an upload request (command 0x" +
-                                             std::to_string(cmd) + ")");
+    return make_error(ErrorCode::kParse,
+                      "SDO " + where(node, index, sub) +
+                          ": unexpected answer to an upload request (command 0x" +
+                          std::to_string(cmd) + ")");
   }
   std::vector<std::uint8_t> out;
   if (cmd & 0x02) {  // expedited
@@ -96,14 +98,16 @@ Result<std::vector<std::uint8_t>> SdoClient::upload(int node, std::uint16_t inde
   const std::uint32_t size = (cmd & 0x01) ? get_u32(r->data + 4) : 0xFFFFFFFF;
   std::uint8_t toggle = 0;
   while (true) {
-    CanFrame seg = make_frame(rx, {static_cast<std::uint8_t>((kSdoCcsUploadSegment << 5) | (toggle << 4)),
-                                   0, 0, 0, 0, 0, 0, 0});
+    CanFrame seg =
+        make_frame(rx, {static_cast<std::uint8_t>((kSdoCcsUploadSegment << 5) | (toggle << 4)), 0,
+                        0, 0, 0, 0, 0, 0});
     auto s = exchange(node, seg, index, sub);
     if (!s) return std::unexpected(s.error());
     const std::uint8_t c = s->data[0];
     if ((c >> 5) != kSdoScsUploadSegment || ((c >> 4) & 1) != toggle) {
-      return make_error(ErrorCode::kParse, "SDO " + where(node, index, sub) +
-                                               ": segment out of order (toggle bit not alternated)");
+      return make_error(
+          ErrorCode::kParse,
+          "SDO " + where(node, index, sub) + ": segment out of order (toggle bit not alternated)");
     }
     const int n = 7 - ((c >> 1) & 0x07);
     out.insert(out.end(), s->data + 1, s->data + 1 + n);
@@ -128,9 +132,9 @@ Result<void> SdoClient::download(int node, std::uint16_t index, std::uint8_t sub
   const auto hi = static_cast<std::uint8_t>(index >> 8);
   if (data.size() <= 4 && !data.empty()) {
     const auto n = static_cast<std::uint8_t>(data.size());
-    CanFrame req = make_frame(rx, {static_cast<std::uint8_t>((kSdoCcsInitDownload << 5) |
-                                                             ((4 - n) << 2) | 0x03),
-                                   lo, hi, sub, 0, 0, 0, 0});
+    CanFrame req = make_frame(
+        rx, {static_cast<std::uint8_t>((kSdoCcsInitDownload << 5) | ((4 - n) << 2) | 0x03), lo, hi,
+             sub, 0, 0, 0, 0});
     for (std::size_t i = 0; i < data.size(); ++i) req.data[4 + i] = data[i];
     auto r = exchange(node, req, index, sub);
     if (!r) return std::unexpected(r.error());
@@ -140,8 +144,8 @@ Result<void> SdoClient::download(int node, std::uint16_t index, std::uint8_t sub
     }
     return {};
   }
-  CanFrame init = make_frame(rx, {static_cast<std::uint8_t>((kSdoCcsInitDownload << 5) | 0x01), lo,
-                                  hi, sub, 0, 0, 0, 0});
+  CanFrame init = make_frame(
+      rx, {static_cast<std::uint8_t>((kSdoCcsInitDownload << 5) | 0x01), lo, hi, sub, 0, 0, 0, 0});
   put_u32(init.data + 4, static_cast<std::uint32_t>(data.size()));
   auto r = exchange(node, init, index, sub);
   if (!r) return std::unexpected(r.error());
@@ -153,15 +157,16 @@ Result<void> SdoClient::download(int node, std::uint16_t index, std::uint8_t sub
   for (std::size_t pos = 0; pos < data.size() || data.empty();) {
     const std::size_t n = std::min<std::size_t>(7, data.size() - pos);
     const bool last = pos + n >= data.size();
-    CanFrame seg = make_frame(rx, {static_cast<std::uint8_t>((kSdoCcsDownloadSegment << 5) | (toggle << 4) |
-                                                             ((7 - n) << 1) | (last ? 1 : 0)),
-                                   0, 0, 0, 0, 0, 0, 0});
+    CanFrame seg =
+        make_frame(rx, {static_cast<std::uint8_t>((kSdoCcsDownloadSegment << 5) | (toggle << 4) |
+                                                  ((7 - n) << 1) | (last ? 1 : 0)),
+                        0, 0, 0, 0, 0, 0, 0});
     for (std::size_t i = 0; i < n; ++i) seg.data[1 + i] = data[pos + i];
     auto s = exchange(node, seg, index, sub);
     if (!s) return std::unexpected(s.error());
     if ((s->data[0] >> 5) != kSdoScsDownloadSegment || ((s->data[0] >> 4) & 1) != toggle) {
-      return make_error(ErrorCode::kParse, "SDO " + where(node, index, sub) +
-                                               ": segment acknowledged out of order");
+      return make_error(ErrorCode::kParse,
+                        "SDO " + where(node, index, sub) + ": segment acknowledged out of order");
     }
     pos += n;
     toggle ^= 1;
@@ -191,7 +196,8 @@ Result<std::string> SdoClient::read_string(int node, std::uint16_t index, std::u
 Result<void> SdoClient::write(int node, std::uint16_t index, std::uint8_t sub, std::uint32_t value,
                               int size) {
   std::vector<std::uint8_t> d(static_cast<std::size_t>(size));
-  for (int i = 0; i < size; ++i) d[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(value >> (8 * i));
+  for (int i = 0; i < size; ++i)
+    d[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(value >> (8 * i));
   return download(node, index, sub, d);
 }
 

@@ -28,7 +28,8 @@ class SdoClient {
   Result<std::uint32_t> read_u32(int node, std::uint16_t index, std::uint8_t sub);
   Result<std::string> read_string(int node, std::uint16_t index, std::uint8_t sub);
   // Writes `size` (1, 2 or 4) little-endian bytes of `value`.
-  Result<void> write(int node, std::uint16_t index, std::uint8_t sub, std::uint32_t value, int size);
+  Result<void> write(int node, std::uint16_t index, std::uint8_t sub, std::uint32_t value,
+                     int size);
   // Writes, reads back and compares; the error says what was written and what came back.
   Result<void> write_verify(int node, std::uint16_t index, std::uint8_t sub, std::uint32_t value,
                             int size);
@@ -39,7 +40,8 @@ class SdoClient {
   void set_timeout_ms(int ms) { timeout_ms_ = ms; }
 
  private:
-  Result<CanFrame> exchange(int node, const CanFrame& request, std::uint16_t index, std::uint8_t sub);
+  Result<CanFrame> exchange(int node, const CanFrame& request, std::uint16_t index,
+                            std::uint8_t sub);
   Result<void> send(const CanFrame& f);
   std::string where(int node, std::uint16_t index, std::uint8_t sub) const;
 

@@ -59,7 +59,8 @@ TEST(CanopenCli, BadConfigNamesFileAndField) {
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.out.find("--hal canopen needs --hal-config FILE"), std::string::npos) << r.out;
 
-  r = run(kRt + " --robot " + kRobot + " --hal canopen --hal-config /nonexistent/hal.yaml --duration 1");
+  r = run(kRt + " --robot " + kRobot +
+          " --hal canopen --hal-config /nonexistent/hal.yaml --duration 1");
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.out.find("/nonexistent/hal.yaml"), std::string::npos) << r.out;
 
@@ -67,7 +68,8 @@ TEST(CanopenCli, BadConfigNamesFileAndField) {
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   const std::string bad_node = std::regex_replace(text, std::regex("\\{node: 3,"), "{node: 300,");
   const auto f1 = write_temp("sai_canopen_bad_node.yaml", bad_node);
-  r = run(kRt + " --robot " + kRobot + " --hal canopen --hal-config " + f1.string() + " --duration 1");
+  r = run(kRt + " --robot " + kRobot + " --hal canopen --hal-config " + f1.string() +
+          " --duration 1");
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.out.find(f1.string()), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("canopen.arms[0].joints[2].node"), std::string::npos) << r.out;
@@ -75,15 +77,17 @@ TEST(CanopenCli, BadConfigNamesFileAndField) {
 
   const std::string bad_mode = std::regex_replace(text, std::regex("mode: csv"), "mode: torque");
   const auto f2 = write_temp("sai_canopen_bad_mode.yaml", bad_mode);
-  r = run(kRt + " --robot " + kRobot + " --hal canopen --hal-config " + f2.string() + " --duration 1");
+  r = run(kRt + " --robot " + kRobot + " --hal canopen --hal-config " + f2.string() +
+          " --duration 1");
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.out.find(f2.string() + ": canopen.mode"), std::string::npos) << r.out;
 
   // The Movo's arms are 'left' and 'right': the Jaco2 file has no entry for them.
-  r = run(kRt + " --robot " + SAI_CONFIG_DIR "/robots/movo.yaml --hal canopen --hal-config " + kHal +
-          " --duration 1");
+  r = run(kRt + " --robot " + SAI_CONFIG_DIR "/robots/movo.yaml --hal canopen --hal-config " +
+          kHal + " --duration 1");
   EXPECT_EQ(r.rc, 2);
-  EXPECT_NE(r.out.find(kHal + ": canopen.arms: no entry for arm 'left'"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(kHal + ": canopen.arms: no entry for arm 'left'"), std::string::npos)
+      << r.out;
 
   r = run(kRt + " --robot " + kRobot + " --hal sim --hal-config " + kHal + " --duration 1");
   EXPECT_EQ(r.rc, 2);
@@ -103,7 +107,8 @@ TEST(CanopenCli, ToolScansReadsWritesAndDumpsOnEmulatedDrives) {
   EXPECT_EQ(r.rc, 0) << r.out;
   r = run(kTool + " sdo write 2 0x6041 0 1 --size 2 --iface emulator");
   EXPECT_EQ(r.rc, 3) << r.out;
-  EXPECT_NE(r.out.find("0x06010002 (attempt to write a read only object)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("0x06010002 (attempt to write a read only object)"), std::string::npos)
+      << r.out;
 
   r = run(kTool + " nmt reset-comm all --iface emulator --emulate-nodes 1-2");
   EXPECT_EQ(r.rc, 0) << r.out;

@@ -35,9 +35,10 @@ inline std::string canopen_yaml(int joints, const std::string& extra = "") {
       "  arms:\n"
       "    - joints:\n";
   for (int j = 0; j < joints; ++j) {
-    y += "        - {node: " + std::to_string(j + 1) + ", counts_per_rev: 16384, gear_ratio: " +
-         (j < 4 ? "160" : "121") + ", direction: " + (j == 3 ? "-1" : "1") +
-         ", offset: " + (j == 1 ? "0.25" : "0.0") + ", rated_torque: 20}\n";
+    y += "        - {node: " + std::to_string(j + 1) +
+         ", counts_per_rev: 16384, gear_ratio: " + (j < 4 ? "160" : "121") +
+         ", direction: " + (j == 3 ? "-1" : "1") + ", offset: " + (j == 1 ? "0.25" : "0.0") +
+         ", rated_torque: 20}\n";
   }
   return y;
 }
@@ -69,7 +70,7 @@ struct CanopenRig {
     emulator = emu.get();
     emu->start();
     arm = std::make_unique<hal::socketcan::CanopenArm>(std::move(pair->first), config,
-                                                      config.arms[0], am);
+                                                       config.arms[0], am);
     arm->attach_emulator(std::move(emu));
     if (bring_up) {
       auto r = arm->bring_up();

@@ -20,9 +20,9 @@ namespace {
 using test::CanopenRig;
 
 TEST(CanopenFrames, FrameBitsAndBusLoad) {
-  EXPECT_EQ(frame_bits(0, false), 47);   // SYNC
+  EXPECT_EQ(frame_bits(0, false), 47);  // SYNC
   EXPECT_EQ(frame_bits(8, false), 111);
-  EXPECT_EQ(frame_bits(8, true), 135);   // + 24 worst-case stuff bits
+  EXPECT_EQ(frame_bits(8, true), 135);  // + 24 worst-case stuff bits
   EXPECT_EQ(frame_bits(6, true), 115);
   const BusLoad b = bus_load(7, 1000.0, 1000000);
   EXPECT_EQ(b.frames_per_cycle, 22);
@@ -52,10 +52,12 @@ TEST(CanopenUnits, CountsRoundTrip) {
 }
 
 TEST(Cia402, StatuswordDecodeAndControlwordPath) {
-  for (auto s : {DriveState::kNotReadyToSwitchOn, DriveState::kSwitchOnDisabled,
-                 DriveState::kReadyToSwitchOn, DriveState::kSwitchedOn, DriveState::kOperationEnabled,
-                 DriveState::kQuickStopActive, DriveState::kFaultReactionActive, DriveState::kFault}) {
-    EXPECT_EQ(decode_statusword(statusword_for(s) | kSwRemote | kSwTargetReached), s) << to_string(s);
+  for (auto s :
+       {DriveState::kNotReadyToSwitchOn, DriveState::kSwitchOnDisabled,
+        DriveState::kReadyToSwitchOn, DriveState::kSwitchedOn, DriveState::kOperationEnabled,
+        DriveState::kQuickStopActive, DriveState::kFaultReactionActive, DriveState::kFault}) {
+    EXPECT_EQ(decode_statusword(statusword_for(s) | kSwRemote | kSwTargetReached), s)
+        << to_string(s);
   }
   EXPECT_EQ(decode_statusword(0x0637), DriveState::kOperationEnabled);
   EXPECT_EQ(next_controlword(DriveState::kSwitchOnDisabled, true, false), kCwShutdown);
@@ -109,7 +111,8 @@ TEST(CanTransport, RawSocketCanGivesAClearErrorHere) {
 TEST(CanopenSdo, ExpeditedSegmentedAndAborts) {
   auto pair = SocketPairTransport::create_pair("sdo");
   ASSERT_TRUE(pair.has_value());
-  DriveEmulator emu(std::move(pair->second), {EmulatedDriveParams{5, 0.005, 0, "drive five, segmented"}});
+  DriveEmulator emu(std::move(pair->second),
+                    {EmulatedDriveParams{5, 0.005, 0, "drive five, segmented"}});
   emu.start();
   SdoClient sdo(*pair->first, 1000);
   auto type = sdo.read_u32(5, 0x1000, 0);
@@ -178,9 +181,11 @@ TEST(CanopenMaster, BringsUpSevenDrivesAndTheConfigurationReadsBack) {
     EXPECT_EQ(emu->object(n, 0x6091, 1), n <= 4 ? 160000u : 121000u);
     EXPECT_EQ(emu->object(n, 0x6091, 2), 1000u);
     const double vmax = test::jaco2_model().arms[0].limits[static_cast<std::size_t>(n - 1)].vel_max;
-    EXPECT_NEAR(static_cast<double>(*emu->object(n, 0x607F, 0)),
-                vmax * r.config.arms[0].joints[static_cast<std::size_t>(n - 1)].units.counts_per_rad() * 1.05,
-                1.0);
+    EXPECT_NEAR(
+        static_cast<double>(*emu->object(n, 0x607F, 0)),
+        vmax * r.config.arms[0].joints[static_cast<std::size_t>(n - 1)].units.counts_per_rad() *
+            1.05,
+        1.0);
     EXPECT_EQ(emu->state(n), DriveState::kSwitchOnDisabled);
   }
   ASSERT_TRUE(r.enable_all()) << describe_fault_code(r.state.fault_code);
@@ -191,7 +196,8 @@ TEST(CanopenMaster, BringsUpSevenDrivesAndTheConfigurationReadsBack) {
   // The positions read are the home pose the drives started at (units and offsets applied).
   for (int j = 0; j < 7; ++j) {
     EXPECT_NEAR(r.state.position[static_cast<std::size_t>(j)],
-                test::jaco2_model().arms[0].home[static_cast<std::size_t>(j)], 1e-5) << j;
+                test::jaco2_model().arms[0].home[static_cast<std::size_t>(j)], 1e-5)
+        << j;
   }
 }
 
@@ -213,9 +219,11 @@ TEST(CanopenMaster, SyncCadenceAndPdoContents) {
   // Two TPDOs per drive per SYNC (allow for the VM stalling a few cycles).
   EXPECT_GE(s1.tpdos - s0.tpdos, 2u * 7u * 280u);
   const auto& units = r.config.arms[0].joints;
-  EXPECT_EQ(static_cast<std::int32_t>(*r.emulator->object(4, 0x60FF, 0)), units[3].units.to_counts_per_s(0.2));
+  EXPECT_EQ(static_cast<std::int32_t>(*r.emulator->object(4, 0x60FF, 0)),
+            units[3].units.to_counts_per_s(0.2));
   EXPECT_LT(static_cast<std::int32_t>(*r.emulator->object(4, 0x60FF, 0)), 0);  // direction -1
-  EXPECT_EQ(static_cast<std::int32_t>(*r.emulator->object(7, 0x60FF, 0)), units[6].units.to_counts_per_s(-0.1));
+  EXPECT_EQ(static_cast<std::int32_t>(*r.emulator->object(7, 0x60FF, 0)),
+            units[6].units.to_counts_per_s(-0.1));
   EXPECT_EQ(*r.emulator->object(1, 0x60FF, 0), 0u);
   EXPECT_EQ(*r.emulator->object(3, 0x6040, 0), kCwEnableOperation);
   // The measured velocity and position follow (first-order motor), in rad.
@@ -235,7 +243,8 @@ TEST(CanopenFaults, HeartbeatLossFaultsNamingTheNode) {
   EXPECT_EQ(r.state.state, DeviceState::kFault);
   EXPECT_EQ(fault_kind(r.state.fault_code), FaultKind::kHeartbeat);
   EXPECT_EQ(fault_node(r.state.fault_code), 3);
-  EXPECT_NE(r.arm->describe_fault(r.state.fault_code).find("heartbeat of node 3"), std::string::npos);
+  EXPECT_NE(r.arm->describe_fault(r.state.fault_code).find("heartbeat of node 3"),
+            std::string::npos);
 }
 
 TEST(CanopenFaults, EmcyIsDecodedIntoTheFault) {
@@ -404,7 +413,8 @@ TEST(CanopenConfig, ErrorsNameFileAndField) {
   auto bad_node = parse_canopen_config(
       "canopen:\n  arms:\n    - joints:\n        - {node: 1}\n        - {node: 200}\n", "bad.yaml");
   ASSERT_FALSE(bad_node.has_value());
-  EXPECT_NE(bad_node.error().message.find("bad.yaml"), std::string::npos) << bad_node.error().message;
+  EXPECT_NE(bad_node.error().message.find("bad.yaml"), std::string::npos)
+      << bad_node.error().message;
   EXPECT_NE(bad_node.error().message.find("canopen.arms[0].joints[1].node"), std::string::npos)
       << bad_node.error().message;
   auto dup = parse_canopen_config(
@@ -414,14 +424,16 @@ TEST(CanopenConfig, ErrorsNameFileAndField) {
   auto typo = parse_canopen_config("canopen:\n  heartbeat: 5\n  arms: []\n", "typo.yaml");
   ASSERT_FALSE(typo.has_value());
   EXPECT_NE(typo.error().message.find("heartbeat"), std::string::npos) << typo.error().message;
-  auto mode = parse_canopen_config("canopen:\n  mode: pp\n  arms:\n    - joints: [{node: 1}]\n", "m.yaml");
+  auto mode =
+      parse_canopen_config("canopen:\n  mode: pp\n  arms:\n    - joints: [{node: 1}]\n", "m.yaml");
   ASSERT_FALSE(mode.has_value());
   EXPECT_NE(mode.error().message.find("canopen.mode"), std::string::npos) << mode.error().message;
   auto ok = parse_canopen_config(test::canopen_yaml(3), "ok.yaml");
   ASSERT_TRUE(ok.has_value());
   auto count = arm_config_for(*ok, test::jaco2_model(), 0);
   ASSERT_FALSE(count.has_value());
-  EXPECT_NE(count.error().message.find("ok.yaml: canopen.arms[0].joints: 3 joints"), std::string::npos)
+  EXPECT_NE(count.error().message.find("ok.yaml: canopen.arms[0].joints: 3 joints"),
+            std::string::npos)
       << count.error().message;
 }
 
@@ -433,13 +445,15 @@ TEST(CanopenFrames, DescribeFrameGivesTheCanopenMeaning) {
   EXPECT_NE(describe_frame(nmt_frame(NmtCommand::kStart, 0)).find("NMT start all nodes"),
             std::string::npos)
       << describe_frame(nmt_frame(NmtCommand::kStart, 0));
-  EXPECT_NE(describe_frame(make_frame(0x085, {0x10, 0x23, 0x01, 0, 0, 0, 0, 0})).find("0x2310 (current)"),
-            std::string::npos);
+  EXPECT_NE(
+      describe_frame(make_frame(0x085, {0x10, 0x23, 0x01, 0, 0, 0, 0, 0})).find("0x2310 (current)"),
+      std::string::npos);
   EXPECT_NE(describe_frame(make_frame(0x584, {0x80, 0x60, 0x60, 0, 0x30, 0, 0x09, 0x06}))
                 .find("abort 0x6060:00 code 0x06090030 (invalid value"),
             std::string::npos)
       << describe_frame(make_frame(0x584, {0x80, 0x60, 0x60, 0, 0x30, 0, 0x09, 0x06}));
-  EXPECT_NE(describe_frame(make_frame(0x281, {1, 2, 3, 4, 5, 6})).find("TPDO2 node 1"), std::string::npos);
+  EXPECT_NE(describe_frame(make_frame(0x281, {1, 2, 3, 4, 5, 6})).find("TPDO2 node 1"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -57,7 +57,8 @@ TEST(CanopenServo, StepDoesNotAllocateWithTheCanopenHal) {
       if (i % 10 == 0) {
         sp.stamp_ns = realtime::monotonic_ns();
         sp.seq = static_cast<std::uint64_t>(i + 1);
-        for (int j = 0; j < 7; ++j) sp.velocity[static_cast<std::size_t>(j)] = 0.1 * std::sin(i * 1e-3 + j);
+        for (int j = 0; j < 7; ++j)
+          sp.velocity[static_cast<std::size_t>(j)] = 0.1 * std::sin(i * 1e-3 + j);
         loop.submit_setpoint(sp);
       }
       if (i == 1500) loop.post_event(EventType::kEstop);
@@ -80,7 +81,9 @@ TEST(CanopenServo, ReachesAJointGoal) {
   Stepper st(loop);
   loop.post_event(EventType::kEnable);
   std::array<double, 7> goal{};
-  for (int j = 0; j < 7; ++j) goal[static_cast<std::size_t>(j)] = arm.home[static_cast<std::size_t>(j)] + (j % 2 ? -0.2 : 0.25);
+  for (int j = 0; j < 7; ++j)
+    goal[static_cast<std::size_t>(j)] =
+        arm.home[static_cast<std::size_t>(j)] + (j % 2 ? -0.2 : 0.25);
   double err = 1e9;
   for (int i = 0; i < 20000 && err > 2e-3; ++i) {
     const auto& s = loop.last_snapshot();
@@ -88,7 +91,8 @@ TEST(CanopenServo, ReachesAJointGoal) {
       Setpoint sp;
       err = 0.0;
       for (int j = 0; j < 7; ++j) {
-        const double e = goal[static_cast<std::size_t>(j)] - s.position[static_cast<std::size_t>(j)];
+        const double e =
+            goal[static_cast<std::size_t>(j)] - s.position[static_cast<std::size_t>(j)];
         err = std::max(err, std::abs(e));
         sp.velocity[static_cast<std::size_t>(j)] = std::clamp(2.0 * e, -0.4, 0.4);
       }
@@ -98,14 +102,16 @@ TEST(CanopenServo, ReachesAJointGoal) {
       if (i < 100) err = 1e9;  // not before the first samples
     }
     st.step();
-    ASSERT_NE(loop.state(), SafetyState::kFault) << to_string(loop.reason()) << " "
-                                                  << r.arm->describe_fault(loop.last_snapshot().hal_fault_code);
+    ASSERT_NE(loop.state(), SafetyState::kFault)
+        << to_string(loop.reason()) << " "
+        << r.arm->describe_fault(loop.last_snapshot().hal_fault_code);
   }
   EXPECT_LT(err, 2e-3);
   // The drives (not only the master) are where the servo loop thinks.
   for (int j = 0; j < 7; ++j) {
     const auto& u = r.config.arms[0].joints[static_cast<std::size_t>(j)].units;
-    EXPECT_NEAR(u.from_counts(r.emulator->position(j + 1)), goal[static_cast<std::size_t>(j)], 5e-3) << j;
+    EXPECT_NEAR(u.from_counts(r.emulator->position(j + 1)), goal[static_cast<std::size_t>(j)], 5e-3)
+        << j;
   }
 }
 
@@ -134,7 +140,8 @@ TEST(CanopenServo, ReachesACartesianGoalThroughNmpc) {
   double err = 1e9;
   ServoSnapshot s;
   const auto t0 = std::chrono::steady_clock::now();
-  for (std::uint64_t seq = 1; std::chrono::steady_clock::now() - t0 < std::chrono::seconds(40); ++seq) {
+  for (std::uint64_t seq = 1; std::chrono::steady_clock::now() - t0 < std::chrono::seconds(40);
+       ++seq) {
     goal.stamp_ns = realtime::monotonic_ns();
     goal.seq = seq;
     pt.submit_goal(goal);
@@ -149,7 +156,8 @@ TEST(CanopenServo, ReachesACartesianGoalThroughNmpc) {
   pt.join();
   servo.request_stop();
   servo.join();
-  EXPECT_NE(s.state, SafetyState::kFault) << to_string(s.reason) << " " << r.arm->describe_fault(s.hal_fault_code);
+  EXPECT_NE(s.state, SafetyState::kFault)
+      << to_string(s.reason) << " " << r.arm->describe_fault(s.hal_fault_code);
   EXPECT_LT(err, 0.02);
 }
 
@@ -190,7 +198,8 @@ TEST(CanopenServo, EstopQuickStopsTheDrivesAndResetResumes) {
   bool resumed = false;
   for (int k = 0; k < 20 && !resumed; ++k) {
     stream(0.2, 200);
-    resumed = loop.state() == SafetyState::kEnabled && r.emulator->state(1) == DriveState::kOperationEnabled;
+    resumed = loop.state() == SafetyState::kEnabled &&
+              r.emulator->state(1) == DriveState::kOperationEnabled;
   }
   EXPECT_TRUE(resumed) << to_string(loop.state());
 }

@@ -25,7 +25,8 @@ DriveEmulator::DriveEmulator(std::unique_ptr<CanTransport> transport,
 DriveEmulator::~DriveEmulator() { stop(); }
 
 void DriveEmulator::init_od(Drive& d) {
-  auto ro = [&](std::uint16_t i, std::uint8_t s, std::uint8_t size, std::uint32_t v, bool map = false) {
+  auto ro = [&](std::uint16_t i, std::uint8_t s, std::uint8_t size, std::uint32_t v,
+                bool map = false) {
     Entry e;
     e.size = size;
     e.writable = false;
@@ -33,7 +34,8 @@ void DriveEmulator::init_od(Drive& d) {
     e.value = e.initial = v;
     d.od[key(i, s)] = e;
   };
-  auto rw = [&](std::uint16_t i, std::uint8_t s, std::uint8_t size, std::uint32_t v, bool map = false) {
+  auto rw = [&](std::uint16_t i, std::uint8_t s, std::uint8_t size, std::uint32_t v,
+                bool map = false) {
     Entry e;
     e.size = size;
     e.writable = true;
@@ -217,7 +219,8 @@ void DriveEmulator::handle(const CanFrame& f, std::int64_t now) {
   if (id == kCobNmt) {
     if (f.can_dlc < 2) return;
     for (auto& d : drives_) {
-      if (f.data[1] == 0 || f.data[1] == d.params.node) handle_nmt(d, static_cast<NmtCommand>(f.data[0]));
+      if (f.data[1] == 0 || f.data[1] == d.params.node)
+        handle_nmt(d, static_cast<NmtCommand>(f.data[0]));
     }
     return;
   }
@@ -251,11 +254,21 @@ void DriveEmulator::handle(const CanFrame& f, std::int64_t now) {
 
 void DriveEmulator::handle_nmt(Drive& d, NmtCommand c) {
   switch (c) {
-    case NmtCommand::kStart: d.nmt = NmtState::kOperational; break;
-    case NmtCommand::kStop: d.nmt = NmtState::kStopped; break;
-    case NmtCommand::kPreOperational: d.nmt = NmtState::kPreOperational; break;
-    case NmtCommand::kResetNode: boot(d, true); break;
-    case NmtCommand::kResetCommunication: boot(d, false); break;
+    case NmtCommand::kStart:
+      d.nmt = NmtState::kOperational;
+      break;
+    case NmtCommand::kStop:
+      d.nmt = NmtState::kStopped;
+      break;
+    case NmtCommand::kPreOperational:
+      d.nmt = NmtState::kPreOperational;
+      break;
+    case NmtCommand::kResetNode:
+      boot(d, true);
+      break;
+    case NmtCommand::kResetCommunication:
+      boot(d, false);
+      break;
   }
 }
 
@@ -264,11 +277,13 @@ void DriveEmulator::apply_rpdo(Drive& d, int k) {
   const std::uint32_t n = d.od[key(static_cast<std::uint16_t>(0x1600 + k), 0)].value;
   std::size_t pos = 0;
   for (std::uint32_t s = 1; s <= n; ++s) {
-    const std::uint32_t e = d.od[key(static_cast<std::uint16_t>(0x1600 + k), static_cast<std::uint8_t>(s))].value;
+    const std::uint32_t e =
+        d.od[key(static_cast<std::uint16_t>(0x1600 + k), static_cast<std::uint8_t>(s))].value;
     const std::size_t bytes = (e & 0xFF) / 8;
     if (pos + bytes > d.rpdo_len[static_cast<std::size_t>(k)]) return;  // short RPDO: ignored
     std::uint32_t v = 0;
-    for (std::size_t b = 0; b < bytes; ++b) v |= static_cast<std::uint32_t>(data[pos + b]) << (8 * b);
+    for (std::size_t b = 0; b < bytes; ++b)
+      v |= static_cast<std::uint32_t>(data[pos + b]) << (8 * b);
     pos += bytes;
     auto it = d.od.find(e >> 8);
     if (it != d.od.end()) it->second.value = v;
@@ -285,7 +300,8 @@ void DriveEmulator::apply_controlword(Drive& d, std::uint16_t cw) {
       ds = DriveState::kSwitchOnDisabled;
       d.od[key(kObjErrorCode, 0)].value = 0;
       d.od[key(0x1001, 0)].value = 0;
-      send(make_frame(kCobEmcy + static_cast<std::uint32_t>(d.params.node), {0, 0, 0, 0, 0, 0, 0, 0}));
+      send(make_frame(kCobEmcy + static_cast<std::uint32_t>(d.params.node),
+                      {0, 0, 0, 0, 0, 0, 0, 0}));
     }
     publish(d);
     return;
@@ -332,8 +348,10 @@ void DriveEmulator::publish(Drive& d) {
     if (std::abs(d.vel - target) < 1.0 + 0.01 * std::abs(target)) sw |= kSwTargetReached;
   }
   d.od[key(kObjStatusword, 0)].value = sw;
-  d.od[key(kObjPositionActual, 0)].value = static_cast<std::uint32_t>(static_cast<std::int32_t>(std::lround(d.pos)));
-  d.od[key(kObjVelocityActual, 0)].value = static_cast<std::uint32_t>(static_cast<std::int32_t>(std::lround(d.vel)));
+  d.od[key(kObjPositionActual, 0)].value =
+      static_cast<std::uint32_t>(static_cast<std::int32_t>(std::lround(d.pos)));
+  d.od[key(kObjVelocityActual, 0)].value =
+      static_cast<std::uint32_t>(static_cast<std::int32_t>(std::lround(d.vel)));
   d.od[key(kObjTorqueActual, 0)].value =
       static_cast<std::uint16_t>(static_cast<std::int16_t>(std::lround(d.torque)));
   d.od[key(kObjModesDisplay, 0)].value = d.od[key(kObjModes, 0)].value;
@@ -348,15 +366,17 @@ void DriveEmulator::handle_sync(Drive& d, std::int64_t now) {
       apply_rpdo(d, k);
     }
   }
-  const double dt = d.last_sync_ns == 0 ? 0.0 : std::clamp((now - d.last_sync_ns) * 1e-9, 0.0, 0.05);
+  const double dt =
+      d.last_sync_ns == 0 ? 0.0 : std::clamp((now - d.last_sync_ns) * 1e-9, 0.0, 0.05);
   d.last_sync_ns = now;
   const double vmax = static_cast<double>(d.od[key(kObjMaxProfileVelocity, 0)].value);
   const auto mode = static_cast<std::int8_t>(d.od[key(kObjModes, 0)].value);
   const double v_old = d.vel;
   double v_target = 0.0;
   if (d.ds == DriveState::kOperationEnabled && mode == kModeCsv) {
-    v_target = std::clamp(static_cast<double>(static_cast<std::int32_t>(d.od[key(kObjTargetVelocity, 0)].value)),
-                          -vmax, vmax);
+    v_target = std::clamp(
+        static_cast<double>(static_cast<std::int32_t>(d.od[key(kObjTargetVelocity, 0)].value)),
+        -vmax, vmax);
     d.vel += (v_target - d.vel) * (1.0 - std::exp(-dt / d.params.motor_tau_s));
     d.pos += d.vel * dt;
   } else if (d.ds == DriveState::kOperationEnabled && mode == kModeCsp) {
@@ -380,7 +400,8 @@ void DriveEmulator::handle_sync(Drive& d, std::int64_t now) {
     d.vel = 0.0;
     d.limit_active = true;
   }
-  d.torque = vmax > 0.0 ? std::clamp(1000.0 * (v_target - v_old) / vmax * 4.0, -1000.0, 1000.0) : 0.0;
+  d.torque =
+      vmax > 0.0 ? std::clamp(1000.0 * (v_target - v_old) / vmax * 4.0, -1000.0, 1000.0) : 0.0;
   publish(d);
   send_tpdos(d, now);
 }
@@ -403,10 +424,12 @@ void DriveEmulator::send_tpdos(Drive& d, std::int64_t now) {
     f.can_id = cob & 0x7FF;
     std::size_t pos = 0;
     for (std::uint32_t s = 1; s <= n; ++s) {
-      const std::uint32_t e = d.od[key(static_cast<std::uint16_t>(0x1A00 + k), static_cast<std::uint8_t>(s))].value;
+      const std::uint32_t e =
+          d.od[key(static_cast<std::uint16_t>(0x1A00 + k), static_cast<std::uint8_t>(s))].value;
       const std::size_t bytes = (e & 0xFF) / 8;
       const std::uint32_t v = d.od[e >> 8].value;
-      for (std::size_t b = 0; b < bytes && pos < 8; ++b) f.data[pos++] = static_cast<std::uint8_t>(v >> (8 * b));
+      for (std::size_t b = 0; b < bytes && pos < 8; ++b)
+        f.data[pos++] = static_cast<std::uint8_t>(v >> (8 * b));
     }
     f.can_dlc = static_cast<std::uint8_t>(pos);
     if (corrupt) {
@@ -421,10 +444,11 @@ void DriveEmulator::send_tpdos(Drive& d, std::int64_t now) {
   }
 }
 
-void DriveEmulator::sdo_abort_reply(Drive& d, std::uint16_t index, std::uint8_t sub, std::uint32_t code) {
+void DriveEmulator::sdo_abort_reply(Drive& d, std::uint16_t index, std::uint8_t sub,
+                                    std::uint32_t code) {
   CanFrame r = make_frame(kCobSdoTx + static_cast<std::uint32_t>(d.params.node),
-                          {0x80, static_cast<std::uint8_t>(index), static_cast<std::uint8_t>(index >> 8), sub,
-                           0, 0, 0, 0});
+                          {0x80, static_cast<std::uint8_t>(index),
+                           static_cast<std::uint8_t>(index >> 8), sub, 0, 0, 0, 0});
   put_u32(r.data + 4, code);
   d.sdo = Drive::Sdo::kIdle;
   send(r);
@@ -457,7 +481,8 @@ std::uint32_t DriveEmulator::write_object(Drive& d, std::uint16_t index, std::ui
     if (sub == 0) {
       if (v > 8) return kAbortValueHigh;
       std::uint32_t bits = 0;
-      for (std::uint32_t s = 1; s <= v; ++s) bits += d.od[key(index, static_cast<std::uint8_t>(s))].value & 0xFF;
+      for (std::uint32_t s = 1; s <= v; ++s)
+        bits += d.od[key(index, static_cast<std::uint8_t>(s))].value & 0xFF;
       if (bits > 64) return kAbortPdoLength;
     } else {
       if (d.od[key(index, 0)].value != 0) return kAbortUnsupported;  // sub 0 must be 0 first
@@ -500,14 +525,15 @@ void DriveEmulator::handle_sdo(Drive& d, const CanFrame& f) {
   };
   switch (cs) {
     case kSdoCcsInitUpload: {
-      if (const std::uint32_t a = injected(index, sub); a != 0) return sdo_abort_reply(d, index, sub, a);
+      if (const std::uint32_t a = injected(index, sub); a != 0)
+        return sdo_abort_reply(d, index, sub, a);
       publish(d);
       auto it = d.od.find(key(index, sub));
       if (it == d.od.end()) {
         auto any = d.od.lower_bound(key(index, 0));
-        return sdo_abort_reply(d, index, sub,
-                               (any != d.od.end() && (any->first >> 8) == index) ? kAbortNoSubindex
-                                                                                : kAbortNoObject);
+        return sdo_abort_reply(
+            d, index, sub,
+            (any != d.od.end() && (any->first >> 8) == index) ? kAbortNoSubindex : kAbortNoObject);
       }
       const Entry& e = it->second;
       if (!e.readable) return sdo_abort_reply(d, index, sub, kAbortWriteOnly);
@@ -515,11 +541,13 @@ void DriveEmulator::handle_sdo(Drive& d, const CanFrame& f) {
       if (e.size == 0) {
         bytes.assign(e.text.begin(), e.text.end());
       } else {
-        for (int i = 0; i < e.size; ++i) bytes.push_back(static_cast<std::uint8_t>(e.value >> (8 * i)));
+        for (int i = 0; i < e.size; ++i)
+          bytes.push_back(static_cast<std::uint8_t>(e.value >> (8 * i)));
       }
       CanFrame r = make_frame(tx, {0, f.data[1], f.data[2], sub, 0, 0, 0, 0});
       if (!bytes.empty() && bytes.size() <= 4) {
-        r.data[0] = static_cast<std::uint8_t>((kSdoScsInitUpload << 5) | ((4 - bytes.size()) << 2) | 0x03);
+        r.data[0] =
+            static_cast<std::uint8_t>((kSdoScsInitUpload << 5) | ((4 - bytes.size()) << 2) | 0x03);
         std::copy(bytes.begin(), bytes.end(), r.data + 4);
         d.sdo = Drive::Sdo::kIdle;
       } else {
@@ -536,13 +564,16 @@ void DriveEmulator::handle_sdo(Drive& d, const CanFrame& f) {
       return;
     }
     case kSdoCcsUploadSegment: {
-      if (d.sdo != Drive::Sdo::kUpload) return sdo_abort_reply(d, d.sdo_index, d.sdo_sub, kAbortCommand);
-      if (((cmd >> 4) & 1) != d.sdo_toggle) return sdo_abort_reply(d, d.sdo_index, d.sdo_sub, kAbortToggle);
+      if (d.sdo != Drive::Sdo::kUpload)
+        return sdo_abort_reply(d, d.sdo_index, d.sdo_sub, kAbortCommand);
+      if (((cmd >> 4) & 1) != d.sdo_toggle)
+        return sdo_abort_reply(d, d.sdo_index, d.sdo_sub, kAbortToggle);
       const std::size_t n = std::min<std::size_t>(7, d.sdo_buf.size() - d.sdo_pos);
       const bool last = d.sdo_pos + n >= d.sdo_buf.size();
-      CanFrame r = make_frame(tx, {static_cast<std::uint8_t>((kSdoScsUploadSegment << 5) | (d.sdo_toggle << 4) |
-                                                             ((7 - n) << 1) | (last ? 1 : 0)),
-                                   0, 0, 0, 0, 0, 0, 0});
+      CanFrame r = make_frame(
+          tx, {static_cast<std::uint8_t>((kSdoScsUploadSegment << 5) | (d.sdo_toggle << 4) |
+                                         ((7 - n) << 1) | (last ? 1 : 0)),
+               0, 0, 0, 0, 0, 0, 0});
       std::copy(d.sdo_buf.begin() + static_cast<std::ptrdiff_t>(d.sdo_pos),
                 d.sdo_buf.begin() + static_cast<std::ptrdiff_t>(d.sdo_pos + n), r.data + 1);
       d.sdo_pos += n;
@@ -552,7 +583,8 @@ void DriveEmulator::handle_sdo(Drive& d, const CanFrame& f) {
       return;
     }
     case kSdoCcsInitDownload: {
-      if (const std::uint32_t a = injected(index, sub); a != 0) return sdo_abort_reply(d, index, sub, a);
+      if (const std::uint32_t a = injected(index, sub); a != 0)
+        return sdo_abort_reply(d, index, sub, a);
       if (cmd & 0x02) {  // expedited
         const std::size_t n = (cmd & 0x01) ? 4 - ((cmd >> 2) & 0x03) : 4;
         const std::vector<std::uint8_t> data(f.data + 4, f.data + 4 + n);
@@ -560,21 +592,26 @@ void DriveEmulator::handle_sdo(Drive& d, const CanFrame& f) {
           return sdo_abort_reply(d, index, sub, a);
         }
         d.sdo = Drive::Sdo::kIdle;
-        send(make_frame(tx, {static_cast<std::uint8_t>(kSdoScsInitDownload << 5), f.data[1], f.data[2], sub, 0, 0, 0, 0}));
+        send(make_frame(tx, {static_cast<std::uint8_t>(kSdoScsInitDownload << 5), f.data[1],
+                             f.data[2], sub, 0, 0, 0, 0}));
         return;
       }
-      if (d.od.find(key(index, sub)) == d.od.end()) return sdo_abort_reply(d, index, sub, kAbortNoObject);
+      if (d.od.find(key(index, sub)) == d.od.end())
+        return sdo_abort_reply(d, index, sub, kAbortNoObject);
       d.sdo = Drive::Sdo::kDownload;
       d.sdo_buf.clear();
       d.sdo_toggle = 0;
       d.sdo_index = index;
       d.sdo_sub = sub;
-      send(make_frame(tx, {static_cast<std::uint8_t>(kSdoScsInitDownload << 5), f.data[1], f.data[2], sub, 0, 0, 0, 0}));
+      send(make_frame(tx, {static_cast<std::uint8_t>(kSdoScsInitDownload << 5), f.data[1],
+                           f.data[2], sub, 0, 0, 0, 0}));
       return;
     }
     case kSdoCcsDownloadSegment: {
-      if (d.sdo != Drive::Sdo::kDownload) return sdo_abort_reply(d, d.sdo_index, d.sdo_sub, kAbortCommand);
-      if (((cmd >> 4) & 1) != d.sdo_toggle) return sdo_abort_reply(d, d.sdo_index, d.sdo_sub, kAbortToggle);
+      if (d.sdo != Drive::Sdo::kDownload)
+        return sdo_abort_reply(d, d.sdo_index, d.sdo_sub, kAbortCommand);
+      if (((cmd >> 4) & 1) != d.sdo_toggle)
+        return sdo_abort_reply(d, d.sdo_index, d.sdo_sub, kAbortToggle);
       const std::size_t n = 7 - ((cmd >> 1) & 0x07);
       d.sdo_buf.insert(d.sdo_buf.end(), f.data + 1, f.data + 1 + n);
       const std::uint8_t toggle = d.sdo_toggle;
@@ -585,7 +622,8 @@ void DriveEmulator::handle_sdo(Drive& d, const CanFrame& f) {
         }
         d.sdo = Drive::Sdo::kIdle;
       }
-      send(make_frame(tx, {static_cast<std::uint8_t>((kSdoScsDownloadSegment << 5) | (toggle << 4)), 0, 0, 0, 0, 0, 0, 0}));
+      send(make_frame(tx, {static_cast<std::uint8_t>((kSdoScsDownloadSegment << 5) | (toggle << 4)),
+                           0, 0, 0, 0, 0, 0, 0}));
       return;
     }
     case kSdoCsAbort:
@@ -645,8 +683,8 @@ void DriveEmulator::emergency(int node, std::uint16_t code, std::uint8_t reg,
     publish(*d);
   }
   send(make_frame(kCobEmcy + static_cast<std::uint32_t>(node),
-                  {static_cast<std::uint8_t>(code), static_cast<std::uint8_t>(code >> 8), reg, msef[0],
-                   msef[1], msef[2], msef[3], msef[4]}));
+                  {static_cast<std::uint8_t>(code), static_cast<std::uint8_t>(code >> 8), reg,
+                   msef[0], msef[1], msef[2], msef[3], msef[4]}));
 }
 void DriveEmulator::fault_silently(int node, std::uint16_t code) {
   std::lock_guard lock(mutex_);
@@ -676,7 +714,8 @@ void DriveEmulator::clear_faults() {
 
 // --- inspection ---
 
-std::optional<std::uint32_t> DriveEmulator::object(int node, std::uint16_t index, std::uint8_t sub) const {
+std::optional<std::uint32_t> DriveEmulator::object(int node, std::uint16_t index,
+                                                   std::uint8_t sub) const {
   std::lock_guard lock(mutex_);
   const Drive* d = find(node);
   if (d == nullptr) return std::nullopt;

@@ -51,7 +51,7 @@ class DriveEmulator {
   void poll_once(int timeout_ms);
 
   // --- fault injection (any thread) ---
-  void lose_tpdos(int node, int syncs);     // the next `syncs` SYNCs get no TPDO (-1: until cleared)
+  void lose_tpdos(int node, int syncs);  // the next `syncs` SYNCs get no TPDO (-1: until cleared)
   void delay_tpdos(int node, int delay_us, int syncs);
   void corrupt_tpdos(int node, int syncs);  // wrong length (what a CRC-failing frame becomes)
   void bus_off();                           // error frame "bus-off", then silence
