@@ -15,3 +15,7 @@ target_include_directories(sai_netem PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sai_netem PUBLIC sai_proto sai_shared)
 add_executable(sai-netem netem/main.cpp)
 target_link_libraries(sai-netem PRIVATE sai_netem)
+
+# sai-canopen: CANopen bring-up tool (emulate, scan, nmt, sdo, dump; issue 17 §3).
+add_executable(sai-canopen sai_canopen.cpp)
+target_link_libraries(sai-canopen PRIVATE sai_hal sai_shared)

@@ -2,8 +2,9 @@
 //   drain events (enable / disable / e-stop / reset / hold) -> HAL read -> validate (status,
 //   stamp advancing, finite, within limits) -> F/T pipeline on a new sensor sample -> command
 //   selection (fresh setpoint, else hold) -> limiter (position, velocity, acceleration, jerk)
-//   -> staleness watchdog -> safety state machine -> never-non-finite guard -> HAL write ->
-//   flight recorder -> state snapshot (triple buffer).
+//   -> staleness watchdog -> safety state machine -> never-non-finite guard -> stop request to
+//   the HAL when it changes (hal::Arm::request_stop) -> HAL write -> flight recorder -> state
+//   snapshot (triple buffer).
 // step() never allocates, locks, logs or does I/O except through the HAL (tests prove it).
 // Inputs: jog setpoints (one writer thread, e.g. comms or a script) and plans (one writer: the
 // planner thread), each through a TripleBuffer. Events through an SpscQueue (one producer
@@ -201,6 +202,7 @@ class ServoLoop {
   std::int64_t hold_seen_ns_ = 0;
   bool hal_disabled_ = false;
   bool hal_disabled_after_fault_ = false;
+  hal::StopRequest stop_sent_ = hal::StopRequest::kNone;
   Setpoint setpoint_{};
   Plan plan_{};
   hal::ArmState hal_state_{};

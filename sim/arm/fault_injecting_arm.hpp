@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "hal/arm.hpp"
@@ -29,6 +30,10 @@ class FaultInjectingArm : public hal::Arm {
   hal::HalStatus write(const hal::JointVelocityCommand& cmd) noexcept override;
   hal::HalStatus enable() noexcept override { return inner_->enable(); }
   hal::HalStatus disable() noexcept override { return inner_->disable(); }
+  void request_stop(hal::StopRequest request) noexcept override { inner_->request_stop(request); }
+  std::string describe_fault(std::uint32_t code) const override {
+    return inner_->describe_fault(code);
+  }
 
   hal::Arm& inner() { return *inner_; }
 

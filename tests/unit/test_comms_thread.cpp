@@ -33,7 +33,10 @@ TEST(CommsThread, AFailureInsideHoldsEveryArm) {
   ASSERT_EQ(loop.state(), SafetyState::kEnabled);
 
   CommsOptions o;
-  o.endpoint = "ipc:///tmp/sai-test-comms-" + std::to_string(::getpid());
+  // sai-rt serves only from a folder no other user may enter (mode 0700).
+  const std::string dir = "/tmp/sai-test-comms-" + std::to_string(::getpid());
+  ::mkdir(dir.c_str(), 0700);
+  o.endpoint = "ipc://" + dir + "/rt";
   o.robot_name = "test";
   CommsThread comms({{&arm, &loop, nullptr}}, nullptr, o);
   auto st = comms.start();
