@@ -47,3 +47,6 @@ if(SAI_SYSTEM_PYTHON AND TARGET sai-host AND TARGET sai-rt AND TARGET sai_proto_
   set_tests_properties(test_python_client PROPERTIES LABELS integration TIMEOUT 120
                        ENVIRONMENT "PYTHONPATH=${SAI_PROTO_PY_DIR}:${PROJECT_SOURCE_DIR}/tools/python")
 endif()
+
+# Deployment: rt-check, install layout, packages, services (tests/deploy/CMakeLists.txt).
+add_subdirectory(deploy)

@@ -1,0 +1,10 @@
+# Deployment tests (issue 18): the rt-check pre-flight, the installed layout, packages, units,
+# deploy.sh. Label `deploy`; they need python3 (Debian's, as the project's scripts use).
+find_program(SAI_DEPLOY_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT SAI_DEPLOY_PYTHON)
+  message(STATUS "tests/deploy: no /usr/bin/python3, deployment tests skipped")
+  return()
+endif()
+
+add_test(NAME test_rt_check COMMAND ${SAI_DEPLOY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_rt_check.py)
+set_tests_properties(test_rt_check PROPERTIES LABELS "deploy;unit" TIMEOUT 300)
