@@ -10,6 +10,7 @@
 
 #include "host/gateway/gateway.hpp"
 #include "shared/realtime/clock.hpp"
+#include "shared/config/search_path.hpp"
 #include "shared/robot/robot_model.hpp"
 #include "host/skill/skills_cli.hpp"
 
@@ -18,10 +19,13 @@ namespace {
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop.store(true); }
 
-constexpr const char* kUsage = R"(usage: sai-host [serve] --robot FILE [--insecure | --keys DIR] [options]
+constexpr const char* kUsage = R"(usage: sai-host [serve] --robot NAME|FILE [--insecure | --keys DIR] [options]
        sai-host skills train|eval ...   (Skill-CPD tools; `sai-host skills --help`)
 
-  --robot FILE       robot model YAML (config/robots/*.yaml): arm names, joint limits
+  --robot NAME|FILE  robot model: a name (robots/NAME.yaml in the config search path) or a
+                     YAML file: arm names, joint limits
+  --config-path DIRS folders searched for configs before /etc/sai and <prefix>/share/sai,
+                     joined by ':' (default $SAI_CONFIG_PATH; docs/deployment.md)
   --keys DIR         CURVE keys: DIR/server.key (secret), DIR/clients/*.pub (allowed clients)
                      (default $SAI_KEYS_DIR, else ~/.config/sai/keys); make them with
                      `saictl keygen DIR/server` and `saictl keygen DIR/clients/NAME`
@@ -29,10 +33,10 @@ constexpr const char* kUsage = R"(usage: sai-host [serve] --robot FILE [--insecu
   --listen ADDR      requests (ROUTER) on ADDR, telemetry (PUB) on port + 1
                      (default tcp://127.0.0.1:7500; ipc://PATH -> PATH.req / PATH.pub)
   --rt ENDPOINT      sai-rt's --host-endpoint (default tcp://127.0.0.1:7600)
-  --config FILE      gateway settings (default config/host/gateway.yaml)
+  --config FILE      gateway settings (default host/gateway.yaml in the config search path)
   --duration S       serve S seconds then exit (default 0 = until SIGINT / SIGTERM)
   --skills DIR       enable MODE_SHARED with the skill models DIR/*.hsmm.yaml
-  --skill-config F   Skill-CPD parameters (default config/skills/skill_cpd.yaml)
+  --skill-config F   Skill-CPD parameters (default skills/skill_cpd.yaml in the search path)
   --policy P         shared-autonomy policy on a dropout: skill_cpd (default), standard, none
   -h, --help         this text
 )";
@@ -58,6 +62,7 @@ int serve(int argc, char** argv, int first) {
     }
     const std::string v = argv[++i];
     if (f == "--robot") robot_file = v;
+    else if (f == "--config-path") sai::config::set_search_path_override(v);
     else if (f == "--listen") listen = v;
     else if (f == "--rt") rt = v;
     else if (f == "--keys") keys = v;
@@ -78,20 +83,33 @@ int serve(int argc, char** argv, int first) {
     }
   }
   if (robot_file.empty()) {
-    std::cerr << "sai-host: --robot FILE is required (see --help)\n";
+    std::cerr << "sai-host: --robot NAME|FILE is required (see --help); configs are searched in:\n"
+              << sai::config::describe_search_path();
     return 2;
   }
   if (insecure && !keys.empty()) {
     std::cerr << "sai-host: --insecure and --keys exclude each other; pick one\n";
     return 2;
   }
-  auto model = sai::robot::load_robot(robot_file);
+  auto robot_path = sai::config::resolve_config("robots", robot_file);
+  if (!robot_path) {
+    std::cerr << "sai-host: --robot: " << robot_path.error().message << "\n";
+    return 2;
+  }
+  if (config_file.empty()) {
+    auto found = sai::config::find_config_file("host/gateway.yaml");
+    if (!found) {
+      std::cerr << "sai-host: " << found.error().message << "\n";
+      return 2;
+    }
+    config_file = found->string();
+  }
+  auto model = sai::robot::load_robot(*robot_path);
   if (!model) {
     std::cerr << "sai-host: " << model.error().message << "\n";
     return 2;
   }
-  auto cfg = sai::host::load_gateway_config(
-      config_file.empty() ? sai::host::default_gateway_config() : std::filesystem::path(config_file));
+  auto cfg = sai::host::load_gateway_config(config_file);
   if (!cfg) {
     std::cerr << "sai-host: " << cfg.error().message << "\n";
     return 2;

@@ -27,6 +27,7 @@
 #include "rt/servo/command_script.hpp"
 #include "rt/servo/servo_thread.hpp"
 #include "shared/realtime/clock.hpp"
+#include "shared/config/search_path.hpp"
 #include "shared/robot/robot_model.hpp"
 #include "sim/arm/sim_arm.hpp"
 #include "sim/arm/sim_ft_sensor.hpp"
@@ -38,9 +39,12 @@ using namespace sai;
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop.store(true); }
 
-constexpr const char* kUsage = R"(usage: sai-rt --robot FILE [options]
+constexpr const char* kUsage = R"(usage: sai-rt --robot NAME|FILE [options]
 
-  --robot FILE            robot model YAML (config/robots/jaco2.yaml, panda.yaml, movo.yaml)
+  --robot NAME|FILE       robot model: a name (jaco2, panda, movo: robots/NAME.yaml in the
+                          config search path) or a YAML file
+  --config-path DIRS      folders searched for configs before /etc/sai and <prefix>/share/sai,
+                          joined by ':' (default $SAI_CONFIG_PATH; docs/deployment.md)
   --hal sim|mock          hardware backend (default sim: the digital twin)
   --rate HZ               servo rate (default: the robot's servo.rate_hz, 1000)
   --duration S            run for S seconds, then stop the arm and exit (default 5; 0 = until
@@ -58,7 +62,8 @@ constexpr const char* kUsage = R"(usage: sai-rt --robot FILE [options]
   --planner nmpc|rmrc     planner of the planner threads (sai-plan-<arm>, SCHED_FIFO 80):
                           nmpc = NMPC-MP with hard collision constraints (default), rmrc =
                           resolved-rate pseudo-inverse without obstacles (baseline)
-  --scene FILE            scene YAML (docs/scenes.md): its nmpc: parameters, static meshes /
+  --scene NAME|FILE       scene (scenes/NAME.yaml in the config search path, or a YAML file;
+                          docs/scenes.md): its nmpc: parameters, static meshes /
                           OctoMaps and, without a host link, its obstacle set
   --plan-rate HZ          planning rate (default 100)
   --ft-calibration FILE   F/T calibration YAML to load (default: the robot's servo.ft_calibration)
@@ -131,6 +136,8 @@ Result<Args> parse_args(int argc, char** argv) {
     if (!v) return std::unexpected(v.error());
     if (f == "--robot") {
       a.robot = *v;
+    } else if (f == "--config-path") {
+      config::set_search_path_override(*v);
     } else if (f == "--hal") {
       if (*v != "sim" && *v != "mock") {
         return make_error(ErrorCode::kInvalidArgument,
@@ -228,7 +235,17 @@ Result<Args> parse_args(int argc, char** argv) {
     }
   }
   if (a.robot.empty()) {
-    return make_error(ErrorCode::kInvalidArgument, "--robot FILE is required (see --help)");
+    return make_error(ErrorCode::kInvalidArgument,
+                      "--robot NAME|FILE is required (see --help); configs are searched in:\n" +
+                          config::describe_search_path());
+  }
+  auto robot_file = config::resolve_config("robots", a.robot);
+  if (!robot_file) return std::unexpected(robot_file.error());
+  a.robot = robot_file->string();
+  if (a.scene) {
+    auto scene_file = config::resolve_config("scenes", *a.scene);
+    if (!scene_file) return std::unexpected(scene_file.error());
+    a.scene = scene_file->string();
   }
   return a;
 }

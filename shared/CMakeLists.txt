@@ -5,5 +5,9 @@ add_library(sai_shared STATIC ${SAI_SHARED_SOURCES})
 target_include_directories(sai_shared PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sai_shared PUBLIC Eigen3::Eigen yaml-cpp Threads::Threads
                                  PRIVATE PkgConfig::URDFDOM)
-target_compile_definitions(sai_shared PUBLIC SAI_DEFAULT_DATA_DIR="${SAI_DEFAULT_DATA_DIR}"
-                                             SAI_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(sai_shared PUBLIC SAI_DEFAULT_DATA_DIR="${SAI_DEFAULT_DATA_DIR}")
+# The build and source trees are known to the config search path only (shared/config/
+# search_path.hpp), which uses them solely while the running binary is inside the build tree:
+# installed binaries find their configs in /etc/sai and <prefix>/share/sai.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/config/search_path.cpp PROPERTIES
+  COMPILE_DEFINITIONS "SAI_BUILD_TREE_DIR=\"${PROJECT_BINARY_DIR}\";SAI_SOURCE_TREE_DIR=\"${PROJECT_SOURCE_DIR}\"")

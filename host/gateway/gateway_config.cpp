@@ -1,11 +1,13 @@
 #include "host/gateway/gateway_config.hpp"
 
+#include "shared/config/search_path.hpp"
 #include "shared/config/yaml_util.hpp"
 
 namespace sai::host {
 
 std::filesystem::path default_gateway_config() {
-  return std::filesystem::path(SAI_SOURCE_DIR) / "config" / "host" / "gateway.yaml";
+  // Not found: the bare relative name, so loading it fails naming the file.
+  return config::find_config_file("host/gateway.yaml").value_or("host/gateway.yaml");
 }
 
 Result<GatewayConfig> load_gateway_config(const std::filesystem::path& file) {

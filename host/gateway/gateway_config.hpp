@@ -44,7 +44,7 @@ struct GatewayConfig {
 
 Result<GatewayConfig> load_gateway_config(const std::filesystem::path& file);
 
-// The installed default (SAI_SOURCE_DIR/config/host/gateway.yaml).
+// The default: host/gateway.yaml in the config search path (shared/config/search_path.hpp).
 std::filesystem::path default_gateway_config();
 
 }  // namespace sai::host

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "shared/config/search_path.hpp"
 #include "shared/config/yaml_util.hpp"
 
 namespace sai::host::skill {
@@ -23,7 +24,8 @@ SkillConfig default_skill_config() {
 }
 
 std::filesystem::path default_skill_config_path() {
-  return std::filesystem::path(SAI_SOURCE_DIR) / "config" / "skills" / "skill_cpd.yaml";
+  // Not found: the bare relative name, so loading it fails naming the file.
+  return config::find_config_file("skills/skill_cpd.yaml").value_or("skills/skill_cpd.yaml");
 }
 
 namespace {

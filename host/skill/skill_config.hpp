@@ -18,7 +18,7 @@ struct SkillConfig {
 
 SkillConfig default_skill_config();
 Result<SkillConfig> load_skill_config(const std::filesystem::path& file);
-// SAI_SOURCE_DIR/config/skills/skill_cpd.yaml
+// skills/skill_cpd.yaml in the config search path (shared/config/search_path.hpp)
 std::filesystem::path default_skill_config_path();
 
 }  // namespace sai::host::skill

@@ -1,4 +1,3 @@
 # sai-sim: the liquid simulator's command line (docs/pouring.md).
 add_executable(sai-sim main.cpp)
 target_link_libraries(sai-sim PRIVATE sai_pour)
-target_compile_definitions(sai-sim PRIVATE SAI_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")

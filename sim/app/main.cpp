@@ -17,13 +17,10 @@
 #include <string>
 #include <vector>
 
+#include "shared/config/search_path.hpp"
 #include "shared/robot/robot_model.hpp"
 #include "sim/pour/render.hpp"
 #include "sim/pour/scripted_pour.hpp"
-
-#ifndef SAI_CONFIG_DIR
-#define SAI_CONFIG_DIR "config"
-#endif
 
 namespace {
 
@@ -95,6 +92,14 @@ std::string get(const Options& o, const std::string& key, const std::string& fal
   return it == o.kv.end() ? fallback : it->second;
 }
 
+// The config root of liquids/, containers/, robots/: the first folder of the config search path
+// (shared/config/search_path.hpp) that has liquids/; "config" when none has (the error then
+// names config/liquids/...).
+std::string default_config_dir() {
+  auto root = sai::config::find_config_root("liquids");
+  return root ? root->string() : std::string("config");
+}
+
 struct Run {
   liquid::LiquidProfile liquid;
   pour::SceneConfig scene;
@@ -103,7 +108,7 @@ struct Run {
 
 std::optional<Run> prepare(const Options& o, const std::string& liquid_name, std::string& err,
                            const robot::ArmModel* arm) {
-  const std::filesystem::path cfg = get(o, "--config-dir", SAI_CONFIG_DIR);
+  const std::filesystem::path cfg = get(o, "--config-dir", default_config_dir());
   Run r;
   auto lp = liquid::load_liquid_named(cfg, liquid_name);
   if (!lp) {
@@ -191,7 +196,7 @@ bool write_csv(const std::string& file, const pour::PourScene& scene, std::strin
 }
 
 std::optional<robot::RobotModel> load_arm(const Options& o, std::string& err) {
-  const std::filesystem::path cfg = get(o, "--config-dir", SAI_CONFIG_DIR);
+  const std::filesystem::path cfg = get(o, "--config-dir", default_config_dir());
   auto m = robot::load_robot(cfg / "robots" / "jaco2.yaml");
   if (!m) {
     err = m.error().message;

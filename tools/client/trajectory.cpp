@@ -6,11 +6,14 @@
 #include <fstream>
 #include <sstream>
 
+#include "shared/config/search_path.hpp"
+
 namespace sai::client {
 
 std::filesystem::path letter_file(char letter) {
-  const char* env = std::getenv("SAI_DATA_DIR");
-  const std::filesystem::path root = env != nullptr ? env : SAI_DEFAULT_DATA_DIR;
+  // $SAI_DATA_DIR, else ../shared/data from a build tree; installed without SAI_DATA_DIR the
+  // relative path fails to open and the caller's error names SAI_DATA_DIR.
+  const std::filesystem::path root = config::data_dir().value_or(std::filesystem::path());
   return root / "letters2d" / "csv" / (std::string(1, letter) + ".csv");
 }
 
