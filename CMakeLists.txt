@@ -42,3 +42,6 @@ endif()
 if(SAI_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# Install rules and packages (docs/deployment.md).
+include(packaging/install.cmake)

@@ -1,5 +1,5 @@
 // sai-bench: scenario benchmarks.
-//   sai-bench plan --robot FILE --scene FILE [--json] [--baseline rrtconnect|rmrc]
+//   sai-bench plan --robot NAME|FILE --scene NAME|FILE [--json] [--baseline rrtconnect|rmrc]
 //                  [--compare rrtconnect] [--threads N] [--repeats N] [--iterations N]
 // Runs the closed loop (planner + ServoLoop + SimArm) in-process on a virtual clock and prints
 // the Tables 4.3-4.5 metrics, the paper's figures beside ours (from the scene's `paper:`), and
@@ -19,6 +19,7 @@
 #include "rt/nmpc/closed_loop.hpp"
 #include "rt/nmpc/nmpc_planner.hpp"
 #include "rt/nmpc/scene.hpp"
+#include "shared/config/search_path.hpp"
 #include "rt/plan/rmrc_planner.hpp"
 #include "sim/arm/sim_arm.hpp"
 
@@ -318,6 +319,23 @@ int main(int argc, char** argv) {
     }
   }
   if (scene_file.empty()) return usage();
+  // Names as well as files: scenes/NAME.yaml, robots/NAME.yaml in the config search path.
+  {
+    auto sf = config::resolve_config("scenes", scene_file);
+    if (!sf) {
+      std::fprintf(stderr, "sai-bench: --scene: %s\n", sf.error().message.c_str());
+      return 2;
+    }
+    scene_file = sf->string();
+    if (!robot_file.empty()) {
+      auto rf = config::resolve_config("robots", robot_file);
+      if (!rf) {
+        std::fprintf(stderr, "sai-bench: --robot: %s\n", rf.error().message.c_str());
+        return 2;
+      }
+      robot_file = rf->string();
+    }
+  }
   if (!baseline.empty() && baseline != "rrtconnect" && baseline != "rmrc") {
     std::fprintf(stderr, "sai-bench: --baseline: unknown '%s' (use rrtconnect or rmrc)\n",
                  baseline.c_str());

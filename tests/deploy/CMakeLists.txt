@@ -8,3 +8,10 @@ endif()
 
 add_test(NAME test_rt_check COMMAND ${SAI_DEPLOY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_rt_check.py)
 set_tests_properties(test_rt_check PROPERTIES LABELS "deploy;unit" TIMEOUT 300)
+
+# The installed layout: cmake --install into a DESTDIR, installed binaries run with the source and
+# build trees out of sight. Needs every installed binary built (the whole build, as in CI).
+add_test(NAME test_install
+         COMMAND ${SAI_DEPLOY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_install.py
+                 --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR} --cmake ${CMAKE_COMMAND})
+set_tests_properties(test_install PROPERTIES LABELS "deploy;integration" TIMEOUT 600)
