@@ -4,8 +4,9 @@
 #
 #   scripts/rt-check.sh [--cpu N] [--user U] [--can IF] [--bitrate B] [--json]
 #
-#   --cpu N       the core sai-rt's servo/planner threads are pinned to (default: CPUAffinity= of
-#                 the installed sai-rt.service, else the first isolated CPU, else the last CPU)
+#   --cpu N       the core sai-rt's servo/planner threads are pinned to (default: SAI_RT_CPU of
+#                 /etc/sai/sai-rt.env, else the last CPU of sai-rt.service's CPUAffinity=, else
+#                 the first isolated CPU, else the last CPU)
 #   --user U      the service user whose limits count (default: User= of sai-rt.service, else the
 #                 current user)
 #   --can IF      CAN interface the canopen HAL uses (default $SAI_CAN_IF from /etc/sai/sai-rt.env);
@@ -33,7 +34,7 @@ if [ -z "$UNIT" ]; then
   done
 fi
 
-usage() { sed -n '5,16p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '5,17p' "$0" | sed 's/^# \{0,1\}//'; }
 die_usage() { echo "rt-check: $1" >&2; echo "usage: rt-check.sh [--cpu N] [--user U] [--can IF] [--bitrate B] [--json]" >&2; exit 2; }
 
 CPU="" USER_NAME="" CAN_IF="" BITRATE="" JSON=0
@@ -87,13 +88,14 @@ in_list() {  # N LIST
   for x in $(expand_list "$2"); do [ "$x" = "$1" ] && return 0; done
   return 1
 }
-read_file() { cat "$1" 2>/dev/null | head -n 1 | tr -d '\n'; }
+read_file() { local l=""; [ -r "$1" ] && IFS= read -r l < "$1" 2>/dev/null; printf '%s' "$l"; }
 
 ISOLATED=$(read_file "$SYS/devices/system/cpu/isolated")
 NCPU=$(ls -d "$SYS"/devices/system/cpu/cpu[0-9]* 2>/dev/null | wc -l)
-if [ -z "$CPU" ]; then
+[ -z "$CPU" ] && CPU=${SAI_RT_CPU:-$(env_value SAI_RT_CPU)}
+if [ -z "$CPU" ]; then  # the unit's CPUAffinity= is housekeeping core(s) + the servo core, last
   aff=$(unit_value CPUAffinity)
-  if [ -n "$aff" ]; then CPU=$(expand_list "${aff// /,}" | awk '{print $1}'); fi
+  if [ -n "$aff" ]; then CPU=$(expand_list "${aff// /,}" | awk '{print $NF}'); fi
 fi
 if [ -z "$CPU" ] && [ -n "$ISOLATED" ]; then CPU=$(expand_list "$ISOLATED" | awk '{print $1}'); fi
 if [ -z "$CPU" ]; then CPU=$((NCPU > 0 ? NCPU - 1 : 0)); fi

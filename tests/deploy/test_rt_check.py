@@ -71,7 +71,7 @@ class FakeMachine:
         write(self.proc / "sys/kernel/sched_rt_runtime_us", "-1\n")
         write(self.proc / "sys/kernel/sched_rt_period_us", "1000000\n")
         write(self.proc / "self/status", "CapEff:\t0000000000000000\n")
-        write(self.unit, "[Service]\nUser=sai\nCPUAffinity=3\nLimitRTPRIO=95\n"
+        write(self.unit, "[Service]\nUser=sai\nCPUAffinity=0 3\nLimitRTPRIO=95\n"
                          "LimitMEMLOCK=infinity\nAmbientCapabilities=CAP_SYS_NICE CAP_IPC_LOCK CAP_NET_RAW\n")
         write(self.sys / "class/net/can0/type", "280\n")
         write(self.sys / "class/net/can0/flags", "0x40c1\n")
@@ -163,8 +163,14 @@ class FakeTree(unittest.TestCase):
         p, doc, v = self.verdicts()
         self.assertEqual(p.returncode, 0, p.stdout)
         self.assertEqual(set(v.values()), {"pass"}, doc)
-        self.assertEqual(doc["cpu"], 3)  # from the unit's CPUAffinity=
+        self.assertEqual(doc["cpu"], 3)  # the last CPU of the unit's CPUAffinity=
         self.assertEqual(doc["host"], "robot")
+
+    def test_servo_cpu_from_the_env_file(self):
+        write(self.m.root / "sai-rt.env", "SAI_RT_CPU=2\n")
+        p, doc, v = self.verdicts()
+        self.assertEqual(doc["cpu"], 2)
+        self.assertEqual(v["isolcpus"], "warn")
 
     def test_not_rt_kernel_fails(self):
         (self.m.sys / "kernel/realtime").write_text("0\n")
