@@ -2,6 +2,7 @@
 // configurable limits.
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "shared/robot/robot_model.hpp"
@@ -13,7 +14,10 @@ inline robot::ArmModel make_test_arm(int dof = 3, bool continuous = false, doubl
   std::vector<kinematics::DhRow> rows;
   for (int i = 0; i < dof; ++i) {
     kinematics::DhRow r;
-    r.name = "j" + std::to_string(i);
+    // Not "j" + std::to_string(i): gcc 12 at -O3 (Release) reports a false -Wrestrict inside
+    // operator+(const char*, std::string&&) (GCC bug 105329); appending is the same string.
+    r.name = "j";
+    r.name += std::to_string(i);
     r.a = 0.3;
     r.alpha = (i % 2 == 0) ? 1.5707963267948966 : 0.0;
     rows.push_back(r);
