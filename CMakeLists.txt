@@ -45,3 +45,4 @@ endif()
 
 # Install rules and packages (docs/deployment.md).
 include(packaging/install.cmake)
+include(packaging/cpack.cmake)

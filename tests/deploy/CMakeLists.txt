@@ -15,3 +15,8 @@ add_test(NAME test_install
          COMMAND ${SAI_DEPLOY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_install.py
                  --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR} --cmake ${CMAKE_COMMAND})
 set_tests_properties(test_install PROPERTIES LABELS "deploy;integration" TIMEOUT 600)
+
+# deploy.sh against a fake robot (ssh/scp replaced): dry run, the order of steps, no service
+# enabled after a failed rt-check.
+add_test(NAME test_deploy COMMAND ${SAI_DEPLOY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_deploy.py)
+set_tests_properties(test_deploy PROPERTIES LABELS "deploy;unit" TIMEOUT 300)
