@@ -19,6 +19,7 @@ set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 # DESTDIR staging: CMAKE_INSTALL_PREFIX is /usr while the install scripts run, so the units and
 # /etc/sai land where a package puts them.
 set(CPACK_SET_DESTDIR ON)
+set(CPACK_INSTALL_PREFIX /usr)
 set(CPACK_STRIP_FILES ON)
 set(CPACK_DEB_COMPONENT_INSTALL ON)
 set(CPACK_COMPONENTS_ALL ${SAI_DEB_COMPONENTS})

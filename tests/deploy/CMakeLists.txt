@@ -20,3 +20,8 @@ set_tests_properties(test_install PROPERTIES LABELS "deploy;integration" TIMEOUT
 # enabled after a failed rt-check.
 add_test(NAME test_deploy COMMAND ${SAI_DEPLOY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_deploy.py)
 set_tests_properties(test_deploy PROPERTIES LABELS "deploy;unit" TIMEOUT 300)
+
+# The Debian packages of sai-common and sai-rt, read back with dpkg-deb.
+add_test(NAME test_package COMMAND ${SAI_DEPLOY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_package.py
+                                   --build ${PROJECT_BINARY_DIR})
+set_tests_properties(test_package PROPERTIES LABELS "deploy;integration" TIMEOUT 900)
