@@ -102,7 +102,7 @@ fi
 targs=()
 for t in "${TARGETS[@]}"; do targs+=(--target "$t"); done
 cmake --build "$BUILD_DIR" -j "$(nproc)" "${targs[@]}"
-file "$BUILD_DIR/rt/sai-rt" 2>/dev/null | sed 's/, BuildID.*//' || true
+if [ -f "$BUILD_DIR/rt/sai-rt" ]; then file "$BUILD_DIR/rt/sai-rt" | sed 's/, BuildID.*//'; fi
 
 if [ "$RUN_TESTS" = 1 ]; then
   # ctest runs each test through CMAKE_CROSSCOMPILING_EMULATOR (qemu-aarch64-static -L sysroot).
