@@ -148,7 +148,11 @@ TEST(SaiRtCli, BadInputGetsClearErrors) {
   EXPECT_NE(r.out.find("unknown option '--bogus'"), std::string::npos) << r.out;
   r = run("--hal sim");
   EXPECT_EQ(r.rc, 2);
-  EXPECT_NE(r.out.find("--robot FILE is required"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--robot NAME|FILE is required"), std::string::npos) << r.out;
+  r = run("--robot jaco9 --hal sim");  // a name, looked up in the config search path
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.out.find("no robots named 'jaco9'"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("known: jaco2, movo, panda"), std::string::npos) << r.out;
   r = run("--robot /nonexistent/robot.yaml");
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.out.find("/nonexistent/robot.yaml"), std::string::npos) << r.out;
