@@ -53,7 +53,7 @@ set(CPACK_COMPONENT_TOOLS_DESCRIPTION "sai tools: saictl, sai-sim, sai-bench, th
 # Shared libraries (Debian 12 names) when dpkg-shlibdeps cannot be asked (cross builds).
 set(SAI_DEB_DEPENDS_RT "libc6, libgcc-s1, libstdc++6, libprotobuf32, libfcl0.7, liboctomap1.9, libnlopt0, libzmq5, libyaml-cpp0.7, liburdfdom-model3.0")
 set(SAI_DEB_DEPENDS_HOST "libc6, libgcc-s1, libstdc++6, libprotobuf32, libzmq5, libyaml-cpp0.7, liburdfdom-model3.0")
-set(SAI_DEB_DEPENDS_TOOLS "libc6, libgcc-s1, libstdc++6, libprotobuf32, libzmq5, libyaml-cpp0.7, liburdfdom-model3.0, libfcl0.7, liboctomap1.9, libnlopt0, libompl17")
+set(SAI_DEB_DEPENDS_TOOLS "libc6, libgcc-s1, libstdc++6, libprotobuf32, libzmq5, libyaml-cpp0.7, liburdfdom-model3.0, libfcl0.7, liboctomap1.9, libnlopt0, libompl16, libgomp1")
 foreach(c RT HOST TOOLS)
   set(deps "sai-common (= ${_v})")
   if(c STREQUAL "TOOLS")
