@@ -39,8 +39,10 @@ show() { printf '+'; printf ' %q' "$@"; printf '\n'; }
 run() { show "$@"; [ "$DRY" = 1 ] || "$@"; }
 
 # 1. Packages.
+BUILD_PKGS=0
 if [ -z "$PKG_DIR" ]; then
   PKG_DIR=dist
+  BUILD_PKGS=1
   run bash scripts/package.sh --arch "$ARCH" --out "$PKG_DIR"
 fi
 wanted=(sai-common sai-rt)
@@ -51,7 +53,7 @@ for name in "${wanted[@]}"; do
   [ "$name" = sai-common ] && want_arch=all
   found=$(ls -1 "$PKG_DIR/${name}_"*"_${want_arch}.deb" 2>/dev/null | sort -V | tail -n 1 || true)
   if [ -z "$found" ]; then
-    if [ "$DRY" = 1 ] && [ ! -d "$PKG_DIR" ]; then
+    if [ "$DRY" = 1 ] && [ "$BUILD_PKGS" = 1 ]; then
       found="$PKG_DIR/${name}_VERSION_${want_arch}.deb"  # what package.sh would write
     elif [ "$name" = sai-host ] && [ "$ARCH" != "$(dpkg --print-architecture 2>/dev/null)" ]; then
       die "no ${name}_*_${want_arch}.deb in $PKG_DIR: cross builds package sai-rt only; pass --no-host (run sai-host on a base station) or build sai-host natively on the robot"
