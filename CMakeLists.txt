@@ -42,3 +42,7 @@ endif()
 if(SAI_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# Install rules and packages (docs/deployment.md).
+include(packaging/install.cmake)
+include(packaging/cpack.cmake)

@@ -51,7 +51,7 @@ Result<GatewayConfig> load_gateway_config(const std::filesystem::path& file);
 // The robot's workspace box; a robot without a `workspace` entry is a configuration error.
 Result<WorkspaceBox> workspace_for(const GatewayConfig& config, const std::string& robot);
 
-// The installed default (SAI_SOURCE_DIR/config/host/gateway.yaml).
+// The default: host/gateway.yaml in the config search path (shared/config/search_path.hpp).
 std::filesystem::path default_gateway_config();
 
 }  // namespace sai::host
