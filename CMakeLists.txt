@@ -18,6 +18,44 @@ if(SAI_WERROR)
   add_compile_options(-Werror)
 endif()
 
+# Sanitizer builds (CI builds them in their own trees, only for the tests they run):
+#   -DSAI_SANITIZE=address,undefined   ASan + UBSan (any UB aborts the test)
+#   -DSAI_SANITIZE=thread              TSan
+set(SAI_SANITIZE "" CACHE STRING "Sanitizers: empty (none), address,undefined, address, undefined or thread")
+if(SAI_SANITIZE)
+  if(NOT SAI_SANITIZE MATCHES "^(address,undefined|undefined,address|address|undefined|thread)$")
+    message(FATAL_ERROR "SAI_SANITIZE='${SAI_SANITIZE}' is not supported: use address,undefined "
+                        "(ASan + UBSan) or thread (TSan); TSan cannot be combined with ASan")
+  endif()
+  add_compile_options(-fsanitize=${SAI_SANITIZE} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${SAI_SANITIZE})
+  if(SAI_SANITIZE MATCHES "undefined")
+    add_compile_options(-fno-sanitize-recover=undefined)
+  endif()
+  # Tells code (the tests' allocation counter) that a sanitizer owns malloc.
+  add_compile_definitions(SAI_SANITIZER_BUILD=1)
+endif()
+
+# libFuzzer harnesses (tests/fuzz): a separate tree configured with clang++-16
+# (scripts/test.sh --fuzz does it), building only the fuzz targets and the libraries they need.
+# libstdc++ 12 gates <expected> on __cpp_concepts >= 202002L, which clang 16 does not define yet.
+option(SAI_FUZZ "Build the libFuzzer harnesses (needs clang++-16 and libclang-rt-16-dev)" OFF)
+if(SAI_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang" OR CMAKE_CXX_COMPILER_VERSION VERSION_LESS 16)
+    message(FATAL_ERROR "SAI_FUZZ=ON needs clang 16 or newer (got ${CMAKE_CXX_COMPILER_ID} "
+                        "${CMAKE_CXX_COMPILER_VERSION}): configure with "
+                        "-DCMAKE_CXX_COMPILER=clang++-16 (Debian: clang-16 libclang-rt-16-dev)")
+  endif()
+  if(SAI_SANITIZE)
+    message(FATAL_ERROR "SAI_FUZZ=ON brings its own sanitizers (address,undefined); leave SAI_SANITIZE empty")
+  endif()
+  add_compile_options(-D__cpp_concepts=202002L -Wno-builtin-macro-redefined
+                      -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+  add_compile_definitions(SAI_SANITIZER_BUILD=1)
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(Threads REQUIRED)
@@ -38,6 +76,10 @@ add_subdirectory(tools)
 if(SAI_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(SAI_FUZZ)
+  enable_testing()
+  add_subdirectory(tests/fuzz)
 endif()
 if(SAI_BUILD_BENCH)
   add_subdirectory(bench)

@@ -4,6 +4,21 @@ find_package(orocos_kdl REQUIRED)
 # Every tests/unit/test_*.cpp is one gtest executable labelled `unit` (mock HAL, fast);
 # every tests/integration/test_*.cpp one labelled `integration` (real processes / sim).
 # Every project library that exists is linked into every test.
+#
+# Truthful results: every gtest binary uses support/gtest_main.cpp, which exits 77 when a test was
+# skipped and none failed; SKIP_RETURN_CODE 77 makes ctest show that binary as skipped, not passed.
+# Tests needing the datasets (SAI_DATA_DIR) fail when they are missing (support/data.hpp).
+#
+# Sanitizer jobs (scripts/test.sh --ci): the `unit` label runs under ASan+UBSan
+# (-DSAI_SANITIZE=address,undefined, target sai_unit_tests); the tests in SAI_TSAN_TESTS also get
+# the `tsan` label and run under TSan (-DSAI_SANITIZE=thread, target sai_tsan_tests): the RT
+# primitives, the servo loop and thread, the planner thread, and the bridge (comms thread in a
+# real sai-rt, sai-host). Add a test here when it exercises those threads.
+set(SAI_TSAN_TESTS test_spsc_queue test_triple_buffer test_clock test_servo_loop test_servo_thread
+                   test_planner test_bridge)
+set(SAI_TEST_SKIP_CODE 77)  # = kSkipExitCode in support/gtest_main.cpp
+add_custom_target(sai_unit_tests)
+add_custom_target(sai_tsan_tests)
 set(SAI_TEST_LIBS)
 foreach(lib sai_client sai_host sai_skill sai_host_pour sai_pour sai_liquid sai_nmpc sai_rt sai_sim sai_hal sai_proto sai_shared)
   if(TARGET ${lib})
@@ -15,24 +30,44 @@ function(sai_add_gtest_dir dir label)
   file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/test_*.cpp)
   foreach(src ${tests})
     get_filename_component(name ${src} NAME_WE)
-    add_executable(${name} ${src} ${CMAKE_CURRENT_SOURCE_DIR}/support/alloc_counter.cpp)
+    add_executable(${name} ${src} ${CMAKE_CURRENT_SOURCE_DIR}/support/alloc_counter.cpp
+                           ${CMAKE_CURRENT_SOURCE_DIR}/support/gtest_main.cpp)
     target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${orocos_kdl_INCLUDE_DIRS})
     target_link_libraries(${name} PRIVATE ${SAI_TEST_LIBS} ${orocos_kdl_LIBRARIES}
-                                          GTest::gtest GTest::gtest_main Threads::Threads)
+                                          GTest::gtest Threads::Threads)
     target_compile_definitions(${name} PRIVATE SAI_BINARY_DIR="${PROJECT_BINARY_DIR}"
                                                SAI_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
     if(label STREQUAL "integration")
       # Integration tests start the real binaries.
-      foreach(exe sai-rt sai-host saictl sai-sim sai-bench)
+      foreach(exe sai-rt sai-host saictl sai-sim sai-bench sai-skills)
         if(TARGET ${exe})
           add_dependencies(${name} ${exe})
         endif()
       endforeach()
     endif()
     add_test(NAME ${name} COMMAND ${name})
-    set_tests_properties(${name} PROPERTIES LABELS ${label} TIMEOUT 600)
+    set(labels ${label})
+    if(name IN_LIST SAI_TSAN_TESTS)
+      list(APPEND labels tsan)
+      add_dependencies(sai_tsan_tests ${name})
+    endif()
+    if(label STREQUAL "unit")
+      add_dependencies(sai_unit_tests ${name})
+    endif()
+    set_tests_properties(${name} PROPERTIES LABELS "${labels}" TIMEOUT 600
+                                            SKIP_RETURN_CODE ${SAI_TEST_SKIP_CODE})
   endforeach()
 endfunction()
+
+# The skip policy itself: a binary whose only test is GTEST_SKIP'd must exit kSkipExitCode (77),
+# not 0 (which ctest would count as passed).
+add_executable(sai_skip_probe support/skip_probe.cpp support/gtest_main.cpp)
+target_link_libraries(sai_skip_probe PRIVATE GTest::gtest Threads::Threads)
+add_dependencies(sai_unit_tests sai_skip_probe)
+add_test(NAME test_skip_policy
+         COMMAND sh -c "\"$0\"; rc=$?; echo \"exit $rc\"; test $rc -eq ${SAI_TEST_SKIP_CODE}"
+                 $<TARGET_FILE:sai_skip_probe>)
+set_tests_properties(test_skip_policy PROPERTIES LABELS unit TIMEOUT 60)
 
 sai_add_gtest_dir(unit unit)
 sai_add_gtest_dir(integration integration)

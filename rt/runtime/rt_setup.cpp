@@ -58,16 +58,27 @@ std::string explain_errno(const std::string& what, int err) {
   return msg;
 }
 
+KernelFacts read_kernel_facts() {
+  KernelFacts k;
+  utsname u{};
+  if (uname(&u) == 0) k.kernel = std::string(u.release) + " " + u.version;
+  std::ifstream rt_flag("/sys/kernel/realtime");
+  int flag = 0;
+  if (rt_flag >> flag) k.realtime_flag = flag;
+  return k;
+}
+
+bool is_preempt_rt(const KernelFacts& facts) {
+  return facts.realtime_flag == 1 || facts.kernel.find("PREEMPT_RT") != std::string::npos;
+}
+
 Result<RtProcessReport> setup_process(const RtProcessOptions& options) {
   RtProcessReport rep;
   const bool enforce = options.mode == RtMode::kEnforce;
 
-  utsname u{};
-  if (uname(&u) == 0) rep.kernel = std::string(u.release) + " " + u.version;
-  std::ifstream rt_flag("/sys/kernel/realtime");
-  int flag = 0;
-  if (rt_flag >> flag && flag == 1) rep.preempt_rt = true;
-  if (rep.kernel.find("PREEMPT_RT") != std::string::npos) rep.preempt_rt = true;
+  const KernelFacts facts = options.kernel ? *options.kernel : read_kernel_facts();
+  rep.kernel = facts.kernel;
+  rep.preempt_rt = is_preempt_rt(facts);
   if (!rep.preempt_rt) {
     std::string msg = "kernel '" + rep.kernel +
                       "' is not PREEMPT_RT (/sys/kernel/realtime absent or 0) -> scheduling "

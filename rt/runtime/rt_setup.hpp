@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstddef>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -18,9 +19,20 @@ enum class RtMode { kBestEffort, kEnforce };
 
 Result<RtMode> parse_rt_mode(const std::string& s);
 
+// What the kernel says about itself: the first start-up check's input.
+struct KernelFacts {
+  std::string kernel;      // uname -r -v
+  int realtime_flag = -1;  // /sys/kernel/realtime: 1, 0, or -1 when absent
+};
+// This machine's facts.
+KernelFacts read_kernel_facts();
+// /sys/kernel/realtime == 1 or PREEMPT_RT in the uname version.
+bool is_preempt_rt(const KernelFacts& facts);
+
 struct RtProcessOptions {
   RtMode mode = RtMode::kBestEffort;
   std::size_t heap_prefault_bytes = 64u << 20;  // heap budget touched before the loops start
+  std::optional<KernelFacts> kernel;  // empty: read_kernel_facts() (tests inject facts)
 };
 
 struct RtProcessReport {

@@ -34,6 +34,13 @@ const std::string kRobot = SAI_CONFIG_DIR "/robots/jaco2.yaml";
 using test::run_cmd;
 using test::slurp;
 
+// The number before `what` in sai-host's closing statistics line ("N refused"); -1 when absent.
+int zap_count(const std::string& log, const std::string& what) {
+  std::smatch m;
+  if (!std::regex_search(log, m, std::regex("([0-9]+) " + what))) return -1;
+  return std::stoi(m[1]);
+}
+
 class Bridge : public test::ProcessTest {
  protected:
   Bridge() : ProcessTest("sai_bridge") {}
@@ -229,7 +236,18 @@ TEST_F(Bridge, UnauthorizedCurveKeyIsRefused) {
   EXPECT_FALSE(client::Client::connect(plain).has_value());
   EXPECT_TRUE(host_.alive());
   host_.stop();
-  EXPECT_NE(slurp(dir_ / "host.log").find("refused"), std::string::npos);
+  // sai-host's closing line counts the ZAP decisions: the good key admitted, the rogue refused.
+  // (The word "refused" alone is always printed, also as "0 refused".)
+  const std::string log = slurp(dir_ / "host.log");
+  EXPECT_GE(zap_count(log, "keys admitted"), 1) << log;
+  EXPECT_GE(zap_count(log, "refused"), 1) << log;
+}
+
+TEST(BridgeCheck, ZapCountReadsTheNumberNotTheWord) {
+  const std::string line = "sai-host: stopped; 3 requests, 2 keys admitted, 0 refused, 0 lease expiries";
+  EXPECT_EQ(zap_count(line, "keys admitted"), 2);
+  EXPECT_EQ(zap_count(line, "refused"), 0);  // the old find("refused") check passed on this line
+  EXPECT_EQ(zap_count("no summary", "refused"), -1);
 }
 
 TEST_F(Bridge, HostKilledThenSaiRtHolds) {

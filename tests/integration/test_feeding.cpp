@@ -44,6 +44,30 @@ double distance_to_path(const Eigen::MatrixXd& path, const Eigen::RowVector3d& p
   return best;
 }
 
+// Copies `from` to `to` with the one occurrence of `what` replaced by `with`; false if absent.
+bool write_with(const fs::path& from, const fs::path& to, const std::string& what,
+                const std::string& with) {
+  std::string text = slurp(from);
+  const auto at = text.find(what);
+  if (at == std::string::npos || text.find(what, at + 1) != std::string::npos) return false;
+  text.replace(at, what.size(), with);
+  FILE* f = std::fopen(to.c_str(), "w");
+  if (f == nullptr) return false;
+  const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+  return std::fclose(f) == 0 && ok;
+}
+
+// Waits (bounded, polling) until `file` exists and is not empty.
+bool wait_nonempty(const fs::path& file, double timeout_s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < end) {
+    std::error_code ec;
+    if (fs::file_size(file, ec) > 0 && !ec) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return false;
+}
+
 class Feeding : public sai::test::ProcessTest {
  protected:
   Feeding() : ProcessTest("sai_feeding_it") {}
@@ -58,11 +82,21 @@ TEST_F(Feeding, RecordedReachesAreWellFormedAndFollowTheCommand) {
             0u);
   const std::string rt_ep = "ipc://" + (dir_ / "rt").string();
   const std::string op_ep = "ipc://" + (dir_ / "op").string();
-  rt_.start({kBin + "/rt/sai-rt", "--robot", kRobot, "--hal", "sim", "--duration", "0", "--planner",
-             "rmrc", "--host-endpoint", rt_ep},
+  // This test is about the recording path, not the watchdogs: a stall of this VM (tens of ms,
+  // sometimes more) must not hold the arm mid-reach, which the importer rightly rejects. So the
+  // robot's command staleness, sai-rt's host timeout and the lease timeout are raised far above
+  // any stall (copies of the shipped files, one value changed each) instead of retrying a reach.
+  const fs::path robot = dir_ / "movo.yaml";
+  const fs::path gateway = dir_ / "gateway.yaml";
+  ASSERT_TRUE(write_with(kRobot, robot, "staleness_ms: 100", "staleness_ms: 3000"));
+  ASSERT_TRUE(write_with(SAI_CONFIG_DIR "/host/gateway.yaml", gateway, "lease_timeout_s: 1.0",
+                         "lease_timeout_s: 10.0"));
+  rt_.start({kBin + "/rt/sai-rt", "--robot", robot.string(), "--hal", "sim", "--duration", "0",
+             "--planner", "rmrc", "--host-timeout", "10000", "--host-endpoint", rt_ep},
             dir_ / "rt.log");
-  host_.start({kBin + "/host/sai-host", "serve", "--robot", kRobot, "--keys",
-               (dir_ / "keys").string(), "--listen", op_ep, "--rt", rt_ep},
+  host_.start({kBin + "/host/sai-host", "serve", "--robot", robot.string(), "--config",
+               gateway.string(), "--keys", (dir_ / "keys").string(), "--listen", op_ep, "--rt",
+               rt_ep},
               dir_ / "host.log");
   const std::string saictl = saictl_bin + " --connect " + op_ep + " --server-key " +
                              (dir_ / "keys/server.pub").string() + " --key " +
@@ -97,31 +131,24 @@ TEST_F(Feeding, RecordedReachesAreWellFormedAndFollowTheCommand) {
     std::snprintf(start, sizeof(start), "%.4f,%.4f,%.4f", r.start.x(), r.start.y(), r.start.z());
     const fs::path rec = dir_ / (name + ".jsonl");
     const fs::path demo = dir_ / (r.destination + ".csv");
-    std::string imp;
-    // A reach the arm did not complete (a VM stall expired the lease or the host link: the
-    // importer rejects it) is recorded again, as scripts/feeding-demos.sh does.
-    for (int attempt = 1; attempt <= 3; ++attempt) {
-      run_cmd(saictl + " goal " + start + " --arm right --wait 3");
-      Proc recorder;
-      const double settle = 1.5;
-      recorder.start(
-          {saictl_bin, "--connect", op_ep, "--server-key", (dir_ / "keys/server.pub").string(),
-           "--key", (dir_ / "keys/clients/op.key").string(), "record", rec.string(), "--duration",
-           std::to_string(2.0 + r.duration_s + settle + 1.0)},
-          dir_ / "record.log");
-      std::this_thread::sleep_for(std::chrono::milliseconds(300));
-      const std::string out =
-          run_cmd(saictl + " stream " + csv.string() + " --arm right --settle 1.5 --json", &rc);
-      std::printf("%s (attempt %d): %s", name.c_str(), attempt, out.c_str());
-      ASSERT_EQ(rc, 0) << out;
-      EXPECT_NE(out.find("\"errors\": 0"), std::string::npos) << out;
-      ASSERT_EQ(recorder.wait_exit(10.0), 0) << slurp(dir_ / "record.log");
-      imp = run_cmd(
-          skills_bin + " import-record --arm right --out " + demo.string() + " " + rec.string(),
-          &rc);
-      if (rc == 0 || imp.find("record it again") == std::string::npos) break;
-      std::printf("  rejected: %s", imp.c_str());
-    }
+    run_cmd(saictl + " goal " + start + " --arm right --wait 3");
+    Proc recorder;
+    const double settle = 1.5;
+    recorder.start(
+        {saictl_bin, "--connect", op_ep, "--server-key", (dir_ / "keys/server.pub").string(), "--key",
+         (dir_ / "keys/clients/op.key").string(), "record", rec.string(), "--duration",
+         std::to_string(2.0 + r.duration_s + settle + 1.0)},
+        dir_ / "record.log");
+    // The recorder is subscribed once telemetry reaches its file.
+    ASSERT_TRUE(wait_nonempty(rec, 20.0)) << slurp(dir_ / "record.log");
+    const std::string out =
+        run_cmd(saictl + " stream " + csv.string() + " --arm right --settle 1.5 --json", &rc);
+    std::printf("%s: %s", name.c_str(), out.c_str());
+    ASSERT_EQ(rc, 0) << out;
+    EXPECT_NE(out.find("\"errors\": 0"), std::string::npos) << out;
+    ASSERT_EQ(recorder.wait_exit(30.0), 0) << slurp(dir_ / "record.log");
+    const std::string imp = run_cmd(
+        skills_bin + " import-record --arm right --out " + demo.string() + " " + rec.string(), &rc);
     ASSERT_EQ(rc, 0) << imp;
     auto demos = load_demos_csv(demo);
     ASSERT_TRUE(demos) << demos.error().message;

@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include "support/data.hpp"
 #include "support/process.hpp"
 #include "tools/client/sai_client.hpp"
 
@@ -21,15 +22,30 @@ using test::run_cmd;
 const std::string kBin = SAI_BINARY_DIR;
 const std::string kRobot = SAI_CONFIG_DIR "/robots/jaco2.yaml";
 
-fs::path letters_dir() {
-  const char* env = std::getenv("SAI_DATA_DIR");
-  return fs::path(env ? env : SAI_DEFAULT_DATA_DIR) / "letters2d" / "csv";
-}
+fs::path letters_dir() { return test::letters_dir(); }
 
 double number(const std::string& out, const std::string& key) {
   std::smatch m;
   if (!std::regex_search(out, m, std::regex("\"" + key + "\": (-?[0-9.]+)"))) return -1.0;
   return std::stod(m[1]);
+}
+
+// The last quoted name of a JSON list's contents ("direct", "skill", ...); empty when none.
+std::string last_mode(const std::string& list) {
+  std::string last;
+  const std::regex name("\"([a-z_]+)\"");
+  for (auto it = std::sregex_iterator(list.begin(), list.end(), name); it != std::sregex_iterator(); ++it) {
+    last = (*it)[1];
+  }
+  return last;
+}
+
+TEST(SharedStreamCheck, LastModeIsTheListsLastEntry) {
+  EXPECT_EQ(last_mode("\"direct\", \"skill\", \"takeover\", \"direct\""), "direct");
+  // The old check (rfind("\"direct\") != npos) passed on this list, where the operator never got
+  // the arm back.
+  EXPECT_EQ(last_mode("\"direct\", \"skill\", \"takeover\""), "takeover");
+  EXPECT_EQ(last_mode(""), "");
 }
 
 class SharedStream : public test::ProcessTest {
@@ -39,6 +55,7 @@ class SharedStream : public test::ProcessTest {
     ProcessTest::SetUp();
     fs::create_directories(dir_ / "demos");
     for (const char* l : {"A", "C", "L", "S", "W"}) {
+      SAI_REQUIRE_DATA(letters_dir() / (std::string(l) + ".csv"));
       fs::create_symlink(letters_dir() / (std::string(l) + ".csv"), dir_ / "demos" / (std::string(l) + ".csv"));
     }
   }
@@ -84,7 +101,8 @@ TEST_F(SharedStream, DroppedStreamIsContinuedByTheSkillAndHandedBack) {
   const std::string modes = m[1];
   EXPECT_NE(modes.find("\"skill\""), std::string::npos) << modes;
   EXPECT_NE(modes.find("\"takeover\""), std::string::npos) << modes;
-  EXPECT_NE(modes.rfind("\"direct\""), std::string::npos) << modes;
+  // The operator got the arm back: the last mode sai-host reported is direct.
+  EXPECT_EQ(last_mode(modes), "direct") << modes;
   // The robot kept drawing during the dropout (an S over 0.8 s is > 10 cm of path): the goals
   // stay near the operator's letter, the end effector follows them (with the planner's lag, which
   // cuts the letter's corners), and no goal jumped more than a few resample steps.

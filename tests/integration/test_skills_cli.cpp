@@ -60,7 +60,8 @@ void write_csv(const fs::path& file, int shape, int demos, unsigned seed) {
 class SkillsCli : public ::testing::Test {
  protected:
   void SetUp() override {
-    if (!fs::exists(kExe)) GTEST_SKIP() << kExe << " not built";
+    // ctest builds sai-skills before this test (tests/CMakeLists.txt): missing is a broken build.
+    ASSERT_TRUE(fs::exists(kExe)) << kExe << " not built: cmake --build build --target sai-skills";
     dir_ = fs::temp_directory_path() / ("sai_skills_cli_" + std::to_string(::getpid()));
     fs::create_directories(dir_ / "demos");
     write_csv(dir_ / "demos" / "arc.csv", 0, 6, 1);

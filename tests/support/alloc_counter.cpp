@@ -4,6 +4,26 @@
 #include <cstdlib>
 #include <new>
 
+#if defined(SAI_SANITIZER_BUILD)
+// Under ASan/TSan the sanitizer owns malloc and operator new: replacing them would bypass its
+// checks (and free its blocks with the wrong allocator). Count through the runtime's hooks instead;
+// every malloc/calloc/realloc/aligned/new of the program reaches them.
+// (Declared here: GCC does not install <sanitizer/allocator_interface.h>.)
+extern "C" int __sanitizer_install_malloc_and_free_hooks(
+    void (*malloc_hook)(const volatile void*, std::size_t), void (*free_hook)(const volatile void*));
+
+namespace {
+thread_local std::uint64_t g_allocs = 0;
+thread_local int g_armed = 0;
+void on_malloc(const volatile void*, std::size_t) {
+  if (g_armed > 0) ++g_allocs;
+}
+void on_free(const volatile void*) {}
+const int g_hooks_installed = __sanitizer_install_malloc_and_free_hooks(on_malloc, on_free);
+}  // namespace
+
+#else
+
 extern "C" {
 void* __libc_malloc(size_t);
 void* __libc_calloc(size_t, size_t);
@@ -76,9 +96,16 @@ void operator delete[](void* p, std::align_val_t) noexcept { free(p); }
 void operator delete(void* p, std::size_t, std::align_val_t) noexcept { free(p); }
 void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { free(p); }
 
+#endif  // SAI_SANITIZER_BUILD
+
 namespace sai::test {
 
-AllocationGuard::AllocationGuard() : start_(g_allocs) { ++g_armed; }
+AllocationGuard::AllocationGuard() : start_(g_allocs) {
+#if defined(SAI_SANITIZER_BUILD)
+  (void)g_hooks_installed;
+#endif
+  ++g_armed;
+}
 AllocationGuard::~AllocationGuard() { --g_armed; }
 std::uint64_t AllocationGuard::count() const { return g_allocs - start_; }
 std::uint64_t thread_allocations() { return g_allocs; }

@@ -20,6 +20,7 @@
 #include "host/skill/recognizer.hpp"
 #include "host/skill/skill_config.hpp"
 #include "support/alloc_counter.hpp"
+#include "support/data.hpp"
 
 namespace sai::host::skill {
 namespace {
@@ -51,10 +52,8 @@ std::vector<Trajectory> synthetic_demos(int shape, int count, unsigned seed) {
   return out;
 }
 
-std::filesystem::path data_dir() {
-  const char* env = std::getenv("SAI_DATA_DIR");
-  return std::filesystem::path(env ? env : SAI_DEFAULT_DATA_DIR) / "letters2d" / "csv";
-}
+// The letters2d CSVs; a missing file fails the test (support/data.hpp's policy).
+std::filesystem::path data_dir() { return sai::test::letters_dir(); }
 
 // EM's objective never decreases (up to rounding, 1e-7 relative) over the report's iterations.
 void expect_monotone(const HsmmTrainReport& rep, const std::string& what) {
@@ -79,8 +78,9 @@ TEST(Hsmm, EmNeverDecreasesTheObjective) {
 }
 
 TEST(Hsmm, EmNeverDecreasesOnRealLetters) {
+  SAI_REQUIRE_DATA(data_dir() / "S.csv");
   auto demos = load_demos_csv(data_dir() / "S.csv");
-  if (!demos) GTEST_SKIP() << demos.error().message;
+  ASSERT_TRUE(demos.has_value()) << demos.error().message;
   HsmmTrainOptions opt;
   opt.max_iterations = 30;
   opt.tolerance = 0.0;
@@ -106,8 +106,9 @@ TEST(Hsmm, EmNeverDecreasesWithTheShrinkagePrior) {
     ASSERT_GE(rep.objective.size(), 2u);
     expect_monotone(rep, "shape " + std::to_string(shape));
   }
+  SAI_REQUIRE_DATA(data_dir() / "B.csv");
   auto demos = load_demos_csv(data_dir() / "B.csv");
-  if (!demos) GTEST_SKIP() << demos.error().message;
+  ASSERT_TRUE(demos.has_value()) << demos.error().message;
   HsmmTrainOptions opt;
   opt.states = 15;
   opt.max_iterations = 30;
@@ -440,8 +441,9 @@ TEST(Recognizer, PicksTheRightLetterOnHeldOutDemos) {
   std::vector<HsmmModel> models;
   std::vector<std::pair<int, Trajectory>> held_out;
   for (size_t i = 0; i < letters.size(); ++i) {
+    SAI_REQUIRE_DATA(data_dir() / (letters[i] + ".csv"));
     auto demos = load_demos_csv(data_dir() / (letters[i] + ".csv"));
-    if (!demos) GTEST_SKIP() << demos.error().message;
+    ASSERT_TRUE(demos.has_value()) << demos.error().message;
     auto train = select_demos(*demos, "first:-2");
     auto test = select_demos(*demos, "last:2");
     ASSERT_TRUE(train && test);

@@ -13,6 +13,7 @@
 #include "shared/realtime/clock.hpp"
 #include "shared/robot/robot_model.hpp"
 #include "support/test_arm.hpp"
+#include "support/wait.hpp"
 
 namespace sai::rt {
 namespace {
@@ -148,10 +149,11 @@ TEST(PlannerThread, RunsAsAThreadAndCountsSteps) {
   o.thread.priority = 0;
   PlannerThread planner(loop, rmrc, o);
   ASSERT_TRUE(planner.start().has_value());
-  for (int i = 0; i < 20; ++i) {
+  // Servo cycles until the planner thread has stepped a few times (bounded wait, no fixed count).
+  EXPECT_TRUE(test::wait_until([&] {
     loop.step(realtime::monotonic_ns());
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
+    return planner.stats().steps > 3u;
+  }));
   planner.request_stop();
   planner.join();
   EXPECT_GT(planner.stats().steps, 3u);

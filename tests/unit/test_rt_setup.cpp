@@ -38,16 +38,48 @@ TEST(RtSetup, BestEffortNeverFailsAndReportsKernel) {
   }
 }
 
+TEST(RtSetup, ReadsPreemptRtFromTheFlagOrTheVersion) {
+  EXPECT_FALSE(is_preempt_rt({"6.1.0-13-amd64 #1 SMP PREEMPT_DYNAMIC Debian 6.1.55-1", -1}));
+  EXPECT_FALSE(is_preempt_rt({"6.1.0-13-amd64 #1 SMP PREEMPT_DYNAMIC Debian 6.1.55-1", 0}));
+  EXPECT_TRUE(is_preempt_rt({"6.1.0-13-rt-amd64 #1 SMP PREEMPT_RT Debian 6.1.55-1", -1}));
+  EXPECT_TRUE(is_preempt_rt({"6.1.0-13-amd64 #1 SMP", 1}));
+  EXPECT_FALSE(read_kernel_facts().kernel.empty());
+}
+
+// Deterministic on any machine: the kernel facts are injected, not read from this VM.
 TEST(RtSetup, EnforceFailsWithoutRtKernel) {
   RtProcessOptions o;
   o.mode = RtMode::kEnforce;
   o.heap_prefault_bytes = 0;
+  o.kernel = KernelFacts{"6.1.0-13-amd64 #1 SMP PREEMPT_DYNAMIC Debian 6.1.55-1", 0};
   auto rep = setup_process(o);
+  ASSERT_FALSE(rep.has_value()) << "enforce mode accepted a non-PREEMPT_RT kernel";
+  EXPECT_EQ(rep.error().code, ErrorCode::kUnsupported);
+  EXPECT_NE(rep.error().message.find("PREEMPT_RT"), std::string::npos) << rep.error().message;
+  EXPECT_NE(rep.error().message.find("linux-image-rt-amd64"), std::string::npos)
+      << rep.error().message;
+  // Best effort on the same kernel: runs, with the same explanation as a warning.
+  o.mode = RtMode::kBestEffort;
+  auto best = setup_process(o);
+  ASSERT_TRUE(best.has_value());
+  EXPECT_FALSE(best->preempt_rt);
+  ASSERT_FALSE(best->warnings.empty());
+  EXPECT_NE(best->warnings.front().find("PREEMPT_RT"), std::string::npos);
+}
+
+TEST(RtSetup, EnforcePassesTheKernelCheckOnAnRtKernel) {
+  RtProcessOptions o;
+  o.mode = RtMode::kEnforce;
+  o.heap_prefault_bytes = 0;
+  o.kernel = KernelFacts{"6.1.0-13-rt-amd64 #1 SMP PREEMPT_RT Debian 6.1.55-1", 1};
+  auto rep = setup_process(o);
+  // What may still fail is mlockall (no permission here), never the kernel check.
   if (rep.has_value()) {
     EXPECT_TRUE(rep->preempt_rt);
     EXPECT_TRUE(rep->memory_locked);
   } else {
-    EXPECT_FALSE(rep.error().message.empty());
+    EXPECT_EQ(rep.error().code, ErrorCode::kPermission) << rep.error().message;
+    EXPECT_EQ(rep.error().message.find("PREEMPT_RT"), std::string::npos) << rep.error().message;
   }
 }
 

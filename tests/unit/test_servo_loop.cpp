@@ -1,14 +1,20 @@
 // ServoLoop behaviour on the mock HAL with a virtual clock: allocation-free stepping, the
 // staleness watchdog, e-stop latching, NaN handling, limit clamping, the state machine.
 #define EIGEN_RUNTIME_NO_MALLOC
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <limits>
+#include <string>
 
 #include <gtest/gtest.h>
 
 #include "hal/mock/mock_arm.hpp"
 #include "hal/mock/mock_ft_sensor.hpp"
 #include "rt/servo/servo_loop.hpp"
+#include "sim/arm/sim_arm.hpp"
 #include "support/alloc_counter.hpp"
 #include "support/test_arm.hpp"
 
@@ -94,6 +100,90 @@ TEST(ServoLoop, StepDoesNotAllocateOver100kCycles) {
   EXPECT_EQ(loop.counters().cycles, 100000u);
   EXPECT_GT(loop.counters().ft_samples, 1000u);  // the F/T pipeline ran inside the loop
   EXPECT_EQ(loop.state(), SafetyState::kEnabled);
+}
+
+// The same proof on the digital twin's HAL (sai-rt --hal sim), through the paths that leave the
+// normal cycle: NaN setpoints, e-stop and reset, a Fault (the measured position pushed beyond a
+// joint limit) that freezes the flight recorder, cycles in Fault; and on the mock HAL a NaN
+// sensor sample. Nothing allocates inside the loop; the frozen recorder then dumps (outside the
+// loop, as sai-rt's main thread does) the cycles up to the fault.
+TEST(ServoLoop, StepDoesNotAllocateOnTheSimHalThroughNaNAndAFaultWithItsDump) {
+  robot::ArmModel arm = test::make_test_arm(7, false);
+  std::int64_t now = 1'000'000'000;
+  sim::SimArm sim(arm, {}, [&] { return now; });
+  ServoLoop loop(arm, ServoOptions{}, sim);
+  loop.post_event(EventType::kEnable);
+  Setpoint sp;
+  std::uint64_t allocs = 0;
+  std::uint64_t nan_rejected = 0;
+  {
+    test::AllocationGuard guard;
+    Eigen::internal::set_is_malloc_allowed(false);
+    for (int i = 0; i < 20000; ++i) {
+      now += kPeriod;
+      if (i % 10 == 0) {
+        sp.stamp_ns = now;
+        sp.seq = static_cast<std::uint64_t>(i + 1);
+        for (int j = 0; j < 7; ++j) sp.velocity[static_cast<std::size_t>(j)] = 0.2 * std::sin(i * 1e-3 + j);
+        if (i % 1000 == 500) sp.velocity[3] = std::numeric_limits<double>::quiet_NaN();
+        loop.submit_setpoint(sp);
+      }
+      if (i == 8000) loop.post_event(EventType::kEstop);
+      if (i == 9000) loop.post_event(EventType::kReset);
+      if (i == 15000) {
+        hal::JointArray q = sim.true_position();
+        q[2] = arm.limits[2].pos_max + 0.2;  // an encoder jump past the limit
+        sim.set_position(std::span<const double>(q.data(), 7));
+      }
+      loop.step(now);
+    }
+    nan_rejected = loop.counters().non_finite_inputs;
+    Eigen::internal::set_is_malloc_allowed(true);
+    allocs = guard.count();
+  }
+  EXPECT_EQ(allocs, 0u);
+  EXPECT_EQ(loop.counters().cycles, 20000u);
+  EXPECT_GE(nan_rejected, 10u);  // the NaN setpoints reached the loop and were refused
+  ASSERT_EQ(loop.state(), SafetyState::kFault);
+  const std::string reason = to_string(loop.reason());
+  ASSERT_TRUE(loop.flight_recorder().frozen());
+  const auto file = std::filesystem::temp_directory_path() /
+                    ("sai_servo_alloc_dump_" + std::to_string(::getpid()) + ".csv");
+  ASSERT_TRUE(loop.flight_recorder().dump_csv(file, 7).has_value());
+  std::ifstream in(file);
+  std::string line, last;
+  int lines = 0;
+  while (std::getline(in, line)) {
+    ++lines;
+    last = line;
+  }
+  std::filesystem::remove(file);
+  EXPECT_EQ(lines, 1 + 2000);  // header + the full ring: more than 2000 cycles ran before it
+  EXPECT_NE(last.find(reason), std::string::npos) << "last record: " << last << ", reason " << reason;
+
+  // Mock HAL: a NaN in the measured state faults the arm, also without allocating.
+  hal::MockArm mock(7, 0, [&] { return now; });
+  ServoLoop mloop(arm, ServoOptions{}, mock);
+  mloop.post_event(EventType::kEnable);
+  {
+    test::AllocationGuard guard;
+    Eigen::internal::set_is_malloc_allowed(false);
+    for (int i = 0; i < 2000; ++i) {
+      now += kPeriod;
+      sp.stamp_ns = now;
+      sp.seq = static_cast<std::uint64_t>(100000 + i);
+      for (int j = 0; j < 7; ++j) sp.velocity[static_cast<std::size_t>(j)] = 0.1;
+      mloop.submit_setpoint(sp);
+      if (i == 200) mock.inject(hal::MockArm::Fault::kNaN, 50, 1);  // atomics only
+      mloop.step(now);
+    }
+    Eigen::internal::set_is_malloc_allowed(true);
+    allocs = guard.count();
+  }
+  EXPECT_EQ(allocs, 0u);
+  EXPECT_EQ(mloop.state(), SafetyState::kFault);
+  EXPECT_EQ(mloop.reason(), Reason::kNonFiniteInput);
+  EXPECT_TRUE(mloop.flight_recorder().frozen());
 }
 
 TEST(ServoLoop, StaleCommandRampsToZeroWithinDeceleration) {

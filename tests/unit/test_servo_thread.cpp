@@ -9,6 +9,7 @@
 #include "rt/servo/servo_thread.hpp"
 #include "shared/realtime/clock.hpp"
 #include "support/test_arm.hpp"
+#include "support/wait.hpp"
 
 namespace sai::rt {
 namespace {
@@ -21,11 +22,12 @@ TEST(ServoThread, DelayedHalReadCountsOverrunsAndKeepsPhase) {
   opts.thread.priority = 0;  // no SCHED_FIFO needed for this behaviour
   ServoThread thread({&loop}, opts);
   ASSERT_TRUE(thread.start().has_value());
-  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_TRUE(test::wait_until([&] { return thread.cycles() >= 50; }));
   const auto before = thread.overruns();
-  // One read that takes 5.5 periods.
+  const auto reads = hal.reads();
+  // One read that takes 5.5 periods; then 50 more cycles run.
   hal.inject(hal::MockArm::Fault::kReadDelay, 1, 5'500'000);
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_TRUE(test::wait_until([&] { return hal.reads() >= reads + 50; }));
   thread.request_stop();
   thread.join();
   EXPECT_GE(thread.overruns() - before, 4u);

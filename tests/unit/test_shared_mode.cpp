@@ -15,6 +15,7 @@
 #include "host/skill/demo_io.hpp"
 #include "host/skill/skill_config.hpp"
 #include "host/skill/skill_cpd.hpp"
+#include "support/data.hpp"
 
 namespace {
 
@@ -24,10 +25,7 @@ namespace sk = sai::host::skill;
 constexpr std::int64_t kMs = 1000000;
 const char* kLetters[] = {"A", "C", "L", "S", "W"};
 
-std::filesystem::path letters_dir() {
-  const char* env = std::getenv("SAI_DATA_DIR");
-  return std::filesystem::path(env ? env : SAI_DEFAULT_DATA_DIR) / "letters2d" / "csv";
-}
+std::filesystem::path letters_dir() { return sai::test::letters_dir(); }
 
 struct TempDir {
   std::filesystem::path path;
@@ -67,10 +65,7 @@ class SharedModeTest : public ::testing::Test {
  protected:
   void SetUp() override {
     // Without the letters the fixture's models cannot be trained: one clear failure per test.
-    if (!std::filesystem::is_regular_file(letters_dir() / "S.csv")) {
-      GTEST_FAIL() << "letters2d data not found in " << letters_dir()
-                   << " (set SAI_DATA_DIR to the folder holding letters2d/)";
-    }
+    for (const char* l : kLetters) SAI_REQUIRE_DATA(letters_dir() / (std::string(l) + ".csv"));
     auto m = robot::load_robot(SAI_CONFIG_DIR "/robots/jaco2.yaml");
     ASSERT_TRUE(m.has_value()) << m.error().message;
     model_ = *m;
