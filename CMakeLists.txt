@@ -49,7 +49,7 @@ if(SAI_FUZZ)
   if(SAI_SANITIZE)
     message(FATAL_ERROR "SAI_FUZZ=ON brings its own sanitizers (address,undefined); leave SAI_SANITIZE empty")
   endif()
-  add_compile_options(-D__cpp_concepts=202002L -Wno-builtin-macro-redefined
+  add_compile_options(-D__cpp_concepts=202002L -Wno-builtin-macro-redefined -Wno-macro-redefined
                       -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

@@ -10,6 +10,10 @@ PACKAGES=(
   libfcl-dev libccd-dev libnlopt-cxx-dev libompl-dev liboctomap-dev
   libzmq3-dev cppzmq-dev libprotobuf-dev protobuf-compiler python3 python3-zmq python3-protobuf
   rt-tests
+  ccache
+  # The fuzz harnesses (tests/fuzz, scripts/test.sh --fuzz, scripts/fuzz.sh): clang 16 with
+  # libFuzzer and its sanitizer runtimes, OpenMP for clang (sai_liquid).
+  clang-16 libclang-rt-16-dev libomp-16-dev
 )
 
 missing=()

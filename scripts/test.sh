@@ -1,8 +1,129 @@
 #!/usr/bin/env bash
-# The README's test command (also .ci/run): setup -> configure -> build -> ctest.
-# Extra arguments go to ctest, e.g. `scripts/test.sh -L unit` or `-R servo`.
-set -euo pipefail
+# The README's test command (also .ci/run): setup -> configure -> build -> ctest, then in CI the
+# sanitizer and fuzz stages, each in its own build tree that builds only what its tests need.
+#
+#   scripts/test.sh [STAGES] [CTEST ARGS...]
+#     (no stage flag)   the default suite: build/ with GCC, every ctest (or the ctest arguments
+#                       given, e.g. `-L unit` or `-R servo`)
+#     --ci              the default suite, then --asan --tsan --fuzz (also when CI is set)
+#     --asan            build-asan/: the `unit` tests under ASan + UBSan (target sai_unit_tests)
+#     --tsan            build-tsan/: the `tsan` tests under TSan (RT primitives, servo, planner
+#                       thread, bridge; target sai_tsan_tests)
+#     --fuzz            build-fuzz/ (clang++-16): each libFuzzer harness for SAI_FUZZ_RUNS inputs
+#     --only            run only the stages named, not the default suite
+# Ctest arguments apply to the default suite. Each stage's time is printed at the end, followed by
+# every stage's ctest summary line; the exit status is non-zero when any stage failed.
+# Env: SAI_BUILD_DIR (default build), SAI_FUZZ_RUNS (default 5000 inputs per harness).
+set -uo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/build.sh
-BUILD_DIR=${SAI_BUILD_DIR:-build}
-ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)" "$@"
+
+stages=()
+only=0
+ctest_args=()
+for a in "$@"; do
+  case "$a" in
+    --ci) stages+=(asan tsan fuzz) ;;
+    --asan) stages+=(asan) ;;
+    --tsan) stages+=(tsan) ;;
+    --fuzz) stages+=(fuzz) ;;
+    --only) only=1 ;;
+    *) ctest_args+=("$a") ;;
+  esac
+done
+if [ -n "${CI:-}" ] && [ ${#stages[@]} -eq 0 ]; then stages=(asan tsan fuzz); fi
+if [ "$only" -eq 1 ] && [ ${#stages[@]} -eq 0 ]; then
+  echo "test.sh: --only needs a stage (--asan, --tsan, --fuzz or --ci)" >&2
+  exit 2
+fi
+
+bash scripts/setup.sh || exit 1
+if [ -z "${CMAKE_CXX_COMPILER_LAUNCHER:-}" ] && command -v ccache >/dev/null 2>&1; then
+  export CMAKE_CXX_COMPILER_LAUNCHER=ccache
+fi
+JOBS=$(nproc)
+LOGS=$(mktemp -d /tmp/sai-test.XXXXXX)
+names=()
+times=()
+results=()
+summaries=()
+failed=0
+
+# run_stage NAME COMMAND...: runs and times it, output through tee to $LOGS/NAME.log.
+run_stage() {
+  local name=$1
+  shift
+  echo "==== test.sh: stage $name ===="
+  local t0=$SECONDS
+  "$@" 2>&1 | tee "$LOGS/$name.log"
+  local rc=${PIPESTATUS[0]}
+  names+=("$name")
+  times+=($((SECONDS - t0)))
+  results+=("$([ "$rc" -eq 0 ] && echo ok || echo "FAILED (exit $rc)")")
+  summaries+=("$(grep -E 'tests passed|No tests were found' "$LOGS/$name.log" | tail -1)")
+  [ "$rc" -eq 0 ] || failed=1
+}
+
+# configure_tree DIR CMAKE-ARGS...: configures a stage's tree (quietly). -O1 -g1: the usual
+# sanitizer trade-off (fast enough to run, line tables for the reports) and a faster build.
+configure_tree() {
+  local dir=$1
+  shift
+  cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
+    -DSAI_WERROR=ON "$@" >/dev/null
+}
+
+default_suite() {
+  local dir=${SAI_BUILD_DIR:-build}
+  bash scripts/build.sh || return 1
+  ctest --test-dir "$dir" --output-on-failure -j "$JOBS" "${ctest_args[@]}"
+}
+
+asan_suite() {
+  configure_tree build-asan -DSAI_SANITIZE=address,undefined -DSAI_BUILD_BENCH=OFF || return 1
+  cmake --build build-asan -j "$JOBS" --target sai_unit_tests || return 1
+  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1 \
+    UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    ctest --test-dir build-asan --output-on-failure -j "$JOBS" -L unit
+}
+
+tsan_suite() {
+  configure_tree build-tsan -DSAI_SANITIZE=thread -DSAI_BUILD_BENCH=OFF || return 1
+  cmake --build build-tsan -j "$JOBS" --target sai_tsan_tests || return 1
+  # TSan needs the lower address space layout; newer kernels randomise more bits than gcc 12's
+  # TSan maps (FATAL: unexpected memory mapping): run without ASLR where setarch can.
+  local norand=()
+  if setarch "$(uname -m)" -R true 2>/dev/null; then norand=(setarch "$(uname -m)" -R); fi
+  TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/tests/tsan.supp" \
+    "${norand[@]}" ctest --test-dir build-tsan --output-on-failure -j "$JOBS" -L tsan
+}
+
+fuzz_suite() {
+  local cxx
+  cxx=$(command -v clang++-16) || {
+    echo "test.sh: clang++-16 not found (Debian: clang-16 libclang-rt-16-dev; scripts/setup.sh)" >&2
+    return 1
+  }
+  configure_tree build-fuzz -DCMAKE_CXX_COMPILER="$cxx" -DSAI_FUZZ=ON -DSAI_BUILD_TESTS=OFF \
+    -DSAI_BUILD_BENCH=OFF -DSAI_FUZZ_RUNS="${SAI_FUZZ_RUNS:-5000}" || return 1
+  cmake --build build-fuzz -j "$JOBS" --target sai_fuzz_targets || return 1
+  ctest --test-dir build-fuzz --output-on-failure -j "$JOBS" -L fuzz
+}
+
+[ "$only" -eq 1 ] || run_stage default default_suite
+for s in "${stages[@]}"; do run_stage "$s" "${s}_suite"; done
+
+echo
+echo "==== test.sh: stage times ===="
+total=0
+for i in "${!names[@]}"; do
+  printf '  %-8s %5d s  (%d min %02d s)  %s\n' "${names[$i]}" "${times[$i]}" $((times[i] / 60)) \
+    $((times[i] % 60)) "${results[$i]}"
+  total=$((total + times[i]))
+done
+printf '  %-8s %5d s  (%d min %02d s)\n' total "$total" $((total / 60)) $((total % 60))
+echo "==== test.sh: ctest summaries ===="
+for i in "${!names[@]}"; do
+  printf '  %-8s %s\n' "${names[$i]}" "${summaries[$i]:-(no ctest summary: see above)}"
+done
+rm -rf "$LOGS"
+exit "$failed"

@@ -88,6 +88,17 @@ Result<RtProcessReport> setup_process(const RtProcessOptions& options) {
     rep.warnings.push_back(msg);
   }
 
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  // ASan/TSan reserve terabytes of shadow memory: locking it all (as root, with no memlock
+  // limit) would exhaust RAM. Sanitizer builds are for tests, never for a robot.
+  {
+    const std::string msg =
+        "mlockall skipped: this is a sanitizer build (SAI_SANITIZE), whose shadow memory cannot be "
+        "locked -> memory is not locked -> use a normal build on the robot";
+    if (enforce) return make_error(ErrorCode::kUnsupported, msg);
+    rep.warnings.push_back(msg);
+  }
+#else
   if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
     const std::string msg = explain_errno("mlockall(MCL_CURRENT|MCL_FUTURE)", errno);
     if (enforce) return make_error(ErrorCode::kPermission, msg);
@@ -95,6 +106,7 @@ Result<RtProcessReport> setup_process(const RtProcessOptions& options) {
   } else {
     rep.memory_locked = true;
   }
+#endif
 
   // Keep freed memory in the process and never serve allocations from fresh mmaps, then touch
   // the heap budget once so later allocations find resident, locked pages.

@@ -32,7 +32,7 @@ bool is_preempt_rt(const KernelFacts& facts);
 struct RtProcessOptions {
   RtMode mode = RtMode::kBestEffort;
   std::size_t heap_prefault_bytes = 64u << 20;  // heap budget touched before the loops start
-  std::optional<KernelFacts> kernel;  // empty: read_kernel_facts() (tests inject facts)
+  std::optional<KernelFacts> kernel = std::nullopt;  // empty: read_kernel_facts() (tests inject)
 };
 
 struct RtProcessReport {

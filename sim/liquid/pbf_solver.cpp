@@ -7,7 +7,6 @@
 namespace sai::sim::liquid {
 namespace {
 
-constexpr float kPi = std::numbers::pi_v<float>;
 
 inline Vec3f sub(const Vec3f& a, const Vec3f& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
 inline float dot(const Vec3f& a, const Vec3f& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }

@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -44,13 +45,18 @@ double distance_to_path(const Eigen::MatrixXd& path, const Eigen::RowVector3d& p
   return best;
 }
 
-// Copies `from` to `to` with the one occurrence of `what` replaced by `with`; false if absent.
-bool write_with(const fs::path& from, const fs::path& to, const std::string& what,
-                const std::string& with) {
+// Copies `from` to `to` with every occurrence of each `what` replaced by its `with`; false if a
+// `what` does not occur or the copy cannot be written.
+bool write_with(const fs::path& from, const fs::path& to,
+                const std::vector<std::pair<std::string, std::string>>& edits) {
   std::string text = slurp(from);
-  const auto at = text.find(what);
-  if (at == std::string::npos || text.find(what, at + 1) != std::string::npos) return false;
-  text.replace(at, what.size(), with);
+  for (const auto& [what, with] : edits) {
+    std::size_t at = text.find(what);
+    if (at == std::string::npos) return false;
+    for (; at != std::string::npos; at = text.find(what, at + with.size())) {
+      text.replace(at, what.size(), with);
+    }
+  }
   FILE* f = std::fopen(to.c_str(), "w");
   if (f == nullptr) return false;
   const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
@@ -85,12 +91,15 @@ TEST_F(Feeding, RecordedReachesAreWellFormedAndFollowTheCommand) {
   // This test is about the recording path, not the watchdogs: a stall of this VM (tens of ms,
   // sometimes more) must not hold the arm mid-reach, which the importer rightly rejects. So the
   // robot's command staleness, sai-rt's host timeout and the lease timeout are raised far above
-  // any stall (copies of the shipped files, one value changed each) instead of retrying a reach.
+  // any stall (copies of the shipped files with those values changed, the arm models' paths made
+  // absolute) instead of retrying a reach.
   const fs::path robot = dir_ / "movo.yaml";
   const fs::path gateway = dir_ / "gateway.yaml";
-  ASSERT_TRUE(write_with(kRobot, robot, "staleness_ms: 100", "staleness_ms: 3000"));
-  ASSERT_TRUE(write_with(SAI_CONFIG_DIR "/host/gateway.yaml", gateway, "lease_timeout_s: 1.0",
-                         "lease_timeout_s: 10.0"));
+  ASSERT_TRUE(write_with(kRobot, robot,
+                         {{"staleness_ms: 100", "staleness_ms: 3000"},
+                          {"model: jaco2.yaml", "model: " SAI_CONFIG_DIR "/robots/jaco2.yaml"}}));
+  ASSERT_TRUE(write_with(SAI_CONFIG_DIR "/host/gateway.yaml", gateway,
+                         {{"lease_timeout_s: 1.0", "lease_timeout_s: 10.0"}}));
   rt_.start({kBin + "/rt/sai-rt", "--robot", robot.string(), "--hal", "sim", "--duration", "0",
              "--planner", "rmrc", "--host-timeout", "10000", "--host-endpoint", rt_ep},
             dir_ / "rt.log");

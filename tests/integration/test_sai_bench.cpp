@@ -1,8 +1,10 @@
 // sai-bench plan end to end: the jogging scene (ph = ch = 1, short) through the real binary with
-// --json gives the required keys; bad arguments and bad scene files exit 2 with a message.
+// --json gives the required keys; a short obstacle scene succeeds with a real clearance; bad
+// arguments and bad scene files exit 2 with a message.
 #include <array>
 #include <cstdio>
 #include <fstream>
+#include <regex>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -34,6 +36,33 @@ TEST(SaiBench, JoggingJsonHasTheIssueKeys) {
                           "\"pos_sq_err\"", "\"quat_sq_err\"", "\"iterations\"", "\"paper\""}) {
     EXPECT_NE(out.find(key), std::string::npos) << key << "\n" << out;
   }
+}
+
+double number(const std::string& out, const std::string& key) {
+  std::smatch m;
+  if (!std::regex_search(out, m, std::regex("\"" + key + "\": (-?[0-9.eE+-]+)"))) return -1e300;
+  return std::stod(m[1]);
+}
+
+// A short scene (3 s, one 10 cm goal beside a sphere): NMPC-MP reaches the goal, keeps the safety
+// distance, and the clearance is a real distance to the obstacle (1e9 would mean it was ignored).
+TEST(SaiBench, ShortObstacleSceneSucceedsWithClearance) {
+  const std::string scene = std::string(SAI_BINARY_DIR) + "/short_obstacle_for_sai_bench.yaml";
+  std::ofstream(scene) << "name: short-obstacle\ntask: iii\nrobot: " SAI_CONFIG_DIR "/robots/jaco2.yaml\n"
+                          "duration_s: 3\nplanner_rate_hz: 100\n"
+                          "nmpc: {q_quat: 2, pf_quat: 20, r: 0.2, time_budget_ms: 6}\n"
+                          "obstacles:\n  - {id: 1, shape: sphere, xyz: [0.45, -0.05, 0.35], radius: 0.05}\n"
+                          "goals:\n  - {t: 0, offset: [0.0, -0.10, 0.0]}\n"
+                          "success: {pos_tol: 0.02, ori_tol: 0.1}\n";
+  int rc = 0;
+  const std::string out = run("plan --scene " + scene + " --json", rc);
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_EQ(number(out, "success_rate"), 1.0) << out;
+  const double clearance = number(out, "min_clearance_m");
+  EXPECT_GE(clearance, 0.0) << "the arm came closer than the safety distance\n" << out;
+  EXPECT_LT(clearance, 0.5) << "no real distance to the obstacle was measured\n" << out;
+  EXPECT_NE(out.find("\"limit_violation\": false"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"faulted\": false"), std::string::npos) << out;
 }
 
 TEST(SaiBench, RmrcBaselineRuns) {

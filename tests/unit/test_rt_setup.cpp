@@ -78,7 +78,11 @@ TEST(RtSetup, EnforcePassesTheKernelCheckOnAnRtKernel) {
     EXPECT_TRUE(rep->preempt_rt);
     EXPECT_TRUE(rep->memory_locked);
   } else {
-    EXPECT_EQ(rep.error().code, ErrorCode::kPermission) << rep.error().message;
+    // (kUnsupported: a sanitizer build, which never locks memory.)
+    EXPECT_TRUE(rep.error().code == ErrorCode::kPermission ||
+                rep.error().code == ErrorCode::kUnsupported)
+        << rep.error().message;
+    EXPECT_NE(rep.error().message.find("mlockall"), std::string::npos) << rep.error().message;
     EXPECT_EQ(rep.error().message.find("PREEMPT_RT"), std::string::npos) << rep.error().message;
   }
 }

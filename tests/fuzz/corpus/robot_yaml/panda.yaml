@@ -1,0 +1,49 @@
+# Franka Emika Panda with the Franka Hand. Format: docs/robots.md.
+# Kinematics: Table 4.6 of the dissertation (modified / proximal DH, Craig; a and alpha are the
+# previous link's, a_{i-1} and alpha_{i-1}). Frame 7 is the flange (d7 = 0.107 folds Franka's
+# flange offset into joint 7's row). The tool is the Franka Hand TCP: 0.1034 m along z, turned
+# -45 deg about z (Franka's F_T_EE default).
+# Limits: Table 4.7 (position, velocity, acceleration); jerk 7500 rad/s^3 and torque 87/12 Nm from
+# the Franka datasheet.
+name: panda
+arms:
+  - name: arm
+    base: {xyz: [0, 0, 0], rpy: [0, 0, 0]}
+    tool: {xyz: [0, 0, 0.1034], rpy: [0, 0, -pi/4]}
+    urdf: urdf/panda.urdf
+    kinematics:
+      convention: modified_dh
+      joints:
+        - {name: joint_1, theta_offset: 0, d: 0.333, a: 0,       alpha: 0}
+        - {name: joint_2, theta_offset: 0, d: 0,     a: 0,       alpha: -pi/2}
+        - {name: joint_3, theta_offset: 0, d: 0.316, a: 0,       alpha: pi/2}
+        - {name: joint_4, theta_offset: 0, d: 0,     a: 0.0825,  alpha: pi/2}
+        - {name: joint_5, theta_offset: 0, d: 0.384, a: -0.0825, alpha: -pi/2}
+        - {name: joint_6, theta_offset: 0, d: 0,     a: 0,       alpha: pi/2}
+        - {name: joint_7, theta_offset: 0, d: 0.107, a: 0.088,   alpha: pi/2}
+    limits:
+      - {pos_min: -2.8973, pos_max: 2.8973,  vel: 2.1750, acc: 15,   jerk: 7500, effort: 87}
+      - {pos_min: -1.7628, pos_max: 1.7628,  vel: 2.1750, acc: 7.5,  jerk: 7500, effort: 87}
+      - {pos_min: -2.8973, pos_max: 2.8973,  vel: 2.1750, acc: 10,   jerk: 7500, effort: 87}
+      - {pos_min: -3.0718, pos_max: -0.0698, vel: 2.1750, acc: 12.5, jerk: 7500, effort: 87}
+      - {pos_min: -2.8973, pos_max: 2.8973,  vel: 2.6100, acc: 15,   jerk: 7500, effort: 12}
+      - {pos_min: -0.0175, pos_max: 3.7525,  vel: 2.6100, acc: 20,   jerk: 7500, effort: 12}
+      - {pos_min: -2.8973, pos_max: 2.8973,  vel: 2.6100, acc: 20,   jerk: 7500, effort: 12}
+    home: [0, -0.785, 0, -2.356, 0, 1.571, 0.785]
+    # Five capsules (Fig. 4.16, right): column + shoulder, upper arm, elbow, forearm, wrist + hand.
+    # Endpoints are joint centres or points on the joint axes (checked by FK in
+    # tests/unit/test_robot_model.cpp): link1 ends at the shoulder, upper_arm runs shoulder ->
+    # frame 3, elbow runs from the elbow centre to the joint-5 axis 0.1 m above it, forearm up
+    # that axis to the wrist centre, wrist_hand along the joint-7 axis from the top of the wrist
+    # housing (level with joint 6) through the flange into the hand (0.2 m wide: radius 0.09).
+    capsules:
+      - {name: link1,      link: 1, p0: [0, 0, -0.193],     p1: [0, 0, 0],   radius: 0.09}
+      - {name: upper_arm,  link: 3, p0: [0, 0, -0.316],     p1: [0, 0, 0],   radius: 0.08}
+      - {name: elbow,      link: 4, p0: [0, 0, 0],          p1: [-0.0825, 0.1, 0], radius: 0.075}
+      - {name: forearm,    link: 5, p0: [0, 0, -0.284],     p1: [0, 0, 0],   radius: 0.07}
+      - {name: wrist_hand, link: 7, p0: [0, 0, -0.107],     p1: [0, 0, 0.06], radius: 0.09}
+servo:
+  rate_hz: 1000
+  staleness_ms: 100
+  stop_decel_scale: 1.0
+  flight_recorder_len: 2000
