@@ -1,4 +1,5 @@
-// Fuzzes the container loader (load_container): what it accepts passes validate(): any bytes give a value or an Error, never a crash, hang, leak or UB.
+// Fuzzes the container loader (load_container): what it accepts passes validate(): any bytes give a
+// value or an Error, never a crash, hang, leak or UB.
 #include <cstddef>
 #include <cstdint>
 

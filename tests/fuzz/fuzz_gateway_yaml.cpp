@@ -1,4 +1,5 @@
-// Fuzzes sai-host's gateway configuration loader (load_gateway_config): any bytes give a value or an Error, never a crash, hang, leak or UB.
+// Fuzzes sai-host's gateway configuration loader (load_gateway_config): any bytes give a value or
+// an Error, never a crash, hang, leak or UB.
 #include <cstddef>
 #include <cstdint>
 

@@ -1,4 +1,5 @@
-// Fuzzes the liquid profile loader (load_liquid_profile): what it accepts passes validate(): any bytes give a value or an Error, never a crash, hang, leak or UB.
+// Fuzzes the liquid profile loader (load_liquid_profile): what it accepts passes validate(): any
+// bytes give a value or an Error, never a crash, hang, leak or UB.
 #include <cstddef>
 #include <cstdint>
 

@@ -1,4 +1,5 @@
-// Fuzzes the robot model loader (load_robot): kinematics, limits, capsules: any bytes give a value or an Error, never a crash, hang, leak or UB.
+// Fuzzes the robot model loader (load_robot): kinematics, limits, capsules: any bytes give a value
+// or an Error, never a crash, hang, leak or UB.
 #include <cstddef>
 #include <cstdint>
 

@@ -1,4 +1,5 @@
-// Fuzzes the Skill-CPD configuration loader (load_skill_config): any bytes give a value or an Error, never a crash, hang, leak or UB.
+// Fuzzes the Skill-CPD configuration loader (load_skill_config): any bytes give a value or an
+// Error, never a crash, hang, leak or UB.
 #include <cstddef>
 #include <cstdint>
 

@@ -28,7 +28,8 @@ inline std::string missing_data_message(const std::filesystem::path& path) {
   const char* env = std::getenv("SAI_DATA_DIR");
   return "test data missing: " + path.string() + " does not exist (data folder " +
          data_dir().string() +
-         (env != nullptr && *env != '\0' ? ", from SAI_DATA_DIR" : ", the default; SAI_DATA_DIR unset") +
+         (env != nullptr && *env != '\0' ? ", from SAI_DATA_DIR"
+                                         : ", the default; SAI_DATA_DIR unset") +
          ") -> set SAI_DATA_DIR to the folder holding letters2d/ (the team's shared/data), or put "
          "that folder at ../shared/data beside the checkout";
 }
@@ -36,8 +37,8 @@ inline std::string missing_data_message(const std::filesystem::path& path) {
 }  // namespace sai::test
 
 // Fails the current test (fatally, like ASSERT_*) when the dataset file or folder is missing.
-#define SAI_REQUIRE_DATA(path)                                                       \
-  do {                                                                               \
-    const std::string sai_missing_data_ = ::sai::test::missing_data_message(path);   \
-    ASSERT_TRUE(sai_missing_data_.empty()) << sai_missing_data_;                     \
+#define SAI_REQUIRE_DATA(path)                                                     \
+  do {                                                                             \
+    const std::string sai_missing_data_ = ::sai::test::missing_data_message(path); \
+    ASSERT_TRUE(sai_missing_data_.empty()) << sai_missing_data_;                   \
   } while (0)
