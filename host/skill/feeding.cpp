@@ -204,15 +204,12 @@ struct Json {
   bool boolean = false;
   std::string string;
   std::vector<Json> array;
-  std::vector<std::pair<std::string, Json>> object;
+  // (A struct declared here and defined below Json: std::pair<std::string, Json> would need Json
+  // complete here; GCC accepts it, clang rejects it.)
+  struct Member;
+  std::vector<Member> object;
 
-  const Json* get(std::string_view key) const {
-    if (type != Type::kObject) return nullptr;
-    for (const auto& [k, v] : object) {
-      if (k == key) return &v;
-    }
-    return nullptr;
-  }
+  const Json* get(std::string_view key) const;
   // Numbers, or strings holding numbers (uint64 fields).
   bool as_number(double& out) const {
     if (type == Type::kNumber) {
@@ -227,6 +224,19 @@ struct Json {
     return false;
   }
 };
+
+struct Json::Member {
+  std::string key;
+  Json value;
+};
+
+const Json* Json::get(std::string_view key) const {
+  if (type != Type::kObject) return nullptr;
+  for (const auto& [k, v] : object) {
+    if (k == key) return &v;
+  }
+  return nullptr;
+}
 
 class JsonParser {
  public:
@@ -317,7 +327,7 @@ class JsonParser {
         ++pos_;
         Json child;
         if (auto r = value(child, depth + 1); !r) return r;
-        v.object.emplace_back(std::move(key), std::move(child));
+        v.object.push_back({std::move(key), std::move(child)});
         skip_ws();
         if (pos_ >= s_.size()) return err("expected ',' or '}'");
         if (s_[pos_] == ',') {
