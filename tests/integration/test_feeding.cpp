@@ -140,7 +140,10 @@ TEST_F(Feeding, RecordedReachesAreWellFormedAndFollowTheCommand) {
     std::snprintf(start, sizeof(start), "%.4f,%.4f,%.4f", r.start.x(), r.start.y(), r.start.z());
     const fs::path rec = dir_ / (name + ".jsonl");
     const fs::path demo = dir_ / (r.destination + ".csv");
-    run_cmd(saictl + " goal " + start + " --arm right --wait 3");
+    // To the reach's start: saictl goal returns 0 once the hand is within 5 mm (bounded at 30 s,
+    // not a fixed 3 s that a loaded machine can overrun, which started the reach elsewhere).
+    const std::string at_start = run_cmd(saictl + " goal " + start + " --arm right --wait 30", &rc);
+    ASSERT_EQ(rc, 0) << at_start;
     Proc recorder;
     const double settle = 1.5;
     recorder.start(
