@@ -63,17 +63,6 @@ bool write_with(const fs::path& from, const fs::path& to,
   return std::fclose(f) == 0 && ok;
 }
 
-// Waits (bounded, polling) until `file` exists and is not empty.
-bool wait_nonempty(const fs::path& file, double timeout_s) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < end) {
-    std::error_code ec;
-    if (fs::file_size(file, ec) > 0 && !ec) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return false;
-}
-
 class Feeding : public sai::test::ProcessTest {
  protected:
   Feeding() : ProcessTest("sai_feeding_it") {}
@@ -151,8 +140,9 @@ TEST_F(Feeding, RecordedReachesAreWellFormedAndFollowTheCommand) {
          (dir_ / "keys/clients/operators/op.key").string(), "record", rec.string(), "--duration",
          std::to_string(2.0 + r.duration_s + settle + 1.0)},
         dir_ / "record.log");
-    // The recorder is subscribed once telemetry reaches its file.
-    ASSERT_TRUE(wait_nonempty(rec, 20.0)) << slurp(dir_ / "record.log");
+    // Time for the recorder to subscribe. (Not observable today: saictl record writes a temp
+    // file that becomes FILE only at the end; a "recording" line from it would make this a wait.)
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
     const std::string out =
         run_cmd(saictl + " stream " + csv.string() + " --arm right --settle 1.5 --json", &rc);
     std::printf("%s: %s", name.c_str(), out.c_str());
