@@ -192,11 +192,13 @@ bool ServoLoop::read_and_validate(std::int64_t now_ns) noexcept {
       fault(Reason::kPositionOutOfRange);
     }
   }
-  // Frozen encoder: commanded motion without any change of the reading.
+  // Frozen encoder: commanded motion without any change of the reading. Only while the device
+  // says it follows commands (kEnabled): a drive still enabling or in quick stop does not move.
   if (have_state_ && options_.frozen_travel_rad > 0.0) {
     const double dt = static_cast<double>(now_ns - last_valid_ns_) * 1e-9;
+    const bool following = hal_state_.state == hal::DeviceState::kEnabled;
     for (int j = 0; j < dof_; ++j) {
-      if (hal_state_.position[j] != q_[j]) {
+      if (!following || hal_state_.position[j] != q_[j]) {
         frozen_travel_[j] = 0.0;
       } else {
         frozen_travel_[j] += std::abs(command_.velocity[j]) * dt;

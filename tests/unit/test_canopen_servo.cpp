@@ -201,7 +201,7 @@ TEST(CanopenServo, EstopQuickStopsTheDrivesAndResetResumes) {
     resumed = loop.state() == SafetyState::kEnabled &&
               r.emulator->state(1) == DriveState::kOperationEnabled;
   }
-  EXPECT_TRUE(resumed) << to_string(loop.state());
+  EXPECT_TRUE(resumed) << to_string(loop.state()) << " " << to_string(loop.reason());
 }
 
 TEST(CanopenServo, HeartbeatLossEndsInFaultWithTheNodeAndTheFlightRecord) {
