@@ -86,6 +86,15 @@ class Bridge : public test::ProcessTest {
     }
     return std::nullopt;
   }
+  // Waits (bounded) until sai-rt's state says it hears the host.
+  bool wait_linked(client::Client& c, int seconds = 10) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
+    while (std::chrono::steady_clock::now() < end) {
+      auto f = c.next_telemetry(100);
+      if (f && f->has_robot_state() && f->robot_state().host_link_ok()) return true;
+    }
+    return false;
+  }
   v1::Frame teleop(double x, double y, double z, const v1::Quat& q, std::uint64_t seq) {
     v1::Frame f;
     auto* t = f.mutable_teleop();
@@ -349,6 +358,9 @@ TEST_F(Bridge, EstopIsConfirmedAndResetDoesNotRedriveTheOldGoal) {
   start_host();
   auto c = connect(opts("op"));
   ASSERT_NE(c, nullptr);
+  // The host -> sai-rt link is PUB/SUB: a goal sent before sai-rt hears the host is lost (slow
+  // joiner). Wait until sai-rt reports the link (host_link_ok), then take the state to aim from.
+  ASSERT_TRUE(wait_linked(*c)) << "sai-rt never reported the host link";
   auto s0 = wait_state(*c, [](const v1::ArmState&) { return true; });
   ASSERT_TRUE(s0.has_value());
   ASSERT_TRUE(c->acquire_lease().has_value());
