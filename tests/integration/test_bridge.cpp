@@ -334,13 +334,22 @@ TEST_F(Bridge, SilentOperatorLosesTheLeaseAndTheRobotHolds) {
     if (!expired) std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   ASSERT_TRUE(expired);
-  // The lease expiry's hold is user-hold. A stall of this VM longer than sai-rt's 100 ms
-  // staleness timeout can also hold the arm for a moment (stale-command, re-enabled by the next
-  // fresh setpoint), and such a frame may still be queued: wait for the user-hold itself.
+  // The lease expiry cancels the goal and holds the arm: user-hold, or stale-command when the
+  // cancelled goal's plans ran out before the hold arrived. The operator sends nothing after the
+  // expiry, so no fresh input can re-enable the arm: either hold is final. (A stall-induced
+  // stale-command frame queued from before the expiry is skipped by waiting for the status.)
   auto held = wait_state(*obs, [](const v1::ArmState& a) {
-    return a.state() == v1::SAFETY_HOLD && a.reason() == "user-hold";
+    return a.state() == v1::SAFETY_HOLD &&
+           (a.reason() == "user-hold" || a.reason() == "stale-command");
   });
-  ASSERT_TRUE(held.has_value()) << "no user-hold after the lease expired";
+  ASSERT_TRUE(held.has_value()) << "no hold after the lease expired";
+  // And it stays held: no frame after it shows the arm enabled again.
+  for (int i = 0; i < 50; ++i) {
+    auto f = obs->next_telemetry(20);
+    if (f && f->has_robot_state() && f->robot_state().arms_size() > 0) {
+      EXPECT_NE(f->robot_state().arms(0).state(), v1::SAFETY_ENABLED) << "re-enabled after expiry";
+    }
+  }
   // Its next command is refused.
   v1::Frame f = teleop(p.x(), p.y(), p.z(), s0->ee_pose().orientation(), ++seq);
   auto r = op->request(f);
