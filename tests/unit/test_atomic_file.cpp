@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include "shared/io/atomic_file.hpp"
+#include "support/temp_dir.hpp"
 
 namespace {
 
@@ -38,20 +39,13 @@ int stray_entries(const fs::path& dir, std::initializer_list<std::string> expect
   return n;
 }
 
-class AtomicFileTest : public ::testing::Test {
+class AtomicFileTest : public test::TempDirTest {
  protected:
+  AtomicFileTest() : TempDirTest("atomic") {}
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("sai_atomic_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
+    TempDirTest::SetUp();
     fs::create_directories(dir_);
   }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  fs::path dir_;
 };
 
 TEST_F(AtomicFileTest, WritesTheWholeFileAndLeavesNoTemporary) {

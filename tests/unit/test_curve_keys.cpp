@@ -12,25 +12,16 @@
 #include <gtest/gtest.h>
 
 #include "proto/curve_keys.hpp"
+#include "support/temp_dir.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 using namespace sai;
 
-class CurveKeys : public ::testing::Test {
+class CurveKeys : public test::TempDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("sai_keys_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  fs::path dir_;
+  CurveKeys() : TempDirTest("keys") {}
 };
 
 mode_t mode_of(const fs::path& p) {

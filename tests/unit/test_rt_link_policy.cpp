@@ -15,6 +15,7 @@
 
 #include "proto/command_checks.hpp"
 #include "proto/endpoint.hpp"
+#include "support/temp_dir.hpp"
 
 namespace {
 
@@ -45,19 +46,9 @@ TEST(RtLinkPolicy, DefaultEndpointIsIpcInTheUsersRunFolder) {
   if (saved) ::setenv("XDG_RUNTIME_DIR", saved->c_str(), 1);
 }
 
-class PrivateIpcDir : public ::testing::Test {
+class PrivateIpcDir : public test::TempDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("sai_ipcdir_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  fs::path dir_;
+  PrivateIpcDir() : TempDirTest("ipcdir") {}
 };
 
 TEST_F(PrivateIpcDir, MissingFoldersAreCreatedPrivate) {
