@@ -44,8 +44,10 @@ struct EStepWorkspace {
 // The per-row kernels of the E-step, four doubles at a time with GCC vector extensions (SSE2
 // pairs on baseline x86-64, NEON elsewhere). On x86-64 they are also compiled for AVX2 and picked
 // at run time (target_clones), so the build stays baseline x86-64; neither clone has FMA, so
-// every CPU gets the same results.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+// every CPU gets the same results. Not in sanitizer builds: the clones' ifunc resolver runs
+// during relocation, before the sanitizer runtime is up, and crashes when instrumented.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && \
+    !defined(__SANITIZE_THREAD__) && !defined(__SANITIZE_ADDRESS__)
 #define SAI_CPD_KERNEL [[gnu::target_clones("avx2", "default")]]
 #else
 #define SAI_CPD_KERNEL
