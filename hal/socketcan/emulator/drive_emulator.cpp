@@ -25,24 +25,19 @@ DriveEmulator::DriveEmulator(std::unique_ptr<CanTransport> transport,
 DriveEmulator::~DriveEmulator() { stop(); }
 
 void DriveEmulator::init_od(Drive& d) {
+  auto entry = [&](bool writable, std::uint16_t i, std::uint8_t s, std::uint8_t size,
+                   std::uint32_t v, bool map) {
+    Entry e;
+    e.size = size;
+    e.writable = writable;
+    e.mappable = map;
+    e.value = e.initial = v;
+    d.od[key(i, s)] = e;
+  };
   auto ro = [&](std::uint16_t i, std::uint8_t s, std::uint8_t size, std::uint32_t v,
-                bool map = false) {
-    Entry e;
-    e.size = size;
-    e.writable = false;
-    e.mappable = map;
-    e.value = e.initial = v;
-    d.od[key(i, s)] = e;
-  };
+                bool map = false) { entry(false, i, s, size, v, map); };
   auto rw = [&](std::uint16_t i, std::uint8_t s, std::uint8_t size, std::uint32_t v,
-                bool map = false) {
-    Entry e;
-    e.size = size;
-    e.writable = true;
-    e.mappable = map;
-    e.value = e.initial = v;
-    d.od[key(i, s)] = e;
-  };
+                bool map = false) { entry(true, i, s, size, v, map); };
   auto str = [&](std::uint16_t i, std::uint8_t s, const std::string& v, bool writable) {
     Entry e;
     e.size = 0;
