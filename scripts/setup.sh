@@ -14,6 +14,14 @@ PACKAGES=(
   # The fuzz harnesses (tests/fuzz, scripts/test.sh --fuzz, scripts/fuzz.sh): clang 16 with
   # libFuzzer and its sanitizer runtimes, OpenMP for clang (sai_liquid).
   clang-16 libclang-rt-16-dev libomp-16-dev
+  # Command lines and JSON output of every binary (CLI11, nlohmann-json).
+  libcli11-dev nlohmann-json3-dev
+  # PourNet training (sim/train: LibTorch on OpenBLAS, scale-out with OpenMPI); never linked by
+  # sai-rt or sai-host.
+  libtorch-dev libopenblas0-pthread libopenmpi-dev openmpi-bin
+  # Recording (MCAP chunks: zstd, lz4), the Foxglove WebSocket server (Boost.Beast), PNG output,
+  # plots, and load for the latency suite.
+  libzstd-dev liblz4-dev libboost-dev libpng-dev python3-matplotlib stress-ng
 )
 
 missing=()
