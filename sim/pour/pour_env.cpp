@@ -4,6 +4,41 @@
 #include <cmath>
 
 namespace sai::sim::pour {
+namespace {
+
+class ScenePlant final : public PourPlant {
+ public:
+  explicit ScenePlant(std::unique_ptr<PourScene> s) : s_(std::move(s)) {}
+  void advance(double duration, const Eigen::Vector3d& pivot, double tilt_rad) override {
+    s_->advance(duration, pivot, tilt_rad);
+  }
+  double measured_receiver_g() const override { return s_->measured_receiver_g(); }
+  double tilt() const override { return s_->tilt(); }
+  Eigen::Vector3d pivot() const override { return s_->pivot(); }
+  bool containers_collide() const override { return s_->containers_collide(); }
+  PlantMasses masses() const override {
+    const MassCounts m = s_->counts();
+    return {s_->grams(m.source), s_->grams(m.receiver), s_->grams(m.spilled)};
+  }
+  double initial_g() const override { return s_->grams(s_->initial_particles()); }
+  double time() const override { return s_->time(); }
+  const SceneConfig& config() const override { return s_->config(); }
+  const PourScene& scene() const { return *s_; }
+
+ private:
+  std::unique_ptr<PourScene> s_;
+};
+
+}  // namespace
+
+PlantFactory rrs_pl_plant() {
+  return [](const SceneConfig& sc,
+            const liquid::LiquidProfile& lp) -> Result<std::unique_ptr<PourPlant>> {
+    auto s = PourScene::create(sc, lp);
+    if (!s) return std::unexpected(s.error());
+    return std::unique_ptr<PourPlant>(std::make_unique<ScenePlant>(std::move(*s)));
+  };
+}
 
 Result<Observation> PourEnv::reset(const liquid::LiquidProfile& profile,
                                    const liquid::ContainerSpec& source,
@@ -41,24 +76,27 @@ Result<Observation> PourEnv::reset(const liquid::LiquidProfile& profile,
   sc.receiver = receiver;
   sc.seed = seed;
   // The scene is built with the source at the pour position, then moved to the start.
-  scene_.reset();
-  auto s = PourScene::create(sc, liquid_);
+  plant_.reset();
+  scene_ = nullptr;
+  auto s = config_.plant ? config_.plant(sc, liquid_) : rrs_pl_plant()(sc, liquid_);
   if (!s) return std::unexpected(s.error());
-  scene_ = std::move(*s);
+  plant_ = std::move(*s);
+  if (const auto* sp = dynamic_cast<const ScenePlant*>(plant_.get())) scene_ = &sp->scene();
   target_g_ = target_g;
   step_ = 0;
   done_ = false;
   filled_ = false;
+  max_tilt_seen_ = 0.0;
   episode_reward_ = 0.0;
   // Start beside the receiver (Algorithm 4 then translates it): move there quickly but
   // smoothly before the episode begins (0.5 s, not counted as steps).
   const Eigen::Vector3d start = pour_position() + config_.start_offset;
-  scene_->advance(0.5, start, 0.0);
+  plant_->advance(0.5, start, 0.0);
   return observe();
 }
 
 Eigen::Vector3d PourEnv::pour_position() const {
-  const SceneConfig& c = scene_->config();
+  const SceneConfig& c = plant_->config();
   // The lip is about (inner radius + depth - grasp height)/sqrt(2) ahead of the pivot mid-pour.
   const double lead = 0.5 * c.source.inner_diameter + 0.25 * (c.source.depth - c.grasp_height);
   return Eigen::Vector3d(c.receiver_position.x() - lead, c.receiver_position.y(),
@@ -79,21 +117,21 @@ Observation PourEnv::observe() const {
   o[2] = liquid_.flex.surface_tension;
   o[3] = liquid_.flex.viscosity;
   o[4] = liquid_.flex.adhesion;
-  o[5] = scene_->config().source.inner_diameter;
-  o[6] = scene_->config().source.depth;
-  o[7] = scene_->measured_receiver_g();
+  o[5] = plant_->config().source.inner_diameter;
+  o[6] = plant_->config().source.depth;
+  o[7] = plant_->measured_receiver_g();
   o[8] = target_g_;
   o[9] = target_g_ - o[7];
   o[10] = average_error_g();
-  o[11] = scene_->tilt();
+  o[11] = plant_->tilt();
   return o;
 }
 
 StepResult PourEnv::step(const Action& action) {
   StepResult r;
-  if (!scene_ || done_) {
+  if (!plant_ || done_) {
     r.done = true;
-    if (scene_) r.observation = observe();
+    if (plant_) r.observation = observe();
     return r;
   }
   const double dt = config_.control_period_s;
@@ -102,14 +140,14 @@ StepResult PourEnv::step(const Action& action) {
   const double v = std::clamp(std::abs(action.translation_speed), 0.0,
                               config_.max_translation_speed);
   // Algorithm 4: the action handler.
-  const SceneConfig& c = scene_->config();
-  const Eigen::Vector3d s = scene_->pivot();
+  const SceneConfig& c = plant_->config();
+  const Eigen::Vector3d s = plant_->pivot();
   const Eigen::Vector3d target = pour_position();
   const double rx = 0.5 * c.receiver.inner_diameter;
   const bool above = std::abs(s.x() - target.x()) <= 0.25 * rx && std::abs(s.y() - target.y()) <= 0.25 * rx;
-  const double weight = scene_->measured_receiver_g();
+  const double weight = plant_->measured_receiver_g();
   Eigen::Vector3d pivot = s;
-  double tilt = scene_->tilt();
+  double tilt = plant_->tilt();
   if (!above) {
     const double t_top = c.receiver_position.z() + c.receiver.bottom_thickness + c.receiver.depth;
     const double clearance = (c.source.depth - c.grasp_height) + c.source.bottom_thickness;
@@ -122,23 +160,27 @@ StepResult PourEnv::step(const Action& action) {
     const double len = d.norm();
     if (len > 1e-9) pivot = s + std::min(len, v * dt) * d / len;
     tilt = std::max(0.0, tilt - config_.max_rotation_speed * dt);  // stay upright while moving
+  } else if (!config_.stop_rule) {
+    tilt = std::clamp(tilt + w * dt, 0.0, config_.max_tilt_rad);
   } else if (!filled_ && weight < target_g_ - config_.tolerance_g) {
     tilt = std::clamp(tilt + w * dt, 0.0, config_.max_tilt_rad);
   } else {
     filled_ = true;
     tilt = std::max(0.0, tilt - std::max(std::abs(w), 0.5) * dt);
   }
-  scene_->advance(dt, pivot, tilt);
+  plant_->advance(dt, pivot, tilt);
   ++step_;
+  max_tilt_seen_ = std::max(max_tilt_seen_, plant_->tilt());
+  if (!config_.stop_rule && max_tilt_seen_ > 0.2 && plant_->tilt() <= 1e-6) filled_ = true;
   // Algorithm 5: extrinsic reward.
-  const double measured = scene_->measured_receiver_g();
+  const double measured = plant_->measured_receiver_g();
   if (!filled_ && measured < target_g_ - config_.tolerance_g) r.reward -= 1.0 / config_.max_steps;
-  r.info.collision = scene_->containers_collide();
+  r.info.collision = plant_->containers_collide();
   bool done = false;
   if (r.info.collision) {
     r.reward -= 1.0;
     done = true;
-  } else if ((filled_ && scene_->tilt() <= 1e-6) || step_ >= config_.max_steps) {
+  } else if ((filled_ && plant_->tilt() <= 1e-6) || step_ >= config_.max_steps) {
     done = true;
     const double err = std::abs(measured - target_g_);
     r.info.error_g = err;
@@ -151,10 +193,10 @@ StepResult PourEnv::step(const Action& action) {
   }
   done_ = done;
   episode_reward_ += r.reward;
-  const MassCounts m = scene_->counts();
-  r.info.poured_g = scene_->grams(m.receiver);
-  r.info.spilled_g = scene_->grams(m.spilled);
-  r.info.remaining_g = scene_->grams(m.source);
+  const PlantMasses m = plant_->masses();
+  r.info.poured_g = m.receiver_g;
+  r.info.spilled_g = m.spilled_g;
+  r.info.remaining_g = m.source_g;
   r.info.measured_g = measured;
   r.info.step = step_;
   r.done = done;

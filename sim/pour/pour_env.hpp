@@ -20,6 +20,8 @@
 // not filled, -1 and done on a container collision, +1 if the final error <= 10 g, +1 if the
 // average error over the past n successful episodes <= 20 g). The episode ends when the target
 // is reached and the source is upright again, on a collision, or after max_steps.
+// The plant (EnvConfig::plant) is RRS-PL by default, or the reduced-order model (rom.hpp): the
+// observation, the action handler and the reward are this class's, whatever the plant.
 // Domain randomisation: `randomization` scales liquid parameters by uniform factors drawn from
 // the episode seed; `hook` (optional) may change the profile further before the scene is built.
 #pragma once
@@ -30,7 +32,7 @@
 #include <memory>
 #include <random>
 
-#include "sim/pour/pour_scene.hpp"
+#include "sim/pour/pour_plant.hpp"
 
 namespace sai::sim::pour {
 
@@ -73,6 +75,10 @@ struct EnvConfig {
   int history_episodes = 10;      // n of Algorithm 5
   Randomization randomization;
   std::function<void(liquid::LiquidProfile&, std::mt19937_64&)> hook;
+  PlantFactory plant;  // empty: RRS-PL (rrs_pl_plant())
+  // false: no automatic tilt-back at target - tolerance (open-loop controllers); the episode
+  // then ends once the source is upright again after having been tilted past 0.2 rad.
+  bool stop_rule = true;
 };
 
 class PourEnv {
@@ -85,9 +91,16 @@ class PourEnv {
                             std::uint64_t seed);
   StepResult step(const Action& action);
 
-  const PourScene* scene() const { return scene_.get(); }
+  // The RRS-PL scene (nullptr when the plant is another model).
+  const PourScene* scene() const { return scene_; }
+  const PourPlant* plant() const { return plant_.get(); }
   const liquid::LiquidProfile& liquid() const { return liquid_; }
   double average_error_g() const;
+  // Errors of the past successful episodes (Algorithm 5's history; checkpoints restore it).
+  const std::deque<double>& error_history() const { return errors_; }
+  void set_error_history(std::deque<double> errors) { errors_ = std::move(errors); }
+  double target_g() const { return target_g_; }
+  EnvConfig& config() { return config_; }
 
  private:
   Observation observe() const;
@@ -95,12 +108,14 @@ class PourEnv {
   Eigen::Vector3d pour_position() const;
 
   EnvConfig config_;
-  std::unique_ptr<PourScene> scene_;
+  std::unique_ptr<PourPlant> plant_;
+  const PourScene* scene_ = nullptr;
   liquid::LiquidProfile liquid_;
   double target_g_ = 0.0;
   int step_ = 0;
   bool done_ = true;
   bool filled_ = false;
+  double max_tilt_seen_ = 0.0;
   double episode_reward_ = 0.0;
   std::deque<double> errors_;  // errors of past successful episodes
 };
