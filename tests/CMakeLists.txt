@@ -20,7 +20,7 @@ set(SAI_TEST_SKIP_CODE 77)  # = kSkipExitCode in support/gtest_main.cpp
 add_custom_target(sai_unit_tests)
 add_custom_target(sai_tsan_tests)
 set(SAI_TEST_LIBS)
-foreach(lib sai_netem sai_client sai_host sai_skill sai_host_pour sai_pour sai_liquid sai_nmpc sai_rt sai_sim_backend sai_sim sai_hal sai_proto sai_shared)
+foreach(lib sai_netem sai_client sai_host sai_skill sai_train_core sai_host_pour sai_pour sai_liquid sai_nmpc sai_rt sai_sim_backend sai_sim sai_hal sai_proto sai_shared)
   if(TARGET ${lib})
     list(APPEND SAI_TEST_LIBS ${lib})
   endif()
@@ -83,6 +83,34 @@ if(SAI_SYSTEM_PYTHON AND TARGET sai-host AND TARGET sai-rt AND TARGET sai_proto_
                    --bin ${PROJECT_BINARY_DIR} --robot ${PROJECT_SOURCE_DIR}/config/robots/jaco2.yaml)
   set_tests_properties(test_python_client PROPERTIES LABELS integration TIMEOUT 120
                        ENVIRONMENT "PYTHONPATH=${SAI_PROTO_PY_DIR}:${PROJECT_SOURCE_DIR}/tools/python")
+endif()
+
+# PourNet's trainer (issue 15): tests/train/test_*.cpp link LibTorch through sai_train (only
+# these; every other test stays LibTorch-free), labelled `unit` and `train`; plus a 2-process
+# OpenMPI smoke run of sai-train.
+if(TARGET sai_train)
+  file(GLOB SAI_TRAIN_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/train/test_*.cpp)
+  foreach(src ${SAI_TRAIN_TESTS})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src} ${CMAKE_CURRENT_SOURCE_DIR}/support/alloc_counter.cpp
+                           ${CMAKE_CURRENT_SOURCE_DIR}/support/gtest_main.cpp)
+    target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_link_libraries(${name} PRIVATE sai_train GTest::gtest Threads::Threads)
+    target_compile_definitions(${name} PRIVATE SAI_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+    add_test(NAME ${name} COMMAND ${name})
+    add_dependencies(sai_unit_tests ${name})
+    set_tests_properties(${name} PROPERTIES LABELS "unit;train" TIMEOUT 300
+                                            SKIP_RETURN_CODE ${SAI_TEST_SKIP_CODE})
+  endforeach()
+  find_program(SAI_MPIRUN mpirun)
+  if(SAI_MPIRUN AND TARGET sai-train)
+    add_test(NAME test_sai_train_mpi
+             COMMAND sh -c "rm -rf \"$1\" && mkdir -p \"$1\" && \"$0\" -np 2 --oversubscribe \"$2\" --config \"$3\" --out \"$1\" --envs 2 --steps 1024 --quiet > \"$1.log\" 2>&1; rc=$?; cat \"$1.log\"; test $rc -eq 0 && grep -q '2 processes' \"$1.log\" && test -s \"$1/pournet.policy\" && test -s \"$1/checkpoint-rank1.bin\""
+                     ${SAI_MPIRUN} ${CMAKE_CURRENT_BINARY_DIR}/mpi-smoke $<TARGET_FILE:sai-train>
+                     ${PROJECT_SOURCE_DIR}/config/train/pournet.yaml)
+    set_tests_properties(test_sai_train_mpi PROPERTIES LABELS "integration;train" TIMEOUT 300
+                         ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_btl=self,vader;OMPI_MCA_rmaps_base_oversubscribe=1")
+  endif()
 endif()
 
 # Deployment: rt-check, install layout, packages, services (tests/deploy/CMakeLists.txt).

@@ -13,7 +13,7 @@ namespace {
 
 constexpr double kG = 9.81;
 constexpr double kPi = std::numbers::pi;
-constexpr int kSlices = 48;  // z slices of the cavity for the capacity integral
+constexpr int kSlices = 32;  // z slices of the cavity for the capacity integral
 
 // Area of the part of a disc of radius r with x > x0.
 double segment_area(double r, double x0) {
@@ -30,6 +30,9 @@ Result<void> range(const std::string& where, const char* field, double v, double
   }
   return {};
 }
+
+// Head levels of the excess table: 0.5 mm * 1.35^k.
+double head_level(int k) { return 0.0005 * std::pow(1.35, k); }
 
 double ratio(double a, double b) {
   if (!(b > 0.0) || !(a > 0.0)) return 1.0;
@@ -163,12 +166,14 @@ Result<std::unique_ptr<RomPlant>> RomPlant::create(const SceneConfig& config,
   p->r_lip_ = s.inner_radius_at(depth - 1e-4);
   p->rim_z_ = s.rim_height(0.0);
   // Capacity table: V(h, theta) = sum over z slices of the disc segment below the plane.
+  std::array<double, kSlices> radius{};
+  const double dz = depth / kSlices;
+  for (int k = 0; k < kSlices; ++k) radius[static_cast<std::size_t>(k)] = s.inner_radius_at((k + 0.5) * dz);
   auto volume_below_level = [&](double h, double c, double sn) {
     double v = 0.0;
-    const double dz = depth / kSlices;
     for (int k = 0; k < kSlices; ++k) {
       const double z = (k + 0.5) * dz;
-      const double r = s.inner_radius_at(z);
+      const double r = radius[static_cast<std::size_t>(k)];
       if (sn > 1e-9) {
         v += segment_area(r, (z * c - h) / sn) * dz;
       } else if (z * c < h) {
@@ -177,20 +182,31 @@ Result<std::unique_ptr<RomPlant>> RomPlant::create(const SceneConfig& config,
     }
     return v;
   };
+  constexpr int kRim = 72;
+  std::array<double, kRim> rim_r{}, rim_z{}, rim_cos{};
+  for (int a = 0; a < kRim; ++a) {
+    const double phi = 2.0 * kPi * a / kRim;
+    rim_z[static_cast<std::size_t>(a)] = s.rim_height(phi);
+    rim_r[static_cast<std::size_t>(a)] = s.inner_radius_at(s.rim_height(phi) - 1e-4);
+    rim_cos[static_cast<std::size_t>(a)] = std::cos(phi);
+  }
   for (int i = 0; i < kTableSize; ++i) {
     const double th = i * kPi / (kTableSize - 1);
     const double c = std::cos(th), sn = std::sin(th);
     double h_lip = 1e9;
-    for (int a = 0; a < 72; ++a) {
-      const double phi = 2.0 * kPi * a / 72.0;
-      const double rr = s.inner_radius_at(s.rim_height(phi) - 1e-4);
-      h_lip = std::min(h_lip, -rr * std::cos(phi) * sn + s.rim_height(phi) * c);
+    for (std::size_t a = 0; a < kRim; ++a) {
+      h_lip = std::min(h_lip, -rim_r[a] * rim_cos[a] * sn + rim_z[a] * c);
     }
-    const double cap = std::min(cavity, volume_below_level(h_lip, c, sn));
-    constexpr double kEps = 0.002;
-    const double area = (cap - std::min(cap, volume_below_level(h_lip - kEps, c, sn))) / kEps;
+    const double below = volume_below_level(h_lip, c, sn);
+    const double cap = std::min(cavity, below);
+    auto& row = p->above_[static_cast<std::size_t>(i)];
+    double prev = 0.0;
+    for (int k = 0; k < kHeads; ++k) {
+      const double v = volume_below_level(h_lip + head_level(k), c, sn) - below;
+      prev = std::max(prev + 1e-12, v);  // strictly increasing (invertible)
+      row[static_cast<std::size_t>(k)] = prev;
+    }
     p->cap_[static_cast<std::size_t>(i)] = cap;
-    p->area_[static_cast<std::size_t>(i)] = std::max(area, 1e-5);
   }
   // Monotone capacity (numerical noise must not make more tilt pour less).
   for (int i = 1; i < kTableSize; ++i) {
@@ -215,12 +231,24 @@ double RomPlant::capacity_m3(double tilt_rad) const {
   return cap_[static_cast<std::size_t>(i)] * (1.0 - f) + cap_[static_cast<std::size_t>(i + 1)] * f;
 }
 
-double RomPlant::lip_area_m2(double tilt_rad) const {
+double RomPlant::head_m(double tilt_rad, double excess) const {
+  if (excess <= 0.0) return 0.0;
   const double x = std::clamp(tilt_rad, 0.0, kPi) / kPi * (kTableSize - 1);
   const int i = std::min(static_cast<int>(x), kTableSize - 2);
   const double f = x - i;
-  return area_[static_cast<std::size_t>(i)] * (1.0 - f) +
-         area_[static_cast<std::size_t>(i + 1)] * f;
+  auto row_head = [&](const std::array<double, kHeads>& row) {
+    if (excess <= row[0]) return head_level(0) * excess / row[0];
+    for (int k = 1; k < kHeads; ++k) {
+      const auto kk = static_cast<std::size_t>(k);
+      if (excess <= row[kk]) {
+        const double s = (excess - row[kk - 1]) / (row[kk] - row[kk - 1]);
+        return head_level(k - 1) + s * (head_level(k) - head_level(k - 1));
+      }
+    }
+    return head_level(kHeads - 1);  // more than the table: the largest head
+  };
+  return row_head(above_[static_cast<std::size_t>(i)]) * (1.0 - f) +
+         row_head(above_[static_cast<std::size_t>(i + 1)]) * f;
 }
 
 Eigen::Isometry3d RomPlant::source_pose() const {
@@ -251,7 +279,7 @@ void RomPlant::substep(double dt) {
   double target_q = 0.0;
   if (excess > 0.0) {
     const double sn = std::max(std::sin(tilt_), 1e-3);
-    const double head = excess / lip_area_m2(tilt_);
+    const double head = head_m(tilt_, excess);
     const double c = std::clamp(1.0 - head / (r_lip_ * sn), -1.0, 1.0);
     const double half = std::min(std::acos(c), 0.5 * kPi);
     const double b = 2.0 * r_lip_ * std::sin(half);
@@ -266,7 +294,7 @@ void RomPlant::substep(double dt) {
   if (dv > 0.0) {
     const Eigen::Isometry3d pose = source_pose();
     const Eigen::Vector3d lip = pose * Eigen::Vector3d(r_lip_, 0.0, rim_z_);
-    const double head = excess / lip_area_m2(tilt_);
+    const double head = head_m(tilt_, excess);
     const double vjet = std::sqrt(2.0 * kG * head);
     const Eigen::Vector3d out = pose.linear() * Eigen::Vector3d::UnitX();
     const double vx = vjet * out.x(), vz = vjet * out.z();

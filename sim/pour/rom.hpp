@@ -6,9 +6,10 @@
 // Per substep (1 / sensor_rate_hz):
 //   * capacity V_cap(theta): cavity volume below the lowest rim point at tilt theta (the free
 //     surface is horizontal), from the container's geometry (ContainerShape::inner_radius_at and
-//     rim_height, so necks and spouts count); A(theta) the free-surface area at the lip. Both
-//     tabulated per episode over theta in [0, pi] (1 deg, linear interpolation).
-//   * head over the lip d = max(0, V - V_film - V_cap) / A; weir law through the rim arc below
+//     rim_height, so necks and spouts count), and the volume above the lip for heads d_k
+//     (0.5 mm * 1.35^k, k < 16): tabulated per episode over theta in [0, pi] (2 deg).
+//   * head over the lip d from the excess V - V_film - V_cap (inverse of that table); weir law
+//     through the rim arc below
 //     the surface (chord width b(d)):  Q = C_d * 2/3 * sqrt(2 g) * b * max(0, d - d_yield)^1.5,
 //     C_d viscosity-dependent, d_yield cohesion-dependent (fitted per liquid, scaled under
 //     domain randomisation); onset lag q += (Q - q) dt / tau; q dt never exceeds the excess.
@@ -70,13 +71,14 @@ class RomPlant final : public PourPlant {
   double time() const override { return t_; }
   const SceneConfig& config() const override { return config_; }
 
-  // Geometry (tests): capacity below the lip and free-surface area at tilt theta.
+  // Geometry (tests): capacity below the lip, head over the lip for an excess volume.
   double capacity_m3(double tilt_rad) const;
-  double lip_area_m2(double tilt_rad) const;
+  double head_m(double tilt_rad, double excess_m3) const;
   double true_receiver_g() const { return receiver_g_; }
   const RomCoefficients& effective() const { return coef_; }
 
-  static constexpr int kTableSize = 181;    // 0..180 deg
+  static constexpr int kTableSize = 91;     // 0..180 deg, 2 deg apart
+  static constexpr int kHeads = 16;
   static constexpr int kFlightSlots = 256;  // in-flight ring (2.56 s at 100 Hz)
 
  private:
@@ -90,7 +92,8 @@ class RomPlant final : public PourPlant {
   liquid::ContainerShape source_shape_, receiver_shape_;
   RomCoefficients coef_;
   double density_ = 1000.0;  // kg/m^3
-  std::array<double, kTableSize> cap_{}, area_{};
+  std::array<double, kTableSize> cap_{};
+  std::array<std::array<double, kHeads>, kTableSize> above_{};  // volume above the lip at d_k
   double r_lip_ = 0.0, rim_z_ = 0.0;
   double v_ = 0.0, v_film_ = 0.0, q_ = 0.0;  // m^3, m^3, m^3/s
   std::array<double, kFlightSlots> flight_{};   // grams arriving at each future substep
