@@ -295,9 +295,11 @@ void RomPlant::substep(double dt) {
     const Eigen::Isometry3d pose = source_pose();
     const Eigen::Vector3d lip = pose * Eigen::Vector3d(r_lip_, 0.0, rim_z_);
     const double head = head_m(tilt_, excess);
-    const double vjet = std::sqrt(2.0 * kG * head);
+    // Overflow leaves the crest at about the critical velocity sqrt(g d), along the source's
+    // outward axis; past 90 deg (mouth facing down) it falls from the lip without a forward throw.
+    const double vjet = std::sqrt(kG * head);
     const Eigen::Vector3d out = pose.linear() * Eigen::Vector3d::UnitX();
-    const double vx = vjet * out.x(), vz = vjet * out.z();
+    const double vx = vjet * std::max(0.0, out.x()), vz = vjet * out.z();
     const Eigen::Vector3d rc = config_.receiver_position;
     const double floor_z = rc.z() + config_.receiver.bottom_thickness;
     const double drop = std::max(0.0, lip.z() - floor_z);

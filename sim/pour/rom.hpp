@@ -14,7 +14,8 @@
 //     C_d viscosity-dependent, d_yield cohesion-dependent (fitted per liquid, scaled under
 //     domain randomisation); onset lag q += (Q - q) dt / tau; q dt never exceeds the excess.
 //   * the outflow leaves the lip, falls (free fall from the lip to the receiver's liquid surface
-//     plus a fitted extra delay) and lands at the lip's x plus the jet's throw: inside the
+//     plus a fitted extra delay) and lands at the lip's x plus the jet's forward throw (crest
+//     velocity sqrt(g d), none once the mouth faces down): inside the
 //     receiver's inner radius it is poured, outside it is spilled.
 //   * V_film = film_fraction * initial volume (adhesion) never leaves the source.
 //   * the receiver is weighed like PourScene: (tare + liquid) g + N(0, sensor_noise_n) at
