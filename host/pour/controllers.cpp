@@ -84,8 +84,9 @@ class RegulatorController final : public PourController {
   void reset() override {}
   PourCommand act(const PourObservation& o, double) override {
     const double e = o[9];
+    if (e <= p_.stop_threshold_g) return {-p_.max_rotation_speed, p_.translation_speed};
     const double w = p_.regulator_speed * std::clamp(e / p_.regulator_slow_g, 0.0, 1.0);
-    return {e > 0.0 ? std::max(w, p_.regulator_min_speed) : 0.0, p_.translation_speed};
+    return {std::max(w, p_.regulator_min_speed), p_.translation_speed};
   }
   std::string name() const override { return "regulator"; }
 
@@ -118,6 +119,7 @@ class PdController final : public PourController {
   void reset() override { rate_.reset(); }
   PourCommand act(const PourObservation& o, double dt) override {
     const double wdot = rate_.update(o[7], dt);
+    if (o[9] <= p_.stop_threshold_g) return {-p_.max_rotation_speed, p_.translation_speed};
     const double w = p_.pd_kp * o[9] - p_.pd_kd * wdot;
     return {std::clamp(w, -p_.max_rotation_speed, p_.max_rotation_speed), p_.translation_speed};
   }

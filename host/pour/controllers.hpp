@@ -7,8 +7,8 @@
 //              a cylinder of the observed diameter/depth holding `fill_ml` keeps exactly
 //              fill - target/density, hold there, tilt back (no stop rule: it is open loop)
 //   regulator  the RRS-PL hand-coded tilt regulator: tilt speed proportional to the remaining
-//              fill (with a minimum), the stop threshold of the action handler
-//   pd         PD on the filtered weight: omega = Kp e - Kd dw/dt
+//              fill (with a minimum); at the stop threshold it tilts back at full speed
+//   pd         PD on the filtered weight: omega = Kp e - Kd dw/dt; the same stop threshold
 //   flow       flow tracking with a predictive stop: tracks a flow reference that shrinks with
 //              the remaining fill, estimates the in-flight + filter-lag mass as flow * lag, and
 //              tilts back once weight + that estimate reaches the target
@@ -26,6 +26,7 @@ namespace sai::host::pour {
 struct BaselineParams {
   double max_rotation_speed = 1.5;     // rad/s (the handler's clamp)
   double translation_speed = 0.2;      // m/s towards the pour position
+  double stop_threshold_g = 5.0;       // regulator / pd: at target - this, tilt back at full speed
   double fill_ml = 250.0;              // open loop: the source's known initial fill
   double open_loop_speed = 0.5;        // rad/s
   double open_loop_hold_s = 2.5;

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """PourNet learning curves (docs/pournet.md) from sai-train's log.csv files, as one PNG.
 
 usage: scripts/plot/pournet_curves.py --out curves.png RUN/log.csv[:label] [...]

@@ -190,6 +190,8 @@ StepResult PourEnv::step(const Action& action) {
       while (static_cast<int>(errors_.size()) > config_.history_episodes) errors_.pop_front();
     }
     if (!errors_.empty() && average_error_g() <= 20.0) r.reward += 1.0;
+    r.reward -= config_.error_penalty_per_g * err +
+                config_.spill_penalty_per_g * plant_->masses().spilled_g;
   }
   done_ = done;
   episode_reward_ += r.reward;

@@ -79,6 +79,10 @@ struct EnvConfig {
   // false: no automatic tilt-back at target - tolerance (open-loop controllers); the episode
   // then ends once the source is upright again after having been tilted past 0.2 rad.
   bool stop_rule = true;
+  // Optional shaping on top of Algorithm 5 (0: the paper's reward): at the end of an episode,
+  // minus these per gram of |error| and per gram spilled.
+  double error_penalty_per_g = 0.0;
+  double spill_penalty_per_g = 0.0;
 };
 
 class PourEnv {

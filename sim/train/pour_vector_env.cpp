@@ -14,6 +14,8 @@ pour::EnvConfig make_env_config(const TrainConfig& c, double randomization,
   e.max_rotation_speed = c.env.max_rotation_speed;
   e.max_translation_speed = c.env.max_translation_speed;
   e.scene.fill_ml = c.env.fill_ml;
+  e.error_penalty_per_g = c.env.error_penalty_per_g;
+  e.spill_penalty_per_g = c.env.spill_penalty_per_g;
   e.randomization = {randomization, randomization, randomization,
                      randomization, randomization, 0.5 * randomization};
   e.plant = plant;

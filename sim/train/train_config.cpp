@@ -152,13 +152,16 @@ Result<TrainConfig> TrainConfig::parse(const std::string& yaml, const std::strin
     auto n = root->child("env");
     if (!n) return std::unexpected(n.error());
     auto k = n->expect_keys({"control_period_s", "max_steps", "tolerance_g", "fill_ml",
-                             "max_rotation_speed", "max_translation_speed"});
+                             "max_rotation_speed", "max_translation_speed",
+                             "error_penalty_per_g", "spill_penalty_per_g"});
     if (!k) return std::unexpected(k.error());
     for (auto r : {dbl(*n, "control_period_s", c.env.control_period_s),
                    integer(*n, "max_steps", c.env.max_steps),
                    dbl(*n, "tolerance_g", c.env.tolerance_g), dbl(*n, "fill_ml", c.env.fill_ml),
                    dbl(*n, "max_rotation_speed", c.env.max_rotation_speed),
-                   dbl(*n, "max_translation_speed", c.env.max_translation_speed)}) {
+                   dbl(*n, "max_translation_speed", c.env.max_translation_speed),
+                   dbl(*n, "error_penalty_per_g", c.env.error_penalty_per_g),
+                   dbl(*n, "spill_penalty_per_g", c.env.spill_penalty_per_g)}) {
       if (!r) return std::unexpected(r.error());
     }
   }
@@ -250,6 +253,11 @@ Result<void> TrainConfig::validate(const std::string& where) const {
       !(env.max_translation_speed > 0.0 && env.max_translation_speed <= 2.0)) {
     return out_of_range(where, "env.max_rotation_speed/max_translation_speed",
                         env.max_rotation_speed, "in (0, 10] rad/s and (0, 2] m/s");
+  }
+  if (!(env.error_penalty_per_g >= 0.0 && env.error_penalty_per_g <= 1.0) ||
+      !(env.spill_penalty_per_g >= 0.0 && env.spill_penalty_per_g <= 1.0)) {
+    return out_of_range(where, "env.error_penalty_per_g/spill_penalty_per_g",
+                        env.error_penalty_per_g, "in [0, 1] per g");
   }
   if (!(target_min_g > 0.0 && target_max_g >= target_min_g && target_max_g < 1e4)) {
     return out_of_range(where, "targets_g", target_min_g, "0 < min <= max < 1e4");

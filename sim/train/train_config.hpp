@@ -32,6 +32,8 @@ struct TrainEnvConfig {
   double fill_ml = 250.0;
   double max_rotation_speed = 1.5;
   double max_translation_speed = 0.2;
+  double error_penalty_per_g = 0.0;  // shaping beyond Algorithm 5 (0: the paper's reward)
+  double spill_penalty_per_g = 0.0;
 };
 
 struct TrainConfig {
