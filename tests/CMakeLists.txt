@@ -86,9 +86,9 @@ if(SAI_SYSTEM_PYTHON AND TARGET sai-host AND TARGET sai-rt AND TARGET sai_proto_
 endif()
 
 # PourNet's trainer (issue 15): tests/train/test_*.cpp link LibTorch through sai_train (only
-# these; every other test stays LibTorch-free), labelled `unit` and `train`; plus a 2-process
-# OpenMPI smoke run of sai-train.
-if(TARGET sai_train)
+# these; every other test stays LibTorch-free), labelled `train` (not `unit`: the sanitizer stages
+# do not build LibTorch code); plus a 2-process OpenMPI smoke run of sai-train.
+if(TARGET sai_train AND NOT SAI_SANITIZE)
   file(GLOB SAI_TRAIN_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/train/test_*.cpp)
   foreach(src ${SAI_TRAIN_TESTS})
     get_filename_component(name ${src} NAME_WE)
@@ -98,8 +98,7 @@ if(TARGET sai_train)
     target_link_libraries(${name} PRIVATE sai_train GTest::gtest Threads::Threads)
     target_compile_definitions(${name} PRIVATE SAI_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
     add_test(NAME ${name} COMMAND ${name})
-    add_dependencies(sai_unit_tests ${name})
-    set_tests_properties(${name} PROPERTIES LABELS "unit;train" TIMEOUT 300
+    set_tests_properties(${name} PROPERTIES LABELS "train" TIMEOUT 300
                                             SKIP_RETURN_CODE ${SAI_TEST_SKIP_CODE})
   endforeach()
   find_program(SAI_MPIRUN mpirun)
