@@ -419,6 +419,17 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
                                                     : "goal cancelled on arm '" +
                                                           f.cancel_goal().arm() + "'");
     }
+    case v1::Frame::kTare: {
+      // Zeroes the held-mass estimate that pour tasks measure against: an operator action.
+      if (auto e = need_lease()) return *e;
+      if (!f.tare().arm().empty()) {
+        int idx = -1;
+        if (auto e = check_arm(f.tare().arm(), idx)) return *e;
+      }
+      to_rt.push_back(f);
+      return ok_reply(f.tare().arm().empty() ? "tare on every arm"
+                                             : "tare on arm '" + f.tare().arm() + "'");
+    }
     case v1::Frame::kReset:
     case v1::Frame::kHold: {
       if (auto e = need_lease()) return *e;

@@ -329,6 +329,11 @@ void CommsThread::serve() {
       case v1::Frame::kSetMode:
         if (auto e = proto::check_mode(f.set_mode().mode())) return e->message();
         return std::nullopt;
+      case v1::Frame::kTare:
+        if (!f.tare().arm().empty()) {
+          if (auto e = arm_known(f.tare().arm())) return e;
+        }
+        return std::nullopt;
       default:
         return std::nullopt;
     }
@@ -452,6 +457,14 @@ void CommsThread::serve() {
         events_.fetch_add(1, std::memory_order_relaxed);
         break;
       }
+      case v1::Frame::kTare: {
+        const int idx = f.tare().arm().empty() ? -1 : arm_index(f.tare().arm());  // checked
+        for (std::size_t i = 0; i < arms_.size(); ++i) {
+          if (idx < 0 || static_cast<std::size_t>(idx) == i) arms_[i].loop->request_tare(now);
+        }
+        events_.fetch_add(1, std::memory_order_relaxed);
+        break;
+      }
       case v1::Frame::kSetMode: im.mode = f.set_mode().mode(); break;
       default:
         rejected_.fetch_add(1, std::memory_order_relaxed);
@@ -554,6 +567,14 @@ void CommsThread::serve() {
         set_pose(a->mutable_ee_pose(), {t.x(), t.y(), t.z()}, {q.w(), q.x(), q.y(), q.z()});
         for (int k = 0; k < 6; ++k) a->add_wrench(sn.wrench[static_cast<std::size_t>(k)]);
         a->set_ft_valid(sn.ft_valid);
+        if (sn.weight_valid) {
+          a->set_held_mass_g(sn.held_mass_g);
+          a->set_tare_g(sn.tare_g);
+          a->set_flow_gps(sn.flow_gps);
+        }
+        if (arms_[i].liquid_realtime_factor) {
+          a->set_liquid_realtime_factor(arms_[i].liquid_realtime_factor());
+        }
         a->set_cycle(sn.cycle);
         a->set_servo_stamp_ns(static_cast<std::uint64_t>(sn.stamp_ns));
         a->set_applied_seq(ac.applied_seq);

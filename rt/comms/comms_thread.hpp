@@ -27,6 +27,7 @@
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -46,6 +47,9 @@ struct CommsArm {
   const robot::ArmModel* model = nullptr;
   ServoLoop* loop = nullptr;
   PlannerThread* planner = nullptr;  // null: goals for this arm are rejected
+  // The simulated liquid's real-time factor (hal::ArmBackend::liquid_realtime_factor); empty
+  // when the arm carries none. Called from the comms thread only.
+  std::function<double()> liquid_realtime_factor;
 };
 
 struct CommsOptions {

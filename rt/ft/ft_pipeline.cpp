@@ -8,12 +8,23 @@ Result<FtPipeline> FtPipeline::create(const robot::FtSensorModel& mount, const F
                                       int order, double sample_hz, double cutoff_hz) {
   auto design = filters::ButterworthDesign::lowpass(order, sample_hz, cutoff_hz);
   if (!design) return std::unexpected(design.error());
-  return FtPipeline(mount, cal, *design);
+  WeightEstimatorOptions wo;
+  wo.order = order;
+  wo.sample_hz = sample_hz;
+  wo.cutoff_hz = cutoff_hz;
+  // The rate of change amplifies the noise left by the mass filter (Table 3.1's 0.15 N is 15 g):
+  // its own low-pass sits an octave lower (0.5 Hz for the paper's 1 Hz), ~0.45 s of lag.
+  wo.flow_order = order;
+  wo.flow_cutoff_hz = 0.5 * cutoff_hz;
+  wo.gravity_world = cal.gravity_world;
+  auto weight = WeightEstimator::create(wo);
+  if (!weight) return std::unexpected(weight.error());
+  return FtPipeline(mount, cal, *design, std::move(*weight));
 }
 
 FtPipeline::FtPipeline(const robot::FtSensorModel& mount, const FtCalibration& cal,
-                       const filters::ButterworthDesign& design)
-    : mount_(mount), cal_(cal), filter_(design) {}
+                       const filters::ButterworthDesign& design, WeightEstimator weight)
+    : mount_(mount), cal_(cal), filter_(design), weight_(std::move(weight)) {}
 
 void FtPipeline::expected_at_rest(const Eigen::Matrix3d& r_world_sensor, Eigen::Vector3d& force,
                                   Eigen::Vector3d& torque) const {
@@ -40,6 +51,8 @@ bool FtPipeline::process(const hal::WrenchSample& raw, const kinematics::ChainSt
     primed_ = true;
   }
   filter_.apply(filtered_);
+  weight_.process(Eigen::Vector3d(compensated_[0], compensated_[1], compensated_[2]),
+                  sensor.linear());
   return true;
 }
 

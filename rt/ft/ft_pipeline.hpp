@@ -1,13 +1,16 @@
 // F/T pipeline of the servo loop: raw wrist wrench -> bias and gravity compensation from the
 // calibrated bias, payload mass and centre of mass (§3.2.5) -> Butterworth low-pass (§3.2.3;
 // paper: order 2, 1 Hz cut-off at 100 Hz). Runs once per new sensor sample, allocation-free.
-// The result is the external wrench acting on the payload, in the sensor frame.
+// The result is the external wrench acting on the payload, in the sensor frame. Each accepted
+// sample also feeds the held-mass estimator (weight_estimator.hpp; same filter design), which
+// uses the sensor orientation from the same FK.
 #pragma once
 
 #include <array>
 
 #include "hal/types.hpp"
 #include "rt/ft/ft_calibration.hpp"
+#include "rt/ft/weight_estimator.hpp"
 #include "shared/filters/butterworth.hpp"
 #include "shared/kinematics/chain.hpp"
 #include "shared/robot/robot_model.hpp"
@@ -29,6 +32,9 @@ class FtPipeline {
   const Wrench6& filtered() const { return filtered_; }
   const FtCalibration& calibration() const { return cal_; }
   const robot::FtSensorModel& mount() const { return mount_; }
+  // Held mass beyond the calibrated payload, tare and flow (issue 16 §1).
+  const WeightEstimate& weight() const { return weight_.estimate(); }
+  bool tare() noexcept { return weight_.tare(); }
 
   // Gravity wrench of the calibrated payload at sensor orientation R (sensor -> world), plus
   // the biases: what the sensor reads with no external load.
@@ -37,11 +43,12 @@ class FtPipeline {
 
  private:
   FtPipeline(const robot::FtSensorModel& mount, const FtCalibration& cal,
-             const filters::ButterworthDesign& design);
+             const filters::ButterworthDesign& design, WeightEstimator weight);
 
   robot::FtSensorModel mount_;
   FtCalibration cal_;
   filters::ButterworthFilter<6> filter_;
+  WeightEstimator weight_;
   bool primed_ = false;
   Wrench6 compensated_{};
   Wrench6 filtered_{};

@@ -54,6 +54,10 @@ void ServoLoop::request_estop(std::int64_t stamp_ns) noexcept {
   store_max(estop_request_ns_, std::max<std::int64_t>(stamp_ns, 1));
 }
 
+void ServoLoop::request_tare(std::int64_t stamp_ns) noexcept {
+  store_max(tare_request_ns_, std::max<std::int64_t>(stamp_ns, 1));
+}
+
 void ServoLoop::cancel_goals(std::int64_t stamp_ns) noexcept {
   store_max(cancel_request_ns_, std::max<std::int64_t>(stamp_ns, 1));
 }
@@ -262,6 +266,13 @@ void ServoLoop::step(std::int64_t now_ns) noexcept {
         ++counters_.ft_rejected;
       }
     }
+    const std::int64_t tare_req = tare_request_ns_.load(std::memory_order_acquire);
+    if (tare_req > tare_seen_ns_ && ft_pipeline_->tare()) tare_seen_ns_ = tare_req;
+    const WeightEstimate& w = ft_pipeline_->weight();
+    snap_.weight_valid = w.valid;
+    snap_.held_mass_g = w.held_g;
+    snap_.tare_g = w.tare_g;
+    snap_.flow_gps = w.flow_gps;
   }
 
   // 4. Command selection and the staleness watchdog. Motion authority: a setpoint or a plan's

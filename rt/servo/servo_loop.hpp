@@ -90,6 +90,12 @@ struct ServoSnapshot {
   Wrench6 wrench{};                    // compensated + filtered external wrench
   Wrench6 wrench_raw{};                // last raw sensor sample
   std::uint64_t ft_sample_count = 0;
+  // Held mass beyond the calibrated payload (rt/ft/weight_estimator.hpp): valid once the F/T
+  // pipeline has processed a sample.
+  bool weight_valid = false;
+  double held_mass_g = 0.0;
+  double tare_g = 0.0;
+  double flow_gps = 0.0;
   ServoCounters counters{};
 };
 
@@ -133,6 +139,9 @@ class ServoLoop {
   // Hold (reason user-hold) and clear goals and jogs stamped before `stamp_ns`, without the
   // event queue (link loss, a failing comms thread). Any thread; lock-free.
   void hold_all(std::int64_t stamp_ns) noexcept;
+  // Tare the held-mass estimate (issue 16 §1) in the next cycle with an F/T estimate; a request
+  // made before the first F/T sample waits for it. Any thread; lock-free.
+  void request_tare(std::int64_t stamp_ns) noexcept;
   // Exit path (ServoThread): brake at the full acc_max from now on, and the HAL disabled.
   void force_stop() noexcept { force_stop_.store(true, std::memory_order_release); }
   void disable_hal() noexcept;
@@ -186,6 +195,8 @@ class ServoLoop {
   std::atomic<std::int64_t> estop_request_ns_{0};
   std::atomic<std::int64_t> cancel_request_ns_{0};
   std::atomic<std::int64_t> hold_request_ns_{0};
+  std::atomic<std::int64_t> tare_request_ns_{0};
+  std::int64_t tare_seen_ns_ = 0;
   std::atomic<bool> force_stop_{false};
   realtime::TripleBuffer<ServoSnapshot> snapshots_;
   realtime::TripleBuffer<ServoSnapshot> planner_snapshots_;

@@ -170,6 +170,20 @@ TEST_F(GatewayCoreTest, CancelGoalNeedsTheLeaseAndAKnownArm) {
   EXPECT_EQ(send("a", c).error().code(), v1::Error::UNKNOWN_ARM);
 }
 
+TEST_F(GatewayCoreTest, TareNeedsTheLeaseAndAKnownArm) {
+  hello("a");
+  v1::Frame t;
+  t.mutable_tare()->set_arm("arm");
+  EXPECT_EQ(send("a", t).error().code(), v1::Error::NO_LEASE);
+  lease("a");
+  to_rt_.clear();
+  EXPECT_TRUE(send("a", t).has_ok());
+  ASSERT_EQ(to_rt_.size(), 1u);
+  EXPECT_EQ(to_rt_[0].tare().arm(), "arm");
+  t.mutable_tare()->set_arm("nope");
+  EXPECT_EQ(send("a", t).error().code(), v1::Error::UNKNOWN_ARM);
+}
+
 TEST_F(GatewayCoreTest, UnknownObstacleShapeIsRefused) {
   hello("a");
   lease("a");
