@@ -42,6 +42,8 @@ constexpr const char* kUsage = R"(usage: saictl [--insecure] [--server-key F --k
                                every arm; exits 1 if that is not confirmed within MS (default 250)
   reset                        clear the e-stop (takes the lease); never re-drives an old goal
   cancel [--arm A]             cancel the goal of arm A (default: every arm); the arm holds
+  tare [--arm A]               zero the held mass at the wrist (ArmState.held_mass_g) of arm A
+                               (default: every arm with an F/T sensor); takes the lease
   stream FILE.csv|LETTER [--arm A] [--plane yz] [--scale M] [--center X,Y,Z] [--demo N]
                          [--rate HZ] [--settle S] [--shared] [--drop-at F --drop-for S] [--json]
                                play a teleop trajectory at its recorded timing: a letters2d
@@ -778,7 +780,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   static const std::vector<std::string> kCommands{"status", "lease", "goal", "jog",
-                                                  "estop", "reset", "cancel", "stream",
+                                                  "estop", "reset", "cancel", "tare", "stream",
                                                   "watch", "record", "bench"};
   if (std::find(kCommands.begin(), kCommands.end(), o.command) == kCommands.end()) {
     std::cerr << "saictl: unknown command '" << o.command << "' (see --help)\n";
@@ -831,6 +833,13 @@ int main(int argc, char** argv) {
     auto r = cl.simple(f);
     if (!r) return fail(r.error());
     std::printf("goal cancelled\n");
+    return 0;
+  }
+  if (o.command == "tare") {
+    f.mutable_tare()->set_arm(str(o, "arm", ""));
+    auto r = cl.simple(f);
+    if (!r) return fail(r.error());
+    std::printf("tare sent\n");
     return 0;
   }
   f.mutable_reset();
