@@ -3,10 +3,14 @@
 // 20 000 particles on 1 and 2 threads. The scene is the pour itself: the source cup tilting at
 // 40 deg/s over the bowl, so neighbour search, collisions and the free stream all count.
 // Counter `psteps_per_s` = particles x substeps / wall second; `rt_factor` = simulated seconds
-// per wall second. Reports only (DESIGN.md §8): nothing here asserts on timing.
+// per wall second; `cpu_ns_per_pstep` = process CPU time (every thread) per particle-step, the
+// figure that a shared machine disturbs least; `x_splishsplash` = psteps_per_s / 0.35 M, the
+// SPlisHSPlasH PBF figure issue 16 gives for this machine (not measured here).
+// Reports only (DESIGN.md §8): nothing here asserts on timing.
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
+#include <ctime>
 
 #include <unistd.h>
 #include <numbers>
@@ -17,6 +21,14 @@
 namespace {
 
 using namespace sai::sim;
+
+constexpr double kSplishSplashPsteps = 0.35e6;  // issue 16 §2, SPlisHSPlasH PBF on this machine
+
+double process_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 void BM_PbfPour(benchmark::State& state) {
   const int particles = static_cast<int>(state.range(0));
@@ -49,11 +61,17 @@ void BM_PbfPour(benchmark::State& state) {
   s.advance(0.04, s.pivot(), 0.0);  // settle a little
   const double rate = 40.0 * std::numbers::pi / 180.0;
   std::int64_t substeps = 0;
+  const double cpu0 = process_cpu_s();
   for (auto _ : state) {
     const double tilt = std::min(1.9, s.tilt() + rate * 0.01);
     s.advance(0.01, s.pivot(), tilt);  // 5 substeps
     substeps += 5;
   }
+  const double cpu = process_cpu_s() - cpu0;
+  const double psteps = static_cast<double>(substeps) * particles;
+  state.counters["cpu_ns_per_pstep"] = psteps > 0.0 ? 1e9 * cpu / psteps : 0.0;
+  state.counters["x_splishsplash"] =
+      benchmark::Counter(psteps / kSplishSplashPsteps, benchmark::Counter::kIsRate);
   state.counters["psteps_per_s"] =
       benchmark::Counter(static_cast<double>(substeps) * particles, benchmark::Counter::kIsRate);
   state.counters["rt_factor"] =

@@ -1,12 +1,25 @@
 #include "sim/liquid/pbf_solver.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 
 namespace sai::sim::liquid {
 namespace {
 
+
+// Sum of v[0..n) (n a multiple of kLanes) in kLanes partial sums added in a fixed order: the same
+// result for any thread count and vector width, and a loop the compiler vectorises (no
+// reassociation needed).
+constexpr int kLanes = 8;
+inline float lane_sum(const float* v, int n) {
+  float acc[kLanes] = {};
+  for (int k = 0; k < n; k += kLanes) {
+    for (int l = 0; l < kLanes; ++l) acc[l] += v[k + l];
+  }
+  return ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
+}
 
 inline Vec3f sub(const Vec3f& a, const Vec3f& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
 inline float dot(const Vec3f& a, const Vec3f& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
@@ -121,48 +134,83 @@ void PbfSolver::add_particles(std::span<const Vec3f> positions) {
   omega_.resize(n);
   lambda_.resize(n);
   density_.resize(n);
+  inv_rho_.resize(n);
+  omega_norm_.resize(n);
   nb_count_.resize(n);
   nb_.resize(n * kMaxNeighbours);
-  pair_grad_.resize(n * kMaxNeighbours);
+  pair_gx_.resize(n * kMaxNeighbours);
+  pair_gy_.resize(n * kMaxNeighbours);
+  pair_gz_.resize(n * kMaxNeighbours);
   pair_scorr_.resize(n * kMaxNeighbours);
   cell_of_.resize(n);
   perm_.resize(n);
 }
 
 namespace {
-// Spatial hash of a grid cell (Teschner et al. 2003), table size a power of two.
-inline std::uint32_t cell_hash(int x, int y, int z, std::uint32_t mask) {
-  return (static_cast<std::uint32_t>(x) * 73856093u ^ static_cast<std::uint32_t>(y) * 19349663u ^
-          static_cast<std::uint32_t>(z) * 83492791u) &
-         mask;
-}
-inline std::uint64_t pack_cell(int x, int y, int z) {
-  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(x) & 0x1FFFFFu) << 42) |
-         (static_cast<std::uint64_t>(static_cast<std::uint32_t>(y) & 0x1FFFFFu) << 21) |
-         static_cast<std::uint64_t>(static_cast<std::uint32_t>(z) & 0x1FFFFFu);
+// Stable LSD radix sort of (key, index) pairs by key, 8 bits a pass, only over the bytes that
+// differ between keys: deterministic (ties keep their order) and O(n) per pass.
+void radix_sort(std::vector<std::uint64_t>& key, std::vector<std::uint32_t>& idx,
+                std::vector<std::uint64_t>& key_tmp, std::vector<std::uint32_t>& idx_tmp) {
+  const std::size_t n = key.size();
+  std::uint64_t max_key = 0;
+  for (std::size_t i = 0; i < n; ++i) max_key = std::max(max_key, key[i]);
+  key_tmp.resize(n);
+  idx_tmp.resize(n);
+  for (int shift = 0; shift < 64 && (max_key >> shift) != 0; shift += 8) {
+    std::array<std::uint32_t, 257> count{};
+    for (std::size_t i = 0; i < n; ++i) ++count[((key[i] >> shift) & 0xFFu) + 1];
+    bool one_bucket = false;
+    for (int b = 1; b <= 256; ++b) one_bucket = one_bucket || count[static_cast<size_t>(b)] == n;
+    if (one_bucket) continue;  // this byte is the same in every key
+    for (int b = 0; b < 256; ++b) count[static_cast<size_t>(b) + 1] += count[static_cast<size_t>(b)];
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint32_t at = count[(key[i] >> shift) & 0xFFu]++;
+      key_tmp[at] = key[i];
+      idx_tmp[at] = idx[i];
+    }
+    key.swap(key_tmp);
+    idx.swap(idx_tmp);
+  }
 }
 }  // namespace
 
 void PbfSolver::sort_and_find_neighbours() {
   const int n = static_cast<int>(x_.size());
   if (n == 0) return;
-  // Hashed uniform grid (cell = h): memory O(particles) however far the liquid spreads.
-  std::uint32_t table = 64;
-  while (table < 2u * static_cast<std::uint32_t>(n)) table <<= 1;
-  const std::uint32_t mask = table - 1;
+  // Uniform grid of cell size h over the predicted positions' bounding box. A cell's key is its
+  // row-major index (x fastest), so the particles, sorted by key, lie cell by cell and the three
+  // cells x-1..x+1 of a grid row are one contiguous index range: a particle's candidates are 9
+  // ranges, not 27 hashed buckets. Memory O(particles) however far the liquid spreads.
+  float mn[3] = {xp_[0].x, xp_[0].y, xp_[0].z};
+  float mx[3] = {mn[0], mn[1], mn[2]};
+  for (int i = 1; i < n; ++i) {
+    const Vec3f& p = xp_[static_cast<size_t>(i)];
+    mn[0] = std::min(mn[0], p.x), mn[1] = std::min(mn[1], p.y), mn[2] = std::min(mn[2], p.z);
+    mx[0] = std::max(mx[0], p.x), mx[1] = std::max(mx[1], p.y), mx[2] = std::max(mx[2], p.z);
+  }
   const float inv_h = 1.0f / h_;
-  cell_start_.assign(table + 1, 0);
-  auto coord = [inv_h](float v) { return static_cast<int>(std::floor(v * inv_h)); };
+  // Coordinates are clamped to 2^20 cells a side (20 km at cup scale); clamping only merges
+  // far cells, so no neighbour within h is ever lost.
+  constexpr std::int64_t kMaxCells = 1 << 20;
+  std::int64_t dim[3];
+  for (int k = 0; k < 3; ++k) {
+    dim[k] = std::min<std::int64_t>(kMaxCells, static_cast<std::int64_t>((mx[k] - mn[k]) * inv_h) + 1);
+  }
+  const std::int64_t nx = dim[0], ny = dim[1], nz = dim[2];
+  auto coord = [&](float v, int k) {
+    const auto c = static_cast<std::int64_t>((v - mn[k]) * inv_h);
+    return std::clamp<std::int64_t>(c, 0, dim[k] - 1);
+  };
+  sort_key_.resize(static_cast<size_t>(n));
+  perm_.resize(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) {
     const Vec3f& p = xp_[static_cast<size_t>(i)];
-    const std::uint32_t c = cell_hash(coord(p.x), coord(p.y), coord(p.z), mask);
-    cell_of_[static_cast<size_t>(i)] = c;
-    ++cell_start_[c + 1];
+    sort_key_[static_cast<size_t>(i)] = static_cast<std::uint64_t>(
+        (coord(p.z, 2) * ny + coord(p.y, 1)) * nx + coord(p.x, 0));
+    perm_[static_cast<size_t>(i)] = static_cast<std::uint32_t>(i);
   }
-  for (std::uint32_t c = 0; c < table; ++c) cell_start_[c + 1] += cell_start_[c];
-  fill_.assign(cell_start_.begin(), cell_start_.end() - 1);
-  for (int i = 0; i < n; ++i) perm_[fill_[cell_of_[static_cast<size_t>(i)]]++] = static_cast<std::uint32_t>(i);
-  // Re-order particles by bucket (counting sort: stable, so deterministic).
+  radix_sort(sort_key_, perm_, key_tmp_, perm_tmp_);
+  // Re-order particles into cell order.
   for (int k = 0; k < n; ++k) tmp_a_[static_cast<size_t>(k)] = x_[perm_[static_cast<size_t>(k)]];
   x_.swap(tmp_a_);
   for (int k = 0; k < n; ++k) tmp_a_[static_cast<size_t>(k)] = xp_[perm_[static_cast<size_t>(k)]];
@@ -172,31 +220,73 @@ void PbfSolver::sort_and_find_neighbours() {
   id_tmp_.resize(id_.size());
   for (int k = 0; k < n; ++k) id_tmp_[static_cast<size_t>(k)] = id_[perm_[static_cast<size_t>(k)]];
   id_.swap(id_tmp_);
-  cell_key_.resize(static_cast<std::size_t>(n));
+  // Occupied cells: key and first particle; each particle's cell.
+  cell_key_.clear();
+  cell_start_.clear();
+  for (int k = 0; k < n; ++k) {
+    if (k == 0 || sort_key_[static_cast<size_t>(k)] != sort_key_[static_cast<size_t>(k) - 1]) {
+      cell_key_.push_back(sort_key_[static_cast<size_t>(k)]);
+      cell_start_.push_back(static_cast<std::uint32_t>(k));
+    }
+    cell_of_[static_cast<size_t>(k)] = static_cast<std::uint32_t>(cell_start_.size() - 1);
+  }
+  const std::size_t cells = cell_key_.size();
+  cell_start_.push_back(static_cast<std::uint32_t>(n));
+  // Per occupied cell, the particle ranges of its 9 neighbour rows (x-1..x+1 in each).
+  row_range_.resize(cells * 18);
+  for (std::size_t c = 0; c < cells; ++c) {
+    const auto key = static_cast<std::int64_t>(cell_key_[c]);
+    const std::int64_t cx = key % nx, cy = (key / nx) % ny, cz = key / (nx * ny);
+    std::uint32_t* rr = &row_range_[c * 18];
+    int r = 0;
+    for (std::int64_t z = cz - 1; z <= cz + 1; ++z) {
+      for (std::int64_t y = cy - 1; y <= cy + 1; ++y, ++r) {
+        rr[2 * r] = rr[2 * r + 1] = 0;
+        if (z < 0 || z >= nz || y < 0 || y >= ny) continue;
+        const std::int64_t row = (z * ny + y) * nx;
+        const auto lo = static_cast<std::uint64_t>(row + std::max<std::int64_t>(cx - 1, 0));
+        const auto hi = static_cast<std::uint64_t>(row + std::min<std::int64_t>(cx + 1, nx - 1));
+        const auto a = std::lower_bound(cell_key_.begin(), cell_key_.end(), lo);
+        const auto b = std::upper_bound(a, cell_key_.end(), hi);
+        rr[2 * r] = cell_start_[static_cast<size_t>(a - cell_key_.begin())];
+        rr[2 * r + 1] = cell_start_[static_cast<size_t>(b - cell_key_.begin())];
+      }
+    }
+  }
+
+  // SoA copy of the sorted predicted positions: the candidate test below is a straight loop.
+  px_.resize(static_cast<size_t>(n));
+  py_.resize(static_cast<size_t>(n));
+  pz_.resize(static_cast<size_t>(n));
   for (int k = 0; k < n; ++k) {
     const Vec3f& p = xp_[static_cast<size_t>(k)];
-    cell_key_[static_cast<size_t>(k)] = pack_cell(coord(p.x), coord(p.y), coord(p.z));
+    px_[static_cast<size_t>(k)] = p.x, py_[static_cast<size_t>(k)] = p.y, pz_[static_cast<size_t>(k)] = p.z;
   }
+  const float* px = px_.data();
+  const float* py = py_.data();
+  const float* pz = pz_.data();
+  const float h2 = h2_;
 
 #pragma omp parallel for schedule(static) num_threads(params_.threads)
   for (int i = 0; i < n; ++i) {
-    const Vec3f pi = xp_[static_cast<size_t>(i)];
-    const int cx = coord(pi.x), cy = coord(pi.y), cz = coord(pi.z);
+    const float xi = px[i], yi = py[i], zi = pz[i];
+    const std::uint32_t* rr = &row_range_[static_cast<size_t>(cell_of_[static_cast<size_t>(i)]) * 18];
     int count = 0;
     int* out = &nb_[static_cast<size_t>(i) * kMaxNeighbours];
-    for (int z = cz - 1; z <= cz + 1; ++z) {
-      for (int y = cy - 1; y <= cy + 1; ++y) {
-        for (int x = cx - 1; x <= cx + 1; ++x) {
-          const std::uint32_t c = cell_hash(x, y, z, mask);
-          const std::uint64_t key = pack_cell(x, y, z);
-          const std::uint32_t b = cell_start_[c], e = cell_start_[c + 1];
-          for (std::uint32_t j = b; j < e; ++j) {
-            // A bucket may hold several cells (hash collisions): visit only this cell's particles,
-            // so that every neighbour is found exactly once.
-            if (cell_key_[j] != key || static_cast<int>(j) == i) continue;
-            const Vec3f d = sub(pi, xp_[j]);
-            if (dot(d, d) < h2_ && count < kMaxNeighbours) out[count++] = static_cast<int>(j);
-          }
+    constexpr int kChunk = 64;
+    alignas(32) float d2[kChunk];
+    for (int r = 0; r < 9; ++r) {
+      const int e = static_cast<int>(rr[2 * r + 1]);
+      for (int b = static_cast<int>(rr[2 * r]); b < e; b += kChunk) {
+        const int m = std::min(kChunk, e - b);
+        for (int k = 0; k < m; ++k) {  // vectorised: contiguous SoA loads
+          const float dx = xi - px[b + k], dy = yi - py[b + k], dz = zi - pz[b + k];
+          d2[k] = dx * dx + dy * dy + dz * dz;
+        }
+        // Branch-free append: the slot at `count` is written either way and kept if taken.
+        for (int k = 0; k < m && count < kMaxNeighbours; ++k) {
+          out[count] = b + k;
+          count += (d2[k] < h2 && b + k != i) ? 1 : 0;
         }
       }
     }
@@ -204,14 +294,15 @@ void PbfSolver::sort_and_find_neighbours() {
   }
 }
 
-void PbfSolver::collide(Vec3f& p, const Vec3f& x0) const {
+void PbfSolver::collide(Vec3f& p, const Vec3f& x0, const Vec3f* q0s) const {
   const float rp = radius_;
   const float mu_s = static_cast<float>(liquid_.static_friction);
   const float mu_k = static_cast<float>(liquid_.dynamic_friction);
-  for (const Solid& s : containers_) {
+  for (std::size_t c = 0; c < containers_.size(); ++c) {
+    const Solid& s = containers_[c];
     const ContainerShape& sh = *s.shape;
     Vec3f q1 = inv_xform(s.r_cur, s.t_cur, p);
-    const Vec3f q0 = inv_xform(s.r_prev, s.t_prev, x0);
+    const Vec3f q0 = q0s[c];
     const float br = sh.bound_radius() + rp;
     auto outside = [&](const Vec3f& q) {
       return q.x * q.x + q.y * q.y > br * br || q.z > sh.z_max() + rp || q.z < sh.z_min() - rp;
@@ -279,42 +370,59 @@ void PbfSolver::solve_iteration() {
   const float w0 = poly6_ * h2_ * h2_ * h2_;
   const float k_corr = static_cast<float>(liquid_.surface_tension) * inv_dref_;
   const float inv_wdq = 1.0f / w_dq_;
-  // lambda_i (eq. 2.76 with CFM epsilon); unilateral: only compression is corrected.
+  const float vs = vol_ * spiky_;
+  const float h = h_, h2 = h2_, poly6 = poly6_;
+  // lambda_i (eq. 2.76 with CFM epsilon); unilateral: only compression is corrected. Per
+  // particle: gather the neighbour offsets into SoA lanes, evaluate the kernels in straight
+  // loops (vectorised: sqrt, division, selects), then sum in kLanes partial sums of fixed order.
+  // The pair gradients and s_corr are kept for this iteration's position correction (positions
+  // do not change in between).
 #pragma omp parallel for schedule(static) num_threads(params_.threads)
   for (int i = 0; i < n; ++i) {
     const Vec3f pi = xp_[static_cast<size_t>(i)];
     const int* nb = &nb_[static_cast<size_t>(i) * kMaxNeighbours];
     const int cnt = nb_count_[static_cast<size_t>(i)];
-    float* pg = &pair_grad_[static_cast<size_t>(i) * kMaxNeighbours];
+    const int padded = (cnt + kLanes - 1) / kLanes * kLanes;
+    float* gx = &pair_gx_[static_cast<size_t>(i) * kMaxNeighbours];
+    float* gy = &pair_gy_[static_cast<size_t>(i) * kMaxNeighbours];
+    float* gz = &pair_gz_[static_cast<size_t>(i) * kMaxNeighbours];
     float* ps = &pair_scorr_[static_cast<size_t>(i) * kMaxNeighbours];
-    float rho = w0;
-    float gx = 0, gy = 0, gz = 0, g2 = 0;
+    alignas(32) float dx[kMaxNeighbours], dy[kMaxNeighbours], dz[kMaxNeighbours];
+    alignas(32) float w[kMaxNeighbours], g2[kMaxNeighbours];
     for (int k = 0; k < cnt; ++k) {
-      const Vec3f d = sub(pi, xp_[static_cast<size_t>(nb[k])]);
-      const float r2 = dot(d, d);
-      pg[k] = 0.0f;
-      ps[k] = 0.0f;
-      if (r2 >= h2_) continue;
-      const float q = h2_ - r2;
-      const float w = poly6_ * q * q * q;
-      rho += w;
-      const float r = std::sqrt(r2);
-      if (r > 1e-9f) {
-        const float hr = h_ - r;
-        const float s = vol_ * spiky_ * hr * hr / r;
-        gx += s * d.x, gy += s * d.y, gz += s * d.z;
-        g2 += s * s * r2;
-        // Kept for the position correction of this iteration (positions do not change between).
-        float wr = w * inv_wdq;
-        wr = wr * wr;
-        pg[k] = s;
-        ps[k] = -k_corr * wr * wr;
-      }
+      const Vec3f q = xp_[static_cast<size_t>(nb[k])];
+      dx[k] = pi.x - q.x, dy[k] = pi.y - q.y, dz[k] = pi.z - q.z;
     }
+    for (int k = cnt; k < padded; ++k) dx[k] = h, dy[k] = 0.0f, dz[k] = 0.0f;  // r = h: no term
+    // Every value is computed unconditionally and only selected (no branch, no conditional FP
+    // operation): the loop vectorises under the default -ftrapping-math.
+    for (int k = 0; k < padded; ++k) {
+      const float r2 = dx[k] * dx[k] + dy[k] * dy[k] + dz[k] * dz[k];
+      const bool in = r2 < h2;
+      const float qv = h2 - r2;
+      const float q = in ? qv : 0.0f;
+      const float wk = poly6 * q * q * q;
+      const float r = std::sqrt(r2);
+      const bool grad = in & (r > 1e-9f);
+      const float hr = h - r;
+      const float rs = grad ? r : 1.0f;
+      const float sraw = vs * hr * hr / rs;
+      const float sk = grad ? sraw : 0.0f;
+      float wr = wk * inv_wdq;
+      wr = wr * wr;
+      const float corr = -k_corr * wr * wr;
+      w[k] = wk;
+      g2[k] = sk * sk * r2;
+      gx[k] = sk * dx[k], gy[k] = sk * dy[k], gz[k] = sk * dz[k];
+      ps[k] = grad ? corr : 0.0f;
+    }
+    const float rho = w0 + lane_sum(w, padded);
+    const float sx = lane_sum(gx, padded), sy = lane_sum(gy, padded), sz = lane_sum(gz, padded);
     const float ratio = rho * vol_;
     density_[static_cast<size_t>(i)] = ratio;
     const float c = std::max(0.0f, ratio - 1.0f);
-    lambda_[static_cast<size_t>(i)] = -c / (g2 + gx * gx + gy * gy + gz * gz + eps_);
+    lambda_[static_cast<size_t>(i)] =
+        -c / (lane_sum(g2, padded) + sx * sx + sy * sy + sz * sz + eps_);
   }
   // Delta p (eq. 2.78 with s_corr eq. 2.79), then collisions; Jacobi: write to tmp_b_.
 #pragma omp parallel for schedule(static) num_threads(params_.threads)
@@ -323,17 +431,19 @@ void PbfSolver::solve_iteration() {
     const float li = lambda_[static_cast<size_t>(i)];
     const int* nb = &nb_[static_cast<size_t>(i) * kMaxNeighbours];
     const int cnt = nb_count_[static_cast<size_t>(i)];
-    float dx = 0, dy = 0, dz = 0;
-    const float* pg = &pair_grad_[static_cast<size_t>(i) * kMaxNeighbours];
+    const int padded = (cnt + kLanes - 1) / kLanes * kLanes;
+    const float* gx = &pair_gx_[static_cast<size_t>(i) * kMaxNeighbours];
+    const float* gy = &pair_gy_[static_cast<size_t>(i) * kMaxNeighbours];
+    const float* gz = &pair_gz_[static_cast<size_t>(i) * kMaxNeighbours];
     const float* ps = &pair_scorr_[static_cast<size_t>(i) * kMaxNeighbours];
-    for (int k = 0; k < cnt; ++k) {
-      const int j = nb[k];
-      const Vec3f d = sub(pi, xp_[static_cast<size_t>(j)]);
-      const float s = (li + lambda_[static_cast<size_t>(j)] + ps[k]) * pg[k];
-      dx += s * d.x, dy += s * d.y, dz += s * d.z;
-    }
-    Vec3f p{pi.x + dx, pi.y + dy, pi.z + dz};
-    collide(p, x_[static_cast<size_t>(i)]);
+    alignas(32) float f[kMaxNeighbours], ex[kMaxNeighbours], ey[kMaxNeighbours],
+        ez[kMaxNeighbours];
+    for (int k = 0; k < cnt; ++k) f[k] = li + lambda_[static_cast<size_t>(nb[k])] + ps[k];
+    for (int k = cnt; k < padded; ++k) f[k] = 0.0f;
+    for (int k = 0; k < padded; ++k) ex[k] = f[k] * gx[k], ey[k] = f[k] * gy[k], ez[k] = f[k] * gz[k];
+    Vec3f p{pi.x + lane_sum(ex, padded), pi.y + lane_sum(ey, padded), pi.z + lane_sum(ez, padded)};
+    collide(p, x_[static_cast<size_t>(i)],
+            start_local_.data() + static_cast<size_t>(i) * containers_.size());
     tmp_b_[static_cast<size_t>(i)] = p;
   }
   xp_.swap(tmp_b_);
@@ -348,6 +458,8 @@ void PbfSolver::post_velocity() {
   for (int i = 0; i < n; ++i) {
     const Vec3f a = xp_[static_cast<size_t>(i)], b = x_[static_cast<size_t>(i)];
     v_[static_cast<size_t>(i)] = {(a.x - b.x) * inv_dt, (a.y - b.y) * inv_dt, (a.z - b.z) * inv_dt};
+    // 1 / rho_j per particle once, not one division per pair.
+    inv_rho_[static_cast<size_t>(i)] = 1.0f / std::max(0.2f, density_[static_cast<size_t>(i)]);
   }
   // XSPH viscosity (SPH-normalised, so the coefficient is a blend fraction), vorticity omega,
   // cohesion (an attractive shell force between rest distance and h).
@@ -356,6 +468,9 @@ void PbfSolver::post_velocity() {
   const float d0 = static_cast<float>(params_.rest_distance);
   const float inv_shell = 1.0f / ((h_ - d0) * (h_ - d0));
   const bool vort = liquid_.vorticity > 0.0;
+  const float h = h_, h2 = h2_, poly6 = poly6_, spiky = spiky_;
+  // Per particle, as in solve_iteration: gather the neighbours into SoA lanes, evaluate in a
+  // branch-free loop, sum in fixed-order lanes.
   for (int pass = 0; pass < std::max(1, liquid_.viscosity_passes); ++pass) {
     const bool first = pass == 0;
 #pragma omp parallel for schedule(static) num_threads(params_.threads)
@@ -364,40 +479,61 @@ void PbfSolver::post_velocity() {
       const Vec3f vi = v_[static_cast<size_t>(i)];
       const int* nb = &nb_[static_cast<size_t>(i) * kMaxNeighbours];
       const int cnt = nb_count_[static_cast<size_t>(i)];
-      float ax = 0, ay = 0, az = 0;
-      float ox = 0, oy = 0, oz = 0, cx = 0, cy = 0, cz = 0;
+      const int padded = (cnt + kLanes - 1) / kLanes * kLanes;
+      alignas(32) float dx[kMaxNeighbours], dy[kMaxNeighbours], dz[kMaxNeighbours];
+      alignas(32) float ux[kMaxNeighbours], uy[kMaxNeighbours], uz[kMaxNeighbours];
+      alignas(32) float ir[kMaxNeighbours];
+      alignas(32) float ax[kMaxNeighbours], ay[kMaxNeighbours], az[kMaxNeighbours];
       for (int k = 0; k < cnt; ++k) {
-        const int j = nb[k];
-        const Vec3f d = sub(pi, xp_[static_cast<size_t>(j)]);
-        const float r2 = dot(d, d);
-        if (r2 >= h2_) continue;
-        const Vec3f vj = v_[static_cast<size_t>(j)];
-        const Vec3f vij = sub(vj, vi);
-        const float q = h2_ - r2;
-        const float w = poly6_ * q * q * q / std::max(0.2f, density_[static_cast<size_t>(j)]);
-        ax += w * vij.x, ay += w * vij.y, az += w * vij.z;
-        if (!first) continue;
-        const float r = std::sqrt(r2);
-        if (r <= 1e-9f) continue;
-        if (vort) {
-          const float hr = h_ - r;
-          const float s = spiky_ * hr * hr / r / std::max(0.2f, density_[static_cast<size_t>(j)]);
-          const Vec3f gw{s * d.x, s * d.y, s * d.z};
-          const Vec3f c = cross(vij, gw);
-          ox += c.x, oy += c.y, oz += c.z;
-        }
-        if (coh > 0.0f && r > d0) {
-          const float kshell = 4.0f * (r - d0) * (h_ - r) * inv_shell;
-          const float s = kshell / r;
-          cx -= s * d.x, cy -= s * d.y, cz -= s * d.z;
-        }
+        const auto j = static_cast<size_t>(nb[k]);
+        const Vec3f q = xp_[j], vj = v_[j];
+        dx[k] = pi.x - q.x, dy[k] = pi.y - q.y, dz[k] = pi.z - q.z;
+        ux[k] = vj.x - vi.x, uy[k] = vj.y - vi.y, uz[k] = vj.z - vi.z;
+        ir[k] = inv_rho_[j];
+      }
+      for (int k = cnt; k < padded; ++k) {  // r = h: no term
+        dx[k] = h, dy[k] = dz[k] = ux[k] = uy[k] = uz[k] = ir[k] = 0.0f;
+      }
+      for (int k = 0; k < padded; ++k) {
+        const float r2 = dx[k] * dx[k] + dy[k] * dy[k] + dz[k] * dz[k];
+        const float qv = h2 - r2;
+        const float q = r2 < h2 ? qv : 0.0f;
+        const float w = poly6 * q * q * q * ir[k];
+        ax[k] = w * ux[k], ay[k] = w * uy[k], az[k] = w * uz[k];
       }
       // sum_j (m/rho_j) W_ij <= 1, so a blend fraction in [0, 1] never overshoots.
       const float blend = c_visc * vol_;
-      Vec3f out{vi.x + blend * ax, vi.y + blend * ay, vi.z + blend * az};
+      Vec3f out{vi.x + blend * lane_sum(ax, padded), vi.y + blend * lane_sum(ay, padded),
+                vi.z + blend * lane_sum(az, padded)};
       if (first) {
-        out.x += dt * coh * cx, out.y += dt * coh * cy, out.z += dt * coh * cz;
-        omega_[static_cast<size_t>(i)] = {ox * vol_, oy * vol_, oz * vol_};
+        // Vorticity omega_i = sum_j (v_j - v_i) x grad W_ij / rho_j, and cohesion.
+        alignas(32) float ox[kMaxNeighbours], oy[kMaxNeighbours], oz[kMaxNeighbours];
+        alignas(32) float cx[kMaxNeighbours], cy[kMaxNeighbours], cz[kMaxNeighbours];
+        for (int k = 0; k < padded; ++k) {
+          const float r2 = dx[k] * dx[k] + dy[k] * dy[k] + dz[k] * dz[k];
+          const float r = std::sqrt(r2);
+          const bool ok = (r2 < h2) & (r > 1e-9f);
+          const float rs = ok ? r : 1.0f;
+          const float hr = h - r;
+          const float sv_raw = spiky * hr * hr / rs * ir[k];
+          const float sv = ok && vort ? sv_raw : 0.0f;
+          const float gx = sv * dx[k], gy = sv * dy[k], gz = sv * dz[k];
+          ox[k] = uy[k] * gz - uz[k] * gy;
+          oy[k] = uz[k] * gx - ux[k] * gz;
+          oz[k] = ux[k] * gy - uy[k] * gx;
+          const float ks_raw = 4.0f * (r - d0) * (h - r) * inv_shell / rs;
+          const float ks = ok & (r > d0) ? ks_raw : 0.0f;
+          cx[k] = -ks * dx[k], cy[k] = -ks * dy[k], cz[k] = -ks * dz[k];
+        }
+        if (coh > 0.0f) {
+          out.x += dt * coh * lane_sum(cx, padded);
+          out.y += dt * coh * lane_sum(cy, padded);
+          out.z += dt * coh * lane_sum(cz, padded);
+        }
+        const Vec3f om{lane_sum(ox, padded) * vol_, lane_sum(oy, padded) * vol_,
+                       lane_sum(oz, padded) * vol_};
+        omega_[static_cast<size_t>(i)] = om;
+        omega_norm_[static_cast<size_t>(i)] = std::sqrt(dot(om, om));
       }
       tmp_a_[static_cast<size_t>(i)] = out;
     }
@@ -410,19 +546,27 @@ void PbfSolver::post_velocity() {
       const Vec3f pi = xp_[static_cast<size_t>(i)];
       const int* nb = &nb_[static_cast<size_t>(i) * kMaxNeighbours];
       const int cnt = nb_count_[static_cast<size_t>(i)];
-      float ex = 0, ey = 0, ez = 0;
+      const int padded = (cnt + kLanes - 1) / kLanes * kLanes;
+      alignas(32) float dx[kMaxNeighbours], dy[kMaxNeighbours], dz[kMaxNeighbours];
+      alignas(32) float on[kMaxNeighbours];
       for (int k = 0; k < cnt; ++k) {
-        const int j = nb[k];
-        const Vec3f d = sub(pi, xp_[static_cast<size_t>(j)]);
-        const float r2 = dot(d, d);
-        if (r2 >= h2_) continue;
-        const float r = std::sqrt(r2);
-        if (r <= 1e-9f) continue;
-        const Vec3f oj = omega_[static_cast<size_t>(j)];
-        const float hr = h_ - r;
-        const float s = std::sqrt(dot(oj, oj)) * spiky_ * hr * hr / r;
-        ex += s * d.x, ey += s * d.y, ez += s * d.z;
+        const auto j = static_cast<size_t>(nb[k]);
+        const Vec3f q = xp_[j];
+        dx[k] = pi.x - q.x, dy[k] = pi.y - q.y, dz[k] = pi.z - q.z;
+        on[k] = omega_norm_[j];
       }
+      for (int k = cnt; k < padded; ++k) dx[k] = h, dy[k] = dz[k] = on[k] = 0.0f;
+      for (int k = 0; k < padded; ++k) {
+        const float r2 = dx[k] * dx[k] + dy[k] * dy[k] + dz[k] * dz[k];
+        const float r = std::sqrt(r2);
+        const bool ok = (r2 < h2) & (r > 1e-9f);
+        const float rs = ok ? r : 1.0f;
+        const float hr = h - r;
+        const float s_raw = on[k] * spiky * hr * hr / rs;
+        const float sk = ok ? s_raw : 0.0f;
+        dx[k] *= sk, dy[k] *= sk, dz[k] *= sk;  // eta_i terms
+      }
+      const float ex = lane_sum(dx, padded), ey = lane_sum(dy, padded), ez = lane_sum(dz, padded);
       const float en = std::sqrt(ex * ex + ey * ey + ez * ez);
       Vec3f vi = v_[static_cast<size_t>(i)];
       if (en > 1e-12f) {
@@ -496,9 +640,18 @@ void PbfSolver::substep() {
     xp_[static_cast<size_t>(i)] = {x.x + dt * v.x, x.y + dt * v.y, x.z + dt * v.z};
   }
   sort_and_find_neighbours();
+  start_local_.resize(static_cast<size_t>(n) * containers_.size());
   // The predicted position may already be inside a moving wall: resolve before solving.
 #pragma omp parallel for schedule(static) num_threads(params_.threads)
-  for (int i = 0; i < n; ++i) collide(xp_[static_cast<size_t>(i)], x_[static_cast<size_t>(i)]);
+  for (int i = 0; i < n; ++i) {
+    // Each particle's start position in every container's previous pose, once per substep.
+    const std::size_t nc = containers_.size();
+    Vec3f* q0 = start_local_.data() + static_cast<size_t>(i) * nc;
+    for (std::size_t c = 0; c < nc; ++c) {
+      q0[c] = inv_xform(containers_[c].r_prev, containers_[c].t_prev, x_[static_cast<size_t>(i)]);
+    }
+    collide(xp_[static_cast<size_t>(i)], x_[static_cast<size_t>(i)], q0);
+  }
   for (int it = 0; it < params_.iterations; ++it) solve_iteration();
   post_velocity();
   x_.swap(xp_);

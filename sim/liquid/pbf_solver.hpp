@@ -1,8 +1,9 @@
 // PbfSolver: a deterministic CPU Position Based Fluids solver (Macklin & Mueller 2013; the
 // dissertation's Algorithm 1, eq. 2.70-2.83) for cup-scale liquids.
 //
-// One substep: external forces and damping -> predict -> sort particles by grid cell and build
-// neighbour lists (uniform grid, cell = h, rebuilt every substep) -> `iterations` Jacobi
+// One substep: external forces and damping -> predict -> sort particles by grid cell (row-major
+// cell order, stable radix sort) and build neighbour lists once (uniform grid, cell = h; the
+// lists serve every iteration and the velocity passes) -> `iterations` Jacobi
 // iterations of {density (poly6), lambda with CFM relaxation (eq. 2.76), position correction with
 // the s_corr tensile term (eq. 2.78-2.79, spiky gradient), collision with the moving containers,
 // the table plane and the world box} -> velocity update -> XSPH viscosity, vorticity confinement,
@@ -60,7 +61,7 @@ struct SolverParams {
 
 class PbfSolver {
  public:
-  static constexpr int kMaxNeighbours = 96;
+  static constexpr int kMaxNeighbours = 96;  // a multiple of 8 (the kernels' lanes)
 
   PbfSolver(const SolverParams& params, const LiquidProfile& liquid);
 
@@ -103,7 +104,8 @@ class PbfSolver {
 
   void sort_and_find_neighbours();
   void solve_iteration();
-  void collide(Vec3f& p, const Vec3f& x0) const;
+  // q0s: x0 in each container's previous pose (start_local_ of this particle).
+  void collide(Vec3f& p, const Vec3f& x0, const Vec3f* q0s) const;
   void post_velocity();
 
   SolverParams params_;
@@ -114,10 +116,16 @@ class PbfSolver {
   std::vector<Solid> containers_;
 
   std::vector<Vec3f> x_, xp_, v_, tmp_a_, tmp_b_, omega_;
-  std::vector<float> lambda_, density_, pair_grad_, pair_scorr_;
+  std::vector<Vec3f> start_local_;  // particles x containers, per substep
+  std::vector<float> lambda_, density_;
+  // Per pair (stride kMaxNeighbours), from one iteration's lambda pass for its correction pass.
+  std::vector<float> pair_gx_, pair_gy_, pair_gz_, pair_scorr_;
   std::vector<int> nb_count_, nb_;
-  std::vector<std::uint32_t> cell_of_, cell_start_, perm_, fill_, id_, id_tmp_;
-  std::vector<std::uint64_t> cell_key_;
+  std::vector<float> inv_rho_, omega_norm_, px_, py_, pz_;
+  // Grid (sort_and_find_neighbours): per particle its cell; per occupied cell its key, first
+  // particle and the particle ranges of its 9 neighbour rows.
+  std::vector<std::uint32_t> cell_of_, cell_start_, row_range_, perm_, perm_tmp_, id_, id_tmp_;
+  std::vector<std::uint64_t> cell_key_, sort_key_, key_tmp_;
 };
 
 }  // namespace sai::sim::liquid
