@@ -6,6 +6,7 @@
 #pragma once
 
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -24,6 +25,9 @@ struct ArmBackendConfig {
   std::string hal_config;                    // backend config file (--hal-config), may be empty
   double rate_hz = 1000.0;                   // servo rate
   std::uint64_t seed = 1;                    // seed of simulated noise
+  // Backend-specific options by name (the sim backend's "liquid", "container", "fill-g",
+  // "config-dir"); a backend rejects names or values it does not know.
+  std::map<std::string, std::string> options;
 };
 
 // The hardware of one arm: the arm, and the wrist F/T sensor when the backend provides one.
@@ -35,6 +39,9 @@ struct ArmBackend {
   // legitimately be missing this long, so the servo loop's HAL-stale watchdog should not be
   // shorter. 0 = no such watchdog (sim, mock).
   double stale_window_ms = 0.0;
+  // A simulated part that runs in its own thread (the sim backend's liquid, --liquid): its
+  // simulated seconds per wall second. Empty for backends without one. Any thread, lock-free.
+  std::function<double()> liquid_realtime_factor;
 };
 
 using ArmFactory = std::function<Result<ArmBackend>(const ArmBackendConfig&)>;

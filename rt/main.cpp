@@ -8,7 +8,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -49,6 +51,11 @@ constexpr const char* kUsage = R"(usage: sai-rt --robot NAME|FILE [options]
   --hal sim|mock|canopen  hardware backend (default sim: the digital twin; mock: ideal plant;
                           canopen: CiA 402 drives over SocketCAN, needs --hal-config)
   --hal-config FILE       backend configuration (canopen: config/hal/*.yaml, docs/canopen.md)
+  --liquid NAME           sim only: the arm with the wrist F/T sensor holds a container of this
+                          liquid (liquids/NAME.yaml), simulated by RRS-PL in its own thread
+                          (docs/liquids.md "The twin pours"); a receiving bowl on the table
+  --container NAME        the held container (containers/NAME.yaml; default cup)
+  --fill-g G              liquid in it at start (default 250 g)
   --rate HZ               servo rate (default: the robot's servo.rate_hz, 1000)
   --duration S            run for S seconds, then stop the arm and exit (default 5; 0 = until
                           SIGINT/SIGTERM)
@@ -125,6 +132,7 @@ struct Args {
   double state_rate = 250.0;
   std::optional<double> host_timeout_ms;
   std::vector<sim::FaultSpec> inject;
+  std::map<std::string, std::string> sim_options;  // --liquid, --container, --fill-g
 };
 
 Result<Args> parse_args(int argc, char** argv) {
@@ -175,6 +183,8 @@ Result<Args> parse_args(int argc, char** argv) {
       a.inject.push_back(*spec);
     } else if (f == "--hal-config") {
       a.hal_config = *v;
+    } else if (f == "--liquid" || f == "--container" || f == "--fill-g") {
+      a.sim_options[f.substr(2)] = *v;
     } else if (f == "--script") {
       a.script = *v;
     } else if (f == "--arm") {
@@ -293,6 +303,10 @@ Result<Args> parse_args(int argc, char** argv) {
     return make_error(ErrorCode::kInvalidArgument,
                       "--hal-config is only read by --hal canopen (this run uses --hal " + a.hal + ")");
   }
+  if (!a.sim_options.empty() && a.hal != "sim") {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "--" + a.sim_options.begin()->first + " is only for --hal sim (the twin)");
+  }
   if (a.rt_keys && !a.host_endpoint) {
     return make_error(ErrorCode::kInvalidArgument, "--rt-keys needs --host or --host-endpoint");
   }
@@ -311,6 +325,7 @@ struct ArmRig {
   std::uint64_t dumped = 0;  // faults dumped so far
   std::unique_ptr<sim::FaultTrigger> fault_trigger;  // with --inject for this arm
   std::vector<sim::FaultSpec> faults;
+  std::function<double()> liquid_realtime_factor;  // sim --liquid: the held liquid's
 };
 
 std::string fmt_summary(const realtime::LatencyHistogram::Summary& s) {
@@ -397,6 +412,7 @@ int run(const Args& args) {
     bc.hal_config = args.hal_config;
     bc.rate_hz = rate;
     bc.seed = args.seed;
+    bc.options = args.sim_options;
     auto backend = hal::make_arm(args.hal, bc);
     if (!backend) {
       std::cerr << "sai-rt: --hal " << args.hal << ": " << backend.error().message << "\n";
@@ -406,6 +422,7 @@ int run(const Args& args) {
     const double stale_window_ms = backend->stale_window_ms;
     rig.arm = std::move(backend->arm);
     rig.ft = std::move(backend->ft);
+    rig.liquid_realtime_factor = std::move(backend->liquid_realtime_factor);
     const bool has_ft = rig.ft != nullptr && model->ft_sensor &&
                         model->ft_sensor->arm == static_cast<int>(i);
     for (const auto& spec : args.inject) {
@@ -578,7 +595,8 @@ int run(const Args& args) {
     }
     std::vector<rt::CommsArm> carms;
     for (std::size_t i = 0; i < rigs.size(); ++i) {
-      carms.push_back({&model->arms[i], rigs[i].loop.get(), rigs[i].planner_thread.get()});
+      carms.push_back({&model->arms[i], rigs[i].loop.get(), rigs[i].planner_thread.get(),
+                       rigs[i].liquid_realtime_factor});
     }
     rt::CommsOptions co;
     co.endpoint = *args.host_endpoint;

@@ -10,7 +10,10 @@ foreach(dir liquid pour train app)
   endif()
 endforeach()
 
-# The `sim` HAL backend's registration (hal/registry.hpp). An object library, so that its static
-# registrar is always linked into the binaries that list it (sai-rt, tests, benches).
-add_library(sai_sim_backend OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/backend/sim_backend.cpp)
-target_link_libraries(sai_sim_backend PUBLIC sai_sim sai_hal sai_shared)
+# The `sim` HAL backend's registration (hal/registry.hpp) and the held liquid (backend/
+# liquid_twin.*, PBF from liquid/). An object library, so that its static registrar is always
+# linked into the binaries that list it (sai-rt, tests, benches).
+add_library(sai_sim_backend OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/backend/sim_backend.cpp
+                                   ${CMAKE_CURRENT_SOURCE_DIR}/backend/liquid_twin.cpp)
+target_include_directories(sai_sim_backend PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(sai_sim_backend PUBLIC sai_pour sai_liquid sai_sim sai_hal sai_shared)

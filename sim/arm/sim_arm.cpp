@@ -51,6 +51,10 @@ hal::HalStatus SimArm::read(hal::ArmState& out) noexcept {
     }
   }
   last_ns_ = now;
+  JointFeed& feed = feed_.write_buffer();
+  feed.position = q_;
+  feed.stamp_ns = now;
+  feed_.publish();
   const double quantum = 2.0 * std::numbers::pi / params_.encoder_counts_per_rev;
   out.dof = dof_;
   for (int i = 0; i < dof_; ++i) {

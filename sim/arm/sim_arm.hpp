@@ -5,6 +5,8 @@
 // encoder-quantised positions and velocities with seeded Gaussian noise. The plant advances to
 // the clock's time on every read in sub-steps of at most `max_substep_s`, so a late read sees
 // the motion that really happened. Deterministic for a given seed and clock.
+// Joint feed: every read() also publishes the true joint positions and their time through a
+// triple buffer (wait-free), for one reader thread that follows the arm (the twin's liquid).
 #pragma once
 
 #include <cstdint>
@@ -12,6 +14,7 @@
 #include <random>
 
 #include "hal/arm.hpp"
+#include "shared/realtime/triple_buffer.hpp"
 #include "shared/robot/robot_model.hpp"
 
 namespace sai::sim {
@@ -23,6 +26,12 @@ struct SimArmParams {
   double velocity_noise_std = 2e-4;        // rad/s
   double max_substep_s = 0.0005;
   std::uint64_t seed = 1;
+};
+
+// True joint positions at stamp_ns (the plant's time), as published by SimArm::read.
+struct JointFeed {
+  hal::JointArray position{};
+  std::int64_t stamp_ns = 0;
 };
 
 inline constexpr std::uint32_t kFaultJointLimit = 0x100;  // + joint index
@@ -44,6 +53,8 @@ class SimArm : public hal::Arm {
   const hal::JointArray& true_position() const { return q_; }
   const hal::JointArray& true_velocity() const { return dq_; }
   bool faulted() const { return fault_code_ != 0; }
+  // The joint feed's reading side (one reader thread).
+  realtime::TripleBuffer<JointFeed>& joint_feed() { return feed_; }
 
  private:
   const robot::ArmModel& model_;
@@ -58,6 +69,7 @@ class SimArm : public hal::Arm {
   std::int64_t last_ns_ = 0;
   std::mt19937_64 rng_;
   std::normal_distribution<double> noise_{0.0, 1.0};
+  realtime::TripleBuffer<JointFeed> feed_;
 };
 
 }  // namespace sai::sim

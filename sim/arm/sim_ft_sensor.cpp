@@ -24,8 +24,10 @@ void SimFtSensor::ideal_wrench(std::span<const double> q, Eigen::Vector3d& force
   model_.chain.forward(q, fk_);
   const Eigen::Isometry3d sensor = fk_.link[static_cast<std::size_t>(mount_.link)] * mount_.pose_in_link;
   const Eigen::Vector3d g_sensor = sensor.linear().transpose() * params_.gravity;
-  force = params_.mass_kg * g_sensor + params_.force_bias + ext_force_;
-  torque = params_.com_m.cross(params_.mass_kg * g_sensor) + params_.torque_bias + ext_torque_;
+  const Eigen::Vector3d held = sensor.linear().transpose() * held_.force_world;
+  force = params_.mass_kg * g_sensor + params_.force_bias + ext_force_ + held;
+  torque = params_.com_m.cross(params_.mass_kg * g_sensor) + params_.torque_bias + ext_torque_ +
+           held_.point_sensor.cross(held);
 }
 
 hal::HalStatus SimFtSensor::read(hal::WrenchSample& out) noexcept {
@@ -38,6 +40,7 @@ hal::HalStatus SimFtSensor::read(hal::WrenchSample& out) noexcept {
   if (next_sample_ns_ == 0) next_sample_ns_ = now;
   while (next_sample_ns_ <= now) next_sample_ns_ += period_ns_;
 
+  if (held_in_.update()) held_ = held_in_.read();
   Eigen::Vector3d f;
   Eigen::Vector3d t;
   const auto& q = arm_.true_position();
