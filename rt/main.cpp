@@ -595,8 +595,7 @@ int run(const Args& args) {
     }
     std::vector<rt::CommsArm> carms;
     for (std::size_t i = 0; i < rigs.size(); ++i) {
-      carms.push_back({&model->arms[i], rigs[i].loop.get(), rigs[i].planner_thread.get(),
-                       rigs[i].liquid_realtime_factor});
+      carms.push_back({&model->arms[i], rigs[i].loop.get(), rigs[i].planner_thread.get()});
     }
     rt::CommsOptions co;
     co.endpoint = *args.host_endpoint;
@@ -608,6 +607,7 @@ int run(const Args& args) {
     }
     co.workspace = box;
     co.robot_name = model->name;
+    for (auto& rig : rigs) co.liquid_realtime_factor.push_back(rig.liquid_realtime_factor);
     co.state_rate_hz = args.state_rate;
     co.host_timeout_ms = args.host_timeout_ms.value_or(2.5 * model->servo.staleness_ms);
     comms = std::make_unique<rt::CommsThread>(std::move(carms), &servo, co);

@@ -572,8 +572,8 @@ void CommsThread::serve() {
           a->set_tare_g(sn.tare_g);
           a->set_flow_gps(sn.flow_gps);
         }
-        if (arms_[i].liquid_realtime_factor) {
-          a->set_liquid_realtime_factor(arms_[i].liquid_realtime_factor());
+        if (i < options_.liquid_realtime_factor.size() && options_.liquid_realtime_factor[i]) {
+          a->set_liquid_realtime_factor(options_.liquid_realtime_factor[i]());
         }
         a->set_cycle(sn.cycle);
         a->set_servo_stamp_ns(static_cast<std::uint64_t>(sn.stamp_ns));

@@ -47,9 +47,6 @@ struct CommsArm {
   const robot::ArmModel* model = nullptr;
   ServoLoop* loop = nullptr;
   PlannerThread* planner = nullptr;  // null: goals for this arm are rejected
-  // The simulated liquid's real-time factor (hal::ArmBackend::liquid_realtime_factor); empty
-  // when the arm carries none. Called from the comms thread only.
-  std::function<double()> liquid_realtime_factor;
 };
 
 struct CommsOptions {
@@ -62,6 +59,10 @@ struct CommsOptions {
   double state_rate_hz = 250.0;
   double stats_rate_hz = 1.0;
   double host_timeout_ms = 100.0;
+  // Per arm (index as in `arms`; missing or empty: none), the simulated liquid's real-time
+  // factor (hal::ArmBackend::liquid_realtime_factor) for ArmState.liquid_realtime_factor.
+  // Called from the comms thread only.
+  std::vector<std::function<double()>> liquid_realtime_factor;
 };
 
 struct CommsStats {
