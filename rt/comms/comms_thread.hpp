@@ -27,6 +27,7 @@
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -58,6 +59,10 @@ struct CommsOptions {
   double state_rate_hz = 250.0;
   double stats_rate_hz = 1.0;
   double host_timeout_ms = 100.0;
+  // Per arm (index as in `arms`; missing or empty: none), the simulated liquid's real-time
+  // factor (hal::ArmBackend::liquid_realtime_factor) for ArmState.liquid_realtime_factor.
+  // Called from the comms thread only.
+  std::vector<std::function<double()>> liquid_realtime_factor;
 };
 
 struct CommsStats {
