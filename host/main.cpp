@@ -2,6 +2,7 @@
 // (sessions, control lease, validation, rate limits, CURVE authentication) between operators
 // and sai-rt, with MODE_SHARED (Skill-CPD shared autonomy) when given --skills; `sai-host skills
 // ...` trains and evaluates Skill-CPD skills.
+#include <cmath>
 #include <csignal>
 #include <cstdlib>
 #include <iostream>
@@ -45,12 +46,19 @@ constexpr const char* kUsage = R"(usage: sai-host [serve] --robot NAME|FILE [--i
   --skills DIR       enable MODE_SHARED with the skill models DIR/*.hsmm.yaml
   --skill-config F   Skill-CPD parameters (default skills/skill_cpd.yaml in the search path)
   --policy P         shared-autonomy policy on a dropout: skill_cpd (default), standard, none
+  --record DIR       record every relayed stream and request into DIR/sai-*.mcap from start-up
+                     (docs/recording.md); `saictl record start|stop FILE.mcap` works without it
+  --record-max-mb N  start a new file after N MiB (default 0 = no limit)
+  --record-max-s S   start a new file after S seconds (default 0 = no limit)
+  --record-compression zstd|lz4|none   chunk compression (default zstd)
   -h, --help         this text
 )";
 
 int serve(int argc, char** argv, int first) {
   std::string robot_file, listen, rt, rt_keys, keys, config_file, skills_dir, skill_config;
   std::string policy = "skill_cpd";
+  std::string record_dir, record_compression = "zstd";
+  double record_max_mb = 0.0, record_max_s = 0.0;
   bool insecure = false;
   double duration = 0.0;
   for (int i = first; i < argc; ++i) {
@@ -78,6 +86,17 @@ int serve(int argc, char** argv, int first) {
     else if (f == "--skills") skills_dir = v;
     else if (f == "--skill-config") skill_config = v;
     else if (f == "--policy") policy = v;
+    else if (f == "--record") record_dir = v;
+    else if (f == "--record-compression") record_compression = v;
+    else if (f == "--record-max-mb" || f == "--record-max-s") {
+      char* end = nullptr;
+      const double d = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0' || !(d >= 0.0) || !std::isfinite(d)) {
+        std::cerr << "sai-host: " << f << ": '" << v << "' is not a number >= 0\n";
+        return 2;
+      }
+      (f == "--record-max-mb" ? record_max_mb : record_max_s) = d;
+    }
     else if (f == "--duration") {
       char* end = nullptr;
       duration = std::strtod(v.c_str(), &end);
@@ -148,6 +167,16 @@ int serve(int argc, char** argv, int first) {
   }
   opts.insecure = insecure;
   opts.rt_keys_dir = rt_keys;
+  auto compression = sai::mcap::parse_compression(record_compression);
+  if (!compression) {
+    std::cerr << "sai-host: --record-compression: " << compression.error().message << "\n";
+    return 2;
+  }
+  opts.recording.compression = *compression;
+  opts.recording.robot_file = *robot_path;
+  opts.recording.rotate_bytes = static_cast<std::uint64_t>(record_max_mb * 1024 * 1024);
+  opts.recording.rotate_ns = static_cast<std::int64_t>(record_max_s * 1e9);
+  opts.record_dir = record_dir;
   if (!insecure) {
     if (!keys.empty()) {
       opts.keys_dir = keys;

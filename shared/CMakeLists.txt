@@ -1,6 +1,7 @@
 # sai_shared: math, kinematics, robot models, config loading, RT primitives, filters.
 # May depend on Eigen and yaml-cpp (and liburdfdom for URDF chains) only (DESIGN.md §2).
 file(GLOB_RECURSE SAI_SHARED_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(FILTER SAI_SHARED_SOURCES EXCLUDE REGEX "/shared/mcap/")
 add_library(sai_shared STATIC ${SAI_SHARED_SOURCES})
 target_include_directories(sai_shared PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sai_shared PUBLIC Eigen3::Eigen yaml-cpp Threads::Threads
@@ -11,3 +12,12 @@ target_compile_definitions(sai_shared PUBLIC SAI_DEFAULT_DATA_DIR="${SAI_DEFAULT
 # installed binaries find their configs in /etc/sai and <prefix>/share/sai.
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/config/search_path.cpp PROPERTIES
   COMPILE_DEFINITIONS "SAI_BUILD_TREE_DIR=\"${PROJECT_BINARY_DIR}\";SAI_SOURCE_TREE_DIR=\"${PROJECT_SOURCE_DIR}\"")
+
+# sai_mcap: the MCAP recording format (writer, reader; issue 19 §1), its own library so that only
+# what records or reads recordings links zstd, lz4 and zlib (CRC-32).
+pkg_check_modules(SAI_ZSTD REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(SAI_LZ4 REQUIRED IMPORTED_TARGET liblz4)
+find_package(ZLIB REQUIRED)
+add_library(sai_mcap STATIC mcap/mcap_writer.cpp mcap/mcap_reader.cpp)
+target_include_directories(sai_mcap PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(sai_mcap PUBLIC sai_shared PRIVATE PkgConfig::SAI_ZSTD PkgConfig::SAI_LZ4 ZLIB::ZLIB)

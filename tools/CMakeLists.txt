@@ -19,3 +19,11 @@ target_link_libraries(sai-netem PRIVATE sai_netem)
 # sai-canopen: CANopen bring-up tool (emulate, scan, nmt, sdo, dump; issue 17 §3).
 add_executable(sai-canopen sai_canopen.cpp)
 target_link_libraries(sai-canopen PRIVATE sai_hal sai_shared)
+
+# sai-record: info / cat / export --csv / recover for MCAP recordings (issue 19 §1).
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(Protobuf REQUIRED)
+add_executable(sai-record sai_record.cpp)
+target_link_libraries(sai-record PRIVATE sai_mcap sai_shared protobuf::libprotobuf CLI11::CLI11
+                                         nlohmann_json::nlohmann_json)

@@ -7,6 +7,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -53,7 +54,13 @@ constexpr const char* kUsage = R"(usage: saictl [--insecure] [--server-key F --k
                                --drop-at F --drop-for S: send nothing for S seconds from
                                fraction F of the trajectory (a simulated network dropout)
   watch [--duration S]         print telemetry (10 Hz)
-  record FILE [--duration S]   write telemetry to FILE (JSON lines)
+  record FILE [--duration S]   write telemetry to FILE (JSON lines, on this machine)
+  record start FILE.mcap | stop | status
+                               sai-host records every stream it relays and every request into
+                               FILE.mcap on ITS machine (docs/recording.md; `sai-record info`)
+  replay FILE.mcap [--speed X] | replay --stop
+                               sai-host re-publishes a recording on its machine as telemetry
+                               (observers see it as live; needs the lease)
   bench [--arm A] [--rate HZ] [--duration S] [--json]
                                stream jog samples at HZ: end-to-end latency (sample sent ->
                                servo command applied, by sequence number) and loss
@@ -623,6 +630,59 @@ int cmd_watch(Client& c, const Opts& o, bool record) {
   return 0;
 }
 
+// record start|stop|status, replay: requests to sai-host's recorder (issue 19 §1).
+int print_record_status(const v1::RecordStatus& s, const char* what) {
+  std::printf("%s: %s %s: %llu messages, %llu chunks, %llu bytes, %llu dropped%s%s\n", what,
+              s.recording() ? "recording" : "not recording", s.path().c_str(),
+              static_cast<unsigned long long>(s.messages()),
+              static_cast<unsigned long long>(s.chunks()), static_cast<unsigned long long>(s.bytes()),
+              static_cast<unsigned long long>(s.dropped()), s.last_error().empty() ? "" : "; error: ",
+              s.last_error().c_str());
+  return 0;
+}
+
+int cmd_record_control(Client& c, const Opts& o) {
+  v1::Frame f;
+  auto* rc = f.mutable_record_control();
+  const std::string& action = o.pos[0];
+  if (action == "start") {
+    if (o.pos.size() != 2) {
+      std::cerr << "saictl record start FILE.mcap\n";
+      return 2;
+    }
+    rc->set_action(v1::RecordControl::START);
+    rc->set_path(std::filesystem::absolute(o.pos[1]).string());
+  } else if (action == "stop" || action == "status") {
+    rc->set_action(action == "stop" ? v1::RecordControl::STOP : v1::RecordControl::STATUS);
+  }
+  auto r = c.request(f);
+  if (!r) return fail(r.error());
+  if (r->has_error()) return fail({ErrorCode::kInvalidArgument, client::describe(r->error())});
+  if (!r->has_record_status()) return fail({ErrorCode::kInternal, "sai-host sent no RecordStatus"});
+  return print_record_status(r->record_status(), ("record " + action).c_str());
+}
+
+int cmd_replay(Client& c, const Opts& o) {
+  v1::Frame f;
+  auto* rp = f.mutable_replay();
+  if (o.kv.contains("stop")) {
+    rp->set_stop(true);
+  } else {
+    if (o.pos.size() != 1) {
+      std::cerr << "saictl replay FILE.mcap [--speed X] | saictl replay --stop\n";
+      return 2;
+    }
+    rp->set_path(std::filesystem::absolute(o.pos[0]).string());
+    rp->set_speed(num(o, "speed", 1.0));
+  }
+  auto l = c.acquire_lease();
+  if (!l) return fail(l.error());
+  auto r = c.simple(f);
+  if (!r) return fail(r.error());
+  std::printf("%s\n", rp->stop() ? "replay stopped" : ("replaying " + rp->path()).c_str());
+  return 0;
+}
+
 int cmd_bench(Client& c, const Opts& o) {
   const std::string arm = str(o, "arm", c.welcome().arms(0));
   const double rate = num(o, "rate", 1000.0), dur = num(o, "duration", 5.0);
@@ -744,6 +804,7 @@ int main(int argc, char** argv) {
     if (a == "--json") { o.json = true; continue; }
     if (a == "--shared") { o.kv["shared"] = "1"; continue; }
     if (a == "--force") { o.kv["force"] = "1"; continue; }
+    if (a == "--stop") { o.kv["stop"] = "1"; continue; }
     if (a.rfind("--", 0) == 0) {
       if (i + 1 >= argc) {
         std::cerr << "saictl: " << a << " needs a value (see --help)\n";
@@ -779,12 +840,18 @@ int main(int argc, char** argv) {
   }
   static const std::vector<std::string> kCommands{"status", "lease", "goal", "jog",
                                                   "estop", "reset", "cancel", "stream",
-                                                  "watch", "record", "bench"};
+                                                  "watch", "record", "bench",
+                                                  "replay"};
   if (std::find(kCommands.begin(), kCommands.end(), o.command) == kCommands.end()) {
     std::cerr << "saictl: unknown command '" << o.command << "' (see --help)\n";
     return 2;
   }
-  if (o.command == "status" || o.command == "watch" || o.command == "record") o.c.role = v1::ROLE_OBSERVER;
+  const bool record_control = o.command == "record" && !o.pos.empty() &&
+                              (o.pos[0] == "start" || o.pos[0] == "stop" || o.pos[0] == "status");
+  if (o.command == "status" || o.command == "watch" ||
+      (o.command == "record" && (!record_control || o.pos[0] == "status"))) {
+    o.c.role = v1::ROLE_OBSERVER;
+  }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   auto c = Client::connect(o.c);
@@ -796,7 +863,9 @@ int main(int argc, char** argv) {
   if (o.command == "jog") return cmd_jog(cl, o);
   if (o.command == "stream") return cmd_stream(cl, o);
   if (o.command == "watch") return cmd_watch(cl, o, false);
+  if (record_control) return cmd_record_control(cl, o);
   if (o.command == "record") return cmd_watch(cl, o, true);
+  if (o.command == "replay") return cmd_replay(cl, o);
   if (o.command == "bench") return cmd_bench(cl, o);
   v1::Frame f;
   if (o.command == "estop") {

@@ -7,6 +7,7 @@
 #include <zmq.hpp>
 
 #include "host/gateway/gateway_core.hpp"
+#include "host/record/replay.hpp"
 #include "proto/codec.hpp"
 #include "proto/curve_keys.hpp"
 #include "proto/endpoint.hpp"
@@ -30,6 +31,65 @@ struct Gateway::Impl {
   std::uint64_t rt_seq = 0;
   GatewayStats stats;
   std::map<std::string, bool> delimited;  // per client id: REQ-style empty delimiter frame
+  std::unique_ptr<record::Recorder> recorder;  // issue 19: never blocks this thread
+  record::Replayer replayer;
+
+  static std::int64_t wall_ns() {
+    timespec ts{};
+    clock_gettime(CLOCK_REALTIME, &ts);
+    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+  }
+  void record_request(const std::string& id, const void* data, std::size_t size,
+                      const v1::Frame& reply) {
+    if (!recorder->recording()) return;
+    const ClientRecord* c = core.client(id);
+    (void)recorder->offer_request(id, c != nullptr ? c->name : "", data, size, reply, wall_ns());
+  }
+  // RecordControl / Replay, after GatewayCore's session and role checks.
+  v1::Frame control(const v1::Frame& f) {
+    v1::Frame r;
+    auto fail = [&](v1::Error::Code code, const std::string& msg) {
+      *r.mutable_error() = proto::wire_error(code, msg);
+      return r;
+    };
+    if (f.has_replay()) {
+      if (f.replay().stop()) {
+        replayer.stop();
+        r.mutable_ok()->set_detail("replay stopped");
+        return r;
+      }
+      const double speed = f.replay().speed() == 0.0 ? 1.0 : f.replay().speed();
+      if (auto s = replayer.start(f.replay().path(), speed); !s) {
+        return fail(v1::Error::OUT_OF_RANGE, "replay: " + s.error().message);
+      }
+      r.mutable_ok()->set_detail("replaying " + f.replay().path() + " at speed " +
+                                 std::to_string(speed));
+      return r;
+    }
+    const auto& rc = f.record_control();
+    switch (rc.action()) {
+      case v1::RecordControl::START: {
+        if (rc.path().empty()) return fail(v1::Error::OUT_OF_RANGE, "record start: give the .mcap path");
+        if (auto s = recorder->start(rc.path()); !s) {
+          return fail(v1::Error::OUT_OF_RANGE, "record start: " + s.error().message);
+        }
+        *r.mutable_record_status() = recorder->status();
+        return r;
+      }
+      case v1::RecordControl::STOP: {
+        if (!recorder->recording()) {
+          return fail(v1::Error::OUT_OF_RANGE, "record stop: not recording");
+        }
+        *r.mutable_record_status() = recorder->stop();
+        return r;
+      }
+      case v1::RecordControl::STATUS:
+        *r.mutable_record_status() = recorder->status();
+        return r;
+      default:
+        return fail(v1::Error::OUT_OF_RANGE, "record_control.action must be START, STOP or STATUS");
+    }
+  }
 
   void reply(const std::string& id, v1::Frame& f) {
     proto::stamp(f, "sai-host", 0);
@@ -215,8 +275,18 @@ Result<std::unique_ptr<Gateway>> Gateway::create(GatewayOptions options,
     if (!sm) return std::unexpected(sm.error());
     shared = std::move(*sm);
   }
+  options.recording.robot_name = model.name;
+  options.recording.arms.clear();
+  for (const auto& a : model.arms) options.recording.arms.push_back(a.name);
   auto impl = std::make_unique<Impl>(std::move(options), model);
   if (shared) impl->core.enable_shared(std::move(shared));
+  impl->recorder = std::make_unique<record::Recorder>(impl->options.recording);
+  impl->core.set_control_handler([p = impl.get()](const v1::Frame& f) { return p->control(f); });
+  if (!impl->options.record_dir.empty()) {
+    if (auto r = impl->recorder->start_directory(impl->options.record_dir); !r) {
+      return std::unexpected(r.error());
+    }
+  }
   impl->ops = *ops;
   impl->rt = *rt;
   impl->allowlist = std::move(allow);
@@ -325,6 +395,7 @@ void Gateway::run(const std::atomic<bool>& stop) {
           reply = im.core.on_request(id, peer, payload.data(), payload.size(), now, to_rt);
         }
         if (reply.has_error()) ++im.stats.errors;
+        im.record_request(id, payload.data(), payload.size(), reply);
         if (im.delimited.size() < 4096 || im.delimited.count(id) != 0) im.delimited[id] = delimited;
         // A reply with no body is deferred (e-stop: sent once sai-rt shows the latch).
         if (reply.body_case() != v1::Frame::BODY_NOT_SET) im.reply(id, reply);
@@ -339,7 +410,9 @@ void Gateway::run(const std::atomic<bool>& stop) {
         if (!f) continue;
         ++im.stats.from_rt;
         im.core.on_rt_frame(*f, realtime::monotonic_ns());
-        (void)im.pub.send(m, zmq::send_flags::dontwait);
+        if (im.recorder->recording()) (void)im.recorder->offer_frame(*f, Impl::wall_ns());
+        // While a recording is replayed, observers see the replay instead.
+        if (!im.replayer.active()) (void)im.pub.send(m, zmq::send_flags::dontwait);
       }
     } catch (const zmq::error_t& e) {
       if (e.num() == EINTR) continue;
@@ -351,6 +424,7 @@ void Gateway::run(const std::atomic<bool>& stop) {
     im.core.drain_replies(deferred);
     for (auto& [id, f] : deferred) {
       if (f.has_error()) ++im.stats.errors;
+      im.record_request(id, nullptr, 0, f);
       im.reply(id, f);
     }
     if (now >= next_hb) {
@@ -362,8 +436,12 @@ void Gateway::run(const std::atomic<bool>& stop) {
     for (auto& f : to_rt) im.send_rt(f);
     to_rt.clear();
     im.core.drain_telemetry(to_ops);
-    for (auto& f : to_ops) {
+    const std::size_t own = to_ops.size();
+    im.replayer.due(now, to_ops);
+    for (std::size_t k = 0; k < to_ops.size(); ++k) {
+      auto& f = to_ops[k];
       proto::stamp(f, "sai-host", 0);
+      if (k < own && im.recorder->recording()) (void)im.recorder->offer_frame(f, Impl::wall_ns());
       const std::string out = proto::encode(f);
       try {
         (void)im.pub.send(zmq::buffer(out), zmq::send_flags::dontwait);

@@ -19,6 +19,7 @@
 
 #include "host/gateway/gateway_config.hpp"
 #include "host/gateway/shared_mode.hpp"
+#include "host/record/recorder.hpp"
 #include "shared/error.hpp"
 #include "shared/robot/robot_model.hpp"
 
@@ -31,6 +32,11 @@ struct GatewayOptions {
   std::filesystem::path rt_keys_dir;  // CURVE on the sai-rt link: host.key, rt.pub; empty: none
   // MODE_SHARED: skill models and config (its `config` is replaced by config.shared).
   std::optional<SharedModeOptions> shared;
+  // Recording (issue 19, docs/recording.md): the recorder behind `saictl record start|stop`
+  // (robot name and arms are filled in from the model) and, when record_dir is set, a rotating
+  // recording from start-up (sai-host --record DIR).
+  record::RecorderOptions recording;
+  std::filesystem::path record_dir;
 };
 
 struct GatewayStats {

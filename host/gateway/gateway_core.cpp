@@ -477,6 +477,20 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
       to_rt.push_back(f);
       return ok_reply();
     }
+    case v1::Frame::kRecordControl:
+    case v1::Frame::kReplay: {
+      if (f.has_replay()) {
+        if (auto e = need_lease()) return *e;
+      } else if (f.record_control().action() != v1::RecordControl::STATUS &&
+                 c.role != v1::ROLE_OPERATOR) {
+        return err(E::NOT_PERMITTED, "starting or stopping a recording is an operator action; "
+                                     "this session is an observer");
+      }
+      if (!control_) return err(E::UNSUPPORTED, "this sai-host has no recorder");
+      v1::Frame r = control_(f);
+      if (r.has_error()) return error_reply(c, r.error());
+      return r;
+    }
     default:
       return err(E::UNSUPPORTED, std::string("'") + proto::body_name(f) +
                                      "' is not a request a client may send");

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -88,6 +89,11 @@ class GatewayCore {
   // Makes MODE_SHARED available (sai-host --skills DIR).
   void enable_shared(std::unique_ptr<SharedMode> shared) { shared_ = std::move(shared); }
   const SharedMode* shared() const { return shared_.get(); }
+  // RecordControl and Replay requests go to this handler once the session and role checks
+  // passed (START / STOP: operator role; STATUS: any session; Replay: the lease). The Gateway
+  // sets it; without one they are UNSUPPORTED. An Error reply is counted as any other.
+  using ControlHandler = std::function<v1::Frame(const v1::Frame&)>;
+  void set_control_handler(ControlHandler h) { control_ = std::move(h); }
 
   v1::Status status(std::int64_t now_ns) const;
   const ClientRecord* client(const std::string& id) const;
@@ -133,6 +139,7 @@ class GatewayCore {
   std::vector<PendingEstop> pending_estops_;
   std::vector<std::pair<std::string, v1::Frame>> replies_;
   std::uint64_t shared_goals_refused_ = 0;
+  ControlHandler control_;
 };
 
 }  // namespace sai::host
