@@ -22,6 +22,9 @@ PACKAGES=(
   # Recording (MCAP chunks: zstd, lz4), the Foxglove WebSocket server (Boost.Beast), PNG output,
   # plots, and load for the latency suite.
   libzstd-dev liblz4-dev libboost-dev libpng-dev python3-matplotlib stress-ng
+  # The recording checks with the official MCAP reader (tests/record: npm ci of pinned packages);
+  # npm itself is added below only when missing (NodeSource's nodejs bundles it).
+  nodejs
 )
 
 missing=()
@@ -30,6 +33,8 @@ for p in "${PACKAGES[@]}"; do
     missing+=("$p")
   fi
 done
+
+if ! command -v npm >/dev/null 2>&1; then missing+=(npm); fi
 
 if [ ${#missing[@]} -eq 0 ]; then
   echo "setup: all ${#PACKAGES[@]} packages present"

@@ -85,5 +85,8 @@ if(SAI_SYSTEM_PYTHON AND TARGET sai-host AND TARGET sai-rt AND TARGET sai_proto_
                        ENVIRONMENT "PYTHONPATH=${SAI_PROTO_PY_DIR}:${PROJECT_SOURCE_DIR}/tools/python")
 endif()
 
+# Recording: the official MCAP reader on real recordings (tests/record/CMakeLists.txt).
+add_subdirectory(record)
+
 # Deployment: rt-check, install layout, packages, services (tests/deploy/CMakeLists.txt).
 add_subdirectory(deploy)
