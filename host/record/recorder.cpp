@@ -290,6 +290,16 @@ void Recorder::run() {
     const bool stopping = stop_.load();
     Result<void> r;
     for (const auto& it : batch) {
+      // Directory mode: a new file once this one is big (written + open chunk) or old enough.
+      if (!dir_.empty() &&
+          ((options_.rotate_bytes > 0 &&
+            writer_->stats().bytes + writer_->pending_chunk_bytes() >= options_.rotate_bytes) ||
+           (options_.rotate_ns > 0 &&
+            realtime::monotonic_ns() - file_opened_ns_ >= options_.rotate_ns))) {
+        r = close_file();
+        if (r) r = open_file({});
+        if (!r) break;
+      }
       r = write_item(it);
       if (!r) break;
     }
@@ -299,12 +309,6 @@ void Recorder::run() {
     if (r && now - last_flush_ns_ >= options_.flush_interval_ns) {
       r = writer_->flush_chunk();
       last_flush_ns_ = now;
-    }
-    if (r && !dir_.empty() && !stopping &&
-        ((options_.rotate_bytes > 0 && writer_->stats().bytes >= options_.rotate_bytes) ||
-         (options_.rotate_ns > 0 && now - file_opened_ns_ >= options_.rotate_ns))) {
-      r = close_file();
-      if (r) r = open_file({});
     }
     if (r && writer_) {
       std::lock_guard lk(status_mu_);
