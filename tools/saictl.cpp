@@ -678,6 +678,7 @@ int cmd_replay(Client& c, const Opts& o) {
   auto l = c.acquire_lease();
   if (!l) return fail(l.error());
   auto r = c.simple(f);
+  (void)c.release_lease();
   if (!r) return fail(r.error());
   std::printf("%s\n", rp->stop() ? "replay stopped" : ("replaying " + rp->path()).c_str());
   return 0;
