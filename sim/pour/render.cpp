@@ -1,43 +1,14 @@
 #include "sim/pour/render.hpp"
 
+#include <png.h>
+
 #include <algorithm>
-#include <array>
 #include <cmath>
-#include <fstream>
+#include <string>
 
 #include "shared/io/atomic_file.hpp"
 
 namespace sai::sim::pour {
-namespace {
-
-std::uint32_t crc32(const std::uint8_t* d, std::size_t n, std::uint32_t crc = 0) {
-  static const std::array<std::uint32_t, 256> table = [] {
-    std::array<std::uint32_t, 256> t{};
-    for (std::uint32_t i = 0; i < 256; ++i) {
-      std::uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  crc = ~crc;
-  for (std::size_t i = 0; i < n; ++i) crc = table[(crc ^ d[i]) & 0xFFu] ^ (crc >> 8);
-  return ~crc;
-}
-
-void put32(std::vector<std::uint8_t>& v, std::uint32_t x) {
-  for (int s = 24; s >= 0; s -= 8) v.push_back(static_cast<std::uint8_t>(x >> s));
-}
-
-void chunk(std::vector<std::uint8_t>& out, const char* type, const std::vector<std::uint8_t>& data) {
-  put32(out, static_cast<std::uint32_t>(data.size()));
-  std::vector<std::uint8_t> td(type, type + 4);
-  td.insert(td.end(), data.begin(), data.end());
-  out.insert(out.end(), td.begin(), td.end());
-  put32(out, crc32(td.data(), td.size()));
-}
-
-}  // namespace
 
 Image::Image(int width, int height, Rgb bg)
     : w_(width), h_(height), px_(static_cast<std::size_t>(width * height * 3)) {
@@ -85,44 +56,26 @@ void Image::rect(int x0, int y0, int x1, int y1, Rgb c) {
 }
 
 Result<void> Image::write_png(const std::filesystem::path& file) const {
-  std::vector<std::uint8_t> raw;
-  raw.reserve(static_cast<std::size_t>((w_ * 3 + 1) * h_));
-  for (int y = 0; y < h_; ++y) {
-    raw.push_back(0);  // filter: none
-    const auto* row = &px_[static_cast<std::size_t>(3 * y * w_)];
-    raw.insert(raw.end(), row, row + 3 * w_);
+  // libpng's simplified API: 8-bit RGB rows, zlib-compressed, CRCs by libpng.
+  png_image img{};
+  img.version = PNG_IMAGE_VERSION;
+  img.width = static_cast<png_uint_32>(w_);
+  img.height = static_cast<png_uint_32>(h_);
+  img.format = PNG_FORMAT_RGB;
+  png_alloc_size_t size = 0;
+  if (!png_image_write_to_memory(&img, nullptr, &size, 0, px_.data(), 0, nullptr)) {
+    return make_error(ErrorCode::kInternal, file.string() + ": libpng: " + img.message);
   }
-  // zlib stream with stored (uncompressed) deflate blocks.
-  std::vector<std::uint8_t> z = {0x78, 0x01};
-  std::size_t pos = 0;
-  do {
-    const std::size_t len = std::min<std::size_t>(65535, raw.size() - pos);
-    const bool last = pos + len == raw.size();
-    z.push_back(last ? 1 : 0);
-    z.push_back(static_cast<std::uint8_t>(len & 0xFF));
-    z.push_back(static_cast<std::uint8_t>(len >> 8));
-    z.push_back(static_cast<std::uint8_t>(~len & 0xFF));
-    z.push_back(static_cast<std::uint8_t>((~len >> 8) & 0xFF));
-    z.insert(z.end(), raw.begin() + static_cast<std::ptrdiff_t>(pos),
-             raw.begin() + static_cast<std::ptrdiff_t>(pos + len));
-    pos += len;
-  } while (pos < raw.size());
-  std::uint32_t a = 1, b = 0;
-  for (std::uint8_t c : raw) {
-    a = (a + c) % 65521u;
-    b = (b + a) % 65521u;
+  std::string out(size, '\0');
+  if (!png_image_write_to_memory(&img, out.data(), &size, 0, px_.data(), 0, nullptr)) {
+    return make_error(ErrorCode::kInternal, file.string() + ": libpng: " + img.message);
   }
-  put32(z, (b << 16) | a);
-  std::vector<std::uint8_t> out = {0x89, 'P', 'N', 'G', 0x0D, 0x0A, 0x1A, 0x0A};
-  std::vector<std::uint8_t> ihdr;
-  put32(ihdr, static_cast<std::uint32_t>(w_));
-  put32(ihdr, static_cast<std::uint32_t>(h_));
-  ihdr.insert(ihdr.end(), {8, 2, 0, 0, 0});  // 8-bit RGB
-  chunk(out, "IHDR", ihdr);
-  chunk(out, "IDAT", z);
-  chunk(out, "IEND", {});
-  return io::write_file_atomic(
-      file, std::string_view(reinterpret_cast<const char*>(out.data()), out.size()));
+  out.resize(size);
+  png_image_free(&img);
+  if (auto w = io::write_file_atomic(file, out); !w) {
+    return make_error(w.error().code, file.string() + ": " + w.error().message);
+  }
+  return {};
 }
 
 Image render_side_view(const PourScene& scene) {

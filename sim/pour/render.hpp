@@ -1,5 +1,5 @@
-// Side-view rendering of the pouring scene (PNG, no external libraries: stored-deflate zlib
-// streams) and a mass-versus-time plot. The view is the world x-z plane: particles as discs
+// Side-view rendering of the pouring scene (PNG files written by libpng, atomically) and a
+// mass-versus-time plot. The view is the world x-z plane: particles as discs
 // coloured by speed, containers as their y = 0 cross-section outlines, the table as a line.
 #pragma once
 
