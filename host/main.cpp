@@ -51,6 +51,9 @@ constexpr const char* kUsage = R"(usage: sai-host [serve] --robot NAME|FILE [--i
   --record-max-mb N  start a new file after N MiB (default 0 = no limit)
   --record-max-s S   start a new file after S seconds (default 0 = no limit)
   --record-compression zstd|lz4|none   chunk compression (default zstd)
+  --foxglove-port N  serve the Foxglove WebSocket protocol on N (0 = any free port) for a live
+                     3-D view in Foxglove Studio (docs/recording.md); default: off
+  --foxglove-address A  its address (default 127.0.0.1, loopback)
   -h, --help         this text
 )";
 
@@ -59,6 +62,7 @@ int serve(int argc, char** argv, int first) {
   std::string policy = "skill_cpd";
   std::string record_dir, record_compression = "zstd";
   double record_max_mb = 0.0, record_max_s = 0.0;
+  std::string foxglove_port, foxglove_address = "127.0.0.1";
   bool insecure = false;
   double duration = 0.0;
   for (int i = first; i < argc; ++i) {
@@ -87,6 +91,8 @@ int serve(int argc, char** argv, int first) {
     else if (f == "--skill-config") skill_config = v;
     else if (f == "--policy") policy = v;
     else if (f == "--record") record_dir = v;
+    else if (f == "--foxglove-port") foxglove_port = v;
+    else if (f == "--foxglove-address") foxglove_address = v;
     else if (f == "--record-compression") record_compression = v;
     else if (f == "--record-max-mb" || f == "--record-max-s") {
       char* end = nullptr;
@@ -177,6 +183,21 @@ int serve(int argc, char** argv, int first) {
   opts.recording.rotate_bytes = static_cast<std::uint64_t>(record_max_mb * 1024 * 1024);
   opts.recording.rotate_ns = static_cast<std::int64_t>(record_max_s * 1e9);
   opts.record_dir = record_dir;
+  if (!foxglove_port.empty()) {
+    char* end = nullptr;
+    const long port = std::strtol(foxglove_port.c_str(), &end, 10);
+    if (end == foxglove_port.c_str() || *end != '\0' || port < 0 || port > 65535) {
+      std::cerr << "sai-host: --foxglove-port: '" << foxglove_port << "' is not a port 0..65535\n";
+      return 2;
+    }
+    sai::host::foxglove::FoxgloveOptions fo;
+    fo.port = static_cast<std::uint16_t>(port);
+    fo.address = foxglove_address;
+    opts.foxglove = fo;
+  } else if (foxglove_address != "127.0.0.1") {
+    std::cerr << "sai-host: --foxglove-address needs --foxglove-port\n";
+    return 2;
+  }
   if (!insecure) {
     if (!keys.empty()) {
       opts.keys_dir = keys;

@@ -25,6 +25,22 @@ foreach(p ${SAI_PROTO_FILES})
   list(APPEND SAI_PROTO_SRCS ${cc})
   list(APPEND SAI_PROTO_PY ${py})
 endforeach()
+# The Foxglove schemas sai publishes (foxglove/*.proto, issue 19 §2): C++ only.
+file(GLOB SAI_FOXGLOVE_PROTO_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/*.proto)
+set(SAI_FOXGLOVE_SRCS)
+set(SAI_FOXGLOVE_HDRS)
+foreach(p ${SAI_FOXGLOVE_PROTO_FILES})
+  get_filename_component(stem ${p} NAME_WE)
+  list(APPEND SAI_FOXGLOVE_SRCS ${SAI_PROTO_GEN_DIR}/foxglove/${stem}.pb.cc)
+  list(APPEND SAI_FOXGLOVE_HDRS ${SAI_PROTO_GEN_DIR}/foxglove/${stem}.pb.h)
+endforeach()
+add_custom_command(
+  OUTPUT ${SAI_FOXGLOVE_SRCS} ${SAI_FOXGLOVE_HDRS}
+  COMMAND ${SAI_PROTOC} -I ${CMAKE_CURRENT_SOURCE_DIR} --cpp_out=${SAI_PROTO_GEN_DIR} ${SAI_FOXGLOVE_PROTO_FILES}
+  DEPENDS ${SAI_FOXGLOVE_PROTO_FILES}
+  COMMENT "protoc foxglove/*.proto"
+  VERBATIM)
+list(APPEND SAI_PROTO_SRCS ${SAI_FOXGLOVE_SRCS})
 set_source_files_properties(${SAI_PROTO_SRCS} PROPERTIES COMPILE_OPTIONS "-Wno-error;-w")
 
 pkg_check_modules(SAI_PROTO_ZMQ REQUIRED IMPORTED_TARGET libzmq)

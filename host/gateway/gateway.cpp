@@ -33,6 +33,7 @@ struct Gateway::Impl {
   std::map<std::string, bool> delimited;  // per client id: REQ-style empty delimiter frame
   std::unique_ptr<record::Recorder> recorder;  // issue 19: never blocks this thread
   record::Replayer replayer;
+  std::unique_ptr<foxglove::FoxgloveServer> fox;  // issue 19 §2: never blocks this thread
 
   static std::int64_t wall_ns() {
     timespec ts{};
@@ -123,6 +124,7 @@ struct Gateway::Impl {
   Impl(GatewayOptions o, const robot::RobotModel& m) : options(std::move(o)), core(options.config, m) {}
 
   void send_rt(v1::Frame& f) {
+    if (fox && f.has_obstacles()) fox->publish(f, wall_ns());
     proto::stamp(f, proto::kHostSource, ++rt_seq);
     const std::string s = proto::encode(f);
     try {
@@ -282,6 +284,11 @@ Result<std::unique_ptr<Gateway>> Gateway::create(GatewayOptions options,
   if (shared) impl->core.enable_shared(std::move(shared));
   impl->recorder = std::make_unique<record::Recorder>(impl->options.recording);
   impl->core.set_control_handler([p = impl.get()](const v1::Frame& f) { return p->control(f); });
+  if (impl->options.foxglove) {
+    auto fx = foxglove::FoxgloveServer::start(*impl->options.foxglove, model);
+    if (!fx) return std::unexpected(fx.error());
+    impl->fox = std::move(*fx);
+  }
   if (!impl->options.record_dir.empty()) {
     if (auto r = impl->recorder->start_directory(impl->options.record_dir); !r) {
       return std::unexpected(r.error());
@@ -344,8 +351,13 @@ std::string Gateway::describe() const {
                                     " observer key(s)") +
          (sh != nullptr ? ", shared mode with " + std::to_string(sh->arbitrator().models().size()) +
                               " skills (" + std::string(skill::to_string(sh->policy())) + ")"
-                        : "");
+                        : "") +
+         (im.fox ? ", Foxglove WebSocket ws://" + im.options.foxglove->address + ":" +
+                       std::to_string(im.fox->port())
+                 : "");
 }
+
+std::uint16_t Gateway::foxglove_port() const { return impl_->fox ? impl_->fox->port() : 0; }
 
 const std::vector<std::string>& Gateway::warnings() const { return impl_->warnings; }
 
@@ -412,7 +424,10 @@ void Gateway::run(const std::atomic<bool>& stop) {
         im.core.on_rt_frame(*f, realtime::monotonic_ns());
         if (im.recorder->recording()) (void)im.recorder->offer_frame(*f, Impl::wall_ns());
         // While a recording is replayed, observers see the replay instead.
-        if (!im.replayer.active()) (void)im.pub.send(m, zmq::send_flags::dontwait);
+        if (!im.replayer.active()) {
+          (void)im.pub.send(m, zmq::send_flags::dontwait);
+          if (im.fox) im.fox->publish(*f, Impl::wall_ns());
+        }
       }
     } catch (const zmq::error_t& e) {
       if (e.num() == EINTR) continue;
@@ -442,6 +457,7 @@ void Gateway::run(const std::atomic<bool>& stop) {
       auto& f = to_ops[k];
       proto::stamp(f, "sai-host", 0);
       if (k < own && im.recorder->recording()) (void)im.recorder->offer_frame(f, Impl::wall_ns());
+      if (im.fox) im.fox->publish(f, Impl::wall_ns());
       const std::string out = proto::encode(f);
       try {
         (void)im.pub.send(zmq::buffer(out), zmq::send_flags::dontwait);

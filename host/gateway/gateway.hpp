@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "host/gateway/gateway_config.hpp"
+#include "host/foxglove/foxglove_server.hpp"
 #include "host/gateway/shared_mode.hpp"
 #include "host/record/recorder.hpp"
 #include "shared/error.hpp"
@@ -37,6 +38,8 @@ struct GatewayOptions {
   // recording from start-up (sai-host --record DIR).
   record::RecorderOptions recording;
   std::filesystem::path record_dir;
+  // The Foxglove WebSocket server (issue 19 §2, docs/recording.md); unset: none.
+  std::optional<foxglove::FoxgloveOptions> foxglove;
 };
 
 struct GatewayStats {
@@ -61,6 +64,7 @@ class Gateway {
   void run(const std::atomic<bool>& stop);
   GatewayStats stats() const;
   std::string describe() const;  // endpoints and security, for the start-up line
+  std::uint16_t foxglove_port() const;  // 0: no Foxglove server
   // Start-up warnings (e.g. the old flat allowlist folder), for the log.
   const std::vector<std::string>& warnings() const;
 
