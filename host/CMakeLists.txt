@@ -6,18 +6,18 @@ foreach(dir skill pour)
   endif()
 endforeach()
 
-# sai_host_record: MCAP session recordings and replay (issue 19 §1; the format is shared/mcap).
-add_library(sai_host_record STATIC record/recorder.cpp record/replay.cpp)
-target_include_directories(sai_host_record PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(sai_host_record PUBLIC sai_mcap sai_proto sai_shared Threads::Threads)
-
 # sai_foxglove: the Foxglove WebSocket server (issue 19 §2) on Boost.Beast (header-only).
 find_package(Boost 1.74 REQUIRED)
 find_package(nlohmann_json REQUIRED)
-add_library(sai_foxglove STATIC foxglove/foxglove_server.cpp)
+add_library(sai_foxglove STATIC foxglove/foxglove_server.cpp foxglove/scene.cpp)
 target_include_directories(sai_foxglove PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sai_foxglove PUBLIC sai_proto sai_shared Threads::Threads
                                    PRIVATE Boost::boost nlohmann_json::nlohmann_json)
+
+# sai_host_record: MCAP session recordings and replay (issue 19 §1; the format is shared/mcap).
+add_library(sai_host_record STATIC record/recorder.cpp record/replay.cpp)
+target_include_directories(sai_host_record PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(sai_host_record PUBLIC sai_mcap sai_foxglove sai_proto sai_shared Threads::Threads)
 
 # sai_host: the operator gateway (issue 4 §3); sai-host: the host server binary.
 file(GLOB SAI_HOST_GATEWAY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/gateway/*.cpp)

@@ -16,8 +16,7 @@
 #include <set>
 #include <thread>
 
-#include "foxglove/FrameTransforms.pb.h"
-#include "foxglove/SceneUpdate.pb.h"
+#include "host/foxglove/scene.hpp"
 #include "shared/realtime/clock.hpp"
 
 namespace sai::host::foxglove {
@@ -33,69 +32,11 @@ namespace {
 
 constexpr const char* kSubprotocol = "foxglove.websocket.v1";
 
-void add_file(const google::protobuf::FileDescriptor* f, std::set<std::string>& seen,
-              google::protobuf::FileDescriptorSet& set) {
-  if (!seen.insert(f->name()).second) return;
-  for (int i = 0; i < f->dependency_count(); ++i) add_file(f->dependency(i), seen, set);
-  f->CopyTo(set.add_file());
-}
-
 std::string schema_b64(const google::protobuf::Descriptor* d) {
-  google::protobuf::FileDescriptorSet set;
-  std::set<std::string> seen;
-  add_file(d->file(), seen, set);
-  const std::string bin = set.SerializeAsString();
+  const std::string bin = descriptor_set(d);
   std::string out(beast::detail::base64::encoded_size(bin.size()), '\0');
   out.resize(beast::detail::base64::encode(out.data(), bin.data(), bin.size()));
   return out;
-}
-
-void set_stamp(google::protobuf::Timestamp* t, std::int64_t ns) {
-  t->set_seconds(ns / 1'000'000'000);
-  t->set_nanos(static_cast<std::int32_t>(ns % 1'000'000'000));
-}
-
-void set_pose(::foxglove::Pose* p, const Eigen::Vector3d& t, const Eigen::Quaterniond& q) {
-  p->mutable_position()->set_x(t.x());
-  p->mutable_position()->set_y(t.y());
-  p->mutable_position()->set_z(t.z());
-  p->mutable_orientation()->set_x(q.x());
-  p->mutable_orientation()->set_y(q.y());
-  p->mutable_orientation()->set_z(q.z());
-  p->mutable_orientation()->set_w(q.w());
-}
-
-void set_color(::foxglove::Color* c, double r, double g, double b, double a) {
-  c->set_r(r);
-  c->set_g(g);
-  c->set_b(b);
-  c->set_a(a);
-}
-
-// A capsule p0-p1 of radius r: a cylinder along the segment plus a sphere at each end.
-void add_capsule(::foxglove::SceneEntity* e, const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
-                 double r, double cr, double cg, double cb, double ca) {
-  const Eigen::Vector3d d = p1 - p0;
-  const double len = d.norm();
-  if (len > 1e-9) {
-    auto* cyl = e->add_cylinders();
-    const Eigen::Quaterniond q = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), d / len);
-    set_pose(cyl->mutable_pose(), 0.5 * (p0 + p1), q);
-    cyl->mutable_size()->set_x(2 * r);
-    cyl->mutable_size()->set_y(2 * r);
-    cyl->mutable_size()->set_z(len);
-    cyl->set_bottom_scale(1.0);
-    cyl->set_top_scale(1.0);
-    set_color(cyl->mutable_color(), cr, cg, cb, ca);
-  }
-  for (const auto* p : {&p0, &p1}) {
-    auto* s = e->add_spheres();
-    set_pose(s->mutable_pose(), *p, Eigen::Quaterniond::Identity());
-    s->mutable_size()->set_x(2 * r);
-    s->mutable_size()->set_y(2 * r);
-    s->mutable_size()->set_z(2 * r);
-    set_color(s->mutable_color(), cr, cg, cb, ca);
-  }
 }
 
 struct Channel {
@@ -125,15 +66,13 @@ struct FoxgloveServer::Impl {
   };
   std::deque<Item> queue;
   std::atomic<std::uint64_t> clients{0}, sent{0}, dropped_ingest{0}, dropped_client{0};
-  std::map<std::string, v1::ObstacleSet> obstacles;  // by arm ("" = every arm)
+  std::unique_ptr<SceneBuilder> scene;
   std::int64_t last_scene_ns = 0;
-  std::vector<kinematics::ChainState> fk;
   std::uint32_t session_counter = 0;
 
   void accept();
   void tick();
   void broadcast(const std::string& topic, std::int64_t log_ns, const std::string& payload);
-  void on_robot_state(const v1::RobotState& rs, std::int64_t log_ns);
 };
 
 namespace {
@@ -289,98 +228,6 @@ void FoxgloveServer::Impl::broadcast(const std::string& topic, std::int64_t log_
   }
 }
 
-void FoxgloveServer::Impl::on_robot_state(const v1::RobotState& rs, std::int64_t log_ns) {
-  ::foxglove::FrameTransforms tf;
-  ::foxglove::SceneUpdate scene;
-  scene.add_deletions()->set_type(::foxglove::SceneEntityDeletion::ALL);
-  set_stamp(scene.mutable_deletions(0)->mutable_timestamp(), log_ns);
-  auto add_tf = [&](const std::string& parent, const std::string& child, const Eigen::Isometry3d& T) {
-    auto* t = tf.add_transforms();
-    set_stamp(t->mutable_timestamp(), log_ns);
-    t->set_parent_frame_id(parent);
-    t->set_child_frame_id(child);
-    const Eigen::Quaterniond q(T.rotation());
-    t->mutable_translation()->set_x(T.translation().x());
-    t->mutable_translation()->set_y(T.translation().y());
-    t->mutable_translation()->set_z(T.translation().z());
-    t->mutable_rotation()->set_x(q.x());
-    t->mutable_rotation()->set_y(q.y());
-    t->mutable_rotation()->set_z(q.z());
-    t->mutable_rotation()->set_w(q.w());
-  };
-  for (const auto& a : rs.arms()) {
-    const int idx = model.arm_index(a.arm());
-    if (idx < 0) continue;
-    const auto& arm = model.arms[static_cast<std::size_t>(idx)];
-    const int dof = arm.chain.dof();
-    if (a.position_size() != dof) continue;
-    auto& st = fk[static_cast<std::size_t>(idx)];
-    arm.chain.forward(std::span<const double>(a.position().data(), static_cast<std::size_t>(dof)), st);
-    add_tf("world", a.arm() + "/link0", st.link[0]);
-    for (int i = 1; i <= dof; ++i) {
-      add_tf(a.arm() + "/link" + std::to_string(i - 1), a.arm() + "/link" + std::to_string(i),
-             st.link[static_cast<std::size_t>(i - 1)].inverse() * st.link[static_cast<std::size_t>(i)]);
-    }
-    add_tf(a.arm() + "/link" + std::to_string(dof), a.arm() + "/ee",
-           st.link[static_cast<std::size_t>(dof)].inverse() * st.ee);
-    auto* e = scene.add_entities();
-    set_stamp(e->mutable_timestamp(), log_ns);
-    e->set_frame_id("world");
-    e->set_id(a.arm() + "/capsules");
-    for (const auto& c : arm.capsules) {
-      const auto& T = st.link[static_cast<std::size_t>(c.link)];
-      add_capsule(e, T * c.p0, T * c.p1, c.radius, 0.2, 0.5, 0.9, 0.5);
-    }
-  }
-  for (const auto& [arm, set] : obstacles) {
-    for (const auto& o : set.obstacles()) {
-      auto* e = scene.add_entities();
-      set_stamp(e->mutable_timestamp(), log_ns);
-      e->set_frame_id("world");
-      e->set_id("obstacle/" + (arm.empty() ? std::string() : arm + "/") + std::to_string(o.id()));
-      const auto& p = o.pose().position();
-      const auto& q = o.pose().orientation();
-      const Eigen::Vector3d c(p.x(), p.y(), p.z());
-      Eigen::Quaterniond rq(q.w(), q.x(), q.y(), q.z());
-      if (rq.norm() < 1e-9) rq = Eigen::Quaterniond::Identity();
-      rq.normalize();
-      const auto& s = o.size();
-      if (o.shape() == v1::Obstacle::SPHERE) {
-        auto* sp = e->add_spheres();
-        set_pose(sp->mutable_pose(), c, rq);
-        sp->mutable_size()->set_x(2 * s.x());
-        sp->mutable_size()->set_y(2 * s.x());
-        sp->mutable_size()->set_z(2 * s.x());
-        set_color(sp->mutable_color(), 0.9, 0.3, 0.2, 0.6);
-      } else if (o.shape() == v1::Obstacle::BOX) {
-        auto* b = e->add_cubes();
-        set_pose(b->mutable_pose(), c, rq);
-        b->mutable_size()->set_x(s.x());
-        b->mutable_size()->set_y(s.y());
-        b->mutable_size()->set_z(s.z());
-        set_color(b->mutable_color(), 0.9, 0.3, 0.2, 0.6);
-      } else {
-        // Capsule / cylinder {r, length} along the obstacle's z axis.
-        const Eigen::Vector3d half = rq * Eigen::Vector3d(0, 0, 0.5 * s.y());
-        if (o.shape() == v1::Obstacle::CAPSULE) {
-          add_capsule(e, c - half, c + half, s.x(), 0.9, 0.3, 0.2, 0.6);
-        } else {
-          auto* cy = e->add_cylinders();
-          set_pose(cy->mutable_pose(), c, rq);
-          cy->mutable_size()->set_x(2 * s.x());
-          cy->mutable_size()->set_y(2 * s.x());
-          cy->mutable_size()->set_z(s.y());
-          cy->set_bottom_scale(1.0);
-          cy->set_top_scale(1.0);
-          set_color(cy->mutable_color(), 0.9, 0.3, 0.2, 0.6);
-        }
-      }
-    }
-  }
-  broadcast("/tf", log_ns, tf.SerializeAsString());
-  broadcast("/sai/scene", log_ns, scene.SerializeAsString());
-}
-
 void FoxgloveServer::Impl::tick() {
   std::deque<Item> batch;
   {
@@ -391,12 +238,7 @@ void FoxgloveServer::Impl::tick() {
   for (const auto& it : batch) {
     const auto& f = it.frame;
     if (f.has_obstacles()) {
-      obstacles[f.obstacles().arm()] = f.obstacles();
-      if (f.obstacles().arm().empty()) {
-        for (auto o = obstacles.begin(); o != obstacles.end();) {
-          o = o->first.empty() ? std::next(o) : obstacles.erase(o);
-        }
-      }
+      scene->set_obstacles(f.obstacles());
       last_scene_ns = 0;  // show it with the next state
       continue;
     }
@@ -408,7 +250,12 @@ void FoxgloveServer::Impl::tick() {
     }
     if (f.has_robot_state() && !sessions.empty() && it.log_ns - last_scene_ns >= period) {
       last_scene_ns = it.log_ns;
-      on_robot_state(f.robot_state(), it.log_ns);
+      ::foxglove::FrameTransforms tf;
+      ::foxglove::SceneUpdate su;
+      if (scene->build(f.robot_state(), it.log_ns, tf, su)) {
+        broadcast("/tf", it.log_ns, tf.SerializeAsString());
+        broadcast("/sai/scene", it.log_ns, su.SerializeAsString());
+      }
     }
   }
   timer.expires_after(std::chrono::milliseconds(5));
@@ -424,7 +271,7 @@ Result<std::unique_ptr<FoxgloveServer>> FoxgloveServer::start(const FoxgloveOpti
   auto im = std::make_unique<Impl>();
   im->options = options;
   im->model = model;
-  im->fk.resize(model.arms.size());
+  im->scene = std::make_unique<SceneBuilder>(model);
   const std::vector<std::pair<std::string, const google::protobuf::Descriptor*>> chans{
       {"/sai/robot_state", v1::RobotState::descriptor()},
       {"/sai/timing", v1::TimingStats::descriptor()},

@@ -124,7 +124,10 @@ struct Gateway::Impl {
   Impl(GatewayOptions o, const robot::RobotModel& m) : options(std::move(o)), core(options.config, m) {}
 
   void send_rt(v1::Frame& f) {
-    if (fox && f.has_obstacles()) fox->publish(f, wall_ns());
+    if (f.has_obstacles()) {  // accepted obstacles: the 3-D scene live and in recordings
+      if (fox) fox->publish(f, wall_ns());
+      if (recorder->recording()) (void)recorder->offer_frame(f, wall_ns());
+    }
     proto::stamp(f, proto::kHostSource, ++rt_seq);
     const std::string s = proto::encode(f);
     try {
@@ -279,6 +282,7 @@ Result<std::unique_ptr<Gateway>> Gateway::create(GatewayOptions options,
   }
   options.recording.robot_name = model.name;
   options.recording.arms.clear();
+  options.recording.model = std::make_shared<const robot::RobotModel>(model);
   for (const auto& a : model.arms) options.recording.arms.push_back(a.name);
   auto impl = std::make_unique<Impl>(std::move(options), model);
   if (shared) impl->core.enable_shared(std::move(shared));

@@ -4,7 +4,9 @@
 #include <google/protobuf/descriptor.pb.h>
 #include <pthread.h>
 
+#include <algorithm>
 #include <chrono>
+#include <tuple>
 #include <ctime>
 #include <fstream>
 #include <set>
@@ -122,7 +124,9 @@ Result<void> Recorder::open_file(const std::filesystem::path& file_in) {
   if (!w) return std::unexpected(w.error());
   writer_ = std::move(*w);
   channel_by_field_.clear();
-  requests_channel_ = status_channel_ = 0;
+  requests_channel_ = status_channel_ = tf_channel_ = scene_channel_ = 0;
+  last_scene_ns_ = 0;
+  if (options_.model && !scene_) scene_ = std::make_unique<foxglove::SceneBuilder>(*options_.model);
   sequence_ = 0;
   std::string arms;
   for (const auto& a : options_.arms) arms += (arms.empty() ? "" : ",") + a;
@@ -233,15 +237,60 @@ Result<void> Recorder::write_item(const Item& it) {
       const auto* field = fd->FindFieldByNumber(it.body_field);
       auto s = writer_->add_schema(field->message_type()->full_name(), "protobuf", descriptor_set_);
       if (!s) return std::unexpected(s.error());
+      // Obstacle sets are operator commands sai-host accepted, not telemetry (never replayed).
+      const bool command = it.body_field == v1::Frame::kObstacles;
       auto c = writer_->add_channel(*s, "/sai/" + field->name(), "protobuf",
-                                    {{"sai.kind", "telemetry"}, {"sai.frame_field", field->name()}});
+                                    {{"sai.kind", command ? "command" : "telemetry"},
+                                     {"sai.frame_field", field->name()}});
       if (!c) return std::unexpected(c.error());
       found = channel_by_field_.emplace(it.body_field, *c).first;
     }
     ch = found->second;
   }
-  return writer_->write_message(ch, ++sequence_, it.log_ns, it.publish_ns,
-                                it.body_field == 0 ? std::string_view(bytes) : std::string_view(it.data));
+  if (auto w = writer_->write_message(ch, ++sequence_, it.log_ns, it.publish_ns,
+                                      it.body_field == 0 ? std::string_view(bytes)
+                                                         : std::string_view(it.data));
+      !w) {
+    return w;
+  }
+  return write_scene(it);
+}
+
+Result<void> Recorder::write_scene(const Item& it) {
+  if (!scene_) return {};
+  if (it.body_field == v1::Frame::kObstacles) {
+    v1::ObstacleSet os;
+    if (os.ParseFromString(it.data)) scene_->set_obstacles(os);
+    last_scene_ns_ = 0;
+    return {};
+  }
+  const auto period = static_cast<std::int64_t>(1e9 / std::max(0.1, options_.scene_rate_hz));
+  const auto log = static_cast<std::int64_t>(it.log_ns);
+  if (it.body_field != v1::Frame::kRobotState || (last_scene_ns_ != 0 && log - last_scene_ns_ < period)) {
+    return {};
+  }
+  v1::RobotState rs;
+  ::foxglove::FrameTransforms tf;
+  ::foxglove::SceneUpdate su;
+  if (!rs.ParseFromString(it.data) || !scene_->build(rs, log, tf, su)) return {};
+  last_scene_ns_ = log;
+  for (auto [chan, topic, d] :
+       {std::tuple{&tf_channel_, "/tf", ::foxglove::FrameTransforms::descriptor()},
+        std::tuple{&scene_channel_, "/sai/scene", ::foxglove::SceneUpdate::descriptor()}}) {
+    if (*chan != 0) continue;
+    auto s = writer_->add_schema(d->full_name(), "protobuf", foxglove::descriptor_set(d));
+    if (!s) return std::unexpected(s.error());
+    auto c = writer_->add_channel(*s, topic, "protobuf", {{"sai.kind", "scene"}});
+    if (!c) return std::unexpected(c.error());
+    *chan = static_cast<std::uint16_t>(*c + 1);
+  }
+  if (auto w = writer_->write_message(static_cast<std::uint16_t>(tf_channel_ - 1), ++sequence_,
+                                      it.log_ns, it.publish_ns, tf.SerializeAsString());
+      !w) {
+    return w;
+  }
+  return writer_->write_message(static_cast<std::uint16_t>(scene_channel_ - 1), ++sequence_,
+                                it.log_ns, it.publish_ns, su.SerializeAsString());
 }
 
 Result<void> Recorder::write_status() {

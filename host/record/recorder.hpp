@@ -26,6 +26,7 @@
 #include <thread>
 #include <vector>
 
+#include "host/foxglove/scene.hpp"
 #include "proto/codec.hpp"
 #include "shared/error.hpp"
 #include "shared/mcap/mcap_writer.hpp"
@@ -42,6 +43,10 @@ struct RecorderOptions {
   std::filesystem::path robot_file;                   // attached as robot.yaml when set
   std::string robot_name;
   std::vector<std::string> arms;
+  // When set: /tf (foxglove.FrameTransforms) and /sai/scene (foxglove.SceneUpdate) are written
+  // from the robot states at most scene_rate_hz, as the live Foxglove view shows them.
+  std::shared_ptr<const robot::RobotModel> model;
+  double scene_rate_hz = 10.0;
 };
 
 // The FileDescriptorSet (binary) of proto/sai/v1: every recording's schema data.
@@ -81,6 +86,7 @@ class Recorder {
   Result<void> begin(const std::filesystem::path& file, const std::filesystem::path& dir);
   Result<void> open_file(const std::filesystem::path& file);
   Result<void> write_item(const Item& it);
+  Result<void> write_scene(const Item& it);
   Result<void> write_status();
   Result<void> close_file();
   bool push(Item&& it);
@@ -106,6 +112,9 @@ class Recorder {
   std::uint16_t requests_channel_ = 0, status_channel_ = 0;
   std::uint32_t sequence_ = 0;
   std::string descriptor_set_;
+  std::unique_ptr<foxglove::SceneBuilder> scene_;
+  std::uint16_t tf_channel_ = 0, scene_channel_ = 0;  // id + 1
+  std::int64_t last_scene_ns_ = 0;
 
   mutable std::mutex status_mu_;
   v1::RecordStatus status_;  // path, counters, last_error; refreshed by the recorder thread

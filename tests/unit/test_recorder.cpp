@@ -264,3 +264,102 @@ TEST(GatewayRecordControl, OnlyOperatorsStartRecordingsAndReplayNeedsTheLease) {
 }
 
 }  // namespace
+
+namespace {
+
+// The 3-D scene (host/foxglove/scene.hpp), shared by the live Foxglove view and recordings.
+TEST(SceneBuilder, CapsulesFollowTheArmAndObstaclesBecomePrimitives) {
+  auto m = sai::robot::load_robot(SAI_CONFIG_DIR "/robots/jaco2.yaml");
+  ASSERT_TRUE(m.has_value());
+  sai::host::foxglove::SceneBuilder b(*m);
+  sai::v1::RobotState rs;
+  rs.set_robot("jaco2");
+  auto* a = rs.add_arms();
+  a->set_arm("arm");
+  for (double q : m->arms[0].home) a->add_position(q);
+  sai::v1::ObstacleSet os;
+  auto add = [&](sai::v1::Obstacle::Shape shape, double x, double sx, double sy, double sz) {
+    auto* o = os.add_obstacles();
+    o->set_id(static_cast<std::uint32_t>(os.obstacles_size()));
+    o->set_shape(shape);
+    o->mutable_pose()->mutable_position()->set_x(x);
+    o->mutable_pose()->mutable_orientation()->set_w(1.0);
+    o->mutable_size()->set_x(sx);
+    o->mutable_size()->set_y(sy);
+    o->mutable_size()->set_z(sz);
+  };
+  add(sai::v1::Obstacle::SPHERE, 0.5, 0.1, 0, 0);
+  add(sai::v1::Obstacle::BOX, 0.6, 0.1, 0.2, 0.3);
+  add(sai::v1::Obstacle::CAPSULE, 0.7, 0.05, 0.4, 0);
+  b.set_obstacles(os);
+  ::foxglove::FrameTransforms tf;
+  ::foxglove::SceneUpdate su;
+  ASSERT_TRUE(b.build(rs, 1'500'000'000, tf, su));
+  EXPECT_EQ(tf.transforms_size(), 7 + 2);  // link0..link7 and ee
+  EXPECT_EQ(tf.transforms(0).parent_frame_id(), "world");
+  EXPECT_EQ(tf.transforms(0).timestamp().seconds(), 1);
+  EXPECT_EQ(tf.transforms(0).timestamp().nanos(), 500'000'000);
+  ASSERT_EQ(su.deletions_size(), 1);
+  EXPECT_EQ(su.deletions(0).type(), ::foxglove::SceneEntityDeletion::ALL);
+  ASSERT_EQ(su.entities_size(), 4);
+  EXPECT_EQ(su.entities(0).id(), "arm/capsules");
+  EXPECT_EQ(su.entities(0).cylinders_size(), 3);
+  EXPECT_EQ(su.entities(0).spheres_size(), 6);
+  // The wrist capsule's far end sphere sits where the model's FK puts it.
+  sai::kinematics::ChainState st;
+  m->arms[0].chain.forward(m->arms[0].home, st);
+  const auto& c = m->arms[0].capsules[2];
+  const Eigen::Vector3d p1 = st.link[static_cast<std::size_t>(c.link)] * c.p1;
+  const auto& s5 = su.entities(0).spheres(5);
+  EXPECT_NEAR(s5.pose().position().x(), p1.x(), 1e-12);
+  EXPECT_NEAR(s5.pose().position().z(), p1.z(), 1e-12);
+  EXPECT_DOUBLE_EQ(s5.size().x(), 2 * c.radius);
+  EXPECT_EQ(su.entities(1).spheres_size(), 1);
+  EXPECT_DOUBLE_EQ(su.entities(1).spheres(0).size().x(), 0.2);  // diameter
+  EXPECT_EQ(su.entities(2).cubes_size(), 1);
+  EXPECT_DOUBLE_EQ(su.entities(2).cubes(0).size().z(), 0.3);
+  EXPECT_EQ(su.entities(3).cylinders_size(), 1);
+  EXPECT_EQ(su.entities(3).spheres_size(), 2);
+  EXPECT_NEAR(su.entities(3).spheres(1).pose().position().z(), 0.2, 1e-12);  // half the length
+  // A state of an unknown arm builds nothing.
+  sai::v1::RobotState other;
+  other.add_arms()->set_arm("nope");
+  EXPECT_FALSE(b.build(other, 0, tf, su));
+}
+
+class RecorderScene : public sai::test::TempDirTest {
+ protected:
+  RecorderScene() : TempDirTest("recorder_scene") {}
+};
+
+TEST_F(RecorderScene, WithAModelTheRecordingHasTfAndSceneAtTheSceneRate) {
+  std::filesystem::create_directories(dir_);
+  auto m = sai::robot::load_robot(SAI_CONFIG_DIR "/robots/jaco2.yaml");
+  ASSERT_TRUE(m.has_value());
+  record::RecorderOptions o;
+  o.model = std::make_shared<const sai::robot::RobotModel>(*m);
+  o.scene_rate_hz = 10.0;
+  record::Recorder rec(o);
+  ASSERT_TRUE(rec.start(dir_ / "s.mcap").has_value());
+  for (int i = 0; i < 100; ++i) {  // 1 s of states at 100 Hz
+    sai::v1::Frame f;
+    auto* a = f.mutable_robot_state()->add_arms();
+    a->set_arm("arm");
+    for (double q : m->arms[0].home) a->add_position(q);
+    ASSERT_TRUE(rec.offer_frame(f, 1'000'000'000LL + i * 10'000'000LL));
+  }
+  (void)rec.stop();
+  std::map<std::string, int> n;
+  auto r = sai::mcap::scan(dir_ / "s.mcap", [&](const sai::mcap::MessageView& v) {
+    ++n[v.channel->topic];
+    if (v.channel->topic == "/tf") {
+      EXPECT_EQ(v.schema->name, "foxglove.FrameTransforms");
+    }
+  });
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(n["/sai/robot_state"], 100);
+  EXPECT_EQ(n["/tf"], 10);
+  EXPECT_EQ(n["/sai/scene"], 10);
+}
+
+}  // namespace
