@@ -68,7 +68,7 @@ struct FoxgloveServer::Impl {
   std::atomic<std::uint64_t> clients{0}, sent{0}, dropped_ingest{0}, dropped_client{0};
   std::unique_ptr<SceneBuilder> scene;
   std::int64_t last_scene_ns = 0;
-  std::uint32_t session_counter = 0;
+  std::uint16_t port = 0;  // bound port, fixed before the thread starts
 
   void accept();
   void tick();
@@ -318,6 +318,7 @@ Result<std::unique_ptr<FoxgloveServer>> FoxgloveServer::start(const FoxgloveOpti
                                           options.address + ":" + std::to_string(options.port) +
                                           " (" + ec.message() + "); choose another --foxglove-port");
   }
+  im->port = im->acceptor.local_endpoint(ec).port();
   auto* p = im.get();
   p->accept();
   p->tick();
@@ -342,7 +343,7 @@ FoxgloveServer::~FoxgloveServer() {
   if (p->thread.joinable()) p->thread.join();
 }
 
-std::uint16_t FoxgloveServer::port() const { return impl_->acceptor.local_endpoint().port(); }
+std::uint16_t FoxgloveServer::port() const { return impl_->port; }
 
 void FoxgloveServer::publish(const v1::Frame& f, std::int64_t log_time_ns) {
   auto& im = *impl_;

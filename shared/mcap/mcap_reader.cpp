@@ -73,11 +73,23 @@ std::uint32_t crc32_of(std::string_view b, std::uint32_t crc = 0) {
 
 Result<std::string> decompress(std::string_view compression, std::string_view in,
                                std::uint64_t size) {
-  if (size > (std::uint64_t{1} << 34)) {
+  if (size > (std::uint64_t{1} << 30)) {
     return make_error(ErrorCode::kParse, "chunk uncompressed_size " + std::to_string(size) +
-                                             " is implausible (> 16 GiB)");
+                                             " is implausible (> 1 GiB)");
   }
-  std::string out(size, '\0');
+  // The compressed frame's own content size, when it states one, must agree before anything is
+  // allocated (a damaged size field must not cost gigabytes).
+  if (compression == "zstd") {
+    const unsigned long long declared = ZSTD_getFrameContentSize(in.data(), in.size());
+    if (declared == ZSTD_CONTENTSIZE_ERROR) {
+      return make_error(ErrorCode::kParse, "zstd: not a zstd frame");
+    }
+    if (declared != ZSTD_CONTENTSIZE_UNKNOWN && declared != size) {
+      return make_error(ErrorCode::kParse, "zstd frame holds " + std::to_string(declared) +
+                                               " bytes, uncompressed_size says " +
+                                               std::to_string(size));
+    }
+  }
   if (compression.empty()) {
     if (in.size() != size) {
       return make_error(ErrorCode::kParse, "uncompressed chunk holds " + std::to_string(in.size()) +
@@ -86,6 +98,7 @@ Result<std::string> decompress(std::string_view compression, std::string_view in
     }
     return std::string(in);
   }
+  std::string out(size, '\0');
   if (compression == "zstd") {
     const std::size_t n = ZSTD_decompress(out.data(), out.size(), in.data(), in.size());
     if (ZSTD_isError(n)) {
