@@ -2,7 +2,8 @@
 # Recordings of a real sai-host (sim sai-rt) checked by the official MCAP reader (issue 19 §1):
 #  1. saictl record start|stop         -> a complete zstd file
 #  2. sai-host SIGKILLed mid-recording -> a file cut short: readable up to its last complete chunk,
-#                                         then `sai-record recover` -> a complete file, same messages
+#                                         then `sai-record recover` -> a complete file, same messages;
+#                                         the file also cut inside a record (head -c)
 #  3. sai-host --record DIR --record-max-s 1 --record-compression lz4 -> rotated lz4 files
 # Each file: `sai-record info --json`, then js/check_mcap.cjs (@mcap/core indexed + streaming
 # readers, protobuf decoding with the file's schemas).
@@ -66,6 +67,19 @@ k=$(sed -n 's/^  "message_count": \([0-9]*\).*/\1/p' "$T/killed.mcap.json")
 r=$(sed -n 's/^  "message_count": \([0-9]*\).*/\1/p' "$T/recovered.mcap.json")
 [ "$k" = "$r" ] && [ "$k" -gt 0 ] || die "recovered $r messages, the killed file had $k readable"
 echo "recovered all $k readable messages"
+# The same file cut inside a record (a crash between two write calls): the official streaming
+# reader must decode exactly what sai-record counts as readable.
+size=$(stat -c %s "$T/killed.mcap"); cut_done=0
+for pct in 35 45 55 65 75; do
+  head -c $(( size * pct / 100 )) "$T/killed.mcap" >"$T/cut.mcap"
+  "$BIN/tools/sai-record" info --json "$T/cut.mcap" >"$T/cut.mcap.json"
+  rb=$(sed -n 's/^  "readable_bytes": \([0-9]*\).*/\1/p' "$T/cut.mcap.json")
+  n=$(sed -n 's/^  "message_count": \([0-9]*\).*/\1/p' "$T/cut.mcap.json")
+  if [ "${rb:-0}" -lt $(( size * pct / 100 )) ] && [ "${n:-0}" -gt 0 ]; then cut_done=1; break; fi
+done
+[ $cut_done = 1 ] || die "no cut of killed.mcap fell inside a record after a complete chunk"
+check "$T/cut.mcap" --truncated
+echo "cut at $pct% inside a record: $n messages readable, the official reader agrees"
 
 echo "== 3. --record DIR with rotation, lz4"
 mkdir -p "$T/rot"
