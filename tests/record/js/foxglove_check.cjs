@@ -3,7 +3,8 @@
 // (@foxglove/ws-protocol's FoxgloveClient over the `ws` package), checks serverInfo, the
 // advertised channels and their protobuf schemas, subscribes to every channel and decodes what
 // arrives: RobotState with the robot's joints, /tf with every arm's link and ee frames, /sai/scene
-// with each arm's capsules (a cylinder and two spheres per capsule of the robot model).
+// with each arm's capsules (a cylinder and two spheres per capsule of the robot model); a
+// subscription to a channel that does not exist gets an error status.
 //   node foxglove_check.cjs ws://127.0.0.1:PORT ROBOT ARM CAPSULES DOF [SECONDS]
 // Prints one JSON report line; exit 0 pass, 1 fail, 77 packages missing.
 "use strict";
@@ -65,6 +66,10 @@ client.on("advertise", (channels) => {
     types.set(client.subscribe(c.id), { topic, type });
     report.channels[topic] = schemaName;
   }
+  client.subscribe(9999);  // no such channel: the server must say so (status), not drop the link
+});
+client.on("status", (st) => {
+  if (st.level === 2 && /unknown channelId 9999/.test(st.message)) report.bad_subscribe_refused = true;
 });
 // Rigid transforms as {t: [x,y,z], q: [x,y,z,w]}.
 function qmul(a, b) {
@@ -125,7 +130,7 @@ client.on("message", ({ subscriptionId, timestamp, data }) => {
     report.scene = { cylinders, spheres, frame: e.frame_id };
   }
   got.set(s.topic, (got.get(s.topic) || 0) + 1);
-  if (needMessages.every((t) => (got.get(t) || 0) >= 3)) {
+  if (needMessages.every((t) => (got.get(t) || 0) >= 3) && report.bad_subscribe_refused) {
     clearTimeout(timer);
     report.messages = Object.fromEntries(got);
     console.log(JSON.stringify(report));
