@@ -22,7 +22,7 @@ endfunction()
 # add_executable target under rt/, host/, hal/, sim/ or tools/ that is not installed).
 sai_install_programs(rt sai-rt sai-canopen)
 sai_install_programs(host sai-host sai-skills)
-sai_install_programs(tools saictl sai-sim sai-bench sai-train sai-netem)
+sai_install_programs(tools saictl sai-sim sai-bench sai-train sai-netem sai-record)
 install(PROGRAMS ${PROJECT_SOURCE_DIR}/scripts/rt-check.sh DESTINATION ${CMAKE_INSTALL_BINDIR}
         RENAME sai-rt-check COMPONENT rt)
 
