@@ -20,7 +20,7 @@ set(SAI_TEST_SKIP_CODE 77)  # = kSkipExitCode in support/gtest_main.cpp
 add_custom_target(sai_unit_tests)
 add_custom_target(sai_tsan_tests)
 set(SAI_TEST_LIBS)
-foreach(lib sai_netem sai_client sai_host sai_skill sai_train_core sai_host_pour sai_pour sai_liquid sai_nmpc sai_rt sai_sim_backend sai_sim sai_hal sai_proto sai_shared)
+foreach(lib sai_netem sai_client sai_host sai_host_record sai_foxglove sai_skill sai_train_core sai_host_pour sai_pour sai_liquid sai_nmpc sai_rt sai_sim_backend sai_sim sai_hal sai_proto sai_mcap sai_shared)
   if(TARGET ${lib})
     list(APPEND SAI_TEST_LIBS ${lib})
   endif()
@@ -111,6 +111,9 @@ if(TARGET sai_train AND NOT SAI_SANITIZE)
                          ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_btl=self,vader;OMPI_MCA_rmaps_base_oversubscribe=1")
   endif()
 endif()
+
+# Recording: the official MCAP reader on real recordings (tests/record/CMakeLists.txt).
+add_subdirectory(record)
 
 # Deployment: rt-check, install layout, packages, services (tests/deploy/CMakeLists.txt).
 add_subdirectory(deploy)
