@@ -7,8 +7,10 @@
 #include <iostream>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "host/gateway/gateway.hpp"
+#include "shared/cli/cli.hpp"
 #include "proto/curve_keys.hpp"
 #include "shared/realtime/clock.hpp"
 #include "shared/config/search_path.hpp"
@@ -20,83 +22,54 @@ namespace {
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop.store(true); }
 
-constexpr const char* kUsage = R"(usage: sai-host [serve] --robot NAME|FILE [--insecure | --keys DIR] [options]
-       sai-host skills train|eval ...   (Skill-CPD tools; `sai-host skills --help`)
-
-  --robot NAME|FILE  robot model: a name (robots/NAME.yaml in the config search path) or a
-                     YAML file: arm names, joint limits
-  --config-path DIRS folders searched for configs before /etc/sai and <prefix>/share/sai,
-                     joined by ':' (default $SAI_CONFIG_PATH; docs/deployment.md)
-  --keys DIR         CURVE keys: DIR/server.key (secret, mode 0600), and the allowed clients:
-                     DIR/clients/operators/*.pub (may operate), DIR/clients/observers/*.pub
-                     (watch only; the old flat DIR/clients/*.pub counts as observers)
-                     (default $SAI_KEYS_DIR, else ~/.config/sai/keys); make them with
-                     `saictl keygen DIR/server` and `saictl keygen DIR/clients/operators/NAME`
-  --insecure         no authentication, plain TCP: local development only; loopback or
-                     ipc:// --listen addresses only
-  --listen ADDR      requests (ROUTER) on ADDR, telemetry (PUB) on port + 1
-                     (default tcp://127.0.0.1:7500; ipc://PATH -> PATH.req / PATH.pub)
-  --rt ENDPOINT      sai-rt's --host-endpoint (default: sai-rt --host's private
-                     ipc://$XDG_RUNTIME_DIR/sai/rt, else ipc:///tmp/sai-UID/rt)
-  --rt-keys DIR      CURVE on the sai-rt link: DIR/host.key (this side's secret key) and
-                     DIR/rt.pub (sai-rt's public key); needed for a non-loopback tcp:// --rt
-  --config FILE      gateway settings (default host/gateway.yaml in the config search path)
-  --duration S       serve S seconds then exit (default 0 = until SIGINT / SIGTERM)
-  --skills DIR       enable MODE_SHARED with the skill models DIR/*.hsmm.yaml
-  --skill-config F   Skill-CPD parameters (default skills/skill_cpd.yaml in the search path)
-  --policy P         shared-autonomy policy on a dropout: skill_cpd (default), standard, none
-  -h, --help         this text
-)";
-
-int serve(int argc, char** argv, int first) {
+int serve(int argc, const char* const* argv) {
   std::string robot_file, listen, rt, rt_keys, keys, config_file, skills_dir, skill_config;
   std::string policy = "skill_cpd";
   bool insecure = false;
   double duration = 0.0;
-  for (int i = first; i < argc; ++i) {
-    const std::string f = argv[i];
-    if (f == "-h" || f == "--help") {
-      std::cout << kUsage;
-      return 0;
-    }
-    if (f == "--insecure") {
-      insecure = true;
-      continue;
-    }
-    if (i + 1 >= argc) {
-      std::cerr << "sai-host: " << f << " needs a value (see --help)\n";
-      return 2;
-    }
-    const std::string v = argv[++i];
-    if (f == "--robot") robot_file = v;
-    else if (f == "--config-path") sai::config::set_search_path_override(v);
-    else if (f == "--listen") listen = v;
-    else if (f == "--rt") rt = v;
-    else if (f == "--rt-keys") rt_keys = v;
-    else if (f == "--keys") keys = v;
-    else if (f == "--config") config_file = v;
-    else if (f == "--skills") skills_dir = v;
-    else if (f == "--skill-config") skill_config = v;
-    else if (f == "--policy") policy = v;
-    else if (f == "--duration") {
-      char* end = nullptr;
-      duration = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || !(duration >= 0.0)) {
-        std::cerr << "sai-host: --duration: '" << v << "' is not a number of seconds >= 0\n";
-        return 2;
-      }
-    } else {
-      std::cerr << "sai-host: unknown option '" << f << "' (see --help)\n";
-      return 2;
-    }
-  }
+  CLI::App app{"sai-host: the host server (operator gateway, Skill-CPD shared autonomy).\n"
+               "usage: sai-host [serve] --robot NAME|FILE [--insecure | --keys DIR] [options]\n"
+               "       sai-host skills train|eval ...   (Skill-CPD tools; `sai-host skills --help`)",
+               "sai-host"};
+  app.add_option("--robot", robot_file,
+                 "robot model: a name (robots/NAME.yaml in the config search path) or a YAML file");
+  app.add_option_function<std::string>(
+      "--config-path", [](const std::string& v) { sai::config::set_search_path_override(v); },
+      "folders searched for configs before /etc/sai and <prefix>/share/sai, joined by ':' "
+      "(default $SAI_CONFIG_PATH; docs/deployment.md)");
+  auto* keys_opt = app.add_option(
+      "--keys", keys,
+      "CURVE keys: DIR/server.key (secret, mode 0600) and the allowed clients "
+      "DIR/clients/operators/*.pub (may operate), DIR/clients/observers/*.pub (watch only) "
+      "(default $SAI_KEYS_DIR, else ~/.config/sai/keys)");
+  app.add_flag("--insecure", insecure,
+               "no authentication, plain TCP: local development only; loopback or ipc:// --listen "
+               "addresses only")
+      ->excludes(keys_opt);
+  app.add_option("--listen", listen,
+                 "requests (ROUTER) on ADDR, telemetry (PUB) on port + 1 (default "
+                 "tcp://127.0.0.1:7500; ipc://PATH -> PATH.req / PATH.pub)");
+  app.add_option("--rt", rt,
+                 "sai-rt's --host-endpoint (default: sai-rt --host's private "
+                 "ipc://$XDG_RUNTIME_DIR/sai/rt, else ipc:///tmp/sai-UID/rt)");
+  app.add_option("--rt-keys", rt_keys,
+                 "CURVE on the sai-rt link: DIR/host.key and DIR/rt.pub; needed for a "
+                 "non-loopback tcp:// --rt");
+  app.add_option("--config", config_file,
+                 "gateway settings (default host/gateway.yaml in the config search path)");
+  app.add_option("--duration", duration, "serve S seconds then exit (0 = until SIGINT / SIGTERM)")
+      ->check(sai::cli::non_negative())
+      ->capture_default_str();
+  app.add_option("--skills", skills_dir, "enable MODE_SHARED with the skill models DIR/*.hsmm.yaml");
+  app.add_option("--skill-config", skill_config,
+                 "Skill-CPD parameters (default skills/skill_cpd.yaml in the search path)");
+  app.add_option("--policy", policy,
+                 "shared-autonomy policy on a dropout: skill_cpd, standard or none")
+      ->capture_default_str();
+  if (auto rc = sai::cli::parse(app, argc, argv)) return *rc;
   if (robot_file.empty()) {
     std::cerr << "sai-host: --robot NAME|FILE is required (see --help); configs are searched in:\n"
               << sai::config::describe_search_path();
-    return 2;
-  }
-  if (insecure && !keys.empty()) {
-    std::cerr << "sai-host: --insecure and --keys exclude each other; pick one\n";
     return 2;
   }
   auto robot_path = sai::config::resolve_config("robots", robot_file);
@@ -202,10 +175,15 @@ int main(int argc, char** argv) {
   if (argc >= 2 && std::string(argv[1]) == "skills") {
     return sai::host::skill::skills_cli(argc - 1, argv + 1);
   }
-  if (argc >= 2 && std::string(argv[1]) == "serve") return serve(argc, argv, 2);
+  if (argc >= 2 && std::string(argv[1]) == "serve") {
+    // CLI11 parses argv[1..]: drop "serve" and keep the program name.
+    std::vector<const char*> args(argv, argv + argc);
+    args.erase(args.begin() + 1);
+    return serve(static_cast<int>(args.size()), args.data());
+  }
   if (argc >= 2 && argv[1][0] != '-') {
     std::cerr << "sai-host: unknown subcommand '" << argv[1] << "'; use serve or skills\n";
     return 2;
   }
-  return serve(argc, argv, 1);
+  return serve(argc, argv);
 }

@@ -6,7 +6,7 @@ target_include_directories(sai_client PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sai_client PUBLIC sai_proto sai_shared)
 
 add_executable(saictl saictl.cpp)
-target_link_libraries(saictl PRIVATE sai_client)
+target_link_libraries(saictl PRIVATE sai_client sai_proto sai_shared CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 # sai-netem: network impairment proxy between operator clients and sai-host (delay, jitter,
 # loss, reordering; seeded), for testing GUIs and the fault campaign (docs/safety.md).
@@ -14,8 +14,8 @@ add_library(sai_netem STATIC netem/netem.cpp)
 target_include_directories(sai_netem PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sai_netem PUBLIC sai_proto sai_shared)
 add_executable(sai-netem netem/main.cpp)
-target_link_libraries(sai-netem PRIVATE sai_netem)
+target_link_libraries(sai-netem PRIVATE sai_netem sai_proto sai_shared CLI11::CLI11)
 
 # sai-canopen: CANopen bring-up tool (emulate, scan, nmt, sdo, dump; issue 17 §3).
 add_executable(sai-canopen sai_canopen.cpp)
-target_link_libraries(sai-canopen PRIVATE sai_hal sai_shared)
+target_link_libraries(sai-canopen PRIVATE sai_hal sai_shared CLI11::CLI11)

@@ -1,6 +1,8 @@
 // saictl: the command-line operator client (issue 4 §4) and the reference for GUI writers.
 #include <google/protobuf/util/json_util.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -9,7 +11,6 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
-#include <map>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -17,9 +18,12 @@
 #include <vector>
 
 #include "proto/curve_keys.hpp"
+#include "shared/cli/cli.hpp"
 #include "shared/io/atomic_file.hpp"
 #include "shared/realtime/clock.hpp"
+#include "shared/stats/percentile.hpp"
 #include "tools/client/sai_client.hpp"
+#include "tools/client/stream_metrics.hpp"
 #include "tools/client/trajectory.hpp"
 
 namespace {
@@ -30,67 +34,21 @@ using client::Client;
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop.store(true); }
 
-constexpr const char* kUsage = R"(usage: saictl [--insecure] [--server-key F --key F] [--connect ADDR] [--name N] COMMAND ...
-
-  status [--json]              robot, lease and session state
-  lease [--hold S]             take the control lease (keep it S s, default 0), then release
-  goal X,Y,Z[,QW,QX,QY,QZ] [--arm A] [--wait S]
-                               send an end-effector goal and keep the lease until reached
-  jog V1,...,Vn [--arm A] [--duration S] [--rate HZ]
-                               joint-velocity jog (rad/s) for S seconds (default 1)
-  estop [--timeout-ms MS]      latch the e-stop and wait until sai-rt's state shows the latch on
-                               every arm; exits 1 if that is not confirmed within MS (default 250)
-  reset                        clear the e-stop (takes the lease); never re-drives an old goal
-  cancel [--arm A]             cancel the goal of arm A (default: every arm); the arm holds
-  stream FILE.csv|LETTER [--arm A] [--plane yz] [--scale M] [--center X,Y,Z] [--demo N]
-                         [--rate HZ] [--settle S] [--shared] [--drop-at F --drop-for S] [--json]
-                               play a teleop trajectory at its recorded timing: a letters2d
-                               letter (A..Z or its CSV) mapped onto a workspace plane (default
-                               centred on the current end effector, 1 unit = 1 cm x --scale/0.01),
-                               or CSV t,x,y,z; prints tracking error and latency.
-                               --shared: MODE_SHARED (sai-host --skills) while the trajectory
-                               plays, in the letter's frame (CSV t,x,y,z: world frame in cm);
-                               --drop-at F --drop-for S: send nothing for S seconds from
-                               fraction F of the trajectory (a simulated network dropout)
-  watch [--duration S]         print telemetry (10 Hz)
-  record FILE [--duration S]   write telemetry to FILE (JSON lines)
-  bench [--arm A] [--rate HZ] [--duration S] [--json]
-                               stream jog samples at HZ: end-to-end latency (sample sent ->
-                               servo command applied, by sequence number) and loss
-  keygen PREFIX [--force]      write a CURVE key pair PREFIX.key (mode 0600) / PREFIX.pub;
-                               an existing pair is kept unless --force. Clients that may
-                               operate: KEYS/clients/operators/NAME; watch-only clients:
-                               KEYS/clients/observers/NAME
-
-  --connect ADDR   sai-host (default tcp://127.0.0.1:7500; telemetry on port + 1)
-  --insecure       no authentication (against sai-host --insecure)
-  --server-key F   the server's public key file; --key F: your secret key file
-                   (defaults: $SAI_KEYS_DIR/server.pub and $SAI_KEYS_DIR/client.key)
-)";
-
+// Every option of every command (CLI11 fills them; main() defines which command takes which).
 struct Opts {
   client::ClientOptions c;
   std::string command;
-  std::vector<std::string> pos;
-  std::map<std::string, std::string> kv;
+  std::string pos;  // the command's positional argument (pose, velocities, file, prefix)
   bool json = false;
+  bool shared = false;
+  bool force = false;
+  std::string arm;
+  std::string plane = "yz";
+  std::string center;
+  std::optional<double> hold, wait, duration, rate, settle, drop_at, drop_for, scale, timeout_ms;
+  int demo = 0;
 };
 
-double num(const Opts& o, const std::string& k, double def) {
-  auto it = o.kv.find(k);
-  if (it == o.kv.end()) return def;
-  char* end = nullptr;
-  const double d = std::strtod(it->second.c_str(), &end);
-  if (end == it->second.c_str() || *end != '\0' || !std::isfinite(d)) {
-    std::cerr << "saictl: --" << k << ": '" << it->second << "' is not a number\n";
-    std::exit(2);
-  }
-  return d;
-}
-std::string str(const Opts& o, const std::string& k, const std::string& def) {
-  auto it = o.kv.find(k);
-  return it == o.kv.end() ? def : it->second;
-}
 std::vector<double> numbers(const std::string& s) {
   std::vector<double> v;
   std::stringstream ss(s);
@@ -98,8 +56,8 @@ std::vector<double> numbers(const std::string& s) {
   while (std::getline(ss, cell, ',')) {
     char* end = nullptr;
     const double d = std::strtod(cell.c_str(), &end);
-    if (end == cell.c_str() || *end != '\0') {
-      std::cerr << "saictl: '" << cell << "' is not a number\n";
+    if (end == cell.c_str() || *end != '\0' || !std::isfinite(d)) {
+      std::cerr << "saictl: '" << cell << "' is not a finite number\n";
       std::exit(2);
     }
     v.push_back(d);
@@ -143,21 +101,6 @@ void reset_if_held(Client& c, const std::string& arm) {
   }
 }
 
-struct Percentiles {
-  double p50 = 0, p99 = 0, max = 0;
-  std::size_t n = 0;
-};
-Percentiles percentiles(std::vector<double> v) {
-  Percentiles p;
-  p.n = v.size();
-  if (v.empty()) return p;
-  std::sort(v.begin(), v.end());
-  p.p50 = v[v.size() / 2];
-  p.p99 = v[std::min(v.size() - 1, static_cast<std::size_t>(0.99 * static_cast<double>(v.size())))];
-  p.max = v.back();
-  return p;
-}
-
 int cmd_status(Client& c, const Opts& o) {
   (void)c.latest_state(300);  // let telemetry arrive so the host has state
   auto s = c.status();
@@ -195,7 +138,7 @@ int cmd_lease(Client& c, const Opts& o) {
   auto r = c.acquire_lease();
   if (!r) return fail(r.error());
   std::printf("lease acquired by %s\n", c.name().c_str());
-  const double hold = num(o, "hold", 0.0);
+  const double hold = o.hold.value_or(0.0);
   const auto end = realtime::monotonic_ns() + static_cast<std::int64_t>(hold * 1e9);
   while (!g_stop.load() && realtime::monotonic_ns() < end) {
     v1::Frame f;
@@ -211,16 +154,12 @@ int cmd_lease(Client& c, const Opts& o) {
 }
 
 int cmd_goal(Client& c, const Opts& o) {
-  if (o.pos.empty()) {
-    std::cerr << "saictl goal: give X,Y,Z[,QW,QX,QY,QZ]\n";
-    return 2;
-  }
-  const auto g = numbers(o.pos[0]);
+  const auto g = numbers(o.pos);
   if (g.size() != 3 && g.size() != 7) {
     std::cerr << "saictl goal: expected 3 or 7 numbers, got " << g.size() << "\n";
     return 2;
   }
-  const std::string arm = str(o, "arm", c.welcome().arms(0));
+  const std::string arm = (o.arm.empty() ? c.welcome().arms(0) : o.arm);
   auto st = c.latest_state(500);
   v1::Pose pose;
   if (g.size() == 7) {
@@ -233,7 +172,7 @@ int cmd_goal(Client& c, const Opts& o) {
   auto r = c.acquire_lease();
   if (!r) return fail(r.error());
   reset_if_held(c, arm);
-  const double wait = num(o, "wait", 10.0);
+  const double wait = o.wait.value_or(10.0);
   const auto end = realtime::monotonic_ns() + static_cast<std::int64_t>(wait * 1e9);
   double err = -1;
   while (!g_stop.load() && realtime::monotonic_ns() < end) {
@@ -258,16 +197,12 @@ int cmd_goal(Client& c, const Opts& o) {
 }
 
 int cmd_jog(Client& c, const Opts& o) {
-  if (o.pos.empty()) {
-    std::cerr << "saictl jog: give V1,...,Vn (rad/s)\n";
-    return 2;
-  }
-  const auto v = numbers(o.pos[0]);
-  const std::string arm = str(o, "arm", c.welcome().arms(0));
+  const auto v = numbers(o.pos);
+  const std::string arm = (o.arm.empty() ? c.welcome().arms(0) : o.arm);
   auto r = c.acquire_lease();
   if (!r) return fail(r.error());
   reset_if_held(c, arm);
-  const double rate = num(o, "rate", 100.0), dur = num(o, "duration", 1.0);
+  const double rate = o.rate.value_or(100.0), dur = o.duration.value_or(1.0);
   const auto period = static_cast<std::int64_t>(1e9 / rate);
   std::int64_t t = realtime::monotonic_ns();
   const auto end = t + static_cast<std::int64_t>(dur * 1e9);
@@ -293,11 +228,7 @@ int cmd_jog(Client& c, const Opts& o) {
 }
 
 int cmd_stream(Client& c, const Opts& o) {
-  if (o.pos.empty()) {
-    std::cerr << "saictl stream: give FILE.csv or a letter A..Z\n";
-    return 2;
-  }
-  const std::string arm = str(o, "arm", c.welcome().arms(0));
+  const std::string arm = (o.arm.empty() ? c.welcome().arms(0) : o.arm);
   auto st = c.latest_state(1000);
   const v1::ArmState* a0 = st ? find_arm(*st, arm) : nullptr;
   if (a0 == nullptr) {
@@ -307,10 +238,10 @@ int cmd_stream(Client& c, const Opts& o) {
   }
   const v1::Quat q0 = a0->ee_pose().orientation();
   client::PlaneMapping map;
-  map.plane = str(o, "plane", "yz");
-  map.scale = num(o, "scale", 0.01);
-  if (o.kv.count("center")) {
-    const auto cv = numbers(o.kv.at("center"));
+  map.plane = o.plane;
+  map.scale = o.scale.value_or(0.01);
+  if (!o.center.empty()) {
+    const auto cv = numbers(o.center);
     if (cv.size() != 3) {
       std::cerr << "saictl stream: --center X,Y,Z\n";
       return 2;
@@ -319,29 +250,28 @@ int cmd_stream(Client& c, const Opts& o) {
   } else {
     map.center = {a0->ee_pose().position().x(), a0->ee_pose().position().y(), a0->ee_pose().position().z()};
   }
-  std::string file = o.pos[0];
+  std::string file = o.pos;
   if (file.size() == 1 && std::isalpha(static_cast<unsigned char>(file[0]))) {
     file = client::letter_file(static_cast<char>(std::toupper(static_cast<unsigned char>(file[0])))).string();
   }
-  auto traj = client::load_trajectory(file, static_cast<int>(num(o, "demo", 0)), map);
+  auto traj = client::load_trajectory(file, o.demo, map);
   if (!traj) return fail(traj.error());
-  const bool shared = o.kv.count("shared") != 0;
-  const double drop_at = num(o, "drop-at", -1.0);
-  const double drop_for = num(o, "drop-for", 0.0);
-  if (o.kv.count("drop-at") != o.kv.count("drop-for") || (o.kv.count("drop-at") && !(drop_at >= 0.0 && drop_at < 1.0)) ||
+  const bool shared = o.shared;
+  const double drop_at = o.drop_at.value_or(-1.0);
+  const double drop_for = o.drop_for.value_or(0.0);
+  if (o.drop_at.has_value() != o.drop_for.has_value() || (o.drop_at && !(drop_at >= 0.0 && drop_at < 1.0)) ||
       drop_for < 0.0) {
     std::cerr << "saictl stream: --drop-at F (0 <= F < 1) and --drop-for S (S >= 0) go together\n";
     return 2;
   }
-  const double rate = num(o, "rate", 100.0);
+  const double rate = o.rate.value_or(100.0);
   const auto samples = client::resample(*traj, rate);
   auto r = c.acquire_lease();
   if (!r) return fail(r.error());
   reset_if_held(c, arm);
 
   // Move to the start first (2 s), then play at the recorded timing, then settle.
-  const double settle = num(o, "settle", 1.0);
-  std::vector<double> path_err, lag_err, deliver_us;
+  const double settle = o.settle.value_or(1.0);
   std::uint64_t seq = 0;
   auto send = [&](const client::TrajectorySample& s) {
     v1::Frame f;
@@ -353,75 +283,16 @@ int cmd_stream(Client& c, const Opts& o) {
     t->set_sample_stamp_ns(static_cast<std::uint64_t>(realtime::monotonic_ns()));
     (void)c.send_async(f);
   };
-  bool streaming = false;
-  std::uint64_t last_goal_seq = 0;
-  // Dropout window [drop_t0, drop_t1) in trajectory time; "around" = the window plus 2 s after
-  // (the hand-back), where the goal's largest step and the end effector's travel are measured.
+  // Dropout window [drop_t0, drop_t1) in trajectory time (client::StreamMetrics measures it).
   const double traj_s = samples.empty() ? 0.0 : samples.back().t;
   const double drop_t0 = drop_at >= 0.0 ? drop_at * traj_s : -1.0;
   const double drop_t1 = drop_t0 + drop_for;
+  client::StreamMetrics metrics(arm, samples, drop_t0, drop_t1);
   std::int64_t t0 = 0;
-  double drop_travel = 0.0, drop_err_max = 0.0, drop_goal_err_max = 0.0, goal_step_max = 0.0;
-  double latency_max_us = 0.0, switch_step_max = 0.0;
-  std::optional<std::array<double, 3>> last_ee, last_goal;
-  std::vector<std::string> modes;
-  std::string skill_seen;
-  bool skill_in_drop = false;
-  std::uint64_t dropouts_seen = 0;
   auto traj_time = [&] { return t0 == 0 ? -1.0 : static_cast<double>(realtime::monotonic_ns() - t0) * 1e-9; };
   auto collect = [&] {
     c.poll_replies(0);
-    while (auto f = c.next_telemetry(0)) {
-      if (f->has_skill_status()) {
-        const auto& ss = f->skill_status();
-        if (modes.empty() || modes.back() != ss.mode()) modes.push_back(ss.mode());
-        // The skill that drove the robot: the first one in the --drop-at window (other, spurious
-        // dropouts, e.g. the sender stalling, may switch to other skills later), else the last.
-        const double tt = traj_time();
-        const bool in_drop = drop_t0 >= 0.0 && tt >= drop_t0 && tt < drop_t1;
-        if (!ss.skill().empty() && ss.mode() != "direct" && !skill_in_drop) {
-          skill_seen = ss.skill();
-          skill_in_drop = in_drop;
-        }
-        latency_max_us = std::max(latency_max_us, ss.switch_latency_us());
-        switch_step_max = std::max(switch_step_max, ss.switch_step_max());
-        dropouts_seen = std::max<std::uint64_t>(dropouts_seen, ss.dropouts());
-        continue;
-      }
-      if (!f->has_robot_state()) continue;
-      const auto* a = find_arm(f->robot_state(), arm);
-      if (a == nullptr) continue;
-      const auto& p = a->ee_pose().position();
-      const double tt = traj_time();
-      const bool around = streaming && drop_t0 >= 0.0 && tt >= drop_t0 && tt < drop_t1 + 2.0;
-      const std::array<double, 3> ee{p.x(), p.y(), p.z()};
-      if (around && tt < drop_t1) {
-        if (last_ee) drop_travel += std::hypot(ee[0] - (*last_ee)[0], ee[1] - (*last_ee)[1], ee[2] - (*last_ee)[2]);
-        drop_err_max = std::max(drop_err_max, client::distance_to_path(samples, ee));
-      }
-      last_ee = ee;
-      if (a->goal_active()) {
-        const auto& g = a->goal().position();
-        const std::array<double, 3> gp{g.x(), g.y(), g.z()};
-        if (around && tt < drop_t1) drop_goal_err_max = std::max(drop_goal_err_max, client::distance_to_path(samples, gp));
-        if (around && last_goal) {
-          goal_step_max = std::max(goal_step_max, std::hypot(gp[0] - (*last_goal)[0], gp[1] - (*last_goal)[1],
-                                                             gp[2] - (*last_goal)[2]));
-        }
-        last_goal = gp;
-      }
-      if (streaming) {
-        path_err.push_back(client::distance_to_path(samples, {p.x(), p.y(), p.z()}));
-        if (a->goal_active()) {
-          const auto& g = a->goal().position();
-          lag_err.push_back(std::hypot(p.x() - g.x(), p.y() - g.y(), p.z() - g.z()));
-        }
-      }
-      if (a->goal_seq() != last_goal_seq && a->goal_sample_stamp_ns() != 0) {
-        last_goal_seq = a->goal_seq();
-        deliver_us.push_back(static_cast<double>(a->goal_received_stamp_ns() - a->goal_sample_stamp_ns()) * 1e-3);
-      }
-    }
+    while (auto f = c.next_telemetry(0)) metrics.observe(*f, traj_time());
   };
   const auto period = static_cast<std::int64_t>(1e9 / rate);
   std::int64_t t = realtime::monotonic_ns();
@@ -446,7 +317,7 @@ int cmd_stream(Client& c, const Opts& o) {
     sm->set_scale(letter ? map.scale : 0.01);
     if (auto r = c.simple(m); !r) return fail(r.error());
   }
-  streaming = true;
+  metrics.set_streaming(true);
   t0 = realtime::monotonic_ns();
   t = t0;
   std::uint64_t dropped = 0;
@@ -468,7 +339,7 @@ int cmd_stream(Client& c, const Opts& o) {
     t += period;
     realtime::sleep_until_ns(t);
   }
-  streaming = false;
+  metrics.set_streaming(false);
   c.poll_replies(1000);
   collect();
   if (shared) {
@@ -488,62 +359,63 @@ int cmd_stream(Client& c, const Opts& o) {
     }
   }
   (void)c.release_lease();
-  double rms = 0, mx = 0;
-  for (double e : path_err) {
-    rms += e * e;
-    mx = std::max(mx, e);
-  }
-  rms = path_err.empty() ? 0 : std::sqrt(rms / static_cast<double>(path_err.size()));
-  const auto lag = percentiles(lag_err);
-  const auto del = percentiles(deliver_us);
+  const auto m = metrics.report();
+  const double duration_s = static_cast<double>(t_end - t0) * 1e-9;
   if (o.json) {
-    std::printf("{\"file\": \"%s\", \"arm\": \"%s\", \"samples\": %llu, \"errors\": %llu, "
-                "\"duration_s\": %.3f, \"path_error_rms_mm\": %.3f, \"path_error_max_mm\": %.3f, "
-                "\"lag_error_p50_mm\": %.3f, \"final_error_mm\": %.3f, \"state\": \"%s\", "
-                "\"delivery_p50_us\": %.1f, \"delivery_p99_us\": %.1f, \"telemetry\": %zu",
-                file.c_str(), arm.c_str(), static_cast<unsigned long long>(seq),
-                static_cast<unsigned long long>(c.async_errors()),
-                static_cast<double>(t_end - t0) * 1e-9, rms * 1e3, mx * 1e3, lag.p50 * 1e3,
-                final_err * 1e3, state.c_str(), del.p50, del.p99, path_err.size());
+    nlohmann::ordered_json j{{"file", file},
+                     {"arm", arm},
+                     {"samples", seq},
+                     {"errors", c.async_errors()},
+                     {"duration_s", duration_s},
+                     {"path_error_rms_mm", m.path_error_rms_m * 1e3},
+                     {"path_error_max_mm", m.path_error_max_m * 1e3},
+                     {"lag_error_p50_mm", m.lag_m.p50 * 1e3},
+                     {"final_error_mm", final_err * 1e3},
+                     {"state", state},
+                     {"delivery_p50_us", m.delivery_us.p50},
+                     {"delivery_p99_us", m.delivery_us.p99},
+                     {"telemetry", m.telemetry}};
     if (shared || drop_t0 >= 0.0) {
-      std::string ms;
-      for (const auto& m : modes) ms += (ms.empty() ? "\"" : ", \"") + m + "\"";
-      std::printf(", \"shared\": %s, \"dropped_samples\": %llu, \"drop_start_s\": %.3f, "
-                  "\"drop_for_s\": %.3f, \"drop_travel_mm\": %.3f, \"drop_path_error_max_mm\": %.3f, "
-                  "\"drop_goal_path_error_max_mm\": %.3f, "
-                  "\"goal_step_max_mm\": %.3f, \"modes\": [%s], \"skill\": \"%s\", \"dropouts\": %llu, "
-                  "\"switch_latency_max_us\": %.1f, \"switch_step_max\": %.4f",
-                  shared ? "true" : "false", static_cast<unsigned long long>(dropped), drop_t0,
-                  drop_for, drop_travel * 1e3, drop_err_max * 1e3, drop_goal_err_max * 1e3,
-                  goal_step_max * 1e3, ms.c_str(),
-                  skill_seen.c_str(), static_cast<unsigned long long>(dropouts_seen), latency_max_us,
-                  switch_step_max);
+      j["shared"] = shared;
+      j["dropped_samples"] = dropped;
+      j["drop_start_s"] = drop_t0;
+      j["drop_for_s"] = drop_for;
+      j["drop_travel_mm"] = m.drop_travel_m * 1e3;
+      j["drop_path_error_max_mm"] = m.drop_path_error_max_m * 1e3;
+      j["drop_goal_path_error_max_mm"] = m.drop_goal_path_error_max_m * 1e3;
+      j["goal_step_max_mm"] = m.goal_step_max_m * 1e3;
+      j["modes"] = m.modes;
+      j["skill"] = m.skill;
+      j["dropouts"] = m.dropouts;
+      j["switch_latency_max_us"] = m.switch_latency_max_us;
+      j["switch_step_max"] = m.switch_step_max;
     }
-    std::printf("}\n");
+    std::cout << j.dump() << std::endl;
   } else {
     std::printf("stream %s -> arm %s: %zu samples in %.2f s (%llu sent, %llu error replies%s%s)\n",
-                file.c_str(), arm.c_str(), samples.size(), static_cast<double>(t_end - t0) * 1e-9,
+                file.c_str(), arm.c_str(), samples.size(), duration_s,
                 static_cast<unsigned long long>(seq), static_cast<unsigned long long>(c.async_errors()),
                 c.last_async_error() ? ", last: " : "",
                 c.last_async_error() ? client::describe(*c.last_async_error()).c_str() : "");
     std::printf("  tracking error (end effector to the streamed path): rms %.2f mm, max %.2f mm; "
                 "lag behind the latest sample p50 %.2f mm; final %.2f mm (%s)\n",
-                rms * 1e3, mx * 1e3, lag.p50 * 1e3, final_err * 1e3, state.c_str());
+                m.path_error_rms_m * 1e3, m.path_error_max_m * 1e3, m.lag_m.p50 * 1e3,
+                final_err * 1e3, state.c_str());
     std::printf("  latency operator sample -> sai-rt planner input: p50 %.0f us, p99 %.0f us (%zu "
                 "matched by sequence number)\n",
-                del.p50, del.p99, del.n);
+                m.delivery_us.p50, m.delivery_us.p99, m.delivery_us.n);
     if (drop_t0 >= 0.0) {
       std::string ms;
-      for (const auto& m : modes) ms += (ms.empty() ? "" : " -> ") + m;
+      for (const auto& x : m.modes) ms += (ms.empty() ? "" : " -> ") + x;
       std::printf("  dropout %.2f s at %.2f s (%llu samples not sent): end effector moved %.1f mm, "
                   "at most %.1f mm off the path (goals: %.1f mm); largest goal step %.2f mm; modes %s; "
                   "skill '%s'; "
                   "switch latency %.0f us; largest goal step from a dropout to direct again %.3f "
                   "skill units (sai-host)\n",
-                  drop_for, drop_t0, static_cast<unsigned long long>(dropped), drop_travel * 1e3,
-                  drop_err_max * 1e3, drop_goal_err_max * 1e3, goal_step_max * 1e3,
-                  ms.empty() ? "(no shared mode)" : ms.c_str(),
-                  skill_seen.c_str(), latency_max_us, switch_step_max);
+                  drop_for, drop_t0, static_cast<unsigned long long>(dropped), m.drop_travel_m * 1e3,
+                  m.drop_path_error_max_m * 1e3, m.drop_goal_path_error_max_m * 1e3,
+                  m.goal_step_max_m * 1e3, ms.empty() ? "(no shared mode)" : ms.c_str(),
+                  m.skill.c_str(), m.switch_latency_max_us, m.switch_step_max);
     }
   }
   return 0;
@@ -554,15 +426,11 @@ int cmd_watch(Client& c, const Opts& o, bool record) {
   // conversion and write succeeded (sai::io::AtomicFile); any failure exits 1, FILE untouched.
   std::optional<io::AtomicFile> out;
   if (record) {
-    if (o.pos.empty()) {
-      std::cerr << "saictl record: give FILE\n";
-      return 2;
-    }
-    auto f = io::AtomicFile::create(o.pos[0]);
+    auto f = io::AtomicFile::create(o.pos);
     if (!f) return fail({ErrorCode::kIo, "saictl record: " + f.error().message});
     out = std::move(*f);
   }
-  const double dur = num(o, "duration", 0.0);
+  const double dur = o.duration.value_or(0.0);
   const auto end = realtime::monotonic_ns() + static_cast<std::int64_t>(dur * 1e9);
   std::int64_t next_print = 0;
   std::uint64_t n = 0;
@@ -576,12 +444,12 @@ int cmd_watch(Client& c, const Opts& o, bool record) {
       if (!st.ok()) {
         return fail({ErrorCode::kInternal, "saictl record: telemetry frame " + std::to_string(n) +
                                                " could not be converted to JSON (" +
-                                               st.ToString() + "); " + o.pos[0] +
+                                               st.ToString() + "); " + o.pos +
                                                " was not written"});
       }
       js += '\n';
       if (auto w = out->write(js); !w) {
-        return fail({w.error().code, "saictl record: " + w.error().message + "; " + o.pos[0] +
+        return fail({w.error().code, "saictl record: " + w.error().message + "; " + o.pos +
                                          " was not written"});
       }
       continue;
@@ -614,18 +482,18 @@ int cmd_watch(Client& c, const Opts& o, bool record) {
   }
   if (record) {
     if (auto c = out->commit(); !c) {
-      return fail({c.error().code, "saictl record: " + c.error().message + "; " + o.pos[0] +
+      return fail({c.error().code, "saictl record: " + c.error().message + "; " + o.pos +
                                        " was not written"});
     }
     std::printf("recorded %llu telemetry frames to %s\n", static_cast<unsigned long long>(n),
-                o.pos[0].c_str());
+                o.pos.c_str());
   }
   return 0;
 }
 
 int cmd_bench(Client& c, const Opts& o) {
-  const std::string arm = str(o, "arm", c.welcome().arms(0));
-  const double rate = num(o, "rate", 1000.0), dur = num(o, "duration", 5.0);
+  const std::string arm = (o.arm.empty() ? c.welcome().arms(0) : o.arm);
+  const double rate = o.rate.value_or(1000.0), dur = o.duration.value_or(5.0);
   auto st = c.latest_state(1000);
   const v1::ArmState* a0 = st ? find_arm(*st, arm) : nullptr;
   if (a0 == nullptr) return fail({ErrorCode::kTimeout, "no telemetry for arm '" + arm + "'"});
@@ -693,7 +561,7 @@ int cmd_bench(Client& c, const Opts& o) {
   const std::uint64_t frames_before = rt_frames;
   while (realtime::monotonic_ns() < wait_end && rt_frames == frames_before) collect();
   (void)c.release_lease();
-  const auto p = percentiles(lat_us);
+  const auto p = stats::summarize(lat_us);
   const std::uint64_t rt_recv = rt_frames - rt_frames0;
   (void)rt_recv;
   // Jog samples sai-rt accepted during the run (from its 1 Hz statistics; the first statistics
@@ -701,14 +569,19 @@ int cmd_bench(Client& c, const Opts& o) {
   const std::uint64_t rt_jog = rt_jogs - rt_jogs0;
   const std::uint64_t errors = c.async_errors();
   if (o.json) {
-    std::printf("{\"arm\": \"%s\", \"rate_hz\": %.1f, \"duration_s\": %.2f, \"sent\": %llu, "
-                "\"error_replies\": %llu, \"rt_jogs_in_window\": %llu, \"rt_seq_gaps\": %llu, "
-                "\"late_sends\": %llu, \"latency_n\": %zu, \"latency_p50_us\": %.1f, "
-                "\"latency_p99_us\": %.1f, \"latency_max_us\": %.1f}\n",
-                arm.c_str(), rate, elapsed, static_cast<unsigned long long>(seq),
-                static_cast<unsigned long long>(errors), static_cast<unsigned long long>(rt_jog),
-                static_cast<unsigned long long>(rt_gaps - rt_gaps0),
-                static_cast<unsigned long long>(late), p.n, p.p50, p.p99, p.max);
+    const nlohmann::ordered_json j{{"arm", arm},
+                           {"rate_hz", rate},
+                           {"duration_s", elapsed},
+                           {"sent", seq},
+                           {"error_replies", errors},
+                           {"rt_jogs_in_window", rt_jog},
+                           {"rt_seq_gaps", rt_gaps - rt_gaps0},
+                           {"late_sends", late},
+                           {"latency_n", p.n},
+                           {"latency_p50_us", p.p50},
+                           {"latency_p99_us", p.p99},
+                           {"latency_max_us", p.max}};
+    std::cout << j.dump() << std::endl;
   } else {
     std::printf("bench: %llu jog samples at %.0f Hz for %.2f s to arm %s: %llu error replies "
                 "(%s); sai-rt accepted %llu jog samples after its first statistics frame, %llu "
@@ -734,55 +607,96 @@ int main(int argc, char** argv) {
     o.c.server_key_file = std::string(k) + "/server.pub";
     o.c.key_file = std::string(k) + "/client.key";
   }
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "-h" || a == "--help") {
-      std::cout << kUsage;
-      return 0;
-    }
-    if (a == "--insecure") { o.c.insecure = true; continue; }
-    if (a == "--json") { o.json = true; continue; }
-    if (a == "--shared") { o.kv["shared"] = "1"; continue; }
-    if (a == "--force") { o.kv["force"] = "1"; continue; }
-    if (a.rfind("--", 0) == 0) {
-      if (i + 1 >= argc) {
-        std::cerr << "saictl: " << a << " needs a value (see --help)\n";
-        return 2;
-      }
-      const std::string v = argv[++i];
-      if (a == "--server-key") o.c.server_key_file = v;
-      else if (a == "--key") o.c.key_file = v;
-      else if (a == "--connect") o.c.endpoint = v;
-      else if (a == "--name") o.c.name = v;
-      else o.kv[a.substr(2)] = v;
-      continue;
-    }
-    if (o.command.empty()) o.command = a;
-    else o.pos.push_back(a);
-  }
-  if (o.command.empty()) {
-    std::cerr << kUsage;
-    return 2;
-  }
+  CLI::App app{"saictl: the command-line operator client of sai-host (docs/protocol.md)", "saictl"};
+  app.require_subcommand(1, 1);
+  app.fallthrough();  // the connection options may also follow the command
+  app.add_flag("--insecure", o.c.insecure, "no authentication (against sai-host --insecure)");
+  app.add_option("--server-key", o.c.server_key_file,
+                 "the server's public key file (default $SAI_KEYS_DIR/server.pub)");
+  app.add_option("--key", o.c.key_file, "your secret key file (default $SAI_KEYS_DIR/client.key)");
+  app.add_option("--connect", o.c.endpoint,
+                 "sai-host's request address; telemetry on port + 1")
+      ->capture_default_str();
+  app.add_option("--name", o.c.name, "this client's session name")->capture_default_str();
+
+  const auto arm_opt = [&](CLI::App* sub, const std::string& what) {
+    sub->add_option("--arm", o.arm, what);
+  };
+  auto* status = app.add_subcommand("status", "robot, lease and session state");
+  status->add_flag("--json", o.json, "the Status message as JSON");
+  auto* lease = app.add_subcommand("lease", "take the control lease, keep it, then release it");
+  lease->add_option("--hold", o.hold, "seconds to keep it (default 0)")->check(sai::cli::non_negative());
+  auto* goal = app.add_subcommand("goal", "send an end-effector goal and keep the lease until reached (5 mm)");
+  goal->add_option("pose", o.pos, "X,Y,Z[,QW,QX,QY,QZ] in the world frame (m)")->required();
+  arm_opt(goal, "arm (default the first)");
+  goal->add_option("--wait", o.wait, "give up after S s (default 10)")->check(sai::cli::non_negative());
+  auto* jog = app.add_subcommand("jog", "joint-velocity jog");
+  jog->add_option("velocities", o.pos, "V1,...,Vn (rad/s)")->required();
+  arm_opt(jog, "arm (default the first)");
+  jog->add_option("--duration", o.duration, "seconds (default 1)")->check(sai::cli::non_negative());
+  jog->add_option("--rate", o.rate, "samples per second (default 100)")->check(sai::cli::positive());
+  auto* estop = app.add_subcommand(
+      "estop", "latch the e-stop and wait until sai-rt's state shows the latch on every arm; "
+               "exits 1 if that is not confirmed in time");
+  estop->add_option("--timeout-ms", o.timeout_ms, "confirmation timeout, (0, 60000] (default 250)")
+      ->check(sai::cli::finite());
+  app.add_subcommand("reset", "clear the e-stop (takes the lease); never re-drives an old goal");
+  auto* cancel = app.add_subcommand("cancel", "cancel an arm's goal; the arm holds");
+  arm_opt(cancel, "arm (default: every arm)");
+  auto* stream = app.add_subcommand(
+      "stream",
+      "play a teleop trajectory at its recorded timing: a letters2d letter (A..Z or its CSV) "
+      "mapped onto a workspace plane, or a CSV t,x,y,z; prints tracking error and latency");
+  stream->add_option("trajectory", o.pos, "FILE.csv or a letter A..Z")->required();
+  arm_opt(stream, "arm (default the first)");
+  stream->add_option("--plane", o.plane, "workspace plane of the letter's x,y")->capture_default_str();
+  stream->add_option("--scale", o.scale, "m per letter unit (default 0.01: 1 unit = 1 cm)")
+      ->check(sai::cli::positive());
+  stream->add_option("--center", o.center, "X,Y,Z of the letter origin (default: the current end effector)");
+  stream->add_option("--demo", o.demo, "which demonstration of the letter (0-based)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  stream->add_option("--rate", o.rate, "samples per second (default 100)")->check(sai::cli::positive());
+  stream->add_option("--settle", o.settle, "seconds holding the last sample (default 1)")
+      ->check(sai::cli::non_negative());
+  stream->add_flag("--shared", o.shared,
+                   "MODE_SHARED (sai-host --skills) while it plays, in the letter's frame (CSV "
+                   "t,x,y,z: world frame in cm)");
+  stream->add_option("--drop-at", o.drop_at, "send nothing from fraction F of the trajectory ...")
+      ->check(sai::cli::finite());
+  stream->add_option("--drop-for", o.drop_for, "... for S seconds (a simulated network dropout)")
+      ->check(sai::cli::finite());
+  stream->add_flag("--json", o.json, "the report as one JSON object");
+  auto* watch = app.add_subcommand("watch", "print telemetry (10 Hz)");
+  watch->add_option("--duration", o.duration, "seconds (default 0: until SIGINT)")
+      ->check(sai::cli::finite());
+  auto* record = app.add_subcommand(
+      "record", "write telemetry to FILE (JSON lines; FILE appears only when every write succeeded)");
+  record->add_option("file", o.pos, "FILE")->required();
+  record->add_option("--duration", o.duration, "seconds (default 0: until SIGINT)")
+      ->check(sai::cli::finite());
+  auto* bench = app.add_subcommand(
+      "bench", "stream jog samples: end-to-end latency (sample sent -> servo command applied, by "
+               "sequence number) and loss");
+  arm_opt(bench, "arm (default the first)");
+  bench->add_option("--rate", o.rate, "samples per second (default 1000)")->check(sai::cli::positive());
+  bench->add_option("--duration", o.duration, "seconds (default 5)")->check(sai::cli::non_negative());
+  bench->add_flag("--json", o.json, "the report as one JSON object");
+  auto* keygen = app.add_subcommand(
+      "keygen", "write a CURVE key pair PREFIX.key (mode 0600) / PREFIX.pub. Clients that may "
+                "operate: KEYS/clients/operators/NAME; watch-only: KEYS/clients/observers/NAME");
+  keygen->add_option("prefix", o.pos, "PREFIX")->required();
+  keygen->add_flag("--force", o.force, "replace an existing pair");
+  if (auto rc = sai::cli::parse(app, argc, argv)) return *rc;
+  o.command = app.get_subcommands().front()->get_name();
   if (o.command == "keygen") {
-    if (o.pos.empty()) {
-      std::cerr << "saictl keygen PREFIX (writes PREFIX.key and PREFIX.pub)\n";
-      return 2;
-    }
     auto kp = proto::generate_curve_keypair();
     if (!kp) return fail(kp.error());
-    auto w = proto::write_curve_keypair(*kp, o.pos[0], o.kv.contains("force"));
+    auto w = proto::write_curve_keypair(*kp, o.pos, o.force);
     if (!w) return fail(w.error());
-    std::printf("wrote %s.key (secret) and %s.pub: %s\n", o.pos[0].c_str(), o.pos[0].c_str(),
+    std::printf("wrote %s.key (secret) and %s.pub: %s\n", o.pos.c_str(), o.pos.c_str(),
                 kp->public_key.c_str());
     return 0;
-  }
-  static const std::vector<std::string> kCommands{"status", "lease", "goal", "jog",
-                                                  "estop", "reset", "cancel", "stream",
-                                                  "watch", "record", "bench"};
-  if (std::find(kCommands.begin(), kCommands.end(), o.command) == kCommands.end()) {
-    std::cerr << "saictl: unknown command '" << o.command << "' (see --help)\n";
-    return 2;
   }
   if (o.command == "status" || o.command == "watch" || o.command == "record") o.c.role = v1::ROLE_OBSERVER;
   std::signal(SIGINT, on_signal);
@@ -801,7 +715,7 @@ int main(int argc, char** argv) {
   v1::Frame f;
   if (o.command == "estop") {
     // sai-host answers only once sai-rt's state shows the latch on every arm.
-    const double timeout_ms = num(o, "timeout-ms", 250.0);
+    const double timeout_ms = o.timeout_ms.value_or(250.0);
     if (!(timeout_ms > 0.0 && timeout_ms <= 60000.0)) {
       std::cerr << "saictl estop: --timeout-ms " << timeout_ms << " is outside (0, 60000]\n";
       return 2;
@@ -827,7 +741,7 @@ int main(int argc, char** argv) {
   auto l = cl.acquire_lease();
   if (!l) return fail(l.error());
   if (o.command == "cancel") {
-    f.mutable_cancel_goal()->set_arm(str(o, "arm", ""));
+    f.mutable_cancel_goal()->set_arm(o.arm);
     auto r = cl.simple(f);
     if (!r) return fail(r.error());
     std::printf("goal cancelled\n");

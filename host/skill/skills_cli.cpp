@@ -16,6 +16,9 @@
 #include "host/skill/lqt.hpp"
 #include "host/skill/skill_config.hpp"
 #include "host/skill/skill_eval.hpp"
+#include "shared/cli/cli.hpp"
+
+#include <nlohmann/json.hpp>
 #include "shared/io/atomic_file.hpp"
 
 namespace sai::host::skill {
@@ -49,23 +52,24 @@ struct Args {
   std::string error;
 };
 
+// One subcommand's options on CLI11 (unknown options are errors; --help prints this
+// subcommand's options and the overview, then exits 0).
 Args parse(int argc, char** argv, int first, const std::vector<std::string>& with_value,
            const std::vector<std::string>& flags) {
   Args a;
-  for (int i = first; i < argc; ++i) {
-    const std::string s = argv[i];
-    if (std::find(flags.begin(), flags.end(), s) != flags.end()) {
-      a.flags.push_back(s);
-    } else if (std::find(with_value.begin(), with_value.end(), s) != with_value.end()) {
-      if (i + 1 >= argc) {
-        a.error = "option " + s + " needs a value";
-        return a;
-      }
-      a.values[s] = argv[++i];
-    } else {
-      a.error = "unknown argument '" + s + "'";
-      return a;
-    }
+  const std::string name = std::string("sai-skills ") + (first - 1 < argc ? argv[first - 1] : "");
+  CLI::App app{kUsage, name};
+  for (const auto& opt : with_value) {
+    app.add_option_function<std::string>(opt, [&a, opt](const std::string& v) { a.values[opt] = v; });
+  }
+  for (const auto& flag : flags) {
+    app.add_flag_function(flag, [&a, flag](std::int64_t) { a.flags.push_back(flag); });
+  }
+  std::vector<const char*> args{name.c_str()};
+  for (int i = first; i < argc; ++i) args.push_back(argv[i]);
+  if (auto r = cli::try_parse(app, static_cast<int>(args.size()), args.data())) {
+    if (r->second.empty()) std::exit(r->first);  // --help
+    a.error = r->second;
   }
   return a;
 }
@@ -331,20 +335,25 @@ int eval(int argc, char** argv) {
   auto rep = run_dropout_eval(models, demos, params, opt);
   if (!rep) return fail(rep.error());
   if (json) {
-    std::printf("{\"recognition\": {\"accuracy\": %.6f, \"n\": %d, \"mean_fraction_at_recognition\": "
-                "%.6f}, \"rows\": [",
-                rep->accuracy, rep->n, rep->mean_fraction_at_recognition);
-    for (size_t i = 0; i < rep->rows.size(); ++i) {
-      const auto& r = rep->rows[i];
-      std::printf("%s{\"transform\": \"%s\", \"mode\": \"%s\", \"max_displacement_cm\": %.6f, "
-                  "\"worst_displacement_cm\": %.6f, \"rmse_cm\": %.6f, "
-                  "\"rmse_recognised_cm\": %.6f, \"n\": %d, \"n_recognised\": %d, "
-                  "\"unrecognised\": %d, \"wrong\": %d}",
-                  i ? ", " : "", r.transform.c_str(), r.mode.c_str(), r.max_displacement_cm,
-                  r.worst_displacement_cm, r.rmse_cm, r.rmse_recognised_cm, r.n, r.n_recognised,
-                  r.unrecognised, r.wrong);
+    nlohmann::ordered_json rows = nlohmann::ordered_json::array();
+    for (const auto& r : rep->rows) {
+      rows.push_back({{"transform", r.transform},
+                      {"mode", r.mode},
+                      {"max_displacement_cm", r.max_displacement_cm},
+                      {"worst_displacement_cm", r.worst_displacement_cm},
+                      {"rmse_cm", r.rmse_cm},
+                      {"rmse_recognised_cm", r.rmse_recognised_cm},
+                      {"n", r.n},
+                      {"n_recognised", r.n_recognised},
+                      {"unrecognised", r.unrecognised},
+                      {"wrong", r.wrong}});
     }
-    std::printf("]}\n");
+    const nlohmann::ordered_json j{{"recognition",
+                                    {{"accuracy", rep->accuracy},
+                                     {"n", rep->n},
+                                     {"mean_fraction_at_recognition", rep->mean_fraction_at_recognition}}},
+                                   {"rows", rows}};
+    std::printf("%s\n", j.dump().c_str());
     return 0;
   }
   std::printf("recognition: %d operator trajectories, accuracy at %.0f %% of the trajectory %.1f %%, "
@@ -412,17 +421,23 @@ int cv(int argc, char** argv) {
                                                  template_search_grid(opt.recognition));
     if (!rep) return fail(rep.error());
     if (json) {
-      std::printf("{\"nested\": true, \"accuracy\": %.6f, \"hsmm_only_accuracy\": %.6f, \"n\": %d, "
-                  "\"candidates\": %d, \"folds\": [",
-                  rep->accuracy, rep->hsmm_only_accuracy, rep->n, rep->candidates);
+      nlohmann::ordered_json folds = nlohmann::ordered_json::array();
       for (size_t i = 0; i < rep->chosen.size(); ++i) {
         const auto& c = rep->chosen[i];
-        std::printf("%s{\"accuracy\": %.6f, \"n\": %d, \"template_sigma_cm\": %g, "
-                    "\"template_memory_s\": %g, \"template_band\": %d, \"template_velocity_s\": %g}",
-                    i ? ", " : "", rep->fold_accuracy[i], rep->fold_n[i], c.template_sigma,
-                    c.template_memory_s, c.template_band, c.template_velocity_s);
+        folds.push_back({{"accuracy", rep->fold_accuracy[i]},
+                         {"n", rep->fold_n[i]},
+                         {"template_sigma_cm", c.template_sigma},
+                         {"template_memory_s", c.template_memory_s},
+                         {"template_band", c.template_band},
+                         {"template_velocity_s", c.template_velocity_s}});
       }
-      std::printf("]}\n");
+      const nlohmann::ordered_json j{{"nested", true},
+                                     {"accuracy", rep->accuracy},
+                                     {"hsmm_only_accuracy", rep->hsmm_only_accuracy},
+                                     {"n", rep->n},
+                                     {"candidates", rep->candidates},
+                                     {"folds", folds}};
+      std::printf("%s\n", j.dump().c_str());
       return 0;
     }
     std::printf("nested %d-fold cross-validation (inner 3-fold over %d template settings), %zu "
@@ -442,21 +457,21 @@ int cv(int argc, char** argv) {
   auto rep = cross_validate_recognition(names, demos, cfg->sample_period_s, cfg->hsmm, opt);
   if (!rep) return fail(rep.error());
   if (json) {
-    std::printf("{\"accuracy\": %.6f, \"n\": %d, \"mean_fraction_at_recognition\": %.6f, "
-                "\"never_recognised\": %d, \"folds\": [",
-                rep->accuracy, rep->n, rep->mean_fraction_at_recognition, rep->never_recognised);
+    nlohmann::ordered_json folds = nlohmann::ordered_json::array();
     for (size_t i = 0; i < rep->fold_accuracy.size(); ++i) {
-      std::printf("%s{\"accuracy\": %.6f, \"n\": %d}", i ? ", " : "", rep->fold_accuracy[i],
-                  rep->fold_n[i]);
+      folds.push_back({{"accuracy", rep->fold_accuracy[i]}, {"n", rep->fold_n[i]}});
     }
-    std::printf("], \"confusions\": [");
-    bool first = true;
+    nlohmann::ordered_json confusions = nlohmann::ordered_json::array();
     for (const auto& [k, count] : rep->confusions) {
-      std::printf("%s{\"truth\": \"%s\", \"recognised\": \"%s\", \"n\": %d}", first ? "" : ", ",
-                  k.first.c_str(), k.second.c_str(), count);
-      first = false;
+      confusions.push_back({{"truth", k.first}, {"recognised", k.second}, {"n", count}});
     }
-    std::printf("]}\n");
+    const nlohmann::ordered_json j{{"accuracy", rep->accuracy},
+                                   {"n", rep->n},
+                                   {"mean_fraction_at_recognition", rep->mean_fraction_at_recognition},
+                                   {"never_recognised", rep->never_recognised},
+                                   {"folds", folds},
+                                   {"confusions", confusions}};
+    std::printf("%s\n", j.dump().c_str());
     return 0;
   }
   std::printf("%d-fold cross-validation, %zu skills, K = %d: %d demonstrations, accuracy at %.0f %% "
@@ -553,28 +568,28 @@ int import_record_cmd(int argc, char** argv) {
   ImportOptions opt;
   std::filesystem::path out;
   std::vector<std::filesystem::path> inputs;
-  for (int i = 2; i < argc; ++i) {
-    const std::string s = argv[i];
-    if (s == "--no-trim") {
-      opt.trim = false;
-    } else if (s == "--out" || s == "--arm" || s == "--dt") {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "sai-skills import-record: option %s needs a value\n%s", s.c_str(), kUsage);
-        return 2;
-      }
-      const std::string v = argv[++i];
-      if (s == "--out") out = v;
-      if (s == "--arm") opt.arm = v;
-      if (s == "--dt") {
-        auto d = parse_double(v, "--dt");
-        if (!d) return fail(d.error());
-        opt.dt_s = *d;
-      }
-    } else if (s.rfind("--", 0) == 0) {
-      std::fprintf(stderr, "sai-skills import-record: unknown argument '%s'\n%s", s.c_str(), kUsage);
+  {
+    const std::string name = "sai-skills import-record";
+    CLI::App app{"saictl record telemetry -> one demonstration per recording (cm, dt)", name};
+    app.add_option("recordings", inputs, "REC.jsonl files written by saictl record");
+    app.add_option("--out", out, "the demonstrations CSV (demo,t,x,y,z in cm)");
+    app.add_option("--arm", opt.arm, "the arm whose end effector is the demonstration");
+    std::string dt;
+    app.add_option("--dt", dt, "resampling step in s");
+    bool no_trim = false;
+    app.add_flag("--no-trim", no_trim, "keep the still start and end of each recording");
+    std::vector<const char*> args{name.c_str()};
+    for (int i = 2; i < argc; ++i) args.push_back(argv[i]);
+    if (auto r = cli::try_parse(app, static_cast<int>(args.size()), args.data())) {
+      if (r->second.empty()) return r->first;
+      std::fprintf(stderr, "sai-skills import-record: %s\n%s", r->second.c_str(), kUsage);
       return 2;
-    } else {
-      inputs.emplace_back(s);
+    }
+    if (no_trim) opt.trim = false;
+    if (!dt.empty()) {
+      auto d = parse_double(dt, "--dt");
+      if (!d) return fail(d.error());
+      opt.dt_s = *d;
     }
   }
   if (out.empty() || inputs.empty()) {

@@ -1,5 +1,7 @@
 #include "shared/realtime/latency_histogram.hpp"
 
+#include "shared/stats/percentile.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -45,10 +47,8 @@ double LatencyHistogram::percentile_us(double p) const noexcept {
   if (!(p > 0.0)) p = 0.0;  // also catches NaN
   if (p > 100.0) p = 100.0;
   const double max_us = static_cast<double>(max_ns_) / static_cast<double>(kNsPerUs);
-  // Nearest rank, 1-based. The 1e-9 slack stops p*n/100 landing just above an integer through
-  // rounding (e.g. 99.9% of 1000 = 999.0000000001) and picking one rank too high.
-  auto rank = static_cast<std::uint64_t>(std::ceil(p / 100.0 * static_cast<double>(count_) - 1e-9));
-  rank = std::clamp<std::uint64_t>(rank, 1, count_);
+  // Nearest rank, 1-based: the one definition of shared/stats/percentile.hpp.
+  const std::uint64_t rank = stats::nearest_rank(count_, p);
   std::uint64_t cumulative = 0;
   for (std::size_t i = 0; i < bins_.size(); ++i) {
     cumulative += bins_[i];

@@ -19,6 +19,7 @@
 #include <gtest/gtest.h>
 
 #include "proto/codec.hpp"
+#include "support/json.hpp"
 #include "support/process.hpp"
 #include "proto/curve_keys.hpp"
 #include "tools/client/sai_client.hpp"
@@ -116,18 +117,16 @@ TEST_F(Bridge, StreamedLetterIsTrackedAndLatencyIsReported) {
   ASSERT_TRUE(wait_state(*c, [](const v1::ArmState&) { return true; }).has_value());
   const std::string out = saictl("stream A --settle 1.5 --json");
   std::printf("%s", out.c_str());
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(out, m, std::regex("\"path_error_rms_mm\": ([0-9.]+)"))) << out;
-  const double rms = std::stod(m[1]);
-  ASSERT_TRUE(std::regex_search(out, m, std::regex("\"final_error_mm\": ([0-9.]+)"))) << out;
-  const double final_mm = std::stod(m[1]);
-  ASSERT_TRUE(std::regex_search(out, m, std::regex("\"errors\": ([0-9]+)"))) << out;
-  EXPECT_EQ(std::stoi(m[1]), 0) << out;
+  const auto j = test::last_json_object(out);
+  ASSERT_TRUE(j.is_object()) << out;
+  const double rms = j.at("path_error_rms_mm").get<double>();
+  const double final_mm = j.at("final_error_mm").get<double>();
+  EXPECT_EQ(j.at("errors").get<int>(), 0) << out;
   // The end effector follows the 20 cm letter: loose bounds (the VM stalls), but far below the
   // letter's size.
   EXPECT_LT(rms, 40.0) << out;
   EXPECT_LT(final_mm, 20.0) << out;
-  EXPECT_NE(out.find("\"state\": \"enabled\""), std::string::npos) << out;
+  EXPECT_EQ(j.at("state"), "enabled") << out;
   // End-to-end latency, operator sample -> servo command applied (reported, not asserted).
   const std::string bench = saictl("bench --rate 500 --duration 1.5");
   std::printf("%s", bench.c_str());

@@ -19,6 +19,7 @@
 
 #include "host/skill/demo_io.hpp"
 #include "host/skill/feeding.hpp"
+#include "support/json.hpp"
 #include "support/process.hpp"
 
 namespace {
@@ -147,7 +148,7 @@ TEST_F(Feeding, RecordedReachesAreWellFormedAndFollowTheCommand) {
         run_cmd(saictl + " stream " + csv.string() + " --arm right --settle 1.5 --json", &rc);
     std::printf("%s: %s", name.c_str(), out.c_str());
     ASSERT_EQ(rc, 0) << out;
-    EXPECT_NE(out.find("\"errors\": 0"), std::string::npos) << out;
+    EXPECT_EQ(sai::test::last_json_object(out).value("errors", -1), 0) << out;
     ASSERT_EQ(recorder.wait_exit(30.0), 0) << slurp(dir_ / "record.log");
     const std::string imp = run_cmd(
         skills_bin + " import-record --arm right --out " + demo.string() + " " + rec.string(), &rc);

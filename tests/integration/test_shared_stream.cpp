@@ -3,12 +3,14 @@
 // stream is cut, the robot keeps drawing the letter on the recognised skill, and the operator
 // gets it back without a jump. Behaviour is asserted with loose bounds (the VM stalls); the
 // figures are printed.
+#include <algorithm>
 #include <filesystem>
-#include <regex>
+#include <vector>
 #include <string>
 
 #include <gtest/gtest.h>
 
+#include "support/json.hpp"
 #include "support/data.hpp"
 #include "support/process.hpp"
 #include "tools/client/sai_client.hpp"
@@ -23,30 +25,6 @@ const std::string kBin = SAI_BINARY_DIR;
 const std::string kRobot = SAI_CONFIG_DIR "/robots/jaco2.yaml";
 
 fs::path letters_dir() { return test::letters_dir(); }
-
-double number(const std::string& out, const std::string& key) {
-  std::smatch m;
-  if (!std::regex_search(out, m, std::regex("\"" + key + "\": (-?[0-9.]+)"))) return -1.0;
-  return std::stod(m[1]);
-}
-
-// The last quoted name of a JSON list's contents ("direct", "skill", ...); empty when none.
-std::string last_mode(const std::string& list) {
-  std::string last;
-  const std::regex name("\"([a-z_]+)\"");
-  for (auto it = std::sregex_iterator(list.begin(), list.end(), name); it != std::sregex_iterator(); ++it) {
-    last = (*it)[1];
-  }
-  return last;
-}
-
-TEST(SharedStreamCheck, LastModeIsTheListsLastEntry) {
-  EXPECT_EQ(last_mode("\"direct\", \"skill\", \"takeover\", \"direct\""), "direct");
-  // The old check (rfind("\"direct\") != npos) passed on this list, where the operator never got
-  // the arm back.
-  EXPECT_EQ(last_mode("\"direct\", \"skill\", \"takeover\""), "takeover");
-  EXPECT_EQ(last_mode(""), "");
-}
 
 class SharedStream : public test::ProcessTest {
  protected:
@@ -92,34 +70,37 @@ TEST_F(SharedStream, DroppedStreamIsContinuedByTheSkillAndHandedBack) {
                                   " stream S --demo 12 --shared --drop-at 0.4 --drop-for 0.8 "
                                   "--settle 1.5 --json");
   std::printf("%s", out.c_str());
-  EXPECT_EQ(number(out, "errors"), 0.0) << "every sample accepted, also after the dropout";
-  EXPECT_GT(number(out, "dropped_samples"), 50.0) << out;
+  const auto j = test::last_json_object(out);
+  ASSERT_TRUE(j.is_object()) << out;
+  const auto number = [&](const char* key) { return j.at(key).get<double>(); };
+  EXPECT_EQ(number("errors"), 0.0) << "every sample accepted, also after the dropout";
+  EXPECT_GT(number("dropped_samples"), 50.0) << out;
   // The skill was recognised and drove the robot; the operator got it back.
-  EXPECT_NE(out.find("\"skill\": \"S\""), std::string::npos) << out;
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(out, m, std::regex("\"modes\": \\[([^\\]]*)\\]"))) << out;
-  const std::string modes = m[1];
-  EXPECT_NE(modes.find("\"skill\""), std::string::npos) << modes;
-  EXPECT_NE(modes.find("\"takeover\""), std::string::npos) << modes;
-  // The operator got the arm back: the last mode sai-host reported is direct.
-  EXPECT_EQ(last_mode(modes), "direct") << modes;
+  EXPECT_EQ(j.at("skill"), "S") << out;
+  const auto modes = j.at("modes").get<std::vector<std::string>>();
+  EXPECT_NE(std::find(modes.begin(), modes.end(), "skill"), modes.end()) << out;
+  EXPECT_NE(std::find(modes.begin(), modes.end(), "takeover"), modes.end()) << out;
+  // The operator got the arm back: the last mode sai-host reported is direct (a list that ends in
+  // takeover, where the operator never got the arm back, must fail here).
+  ASSERT_FALSE(modes.empty()) << out;
+  EXPECT_EQ(modes.back(), "direct") << out;
   // The robot kept drawing during the dropout (an S over 0.8 s is > 10 cm of path): the goals
   // stay near the operator's letter, the end effector follows them (with the planner's lag, which
   // cuts the letter's corners), and no goal jumped more than a few resample steps.
-  EXPECT_GT(number(out, "drop_travel_mm"), 40.0) << out;
-  EXPECT_LT(number(out, "drop_goal_path_error_max_mm"), 45.0) << out;
-  EXPECT_LT(number(out, "drop_path_error_max_mm"), 60.0) << out;
+  EXPECT_GT(number("drop_travel_mm"), 40.0) << out;
+  EXPECT_LT(number("drop_goal_path_error_max_mm"), 45.0) << out;
+  EXPECT_LT(number("drop_path_error_max_mm"), 60.0) << out;
   // Goal steps from each dropout to direct mode again, as sai-host sent them: at most Delta_d
   // (0.6 cm). The same seen through 250 Hz telemetry is only loosely bounded: a stalled state
   // publication shows several goal updates as one step.
-  const double host_step = number(out, "switch_step_max");
+  const double host_step = number("switch_step_max");
   EXPECT_GT(host_step, 0.0) << out;
   EXPECT_LE(host_step, 0.6 + 1e-6) << out;
-  const double step = number(out, "goal_step_max_mm");
+  const double step = number("goal_step_max_mm");
   EXPECT_GE(step, 0.0) << out;
   EXPECT_LT(step, 60.0) << out;
-  EXPECT_GT(number(out, "switch_latency_max_us"), 0.0) << out;
-  EXPECT_NE(out.find("\"state\": \"enabled\""), std::string::npos) << out;
+  EXPECT_GT(number("switch_latency_max_us"), 0.0) << out;
+  EXPECT_EQ(j.at("state"), "enabled") << out;
   EXPECT_TRUE(rt_.alive());
   EXPECT_TRUE(host_.alive());
 }

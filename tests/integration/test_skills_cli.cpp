@@ -2,6 +2,8 @@
 // corrupt model files and unknown skill files are clear errors.
 #include <gtest/gtest.h>
 
+#include "support/json.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -104,26 +106,21 @@ TEST_F(SkillsCli, ReproductionOperatorIsFollowedExactlyWhenRecognised) {
   ASSERT_EQ(run("train --demos " + d + "/demos --out " + d + "/models --states 6").rc, 0);
   CliRun e = run("eval --models " + d + "/models --operator reproduction --json --random 2");
   ASSERT_EQ(e.rc, 0) << e.out;
-  EXPECT_NE(e.out.find("\"rmse_recognised_cm\""), std::string::npos) << e.out;
+  const auto report = sai::test::last_json_object(e.out);
+  ASSERT_TRUE(report.is_object()) << e.out;
   int rows = 0;
   for (const char* transform :
        {"identity", "translate_10cm", "rotate_30deg", "scale_1.3", "scale_1/1.3"}) {
-    const std::string key =
-        std::string("\"transform\": \"") + transform + "\", \"mode\": \"skill_cpd\"";
-    const size_t at = e.out.find(key);
-    ASSERT_NE(at, std::string::npos) << key << " missing in " << e.out;
-    const size_t end = e.out.find('}', at);
-    const std::string row = e.out.substr(at, end - at);
-    auto number = [&](const std::string& field) {
-      const size_t f = row.find("\"" + field + "\": ");
-      EXPECT_NE(f, std::string::npos) << field << " missing in " << row;
-      return f == std::string::npos ? -1.0 : std::stod(row.substr(f + field.size() + 4));
-    };
-    if (number("n_recognised") > 0) {
-      ++rows;
-      EXPECT_LT(number("rmse_recognised_cm"), 1e-3) << row;
+    const nlohmann::json* row = nullptr;
+    for (const auto& r : report.at("rows")) {
+      if (r.at("transform") == transform && r.at("mode") == "skill_cpd") row = &r;
     }
-    EXPECT_LE(number("worst_displacement_cm"), 0.6 + 1e-6) << row;
+    ASSERT_NE(row, nullptr) << transform << " / skill_cpd missing in " << e.out;
+    if (row->at("n_recognised").get<int>() > 0) {
+      ++rows;
+      EXPECT_LT(row->at("rmse_recognised_cm").get<double>(), 1e-3) << *row;
+    }
+    EXPECT_LE(row->at("worst_displacement_cm").get<double>(), 0.6 + 1e-6) << *row;
   }
   EXPECT_GE(rows, 4) << "too few transforms recognised the right skill: " << e.out;
 }
@@ -153,10 +150,16 @@ TEST_F(SkillsCli, CrossValidationRecognisesEveryHeldOutDemoOnce) {
   CliRun j = run("cv --demos " + d + "/demos --folds 3 --states 6 --json");
   ASSERT_EQ(j.rc, 0) << j.out;
   // 2 skills x 6 demos, each recognised once by models trained on the other two folds.
-  EXPECT_NE(j.out.find("\"n\": 12,"), std::string::npos) << j.out;
-  EXPECT_NE(j.out.find("\"accuracy\": 1.000000, \"n\": 12"), std::string::npos) << j.out;
-  EXPECT_NE(j.out.find("\"confusions\": []"), std::string::npos) << j.out;
-  EXPECT_NE(j.out.find("{\"accuracy\": 1.000000, \"n\": 4}"), std::string::npos) << j.out;
+  const auto cv = sai::test::last_json_object(j.out);
+  ASSERT_TRUE(cv.is_object()) << j.out;
+  EXPECT_EQ(cv.at("n"), 12) << j.out;
+  EXPECT_EQ(cv.at("accuracy"), 1.0) << j.out;
+  EXPECT_TRUE(cv.at("confusions").empty()) << j.out;
+  ASSERT_EQ(cv.at("folds").size(), 3u) << j.out;
+  for (const auto& fold : cv.at("folds")) {
+    EXPECT_EQ(fold.at("accuracy"), 1.0) << j.out;
+    EXPECT_EQ(fold.at("n"), 4) << j.out;
+  }
   CliRun table = run("cv --demos " + d + "/demos --folds 2 --states 6 --at 0.3");
   ASSERT_EQ(table.rc, 0) << table.out;
   EXPECT_NE(table.out.find("2-fold cross-validation"), std::string::npos) << table.out;
@@ -164,15 +167,18 @@ TEST_F(SkillsCli, CrossValidationRecognisesEveryHeldOutDemoOnce) {
   // --select cross-validates a subset only (e.g. the training split): 2 skills x 4 demos.
   CliRun subset = run("cv --demos " + d + "/demos --folds 2 --states 6 --select first:-2 --json");
   ASSERT_EQ(subset.rc, 0) << subset.out;
-  EXPECT_NE(subset.out.find("\"n\": 8,"), std::string::npos) << subset.out;
+  EXPECT_EQ(sai::test::last_json_object(subset.out).at("n"), 8) << subset.out;
   // --nested: the template knobs chosen per outer fold by an inner 3-fold CV.
   CliRun nested = run("cv --demos " + d + "/demos --folds 3 --states 6 --nested --json");
   ASSERT_EQ(nested.rc, 0) << nested.out;
-  EXPECT_NE(nested.out.find("\"nested\": true, \"accuracy\": 1.000000"), std::string::npos)
-      << nested.out;
-  EXPECT_NE(nested.out.find("\"n\": 12, \"candidates\": 96"), std::string::npos) << nested.out;
-  EXPECT_EQ(std::count(nested.out.begin(), nested.out.end(), '{'), 4) << nested.out;  // + 3 folds
-  EXPECT_NE(nested.out.find("\"template_memory_s\""), std::string::npos) << nested.out;
+  const auto nj = sai::test::last_json_object(nested.out);
+  ASSERT_TRUE(nj.is_object()) << nested.out;
+  EXPECT_EQ(nj.at("nested"), true) << nested.out;
+  EXPECT_EQ(nj.at("accuracy"), 1.0) << nested.out;
+  EXPECT_EQ(nj.at("n"), 12) << nested.out;
+  EXPECT_EQ(nj.at("candidates"), 96) << nested.out;
+  ASSERT_EQ(nj.at("folds").size(), 3u) << nested.out;
+  for (const auto& fold : nj.at("folds")) EXPECT_TRUE(fold.contains("template_memory_s")) << nested.out;
   CliRun nested_many = run("cv --demos " + d + "/demos --folds 7 --nested");
   EXPECT_NE(nested_many.rc, 0);
   EXPECT_NE(nested_many.out.find("too few for --folds 7"), std::string::npos) << nested_many.out;
