@@ -1,6 +1,7 @@
 // hal::Arm and hal::FtSensor: all the servo loop knows of a robot. Implementations: mock/
 // (scriptable, fault injection, for tests), sim (the digital twin in sim/arm), socketcan/
-// (CiA 402 drives over CANopen). They are created by name through hal/registry.hpp.
+// (CiA 402 drives over CANopen). They are created by name through hal/registry.hpp; fault/'s
+// FaultInjectingArm can wrap any of them (sai-rt --inject).
 // Promise for implementations: read() and write() are RT-safe (no allocation, no locks shared
 // with other threads that could block unboundedly) and return within their documented bound.
 #pragma once

@@ -10,9 +10,17 @@ pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
 
 file(GLOB_RECURSE SAI_RT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
 add_library(sai_rt STATIC ${SAI_RT_SOURCES})
+# -Wshadow is on for the whole tree (CMakeLists.txt) except rt/nmpc/, which is being split into
+# units now (issue 14 §2: nmpc_planner.cpp has shadowed locals); its sources keep -Wno-shadow
+# until that split lands shadow-clean. Remove these two lines then.
+file(GLOB SAI_RT_NMPC_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/nmpc/*.cpp)
+set_source_files_properties(${SAI_RT_NMPC_SOURCES} PROPERTIES COMPILE_OPTIONS -Wno-shadow)
 target_link_libraries(sai_rt PUBLIC sai_hal sai_shared sai_proto fcl NLopt::nlopt PkgConfig::CCD
                                     PkgConfig::ZMQ ${OCTOMAP_LIBRARIES})
 target_include_directories(sai_rt SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})
 
 add_executable(sai-rt main.cpp)
-target_link_libraries(sai-rt PRIVATE sai_rt sai_sim_backend sai_sim sai_hal sai_shared)
+# sai_sim_backend registers the `sim` backend with the HAL registry; main.cpp includes no sim/
+# header (scripts/check-layers.sh checks it).
+target_link_libraries(sai-rt PRIVATE sai_rt sai_sim_backend sai_hal sai_proto sai_shared CLI11::CLI11
+                                     nlohmann_json::nlohmann_json)

@@ -1,11 +1,11 @@
-#include "sim/arm/fault_injecting_arm.hpp"
+#include "hal/fault/fault_injecting_arm.hpp"
 
 #include <cmath>
 #include <limits>
 
 #include "shared/realtime/clock.hpp"
 
-namespace sai::sim {
+namespace sai::hal::fault {
 
 FaultInjectingArm::FaultInjectingArm(std::unique_ptr<hal::Arm> inner,
                                      const std::vector<FaultSpec>& specs, FaultTrigger& trigger,
@@ -55,4 +55,4 @@ hal::HalStatus FaultInjectingArm::write(const hal::JointVelocityCommand& cmd) no
   return inner_->write(cmd);
 }
 
-}  // namespace sai::sim
+}  // namespace sai::hal::fault

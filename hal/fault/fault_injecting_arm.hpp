@@ -1,5 +1,5 @@
 // FaultInjectingArm: a hal::Arm in front of another (the sim or mock backend) that plays a fault
-// schedule (sim/arm/fault_schedule.hpp) into its reads and writes: read_error, frozen_encoder,
+// schedule (hal/fault/fault_schedule.hpp) into its reads and writes: read_error, frozen_encoder,
 // nan_sensor, write_dropped. The inner arm keeps running underneath (its plant still advances
 // while reads fail or are frozen), so the twin shows what the real arm would have done. It sets
 // the arm's FaultTrigger on the first non-zero velocity command. RT-safe: read()/write() only
@@ -13,9 +13,9 @@
 #include <vector>
 
 #include "hal/arm.hpp"
-#include "sim/arm/fault_schedule.hpp"
+#include "hal/fault/fault_schedule.hpp"
 
-namespace sai::sim {
+namespace sai::hal::fault {
 
 class FaultInjectingArm : public hal::Arm {
  public:
@@ -50,4 +50,4 @@ class FaultInjectingArm : public hal::Arm {
   hal::ArmState scratch_{};  // reads during a read error
 };
 
-}  // namespace sai::sim
+}  // namespace sai::hal::fault

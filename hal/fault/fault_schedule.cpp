@@ -1,11 +1,11 @@
-#include "sim/arm/fault_schedule.hpp"
+#include "hal/fault/fault_schedule.hpp"
 
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
 
-namespace sai::sim {
+namespace sai::hal::fault {
 
 namespace {
 
@@ -124,4 +124,4 @@ bool FaultTrigger::active(const std::vector<FaultWindow>& windows, FaultKind kin
   return false;
 }
 
-}  // namespace sai::sim
+}  // namespace sai::hal::fault

@@ -20,7 +20,7 @@
 
 #include "shared/error.hpp"
 
-namespace sai::sim {
+namespace sai::hal::fault {
 
 enum class FaultKind : std::uint8_t {
   kReadError,
@@ -69,4 +69,4 @@ class FaultTrigger {
   std::atomic<std::int64_t> t0_{0};
 };
 
-}  // namespace sai::sim
+}  // namespace sai::hal::fault

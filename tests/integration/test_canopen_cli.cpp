@@ -13,6 +13,8 @@
 
 #include <gtest/gtest.h>
 
+#include "support/json.hpp"
+
 namespace {
 
 const std::string kRt = SAI_BINARY_DIR "/rt/sai-rt";
@@ -46,12 +48,13 @@ TEST(CanopenCli, Jaco2ReachesTheGoalThroughCanopen) {
   const auto r = run(kRt + " --robot " + kRobot + " --hal canopen --hal-config " + kHal +
                      " --goal 0.3,0.3,0.6 --duration 6 --json");
   ASSERT_EQ(r.rc, 0) << r.out;
-  EXPECT_NE(r.out.find("\"hal\": \"canopen\""), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("7 drives on 'emulator'"), std::string::npos) << r.out;
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(r.out, m, std::regex("\"goal_error_m\": ([-+0-9.eE]+)"))) << r.out;
-  EXPECT_LE(std::stod(m[1]), 0.02) << r.out;
-  EXPECT_EQ(r.out.find("\"state\": \"fault\""), std::string::npos) << r.out;
+  const auto j = sai::test::last_json_object(r.out);
+  ASSERT_TRUE(j.is_object()) << r.out;
+  EXPECT_EQ(j.at("hal"), "canopen") << r.out;
+  const auto& arm = j.at("arms").at(0);
+  EXPECT_LE(arm.at("goal_error_m").get<double>(), 0.02) << r.out;
+  EXPECT_NE(arm.at("state"), "fault") << r.out;
 }
 
 TEST(CanopenCli, BadConfigNamesFileAndField) {

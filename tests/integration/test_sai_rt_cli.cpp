@@ -8,13 +8,15 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
-#include <regex>
+#include <cmath>
+#include <vector>
 #include <string>
 #include <thread>
 
 #include <gtest/gtest.h>
 
 #include "rt/ft/ft_calibration.hpp"
+#include "support/json.hpp"
 #include "support/wait.hpp"
 
 namespace {
@@ -39,21 +41,23 @@ Run run(const std::string& args) {
   return r;
 }
 
-bool all_commands_zero(const std::string& json) {
-  std::smatch m;
-  std::string rest = json;
-  int arms = 0;
-  const std::regex cmd_re("\"command\": \\[([^\\]]*)\\]");
-  while (std::regex_search(rest, m, cmd_re)) {
-    ++arms;
-    const std::regex num("[-+0-9.eE]+");
-    const std::string list = m[1];
-    for (auto it = std::sregex_iterator(list.begin(), list.end(), num); it != std::sregex_iterator(); ++it) {
-      if (std::stod(it->str()) != 0.0) return false;
+// Every arm's final command of the --json report is zero (and there is at least one arm).
+bool all_commands_zero(const std::string& out) {
+  const auto j = sai::test::last_json_object(out);
+  if (!j.is_object() || !j.contains("arms") || j["arms"].empty()) return false;
+  for (const auto& arm : j["arms"]) {
+    for (const auto& v : arm.at("command")) {
+      if (v.get<double>() != 0.0) return false;
     }
-    rest = m.suffix();
   }
-  return arms > 0;
+  return true;
+}
+
+// The names of the report's arms.
+std::vector<std::string> arm_names(const nlohmann::json& j) {
+  std::vector<std::string> names;
+  for (const auto& arm : j.at("arms")) names.push_back(arm.at("name").get<std::string>());
+  return names;
 }
 
 // Whether process `pid` has a handler for `sig` (the SigCgt mask of /proc/PID/status).
@@ -82,20 +86,21 @@ TEST(SaiRtCli, CatchesSignalReadsTheHandlerMask) {
 TEST(SaiRtCli, SimJaco2RunsScriptAndStopsTheArm) {
   const auto r = run("--robot " + kRobots + "jaco2.yaml --hal sim --duration 1.5 --json");
   ASSERT_EQ(r.rc, 0) << r.out;
-  EXPECT_NE(r.out.find("\"state\": \"hold\""), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("\"reason\": \"shutdown\""), std::string::npos) << r.out;
+  const auto j = sai::test::last_json_object(r.out);
+  ASSERT_TRUE(j.is_object()) << r.out;
+  EXPECT_EQ(j["arms"].at(0).at("state"), "hold") << r.out;
+  EXPECT_EQ(j["arms"].at(0).at("reason"), "shutdown") << r.out;
   EXPECT_TRUE(all_commands_zero(r.out)) << r.out;
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(r.out, m, std::regex("\"cycles\": ([0-9]+)")));
   // The servo loop ran (how many cycles fit in 1.5 s depends on this VM's stalls: not asserted).
-  EXPECT_GT(std::stoi(m[1]), 0);
+  EXPECT_GT(j.at("cycles").get<std::uint64_t>(), 0u);
 }
 
 TEST(SaiRtCli, MockMovoDualArm) {
   const auto r = run("--robot " + kRobots + "movo.yaml --hal mock --duration 1 --json");
   ASSERT_EQ(r.rc, 0) << r.out;
-  EXPECT_NE(r.out.find("\"name\": \"left\""), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("\"name\": \"right\""), std::string::npos) << r.out;
+  EXPECT_EQ(arm_names(sai::test::last_json_object(r.out)),
+            (std::vector<std::string>{"left", "right"}))
+      << r.out;
   EXPECT_TRUE(all_commands_zero(r.out)) << r.out;
 }
 
@@ -129,7 +134,9 @@ TEST(SaiRtCli, SigintStopsTheArmToZeroVelocityBeforeExit) {
   waitpid(pid, &st, 0);
   ASSERT_TRUE(WIFEXITED(st));
   EXPECT_EQ(WEXITSTATUS(st), 0) << out;
-  EXPECT_NE(out.find("\"reason\": \"shutdown\""), std::string::npos) << out;
+  const auto j = sai::test::last_json_object(out);
+  ASSERT_TRUE(j.is_object()) << out;
+  EXPECT_EQ(j["arms"].at(0).at("reason"), "shutdown") << out;
   EXPECT_TRUE(all_commands_zero(out)) << out;
 }
 
@@ -149,15 +156,20 @@ TEST(SaiRtCli, CalibrateFtRecoversThePayload) {
   const auto again = run("--robot " + kRobots + "jaco2.yaml --hal sim --duration 2 --script none "
                          "--ft-calibration " + file.string() + " --json");
   ASSERT_EQ(again.rc, 0) << again.out;
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(again.out, m, std::regex("\"wrench\": \\[([^,]+), ([^,]+), ([^,]+),")));
-  for (int i = 1; i <= 3; ++i) EXPECT_LT(std::abs(std::stod(m[i])), 0.3) << again.out;
+  const auto j = sai::test::last_json_object(again.out);
+  ASSERT_TRUE(j.is_object()) << again.out;
+  const auto& wrench = j["arms"].at(0).at("wrench");
+  ASSERT_EQ(wrench.size(), 6u) << again.out;
+  for (std::size_t i = 0; i < 3; ++i) EXPECT_LT(std::abs(wrench[i].get<double>()), 0.3) << again.out;
 }
 
-double goal_error_m(const std::string& json) {
-  std::smatch m;
-  if (!std::regex_search(json, m, std::regex("\"goal_error_m\": ([-+0-9.eE]+)"))) return 1e9;
-  return std::stod(m[1]);
+double goal_error_m(const std::string& out) {
+  const auto j = sai::test::last_json_object(out);
+  if (!j.is_object()) return 1e9;
+  for (const auto& arm : j.at("arms")) {
+    if (arm.contains("goal_error_m")) return arm["goal_error_m"].get<double>();
+  }
+  return 1e9;
 }
 
 TEST(SaiRtCli, PlannersReachACartesianGoal) {
@@ -166,7 +178,9 @@ TEST(SaiRtCli, PlannersReachACartesianGoal) {
                        " --goal 0.3,0.3,0.6 --duration 8 --json");
     ASSERT_EQ(r.rc, 0) << planner << ": " << r.out;
     EXPECT_LT(goal_error_m(r.out), 0.02) << planner << ": " << r.out;
-    EXPECT_NE(r.out.find(std::string("\"name\": \"") + planner + "\""), std::string::npos) << r.out;
+    const auto j = sai::test::last_json_object(r.out);
+    ASSERT_TRUE(j.is_object()) << r.out;
+    EXPECT_EQ(j["arms"].at(0).at("planner").at("name"), planner) << r.out;
     EXPECT_TRUE(all_commands_zero(r.out)) << r.out;
   }
 }

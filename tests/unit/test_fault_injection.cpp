@@ -11,11 +11,11 @@
 #include "hal/mock/mock_arm.hpp"
 #include "rt/plan/fault_injecting_planner.hpp"
 #include "rt/servo/servo_loop.hpp"
-#include "sim/arm/fault_injecting_arm.hpp"
+#include "hal/fault/fault_injecting_arm.hpp"
 #include "support/alloc_counter.hpp"
 #include "support/test_arm.hpp"
 
-namespace sai::sim {
+namespace sai::hal::fault {
 namespace {
 
 constexpr std::int64_t kPeriod = 1'000'000;
@@ -244,4 +244,4 @@ TEST(ServoFrozenEncoder, StillArmAndSlowMotionDoNotTrip) {
 }
 
 }  // namespace
-}  // namespace sai::sim
+}  // namespace sai::hal::fault
