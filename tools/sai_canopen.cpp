@@ -7,7 +7,6 @@
 //   dump     print every frame with its CANopen meaning (like candump, decoded)
 // --iface emulator runs emulated drives in-process on a socket pair, to try the tool anywhere.
 #include <atomic>
-#include <cctype>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -22,6 +21,7 @@
 #include "hal/socketcan/canopen.hpp"
 #include "hal/socketcan/emulator/drive_emulator.hpp"
 #include "hal/socketcan/sdo_client.hpp"
+#include "shared/cli/cli.hpp"
 #include "shared/realtime/clock.hpp"
 
 namespace {
@@ -31,25 +31,6 @@ using namespace sai::hal::socketcan;
 
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop.store(true); }
-
-constexpr const char* kUsage = R"(usage: sai-canopen COMMAND --iface IF [options]
-
-commands:
-  emulate [--nodes 1-7] [--seconds S]     emulated CiA 402 drives on IF until SIGINT (or S s)
-  scan [--nodes 1-127] [--timeout-ms 20]  list the nodes that answer SDO reads of 0x1000/0x1018
-  nmt start|stop|preop|reset|reset-comm NODE|all
-  sdo read NODE INDEX SUB [--string]
-  sdo write NODE INDEX SUB VALUE [--size 1|2|4 | --string]
-  dump [--seconds S] [--count N]          decoded frames, one per line
-
-options:
-  --iface IF        CAN interface (can0, vcan0), or 'emulator' for drives emulated in-process
-                    (nodes --emulate-nodes, default 1-7)
-  --timeout-ms MS   SDO timeout (default 200; scan: 20)
-  -h, --help        this text
-Numbers may be decimal or 0x-hex. Bring a real bus up first:
-  ip link set can0 up type can bitrate 1000000
-)";
 
 struct Args {
   std::vector<std::string> pos;
@@ -96,39 +77,39 @@ std::vector<int> node_range(const std::string& spec, const std::string& what) {
 
 Args parse(int argc, char** argv) {
   Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string f = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) fail(f + " needs a value");
-      return argv[++i];
-    };
-    if (f == "-h" || f == "--help") {
-      std::cout << kUsage;
-      std::exit(0);
-    } else if (f == "--iface") {
-      a.iface = value();
-    } else if (f == "--nodes") {
-      a.nodes = value();
-    } else if (f == "--emulate-nodes") {
-      a.emulate_nodes = value();
-    } else if (f == "--timeout-ms") {
-      a.timeout_ms = static_cast<int>(number(f, value()));
-      if (*a.timeout_ms < 1 || *a.timeout_ms > 60000) fail("--timeout-ms must be in 1..60000");
-    } else if (f == "--seconds") {
-      a.seconds = static_cast<double>(number(f, value()));
-    } else if (f == "--count") {
-      a.count = number(f, value());
-    } else if (f == "--size") {
-      a.size = static_cast<int>(number(f, value()));
-      if (a.size != 1 && a.size != 2 && a.size != 4) fail("--size must be 1, 2 or 4");
-    } else if (f == "--string") {
-      a.string = true;
-    } else if (f.size() > 1 && f[0] == '-' &&
-               !(f.size() > 1 && std::isdigit(static_cast<unsigned char>(f[1])))) {
-      fail("unknown option '" + f + "' (see --help)");
-    } else {
-      a.pos.push_back(f);
-    }
+  CLI::App app{"sai-canopen: bring-up tool for CANopen / CiA 402 buses (docs/canopen.md).\n"
+               "commands:\n"
+               "  emulate [--nodes 1-7] [--seconds S]     emulated CiA 402 drives on IF until SIGINT (or S s)\n"
+               "  scan [--nodes 1-127] [--timeout-ms 20]  the nodes that answer SDO reads of 0x1000/0x1018\n"
+               "  nmt start|stop|preop|reset|reset-comm NODE|all\n"
+               "  sdo read NODE INDEX SUB [--string]\n"
+               "  sdo write NODE INDEX SUB VALUE [--size 1|2|4 | --string]\n"
+               "  dump [--seconds S] [--count N]          decoded frames, one per line\n"
+               "Numbers may be decimal or 0x-hex. Bring a real bus up first:\n"
+               "  ip link set can0 up type can bitrate 1000000",
+               "sai-canopen"};
+  app.add_option("command", a.pos, "COMMAND and its arguments (see above)");
+  app.add_option("--iface", a.iface,
+                 "CAN interface (can0, vcan0), or 'emulator' for drives emulated in-process");
+  app.add_option("--nodes", a.nodes, "node range, e.g. 1-7 or 1,3,5");
+  app.add_option("--emulate-nodes", a.emulate_nodes, "the nodes of --iface emulator")
+      ->capture_default_str();
+  std::string timeout, seconds, count, size;
+  app.add_option("--timeout-ms", timeout, "SDO timeout, 1..60000 (default 200; scan: 20)");
+  app.add_option("--seconds", seconds, "emulate / dump for S s (default 0: until SIGINT)");
+  app.add_option("--count", count, "dump: stop after N frames");
+  app.add_option("--size", size, "sdo write: object size 1, 2 or 4 (default 4)");
+  app.add_flag("--string", a.string, "sdo: the value is a string (segmented transfer)");
+  if (auto rc = sai::cli::parse(app, argc, argv)) std::exit(*rc);
+  if (!timeout.empty()) {
+    a.timeout_ms = static_cast<int>(number("--timeout-ms", timeout));
+    if (*a.timeout_ms < 1 || *a.timeout_ms > 60000) fail("--timeout-ms must be in 1..60000");
+  }
+  if (!seconds.empty()) a.seconds = static_cast<double>(number("--seconds", seconds));
+  if (!count.empty()) a.count = number("--count", count);
+  if (!size.empty()) {
+    a.size = static_cast<int>(number("--size", size));
+    if (a.size != 1 && a.size != 2 && a.size != 4) fail("--size must be 1, 2 or 4");
   }
   if (a.pos.empty()) fail("a command is required: emulate, scan, nmt, sdo or dump (see --help)");
   if (a.iface.empty()) fail("--iface IF is required (can0, vcan0, or emulator)");

@@ -6,36 +6,17 @@
 #include <iostream>
 #include <thread>
 
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "shared/cli/cli.hpp"
 #include "tools/netem/netem.hpp"
 
 namespace {
 
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop.store(true); }
-
-constexpr const char* kUsage = R"(usage: sai-netem --listen EP --connect EP [options]
-
-Sits between operator clients (saictl, GUIs, libsai_client) and an --insecure sai-host and
-impairs the link: clients connect to --listen, sai-netem connects to sai-host's --listen.
-Requests (ROUTER/DEALER, one upstream session per client) and telemetry (PUB/SUB) both pass.
-
-  --listen EP          where clients connect (tcp://127.0.0.1:7510 = requests on 7510,
-                       telemetry on 7511; or ipc://PATH)
-  --connect EP         sai-host's --listen (default tcp://127.0.0.1:7500)
-  --delay MS           one-way delay of every message (default 0)
-  --jitter MS          latency uniform in [delay - jitter, delay + jitter] (default 0); a jitter
-                       larger than the gap between two messages reorders them
-  --loss P             probability a message is dropped: 0..1 or N% (default 0)
-  --reorder P          probability a message skips the delay and overtakes the queued ones, as
-                       Linux netem's reorder (default 0)
-  --request-KNOB V, --reply-KNOB V, --telemetry-KNOB V
-                       the same knobs for one direction only (KNOB: delay, jitter, loss,
-                       reorder), e.g. --telemetry-loss 20%
-  --seed N             seed of the random decisions (default 1): same seed, same decisions
-  --duration S         stop after S seconds (default 0: until SIGINT / SIGTERM)
-  -h, --help           this text
-On exit it prints per direction: messages in, out, dropped, reordered.
-)";
 
 sai::Result<double> parse_value(const std::string& flag, const std::string& v, bool probability) {
   std::string s = v;
@@ -61,73 +42,64 @@ int main(int argc, char** argv) {
   NetemOptions o;
   o.connect = "tcp://127.0.0.1:7500";
   double duration = 0.0;
-  for (int i = 1; i < argc; ++i) {
-    const std::string f = argv[i];
-    if (f == "-h" || f == "--help") {
-      std::cout << kUsage;
-      return 0;
+  CLI::App app{
+      "sai-netem: sits between operator clients (saictl, GUIs, libsai_client) and an --insecure "
+      "sai-host and impairs the link: clients connect to --listen, sai-netem connects to "
+      "sai-host's --listen. Requests (ROUTER/DEALER, one upstream session per client) and "
+      "telemetry (PUB/SUB) both pass. On exit it prints per direction: messages in, out, dropped, "
+      "reordered.",
+      "sai-netem"};
+  app.add_option("--listen", o.listen,
+                 "where clients connect (tcp://127.0.0.1:7510 = requests on 7510, telemetry on "
+                 "7511; or ipc://PATH)");
+  app.add_option("--connect", o.connect, "sai-host's --listen")->capture_default_str();
+  app.add_option("--seed", o.seed, "seed of the random decisions: same seed, same decisions")
+      ->capture_default_str();
+  app.add_option("--duration", duration, "stop after S seconds (0: until SIGINT / SIGTERM)")
+      ->check(sai::cli::non_negative())
+      ->capture_default_str();
+  // Impairment knobs: --KNOB for every direction, --DIR-KNOB for one (applied after the
+  // all-direction value, so it wins whatever the order on the command line).
+  std::string bad;
+  const std::vector<std::pair<std::string, std::vector<ImpairmentConfig*>>> dirs{
+      {"", {&o.requests, &o.replies, &o.telemetry}},
+      {"request-", {&o.requests}},
+      {"reply-", {&o.replies}},
+      {"telemetry-", {&o.telemetry}}};
+  const std::vector<std::pair<std::string, std::string>> knobs{
+      {"delay", "one-way delay of every message, ms (default 0)"},
+      {"jitter", "latency uniform in [delay - jitter, delay + jitter], ms (default 0); a jitter "
+                 "larger than the gap between two messages reorders them"},
+      {"loss", "probability a message is dropped: 0..1 or N% (default 0)"},
+      {"reorder", "probability a message skips the delay and overtakes the queued ones, as Linux "
+                  "netem's reorder (default 0)"}};
+  for (const auto& [prefix, targets] : dirs) {
+    for (const auto& [knob, what] : knobs) {
+      const std::string flag = "--" + prefix + knob;
+      const bool prob = knob == "loss" || knob == "reorder";
+      app.add_option_function<std::string>(
+          flag,
+          [&bad, flag, prob, which = knob, into = targets](const std::string& v) {
+            auto d = parse_value(flag, v, prob);
+            if (!d) {
+              if (bad.empty()) bad = d.error().message;
+              return;
+            }
+            for (auto* c : into) {
+              if (which == "delay") c->delay_ms = *d;
+              else if (which == "jitter") c->jitter_ms = *d;
+              else if (which == "loss") c->loss = *d;
+              else c->reorder = *d;
+              if (auto ok = validate(*c); !ok && bad.empty()) bad = flag + ": " + ok.error().message;
+            }
+          },
+          prefix.empty() ? what : "the same, " + prefix.substr(0, prefix.size() - 1) + "s only");
     }
-    if (i + 1 >= argc) {
-      std::cerr << "sai-netem: " << f << " needs a value (see --help)\n";
-      return 2;
-    }
-    const std::string v = argv[++i];
-    if (f == "--listen") {
-      o.listen = v;
-      continue;
-    }
-    if (f == "--connect") {
-      o.connect = v;
-      continue;
-    }
-    if (f == "--seed" || f == "--duration") {
-      auto d = parse_value(f, v, false);
-      if (!d || *d < 0) {
-        std::cerr << "sai-netem: " << f << ": '" << v << "' must be a number >= 0\n";
-        return 2;
-      }
-      if (f == "--seed")
-        o.seed = static_cast<std::uint64_t>(*d);
-      else
-        duration = *d;
-      continue;
-    }
-    // Impairment knobs: --KNOB or --DIR-KNOB.
-    std::string name = f.substr(0, 2) == "--" ? f.substr(2) : f;
-    std::vector<ImpairmentConfig*> dirs{&o.requests, &o.replies, &o.telemetry};
-    for (const auto& [prefix, dir] :
-         {std::pair{"request-", &o.requests}, std::pair{"reply-", &o.replies},
-          std::pair{"telemetry-", &o.telemetry}}) {
-      const std::string p = prefix;
-      if (name.rfind(p, 0) == 0) {
-        name = name.substr(p.size());
-        dirs = {dir};
-      }
-    }
-    const bool prob = name == "loss" || name == "reorder";
-    if (name != "delay" && name != "jitter" && !prob) {
-      std::cerr << "sai-netem: unknown option '" << f << "' (see --help)\n";
-      return 2;
-    }
-    auto d = parse_value(f, v, prob);
-    if (!d) {
-      std::cerr << "sai-netem: " << d.error().message << "\n";
-      return 2;
-    }
-    for (auto* c : dirs) {
-      if (name == "delay")
-        c->delay_ms = *d;
-      else if (name == "jitter")
-        c->jitter_ms = *d;
-      else if (name == "loss")
-        c->loss = *d;
-      else
-        c->reorder = *d;
-      if (auto ok = validate(*c); !ok) {
-        std::cerr << "sai-netem: " << f << ": " << ok.error().message << "\n";
-        return 2;
-      }
-    }
+  }
+  if (auto rc = sai::cli::parse(app, argc, argv)) return *rc;
+  if (!bad.empty()) {
+    std::cerr << "sai-netem: " << bad << "\n";
+    return 2;
   }
   if (o.listen.empty()) {
     std::cerr << "sai-netem: --listen EP is required (see --help)\n";
