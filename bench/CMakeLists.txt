@@ -1,8 +1,11 @@
 find_package(benchmark REQUIRED)
+# -Wshadow (CMakeLists.txt) is checked on the production code; tests and benches are not yet
+# shadow-clean.
+add_compile_options(-Wno-shadow)
 add_subdirectory(plan)  # sai-bench (issue 3)
 # One Google Benchmark binary per bench/bench_*.cpp; each also runs as a quick `bench-smoke` test.
 set(SAI_BENCH_LIBS)
-foreach(lib sai_client sai_host sai_skill sai_host_pour sai_pour sai_liquid sai_nmpc sai_rt sai_sim_backend sai_sim sai_hal sai_proto sai_shared)
+foreach(lib sai_client sai_host sai_netmon sai_skill sai_pour sai_liquid sai_rt sai_sim_backend sai_sim sai_hal sai_proto sai_shared)
   if(TARGET ${lib})
     list(APPEND SAI_BENCH_LIBS ${lib})
   endif()

@@ -17,7 +17,7 @@
 
 #include <Eigen/Geometry>
 
-#include "bench/cpd_problems.hpp"
+#include "tests/support/cpd_problems.hpp"
 #include "host/skill/arbitration.hpp"
 #include "host/skill/cpd.hpp"
 #include "host/skill/demo_io.hpp"

@@ -3,12 +3,11 @@ file(GLOB_RECURSE SAI_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/
 add_library(sai_sim STATIC ${SAI_SIM_SOURCES})
 target_link_libraries(sai_sim PUBLIC sai_hal sai_shared)
 
-# Further sim components (liquid/, pour/, train/, the sai-sim binary) bring their own CMakeLists.
-foreach(dir liquid pour train app)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
-    add_subdirectory(${dir})
-  endif()
-endforeach()
+# Further sim components, each with its own CMakeLists: the PBF solver, the pouring scene, the
+# sai-sim binary.
+add_subdirectory(liquid)
+add_subdirectory(pour)
+add_subdirectory(app)
 
 # The `sim` HAL backend's registration (hal/registry.hpp). An object library, so that its static
 # registrar is always linked into the binaries that list it (sai-rt, tests, benches).

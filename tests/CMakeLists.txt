@@ -1,4 +1,7 @@
 find_package(GTest REQUIRED)
+# -Wshadow (CMakeLists.txt) is checked on the production code; tests and benches are not yet
+# shadow-clean.
+add_compile_options(-Wno-shadow)
 find_package(orocos_kdl REQUIRED)
 
 # Every tests/unit/test_*.cpp is one gtest executable labelled `unit` (mock HAL, fast);
@@ -20,7 +23,7 @@ set(SAI_TEST_SKIP_CODE 77)  # = kSkipExitCode in support/gtest_main.cpp
 add_custom_target(sai_unit_tests)
 add_custom_target(sai_tsan_tests)
 set(SAI_TEST_LIBS)
-foreach(lib sai_netem sai_client sai_host sai_skill sai_host_pour sai_pour sai_liquid sai_nmpc sai_rt sai_sim_backend sai_sim sai_hal sai_proto sai_shared)
+foreach(lib sai_netem sai_client sai_host sai_netmon sai_skill sai_pour sai_liquid sai_rt sai_sim_backend sai_sim sai_hal sai_proto sai_shared)
   if(TARGET ${lib})
     list(APPEND SAI_TEST_LIBS ${lib})
   endif()
@@ -87,3 +90,9 @@ endif()
 
 # Deployment: rt-check, install layout, packages, services (tests/deploy/CMakeLists.txt).
 add_subdirectory(deploy)
+
+# The folder rules of DESIGN.md §2 (scripts/check-layers.sh) on this tree, and the check's own
+# test on made-up violating trees.
+add_test(NAME check_layers COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check-layers.sh ${PROJECT_SOURCE_DIR})
+add_test(NAME test_check_layers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/lint/test_check_layers.sh)
+set_tests_properties(check_layers test_check_layers PROPERTIES LABELS lint TIMEOUT 60)

@@ -17,7 +17,7 @@
 
 #include <Eigen/Geometry>
 
-#include "bench/cpd_problems.hpp"
+#include "support/cpd_problems.hpp"
 
 #include "host/skill/demo_io.hpp"
 #include "host/skill/skill_config.hpp"
@@ -212,7 +212,7 @@ TEST(Cpd, DegenerateInputsAreErrorsOrSafe) {
   EXPECT_NE(aff.error().message.find("collinear"), std::string::npos);
 }
 
-// --- The benchmark's problems (bench/cpd_problems.hpp) are solved to the accuracy it reports ---
+// --- The benchmark's problems (support/cpd_problems.hpp, shared with bench_skill) are solved to the accuracy it reports ---
 
 TEST(CpdBench, RigidProblemIsSolvedWithTheRuntimeOptions) {
   const sai::bench::SimilarityProblem b = sai::bench::similarity_problem();
