@@ -13,7 +13,7 @@ option(SAI_WERROR "Treat compiler warnings as errors (on in CI)" ON)
 option(SAI_BUILD_TESTS "Build the test suite" ON)
 option(SAI_BUILD_BENCH "Build the benchmarks" ON)
 
-add_compile_options(-Wall -Wextra -Wpedantic)
+add_compile_options(-Wall -Wextra -Wpedantic -Wshadow)
 if(SAI_WERROR)
   add_compile_options(-Werror)
 endif()

@@ -13,10 +13,10 @@
 #include <string>
 
 #include "proto/codec.hpp"
+#include "proto/limits.hpp"
 
 namespace sai::proto {
 
-inline constexpr int kMaxObstaclesPerSet = 32;
 inline constexpr double kMaxObstacleSize = 10.0;       // m, each size component
 inline constexpr double kMaxObstacleDistance = 100.0;  // m, |position| per axis
 inline constexpr double kMaxObstacleSpeed = 10.0;      // m/s, per axis

@@ -11,11 +11,17 @@
 
 #include "proto/codec.hpp"
 #include "proto/curve_keys.hpp"
+#include "proto/limits.hpp"
 #include "proto/endpoint.hpp"
 #include "shared/realtime/clock.hpp"
 #include "shared/realtime/latency_histogram.hpp"
 
 namespace sai::rt {
+
+// The obstacle limit is the protocol's (proto/limits.hpp): sai-rt's fixed ObstacleSet must hold
+// every set the gateway lets through.
+static_assert(kMaxObstacles == proto::kMaxObstaclesPerSet,
+              "rt/plan/targets.hpp kMaxObstacles must equal proto::kMaxObstaclesPerSet");
 
 namespace {
 
