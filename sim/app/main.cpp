@@ -17,6 +17,9 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
+#include "shared/cli/cli.hpp"
 #include "shared/config/search_path.hpp"
 #include "shared/io/atomic_file.hpp"
 #include "shared/robot/robot_model.hpp"
@@ -29,49 +32,54 @@ using namespace sai;
 using namespace sai::sim;
 
 int usage(const std::string& why) {
-  if (!why.empty()) std::cerr << "sai-sim: " << why << "\n";
-  std::cerr << "usage:\n"
-               "  sai-sim pour --liquid NAME [--container NAME] [--receiver NAME] [--particles N]\n"
-               "               [--tilt-profile FILE|default] [--seed S] [--threads T] [--fill-ml V]\n"
-               "               [--spacing M] [--iterations K] [--substep S] [--arm]\n"
-               "               [--out run.csv] [--json] [--config-dir DIR]\n"
-               "  sai-sim render [pour options] [--liquids a,b,...] --frames DIR [--frame-every S]\n";
+  std::cerr << "sai-sim: " << why << " (see sai-sim --help)\n";
   return 2;
 }
 
 struct Options {
-  std::map<std::string, std::string> kv;
+  std::map<std::string, std::string> kv;  // option name -> value, checked where it is used
   bool json = false, arm = false;
 };
 
-std::optional<Options> parse(int argc, char** argv, int first, std::string& err) {
+// The command line (CLI11: unknown options are errors, --help from this definition). nullopt:
+// exit with *rc.
+std::optional<Options> parse(int argc, char** argv, std::string& command, int& rc) {
   Options o;
-  static const char* with_value[] = {"--liquid", "--container", "--receiver", "--particles",
-                                     "--tilt-profile", "--seed", "--threads", "--out",
-                                     "--fill-ml", "--spacing", "--iterations", "--substep",
-                                     "--liquids", "--frames", "--frame-every", "--config-dir"};
-  for (int i = first; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--json") {
-      o.json = true;
-      continue;
-    }
-    if (a == "--arm") {
-      o.arm = true;
-      continue;
-    }
-    bool known = false;
-    for (const char* k : with_value) known = known || a == k;
-    if (!known) {
-      err = "unknown option '" + a + "'";
-      return std::nullopt;
-    }
-    if (i + 1 >= argc) {
-      err = "option " + a + " needs a value";
-      return std::nullopt;
-    }
-    o.kv[a] = argv[++i];
+  CLI::App app{"sai-sim: the digital twin's liquid simulator (RRS-PL; docs/pouring.md)", "sai-sim"};
+  app.require_subcommand(1, 1);
+  auto* pour = app.add_subcommand("pour", "one scripted pour; prints the masses");
+  auto* render = app.add_subcommand(
+      "render", "the pour of each liquid as side-view PNG frames plus mass_vs_time.png");
+  const auto value = [&o](CLI::App* sub, const std::string& name, const std::string& what) {
+    sub->add_option_function<std::string>(name, [&o, name](const std::string& v) { o.kv[name] = v; },
+                                          what);
+  };
+  for (CLI::App* sub : {pour, render}) {
+    value(sub, "--liquid", "liquid profile (liquids/NAME.yaml; default water)");
+    value(sub, "--container", "source container (containers/NAME.yaml; default cup)");
+    value(sub, "--receiver", "receiving container (default bowl)");
+    value(sub, "--particles", "particle count, [0, 2e6] (default 0: from --fill-ml)");
+    value(sub, "--tilt-profile", "tilt profile CSV, or default");
+    value(sub, "--seed", "seed, >= 0 (default 1)");
+    value(sub, "--threads", "solver threads, [1, 256] (default 1)");
+    value(sub, "--fill-ml", "liquid in the source, > 0 (default 250)");
+    value(sub, "--spacing", "particle rest distance in m (default 0.005)");
+    value(sub, "--iterations", "solver iterations per substep, [1, 100] (default 4)");
+    value(sub, "--substep", "substep in s, (0, 0.01] (default 0.002)");
+    value(sub, "--config-dir", "config root of liquids/, containers/, robots/ (default: the "
+                               "config search path)");
+    sub->add_flag("--arm", o.arm, "the Jaco2 arm holds the source and follows the tilt");
   }
+  value(pour, "--out", "CSV of the pour's history (written atomically)");
+  pour->add_flag("--json", o.json, "the result as one JSON object");
+  value(render, "--liquids", "liquids to render, a,b,... (default --liquid, else water,milk,dish_soap,honey)");
+  value(render, "--frames", "output folder (required)");
+  value(render, "--frame-every", "seconds between frames (default 0.1)");
+  if (auto r = sai::cli::parse(app, argc, argv)) {
+    rc = *r;
+    return std::nullopt;
+  }
+  command = app.get_subcommands().front()->get_name();
   return o;
 }
 
@@ -166,20 +174,30 @@ std::optional<Run> prepare(const Options& o, const std::string& liquid_name, std
 }
 
 void print_json(const pour::PourResult& r, const Run& run, const pour::PourScene& scene) {
-  std::printf(
-      "{\"liquid\": \"%s\", \"container\": \"%s\", \"receiver\": \"%s\", \"initial_g\": %.3f, "
-      "\"poured_g\": %.3f, \"spilled_g\": %.3f, \"remaining_g\": %.3f, \"measured_g\": %.3f, "
-      "\"particles\": %d, \"poured_particles\": %d, \"spilled_particles\": %d, "
-      "\"remaining_particles\": %d, \"spacing_m\": %.4f, \"substep_s\": %.4f, \"iterations\": %d, "
-      "\"threads\": %d, \"sim_s\": %.3f, \"wall_s\": %.3f, \"realtime_factor\": %.3f, "
-      "\"particle_steps_per_s\": %.0f, \"arm_tracking_error_m\": %.6f}\n",
-      run.liquid.name.c_str(), run.scene.source.name.c_str(), run.scene.receiver.name.c_str(),
-      r.initial_g, r.poured_g, r.spilled_g, r.remaining_g, r.measured_g, r.initial_particles,
-      r.poured_particles, r.spilled_particles, r.remaining_particles,
-      run.scene.solver.rest_distance, run.scene.solver.substep_s, run.scene.solver.iterations,
-      run.scene.solver.threads, r.sim_s, r.wall_s, r.realtime_factor(),
-      r.wall_s > 0 ? r.initial_particles * (r.sim_s / run.scene.solver.substep_s) / r.wall_s : 0.0,
-      scene.arm_tracking_error_m());
+  const nlohmann::ordered_json j{
+      {"liquid", run.liquid.name},
+      {"container", run.scene.source.name},
+      {"receiver", run.scene.receiver.name},
+      {"initial_g", r.initial_g},
+      {"poured_g", r.poured_g},
+      {"spilled_g", r.spilled_g},
+      {"remaining_g", r.remaining_g},
+      {"measured_g", r.measured_g},
+      {"particles", r.initial_particles},
+      {"poured_particles", r.poured_particles},
+      {"spilled_particles", r.spilled_particles},
+      {"remaining_particles", r.remaining_particles},
+      {"spacing_m", run.scene.solver.rest_distance},
+      {"substep_s", run.scene.solver.substep_s},
+      {"iterations", run.scene.solver.iterations},
+      {"threads", run.scene.solver.threads},
+      {"sim_s", r.sim_s},
+      {"wall_s", r.wall_s},
+      {"realtime_factor", r.realtime_factor()},
+      {"particle_steps_per_s",
+       r.wall_s > 0 ? r.initial_particles * (r.sim_s / run.scene.solver.substep_s) / r.wall_s : 0.0},
+      {"arm_tracking_error_m", scene.arm_tracking_error_m()}};
+  std::cout << j.dump() << std::endl;
 }
 
 bool write_csv(const std::string& file, const pour::PourScene& scene, std::string& err) {
@@ -321,13 +339,10 @@ int main(int argc, char** argv) {
     setenv("OMP_WAIT_POLICY", "passive", 1);
     execv("/proc/self/exe", argv);  // only returns on failure: then run as we are
   }
-  if (argc < 2) return usage("");
-  const std::string cmd = argv[1];
-  if (cmd == "--help" || cmd == "-h" || cmd == "help") return usage(""), 0;
-  std::string err;
-  auto o = parse(argc, argv, 2, err);
-  if (!o) return usage(err);
+  std::string cmd;
+  int rc = 0;
+  auto o = parse(argc, argv, cmd, rc);
+  if (!o) return rc;
   if (cmd == "pour") return cmd_pour(*o);
-  if (cmd == "render") return cmd_render(*o);
-  return usage("unknown command '" + cmd + "'");
+  return cmd_render(*o);
 }

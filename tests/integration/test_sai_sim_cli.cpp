@@ -9,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include "support/json.hpp"
+
 namespace {
 
 const std::string kSim = std::string(SAI_BINARY_DIR) + "/sim/app/sai-sim";
@@ -29,10 +31,11 @@ Out run(const std::string& args) {
   return o;
 }
 
-double field(const std::string& json, const std::string& key) {
-  const auto k = json.find("\"" + key + "\":");
-  if (k == std::string::npos) return -1e300;
-  return std::stod(json.substr(k + key.size() + 3));
+// A number of the --json report; -1e300 when the key is missing.
+double field(const std::string& out, const std::string& key) {
+  const auto j = sai::test::last_json_object(out);
+  if (!j.is_object() || !j.contains(key) || !j[key].is_number()) return -1e300;
+  return j[key].get<double>();
 }
 
 std::filesystem::path tmpdir() {
