@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "shared/config/search_path.hpp"
+#include "shared/io/demo_csv.hpp"
 
 namespace sai::client {
 
@@ -17,41 +18,49 @@ std::filesystem::path letter_file(char letter) {
   return root / "letters2d" / "csv" / (std::string(1, letter) + ".csv");
 }
 
-bool is_letter_file(const std::filesystem::path& file) {
-  std::ifstream in(file);
-  std::string header;
-  return in && std::getline(in, header) && header.rfind("demo,t,x,y", 0) == 0;
-}
+bool is_letter_file(const std::filesystem::path& file) { return io::is_demo_csv(file); }
 
-Result<std::vector<TrajectorySample>> load_trajectory(const std::filesystem::path& file, int demo,
-                                                      const PlaneMapping& map) {
-  std::ifstream in(file);
-  if (!in) {
-    return make_error(ErrorCode::kNotFound, "cannot read trajectory " + file.string() +
-                                                " (letters live in $SAI_DATA_DIR/letters2d/csv)");
+namespace {
+
+Result<std::vector<TrajectorySample>> load_letter(const std::filesystem::path& file, int demo,
+                                                  const PlaneMapping& map) {
+  auto axis = [](char c) { return c == 'x' ? 0 : c == 'y' ? 1 : c == 'z' ? 2 : -1; };
+  const int a0 = map.plane.size() == 2 ? axis(map.plane[0]) : -1;
+  const int a1 = map.plane.size() == 2 ? axis(map.plane[1]) : -1;
+  if (a0 < 0 || a1 < 0 || a0 == a1) {
+    return make_error(ErrorCode::kInvalidArgument, "--plane '" + map.plane + "': use xy, xz, yz, yx, zx or zy");
   }
-  std::string header;
-  std::getline(in, header);
-  const bool letter = is_letter_file(file);
-  int a0 = 0, a1 = 0;
-  if (letter) {
-    if (map.plane.size() != 2) {
-      return make_error(ErrorCode::kInvalidArgument, "--plane '" + map.plane + "': use xy, xz, yz, yx, zx or zy");
-    }
-    auto axis = [](char c) { return c == 'x' ? 0 : c == 'y' ? 1 : c == 'z' ? 2 : -1; };
-    a0 = axis(map.plane[0]);
-    a1 = axis(map.plane[1]);
-    if (a0 < 0 || a1 < 0 || a0 == a1) {
-      return make_error(ErrorCode::kInvalidArgument, "--plane '" + map.plane + "': use xy, xz, yz, yx, zx or zy");
-    }
+  auto csv = io::read_demo_csv(file);  // the one letters2d reader (shared/io/demo_csv.hpp)
+  if (!csv) return std::unexpected(csv.error());
+  const auto it = csv->demos.find(demo);
+  if (it == csv->demos.end()) {
+    return make_error(ErrorCode::kNotFound,
+                      file.string() + ": no samples for demo " + std::to_string(demo) +
+                          "; the file has demos " + std::to_string(csv->demos.begin()->first) + ".." +
+                          std::to_string(csv->demos.rbegin()->first));
   }
   std::vector<TrajectorySample> out;
+  for (const auto& d : it->second) {
+    TrajectorySample s;
+    s.t = d.t * 0.01;  // sample index, dt = 0.01 s
+    s.position = map.center;
+    s.position[static_cast<std::size_t>(a0)] += map.scale * d.p[0];
+    s.position[static_cast<std::size_t>(a1)] += map.scale * d.p[1];
+    out.push_back(s);
+  }
+  return out;
+}
+
+// CSV t,x,y,z (seconds, metres, world frame) after one header line.
+Result<std::vector<TrajectorySample>> load_world_csv(const std::filesystem::path& file) {
+  std::ifstream in(file);
   std::string line;
+  std::getline(in, line);  // header
+  std::vector<TrajectorySample> out;
   int line_no = 1;
-  int max_demo = -1;
   while (std::getline(in, line)) {
     ++line_no;
-    if (line.empty()) continue;
+    if (line.empty() || line == "\r") continue;
     std::vector<double> v;
     std::stringstream ss(line);
     std::string cell;
@@ -64,36 +73,28 @@ Result<std::vector<TrajectorySample>> load_trajectory(const std::filesystem::pat
       }
       v.push_back(d);
     }
-    if (letter) {
-      if (v.size() < 4) {
-        return make_error(ErrorCode::kParse, file.string() + ":" + std::to_string(line_no) +
-                                                 ": expected demo,t,x,y,...");
-      }
-      max_demo = std::max(max_demo, static_cast<int>(v[0]));
-      if (static_cast<int>(v[0]) != demo) continue;
-      TrajectorySample s;
-      s.t = v[1] * 0.01;  // sample index, dt = 0.01 s
-      s.position = map.center;
-      s.position[static_cast<std::size_t>(a0)] += map.scale * v[2];
-      s.position[static_cast<std::size_t>(a1)] += map.scale * v[3];
-      out.push_back(s);
-    } else {
-      if (v.size() < 4) {
-        return make_error(ErrorCode::kParse, file.string() + ":" + std::to_string(line_no) +
-                                                 ": expected t,x,y,z (header line first)");
-      }
-      out.push_back({v[0], {v[1], v[2], v[3]}});
+    if (v.size() < 4) {
+      return make_error(ErrorCode::kParse, file.string() + ":" + std::to_string(line_no) +
+                                               ": expected t,x,y,z (header line first)");
     }
+    out.push_back({v[0], {v[1], v[2], v[3]}});
   }
-  if (out.empty()) {
-    return make_error(ErrorCode::kNotFound,
-                      file.string() + ": no samples" +
-                          (letter ? " for demo " + std::to_string(demo) + "; the file has demos 0.." +
-                                        std::to_string(max_demo)
-                                  : std::string()));
+  if (out.empty()) return make_error(ErrorCode::kNotFound, file.string() + ": no samples");
+  return out;
+}
+
+}  // namespace
+
+Result<std::vector<TrajectorySample>> load_trajectory(const std::filesystem::path& file, int demo,
+                                                      const PlaneMapping& map) {
+  if (!std::ifstream(file)) {
+    return make_error(ErrorCode::kNotFound, "cannot read trajectory " + file.string() +
+                                                " (letters live in $SAI_DATA_DIR/letters2d/csv)");
   }
-  const double t0 = out.front().t;
-  for (auto& s : out) s.t -= t0;
+  auto out = is_letter_file(file) ? load_letter(file, demo, map) : load_world_csv(file);
+  if (!out) return out;
+  const double t0 = out->front().t;
+  for (auto& s : *out) s.t -= t0;
   return out;
 }
 

@@ -26,7 +26,8 @@ struct PlaneMapping {
 // Letter CSV: demo `demo` (0-based) of the file, mapped by `map`. Generic CSV: as written.
 Result<std::vector<TrajectorySample>> load_trajectory(const std::filesystem::path& file,
                                                       int demo, const PlaneMapping& map);
-// True when the file is in the letters2d format (header demo,t,x,y,...).
+// True when the file is in the letters2d format (a header with demo,t,x,y; read by
+// shared/io/demo_csv.hpp, the reader sai-skills uses too).
 bool is_letter_file(const std::filesystem::path& file);
 // Linear resampling to `rate_hz` (the recorded timing is kept).
 std::vector<TrajectorySample> resample(const std::vector<TrajectorySample>& in, double rate_hz);
