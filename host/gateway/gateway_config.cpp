@@ -41,13 +41,8 @@ Result<GatewayConfig> load_gateway_config(const std::filesystem::path& file) {
     return {};
   };
   auto positive = [&](const char* k, double& out) -> Result<void> {
-    auto v = root->get_double(k, out);
+    auto v = root->get_positive(k, out);
     if (!v) return std::unexpected(v.error());
-    if (!(*v > 0.0)) {
-      return make_error(ErrorCode::kInvalidArgument, file.string() + ": " + k + ": " +
-                                                         std::to_string(*v) +
-                                                         " must be > 0");
-    }
     out = *v;
     return {};
   };

@@ -243,6 +243,34 @@ Result<double> Node::get_double(const std::string& key, double fallback) const {
   return c->as_double();
 }
 
+namespace {
+std::string num_text(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+}  // namespace
+
+Result<double> Node::get_positive(const std::string& key, double fallback) const {
+  auto v = get_double(key, fallback);
+  if (!v || *v > 0.0) return v;
+  const auto c = child(key);
+  const std::string what = "expected a number > 0, got " + num_text(*v);
+  return std::unexpected(c ? c->error(ErrorCode::kInvalidArgument, what)
+                           : error(ErrorCode::kInvalidArgument, key + ": " + what));
+}
+
+Result<double> Node::get_in_range(const std::string& key, double fallback, double lo,
+                                  double hi) const {
+  auto v = get_double(key, fallback);
+  if (!v || (*v >= lo && *v <= hi)) return v;
+  const auto c = child(key);
+  const std::string what = "expected a number in [" + num_text(lo) + ", " + num_text(hi) +
+                           "], got " + num_text(*v);
+  return std::unexpected(c ? c->error(ErrorCode::kInvalidArgument, what)
+                           : error(ErrorCode::kInvalidArgument, key + ": " + what));
+}
+
 Result<int> Node::get_int(const std::string& key, int fallback) const {
   if (!has(key)) return fallback;
   auto c = child(key);

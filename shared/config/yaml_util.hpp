@@ -54,6 +54,10 @@ class Node {
   Result<int> get_int(const std::string& key, int fallback) const;
   Result<bool> get_bool(const std::string& key, bool fallback) const;
   Result<std::string> get_string(const std::string& key, const std::string& fallback) const;
+  // Shared validators: the optional number must also be > 0 (get_positive) or in [lo, hi]
+  // (get_in_range); the error names the file, the field, the value and the range.
+  Result<double> get_positive(const std::string& key, double fallback) const;
+  Result<double> get_in_range(const std::string& key, double fallback, double lo, double hi) const;
 
   // A map whose keys are all in `allowed`; otherwise an error naming the unknown key (typos).
   Result<void> expect_keys(std::initializer_list<std::string_view> allowed) const;
