@@ -5,12 +5,14 @@
 #   scripts/test.sh [STAGES] [CTEST ARGS...]
 #     (no stage flag)   the default suite: build/ with GCC, every ctest (or the ctest arguments
 #                       given, e.g. `-L unit` or `-R servo`)
-#     --ci              the default suite, then --asan --tsan --fuzz (not yet run by .ci/run: the
+#     --ci              the default suite, then --asan --tsan --fuzz --release (not yet run by .ci/run: the
 #                       stages have not been verified end to end within CI's budget)
 #     --asan            build-asan/: the `unit` tests under ASan + UBSan (target sai_unit_tests)
 #     --tsan            build-tsan/: the `tsan` tests under TSan (RT primitives, servo, planner
 #                       thread, bridge; target sai_tsan_tests)
 #     --fuzz            build-fuzz/ (clang++-16): each libFuzzer harness for SAI_FUZZ_RUNS inputs
+#     --release         build-release/: CMAKE_BUILD_TYPE=Release with -Werror (every binary and
+#                       test, no benches), then the `unit` tests
 #     --only            run only the stages named, not the default suite
 # Ctest arguments apply to the default suite. Each stage's time is printed at the end, followed by
 # every stage's ctest summary line; the exit status is non-zero when any stage failed.
@@ -23,16 +25,17 @@ only=0
 ctest_args=()
 for a in "$@"; do
   case "$a" in
-    --ci) stages+=(asan tsan fuzz) ;;
+    --ci) stages+=(asan tsan fuzz release) ;;
     --asan) stages+=(asan) ;;
     --tsan) stages+=(tsan) ;;
     --fuzz) stages+=(fuzz) ;;
+    --release) stages+=(release) ;;
     --only) only=1 ;;
     *) ctest_args+=("$a") ;;
   esac
 done
 if [ "$only" -eq 1 ] && [ ${#stages[@]} -eq 0 ]; then
-  echo "test.sh: --only needs a stage (--asan, --tsan, --fuzz or --ci)" >&2
+  echo "test.sh: --only needs a stage (--asan, --tsan, --fuzz, --release or --ci)" >&2
   exit 2
 fi
 
@@ -107,6 +110,15 @@ fuzz_suite() {
     -DSAI_BUILD_BENCH=OFF -DSAI_FUZZ_RUNS="${SAI_FUZZ_RUNS:-5000}" || return 1
   cmake --build build-fuzz -j "$JOBS" --target sai_fuzz_targets || return 1
   ctest --test-dir build-fuzz --output-on-failure -j "$JOBS" -L fuzz
+}
+
+# Release (-O3): a user's `cmake -DCMAKE_BUILD_TYPE=Release` must build with -Werror too (gcc 12
+# warns differently at -O3, e.g. its false -Wrestrict in std::string's operator+).
+release_suite() {
+  cmake -S . -B build-release -DCMAKE_BUILD_TYPE=Release -DSAI_WERROR=ON -DSAI_BUILD_BENCH=OFF \
+    >/dev/null || return 1
+  cmake --build build-release -j "$JOBS" || return 1
+  ctest --test-dir build-release --output-on-failure -j "$JOBS" -L unit
 }
 
 [ "$only" -eq 1 ] || run_stage default default_suite
