@@ -315,7 +315,7 @@ int cmd_stream(Client& c, const Opts& o) {
     sm->mutable_skill_origin()->set_z(letter ? map.center[2] : 0.0);
     sm->set_plane(letter ? map.plane : "xyz");
     sm->set_scale(letter ? map.scale : 0.01);
-    if (auto r = c.simple(m); !r) return fail(r.error());
+    if (auto ok = c.simple(m); !ok) return fail(ok.error());
   }
   metrics.set_streaming(true);
   t0 = realtime::monotonic_ns();
@@ -481,8 +481,8 @@ int cmd_watch(Client& c, const Opts& o, bool record) {
     std::fflush(stdout);
   }
   if (record) {
-    if (auto c = out->commit(); !c) {
-      return fail({c.error().code, "saictl record: " + c.error().message + "; " + o.pos +
+    if (auto done = out->commit(); !done) {
+      return fail({done.error().code, "saictl record: " + done.error().message + "; " + o.pos +
                                        " was not written"});
     }
     std::printf("recorded %llu telemetry frames to %s\n", static_cast<unsigned long long>(n),
