@@ -15,6 +15,7 @@
 
 #include "proto/codec.hpp"
 #include "shared/realtime/clock.hpp"
+#include "shared/stats/percentile.hpp"
 
 namespace {
 
@@ -102,9 +103,8 @@ void BM_ImuPubSubLoopback(benchmark::State& state) {
   echo.join();
   std::sort(one_way_us.begin(), one_way_us.end());
   if (!one_way_us.empty()) {
-    state.counters["one_way_p50_us"] = one_way_us[one_way_us.size() / 2];
-    state.counters["one_way_p99_us"] =
-        one_way_us[std::min(one_way_us.size() - 1, one_way_us.size() * 99 / 100)];
+    state.counters["one_way_p50_us"] = stats::percentile(one_way_us, 50.0);
+    state.counters["one_way_p99_us"] = stats::percentile(one_way_us, 99.0);
   }
   state.counters["author_ms"] = 0.88;  // dissertation §3.3.1, their setup
   state.counters["frame_bytes"] = static_cast<double>(proto::encode(imu_frame(1)).size());

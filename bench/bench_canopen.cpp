@@ -20,6 +20,7 @@
 #include "rt/servo/servo_loop.hpp"
 #include "shared/realtime/clock.hpp"
 #include "shared/robot/robot_model.hpp"
+#include "shared/stats/percentile.hpp"
 
 namespace {
 
@@ -59,9 +60,8 @@ struct Pacer {
 void report(benchmark::State& state, std::vector<double>& us, double cpu_ns_total) {
   std::sort(us.begin(), us.end());
   if (us.empty()) return;
-  state.counters["p50_us"] = us[us.size() / 2];
-  state.counters["p99_us"] =
-      us[std::min(us.size() - 1, static_cast<std::size_t>(0.99 * static_cast<double>(us.size())))];
+  state.counters["p50_us"] = stats::percentile(us, 50.0);
+  state.counters["p99_us"] = stats::percentile(us, 99.0);
   state.counters["cpu_us"] = cpu_ns_total * 1e-3 / static_cast<double>(us.size());
 }
 

@@ -17,6 +17,7 @@
 #include "host/gateway/gateway_core.hpp"
 #include "host/skill/demo_io.hpp"
 #include "host/skill/skill_config.hpp"
+#include "shared/stats/percentile.hpp"
 
 namespace {
 
@@ -147,8 +148,8 @@ void BM_GatewaySwitchDeadlineToFirstGoal(benchmark::State& state) {
   }
   std::sort(ms.begin(), ms.end());
   if (!ms.empty()) {
-    state.counters["p50_ms"] = ms[ms.size() / 2];
-    state.counters["p95_ms"] = ms[std::min(ms.size() - 1, ms.size() * 95 / 100)];
+    state.counters["p50_ms"] = stats::percentile(ms, 50.0);
+    state.counters["p95_ms"] = stats::percentile(ms, 95.0);
     state.counters["max_ms"] = ms.back();
   }
   state.counters["switched"] = benchmark::Counter(static_cast<double>(switched), benchmark::Counter::kAvgIterations);
