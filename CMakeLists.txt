@@ -16,6 +16,12 @@ option(SAI_BUILD_BENCH "Build the benchmarks" ON)
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow)
 if(SAI_WERROR)
   add_compile_options(-Werror)
+  # gcc 12 at -O3 (Release; -Os likewise) reports a false -Wrestrict inside libstdc++'s
+  # operator+(const char*, std::string&&) (GCC bug 105329, fixed in gcc 13): a warning, not an
+  # error, so a user's `cmake -DCMAKE_BUILD_TYPE=Release` builds.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    add_compile_options($<$<CONFIG:Release,MinSizeRel>:-Wno-error=restrict>)
+  endif()
 endif()
 
 # Sanitizer builds (CI builds them in their own trees, only for the tests they run):
