@@ -13,7 +13,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <expected>
+#include <functional>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -84,6 +86,7 @@ struct Args {
   double state_rate = 250.0;
   std::optional<double> host_timeout_ms;
   std::vector<hal::fault::FaultSpec> inject;
+  std::map<std::string, std::string> sim_options;  // --liquid, --container, --fill-g
 };
 
 // "X,Y,Z" or "X,Y,Z,QW,QX,QY,QZ" (quaternion normalised).
@@ -142,6 +145,15 @@ Step<Args> parse_args(int argc, char** argv) {
           "BACKEND"));
   app.add_option("--hal-config", a.hal_config,
                  "backend configuration (canopen: config/hal/*.yaml, docs/canopen.md)");
+  for (const auto& [name, what] : std::vector<std::pair<std::string, std::string>>{
+           {"liquid", "sim only: the arm with the wrist F/T sensor holds a container of this "
+                      "liquid (liquids/NAME.yaml), simulated by RRS-PL in its own thread "
+                      "(docs/liquids.md \"The twin pours\"); a receiving bowl on the table"},
+           {"container", "the held container (containers/NAME.yaml; default cup)"},
+           {"fill-g", "liquid in it at start (default 250 g)"}}) {
+    app.add_option_function<std::string>(
+        "--" + name, [&a, key = name](const std::string& v) { a.sim_options[key] = v; }, what);
+  }
   app.add_option("--rate", a.rate, "servo rate in Hz (default: the robot's servo.rate_hz)")
       ->check(cli::in_range(1.0, 20000.0));
   app.add_option("--duration", a.duration,
@@ -265,6 +277,10 @@ Step<Args> parse_args(int argc, char** argv) {
     return std::unexpected(exit_with(
         2, "--hal-config is only read by --hal canopen (this run uses --hal " + a.hal + ")"));
   }
+  if (!a.sim_options.empty() && a.hal != "sim") {
+    return std::unexpected(
+        exit_with(2, "--" + a.sim_options.begin()->first + " is only for --hal sim (the twin)"));
+  }
   if (a.rt_keys && !a.host_endpoint) {
     return std::unexpected(exit_with(2, "--rt-keys needs --host or --host-endpoint"));
   }
@@ -332,6 +348,7 @@ struct ArmRig {
   std::uint64_t dumped = 0;                                 // faults dumped so far
   std::unique_ptr<hal::fault::FaultTrigger> fault_trigger;  // with --inject for this arm
   std::vector<hal::fault::FaultSpec> faults;
+  std::function<double()> liquid_realtime_factor;  // sim --liquid: the held liquid's
 };
 
 // Step 4: per arm, the HAL backend (behind the fault injector with --inject), the F/T pipeline,
@@ -348,12 +365,14 @@ Step<std::vector<ArmRig>> build_arms(const Args& args, const Config& c) {
     bc.hal_config = args.hal_config;
     bc.rate_hz = c.rate;
     bc.seed = args.seed;
+    bc.options = args.sim_options;
     auto backend = hal::make_arm(args.hal, bc);
     if (!backend) return std::unexpected(exit_with(2, "--hal " + args.hal + ": " + backend.error().message));
     for (const auto& n : backend->notes) std::cerr << "sai-rt: " << n << "\n";
     const double stale_window_ms = backend->stale_window_ms;
     rig.arm = std::move(backend->arm);
     rig.ft = std::move(backend->ft);
+    rig.liquid_realtime_factor = std::move(backend->liquid_realtime_factor);
     const bool has_ft = rig.ft != nullptr && model.ft_sensor && model.ft_sensor->arm == static_cast<int>(i);
     for (const auto& spec : args.inject) {
       if (spec.arm.empty() || spec.arm == arm.name) rig.faults.push_back(spec);
@@ -540,6 +559,7 @@ Step<void> start_threads(const Args& args, const Config& c, std::vector<ArmRig>&
   }
   co.workspace = box;
   co.robot_name = model.name;
+  for (auto& rig : rigs) co.liquid_realtime_factor.push_back(rig.liquid_realtime_factor);
   co.state_rate_hz = args.state_rate;
   co.host_timeout_ms = args.host_timeout_ms.value_or(2.5 * model.servo.staleness_ms);
   t.comms = std::make_unique<rt::CommsThread>(std::move(carms), t.servo.get(), co);

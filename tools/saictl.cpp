@@ -641,6 +641,9 @@ int main(int argc, char** argv) {
   estop->add_option("--timeout-ms", o.timeout_ms, "confirmation timeout, (0, 60000] (default 250)")
       ->check(sai::cli::finite());
   app.add_subcommand("reset", "clear the e-stop (takes the lease); never re-drives an old goal");
+  auto* tare = app.add_subcommand(
+      "tare", "zero the held mass at the wrist (ArmState.held_mass_g); takes the lease");
+  arm_opt(tare, "arm (default: every arm with an F/T sensor)");
   auto* cancel = app.add_subcommand("cancel", "cancel an arm's goal; the arm holds");
   arm_opt(cancel, "arm (default: every arm)");
   auto* stream = app.add_subcommand(
@@ -745,6 +748,13 @@ int main(int argc, char** argv) {
     auto r = cl.simple(f);
     if (!r) return fail(r.error());
     std::printf("goal cancelled\n");
+    return 0;
+  }
+  if (o.command == "tare") {
+    f.mutable_tare()->set_arm(o.arm);
+    auto r = cl.simple(f);
+    if (!r) return fail(r.error());
+    std::printf("tare sent\n");
     return 0;
   }
   f.mutable_reset();
