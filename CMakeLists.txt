@@ -13,9 +13,15 @@ option(SAI_WERROR "Treat compiler warnings as errors (on in CI)" ON)
 option(SAI_BUILD_TESTS "Build the test suite" ON)
 option(SAI_BUILD_BENCH "Build the benchmarks" ON)
 
-add_compile_options(-Wall -Wextra -Wpedantic)
+add_compile_options(-Wall -Wextra -Wpedantic -Wshadow)
 if(SAI_WERROR)
   add_compile_options(-Werror)
+  # gcc 12 at -O3 (Release; -Os likewise) reports a false -Wrestrict inside libstdc++'s
+  # operator+(const char*, std::string&&) (GCC bug 105329, fixed in gcc 13): a warning, not an
+  # error, so a user's `cmake -DCMAKE_BUILD_TYPE=Release` builds.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    add_compile_options($<$<CONFIG:Release,MinSizeRel>:-Wno-error=restrict>)
+  endif()
 endif()
 
 # Sanitizer builds (CI builds them in their own trees, only for the tests they run):
@@ -59,6 +65,9 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(Threads REQUIRED)
+# Command lines (shared/cli/cli.hpp) and every --json output: header-only, Debian's packages.
+find_package(CLI11 CONFIG REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)
 
