@@ -7,12 +7,14 @@ find_package(NLopt REQUIRED)
 find_package(octomap REQUIRED)
 pkg_check_modules(CCD REQUIRED IMPORTED_TARGET ccd)
 pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
+find_package(nlohmann_json REQUIRED)  # rt/report/histogram_dump.cpp
 
 file(GLOB_RECURSE SAI_RT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
 add_library(sai_rt STATIC ${SAI_RT_SOURCES})
 target_link_libraries(sai_rt PUBLIC sai_hal sai_shared sai_proto fcl NLopt::nlopt PkgConfig::CCD
                                     PkgConfig::ZMQ ${OCTOMAP_LIBRARIES})
 target_include_directories(sai_rt SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})
+target_link_libraries(sai_rt PRIVATE nlohmann_json::nlohmann_json)
 
 add_executable(sai-rt main.cpp)
 target_link_libraries(sai-rt PRIVATE sai_rt sai_sim_backend sai_sim sai_hal sai_shared)

@@ -8,7 +8,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -25,6 +27,7 @@
 #include "rt/nmpc/nmpc_planner.hpp"
 #include "rt/nmpc/scene.hpp"
 #include "rt/plan/rmrc_planner.hpp"
+#include "rt/report/histogram_dump.hpp"
 #include "rt/runtime/rt_setup.hpp"
 #include "rt/servo/command_script.hpp"
 #include "rt/servo/servo_thread.hpp"
@@ -74,6 +77,9 @@ constexpr const char* kUsage = R"(usage: sai-rt --robot NAME|FILE [options]
                           of mass, write FILE, and exit
   --flight-dump PREFIX    where each fault's flight recorder is dumped
                           (PREFIX-<arm>-<UTC time>-<pid>-<n>.csv; default sai-rt-fault)
+  --histograms FILE       on exit, write every timing histogram (servo wake-up and execution,
+                          planner step times, end-to-end jog latency) with its 1 us bins as
+                          JSON (scripts/latency.sh)
   --host                  serve sai-host on the default link, ipc://$XDG_RUNTIME_DIR/sai/rt
                           (else ipc:///tmp/sai-UID/rt; the folder is created with mode 0700):
                           the comms thread takes goals, teleop samples, jog, obstacles and
@@ -118,6 +124,7 @@ struct Args {
   std::optional<std::string> ft_calibration;
   std::optional<std::string> calibrate_ft;
   std::string flight_dump = "sai-rt-fault";
+  std::optional<std::string> histograms;
   std::uint64_t seed = 1;
   bool json = false;
   std::optional<std::string> host_endpoint;
@@ -215,6 +222,14 @@ Result<Args> parse_args(int argc, char** argv) {
       a.calibrate_ft = *v;
     } else if (f == "--flight-dump") {
       a.flight_dump = *v;
+    } else if (f == "--histograms") {
+      const auto dir = std::filesystem::absolute(*v).parent_path();
+      if (!std::filesystem::is_directory(dir)) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "--histograms: folder " + dir.string() + " of '" + *v +
+                              "' does not exist; create it first");
+      }
+      a.histograms = *v;
     } else if (f == "--host-endpoint") {
       a.host_endpoint = *v;
     } else if (f == "--rt-keys") {
@@ -816,6 +831,29 @@ int run(const Args& args) {
         std::printf("           F/T external wrench (filtered) F [%.2f %.2f %.2f] N  M [%.3f %.3f %.3f] Nm\n",
                     s.wrench[0], s.wrench[1], s.wrench[2], s.wrench[3], s.wrench[4], s.wrench[5]);
       }
+    }
+  }
+  if (args.histograms) {
+    std::vector<rt::NamedHistogram> hs{{"servo_wakeup", &servo.wakeup_histogram()},
+                                       {"servo_exec", &servo.exec_histogram()}};
+    for (std::size_t i = 0; i < rigs.size(); ++i) {
+      if (rigs[i].planner_thread) {
+        hs.push_back({"plan_time/" + model->arms[i].name, &rigs[i].planner_thread->plan_time()});
+      }
+    }
+    if (comms) hs.push_back({"end_to_end", &comms->command_latency()});
+    const std::map<std::string, std::string> meta{
+        {"robot", model->name},
+        {"hal", args.hal},
+        {"rate_hz", std::to_string(rate)},
+        {"planner", args.planner},
+        {"preempt_rt", proc->preempt_rt ? "true" : "false"},
+        {"memory_locked", proc->memory_locked ? "true" : "false"},
+        {"fifo", thr->fifo ? "true" : "false"},
+        {"overruns", std::to_string(timing.overruns)}};
+    if (auto w = rt::write_histograms(*args.histograms, hs, meta); !w) {
+      std::cerr << "sai-rt: " << w.error().message << "\n";
+      if (rc == 0) rc = 2;
     }
   }
   for (const auto& rig : rigs) {

@@ -85,5 +85,22 @@ if(SAI_SYSTEM_PYTHON AND TARGET sai-host AND TARGET sai-rt AND TARGET sai_proto_
                        ENVIRONMENT "PYTHONPATH=${SAI_PROTO_PY_DIR}:${PROJECT_SOURCE_DIR}/tools/python")
 endif()
 
+# The latency suite (issue 18 §4, scripts/latency.sh, docs/deployment.md "Latency"), label
+# `latency`: the report's percentile rule and errors on synthetic files plus bad options (fast),
+# and a smoke run of the whole suite (1 s per measurement, idle and stress-ng --cpu; ~30 s) that
+# asserts only that every figure, the JSON summary and the PNGs were produced, never a timing.
+# The smoke run is skipped (exit 77) where SCHED_FIFO is not allowed.
+if(SAI_SYSTEM_PYTHON AND TARGET sai-rt AND TARGET sai-host AND TARGET saictl)
+  add_test(NAME test_latency_report
+           COMMAND ${SAI_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/latency/test_latency.py
+                   --bin ${PROJECT_BINARY_DIR} Usage Report)
+  set_tests_properties(test_latency_report PROPERTIES LABELS "latency;unit" TIMEOUT 300)
+  add_test(NAME test_latency_smoke
+           COMMAND ${SAI_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/latency/test_latency.py
+                   --bin ${PROJECT_BINARY_DIR} Smoke)
+  set_tests_properties(test_latency_smoke PROPERTIES LABELS latency TIMEOUT 300
+                       SKIP_RETURN_CODE ${SAI_TEST_SKIP_CODE} RUN_SERIAL TRUE)
+endif()
+
 # Deployment: rt-check, install layout, packages, services (tests/deploy/CMakeLists.txt).
 add_subdirectory(deploy)

@@ -185,6 +185,11 @@ void CommsThread::join() {
   if (thread_.joinable()) thread_.join();
 }
 
+const realtime::LatencyHistogram& CommsThread::command_latency() const {
+  static const realtime::LatencyHistogram kNotStarted{1};  // start() failed or never ran
+  return impl_ ? impl_->latency : kNotStarted;
+}
+
 CommsStats CommsThread::stats() const {
   CommsStats s;
   s.frames = frames_.load();

@@ -38,6 +38,7 @@
 #include "rt/servo/servo_loop.hpp"
 #include "rt/servo/servo_thread.hpp"
 #include "shared/error.hpp"
+#include "shared/realtime/latency_histogram.hpp"
 #include "shared/robot/robot_model.hpp"
 
 namespace sai::rt {
@@ -85,6 +86,9 @@ class CommsThread {
   void request_stop() noexcept { stop_.store(true, std::memory_order_release); }
   void join();
   CommsStats stats() const;
+  // End-to-end latency of the applied jog samples: operator sample stamp -> the servo snapshot
+  // that first shows the sample applied (1 us bins up to 100 ms). Read only after join().
+  const realtime::LatencyHistogram& command_latency() const;
   // True once the thread has died of an exception (the arms were held); sai-rt stops.
   bool failed() const noexcept { return failed_.load(std::memory_order_acquire); }
   // Test hook: the next loop iteration throws (proves the catch-all holds the arms).
