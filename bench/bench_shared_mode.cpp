@@ -16,6 +16,7 @@
 
 #include "host/gateway/gateway_core.hpp"
 #include "host/skill/demo_io.hpp"
+#include "host/skill/hsmm_io.hpp"
 #include "host/skill/skill_config.hpp"
 
 namespace {

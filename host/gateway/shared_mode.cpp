@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "host/skill/demo_io.hpp"
+#include "host/skill/hsmm_io.hpp"
 #include "host/skill/skill_config.hpp"
 #include "shared/realtime/clock.hpp"
 

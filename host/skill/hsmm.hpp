@@ -13,8 +13,7 @@
 //    Durations are then the mean / stddev over demonstrations of the expected state occupancy.
 //  * train_hsmm() also keeps the demonstrations relative to their first sample (`templates`), which
 //    recognition's nearest-demonstration term matches against (recognizer.hpp).
-//  * save/load use a YAML text format (docs/skills.md); load validates every field and reports the
-//    file and field that is wrong.
+//  * Model files: hsmm_io.hpp.
 #pragma once
 
 #include <filesystem>
@@ -83,9 +82,6 @@ Eigen::MatrixXd observation_sequence(const Trajectory& positions, double dt);
 Result<HsmmModel> train_hsmm(const std::string& name, const std::vector<Trajectory>& demos,
                              double dt, const HsmmTrainOptions& options,
                              HsmmTrainReport* report = nullptr);
-
-Result<void> save_hsmm(const HsmmModel& model, const std::filesystem::path& file);
-Result<HsmmModel> load_hsmm(const std::filesystem::path& file);
 
 // Log-density of each state's Gaussian, cached for repeated evaluation.
 class StateGaussians {

@@ -13,6 +13,7 @@
 #include "host/skill/demo_io.hpp"
 #include "host/skill/feeding.hpp"
 #include "host/skill/hsmm.hpp"
+#include "host/skill/hsmm_io.hpp"
 #include "host/skill/lqt.hpp"
 #include "host/skill/skill_config.hpp"
 #include "host/skill/skill_eval.hpp"

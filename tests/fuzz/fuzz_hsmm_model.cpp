@@ -7,6 +7,7 @@
 
 #include "fuzz_util.hpp"
 #include "host/skill/hsmm.hpp"
+#include "host/skill/hsmm_io.hpp"
 #include "host/skill/recognizer.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

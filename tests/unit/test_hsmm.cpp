@@ -1,5 +1,6 @@
 // HSMM: EM monotonicity, save/load round trip and validation, online recognition (issue 5 §5).
 #include "host/skill/hsmm.hpp"
+#include "host/skill/hsmm_io.hpp"
 
 #include <gtest/gtest.h>
 
