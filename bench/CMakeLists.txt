@@ -2,7 +2,7 @@ find_package(benchmark REQUIRED)
 add_subdirectory(plan)  # sai-bench (issue 3)
 # One Google Benchmark binary per bench/bench_*.cpp; each also runs as a quick `bench-smoke` test.
 set(SAI_BENCH_LIBS)
-foreach(lib sai_client sai_host sai_skill sai_host_pour sai_pour sai_liquid sai_nmpc sai_rt sai_sim_backend sai_sim sai_hal sai_proto sai_shared)
+foreach(lib sai_client sai_host sai_skill_tools sai_skill sai_host_pour sai_pour sai_liquid sai_nmpc sai_rt sai_sim_backend sai_sim sai_hal sai_proto sai_shared)
   if(TARGET ${lib})
     list(APPEND SAI_BENCH_LIBS ${lib})
   endif()

@@ -13,3 +13,5 @@ target_include_directories(sai_host PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sai_host PUBLIC sai_skill sai_proto sai_shared)
 add_executable(sai-host main.cpp)
 target_link_libraries(sai-host PRIVATE sai_host)
+# `sai-host skills ...` runs sai-skills (host/skill/): built with it, not linked into it.
+add_dependencies(sai-host sai-skills)

@@ -1,19 +1,25 @@
 // sai-host: the host server (DESIGN.md §1). `sai-host [serve] ...` runs the operator gateway
 // (sessions, control lease, validation, rate limits, CURVE authentication) between operators
 // and sai-rt, with MODE_SHARED (Skill-CPD shared autonomy) when given --skills; `sai-host skills
-// ...` trains and evaluates Skill-CPD skills.
+// ...` runs the Skill-CPD tools binary beside it (sai-skills: training, evaluation, feeding
+// operator, record importer), so sai-host links only what serving needs.
+#include <unistd.h>
+
+#include <cerrno>
 #include <csignal>
+#include <cstring>
+#include <filesystem>
 #include <cstdlib>
 #include <iostream>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "host/gateway/gateway.hpp"
 #include "proto/curve_keys.hpp"
 #include "shared/realtime/clock.hpp"
 #include "shared/config/search_path.hpp"
 #include "shared/robot/robot_model.hpp"
-#include "host/skill/skills_cli.hpp"
 
 namespace {
 
@@ -196,12 +202,38 @@ int serve(int argc, char** argv, int first) {
   return 0;
 }
 
+// `sai-host skills ARGS`: exec sai-skills ARGS from this binary's folder (installed: bin/) or its
+// build-tree place (host/skill/). Returns only on failure.
+int exec_skills(int argc, char** argv) {
+  std::error_code ec;
+  const auto self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  std::string tried;
+  if (!ec) {
+    const auto dir = self.parent_path();
+    for (const auto& p : {dir / "sai-skills", dir / "skill" / "sai-skills"}) {
+      if (::access(p.c_str(), X_OK) != 0) {
+        tried += (tried.empty() ? "" : ", ") + p.string();
+        continue;
+      }
+      std::vector<char*> args{const_cast<char*>(p.c_str())};
+      for (int i = 2; i < argc; ++i) args.push_back(argv[i]);
+      args.push_back(nullptr);
+      ::execv(p.c_str(), args.data());
+      std::cerr << "sai-host skills: cannot run " << p.string() << ": " << std::strerror(errno)
+                << "\n";
+      return 2;
+    }
+  }
+  std::cerr << "sai-host skills: sai-skills not found (looked for "
+            << (tried.empty() ? std::string("/proc/self/exe") : tried)
+            << "); install the sai-host package or build the sai-skills target\n";
+  return 2;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc >= 2 && std::string(argv[1]) == "skills") {
-    return sai::host::skill::skills_cli(argc - 1, argv + 1);
-  }
+  if (argc >= 2 && std::string(argv[1]) == "skills") return exec_skills(argc, argv);
   if (argc >= 2 && std::string(argv[1]) == "serve") return serve(argc, argv, 2);
   if (argc >= 2 && argv[1][0] != '-') {
     std::cerr << "sai-host: unknown subcommand '" << argv[1] << "'; use serve or skills\n";

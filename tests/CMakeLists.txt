@@ -20,7 +20,7 @@ set(SAI_TEST_SKIP_CODE 77)  # = kSkipExitCode in support/gtest_main.cpp
 add_custom_target(sai_unit_tests)
 add_custom_target(sai_tsan_tests)
 set(SAI_TEST_LIBS)
-foreach(lib sai_netem sai_client sai_host sai_skill sai_host_pour sai_pour sai_liquid sai_nmpc sai_rt sai_sim_backend sai_sim sai_hal sai_proto sai_shared)
+foreach(lib sai_netem sai_client sai_host sai_skill_tools sai_skill sai_host_pour sai_pour sai_liquid sai_nmpc sai_rt sai_sim_backend sai_sim sai_hal sai_proto sai_shared)
   if(TARGET ${lib})
     list(APPEND SAI_TEST_LIBS ${lib})
   endif()

@@ -1,12 +1,23 @@
-# sai_skill: Skill-CPD shared autonomy (DESIGN.md §5, issue 5): HSMM recognition, LQT, CPD,
-# Skill-CPD registration, arbitration, and netmon (deadline detector). Depends on sai_shared only
-# (Eigen, yaml-cpp): never ZeroMQ or protobuf, so sai-host's gateway can wrap it.
+# sai_skill: what serving Skill-CPD needs (DESIGN.md §5, issue 5): HSMM recognition and model
+# files, LQT, CPD, Skill-CPD registration, arbitration, configs, demonstration files, and netmon
+# (deadline detector). Depends on sai_shared only (Eigen, yaml-cpp): never ZeroMQ or protobuf, so
+# sai-host's gateway can wrap it.
+set(SAI_SKILL_TOOL_SOURCES skills_cli.cpp skill_eval.cpp feeding_operator.cpp record_import.cpp)
 file(GLOB SAI_SKILL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp
      ${PROJECT_SOURCE_DIR}/host/netmon/*.cpp)
 list(FILTER SAI_SKILL_SOURCES EXCLUDE REGEX ".*/skills_main\\.cpp$")
+foreach(tool ${SAI_SKILL_TOOL_SOURCES})
+  list(REMOVE_ITEM SAI_SKILL_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/${tool})
+endforeach()
 add_library(sai_skill STATIC ${SAI_SKILL_SOURCES})
 target_include_directories(sai_skill PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sai_skill PUBLIC sai_shared)
 
+# sai_skill_tools: the sub-commands of sai-skills (`sai-host skills` runs it): training and
+# evaluation (skills_cli, skill_eval), the scripted feeding operator and the `saictl record`
+# importer (protobuf JSON, hence sai_proto). sai-host does not link it.
+add_library(sai_skill_tools STATIC ${SAI_SKILL_TOOL_SOURCES})
+target_link_libraries(sai_skill_tools PUBLIC sai_skill PRIVATE sai_proto)
+
 add_executable(sai-skills skills_main.cpp)
-target_link_libraries(sai-skills PRIVATE sai_skill)
+target_link_libraries(sai-skills PRIVATE sai_skill_tools)

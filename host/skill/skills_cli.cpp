@@ -11,10 +11,11 @@
 #include <vector>
 
 #include "host/skill/demo_io.hpp"
-#include "host/skill/feeding.hpp"
+#include "host/skill/feeding_operator.hpp"
 #include "host/skill/hsmm.hpp"
 #include "host/skill/hsmm_io.hpp"
 #include "host/skill/lqt.hpp"
+#include "host/skill/record_import.hpp"
 #include "host/skill/skill_config.hpp"
 #include "host/skill/skill_eval.hpp"
 #include "shared/io/atomic_file.hpp"

@@ -18,7 +18,7 @@
 #include <gtest/gtest.h>
 
 #include "host/skill/demo_io.hpp"
-#include "host/skill/feeding.hpp"
+#include "host/skill/feeding_operator.hpp"
 #include "support/process.hpp"
 
 namespace {

@@ -1,5 +1,5 @@
 // The 3-D feeding task's scripted operator and telemetry importer (host/skill/feeding.hpp).
-#include "host/skill/feeding.hpp"
+#include "host/skill/feeding_operator.hpp"
 
 #include <unistd.h>
 
@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "host/skill/demo_io.hpp"
+#include "host/skill/record_import.hpp"
 #include "tools/client/trajectory.hpp"
 
 namespace {
@@ -257,6 +258,28 @@ TEST(ImportRecord, DemosCsvRoundTripsThroughTheReader) {
   EXPECT_FALSE(write_demos_csv({}, csv));
 }
 
+// Recordings are protobuf JSON of sai.v1.Frame: fields this build does not know (a newer saictl;
+// the protocol only adds fields) are ignored, known fields keep their meaning.
+TEST(ImportRecord, FieldsOfANewerProtocolAreIgnored) {
+  TempDir tmp;
+  const fs::path f = write_recording(tmp.path() / "rec.jsonl");
+  std::ifstream is(f);
+  std::string line, text;
+  while (std::getline(is, line)) {
+    const auto p = line.find("\"goalActive\"");
+    if (p != std::string::npos) line.insert(p, "\"futureField\":{\"x\":1},");
+    text += line + "\n";
+  }
+  is.close();
+  const fs::path g = tmp.path() / "newer.jsonl";
+  std::ofstream(g) << text;
+  auto a = import_record(f, ImportOptions{});
+  auto b = import_record(g, ImportOptions{});
+  ASSERT_TRUE(a && b) << (b ? "" : b.error().message);
+  ASSERT_EQ(a->rows(), b->rows());
+  EXPECT_EQ((*a - *b).cwiseAbs().maxCoeff(), 0.0);
+}
+
 std::string import_error(const fs::path& f, const ImportOptions& o = ImportOptions{}) {
   auto r = import_record(f, o);
   return r ? std::string() : r.error().message;
@@ -275,20 +298,22 @@ TEST(ImportRecord, BadInputGivesClearErrors) {
     for (const auto& l : ls) os << l << "\n";
     return p;
   };
-  // A line cut off mid-write (saictl killed): names the line and says truncated.
+  // A line cut off mid-write (saictl killed): names the line, says why (protobuf's JSON parser)
+  // and how to repair the recording; the message is one line.
   {
     auto ls = lines;
     ls[5] = ls[5].substr(0, ls[5].size() / 2);
     const std::string e = import_error(write("cut.jsonl", ls));
-    EXPECT_NE(e.find("line 6"), std::string::npos) << e;
-    EXPECT_NE(e.find("truncated"), std::string::npos) << e;
+    EXPECT_NE(e.find("line 6: not valid JSON"), std::string::npos) << e;
+    EXPECT_NE(e.find("cut off mid-line"), std::string::npos) << e;
+    EXPECT_EQ(e.find('\n'), std::string::npos) << e;
   }
   {
     auto ls = lines;
     ls.back() = ls.back().substr(0, 40);
     const std::string e = import_error(write("tail.jsonl", ls));
-    EXPECT_NE(e.find("line " + std::to_string(ls.size())), std::string::npos) << e;
-    EXPECT_NE(e.find("truncated"), std::string::npos) << e;
+    EXPECT_NE(e.find("line " + std::to_string(ls.size()) + ": not valid JSON"), std::string::npos)
+        << e;
   }
   {
     auto ls = lines;
@@ -300,12 +325,14 @@ TEST(ImportRecord, BadInputGivesClearErrors) {
   {
     auto ls = lines;
     ls[1] += "}";
-    EXPECT_NE(import_error(write("trailing.jsonl", ls)).find("trailing"), std::string::npos);
+    EXPECT_NE(import_error(write("trailing.jsonl", ls)).find("line 2: not valid JSON"),
+              std::string::npos);
   }
   {
     auto ls = lines;
     ls[1] = "[1, 2]";
-    EXPECT_NE(import_error(write("array.jsonl", ls)).find("JSON object"), std::string::npos);
+    EXPECT_NE(import_error(write("array.jsonl", ls)).find("line 2: not valid JSON"),
+              std::string::npos);
   }
   {
     ImportOptions o;
