@@ -52,9 +52,9 @@ void BM_CpdRigid200(benchmark::State& state) {
   const double scale = b.scale;
   const Eigen::Vector2d& shift = b.translation;
   const sk::CpdOptions o = sai::bench::runtime_cpd_options();
-  sai::Result<sk::CpdResult> r;
+  sai::Result<sk::RigidCpdResult> r;
   for (auto _ : state) {
-    r = sk::cpd_register(x, y, sk::CpdTransform::kRigid, o);
+    r = sk::cpd_rigid(x, y, o);
     benchmark::DoNotOptimize(r->transformed.data());
   }
   const double angle = std::atan2(r->rotation(1, 0), r->rotation(0, 0));
@@ -81,9 +81,9 @@ void BM_CpdNonRigid200(benchmark::State& state) {
       state.range(0) == 0 ? "direct G" : "low-rank G (" + std::to_string(o.low_rank) + ")";
   if (kernel == o.kernel) label += ", the config's kernel";
   o.kernel = kernel;
-  sai::Result<sk::CpdResult> r;
+  sai::Result<sk::NonRigidCpdResult> r;
   for (auto _ : state) {
-    r = sk::cpd_register(x, y, sk::CpdTransform::kNonRigid, o);
+    r = sk::cpd_nonrigid(x, y, o);
     benchmark::DoNotOptimize(r->transformed.data());
   }
   const double before = (y - x).rowwise().norm().mean();

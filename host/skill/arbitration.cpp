@@ -229,7 +229,7 @@ void Arbitrator::switch_to_skill() {
     // frame. Falls back to the closest-step continuation (eq. 5.9) if that fails.
     // An operator drawing the registered skill itself (reg->on_skill) keeps the closest-step
     // continuation: an LQT restart at the HSMM progress would re-time the skill and cut its corners.
-    const Eigen::MatrixXd& lin = reg->rigid.linear;
+    const Eigen::MatrixXd lin = reg->rigid.linear();
     const Eigen::VectorXd& t = reg->rigid.translation;
     if (!reg->on_skill && lin.rows() == d && lin.cols() == d && t.size() == d &&
         std::abs(lin.determinant()) > 1e-9) {

@@ -75,14 +75,15 @@ double mean_distance(const Trajectory& points, const Trajectory& poly) {
 // whole registered dense skill up to `max_index` (not just the prefix CPD used, so the prefix's
 // loose end does not bias the scale), then Umeyama's closed form. Keeps the CPD result if the
 // refinement does not lower the error.
-void refine_similarity(const Trajectory& h, const Trajectory& skill, int max_index, CpdResult& r) {
+void refine_similarity(const Trajectory& h, const Trajectory& skill, int max_index,
+                       RigidCpdResult& r) {
   const int d = static_cast<int>(h.cols());
   const int n = static_cast<int>(h.rows());
   max_index = std::clamp(max_index, 1, static_cast<int>(skill.rows()) - 1);
   const Trajectory candidates = skill.topRows(max_index + 1);
-  CpdResult best = r;
+  RigidCpdResult best = r;
   double best_e = mean_distance(h, r.apply(candidates));
-  CpdResult cur = r;
+  RigidCpdResult cur = r;
   for (int it = 0; it < 8; ++it) {
     const Trajectory t = cur.apply(candidates);
     Eigen::MatrixXd src(d, n), dst(d, n);
@@ -97,7 +98,6 @@ void refine_similarity(const Trajectory& h, const Trajectory& skill, int max_ind
     const Eigen::MatrixXd lin = tf.topLeftCorner(d, d);
     const double scale = std::pow(std::abs(lin.determinant()), 1.0 / d);
     if (!(scale > 1e-6)) break;
-    cur.linear = lin;
     cur.scale = scale;
     cur.rotation = lin / scale;
     cur.translation = tf.topRightCorner(d, 1);
@@ -159,9 +159,9 @@ Result<SkillRegistration> register_skill(const Trajectory& h, const Trajectory& 
   // The prefix to register: first from the HSMM progress, then (scale and prefix length are
   // coupled) from the operator's path length divided by the recovered scale, until it settles.
   int split = std::clamp(static_cast<int>(std::lround(progress * (m - 1))), 1, m - 1);
-  Result<CpdResult> rigid;
+  Result<RigidCpdResult> rigid;
   for (int pass = 0; pass < 4; ++pass) {
-    rigid = cpd_register(h, a.topRows(split + 1), CpdTransform::kRigid, p.rigid_cpd);
+    rigid = cpd_rigid(h, a.topRows(split + 1), p.rigid_cpd);
     if (!rigid) return std::unexpected(rigid.error());
     const double s = rigid->scale > 1e-6 ? rigid->scale : 1.0;
     const int next = std::clamp(static_cast<int>(std::lround((h.rows() - 1) / s)), 1, m - 1);
@@ -174,7 +174,7 @@ Result<SkillRegistration> register_skill(const Trajectory& h, const Trajectory& 
   refine_similarity(h, skill, dense_split + half, *rigid);
   // The time-aligned similarity (see the header): the similarity candidate when it fits the path
   // better than the CPD one, and the registration when it fits the timed samples (on_skill).
-  std::optional<CpdResult> aligned;
+  std::optional<RigidCpdResult> aligned;
   double timed_residual = std::numeric_limits<double>::infinity();
   if (timed != nullptr && timed->rows() >= 3 && timed->rows() <= skill.rows() &&
       timed->cols() == d && timed->allFinite()) {
@@ -184,7 +184,6 @@ Result<SkillRegistration> register_skill(const Trajectory& h, const Trajectory& 
     const double scale = std::pow(std::abs(lin.determinant()), 1.0 / d);
     if (tf.allFinite() && scale > 1e-6) {
       aligned = *rigid;
-      aligned->linear = lin;
       aligned->scale = scale;
       aligned->rotation = lin / scale;
       aligned->translation = tf.topRightCorner(d, 1);
@@ -229,8 +228,7 @@ Result<SkillRegistration> register_skill(const Trajectory& h, const Trajectory& 
       choice = 2;
     }
     if (choice < 2) {
-      rigid->linear = Eigen::MatrixXd::Identity(dd, dd);
-      rigid->rotation = rigid->linear;
+      rigid->rotation = Eigen::MatrixXd::Identity(dd, dd);
       rigid->scale = 1.0;
       rigid->translation = choice == 1 ? shift : Eigen::VectorXd::Zero(dd);
       rigid->transformed = rigid->apply(skill);
@@ -252,7 +250,7 @@ Result<SkillRegistration> register_skill(const Trajectory& h, const Trajectory& 
   out.timed_residual = timed_residual;
   if (out.rigid_error > p.rigid_error && !on_skill) {
     const Trajectory src = rigid->apply(prefix);
-    auto nr = cpd_register(h, src, CpdTransform::kNonRigid, p.nonrigid_cpd);
+    auto nr = cpd_nonrigid(h, src, p.nonrigid_cpd);
     if (nr) {
       const Trajectory candidate = nr->apply(registered);
       reg_prefix = candidate.topRows(reg_prefix.rows());

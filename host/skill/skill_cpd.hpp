@@ -88,8 +88,8 @@ struct SkillRegistration {
   bool on_skill = false;
   double timed_residual = std::numeric_limits<double>::infinity();  // inf without timed samples
   int closest_dense_index = 0;
-  CpdResult rigid;
-  CpdResult nonrigid;  // valid when non_rigid
+  RigidCpdResult rigid;
+  NonRigidCpdResult nonrigid;  // valid when non_rigid
   // The registration T (rigid, then the non-rigid displacement field when used) at any points.
   Trajectory apply(const Trajectory& points) const;
 };

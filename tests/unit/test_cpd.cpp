@@ -71,7 +71,7 @@ TEST_P(CpdDim, RecoversASimilarityExactlyWithoutNoise) {
   CpdOptions o;
   o.max_iterations = 500;
   o.tolerance = 1e-12;
-  auto res = cpd_register(x, y, CpdTransform::kRigid, o);
+  auto res = cpd_rigid(x, y, o);
   ASSERT_TRUE(res.has_value()) << res.error().message;
   EXPECT_NEAR(res->scale, s, 1e-6);
   EXPECT_LT((res->rotation - r).norm(), 1e-6);
@@ -97,7 +97,7 @@ TEST_P(CpdDim, SimilarityWithNoiseAndTenPercentOutliers) {
   CpdOptions o;
   o.w = 0.1;
   o.max_iterations = 300;
-  auto res = cpd_register(x, y, CpdTransform::kRigid, o);
+  auto res = cpd_rigid(x, y, o);
   ASSERT_TRUE(res.has_value());
   EXPECT_NEAR(res->scale, s, 0.02);
   EXPECT_LT((res->rotation - r).norm(), 0.03);
@@ -115,9 +115,9 @@ TEST_P(CpdDim, RecoversAnAffineMap) {
   CpdOptions o;
   o.max_iterations = 500;
   o.tolerance = 1e-12;
-  auto res = cpd_register(x, y, CpdTransform::kAffine, o);
+  auto res = cpd_affine(x, y, o);
   ASSERT_TRUE(res.has_value()) << res.error().message;
-  EXPECT_LT((res->linear - b).norm(), 1e-4);
+  EXPECT_LT((res->b - b).norm(), 1e-4);
 }
 
 TEST_P(CpdDim, NonRigidRecoversASmoothDeformation) {
@@ -132,7 +132,7 @@ TEST_P(CpdDim, NonRigidRecoversASmoothDeformation) {
   o.beta = 3.0;
   o.lambda = 1.0;
   o.max_iterations = 200;
-  auto res = cpd_register(x, y, CpdTransform::kNonRigid, o);
+  auto res = cpd_nonrigid(x, y, o);
   ASSERT_TRUE(res.has_value()) << res.error().message;
   const double before = (y - x).rowwise().norm().mean();
   const double after = (res->transformed - x).rowwise().norm().mean();
@@ -150,12 +150,12 @@ TEST_P(CpdDim, LowRankKernelAgreesWithDirect) {
   CpdOptions o;
   o.max_iterations = 50;
   o.tolerance = 0.0;
-  auto direct = cpd_register(x, y, CpdTransform::kNonRigid, o);
+  auto direct = cpd_nonrigid(x, y, o);
   o.kernel = GaussKernel::kLowRank;
   o.low_rank = 60;  // full rank: the Nystroem factor is exact
-  auto full = cpd_register(x, y, CpdTransform::kNonRigid, o);
+  auto full = cpd_nonrigid(x, y, o);
   o.low_rank = 20;
-  auto low = cpd_register(x, y, CpdTransform::kNonRigid, o);
+  auto low = cpd_nonrigid(x, y, o);
   ASSERT_TRUE(direct && full && low);
   // Same up to the eigenvalues the factor drops (< 1e-10 of the largest).
   EXPECT_LT((direct->transformed - full->transformed).cwiseAbs().maxCoeff(), 5e-3);
@@ -170,7 +170,7 @@ TEST(Cpd, StopsOnTheIterationCapAndReportsIt) {
   CpdOptions o;
   o.max_iterations = 3;
   o.tolerance = 0.0;
-  auto res = cpd_register(x, y, CpdTransform::kRigid, o);
+  auto res = cpd_rigid(x, y, o);
   ASSERT_TRUE(res.has_value());
   EXPECT_EQ(res->iterations, 3);
   EXPECT_EQ(res->stop, CpdStop::kIterations);
@@ -178,36 +178,43 @@ TEST(Cpd, StopsOnTheIterationCapAndReportsIt) {
 
 TEST(Cpd, DegenerateInputsAreErrorsOrSafe) {
   const Eigen::MatrixXd y = letter_like(20, 2, 7);
-  EXPECT_FALSE(cpd_register(Eigen::MatrixXd(0, 2), y, CpdTransform::kRigid).has_value());
-  EXPECT_FALSE(cpd_register(y, Eigen::MatrixXd(0, 2), CpdTransform::kRigid).has_value());
-  EXPECT_FALSE(cpd_register(y, Eigen::MatrixXd::Zero(20, 3), CpdTransform::kRigid).has_value());
+  EXPECT_FALSE(cpd_rigid(Eigen::MatrixXd(0, 2), y).has_value());
+  EXPECT_FALSE(cpd_rigid(y, Eigen::MatrixXd(0, 2)).has_value());
+  EXPECT_FALSE(cpd_rigid(y, Eigen::MatrixXd::Zero(20, 3)).has_value());
   Eigen::MatrixXd nan = y;
   nan(3, 1) = std::nan("");
-  EXPECT_FALSE(cpd_register(nan, y, CpdTransform::kRigid).has_value());
+  EXPECT_FALSE(cpd_rigid(nan, y).has_value());
   CpdOptions bad;
   bad.w = 1.0;
-  EXPECT_FALSE(cpd_register(y, y, CpdTransform::kRigid, bad).has_value());
+  EXPECT_FALSE(cpd_rigid(y, y, bad).has_value());
   // Identical points: a translation, finite.
   const Eigen::MatrixXd same = Eigen::MatrixXd::Constant(10, 2, 2.0);
-  for (auto tr : {CpdTransform::kRigid, CpdTransform::kAffine, CpdTransform::kNonRigid}) {
-    auto res = cpd_register(same, Eigen::MatrixXd::Constant(5, 2, -1.0), tr);
-    if (tr == CpdTransform::kAffine) {  // rank-0 source: a clear error, not a NaN
-      ASSERT_FALSE(res.has_value());
-      continue;
-    }
+  const Eigen::MatrixXd src = Eigen::MatrixXd::Constant(5, 2, -1.0);
+  EXPECT_FALSE(cpd_affine(same, src).has_value());  // rank-0 source: a clear error, not a NaN
+  auto check = [](const auto& res) {
     ASSERT_TRUE(res.has_value());
     EXPECT_TRUE(res->transformed.allFinite());
     EXPECT_LT((res->transformed.rowwise() - Eigen::RowVector2d(2, 2)).norm(), 1e-8);
-  }
+  };
+  check(cpd_rigid(same, src));
+  check(cpd_nonrigid(same, src));
+  // Every point the same: nothing to fit, the shift (here 0) for each transformation.
+  const Eigen::MatrixXd one_place = Eigen::MatrixXd::Constant(6, 2, 1.5);
+  auto rigid0 = cpd_rigid(one_place, one_place.topRows(3));
+  auto nonrigid0 = cpd_nonrigid(one_place, one_place.topRows(3));
+  ASSERT_TRUE(rigid0 && nonrigid0);
+  EXPECT_EQ(rigid0->stop, CpdStop::kDegenerate);
+  EXPECT_EQ(nonrigid0->stop, CpdStop::kDegenerate);
+  EXPECT_LT((nonrigid0->apply(one_place) - one_place).norm(), 1e-12);
   // One point each.
-  auto one = cpd_register(Eigen::MatrixXd::Constant(1, 2, 1.0),
-                          Eigen::MatrixXd::Constant(1, 2, 0.0), CpdTransform::kRigid);
+  auto one = cpd_rigid(Eigen::MatrixXd::Constant(1, 2, 1.0),
+                          Eigen::MatrixXd::Constant(1, 2, 0.0));
   ASSERT_TRUE(one.has_value());
   EXPECT_TRUE(one->transformed.allFinite());
   // Collinear source for affine: an error naming the problem.
   Eigen::MatrixXd line(10, 2);
   for (int i = 0; i < 10; ++i) line.row(i) << i, 2 * i;
-  auto aff = cpd_register(letter_like(10, 2, 8), line, CpdTransform::kAffine);
+  auto aff = cpd_affine(letter_like(10, 2, 8), line);
   ASSERT_FALSE(aff.has_value());
   EXPECT_NE(aff.error().message.find("collinear"), std::string::npos);
 }
@@ -216,7 +223,7 @@ TEST(Cpd, DegenerateInputsAreErrorsOrSafe) {
 
 TEST(CpdBench, RigidProblemIsSolvedWithTheRuntimeOptions) {
   const sai::bench::SimilarityProblem b = sai::bench::similarity_problem();
-  auto res = cpd_register(b.x, b.y, CpdTransform::kRigid, sai::bench::runtime_cpd_options());
+  auto res = cpd_rigid(b.x, b.y, sai::bench::runtime_cpd_options());
   ASSERT_TRUE(res.has_value()) << res.error().message;
   EXPECT_EQ(res->stop, CpdStop::kConverged);
   EXPECT_NEAR(res->scale, b.scale, 0.005);
@@ -231,7 +238,7 @@ TEST(CpdBench, RigidProblemIsSolvedWithTheRuntimeOptions) {
   CpdOptions plain = sai::bench::runtime_cpd_options();
   plain.coarse_levels = 0;
   plain.accelerate = false;
-  auto ref = cpd_register(b.x, b.y, CpdTransform::kRigid, plain);
+  auto ref = cpd_rigid(b.x, b.y, plain);
   ASSERT_TRUE(ref.has_value());
   EXPECT_EQ(ref->stop, CpdStop::kConverged);
   EXPECT_NEAR(res->scale, ref->scale, 1e-4);
@@ -246,7 +253,7 @@ TEST(CpdBench, NonRigidProblemIsSolvedWithTheRuntimeOptionsAndBothKernels) {
   Eigen::MatrixXd results[2];
   for (GaussKernel kernel : {GaussKernel::kDirect, GaussKernel::kLowRank}) {
     o.kernel = kernel;
-    auto res = cpd_register(x, y, CpdTransform::kNonRigid, o);
+    auto res = cpd_nonrigid(x, y, o);
     ASSERT_TRUE(res.has_value()) << res.error().message;
     EXPECT_EQ(res->stop, CpdStop::kConverged);
     const double after = set_distance(res->transformed, x);
@@ -282,6 +289,28 @@ NoisyProblem noisy_problem(int d, bool curve, bool affine) {
   return p;
 }
 
+// A rigid or affine registration through what both results have (linear map, translation, the
+// common fit), so the coarse-to-fine and SQUAREM tests run both.
+struct LinearResult : CpdFit {
+  Eigen::MatrixXd linear;
+  Eigen::VectorXd translation;
+  Eigen::MatrixXd applied;  // apply(source)
+};
+
+Result<LinearResult> register_linear(bool affine, const Eigen::MatrixXd& x,
+                                     const Eigen::MatrixXd& y, const CpdOptions& o) {
+  LinearResult out;
+  auto take = [&](const auto& r) -> Result<LinearResult> {
+    if (!r) return std::unexpected(r.error());
+    static_cast<CpdFit&>(out) = *r;
+    out.linear = r->linear();
+    out.translation = r->translation;
+    out.applied = r->apply(y);
+    return out;
+  };
+  return affine ? take(cpd_affine(x, y, o)) : take(cpd_rigid(x, y, o));
+}
+
 // Outlier weight 0.1, run to tolerance 1e-10 (the fixed point, for comparing two EM paths).
 CpdOptions to_fixed_point(int max_iterations) {
   CpdOptions o;
@@ -295,15 +324,14 @@ TEST_P(CpdDim, CoarseToFineConvergesToTheFullResolutionFixedPoint) {
   // Rigid on the curve; affine on the curve in 2-D and on the cloud in 3-D (an affine map of the
   // 3-D curve, nearly planar, is ill-posed either way).
   const int d = GetParam();
-  for (auto tr : {CpdTransform::kRigid, CpdTransform::kAffine}) {
-    const bool affine = tr == CpdTransform::kAffine;
+  for (bool affine : {false, true}) {
     const NoisyProblem p = noisy_problem(d, !(affine && d == 3), affine);
     CpdOptions o = to_fixed_point(1000);  // both run to the fixed point
     o.accelerate = false;                 // coarse-to-fine alone (SQUAREM: the next test)
     o.coarse_levels = 0;
-    auto plain = cpd_register(p.x, p.y, tr, o);
+    auto plain = register_linear(affine, p.x, p.y, o);
     o.coarse_levels = 2;
-    auto coarse = cpd_register(p.x, p.y, tr, o);
+    auto coarse = register_linear(affine, p.x, p.y, o);
     ASSERT_TRUE(plain && coarse);
     EXPECT_EQ(plain->coarse_iterations, 0);
     EXPECT_GT(coarse->coarse_iterations, 0);
@@ -315,7 +343,7 @@ TEST_P(CpdDim, CoarseToFineConvergesToTheFullResolutionFixedPoint) {
               1e-6 * (1.0 + plain->translation.norm()));
     EXPECT_NEAR(coarse->sigma2, plain->sigma2, 1e-5 * plain->sigma2);
     EXPECT_LT((coarse->transformed - plain->transformed).cwiseAbs().maxCoeff(), 1e-5);
-    EXPECT_LT((coarse->transformed - coarse->apply(p.y)).norm(), 1e-9);
+    EXPECT_LT((coarse->transformed - coarse->applied).norm(), 1e-9);
     EXPECT_LT((coarse->linear - p.linear).norm(), 0.02) << "affine " << affine;
   }
 }
@@ -324,15 +352,14 @@ TEST_P(CpdDim, SquaremReachesTheSameFixedPoint) {
   // Everything on against plain full-resolution EM, both to tolerance 1e-10. Plain
   // EM itself stops about step / (1 - rate) short of the fixed point, so 1e-5 relative.
   const int d = GetParam();
-  for (auto tr : {CpdTransform::kRigid, CpdTransform::kAffine}) {
-    const bool affine = tr == CpdTransform::kAffine;
+  for (bool affine : {false, true}) {
     const NoisyProblem p = noisy_problem(d, !(affine && d == 3), affine);
     CpdOptions o = to_fixed_point(2000);
     o.accelerate = true;  // off by default (see cpd.hpp)
-    auto fast = cpd_register(p.x, p.y, tr, o);
+    auto fast = register_linear(affine, p.x, p.y, o);
     o.accelerate = false;
     o.coarse_levels = 0;
-    auto plain = cpd_register(p.x, p.y, tr, o);
+    auto plain = register_linear(affine, p.x, p.y, o);
     ASSERT_TRUE(plain && fast);
     EXPECT_EQ(fast->stop, CpdStop::kConverged);
     EXPECT_LT((fast->linear - plain->linear).norm(), 1e-5 * plain->linear.norm())
@@ -341,7 +368,7 @@ TEST_P(CpdDim, SquaremReachesTheSameFixedPoint) {
               1e-5 * (1.0 + plain->translation.norm()));
     EXPECT_NEAR(fast->sigma2, plain->sigma2, 1e-4 * plain->sigma2);
     EXPECT_LE(fast->objective, plain->objective + 1e-8 * std::abs(plain->objective));
-    EXPECT_LT((fast->transformed - fast->apply(p.y)).norm(), 1e-9);
+    EXPECT_LT((fast->transformed - fast->applied).norm(), 1e-9);
     if (affine) {
       EXPECT_LT(fast->iterations, plain->iterations);  // slow EM: SQUAREM pays most
     }
@@ -355,10 +382,10 @@ TEST_P(CpdDim, CoarseToFineAndSquaremLeaveNonRigidUnchanged) {
   o.w = 0.1;
   o.max_iterations = 40;
   o.accelerate = true;
-  auto fast = cpd_register(p.x, p.y, CpdTransform::kNonRigid, o);
+  auto fast = cpd_nonrigid(p.x, p.y, o);
   o.coarse_levels = 0;
   o.accelerate = false;
-  auto plain = cpd_register(p.x, p.y, CpdTransform::kNonRigid, o);
+  auto plain = cpd_nonrigid(p.x, p.y, o);
   ASSERT_TRUE(plain && fast);
   EXPECT_EQ(fast->coarse_iterations, 0);
   EXPECT_EQ(fast->iterations, plain->iterations);
@@ -374,12 +401,11 @@ TEST(CpdSquarem, EveryStopGivesAnEmStepsSimilarity) {
   o.accelerate = true;
   for (int cap = 1; cap <= 30; ++cap) {
     o.max_iterations = cap;
-    auto res = cpd_register(b.x, b.y, CpdTransform::kRigid, o);
+    auto res = cpd_rigid(b.x, b.y, o);
     ASSERT_TRUE(res.has_value());
     const Eigen::Matrix2d rot = res->rotation;
     EXPECT_LT((rot * rot.transpose() - Eigen::Matrix2d::Identity()).norm(), 1e-12) << cap;
     EXPECT_NEAR(rot.determinant(), 1.0, 1e-12) << cap;
-    EXPECT_LT((res->linear - res->scale * rot).norm(), 1e-12) << cap;
     EXPECT_LT((res->transformed - res->apply(b.y)).norm(), 1e-9) << cap;
     EXPECT_TRUE(std::isfinite(res->sigma2) && res->sigma2 > 0.0) << cap;
   }
@@ -390,7 +416,7 @@ TEST(CpdCoarse, StoppingOnACoarseLevelReturnsTheFullSourceTransformed) {
   CpdOptions o;
   o.w = 0.1;
   o.max_iterations = 3;  // still on the every-4th-point level
-  auto res = cpd_register(p.x, p.y, CpdTransform::kRigid, o);
+  auto res = cpd_rigid(p.x, p.y, o);
   ASSERT_TRUE(res.has_value());
   EXPECT_EQ(res->stop, CpdStop::kIterations);
   EXPECT_EQ(res->iterations, 3);
@@ -403,7 +429,7 @@ TEST(CpdCoarse, SmallSetsRunAtFullResolution) {
   // Fewer than 2 x 32 points in either set: no coarse level.
   const Eigen::MatrixXd y = letter_like(60, 2, 15);
   const Eigen::MatrixXd x = y.rowwise() + Eigen::RowVector2d(0.5, 1.0);
-  auto res = cpd_register(x, y, CpdTransform::kRigid);
+  auto res = cpd_rigid(x, y);
   ASSERT_TRUE(res.has_value());
   EXPECT_EQ(res->coarse_iterations, 0);
 }
@@ -413,14 +439,14 @@ TEST(CpdCoarse, BadCoarseOptionsAreErrorsNamingThem) {
   for (int levels : {-1, 9}) {
     CpdOptions o;
     o.coarse_levels = levels;
-    auto res = cpd_register(y, y, CpdTransform::kRigid, o);
+    auto res = cpd_rigid(y, y, o);
     ASSERT_FALSE(res.has_value());
     EXPECT_NE(res.error().message.find("coarse_levels"), std::string::npos) << res.error().message;
   }
   for (double sw : {0.0, -1.0, std::nan(""), std::numeric_limits<double>::infinity()}) {
     CpdOptions o;
     o.coarse_switch = sw;
-    auto res = cpd_register(y, y, CpdTransform::kRigid, o);
+    auto res = cpd_rigid(y, y, o);
     ASSERT_FALSE(res.has_value());
     EXPECT_NE(res.error().message.find("coarse_switch"), std::string::npos) << res.error().message;
   }
@@ -435,17 +461,17 @@ TEST(CpdEStep, TruncationChangesTheResultByLessThanItsBound) {
   o.max_iterations = 60;
   o.tolerance = 0.0;  // same number of iterations for both
   o.truncation = 0.0;
-  auto exact = cpd_register(b.x, b.y, CpdTransform::kRigid, o);
+  auto exact = cpd_rigid(b.x, b.y, o);
   o.truncation = 1e-12;
-  auto truncated = cpd_register(b.x, b.y, CpdTransform::kRigid, o);
+  auto truncated = cpd_rigid(b.x, b.y, o);
   ASSERT_TRUE(exact && truncated);
   EXPECT_LT((exact->transformed - truncated->transformed).cwiseAbs().maxCoeff(), 1e-8);
   EXPECT_NEAR(exact->sigma2, truncated->sigma2, 1e-9 * exact->sigma2);
   auto [x, y] = sai::bench::deformation_problem();
   o.truncation = 0.0;
-  auto nr_exact = cpd_register(x, y, CpdTransform::kNonRigid, o);
+  auto nr_exact = cpd_nonrigid(x, y, o);
   o.truncation = 1e-12;
-  auto nr_truncated = cpd_register(x, y, CpdTransform::kNonRigid, o);
+  auto nr_truncated = cpd_nonrigid(x, y, o);
   ASSERT_TRUE(nr_exact && nr_truncated);
   EXPECT_LT((nr_exact->transformed - nr_truncated->transformed).cwiseAbs().maxCoeff(), 1e-8);
 }
@@ -462,7 +488,7 @@ TEST(CpdEStep, ObjectiveMatchesAScalarReferenceIn2DAnd3D) {
       CpdOptions o;
       o.w = w;
       o.max_iterations = 1;
-      auto res = cpd_register(x, y, CpdTransform::kRigid, o);
+      auto res = cpd_rigid(x, y, o);
       ASSERT_TRUE(res.has_value());
       const double n = x.rows(), m = y.rows();
       double sigma2 = 0.0;
@@ -489,16 +515,17 @@ TEST(CpdEStep, AFarPointGivesFiniteResults) {
   x.conservativeResize(61, 2);
   x.row(60) << 1e4, 1e4;
   for (double w : {0.0, 0.1}) {
-    for (auto tr : {CpdTransform::kRigid, CpdTransform::kNonRigid}) {
-      CpdOptions o;
-      o.w = w;
-      o.max_iterations = 200;
-      auto res = cpd_register(x, y, tr, o);
+    CpdOptions o;
+    o.w = w;
+    o.max_iterations = 200;
+    auto check = [](const auto& res) {
       ASSERT_TRUE(res.has_value()) << res.error().message;
       EXPECT_TRUE(res->transformed.allFinite());
       EXPECT_TRUE(std::isfinite(res->objective));
       EXPECT_TRUE(std::isfinite(res->sigma2));
-    }
+    };
+    check(cpd_rigid(x, y, o));
+    check(cpd_nonrigid(x, y, o));
   }
 }
 
@@ -506,9 +533,9 @@ TEST(CpdEStep, BadTruncationIsAnError) {
   const Eigen::MatrixXd y = letter_like(20, 2, 14);
   CpdOptions o;
   o.truncation = 1.0;
-  EXPECT_FALSE(cpd_register(y, y, CpdTransform::kRigid, o).has_value());
+  EXPECT_FALSE(cpd_rigid(y, y, o).has_value());
   o.truncation = -1e-3;
-  EXPECT_FALSE(cpd_register(y, y, CpdTransform::kRigid, o).has_value());
+  EXPECT_FALSE(cpd_rigid(y, y, o).has_value());
 }
 
 }  // namespace
