@@ -138,26 +138,37 @@ def atomic_write(path, write):
         raise
 
 
-def plot(out_dir, key, label, per_condition):
+def plot(out_dir, key, label, panels):
+    """panels: [(title, {series: (summary, bins)})]; one log-log histogram per panel, the 1 us
+    bins merged into 10 bins per decade so sparse tails stay visible."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import numpy as np
 
-    fig, ax = plt.subplots(figsize=(7, 4))
-    hi = 1.0
-    for cond, (summary, bins, style) in per_condition.items():
-        if not bins:
-            continue
-        xs = sorted(bins)
-        ax.step([x + 0.5 for x in xs], [bins[x] for x in xs], where="mid", label=f"{cond} "
-                f"(p99 {summary['p99_us']:.0f} us)", linestyle=style)
-        hi = max(hi, summary["p999_us"] * 1.5)
-    ax.set_xlim(0, hi)
-    ax.set_yscale("log")
-    ax.set_xlabel("us (1 us bins)")
-    ax.set_ylabel("samples")
-    ax.set_title(label)
-    ax.legend(fontsize=8)
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6), squeeze=False,
+                             sharey=True)
+    hi = 10.0
+    for _, series in panels:
+        for summary, bins in series.values():
+            if bins:
+                hi = max(hi, max(bins) + 1.0, summary["max_us"])
+    edges = np.logspace(0, math.log10(hi * 1.5), int(10 * math.log10(hi * 1.5)) + 2)
+    for ax, (title, series) in zip(axes[0], panels):
+        for name, (summary, bins) in series.items():
+            if not bins:
+                continue
+            xs = np.array(sorted(bins), dtype=float) + 0.5  # bin centres (bin 0 -> 0.5 us)
+            ws = np.array([bins[int(x)] for x in xs - 0.5], dtype=float) / max(summary["count"], 1)
+            ax.hist(np.clip(xs, 1.0, None), bins=edges, weights=ws, histtype="step", linewidth=1.3,
+                    label=f"{name} (p99 {summary['p99_us']:.0f} us)")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("us")
+        ax.set_title(title, fontsize=10)
+        ax.legend(fontsize=7)
+    axes[0][0].set_ylabel("fraction of samples")
+    fig.suptitle(label, fontsize=11)
     fig.tight_layout()
     target = os.path.join(out_dir, f"latency-{key}.png")
     atomic_write(target, lambda tmp: fig.savefig(tmp, format="png", dpi=100))
@@ -212,17 +223,18 @@ def main():
             c: {k: (summary["conditions"][c]["metrics"][k]["p99_us"] / idle[k]["p99_us"]
                     if idle[k]["p99_us"] > 0 else None) for k, _ in METRICS}
             for c in conds if c != "idle"}
-    styles = {"idle": "-", "cpu": "--", "io": "-.", "net": ":"}
     pngs = []
     for key, label in METRICS:
         if key == "cyclictest":
             continue
-        per = {c: (summary["conditions"][c]["metrics"][key], raw[c][key], styles[c]) for c in conds}
         if key == "servo_wakeup":  # beside cyclictest, the like-for-like comparison
-            for c in conds:
-                per[f"cyclictest {c}"] = (summary["conditions"][c]["metrics"]["cyclictest"],
-                                          raw[c]["cyclictest"], styles[c])
-        pngs.append(os.path.basename(plot(out, key, label, per)))
+            panels = [(c, {"sai-rt servo": (summary["conditions"][c]["metrics"][key], raw[c][key]),
+                           "cyclictest": (summary["conditions"][c]["metrics"]["cyclictest"],
+                                          raw[c]["cyclictest"])}) for c in conds]
+        else:
+            panels = [("idle and loaded", {c: (summary["conditions"][c]["metrics"][key],
+                                               raw[c][key]) for c in conds})]
+        pngs.append(os.path.basename(plot(out, key, label, panels)))
     summary["png"] = pngs
     target = os.path.join(out, "latency.json")
     atomic_write(target, lambda tmp: open(tmp, "w", encoding="utf-8").write(
