@@ -19,7 +19,7 @@
 #                 io (--io + --hdd on OUT's file system), net (--sock: loopback TCP); none = idle
 #                 only (default cpu)
 #   --out DIR     raw files, latency.json, PNGs (default build/latency-<UTC time>)
-#   --robot FILE  robot model (default config/robots/jaco2.yaml)
+#   --robot FILE  robot model file or name (default config/robots/jaco2.yaml)
 #   --goal X,Y,Z  the goal of measurement 1 (default 0.3,0.3,0.6, inside jaco2's workspace)
 #   --cpu N       pin sai-rt's servo thread and cyclictest to CPU N (default: not pinned)
 #   --no-build    use the binaries in $SAI_BUILD_DIR (default build) as they are
@@ -49,7 +49,10 @@ done
 [[ "$SECS" =~ ^[0-9]+$ ]] && [ "$SECS" -ge 1 ] && [ "$SECS" -le 3600 ] ||
   die_usage "--duration: '$SECS' is not a whole number of seconds in 1..3600"
 [ -z "$CPU" ] || [[ "$CPU" =~ ^[0-9]+$ ]] || die_usage "--cpu: '$CPU' is not a CPU number"
-[ -f "$ROBOT" ] || die_usage "--robot: $ROBOT does not exist"
+# A path must exist; a bare name (jaco2) is resolved by sai-rt and sai-host (config search path).
+if [[ "$ROBOT" == */* || "$ROBOT" == *.yaml ]] && [ ! -f "$ROBOT" ]; then
+  die_usage "--robot: $ROBOT does not exist"
+fi
 CONDS=(idle)
 if [ "$LOADS" != none ]; then
   IFS=',' read -r -a parts <<<"$LOADS"
