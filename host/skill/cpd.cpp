@@ -128,8 +128,8 @@ Result<CpdStop> run_em(const Eigen::MatrixXd& x, const Eigen::MatrixXd& y, const
       }
       prev = fit.objective;  // no stopping test: the change from theta1 is not one EM step's
     } else {
-      if (std::abs(prev - fit.objective) <= levels.tolerance(o.tolerance) *
-                                                std::abs(fit.objective)) {
+      if (std::abs(prev - fit.objective) <=
+          levels.tolerance(o.tolerance) * std::abs(fit.objective)) {
         if (!coarse) {
           stop = CpdStop::kConverged;
           break;
@@ -251,9 +251,8 @@ Result<void> check_finite(const CpdFit& fit) {
 // Validation, sigma^2's start, the degenerate start, EM: what every transformation shares.
 // `degenerate(shift)` fills the result when every point coincides.
 template <class ResultT, class Degenerate>
-Result<bool> start_and_run(const Eigen::MatrixXd& x, const Eigen::MatrixXd& y,
-                           const CpdOptions& o, int coarse_levels, EmModel& model, ResultT& r,
-                           Degenerate degenerate) {
+Result<bool> start_and_run(const Eigen::MatrixXd& x, const Eigen::MatrixXd& y, const CpdOptions& o,
+                           int coarse_levels, EmModel& model, ResultT& r, Degenerate degenerate) {
   if (auto v = validate(x, y, o); !v) return std::unexpected(v.error());
   const std::int64_t start_ns = realtime::monotonic_ns();
   r.transformed = y;

@@ -108,8 +108,7 @@ Result<RigidCpdResult> cpd_rigid(const Eigen::MatrixXd& target, const Eigen::Mat
                                  const CpdOptions& options = {});
 Result<AffineCpdResult> cpd_affine(const Eigen::MatrixXd& target, const Eigen::MatrixXd& source,
                                    const CpdOptions& options = {});
-Result<NonRigidCpdResult> cpd_nonrigid(const Eigen::MatrixXd& target,
-                                       const Eigen::MatrixXd& source,
+Result<NonRigidCpdResult> cpd_nonrigid(const Eigen::MatrixXd& target, const Eigen::MatrixXd& source,
                                        const CpdOptions& options = {});
 
 }  // namespace sai::host::skill

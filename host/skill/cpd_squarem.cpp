@@ -5,9 +5,7 @@
 
 namespace sai::host::skill {
 
-Squarem::Theta Squarem::save(const LinearParams& p, double sigma2) {
-  return {p, std::log(sigma2)};
-}
+Squarem::Theta Squarem::save(const LinearParams& p, double sigma2) { return {p, std::log(sigma2)}; }
 
 void Squarem::load(const Theta& t, LinearParams& p, double& sigma2) {
   p = t.p;

@@ -140,18 +140,19 @@ SAI_CPD_KERNEL void accumulate_row(double* acc, long stride, int rows, const dou
   }
 }
 
-// The E-step's Gauss transform, truncated with a bound (truncation 0: every term, exactly): for target x_n only the centroids y_m with
-// |x_n - y_m|^2 <= u_n + 2 sigma^2 ln(M / truncation) are evaluated, where u_n >= the nearest
-// centroid's squared distance. Each skipped term is below truncation / M times the row's largest
-// term, so a row's skipped mass is at most `truncation` times its kept mass (relative error <=
-// truncation in P1, Pt1, PX and the objective). The centroids are sorted along their widest
-// axis, so a row's evaluated centroids are one contiguous run and the run is evaluated with the
-// vectorised exp; the targets are visited in order along the same axis, so the run's ends (and the
-// nearest-centroid guess) move a few places from one target to the next instead of being found
-// by binary searches (which cost ~15 % of a registration). Each row is scaled by its largest term
-// (log-sum-exp), so far points never underflow to 0/0. truncation = 0: every term, exactly.
-void e_step_windowed(const Eigen::MatrixXd& x, const Eigen::MatrixXd& ty, double sigma2,
-                     double w, double truncation, EStepSums& out, EStepWorkspace& ws) {
+// The E-step's Gauss transform, truncated with a bound (truncation 0: every term, exactly): for
+// target x_n only the centroids y_m with |x_n - y_m|^2 <= u_n + 2 sigma^2 ln(M / truncation) are
+// evaluated, where u_n >= the nearest centroid's squared distance. Each skipped term is below
+// truncation / M times the row's largest term, so a row's skipped mass is at most `truncation`
+// times its kept mass (relative error <= truncation in P1, Pt1, PX and the objective). The
+// centroids are sorted along their widest axis, so a row's evaluated centroids are one contiguous
+// run and the run is evaluated with the vectorised exp; the targets are visited in order along the
+// same axis, so the run's ends (and the nearest-centroid guess) move a few places from one target
+// to the next instead of being found by binary searches (which cost ~15 % of a registration). Each
+// row is scaled by its largest term (log-sum-exp), so far points never underflow to 0/0. truncation
+// = 0: every term, exactly.
+void e_step_windowed(const Eigen::MatrixXd& x, const Eigen::MatrixXd& ty, double sigma2, double w,
+                     double truncation, EStepSums& out, EStepWorkspace& ws) {
   const int n = static_cast<int>(x.rows());
   const int m = static_cast<int>(ty.rows());
   const int d = static_cast<int>(x.cols());

@@ -37,8 +37,8 @@ struct EStepSums {
 class GaussTransform {
  public:
   virtual ~GaussTransform() = default;
-  virtual void e_step(const Eigen::MatrixXd& x, const Eigen::MatrixXd& ty, double sigma2,
-                      double w, EStepSums& out) = 0;
+  virtual void e_step(const Eigen::MatrixXd& x, const Eigen::MatrixXd& ty, double sigma2, double w,
+                      EStepSums& out) = 0;
   // Forget what was kept from the previous point sets.
   virtual void reset() = 0;
 };

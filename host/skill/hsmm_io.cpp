@@ -39,9 +39,9 @@ Result<std::vector<Eigen::VectorXd>> read_rows(const config::Node& parent, const
   auto node = parent.child(key);
   if (!node) return std::unexpected(node.error());
   if (!node->is_sequence() || static_cast<int>(node->size()) != rows) {
-    return std::unexpected(node->error(ErrorCode::kParse,
-                                       "expected a list of " + std::to_string(rows) +
-                                           " rows; re-train the model"));
+    return std::unexpected(
+        node->error(ErrorCode::kParse,
+                    "expected a list of " + std::to_string(rows) + " rows; re-train the model"));
   }
   std::vector<Eigen::VectorXd> out;
   for (int r = 0; r < rows; ++r) {
@@ -50,9 +50,9 @@ Result<std::vector<Eigen::VectorXd>> read_rows(const config::Node& parent, const
     auto values = row->as_doubles();
     if (!values) return std::unexpected(values.error());
     if (static_cast<int>(values->size()) != cols) {
-      return std::unexpected(row->error(ErrorCode::kParse,
-                                        "expected " + std::to_string(cols) + " numbers, got " +
-                                            std::to_string(values->size())));
+      return std::unexpected(row->error(
+          ErrorCode::kParse,
+          "expected " + std::to_string(cols) + " numbers, got " + std::to_string(values->size())));
     }
     out.emplace_back(Eigen::Map<const Eigen::VectorXd>(values->data(), cols));
   }
@@ -98,8 +98,7 @@ Result<void> save_hsmm(const HsmmModel& model, const std::filesystem::path& file
   write_vector(os, model.duration_means);
   os << "\nduration_stddevs: ";
   write_vector(os, model.duration_stddevs);
-  os << "\nemission_dof: " << fmt(model.emission_dof)
-     << "  # 0 = Gaussian, > 0 = Student-t\n";
+  os << "\nemission_dof: " << fmt(model.emission_dof) << "  # 0 = Gaussian, > 0 = Student-t\n";
   if (!model.templates.empty()) {
     // 10 significant digits: 1e-9 of a letter's size, and a third of the file size of 17.
     os << "templates:  # training demonstrations minus their first sample, row-major points\n";
@@ -122,12 +121,12 @@ Result<HsmmModel> load_hsmm(const std::filesystem::path& file) {
   auto root = config::Node::load_file(file);
   if (!root) return std::unexpected(root.error());
   if (!root->is_map()) {
-    return std::unexpected(root->error(ErrorCode::kParse, "not an HSMM model file (expected a map)"));
+    return std::unexpected(
+        root->error(ErrorCode::kParse, "not an HSMM model file (expected a map)"));
   }
   auto keys = root->expect_keys({"format", "name", "position_dim", "dt", "states", "origin",
-                                 "priors", "transitions", "means", "covariances",
-                                 "duration_means", "duration_stddevs", "emission_dof",
-                                 "templates"});
+                                 "priors", "transitions", "means", "covariances", "duration_means",
+                                 "duration_stddevs", "emission_dof", "templates"});
   if (!keys) return std::unexpected(keys.error());
   auto format = root->required_string("format");
   if (!format) return std::unexpected(format.error());
@@ -145,8 +144,8 @@ Result<HsmmModel> load_hsmm(const std::filesystem::path& file) {
   if (!dt) return std::unexpected(dt.error());
   if (!k) return std::unexpected(k.error());
   if (*k < 1 || *k > 50 || (*pd != 2 && *pd != 3)) {
-    return std::unexpected(root->error(ErrorCode::kParse,
-                                       "states must be 1..50 and position_dim 2 or 3"));
+    return std::unexpected(
+        root->error(ErrorCode::kParse, "states must be 1..50 and position_dim 2 or 3"));
   }
   m.name = *name;
   m.position_dim = *pd;

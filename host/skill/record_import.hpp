@@ -42,19 +42,18 @@ Result<std::vector<RecordSample>> read_record_jsonl(const std::filesystem::path&
 struct ImportOptions {
   std::string arm = "right";
   double dt_s = 0.01;
-  bool trim = true;                // trim to the streamed reach (see the file comment)
-  double goal_eps_m = 0.0005;      // goal motion threshold
-  double settle_speed_m_s = 0.01;  // the arm has settled below this speed...
-  double settle_distance_m = 0.01; // ...within this distance of the last goal (not a pause)...
-  double max_tail_s = 1.5;         // ...or this long after the last goal change
-  bool require_enabled = true;     // a reach during which the arm left Enabled is an error
+  bool trim = true;                 // trim to the streamed reach (see the file comment)
+  double goal_eps_m = 0.0005;       // goal motion threshold
+  double settle_speed_m_s = 0.01;   // the arm has settled below this speed...
+  double settle_distance_m = 0.01;  // ...within this distance of the last goal (not a pause)...
+  double max_tail_s = 1.5;          // ...or this long after the last goal change
+  bool require_enabled = true;      // a reach during which the arm left Enabled is an error
 };
 
 // Positions in cm, resampled to options.dt_s. With `trim`, a reach during which the arm was not
 // Enabled (a hold: stale commands, lease expiry, host link lost) is an error naming the reason,
 // so the reach can be recorded again.
 Result<Trajectory> import_record(const std::filesystem::path& file, const ImportOptions& options);
-
 
 // `demo,t,x,y,z` (t = sample index, positions as given, e.g. cm); demos numbered from 0.
 Result<void> write_demos_csv(const std::vector<Trajectory>& demos,

@@ -13,10 +13,17 @@ nlohmann::json histogram_object(const realtime::LatencyHistogram& h) {
     if (const std::uint64_t c = h.bin(i); c != 0) bins.push_back({i, c});
   }
   const auto s = h.summary();
-  return {{"bin_us", 1},         {"range_us", h.max_us()}, {"bins", std::move(bins)},
-          {"overflow", s.overflow}, {"count", s.count},     {"min_us", s.min_us},
-          {"p50_us", s.p50_us},  {"p99_us", s.p99_us},     {"p999_us", s.p999_us},
-          {"max_us", s.max_us},  {"mean_us", s.mean_us}};
+  return {{"bin_us", 1},
+          {"range_us", h.max_us()},
+          {"bins", std::move(bins)},
+          {"overflow", s.overflow},
+          {"count", s.count},
+          {"min_us", s.min_us},
+          {"p50_us", s.p50_us},
+          {"p99_us", s.p99_us},
+          {"p999_us", s.p999_us},
+          {"max_us", s.max_us},
+          {"mean_us", s.mean_us}};
 }
 
 }  // namespace

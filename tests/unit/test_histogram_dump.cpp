@@ -19,12 +19,12 @@ namespace {
 TEST(HistogramDump, WritesEveryNonEmptyBinAndTheSummary) {
   realtime::LatencyHistogram wake(100), exec(100);
   for (int i = 0; i < 98; ++i) wake.record_ns(2500);  // bin 2
-  wake.record_ns(40'100);                              // bin 40
-  wake.record_ns(250'000);                             // overflow (>= 100 us)
+  wake.record_ns(40'100);                             // bin 40
+  wake.record_ns(250'000);                            // overflow (>= 100 us)
   exec.record_ns(700);
-  const auto text = histograms_json({{"servo_wakeup", &wake}, {"servo_exec", &exec},
-                                     {"plan_time/right", nullptr}},
-                                    {{"robot", "jaco2"}, {"fifo", "true"}});
+  const auto text = histograms_json(
+      {{"servo_wakeup", &wake}, {"servo_exec", &exec}, {"plan_time/right", nullptr}},
+      {{"robot", "jaco2"}, {"fifo", "true"}});
   const auto j = nlohmann::json::parse(text);
   EXPECT_EQ(j["meta"]["robot"], "jaco2");
   EXPECT_EQ(j["meta"]["fifo"], "true");
