@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <expected>
+#include <filesystem>
 #include <functional>
 #include <iostream>
 #include <map>
@@ -35,6 +36,7 @@
 #include "rt/plan/fault_injecting_planner.hpp"
 #include "rt/plan/planner_thread.hpp"
 #include "rt/plan/rmrc_planner.hpp"
+#include "rt/report/histogram_dump.hpp"
 #include "rt/runtime/rt_setup.hpp"
 #include "rt/servo/command_script.hpp"
 #include "rt/servo/servo_thread.hpp"
@@ -79,6 +81,7 @@ struct Args {
   std::optional<std::string> ft_calibration;
   std::optional<std::string> calibrate_ft;
   std::string flight_dump = "sai-rt-fault";
+  std::optional<std::string> histograms;
   std::uint64_t seed = 1;
   bool json = false;
   std::optional<std::string> host_endpoint;
@@ -201,6 +204,15 @@ Step<Args> parse_args(int argc, char** argv) {
   app.add_option("--flight-dump", a.flight_dump,
                  "where each fault's flight recorder is dumped (PREFIX-<arm>-<UTC time>-<pid>-<n>.csv)")
       ->capture_default_str();
+  app.add_option("--histograms", a.histograms,
+                 "on exit, write every timing histogram (servo wake-up and execution, planner "
+                 "step times, end-to-end jog latency) with its bins as JSON to FILE "
+                 "(scripts/latency.sh)")
+      ->check([](const std::string& v) -> std::string {
+        const auto dir = std::filesystem::absolute(v).parent_path();
+        if (std::filesystem::is_directory(dir)) return {};
+        return "folder " + dir.string() + " of '" + v + "' does not exist; create it first";
+      });
   bool host = false;
   auto* host_opt = app.add_flag(
       "--host", host,
@@ -692,6 +704,29 @@ json first_n(const A& values, int n) {
   return out;
 }
 
+// Step 8b: --histograms FILE: every timing histogram with its bins (scripts/latency.sh).
+Result<void> dump_histograms(const Args& args, const Config& c, const std::vector<ArmRig>& rigs,
+                             const Threads& t, const rt::RtProcessReport& proc) {
+  std::vector<rt::NamedHistogram> hs{{"servo_wakeup", &t.servo->wakeup_histogram()},
+                                     {"servo_exec", &t.servo->exec_histogram()}};
+  for (std::size_t i = 0; i < rigs.size(); ++i) {
+    if (rigs[i].planner_thread) {
+      hs.push_back({"plan_time/" + c.model.arms[i].name, &rigs[i].planner_thread->plan_time()});
+    }
+  }
+  if (t.comms) hs.push_back({"end_to_end", &t.comms->command_latency()});
+  const std::map<std::string, std::string> meta{
+      {"robot", c.model.name},
+      {"hal", args.hal},
+      {"rate_hz", std::to_string(c.rate)},
+      {"planner", args.planner},
+      {"preempt_rt", proc.preempt_rt ? "true" : "false"},
+      {"memory_locked", proc.memory_locked ? "true" : "false"},
+      {"fifo", t.servo_report.fifo ? "true" : "false"},
+      {"overruns", std::to_string(t.servo->timing().overruns)}};
+  return rt::write_histograms(*args.histograms, hs, meta);
+}
+
 // Step 8: the exit report (after every thread stopped).
 void report(const Args& args, const Config& c, const std::vector<ArmRig>& rigs, const Threads& t,
             const rt::RtProcessReport& proc, double elapsed) {
@@ -829,6 +864,12 @@ int run(const Args& args) {
   dump_faults(args, c, *rigs);
 
   report(args, c, *rigs, threads, *proc, static_cast<double>(realtime::monotonic_ns() - t_start) * 1e-9);
+  if (args.histograms) {
+    if (auto w = dump_histograms(args, c, *rigs, threads, *proc); !w) {
+      std::cerr << "sai-rt: " << w.error().message << "\n";
+      if (rc == 0) rc = 2;
+    }
+  }
   for (const auto& rig : *rigs) {
     if (rig.loop->last_snapshot().state == rt::SafetyState::kFault && rc == 0) rc = 5;
   }

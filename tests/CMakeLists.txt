@@ -23,7 +23,7 @@ set(SAI_TEST_SKIP_CODE 77)  # = kSkipExitCode in support/gtest_main.cpp
 add_custom_target(sai_unit_tests)
 add_custom_target(sai_tsan_tests)
 set(SAI_TEST_LIBS)
-foreach(lib sai_netem sai_client sai_host sai_netmon sai_host_record sai_foxglove sai_skill sai_train_core sai_host_pour sai_pour sai_liquid sai_rt sai_sim_backend sai_sim sai_hal sai_proto sai_mcap sai_shared)
+foreach(lib sai_netem sai_client sai_host sai_netmon sai_host_record sai_foxglove sai_skill_tools sai_skill sai_train_core sai_host_pour sai_pour sai_liquid sai_rt sai_sim_backend sai_sim sai_hal sai_proto sai_mcap sai_shared)
   if(TARGET ${lib})
     list(APPEND SAI_TEST_LIBS ${lib})
   endif()
@@ -86,6 +86,23 @@ if(SAI_SYSTEM_PYTHON AND TARGET sai-host AND TARGET sai-rt AND TARGET sai_proto_
                    --bin ${PROJECT_BINARY_DIR} --robot ${PROJECT_SOURCE_DIR}/config/robots/jaco2.yaml)
   set_tests_properties(test_python_client PROPERTIES LABELS integration TIMEOUT 120
                        ENVIRONMENT "PYTHONPATH=${SAI_PROTO_PY_DIR}:${PROJECT_SOURCE_DIR}/tools/python")
+endif()
+
+# The latency suite (issue 18 §4, scripts/latency.sh, docs/deployment.md "Latency"), label
+# `latency`: the report's percentile rule and errors on synthetic files plus bad options (fast),
+# and a smoke run of the whole suite (1 s per measurement, idle and stress-ng --cpu; ~30 s) that
+# asserts only that every figure, the JSON summary and the PNGs were produced, never a timing.
+# The smoke run is skipped (exit 77) where SCHED_FIFO is not allowed.
+if(SAI_SYSTEM_PYTHON AND TARGET sai-rt AND TARGET sai-host AND TARGET saictl)
+  add_test(NAME test_latency_report
+           COMMAND ${SAI_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/latency/test_latency.py
+                   --bin ${PROJECT_BINARY_DIR} Usage Report)
+  set_tests_properties(test_latency_report PROPERTIES LABELS "latency;unit" TIMEOUT 300)
+  add_test(NAME test_latency_smoke
+           COMMAND ${SAI_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/latency/test_latency.py
+                   --bin ${PROJECT_BINARY_DIR} Smoke)
+  set_tests_properties(test_latency_smoke PROPERTIES LABELS latency TIMEOUT 300
+                       SKIP_RETURN_CODE ${SAI_TEST_SKIP_CODE} RUN_SERIAL TRUE)
 endif()
 
 # PourNet's trainer (issue 15): tests/train/test_*.cpp link LibTorch through sai_train (only
