@@ -1,78 +1,176 @@
+# Test registration. One line per gtest binary, in the folder's block below:
+#
+#   sai_add_test(NAME LABELS <folder> [more labels...] LIBS <libraries...>
+#                [SOURCES <files...>] [PROGRAMS <executables...>])
+#
+#   NAME      the executable and ctest name; its source is <folder>/NAME.cpp (folder = first label:
+#             unit, integration or fault) unless SOURCES (relative to tests/) says otherwise.
+#   LABELS    ctest labels. `unit` also adds it to target sai_unit_tests (run under ASan + UBSan by
+#             scripts/test.sh --asan); `tsan` to sai_tsan_tests (TSan, scripts/test.sh --tsan).
+#   LIBS      the project libraries of the code the test exercises: the library of every sai header
+#             it includes (shared/ -> sai_shared, hal/ -> sai_hal, rt/ -> sai_rt, sim/arm ->
+#             sai_sim, sim/liquid -> sai_liquid, sim/pour -> sai_pour, host/skill + host/netmon ->
+#             sai_skill, host/gateway -> sai_host, proto/ -> sai_proto, tools/client -> sai_client,
+#             tools/netem -> sai_netem) and nothing else, so a sanitizer tree builds only those.
+#             Third-party libraries a test uses directly go here too (e.g. orocos-kdl).
+#   PROGRAMS  the binaries the test starts (integration/fault tests), built before it.
+# Every test also links sai_test_support (support/gtest_main.cpp, support/alloc_counter.cpp, the
+# tests/ include path, gtest). A tests/{unit,integration,fault}/test_*.cpp without a line is a
+# configure error, so no test is dropped silently.
+#
+# Truthful results: support/gtest_main.cpp exits 77 when a test was skipped and none failed;
+# SKIP_RETURN_CODE 77 makes ctest show that binary as skipped, not passed. Tests needing the
+# datasets (SAI_DATA_DIR) fail when they are missing (support/data.hpp).
+#
+# The `tsan` label: the RT primitives, the servo loop and thread, the planner thread, the comms
+# thread and the bridge (comms thread in a real sai-rt, sai-host). Add it to a test that exercises
+# those threads. Waits in tests scale with SAI_TEST_TIME_SCALE (support/wait.hpp), which the
+# sanitizer stages set.
 find_package(GTest REQUIRED)
-find_package(orocos_kdl REQUIRED)
 
-# Every tests/unit/test_*.cpp is one gtest executable labelled `unit` (mock HAL, fast);
-# every tests/integration/test_*.cpp one labelled `integration` (real processes / sim).
-# Every project library that exists is linked into every test.
-#
-# Truthful results: every gtest binary uses support/gtest_main.cpp, which exits 77 when a test was
-# skipped and none failed; SKIP_RETURN_CODE 77 makes ctest show that binary as skipped, not passed.
-# Tests needing the datasets (SAI_DATA_DIR) fail when they are missing (support/data.hpp).
-#
-# Sanitizer jobs (scripts/test.sh --ci): the `unit` label runs under ASan+UBSan
-# (-DSAI_SANITIZE=address,undefined, target sai_unit_tests); the tests in SAI_TSAN_TESTS also get
-# the `tsan` label and run under TSan (-DSAI_SANITIZE=thread, target sai_tsan_tests): the RT
-# primitives, the servo loop and thread, the planner thread, and the bridge (comms thread in a
-# real sai-rt, sai-host). Add a test here when it exercises those threads.
-set(SAI_TSAN_TESTS test_spsc_queue test_triple_buffer test_clock test_servo_loop test_servo_thread
-                   test_planner test_bridge)
 set(SAI_TEST_SKIP_CODE 77)  # = kSkipExitCode in support/gtest_main.cpp
 add_custom_target(sai_unit_tests)
 add_custom_target(sai_tsan_tests)
-set(SAI_TEST_LIBS)
-foreach(lib sai_netem sai_client sai_host sai_skill sai_host_pour sai_pour sai_liquid sai_nmpc sai_rt sai_sim_backend sai_sim sai_hal sai_proto sai_shared)
-  if(TARGET ${lib})
-    list(APPEND SAI_TEST_LIBS ${lib})
-  endif()
-endforeach()
 
-function(sai_add_gtest_dir dir label)
-  file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/test_*.cpp)
-  foreach(src ${tests})
-    get_filename_component(name ${src} NAME_WE)
-    add_executable(${name} ${src} ${CMAKE_CURRENT_SOURCE_DIR}/support/alloc_counter.cpp
-                           ${CMAKE_CURRENT_SOURCE_DIR}/support/gtest_main.cpp)
-    target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${orocos_kdl_INCLUDE_DIRS})
-    target_link_libraries(${name} PRIVATE ${SAI_TEST_LIBS} ${orocos_kdl_LIBRARIES}
-                                          GTest::gtest Threads::Threads)
-    target_compile_definitions(${name} PRIVATE SAI_BINARY_DIR="${PROJECT_BINARY_DIR}"
-                                               SAI_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
-    if(label STREQUAL "integration" OR label STREQUAL "fault")
-      # Integration and fault tests start the real binaries.
-      foreach(exe sai-rt sai-host saictl sai-sim sai-bench sai-skills sai-netem sai-canopen)
-        if(TARGET ${exe})
-          add_dependencies(${name} ${exe})
-        endif()
-      endforeach()
+add_library(sai_test_support OBJECT support/gtest_main.cpp support/alloc_counter.cpp)
+target_include_directories(sai_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(sai_test_support PUBLIC GTest::gtest Threads::Threads)
+target_compile_definitions(sai_test_support PUBLIC SAI_BINARY_DIR="${PROJECT_BINARY_DIR}"
+                                                   SAI_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+
+set(SAI_REGISTERED_TESTS)
+function(sai_add_test name)
+  cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "LABELS;LIBS;SOURCES;PROGRAMS")
+  if(arg_UNPARSED_ARGUMENTS)
+    message(FATAL_ERROR "sai_add_test(${name}): unknown arguments '${arg_UNPARSED_ARGUMENTS}'")
+  endif()
+  if(NOT arg_LABELS)
+    message(FATAL_ERROR "sai_add_test(${name}): LABELS missing (first label = its folder)")
+  endif()
+  list(GET arg_LABELS 0 dir)
+  if(NOT arg_SOURCES)
+    set(arg_SOURCES ${dir}/${name}.cpp)
+  endif()
+  list(TRANSFORM arg_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
+  foreach(src ${arg_SOURCES})
+    if(NOT EXISTS ${src})
+      message(FATAL_ERROR "sai_add_test(${name}): source ${src} does not exist")
     endif()
-    add_test(NAME ${name} COMMAND ${name})
-    set(labels ${label})
-    if(name IN_LIST SAI_TSAN_TESTS)
-      list(APPEND labels tsan)
-      add_dependencies(sai_tsan_tests ${name})
-    endif()
-    if(label STREQUAL "unit")
-      add_dependencies(sai_unit_tests ${name})
-    endif()
-    set_tests_properties(${name} PROPERTIES LABELS "${labels}" TIMEOUT 600
-                                            SKIP_RETURN_CODE ${SAI_TEST_SKIP_CODE})
   endforeach()
+  add_executable(${name} ${arg_SOURCES})
+  target_link_libraries(${name} PRIVATE sai_test_support ${arg_LIBS})
+  foreach(exe ${arg_PROGRAMS})
+    add_dependencies(${name} ${exe})
+  endforeach()
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES LABELS "${arg_LABELS}" TIMEOUT 600
+                                          SKIP_RETURN_CODE ${SAI_TEST_SKIP_CODE})
+  if("unit" IN_LIST arg_LABELS)
+    add_dependencies(sai_unit_tests ${name})
+  endif()
+  if("tsan" IN_LIST arg_LABELS)
+    add_dependencies(sai_tsan_tests ${name})
+  endif()
+  set(SAI_REGISTERED_TESTS ${SAI_REGISTERED_TESTS} ${arg_SOURCES} PARENT_SCOPE)
 endfunction()
 
 # The skip policy itself: a binary whose only test is GTEST_SKIP'd must exit kSkipExitCode (77),
 # not 0 (which ctest would count as passed).
-add_executable(sai_skip_probe support/skip_probe.cpp support/gtest_main.cpp)
-target_link_libraries(sai_skip_probe PRIVATE GTest::gtest Threads::Threads)
+add_executable(sai_skip_probe support/skip_probe.cpp)
+target_link_libraries(sai_skip_probe PRIVATE sai_test_support)
 add_dependencies(sai_unit_tests sai_skip_probe)
 add_test(NAME test_skip_policy
          COMMAND sh -c "\"$0\"; rc=$?; echo \"exit $rc\"; test $rc -eq ${SAI_TEST_SKIP_CODE}"
                  $<TARGET_FILE:sai_skip_probe>)
 set_tests_properties(test_skip_policy PROPERTIES LABELS unit TIMEOUT 60)
 
-sai_add_gtest_dir(unit unit)
-sai_add_gtest_dir(integration integration)
-# The fault campaign (issue 13 §6, docs/safety.md): real processes with injected faults.
-sai_add_gtest_dir(fault fault)
+# ---- unit/: one process, mock HAL or in-process fixtures, fast.
+find_package(orocos_kdl REQUIRED)
+sai_add_test(test_arbitration LABELS unit LIBS sai_skill)
+sai_add_test(test_atomic_file LABELS unit LIBS sai_shared)
+sai_add_test(test_butterworth LABELS unit LIBS sai_shared)
+sai_add_test(test_canopen LABELS unit LIBS sai_hal sai_shared)
+sai_add_test(test_canopen_servo LABELS unit LIBS sai_rt sai_hal sai_shared)
+sai_add_test(test_clock LABELS unit tsan LIBS sai_shared)
+sai_add_test(test_command_script LABELS unit LIBS sai_rt sai_shared)
+sai_add_test(test_comms_thread LABELS unit tsan LIBS sai_rt sai_hal sai_proto sai_shared)
+sai_add_test(test_cpd LABELS unit LIBS sai_skill sai_shared)
+sai_add_test(test_curve_keys LABELS unit LIBS sai_proto)
+sai_add_test(test_fault_injection LABELS unit LIBS sai_rt sai_sim sai_hal sai_shared)
+sai_add_test(test_feeding_operator LABELS unit LIBS sai_skill sai_client sai_shared)
+sai_add_test(test_ft LABELS unit LIBS sai_rt sai_sim sai_shared)
+sai_add_test(test_gateway_core LABELS unit LIBS sai_host sai_proto sai_shared)
+sai_add_test(test_hsmm LABELS unit LIBS sai_skill sai_shared)
+sai_add_test(test_kinematics LABELS unit LIBS sai_shared ${orocos_kdl_LIBRARIES})
+target_include_directories(test_kinematics SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})
+sai_add_test(test_latency_histogram LABELS unit LIBS sai_shared)
+sai_add_test(test_liquid_config LABELS unit LIBS sai_liquid sai_pour sai_shared)
+sai_add_test(test_lqt LABELS unit LIBS sai_skill)
+sai_add_test(test_motion_authority LABELS unit LIBS sai_rt sai_hal sai_shared)
+sai_add_test(test_netmon LABELS unit LIBS sai_skill)
+sai_add_test(test_nmpc LABELS unit LIBS sai_rt sai_shared)
+sai_add_test(test_nmpc_loop LABELS unit LIBS sai_rt sai_sim sai_shared)
+sai_add_test(test_pbf_solver LABELS unit LIBS sai_liquid sai_pour sai_shared)
+sai_add_test(test_planner LABELS unit tsan LIBS sai_rt sai_hal sai_shared)
+sai_add_test(test_pour_scene LABELS unit LIBS sai_pour sai_liquid sai_shared)
+sai_add_test(test_proto_codec LABELS unit LIBS sai_proto sai_shared)
+sai_add_test(test_quaternion LABELS unit LIBS sai_shared)
+sai_add_test(test_robot_model LABELS unit LIBS sai_shared)
+sai_add_test(test_rt_link_policy LABELS unit LIBS sai_proto sai_shared)
+sai_add_test(test_rt_setup LABELS unit LIBS sai_rt sai_shared)
+sai_add_test(test_scene LABELS unit LIBS sai_rt sai_shared)
+sai_add_test(test_search_path LABELS unit LIBS sai_shared)
+sai_add_test(test_servo_loop LABELS unit tsan LIBS sai_rt sai_sim sai_hal sai_shared)
+sai_add_test(test_servo_thread LABELS unit tsan LIBS sai_rt sai_hal sai_shared)
+sai_add_test(test_shared_mode LABELS unit LIBS sai_host sai_skill sai_shared)
+sai_add_test(test_sim_arm LABELS unit LIBS sai_sim sai_hal sai_shared)
+sai_add_test(test_skill_cpd LABELS unit LIBS sai_skill sai_shared)
+sai_add_test(test_spsc_queue LABELS unit tsan LIBS sai_shared)
+sai_add_test(test_triple_buffer LABELS unit tsan LIBS sai_shared)
+sai_add_test(test_wait LABELS unit)  # tests/support/wait.hpp
+
+# ---- integration/: the real binaries (PROGRAMS) over loopback, or their command lines.
+sai_add_test(test_access LABELS integration LIBS sai_client sai_proto sai_shared
+             PROGRAMS sai-rt sai-host saictl)
+sai_add_test(test_bridge LABELS integration tsan LIBS sai_client sai_proto sai_shared
+             PROGRAMS sai-rt sai-host saictl)
+sai_add_test(test_canopen_cli LABELS integration PROGRAMS sai-rt sai-canopen)
+sai_add_test(test_feeding LABELS integration LIBS sai_skill sai_shared
+             PROGRAMS sai-rt sai-host saictl sai-skills)
+sai_add_test(test_rt_link LABELS integration LIBS sai_client sai_proto sai_shared
+             PROGRAMS sai-rt sai-host)
+if(SAI_BUILD_BENCH)  # sai-bench is built with the benchmarks
+  sai_add_test(test_sai_bench LABELS integration PROGRAMS sai-bench)
+else()
+  list(APPEND SAI_REGISTERED_TESTS ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_sai_bench.cpp)
+endif()
+sai_add_test(test_sai_rt_cli LABELS integration LIBS sai_rt sai_shared PROGRAMS sai-rt)
+sai_add_test(test_sai_sim_cli LABELS integration PROGRAMS sai-sim)
+sai_add_test(test_shared_stream LABELS integration LIBS sai_client sai_proto sai_shared
+             PROGRAMS sai-rt sai-host saictl)
+sai_add_test(test_skills_cli LABELS integration PROGRAMS sai-skills)
+
+# ---- fault/: the fault campaign (issue 13 §6, docs/safety.md): real processes, injected faults.
+sai_add_test(test_fault_hal LABELS fault LIBS sai_client sai_proto sai_shared
+             PROGRAMS sai-rt sai-host)
+sai_add_test(test_fault_link LABELS fault LIBS sai_client sai_proto sai_shared
+             PROGRAMS sai-rt sai-host)
+sai_add_test(test_netem LABELS fault LIBS sai_netem sai_client sai_proto sai_shared
+             PROGRAMS sai-rt sai-host sai-netem)
+
+# No test file without a registration line above.
+file(GLOB sai_test_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/fault/test_*.cpp)
+foreach(f ${sai_test_files})
+  if(NOT f IN_LIST SAI_REGISTERED_TESTS)
+    file(RELATIVE_PATH rel ${CMAKE_CURRENT_SOURCE_DIR} ${f})
+    get_filename_component(n ${f} NAME_WE)
+    get_filename_component(d ${rel} DIRECTORY)
+    message(FATAL_ERROR "tests/${rel} has no registration: add `sai_add_test(${n} LABELS ${d} "
+                        "LIBS <the libraries of the code it tests>)` to tests/CMakeLists.txt "
+                        "(see the top of that file)")
+  endif()
+endforeach()
 
 # The Python example client (tools/python) against real processes; Debian's python3 with
 # python3-zmq / python3-protobuf, code generated by protoc into proto/python at build time.
