@@ -7,14 +7,18 @@
 #                       given, e.g. `-L unit` or `-R servo`)
 #     --ci              the default suite, then --asan --tsan --fuzz (not yet run by .ci/run: the
 #                       stages have not been verified end to end within CI's budget)
-#     --asan            build-asan/: the `unit` tests under ASan + UBSan (target sai_unit_tests)
+#     --asan            build-asan/: the `unit` tests under ASan + UBSan (target sai_unit_tests;
+#                       the python `deploy` tests, which run no sai code, are left out)
 #     --tsan            build-tsan/: the `tsan` tests under TSan (RT primitives, servo, planner
-#                       thread, bridge; target sai_tsan_tests)
+#                       thread, comms thread, bridge; target sai_tsan_tests)
 #     --fuzz            build-fuzz/ (clang++-16): each libFuzzer harness for SAI_FUZZ_RUNS inputs
 #     --only            run only the stages named, not the default suite
 # Ctest arguments apply to the default suite. Each stage's time is printed at the end, followed by
 # every stage's ctest summary line; the exit status is non-zero when any stage failed.
-# Env: SAI_BUILD_DIR (default build), SAI_FUZZ_RUNS (default 5000 inputs per harness).
+# Env: SAI_BUILD_DIR (default build), SAI_FUZZ_RUNS (default 5000 inputs per harness). The
+# sanitizer stages set SAI_TEST_TIME_SCALE (tests/support/wait.hpp: every wait bound in the tests
+# is multiplied by it) to 3 (ASan) and 10 (TSan), overridable with SAI_ASAN_TIME_SCALE /
+# SAI_TSAN_TIME_SCALE.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 
@@ -82,8 +86,8 @@ asan_suite() {
   configure_tree build-asan -DSAI_SANITIZE=address,undefined -DSAI_BUILD_BENCH=OFF || return 1
   cmake --build build-asan -j "$JOBS" --target sai_unit_tests || return 1
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1 \
-    UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    ctest --test-dir build-asan --output-on-failure -j "$JOBS" -L unit
+    UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 SAI_TEST_TIME_SCALE=${SAI_ASAN_TIME_SCALE:-3} \
+    ctest --test-dir build-asan --output-on-failure -j "$JOBS" -L unit -LE deploy
 }
 
 tsan_suite() {
@@ -94,7 +98,7 @@ tsan_suite() {
   local norand=()
   if setarch "$(uname -m)" -R true 2>/dev/null; then norand=(setarch "$(uname -m)" -R); fi
   TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/tests/tsan.supp" \
-    "${norand[@]}" ctest --test-dir build-tsan --output-on-failure -j "$JOBS" -L tsan
+    SAI_TEST_TIME_SCALE=${SAI_TSAN_TIME_SCALE:-10} "${norand[@]}" ctest --test-dir build-tsan --output-on-failure -j "$JOBS" -L tsan
 }
 
 fuzz_suite() {

@@ -20,6 +20,7 @@
 
 #include "proto/codec.hpp"
 #include "support/process.hpp"
+#include "support/wait.hpp"
 #include "proto/curve_keys.hpp"
 #include "tools/client/sai_client.hpp"
 
@@ -62,7 +63,7 @@ class Bridge : public test::ProcessTest {
     o.insecure = true;
     o.name = name;
     o.role = role;
-    o.timeout_ms = 3000;
+    o.timeout_ms = test::scaled_ms(3000);
     return o;
   }
   std::unique_ptr<client::Client> connect(const client::ClientOptions& o) {
@@ -76,7 +77,8 @@ class Bridge : public test::ProcessTest {
   // Waits (bounded) for an arm state satisfying pred in the telemetry.
   template <class Pred>
   std::optional<v1::ArmState> wait_state(client::Client& c, Pred pred, int seconds = 10) {
-    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
+    const auto end =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(test::scaled(seconds));
     while (std::chrono::steady_clock::now() < end) {
       auto f = c.next_telemetry(100);
       if (f && f->has_robot_state() && f->robot_state().arms_size() > 0 &&
@@ -88,7 +90,8 @@ class Bridge : public test::ProcessTest {
   }
   // Waits (bounded) until sai-rt's state says it hears the host.
   bool wait_linked(client::Client& c, int seconds = 10) {
-    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
+    const auto end =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(test::scaled(seconds));
     while (std::chrono::steady_clock::now() < end) {
       auto f = c.next_telemetry(100);
       if (f && f->has_robot_state() && f->robot_state().host_link_ok()) return true;
@@ -271,7 +274,8 @@ TEST_F(Bridge, HostKilledThenSaiRtHolds) {
   std::uint64_t seq = 0;
   // Stream a slow motion until the arm is enabled.
   std::optional<v1::ArmState> en;
-  for (int i = 0; i < 300 && !en; ++i) {
+  const int tries = static_cast<int>(300 * test::time_scale());
+  for (int i = 0; i < tries && !en; ++i) {
     (void)c->send_async(teleop(p.x(), p.y() + 0.0002 * i, p.z(), s0->ee_pose().orientation(), ++seq));
     c->poll_replies(0);
     auto f = c->next_telemetry(10);
@@ -287,7 +291,8 @@ TEST_F(Bridge, HostKilledThenSaiRtHolds) {
   sub.connect(rt_ep_ + ".state");
   host_.stop(SIGKILL);
   bool held = false, link_down = false;
-  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  const auto end =
+      std::chrono::steady_clock::now() + std::chrono::duration<double>(test::scaled(10.0));
   while (std::chrono::steady_clock::now() < end && !(held && link_down)) {
     zmq::message_t m;
     zmq::pollitem_t it[] = {{static_cast<void*>(sub), 0, ZMQ_POLLIN, 0}};
@@ -316,7 +321,8 @@ TEST_F(Bridge, SilentOperatorLosesTheLeaseAndTheRobotHolds) {
   const auto p = s0->ee_pose().position();
   std::uint64_t seq = 0;
   std::optional<v1::ArmState> en;
-  for (int i = 0; i < 300 && !en; ++i) {
+  const int tries = static_cast<int>(300 * test::time_scale());
+  for (int i = 0; i < tries && !en; ++i) {
     (void)op->send_async(teleop(p.x(), p.y() + 0.0002 * i, p.z(), s0->ee_pose().orientation(), ++seq));
     op->poll_replies(0);
     auto f = obs->next_telemetry(10);
@@ -327,7 +333,7 @@ TEST_F(Bridge, SilentOperatorLosesTheLeaseAndTheRobotHolds) {
   ASSERT_TRUE(en.has_value());
   // The operator goes silent (no release): the lease expires and the robot holds.
   bool expired = false;
-  for (int i = 0; i < 100 && !expired; ++i) {
+  for (int i = 0; i < 100 * test::time_scale() && !expired; ++i) {
     auto st = obs->status();
     ASSERT_TRUE(st.has_value());
     expired = st->lease_holder().empty();
@@ -376,7 +382,7 @@ TEST_F(Bridge, EstopIsConfirmedAndResetDoesNotRedriveTheOldGoal) {
   // Renews the lease while waiting (bounded) for an arm state satisfying pred.
   auto pump = [&](auto pred, double seconds) -> std::optional<v1::ArmState> {
     const auto end = std::chrono::steady_clock::now() +
-                     std::chrono::milliseconds(static_cast<int>(seconds * 1000));
+                     std::chrono::duration<double>(test::scaled(seconds));
     auto renew = std::chrono::steady_clock::now();
     while (std::chrono::steady_clock::now() < end) {
       if (std::chrono::steady_clock::now() >= renew) {
@@ -408,7 +414,7 @@ TEST_F(Bridge, EstopIsConfirmedAndResetDoesNotRedriveTheOldGoal) {
   };
   ASSERT_TRUE(pump(moving, 15.0).has_value()) << "the goal did not start the arm";
   int rc = -1;
-  const std::string out = saictl("estop --timeout-ms 2000", &rc);
+  const std::string out = saictl("estop --timeout-ms " + std::to_string(test::scaled_ms(2000)), &rc);
   EXPECT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("e-stop latched"), std::string::npos) << out;
   auto stopped = [](const v1::ArmState& a) {

@@ -1,0 +1,50 @@
+// support/wait.hpp: SAI_TEST_TIME_SCALE parsing (the sanitizer stages set it) and wait_until's
+// result on a condition that comes true and one that never does.
+#include <atomic>
+#include <cmath>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "support/wait.hpp"
+
+namespace {
+
+using sai::test::parse_time_scale;
+
+TEST(TimeScale, UnsetOrEmptyIsOne) {
+  EXPECT_EQ(parse_time_scale(nullptr), 1.0);
+  EXPECT_EQ(parse_time_scale(""), 1.0);
+}
+
+TEST(TimeScale, NumbersInRangeAreRead) {
+  EXPECT_EQ(parse_time_scale("1"), 1.0);
+  EXPECT_EQ(parse_time_scale("2.5"), 2.5);
+  EXPECT_EQ(parse_time_scale("100"), 100.0);
+}
+
+TEST(TimeScale, MalformedOrOutOfRangeIsRefused) {
+  for (const char* bad : {"0", "0.5", "-3", "101", "nan", "inf", "3x", "x3", " ", "1e400"}) {
+    EXPECT_FALSE(parse_time_scale(bad).has_value()) << bad;
+  }
+}
+
+TEST(TimeScale, ScaledMultipliesByTheScale) {
+  const double s = sai::test::time_scale();
+  EXPECT_GE(s, 1.0);
+  EXPECT_DOUBLE_EQ(sai::test::scaled(2.0), 2.0 * s);
+  EXPECT_EQ(sai::test::scaled_ms(100), static_cast<int>(std::lround(100 * s)));
+}
+
+TEST(WaitUntil, TrueOnceTheConditionHolds) {
+  std::atomic<bool> flag{false};
+  std::thread t([&] { flag = true; });
+  EXPECT_TRUE(sai::test::wait_until([&] { return flag.load(); }));
+  t.join();
+}
+
+TEST(WaitUntil, FalseWhenTheBoundPasses) {
+  EXPECT_FALSE(sai::test::wait_until([] { return false; }, 0.02));
+}
+
+}  // namespace
