@@ -81,7 +81,6 @@ Result<std::unique_ptr<NmpcPlanner>> NmpcPlanner::create(const robot::RobotModel
 NmpcPlanner::NmpcPlanner(const robot::RobotModel& robot, int arm, NmpcParams params)
     : robot_(robot),
       arm_(robot.arms[static_cast<std::size_t>(arm)]),
-      arm_index_(arm),
       params_(params),
       n_(arm_.chain.dof()),
       nu_(arm_.chain.dof() * params.ch),

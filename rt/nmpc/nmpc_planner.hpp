@@ -183,7 +183,6 @@ class NmpcPlanner : public Planner {
 
   const robot::RobotModel& robot_;
   const robot::ArmModel& arm_;
-  int arm_index_;
   NmpcParams params_;
   int n_;   // dof
   int nu_;  // n * ch
@@ -211,7 +210,6 @@ class NmpcPlanner : public Planner {
   Eigen::Vector3d p_goal_ = Eigen::Vector3d::Zero();
   Eigen::Quaterniond xi_goal_ = Eigen::Quaterniond::Identity();
   Eigen::Matrix<double, 3, 4> pi_d_ = Eigen::Matrix<double, 3, 4>::Zero();
-  double cost0_ = 0.0;
   double th_eff_ = 0.0;
   std::vector<double> lb_, ub_, guess_, tol_;
   std::vector<Pair> pairs_;
