@@ -5,8 +5,8 @@
 #   scripts/test.sh [STAGES] [CTEST ARGS...]
 #     (no stage flag)   the default suite: build/ with GCC, every ctest (or the ctest arguments
 #                       given, e.g. `-L unit` or `-R servo`)
-#     --ci              the default suite, then --asan --tsan --fuzz (not yet run by .ci/run: the
-#                       stages have not been verified end to end within CI's budget)
+#     --ci              the default suite, then --asan --tsan --fuzz (.ci/run runs the default
+#                       suite and --fuzz only: asan/tsan have not run to the end within CI's budget)
 #     --asan            build-asan/: the `unit` tests under ASan + UBSan (target sai_unit_tests;
 #                       the python `deploy` tests, which run no sai code, are left out)
 #     --tsan            build-tsan/: the `tsan` tests under TSan (RT primitives, servo, planner
