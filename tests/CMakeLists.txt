@@ -5,8 +5,9 @@
 #
 #   NAME      the executable and ctest name; its source is <folder>/NAME.cpp (folder = first label:
 #             unit, integration or fault) unless SOURCES (relative to tests/) says otherwise.
-#   LABELS    ctest labels. `unit` also adds it to target sai_unit_tests (run under ASan + UBSan by
-#             scripts/test.sh --asan); `tsan` to sai_tsan_tests (TSan, scripts/test.sh --tsan).
+#   LABELS    ctest labels. Every test is part of target sai_tests; `unit` also adds it to
+#             sai_unit_tests (run under ASan + UBSan by scripts/test.sh --asan); `tsan` to
+#             sai_tsan_tests (TSan, scripts/test.sh --tsan).
 #   LIBS      the project libraries of the code the test exercises: the library of every sai header
 #             it includes (shared/ -> sai_shared, hal/ -> sai_hal, rt/ -> sai_rt, sim/arm ->
 #             sai_sim, sim/liquid -> sai_liquid, sim/pour -> sai_pour, host/skill + host/netmon ->
@@ -29,6 +30,7 @@
 find_package(GTest REQUIRED)
 
 set(SAI_TEST_SKIP_CODE 77)  # = kSkipExitCode in support/gtest_main.cpp
+add_custom_target(sai_tests)  # every test below (cmake --build build --target sai_tests)
 add_custom_target(sai_unit_tests)
 add_custom_target(sai_tsan_tests)
 
@@ -62,6 +64,7 @@ function(sai_add_test name)
   foreach(exe ${arg_PROGRAMS})
     add_dependencies(${name} ${exe})
   endforeach()
+  add_dependencies(sai_tests ${name})
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES LABELS "${arg_LABELS}" TIMEOUT 600
                                           SKIP_RETURN_CODE ${SAI_TEST_SKIP_CODE})
@@ -79,6 +82,7 @@ endfunction()
 add_executable(sai_skip_probe support/skip_probe.cpp)
 target_link_libraries(sai_skip_probe PRIVATE sai_test_support)
 add_dependencies(sai_unit_tests sai_skip_probe)
+add_dependencies(sai_tests sai_skip_probe)
 add_test(NAME test_skip_policy
          COMMAND sh -c "\"$0\"; rc=$?; echo \"exit $rc\"; test $rc -eq ${SAI_TEST_SKIP_CODE}"
                  $<TARGET_FILE:sai_skip_probe>)
@@ -104,6 +108,7 @@ sai_add_test(test_hsmm LABELS unit LIBS sai_skill sai_shared)
 sai_add_test(test_kinematics LABELS unit LIBS sai_shared ${orocos_kdl_LIBRARIES})
 target_include_directories(test_kinematics SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})
 sai_add_test(test_latency_histogram LABELS unit LIBS sai_shared)
+sai_add_test(test_liquid_twin LABELS unit LIBS sai_sim_backend sai_rt sai_hal sai_shared)
 sai_add_test(test_liquid_config LABELS unit LIBS sai_liquid sai_pour sai_shared)
 sai_add_test(test_lqt LABELS unit LIBS sai_skill)
 sai_add_test(test_motion_authority LABELS unit LIBS sai_rt sai_hal sai_shared)
@@ -128,6 +133,7 @@ sai_add_test(test_skill_cpd LABELS unit LIBS sai_skill sai_shared)
 sai_add_test(test_spsc_queue LABELS unit tsan LIBS sai_shared)
 sai_add_test(test_triple_buffer LABELS unit tsan LIBS sai_shared)
 sai_add_test(test_wait LABELS unit)  # tests/support/wait.hpp
+sai_add_test(test_weight_estimator LABELS unit LIBS sai_rt sai_sim sai_shared)
 
 # ---- integration/: the real binaries (PROGRAMS) over loopback, or their command lines.
 sai_add_test(test_access LABELS integration LIBS sai_client sai_proto sai_shared
@@ -149,6 +155,8 @@ sai_add_test(test_sai_sim_cli LABELS integration PROGRAMS sai-sim)
 sai_add_test(test_shared_stream LABELS integration LIBS sai_client sai_proto sai_shared
              PROGRAMS sai-rt sai-host saictl)
 sai_add_test(test_skills_cli LABELS integration PROGRAMS sai-skills)
+sai_add_test(test_twin_weight LABELS integration LIBS sai_rt sai_sim sai_proto sai_shared
+             PROGRAMS sai-rt)
 
 # ---- fault/: the fault campaign (issue 13 §6, docs/safety.md): real processes, injected faults.
 sai_add_test(test_fault_hal LABELS fault LIBS sai_client sai_proto sai_shared
