@@ -5,6 +5,7 @@
 #include <benchmark/benchmark.h>
 
 #include "rt/nmpc/nmpc_planner.hpp"
+#include "tests/support/nmpc_access.hpp"
 #include "shared/robot/robot_model.hpp"
 
 namespace {
@@ -52,13 +53,13 @@ void prepare(rt::nmpc::NmpcPlanner& pl, std::vector<double>& u) {
   const auto& arm = f.robot.arms[0];
   u.assign(static_cast<std::size_t>(pl.variables()), 0.0);
   for (std::size_t i = 0; i < u.size(); ++i) u[i] = (i % 7 == 0) ? -0.3 : 0.05;
-  pl.prepare(arm.home, std::vector<double>(7, 0.0), f.goal, f.obstacles, 0, u);
+  rt::nmpc::NmpcPlannerTestAccess(pl).prepare(arm.home, std::vector<double>(7, 0.0), f.goal, f.obstacles, 0, u);
 }
 
 void prepare_with(rt::nmpc::NmpcPlanner& pl, const std::vector<double>& u) {
   auto& f = fixture();
   const auto& arm = f.robot.arms[0];
-  pl.prepare(arm.home, std::vector<double>(7, 0.0), f.goal, f.obstacles, 0, u);
+  rt::nmpc::NmpcPlannerTestAccess(pl).prepare(arm.home, std::vector<double>(7, 0.0), f.goal, f.obstacles, 0, u);
 }
 
 void BM_FkJacobiansHorizon(benchmark::State& st) {
@@ -87,7 +88,7 @@ void BM_CostGradient(benchmark::State& st) {
   double k = 0;
   for (auto _ : st) {
     u[1] = 1e-6 * (k += 1);  // defeat the evaluation cache
-    benchmark::DoNotOptimize(pl->cost(u.data(), g.data()));
+    benchmark::DoNotOptimize(rt::nmpc::NmpcPlannerTestAccess(*pl).cost(u.data(), g.data()));
   }
 }
 BENCHMARK(BM_CostGradient)->Arg(1)->Arg(2)->Arg(4)->UseRealTime();
@@ -96,16 +97,16 @@ void BM_ConstraintsGradient(benchmark::State& st) {
   auto pl = make(static_cast<int>(st.range(0)));
   std::vector<double> u;
   prepare(*pl, u);
-  const int m = std::max(1, pl->num_constraints());
+  const int m = std::max(1, rt::nmpc::NmpcPlannerTestAccess(*pl).num_constraints());
   std::vector<double> g(static_cast<std::size_t>(m));
   std::vector<double> jac(static_cast<std::size_t>(m * pl->variables()));
   double k = 0;
   for (auto _ : st) {
     u[1] = 1e-6 * (k += 1);
-    pl->constraints(u.data(), g.data(), jac.data());
+    rt::nmpc::NmpcPlannerTestAccess(*pl).constraints(u.data(), g.data(), jac.data());
     benchmark::DoNotOptimize(g.data());
   }
-  st.counters["constraints"] = pl->num_constraints();
+  st.counters["constraints"] = rt::nmpc::NmpcPlannerTestAccess(*pl).num_constraints();
 }
 BENCHMARK(BM_ConstraintsGradient)->Arg(1)->Arg(2)->Arg(4)->UseRealTime();
 
@@ -120,7 +121,7 @@ void BM_OneSqpIteration(benchmark::State& st) {
     u[1] = 1e-6 * (k += 1);  // a fresh problem each time (no cached evaluation)
     prepare_with(*pl, u);
     st.ResumeTiming();
-    benchmark::DoNotOptimize(pl->solve(x.data()));
+    benchmark::DoNotOptimize(rt::nmpc::NmpcPlannerTestAccess(*pl).solve(x.data()));
   }
 }
 BENCHMARK(BM_OneSqpIteration);

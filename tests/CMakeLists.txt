@@ -70,6 +70,9 @@ add_test(NAME test_skip_policy
 set_tests_properties(test_skip_policy PROPERTIES LABELS unit TIMEOUT 60)
 
 sai_add_gtest_dir(unit unit)
+# The closed-loop scene runner (planner + servo loop + sim arm on a virtual clock), shared with
+# sai-bench.
+target_sources(test_nmpc_loop PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support/closed_loop.cpp)
 sai_add_gtest_dir(integration integration)
 # The fault campaign (issue 13 §6, docs/safety.md): real processes with injected faults.
 sai_add_gtest_dir(fault fault)

@@ -4,7 +4,9 @@
 # libompl.so itself carries its boost dependencies, so only it is linked.
 find_package(ompl REQUIRED)
 find_library(SAI_OMPL_LIBRARY NAMES ompl PATHS ${OMPL_LIBRARY_DIRS} REQUIRED)
-add_executable(sai-bench main.cpp rrt_baseline.cpp)
+# The closed-loop scene runner is shared with the NMPC tests, so it lives in tests/support/ (tests
+# must not include bench/ headers).
+add_executable(sai-bench main.cpp rrt_baseline.cpp ${PROJECT_SOURCE_DIR}/tests/support/closed_loop.cpp)
 target_link_libraries(sai-bench PRIVATE sai_rt sai_sim sai_hal sai_shared ${SAI_OMPL_LIBRARY})
 target_include_directories(sai-bench SYSTEM PRIVATE ${OMPL_INCLUDE_DIR})
 target_include_directories(sai-bench PRIVATE ${PROJECT_SOURCE_DIR})

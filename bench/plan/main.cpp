@@ -16,7 +16,7 @@
 #include <vector>
 
 #include "bench/plan/rrt_baseline.hpp"
-#include "rt/nmpc/closed_loop.hpp"
+#include "tests/support/closed_loop.hpp"
 #include "rt/nmpc/nmpc_planner.hpp"
 #include "rt/nmpc/scene.hpp"
 #include "shared/config/search_path.hpp"

@@ -33,15 +33,12 @@ bool ik(const robot::ArmModel& arm, const rt::GoalPose& g, bool orientation,
   kinematics::ChainState fk;
   kinematics::Jacobian6 j(6, n);
   const Eigen::Vector3d pd(g.position[0], g.position[1], g.position[2]);
-  const Eigen::Quaterniond qd(g.orientation[0], g.orientation[1], g.orientation[2],
-                              g.orientation[3]);
+  const Eigen::Quaterniond qd = math::quaternion_from_wxyz(g.orientation);
   for (int it = 0; it < 300; ++it) {
     arm.chain.forward(q, fk);
     arm.chain.ee_jacobian(fk, j);
     const Eigen::Vector3d ep = pd - fk.ee.translation();
-    Eigen::Quaterniond dq = qd * Eigen::Quaterniond(fk.ee.linear()).conjugate();
-    if (dq.w() < 0) dq.coeffs() = -dq.coeffs();
-    Eigen::Vector3d eo = 2.0 * dq.vec();
+    Eigen::Vector3d eo = math::angular_error(qd, Eigen::Quaterniond(fk.ee.linear()));
     if (!orientation) eo.setZero();
     if (ep.norm() < 1e-5 && eo.norm() < 1e-4) return true;
     Eigen::Matrix<double, 6, 1> e;
@@ -157,8 +154,7 @@ std::vector<RrtGoalResult> run_rrtconnect(const robot::RobotModel& robot,
         r.path_normalized = straight > 0.01 ? len / straight : 0.0;
         arm.chain.forward(qg, fk);
         r.pos_sq_err = (fk.ee.translation() - pd).squaredNorm();
-        const Eigen::Quaterniond qd(sg.pose.orientation[0], sg.pose.orientation[1],
-                                    sg.pose.orientation[2], sg.pose.orientation[3]);
+        const Eigen::Quaterniond qd = math::quaternion_from_wxyz(sg.pose.orientation);
         r.quat_sq_err = math::quaternion_error(qd, Eigen::Quaterniond(fk.ee.linear())).squaredNorm();
         r.min_clearance_m = minc;
         r.success = true;

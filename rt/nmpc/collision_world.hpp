@@ -59,6 +59,15 @@ double signed_distance(const fcl::CollisionGeometryd* a, const Eigen::Isometry3d
                        const fcl::CollisionGeometryd* b, const Eigen::Isometry3d& tb,
                        Eigen::Vector3d& pa, Eigen::Vector3d& pb) noexcept;
 
+// Lower bound on the distance between two geometries from their bounding spheres (FCL's local
+// AABB centre and radius; computeLocalAABB() must have run): a cheap screen before FCL.
+inline double sphere_bound(const fcl::CollisionGeometryd* a, const Eigen::Isometry3d& ta,
+                           const fcl::CollisionGeometryd* b, const Eigen::Isometry3d& tb) noexcept {
+  const Eigen::Vector3d ca = ta * a->aabb_center;
+  const Eigen::Vector3d cb = tb * b->aabb_center;
+  return (ca - cb).norm() - a->aabb_radius - b->aabb_radius;
+}
+
 // Extra static geometry (mesh, OctoMap, ...) with its world pose.
 struct StaticGeometry {
   std::shared_ptr<const fcl::CollisionGeometryd> geometry;

@@ -144,4 +144,27 @@ Result<void> validate(const NmpcParams& p, const std::string& source) {
   return {};
 }
 
+Result<NmpcParams> params_for(const robot::RobotModel& robot, const std::filesystem::path* scene) {
+  NmpcParams p;
+  if (!robot.source.empty() && std::filesystem::exists(robot.source)) {
+    auto r = load_nmpc_params(robot.source);
+    if (!r) return std::unexpected(r.error());
+    p = *r;
+  }
+  if (scene != nullptr) {
+    auto root = config::Node::load_file(*scene);
+    if (!root) return std::unexpected(root.error());
+    if (root->has("nmpc")) {
+      auto sec = root->child("nmpc");
+      if (!sec) return std::unexpected(sec.error());
+      auto r = parse_nmpc_params(*sec, p);
+      if (!r) return std::unexpected(r.error());
+      p = *r;
+    }
+  }
+  auto v = validate(p, robot.source.string());
+  if (!v) return std::unexpected(v.error());
+  return p;
+}
+
 }  // namespace sai::rt::nmpc

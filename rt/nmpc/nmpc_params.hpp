@@ -7,6 +7,7 @@
 
 #include "shared/config/yaml_util.hpp"
 #include "shared/error.hpp"
+#include "shared/robot/robot_model.hpp"
 
 namespace sai::rt::nmpc {
 
@@ -54,5 +55,9 @@ Result<NmpcParams> parse_nmpc_params(const config::Node& node, const NmpcParams&
 Result<NmpcParams> load_nmpc_params(const std::filesystem::path& robot_yaml);
 // Range checks (names the source in messages).
 Result<void> validate(const NmpcParams& p, const std::string& source);
+// A planner's parameters: Table 4.2 defaults <- robot YAML `nmpc:` (robot.source) <- the scene's
+// `nmpc:` (if `scene` is given), validated.
+Result<NmpcParams> params_for(const robot::RobotModel& robot,
+                              const std::filesystem::path* scene = nullptr);
 
 }  // namespace sai::rt::nmpc

@@ -5,6 +5,8 @@
 
 #include <Eigen/Cholesky>
 
+#include "shared/math/quaternion.hpp"
+
 namespace sai::rt {
 
 const char* to_string(PlanStatus s) {
@@ -28,14 +30,9 @@ void RmrcPlanner::velocity(std::span<const double> q, const GoalPose& goal, hal:
   arm_.chain.forward(q, fk_);
   arm_.chain.ee_jacobian(fk_, jac_);
   const Eigen::Vector3d p_goal(goal.position[0], goal.position[1], goal.position[2]);
-  Eigen::Quaterniond q_goal(goal.orientation[0], goal.orientation[1], goal.orientation[2],
-                            goal.orientation[3]);
-  q_goal.normalize();
+  const Eigen::Quaterniond q_goal = math::quaternion_from_wxyz(goal.orientation);
   const Eigen::Vector3d ep = p_goal - fk_.ee.translation();
-  Eigen::Quaterniond q_cur(fk_.ee.linear());
-  Eigen::Quaterniond dq = q_goal * q_cur.conjugate();
-  if (dq.w() < 0) dq.coeffs() = -dq.coeffs();
-  const Eigen::Vector3d eo = 2.0 * dq.vec();
+  const Eigen::Vector3d eo = math::angular_error(q_goal, Eigen::Quaterniond(fk_.ee.linear()));
   pos_err = ep.norm();
   ori_err = eo.norm();
 

@@ -70,6 +70,19 @@ Eigen::Vector3d quaternion_error(const Eigen::Quaterniond& desired,
   return quaternion_error_matrix(desired) * wxyz(current);
 }
 
+Eigen::Vector3d angular_error(const Eigen::Quaterniond& desired, const Eigen::Quaterniond& current) {
+  Eigen::Quaterniond dq = desired * current.conjugate();
+  if (dq.w() < 0) dq.coeffs() = -dq.coeffs();
+  return 2.0 * dq.vec();
+}
+
+Eigen::Quaterniond quaternion_from_wxyz(const std::array<double, 4>& v) {
+  Eigen::Quaterniond q(v[0], v[1], v[2], v[3]);
+  if (!q.coeffs().allFinite() || q.norm() < 1e-9) return Eigen::Quaterniond::Identity();
+  q.normalize();
+  return q;
+}
+
 Eigen::Vector4d wxyz(const Eigen::Quaterniond& q) { return {q.w(), q.x(), q.y(), q.z()}; }
 
 Eigen::Matrix<double, 4, 3> quaternion_rate_matrix(const Eigen::Quaterniond& q) {

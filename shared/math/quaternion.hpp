@@ -4,6 +4,8 @@
 // All functions are allocation-free.
 #pragma once
 
+#include <array>
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -27,6 +29,16 @@ Eigen::Matrix<double, 3, 4> quaternion_error_matrix(const Eigen::Quaterniond& de
 // (for quaternions in the same hemisphere).
 Eigen::Vector3d quaternion_error(const Eigen::Quaterniond& desired,
                                  const Eigen::Quaterniond& current);
+
+// World-frame orientation error for resolved-rate control and IK: 2 vec(xi_d conj(xi)) of the
+// shorter rotation (sign chosen so the scalar part is >= 0), ~ the rotation vector from current to
+// desired for small errors. Equals -2 sgn(w) R_d quaternion_error(desired, current), with w the
+// relative rotation's scalar part (tests/unit/test_quaternion.cpp).
+Eigen::Vector3d angular_error(const Eigen::Quaterniond& desired, const Eigen::Quaterniond& current);
+
+// A goal's orientation [w, x, y, z] as a unit quaternion: normalised; the identity when it is not
+// finite or its norm is below 1e-9 (no orientation given).
+Eigen::Quaterniond quaternion_from_wxyz(const std::array<double, 4>& wxyz);
 
 // [w, x, y, z] as a 4-vector, the paper's xi.
 Eigen::Vector4d wxyz(const Eigen::Quaterniond& q);

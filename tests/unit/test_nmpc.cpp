@@ -7,6 +7,7 @@
 
 #include "rt/nmpc/collision_world.hpp"
 #include "rt/nmpc/nmpc_planner.hpp"
+#include "tests/support/nmpc_access.hpp"
 #include "shared/robot/robot_model.hpp"
 
 namespace sai::rt::nmpc {
@@ -52,9 +53,10 @@ TEST(NmpcGradient, CostMatchesFiniteDifferencesAtRandomU) {
     p.ph = 8;
     p.ch = 4;
     NmpcPlanner planner(model, 0, p);
+    NmpcPlannerTestAccess t(planner);
     const auto& arm = model.arms[0];
     const std::vector<double> v0(static_cast<std::size_t>(arm.chain.dof()), 0.0);
-    planner.prepare(arm.home, v0, goal_from(arm, arm.home, {0.2, -0.1, 0.1}), ObstacleSet{}, 0);
+    t.prepare(arm.home, v0, goal_from(arm, arm.home, {0.2, -0.1, 0.1}), ObstacleSet{}, 0);
     std::mt19937 rng(3);
     std::uniform_real_distribution<double> u(-0.4, 0.4);
     const int n = planner.variables();
@@ -62,14 +64,14 @@ TEST(NmpcGradient, CostMatchesFiniteDifferencesAtRandomU) {
       std::vector<double> x(static_cast<std::size_t>(n));
       for (auto& v : x) v = u(rng);
       std::vector<double> g(static_cast<std::size_t>(n));
-      planner.cost(x.data(), g.data());
+      t.cost(x.data(), g.data());
       for (int i = 0; i < n; ++i) {
         auto xp = x;
         auto xm = x;
         const double h = 1e-6;
         xp[static_cast<std::size_t>(i)] += h;
         xm[static_cast<std::size_t>(i)] -= h;
-        const double fd = (planner.cost(xp.data(), nullptr) - planner.cost(xm.data(), nullptr)) / (2 * h);
+        const double fd = (t.cost(xp.data(), nullptr) - t.cost(xm.data(), nullptr)) / (2 * h);
         EXPECT_NEAR(g[static_cast<std::size_t>(i)], fd, 1e-5 * std::max(1.0, std::abs(fd)))
             << f << " var " << i;
       }
@@ -86,6 +88,7 @@ TEST(NmpcGradient, CollisionConstraintsMatchFiniteDifferencesAtRandomU) {
   p.aggregation = Aggregation::kPair;
   p.screen_margin = 10.0;  // keep every pair
   NmpcPlanner planner(model, 0, p);
+  NmpcPlannerTestAccess t(planner);
   const std::vector<double> v0(7, 0.0);
   const Eigen::Vector3d e = ee_at(arm, arm.home);
   const ObstacleSet obs = one_sphere(e + Eigen::Vector3d(0.0, 0.0, 0.25), 0.05);
@@ -95,13 +98,13 @@ TEST(NmpcGradient, CollisionConstraintsMatchFiniteDifferencesAtRandomU) {
   for (int trial = 0; trial < 4; ++trial) {
     std::vector<double> x(static_cast<std::size_t>(7 * p.ch));
     for (auto& v : x) v = u(rng);
-    planner.prepare(arm.home, v0, goal_from(arm, arm.home, {0.1, 0.1, 0.0}), obs, 0, x);
-    const int m = planner.num_constraints();
+    t.prepare(arm.home, v0, goal_from(arm, arm.home, {0.1, 0.1, 0.0}), obs, 0, x);
+    const int m = t.num_constraints();
     ASSERT_GT(m, 0);
     const int n = planner.variables();
     std::vector<double> g(static_cast<std::size_t>(m));
     std::vector<double> jac(static_cast<std::size_t>(m * n));
-    planner.constraints(x.data(), g.data(), jac.data());
+    t.constraints(x.data(), g.data(), jac.data());
     std::vector<double> gp(static_cast<std::size_t>(m));
     std::vector<double> gm(static_cast<std::size_t>(m));
     for (int i = 0; i < n; ++i) {
@@ -110,8 +113,8 @@ TEST(NmpcGradient, CollisionConstraintsMatchFiniteDifferencesAtRandomU) {
       const double h = 1e-6;
       xp[static_cast<std::size_t>(i)] += h;
       xm[static_cast<std::size_t>(i)] -= h;
-      planner.constraints(xp.data(), gp.data(), nullptr);
-      planner.constraints(xm.data(), gm.data(), nullptr);
+      t.constraints(xp.data(), gp.data(), nullptr);
+      t.constraints(xm.data(), gm.data(), nullptr);
       for (int c = 0; c < m; ++c) {
         const double fd = (gp[static_cast<std::size_t>(c)] - gm[static_cast<std::size_t>(c)]) / (2 * h);
         // Separated pairs only (eq. 4.60 is exact there; witness points move smoothly).
@@ -164,6 +167,7 @@ void check_orientation_gradient(double angle, bool flip) {
   p.pf_pos = 0.0;
   p.r = 0.0;
   NmpcPlanner planner(model, 0, p);
+  NmpcPlannerTestAccess t(planner);
   kinematics::ChainState fk;
   arm.chain.forward(arm.home, fk);
   Eigen::Quaterniond r(fk.ee.linear() * Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitX()));
@@ -172,7 +176,7 @@ void check_orientation_gradient(double angle, bool flip) {
   g.position = {fk.ee.translation().x(), fk.ee.translation().y(), fk.ee.translation().z()};
   g.orientation = {r.w(), r.x(), r.y(), r.z()};
   const std::vector<double> v0(7, 0.0);
-  planner.prepare(arm.home, v0, g, ObstacleSet{}, 0);
+  t.prepare(arm.home, v0, g, ObstacleSet{}, 0);
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> u(-0.1, 0.1);
   const int n = planner.variables();
@@ -180,7 +184,7 @@ void check_orientation_gradient(double angle, bool flip) {
     std::vector<double> x(static_cast<std::size_t>(n));
     for (auto& v : x) v = u(rng);
     std::vector<double> gr(static_cast<std::size_t>(n));
-    const double f = planner.cost(x.data(), gr.data());
+    const double f = t.cost(x.data(), gr.data());
     EXPECT_GT(f, 0.1 * (p.ph * p.q_quat + p.pf_quat) * std::pow(std::sin(0.25 * angle), 2));
     double gnorm = 0.0;
     for (int i = 0; i < n; ++i) {
@@ -189,7 +193,7 @@ void check_orientation_gradient(double angle, bool flip) {
       const double h = 1e-6;
       xp[static_cast<std::size_t>(i)] += h;
       xm[static_cast<std::size_t>(i)] -= h;
-      const double fd = (planner.cost(xp.data(), nullptr) - planner.cost(xm.data(), nullptr)) / (2 * h);
+      const double fd = (t.cost(xp.data(), nullptr) - t.cost(xm.data(), nullptr)) / (2 * h);
       EXPECT_NEAR(gr[static_cast<std::size_t>(i)], fd, 1e-6 + 1e-5 * std::abs(fd))
           << "angle " << angle << " flip " << flip << " var " << i;
       gnorm += fd * fd;
@@ -215,12 +219,13 @@ TEST(NmpcSolve, ConvergesWithinTheEvaluationBudgetOnAnOrientationError) {
   NmpcParams p;  // Table 4.2: ph 20, ch 10, 20 evaluations
   p.time_budget_ms = 0;
   NmpcPlanner planner(model, 0, p);
+  NmpcPlannerTestAccess t(planner);
   const std::vector<double> v0(7, 0.0);
-  planner.prepare(arm.home, v0, goal_from(arm, arm.home, {0.0, 0.0, 0.0}), ObstacleSet{}, 0);
+  t.prepare(arm.home, v0, goal_from(arm, arm.home, {0.0, 0.0, 0.0}), ObstacleSet{}, 0);
   std::vector<double> u(static_cast<std::size_t>(planner.variables()));
-  ASSERT_TRUE(planner.solve(u.data()));
+  ASSERT_TRUE(t.solve(u.data()));
   std::vector<double> gr(u.size());
-  planner.cost(u.data(), gr.data());
+  t.cost(u.data(), gr.data());
   double gn = 0.0;
   for (double v : gr) gn += v * v;
   EXPECT_LT(std::sqrt(gn), 1e-2);

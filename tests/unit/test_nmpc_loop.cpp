@@ -9,8 +9,9 @@
 
 #include <gtest/gtest.h>
 
-#include "rt/nmpc/closed_loop.hpp"
+#include "tests/support/closed_loop.hpp"
 #include "rt/nmpc/nmpc_planner.hpp"
+#include "tests/support/nmpc_access.hpp"
 #include "sim/arm/sim_arm.hpp"
 
 namespace sai::rt::nmpc {
@@ -156,6 +157,7 @@ TEST(NmpcLoop, RestorationMakesAnInfeasibleGuessFeasible) {
   const auto& arm = robot.arms[0];
   NmpcParams p = fast_params();
   NmpcPlanner planner(robot, 0, p);
+  NmpcPlannerTestAccess t(planner);
   const Eigen::Vector3d e = home_ee(arm);
   ObstacleSet obs;
   obs.count = 1;
@@ -169,14 +171,14 @@ TEST(NmpcLoop, RestorationMakesAnInfeasibleGuessFeasible) {
   for (int k = 0; k < p.ch; ++k) guess[static_cast<std::size_t>(k * 7)] = -0.5;
   for (double sign : {-1.0, 1.0}) {
     for (int k = 0; k < p.ch; ++k) guess[static_cast<std::size_t>(k * 7)] = 0.5 * sign;
-    planner.prepare(arm.home, std::vector<double>(7, 0.0), g, obs, 0, guess);
-    if (planner.max_violation(planner.guess().data()) > 0.0) break;
+    t.prepare(arm.home, std::vector<double>(7, 0.0), g, obs, 0, guess);
+    if (t.max_violation(t.guess().data()) > 0.0) break;
   }
-  ASSERT_GT(planner.max_violation(planner.guess().data()), 0.0) << "the guess must be infeasible";
-  ASSERT_TRUE(planner.restore());
-  EXPECT_LE(planner.max_violation(planner.guess().data()), 0.0);
+  ASSERT_GT(t.max_violation(t.guess().data()), 0.0) << "the guess must be infeasible";
+  ASSERT_TRUE(t.restore());
+  EXPECT_LE(t.max_violation(t.guess().data()), 0.0);
   double sd = 0;
-  EXPECT_TRUE(planner.check(planner.guess().data(), sd)) << sd;
+  EXPECT_TRUE(t.check(t.guess().data(), sd)) << sd;
 }
 
 TEST(NmpcLoop, DynamicObstacleCrossingKeepsClearance) {

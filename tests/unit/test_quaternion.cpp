@@ -96,6 +96,35 @@ TEST(Quaternion, ErrorMatchesRelativeRotationAndVanishesOnlyWhenEqual) {
   EXPECT_NEAR(quaternion_error(d, c).head<2>().norm(), 0.0, 1e-15);
 }
 
+// The world-frame error of RMRC / IK is the same error as eq. 4.46, rotated into the world:
+// 2 vec(d conj(c)) = -2 sgn(w) R_d vec(conj(d) c); small rotations give the rotation vector.
+TEST(Quaternion, AngularErrorIsTheWorldFrameFormOfTheQuaternionError) {
+  std::mt19937 rng(5);
+  for (int i = 0; i < 2000; ++i) {
+    const Eigen::Quaterniond d = random_quaternion(rng);
+    const Eigen::Quaterniond c = random_quaternion(rng);
+    const double w = (d.conjugate() * c).w();
+    const Eigen::Vector3d expect = -2.0 * (w < 0 ? -1.0 : 1.0) * (d.toRotationMatrix() * quaternion_error(d, c));
+    EXPECT_LT((angular_error(d, c) - expect).norm(), 1e-12);
+    const Eigen::Quaterniond neg(-c.w(), -c.x(), -c.y(), -c.z());
+    EXPECT_LT((angular_error(d, c) - angular_error(d, neg)).norm(), 1e-14);
+  }
+  const Eigen::Quaterniond c = Eigen::Quaterniond::Identity();
+  const Eigen::Quaterniond d(Eigen::AngleAxisd(1e-3, Eigen::Vector3d::UnitY()));
+  EXPECT_NEAR(angular_error(d, c).y(), 1e-3, 1e-9);
+  EXPECT_NEAR(angular_error(d, c).norm(), 1e-3, 1e-9);
+}
+
+TEST(Quaternion, FromWxyzNormalisesAndFallsBackToIdentity) {
+  const Eigen::Quaterniond q = quaternion_from_wxyz({2.0, 0.0, 0.0, 2.0});
+  EXPECT_NEAR(q.norm(), 1.0, 1e-15);
+  EXPECT_NEAR(q.w(), std::sqrt(0.5), 1e-15);
+  EXPECT_NEAR(q.z(), std::sqrt(0.5), 1e-15);
+  EXPECT_TRUE(quaternion_from_wxyz({0.0, 0.0, 0.0, 0.0}).isApprox(Eigen::Quaterniond::Identity()));
+  EXPECT_TRUE(quaternion_from_wxyz({NAN, 0.0, 0.0, 0.0}).isApprox(Eigen::Quaterniond::Identity()));
+  EXPECT_TRUE(quaternion_from_wxyz({1.0, INFINITY, 0.0, 0.0}).isApprox(Eigen::Quaterniond::Identity()));
+}
+
 TEST(Quaternion, RateMatrixMatchesFiniteDifferences) {
   std::mt19937 rng(11);
   std::normal_distribution<double> n(0.0, 1.0);

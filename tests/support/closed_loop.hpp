@@ -1,4 +1,5 @@
-// Closed-loop scene runner on a virtual clock (sai-bench plan, tests): per arm a ServoLoop at the
+// Closed-loop scene runner on a virtual clock (sai-bench plan and the NMPC tests; a test fixture,
+// not production code): per arm a ServoLoop at the
 // servo rate and a PlannerThread stepped at the scene's planner rate, driving a hal::Arm (the
 // sim arm) whose clock is `now_ns`. No sleeping: time advances by one servo period per cycle;
 // each planning step is timed with the real clock. Measures what was executed: end-effector path

@@ -1,4 +1,4 @@
-#include "rt/nmpc/closed_loop.hpp"
+#include "tests/support/closed_loop.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -77,8 +77,7 @@ ClosedLoopResult run_closed_loop(const robot::RobotModel& robot, const Scene& sc
     auto& m = seg[static_cast<std::size_t>(a)];
     const Eigen::Isometry3d e = ee_of(a);
     const Eigen::Vector3d pd(g.position[0], g.position[1], g.position[2]);
-    const Eigen::Quaterniond qd(g.orientation[0], g.orientation[1], g.orientation[2],
-                                g.orientation[3]);
+    const Eigen::Quaterniond qd = math::quaternion_from_wxyz(g.orientation);
     m.pos_sq_err = (e.translation() - pd).squaredNorm();
     const Eigen::Vector3d dq = math::quaternion_error(qd, Eigen::Quaterniond(e.linear()));
     m.quat_sq_err = dq.squaredNorm();

@@ -1,0 +1,76 @@
+// ConstraintScreen: which constraints one NMPC-MP step hands to SLSQP (docs/nmpc.md "The problem
+// per step"), chosen on the initial guess's trajectory:
+//  * collision: the (step, capsule, obstacle) pairs whose signed distance is below
+//    TH_eff + screen_margin (bounding-sphere bound first, FCL only where needed), grouped by
+//    NmpcParams::aggregation into one constraint per group (the group's minimum), at most
+//    max_constraints groups (the closest kept, in step order);
+//  * joint-position limits at steps where the guess is within limit_band of a (tightened) limit;
+//  * with acc_bounds, |u_k - u_{k-1}| <= acc_max ts where the guess already uses > 30 % of it.
+// A second call with a rejected solution's trajectory (`extra`) also keeps the pairs that
+// solution came close to. Allocation: only in the constructor and reserve().
+#pragma once
+
+#include <span>
+#include <vector>
+
+#include "rt/nmpc/collision_world.hpp"
+#include "rt/nmpc/horizon_obstacles.hpp"
+#include "rt/nmpc/nmpc_params.hpp"
+
+namespace sai::rt::nmpc {
+
+class ConstraintScreen {
+ public:
+  struct Pair {
+    int capsule = 0;
+    int obstacle = 0;
+  };
+  // One collision constraint: the pairs [first, first + count) of one horizon step.
+  struct Group {
+    int step = 0;
+    int first = 0;  // into pairs()
+    int count = 0;
+  };
+  struct LinCon {
+    int kind = 0;  // 0: position limit at step, 1: delta-u
+    int step = 0;  // step i (kind 0) or input k (kind 1)
+    int joint = 0;
+    double sign = 1.0;
+    double bound = 0.0;
+  };
+
+  ConstraintScreen(const robot::ArmModel& arm, const NmpcParams& params,
+                   std::span<const CapsuleGeom> capsules);
+  // Room for `max_obstacles` obstacles (allocates).
+  void reserve(int max_obstacles);
+
+  // q0 and the inputs `guess` (and optionally `extra`) define the trajectories screened.
+  void screen(const hal::JointArray& q0, const double* guess, const double* extra,
+              const HorizonObstacles& obstacles, double th_eff) noexcept;
+
+  std::span<const Pair> pairs() const noexcept { return pairs_; }
+  std::span<const Group> groups() const noexcept { return groups_; }
+  std::span<const LinCon> linear() const noexcept { return lin_; }
+  // Groups of step i: [step_begin(i), step_begin(i + 1)).
+  int step_begin(int i) const noexcept { return step_group_begin_[static_cast<std::size_t>(i)]; }
+  int size() const noexcept { return static_cast<int>(groups_.size() + lin_.size()); }
+  int max_size() const noexcept { return max_m_; }
+
+ private:
+  const robot::ArmModel& arm_;
+  const NmpcParams& params_;
+  std::span<const CapsuleGeom> capsules_;
+  int n_;
+  int max_m_ = 0;
+  std::vector<Pair> pairs_;
+  std::vector<Group> groups_;
+  std::vector<double> group_sd_;  // per group: its min signed distance on the screened paths
+  std::vector<int> step_group_begin_;  // [ph + 2]
+  std::vector<LinCon> lin_;
+  std::vector<hal::JointArray> q_;        // guess trajectory, q_0..q_ph
+  std::vector<hal::JointArray> extra_q_;  // rejected solution's trajectory
+  kinematics::ChainState fk_;
+  kinematics::ChainState extra_fk_;
+};
+
+}  // namespace sai::rt::nmpc

@@ -1,0 +1,101 @@
+#include "rt/nmpc/horizon_obstacles.hpp"
+
+#include <algorithm>
+
+namespace sai::rt::nmpc {
+
+HorizonObstacles::HorizonObstacles(const robot::RobotModel& robot, int samples, double dt_sample)
+    : robot_(robot), samples_(samples), dt_sample_(dt_sample) {
+  shape_slots_.resize(kMaxObstacles);
+  for (const auto& b : robot.static_boxes) {
+    boxes_.push_back(std::make_shared<fcl::Boxd>(b.size.x(), b.size.y(), b.size.z()));
+    boxes_.back()->computeLocalAABB();
+  }
+  extras_.reserve(kMaxExtra);
+  // Room for a peer arm's capsules (16) without reallocating in connect_peer().
+  const int max_obs = kMaxObstacles + static_cast<int>(boxes_.size()) + kMaxExtra + 16;
+  slots_.resize(static_cast<std::size_t>(max_obs));
+  poses_.resize(static_cast<std::size_t>(max_obs * samples_));
+}
+
+void HorizonObstacles::add_static_geometry(const StaticGeometry& g) {
+  if (static_cast<int>(extras_.size()) < kMaxExtra) extras_.push_back(g);
+}
+
+void HorizonObstacles::connect_peer(const robot::ArmModel& peer_arm,
+                                    realtime::TripleBuffer<ArmPrediction>& peer) {
+  peer_arm_ = &peer_arm;
+  peer_capsules_ = make_capsules(peer_arm);
+  peer_prediction_ = &peer;
+  const std::size_t max_obs = kMaxObstacles + boxes_.size() + kMaxExtra + peer_capsules_.size();
+  if (slots_.size() < max_obs) {
+    slots_.resize(max_obs);
+    poses_.resize(max_obs * static_cast<std::size_t>(samples_));
+  }
+}
+
+Eigen::Isometry3d* HorizonObstacles::add(const fcl::CollisionGeometryd* g, bool is_static) noexcept {
+  auto& o = slots_[static_cast<std::size_t>(count_)];
+  o.geom = g;
+  o.is_static = is_static;
+  return &poses_[static_cast<std::size_t>(count_++ * samples_)];
+}
+
+void HorizonObstacles::build(const ObstacleSet& obstacles, std::int64_t now_ns) noexcept {
+  count_ = 0;
+  const double age =
+      obstacles.stamp_ns != 0 ? 1e-9 * static_cast<double>(now_ns - obstacles.stamp_ns) : 0.0;
+  const int n = std::clamp(obstacles.count, 0, kMaxObstacles);
+  for (int l = 0; l < n; ++l) {
+    const auto& o = obstacles.items[static_cast<std::size_t>(l)];
+    const auto* g = shape_slots_[static_cast<std::size_t>(l)].set(o);
+    if (g == nullptr) continue;
+    const bool moving = o.velocity[0] != 0.0 || o.velocity[1] != 0.0 || o.velocity[2] != 0.0;
+    Eigen::Isometry3d* p = add(g, !moving);
+    for (int s = 0; s < samples_; ++s) p[s] = obstacle_pose(o, age + s * dt_sample_);
+  }
+  for (std::size_t b = 0; b < boxes_.size(); ++b) {
+    Eigen::Isometry3d* p = add(boxes_[b].get(), true);
+    for (int s = 0; s < samples_; ++s) p[s] = robot_.static_boxes[b].pose;
+  }
+  for (const auto& e : extras_) {
+    Eigen::Isometry3d* p = add(e.geometry.get(), true);
+    for (int s = 0; s < samples_; ++s) p[s] = e.pose;
+  }
+  if (peer_prediction_ != nullptr) add_peer(now_ns);
+}
+
+void HorizonObstacles::add_peer(std::int64_t now_ns) noexcept {
+  if (peer_prediction_->update()) {
+    peer_pred_ = peer_prediction_->read();
+    have_peer_pred_ = true;
+  }
+  if (!have_peer_pred_) return;
+  const int first = count_;
+  for (const auto& c : peer_capsules_) add(c.shape.get(), false);
+  const int pdof = peer_arm_->chain.dof();
+  const auto& pred = peer_pred_;
+  hal::JointArray q{};
+  for (int s = 0; s < samples_; ++s) {
+    // The peer's plan step at this sample's time: linear interpolation, held at both ends.
+    const double t = 1e-9 * static_cast<double>(now_ns - pred.stamp_ns) + s * dt_sample_;
+    double x = pred.dt > 0 ? t / pred.dt : 0.0;
+    x = std::clamp(x, 0.0, static_cast<double>(pred.steps));
+    const int k0 = std::min(static_cast<int>(x), std::max(pred.steps - 1, 0));
+    const int k1 = std::min(k0 + 1, pred.steps);
+    const double f = std::clamp(x - k0, 0.0, 1.0);
+    for (int j = 0; j < pdof; ++j) {
+      const auto uj = static_cast<std::size_t>(j);
+      q[uj] = (1 - f) * pred.q[static_cast<std::size_t>(k0)][uj] +
+              f * pred.q[static_cast<std::size_t>(k1)][uj];
+    }
+    peer_arm_->chain.forward(std::span<const double>(q.data(), static_cast<std::size_t>(pdof)),
+                             peer_fk_);
+    for (std::size_t c = 0; c < peer_capsules_.size(); ++c) {
+      poses_[static_cast<std::size_t>((first + static_cast<int>(c)) * samples_ + s)] =
+          capsule_pose(peer_fk_, peer_capsules_[c]);
+    }
+  }
+}
+
+}  // namespace sai::rt::nmpc
