@@ -177,10 +177,11 @@ int cmd_status(Client& c, const Opts& o) {
               s->lease_holder().empty() ? "" : (" (" + std::to_string(s->lease_expires_in_s()) + " s left)").c_str(),
               s->rt_link_ok() ? "ok" : "DOWN", v1::Mode_Name(s->mode()).c_str());
   for (const auto& a : s->state().arms()) {
-    std::printf("  arm %-6s %-8s reason %-16s ee (%.4f, %.4f, %.4f) m%s\n", a.arm().c_str(),
+    std::printf("  arm %-6s %-8s reason %-16s ee (%.4f, %.4f, %.4f) m%s%s%s\n", a.arm().c_str(),
                 state_name(a.state()), a.reason().c_str(), a.ee_pose().position().x(),
                 a.ee_pose().position().y(), a.ee_pose().position().z(),
-                a.estop_latched() ? "  E-STOP LATCHED" : "");
+                a.estop_latched() ? "  E-STOP LATCHED" : "",
+                a.plan_failure().empty() ? "" : "  last plan failure: ", a.plan_failure().c_str());
   }
   for (const auto& cl : s->clients()) {
     std::printf("  client %-16s %-14s requests %llu errors %llu rate-limited %llu%s\n", cl.name().c_str(),
@@ -602,12 +603,13 @@ int cmd_watch(Client& c, const Opts& o, bool record) {
     } else if (f->has_robot_state() && now >= next_print) {
       next_print = now + 100000000;
       for (const auto& a : f->robot_state().arms()) {
-        std::printf("%-6s %-8s %-16s ee (%.4f, %.4f, %.4f) F (%.2f, %.2f, %.2f) plan %s\n",
+        std::printf("%-6s %-8s %-16s ee (%.4f, %.4f, %.4f) F (%.2f, %.2f, %.2f) plan %s%s%s\n",
                     a.arm().c_str(), state_name(a.state()), a.reason().c_str(),
                     a.ee_pose().position().x(), a.ee_pose().position().y(),
                     a.ee_pose().position().z(), a.wrench_size() > 2 ? a.wrench(0) : 0.0,
                     a.wrench_size() > 2 ? a.wrench(1) : 0.0, a.wrench_size() > 2 ? a.wrench(2) : 0.0,
-                    a.plan_status().c_str());
+                    a.plan_status().c_str(), a.plan_failure().empty() ? "" : ", last failure ",
+                    a.plan_failure().c_str());
       }
     }
     std::fflush(stdout);

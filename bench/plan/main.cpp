@@ -1,56 +1,46 @@
-// sai-bench: scenario benchmarks.
-//   sai-bench plan --robot NAME|FILE --scene NAME|FILE [--json] [--baseline rrtconnect|rmrc]
-//                  [--compare rrtconnect] [--threads N] [--repeats N] [--iterations N]
+// sai-bench: scenario benchmarks (`sai-bench plan --help` lists the options).
 // Runs the closed loop (planner + ServoLoop + SimArm) in-process on a virtual clock and prints
 // the Tables 4.3-4.5 metrics, the paper's figures beside ours (from the scene's `paper:`), and
-// with --compare rrtconnect the ratios ours / RRT-Connect. Exit code 0 on a completed run (the
-// figures say how well it went), 2 on usage or configuration errors.
+// with --compare rrtconnect the ratios ours / RRT-Connect. --repeats N runs the closed loop N
+// times: success over the repeats, plan-time percentiles over every step of every repeat, and
+// whether every repeat executed the same trajectory. Exit code 0 on a completed run (the figures
+// say how well it went), 2 on usage or configuration errors.
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
 #include "bench/plan/rrt_baseline.hpp"
-#include "tests/support/closed_loop.hpp"
 #include "rt/nmpc/nmpc_planner.hpp"
 #include "rt/nmpc/scene.hpp"
-#include "shared/config/search_path.hpp"
 #include "rt/plan/rmrc_planner.hpp"
+#include "shared/config/search_path.hpp"
 #include "sim/arm/sim_arm.hpp"
+#include "tests/support/closed_loop.hpp"
 
 namespace {
 
 using namespace sai;
+using nlohmann::json;
 
-struct Summary {
-  std::string method;
-  double success_rate = 0;
-  double min_clearance = 0;
-  double plan_mean = 0, plan_p50 = 0, plan_p99 = 0, plan_max = 0;
-  double cpu_mean = 0, cpu_p50 = 0, cpu_p99 = 0, cpu_max = 0;
-  double path = 0;
-  double pos_sq = 0, quat_sq = 0;
-  double joint_vel = 0;
-  double iterations = 0;
-  int plan_steps = 0;
-  int failures = 0;
-  int missed = 0;  // planning steps longer than the planning period (wall clock)
-  bool limit_violation = false;
-  bool faulted = false;
-  std::string final_state;
-};
-
-double pct(std::vector<double> v, double p) {
+// Nearest-rank percentile (rank max(1, ceil(p n)) of the sorted samples), the definition of
+// LatencyHistogram and the other tools.
+double percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
-  const auto i = static_cast<std::size_t>(std::clamp(p * static_cast<double>(v.size() - 1), 0.0,
-                                                     static_cast<double>(v.size() - 1)));
-  return v[i];
+  const double n = static_cast<double>(v.size());
+  const auto rank = static_cast<std::size_t>(std::max(1.0, std::ceil(std::clamp(p, 0.0, 1.0) * n)));
+  return v[std::min(rank, v.size()) - 1];
 }
 
 double mean(const std::vector<double>& v) {
@@ -59,24 +49,90 @@ double mean(const std::vector<double>& v) {
   return v.empty() ? 0.0 : s / static_cast<double>(v.size());
 }
 
-void fill_times(Summary& s, const std::vector<double>& ms) {
-  s.plan_mean = mean(ms);
-  s.plan_p50 = pct(ms, 0.5);
-  s.plan_p99 = pct(ms, 0.99);
-  s.plan_max = ms.empty() ? 0.0 : *std::max_element(ms.begin(), ms.end());
+struct Times {
+  double mean = 0, p50 = 0, p99 = 0, max = 0;
+};
+
+Times times_of(const std::vector<double>& ms) {
+  Times t;
+  t.mean = mean(ms);
+  t.p50 = percentile(ms, 0.50);
+  t.p99 = percentile(ms, 0.99);
+  t.max = ms.empty() ? 0.0 : *std::max_element(ms.begin(), ms.end());
+  return t;
 }
 
-Result<Summary> run_loop(const robot::RobotModel& robot, const rt::nmpc::Scene& scene,
-                         const std::string& method, int threads, int iterations) {
+// Failed planning steps by reason; a step cut by the time cap counts as time_cap.
+constexpr std::array<const char*, 6> kFailureKinds = {"goal_in_collision", "infeasible",
+                                                      "check_failed",      "bad_input",
+                                                      "unknown_obstacle",  "time_cap"};
+std::size_t failure_index(rt::nmpc::FailureReason r) {
+  using R = rt::nmpc::FailureReason;
+  switch (r) {
+    case R::kGoalInCollision: return 0;
+    case R::kInfeasible: return 1;
+    case R::kCheckFailed: return 2;
+    case R::kBadInput: return 3;
+    case R::kUnknownObstacle: return 4;
+    case R::kNone: break;
+  }
+  return 1;
+}
+
+// One closed-loop run.
+struct Run {
+  double success_rate = 0;
+  double min_clearance = 0;
+  std::vector<double> plan_ms, cpu_ms;
+  double path = 0, pos_sq = 0, quat_sq = 0, joint_vel = 0;
+  std::vector<int> iterations;
+  int plan_steps = 0;
+  int failures = 0;
+  std::array<int, kFailureKinds.size()> by_kind{};
+  int time_cap_hits = 0;  // steps (failed or not) whose solve the time cap (CPU time) cut short
+  int missed = 0;         // planning steps longer than the planning period (wall clock)
+  bool limit_violation = false;
+  bool faulted = false;
+  std::string final_state;
+  std::uint64_t trajectory_hash = 0;
+};
+
+// Over the repeats (a single RRT-Connect evaluation counts as one repeat).
+struct Summary {
+  std::string method;
+  int repeats = 0;
+  int repeats_succeeded = 0;  // repeats in which every goal was reached
+  double success_rate = 0;    // mean over repeats
+  double min_clearance = 0;   // min over repeats
+  Times plan, cpu;            // over every step of every repeat
+  double path = 0, pos_sq = 0, quat_sq = 0, joint_vel = 0;  // means over repeats
+  double iterations = 0;
+  int plan_steps = 0, failures = 0, time_cap_hits = 0, missed = 0;
+  std::array<int, kFailureKinds.size()> by_kind{};
+  bool limit_violation = false, faulted = false;
+  std::string final_state;
+  bool identical = true;  // every repeat executed the same trajectory
+  std::vector<Run> runs;
+};
+
+struct Options {
+  std::string robot, scene, baseline, compare;
+  bool json = false;
+  int threads = 0, iterations = 0, repeats = 1, rrt_repeats = 5;
+  bool repeats_given = false;
+};
+
+Result<Run> run_loop(const robot::RobotModel& robot, const rt::nmpc::Scene& scene,
+                     const std::string& method, const Options& o) {
   std::int64_t now = 1'000'000'000;
   const int na = static_cast<int>(robot.arms.size());
   std::vector<std::unique_ptr<sim::SimArm>> sims;
   std::vector<std::unique_ptr<rt::Planner>> planners;
   std::vector<rt::nmpc::NmpcPlanner*> nmpc;
-  auto params = rt::nmpc::NmpcPlanner::params_for(robot, &scene.source);
+  auto params = rt::nmpc::params_for(robot, &scene.source);
   if (!params) return std::unexpected(params.error());
-  if (threads > 0) params->threads = threads;
-  if (iterations > 0) params->max_iterations = iterations;
+  if (o.threads > 0) params->threads = o.threads;
+  if (o.iterations > 0) params->max_iterations = o.iterations;
   for (int a = 0; a < na; ++a) {
     const auto& arm = robot.arms[static_cast<std::size_t>(a)];
     sim::SimArmParams sp;
@@ -104,68 +160,110 @@ Result<Summary> run_loop(const robot::RobotModel& robot, const rt::nmpc::Scene& 
   for (const auto& g : scene.geometry) monitor.add_geometry(g);
   rt::nmpc::ClosedLoopOptions opt;
   opt.th = params->th;
-  if (std::getenv("SAI_BENCH_TRACE") != nullptr) opt.trace = stderr;
-  if (std::getenv("SAI_BENCH_TRACE") != nullptr) {
-    opt.iterations = [](int, rt::Planner& p) {
-      auto* n = dynamic_cast<rt::nmpc::NmpcPlanner*>(&p);
-      if (n == nullptr) return 0;
-      const auto& st = n->last_stats();
-      std::fprintf(stderr, "  plan: evals %d cons %d coll %d minsd %.4f fail %s guessfeas %d restored %d\n",
-                   st.evaluations, st.constraints, st.collision_constraints, st.min_sd,
-                   rt::nmpc::to_string(st.failure), st.guess_feasible ? 1 : 0, st.restored ? 1 : 0);
-      return st.evaluations;
-    };
-  } else
-
-  opt.iterations = [](int, rt::Planner& p) {
+  const bool trace = std::getenv("SAI_BENCH_TRACE") != nullptr;
+  if (trace) opt.trace = stderr;
+  Run run;
+  std::vector<rt::nmpc::NmpcStepStats> steps;  // per planning step, for SAI_BENCH_VERBOSE
+  opt.iterations = [&run, &steps, trace](int, rt::Planner& p) {
     auto* n = dynamic_cast<rt::nmpc::NmpcPlanner*>(&p);
-    return n != nullptr ? n->last_stats().evaluations : 0;
+    if (n == nullptr) return 0;
+    const auto& st = n->last_stats();
+    steps.push_back(st);
+    if (st.time_capped) ++run.time_cap_hits;
+    if (st.failure != rt::nmpc::FailureReason::kNone) {
+      ++run.by_kind[st.time_capped ? kFailureKinds.size() - 1 : failure_index(st.failure)];
+    }
+    if (trace) {
+      std::fprintf(stderr,
+                   "  plan: evals %d restore %d cons %d coll %d minsd %.4f fail %s guessfeas %d "
+                   "restored %d rescreened %d capped %d solve_ms %.3f\n",
+                   st.evaluations, st.restore_evaluations, st.constraints,
+                   st.collision_constraints, st.min_sd, rt::nmpc::to_string(st.failure),
+                   st.guess_feasible ? 1 : 0, st.restored ? 1 : 0, st.rescreened ? 1 : 0,
+                   st.time_capped ? 1 : 0, st.solve_ms);
+    }
+    return st.evaluations;
   };
   const auto res = rt::nmpc::run_closed_loop(robot, scene, arms, now, monitor, opt);
   if (std::getenv("SAI_BENCH_VERBOSE") != nullptr) {
-    for (int a = 0; a < na; ++a) {
-      kinematics::ChainState fk;
-      robot.arms[static_cast<std::size_t>(a)].chain.forward(scene.start[static_cast<std::size_t>(a)], fk);
-      const Eigen::Vector3d e = fk.ee.translation();
-      std::fprintf(stderr, "arm %d start ee %.3f %.3f %.3f\n", a, e.x(), e.y(), e.z());
+    // The five slowest steps in CPU time and what they did (the maxima investigation).
+    std::vector<std::size_t> idx(std::min(steps.size(), res.plan_cpu_ms.size()));
+    for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+    std::sort(idx.begin(), idx.end(),
+              [&](std::size_t x, std::size_t y) { return res.plan_cpu_ms[x] > res.plan_cpu_ms[y]; });
+    for (std::size_t r = 0; r < std::min<std::size_t>(5, idx.size()); ++r) {
+      const auto& st = steps[idx[r]];
+      std::fprintf(stderr,
+                   "slow step %zu: cpu %.2f ms wall %.2f ms evals %d restore %d cons %d "
+                   "guessfeas %d restored %d rescreened %d fail %s\n",
+                   idx[r], res.plan_cpu_ms[idx[r]], res.plan_ms[idx[r]], st.evaluations,
+                   st.restore_evaluations, st.constraints, st.guess_feasible ? 1 : 0,
+                   st.restored ? 1 : 0, st.rescreened ? 1 : 0, rt::nmpc::to_string(st.failure));
     }
     for (const auto& g : res.goals) {
       std::fprintf(stderr, "goal arm %d: success %d straight %.3f length %.3f pos_sq %.3g quat_sq %.3g\n",
                    g.arm, g.success ? 1 : 0, g.straight_m, g.length_m, g.pos_sq_err, g.quat_sq_err);
     }
   }
+  run.success_rate = res.success_rate();
+  for (const auto& g : res.goals) {
+    run.pos_sq += g.pos_sq_err / static_cast<double>(res.goals.size());
+    run.quat_sq += g.quat_sq_err / static_cast<double>(res.goals.size());
+  }
+  run.min_clearance = res.min_clearance_m;
+  run.plan_ms = res.plan_ms;
+  run.cpu_ms = res.plan_cpu_ms;
+  run.path = res.mean_path_normalized();
+  run.joint_vel = res.mean_joint_velocity;
+  run.iterations = res.iterations;
+  run.plan_steps = res.plan_steps;
+  run.failures = res.plan_failures;
+  for (double ms : res.plan_ms) run.missed += ms > 1e3 / scene.planner_rate_hz ? 1 : 0;
+  run.limit_violation = res.limit_violation;
+  run.faulted = res.faulted;
+  for (std::size_t a = 0; a < res.final_state.size(); ++a) {
+    if (a) run.final_state += ",";
+    run.final_state += std::string(rt::to_string(res.final_state[a])) + "/" +
+                       rt::to_string(res.final_reason[a]);
+  }
+  run.trajectory_hash = res.trajectory_hash;
+  return run;
+}
+
+Summary summarize(const std::string& method, std::vector<Run> runs) {
   Summary s;
   s.method = method;
-  s.success_rate = res.success_rate();
-  for (const auto& g : res.goals) {
-    s.pos_sq += g.pos_sq_err / static_cast<double>(res.goals.size());
-    s.quat_sq += g.quat_sq_err / static_cast<double>(res.goals.size());
-  }
-  s.min_clearance = res.min_clearance_m;
-  fill_times(s, res.plan_ms);
-  {
-    Summary c;
-    fill_times(c, res.plan_cpu_ms);
-    s.cpu_mean = c.plan_mean;
-    s.cpu_p50 = c.plan_p50;
-    s.cpu_p99 = c.plan_p99;
-    s.cpu_max = c.plan_max;
-  }
-  s.path = res.mean_path_normalized();
-  s.joint_vel = res.mean_joint_velocity;
+  s.repeats = static_cast<int>(runs.size());
+  std::vector<double> ms, cpu;
   double it = 0;
-  for (int v : res.iterations) it += v;
-  s.iterations = res.iterations.empty() ? 0.0 : it / static_cast<double>(res.iterations.size());
-  s.plan_steps = res.plan_steps;
-  s.failures = res.plan_failures;
-  for (double ms : res.plan_ms) s.missed += ms > 1e3 / scene.planner_rate_hz ? 1 : 0;
-  s.limit_violation = res.limit_violation;
-  s.faulted = res.faulted;
-  for (std::size_t a = 0; a < res.final_state.size(); ++a) {
-    if (a) s.final_state += ",";
-    s.final_state += std::string(rt::to_string(res.final_state[a])) + "/" +
-                     rt::to_string(res.final_reason[a]);
+  std::size_t it_n = 0;
+  s.min_clearance = 1e9;
+  for (const auto& r : runs) {
+    s.repeats_succeeded += r.success_rate >= 1.0 ? 1 : 0;
+    s.success_rate += r.success_rate / s.repeats;
+    s.min_clearance = std::min(s.min_clearance, r.min_clearance);
+    ms.insert(ms.end(), r.plan_ms.begin(), r.plan_ms.end());
+    cpu.insert(cpu.end(), r.cpu_ms.begin(), r.cpu_ms.end());
+    s.path += r.path / s.repeats;
+    s.pos_sq += r.pos_sq / s.repeats;
+    s.quat_sq += r.quat_sq / s.repeats;
+    s.joint_vel += r.joint_vel / s.repeats;
+    for (int v : r.iterations) it += v;
+    it_n += r.iterations.size();
+    s.plan_steps += r.plan_steps;
+    s.failures += r.failures;
+    s.time_cap_hits += r.time_cap_hits;
+    s.missed += r.missed;
+    for (std::size_t k = 0; k < s.by_kind.size(); ++k) s.by_kind[k] += r.by_kind[k];
+    s.limit_violation = s.limit_violation || r.limit_violation;
+    s.faulted = s.faulted || r.faulted;
+    s.identical = s.identical && r.trajectory_hash == runs.front().trajectory_hash;
   }
+  s.plan = times_of(ms);
+  s.cpu = times_of(cpu);
+  s.iterations = it_n > 0 ? it / static_cast<double>(it_n) : 0.0;
+  if (!runs.empty()) s.final_state = runs.back().final_state;
+  s.runs = std::move(runs);
   return s;
 }
 
@@ -177,6 +275,7 @@ Summary run_rrt(const robot::RobotModel& robot, const rt::nmpc::Scene& scene, in
   const auto r = bench::run_rrtconnect(robot, scene, o);
   Summary s;
   s.method = "rrtconnect";
+  s.repeats = repeats;
   std::vector<double> ms;
   int ok = 0;
   double minc = 1e9;
@@ -191,61 +290,79 @@ Summary run_rrt(const robot::RobotModel& robot, const rt::nmpc::Scene& scene, in
     minc = std::min(minc, g.min_clearance_m);
   }
   s.success_rate = r.empty() ? 0.0 : static_cast<double>(ok) / static_cast<double>(r.size());
+  s.repeats_succeeded = ok == static_cast<int>(r.size()) ? repeats : 0;
   if (ok > 0) {
     s.pos_sq /= ok;
     s.quat_sq /= ok;
   }
   s.path = mean(path);
   s.min_clearance = minc;
-  fill_times(s, ms);
+  s.plan = times_of(ms);
   s.plan_steps = static_cast<int>(r.size());
   s.failures = static_cast<int>(r.size()) - ok;
   s.final_state = "offline";
   return s;
 }
 
+std::string hex(std::uint64_t h) {
+  char b[20];
+  std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(h));
+  return b;
+}
+
+json to_json(const Summary& x) {
+  auto t = [](const Times& v) { return json{{"mean", v.mean}, {"p50", v.p50}, {"p99", v.p99}, {"max", v.max}}; };
+  json failures = json::object();
+  for (std::size_t k = 0; k < kFailureKinds.size(); ++k) failures[kFailureKinds[k]] = x.by_kind[k];
+  json j = {{"method", x.method},
+            {"repeats", x.repeats},
+            {"repeats_succeeded", x.repeats_succeeded},
+            {"success_rate", x.success_rate},
+            {"min_clearance_m", x.min_clearance},
+            {"plan_ms", t(x.plan)},
+            {"plan_cpu_ms", t(x.cpu)},
+            {"path_length_normalized", x.path},
+            {"pos_sq_err", x.pos_sq},
+            {"quat_sq_err", x.quat_sq},
+            {"mean_joint_velocity", x.joint_vel},
+            {"iterations", {{"mean", x.iterations}}},
+            {"plan_steps", x.plan_steps},
+            {"plan_failures", x.failures},
+            {"failures", failures},
+            {"time_cap_hits", x.time_cap_hits},
+            {"missed_deadlines", x.missed},
+            {"limit_violation", x.limit_violation},
+            {"faulted", x.faulted},
+            {"final_state", x.final_state}};
+  if (!x.runs.empty()) {
+    j["identical_trajectories"] = x.identical;
+    json runs = json::array();
+    for (const auto& r : x.runs) {
+      runs.push_back({{"success_rate", r.success_rate},
+                      {"min_clearance_m", r.min_clearance},
+                      {"plan_failures", r.failures},
+                      {"time_cap_hits", r.time_cap_hits},
+                      {"trajectory_hash", hex(r.trajectory_hash)}});
+    }
+    j["runs"] = runs;
+  }
+  return j;
+}
+
 void print_json(const rt::nmpc::Scene& scene, const Summary& s, const Summary* rrt) {
-  auto obj = [](const Summary& x) {
-    char buf[2048];
-    std::snprintf(buf, sizeof buf,
-                  "{\"method\": \"%s\", \"success_rate\": %.6g, \"min_clearance_m\": %.6g, "
-                  "\"plan_ms\": {\"mean\": %.6g, \"p50\": %.6g, \"p99\": %.6g, \"max\": %.6g}, "
-                  "\"plan_cpu_ms\": {\"mean\": %.6g, \"p50\": %.6g, \"p99\": %.6g, \"max\": %.6g}, "
-                  "\"path_length_normalized\": %.6g, \"pos_sq_err\": %.6g, \"quat_sq_err\": %.6g, "
-                  "\"mean_joint_velocity\": %.6g, \"iterations\": {\"mean\": %.6g}, "
-                  "\"plan_steps\": %d, \"plan_failures\": %d, \"missed_deadlines\": %d, "
-                  "\"limit_violation\": %s, "
-                  "\"faulted\": %s, \"final_state\": \"%s\"}",
-                  x.method.c_str(), x.success_rate, x.min_clearance, x.plan_mean, x.plan_p50,
-                  x.plan_p99, x.plan_max, x.cpu_mean, x.cpu_p50, x.cpu_p99, x.cpu_max, x.path, x.pos_sq, x.quat_sq, x.joint_vel, x.iterations,
-                  x.plan_steps, x.failures, x.missed, x.limit_violation ? "true" : "false",
-                  x.faulted ? "true" : "false", x.final_state.c_str());
-    return std::string(buf);
-  };
-  std::string j = obj(s);
-  j.pop_back();
-  j += ", \"scene\": \"" + scene.name + "\", \"paper\": {";
-  bool first = true;
-  for (const auto& [k, v] : scene.paper) {
-    char buf[128];
-    std::snprintf(buf, sizeof buf, "%s\"%s\": %.6g", first ? "" : ", ", k.c_str(), v);
-    j += buf;
-    first = false;
-  }
-  j += "}";
+  json j = to_json(s);
+  j["scene"] = scene.name;
+  json paper = json::object();
+  for (const auto& [k, v] : scene.paper) paper[k] = v;
+  j["paper"] = paper;
   if (rrt != nullptr) {
-    j += ", \"rrtconnect\": " + obj(*rrt);
-    char buf[256];
-    std::snprintf(buf, sizeof buf,
-                  ", \"ratio_vs_rrtconnect\": {\"plan_ms_mean\": %.6g, \"path_length_normalized\": "
-                  "%.6g, \"success_rate\": %.6g}",
-                  rrt->plan_mean > 0 ? s.plan_mean / rrt->plan_mean : 0.0,
-                  rrt->path > 0 ? s.path / rrt->path : 0.0,
-                  rrt->success_rate > 0 ? s.success_rate / rrt->success_rate : 0.0);
-    j += buf;
+    j["rrtconnect"] = to_json(*rrt);
+    j["ratio_vs_rrtconnect"] = {
+        {"plan_ms_mean", rrt->plan.mean > 0 ? s.plan.mean / rrt->plan.mean : 0.0},
+        {"path_length_normalized", rrt->path > 0 ? s.path / rrt->path : 0.0},
+        {"success_rate", rrt->success_rate > 0 ? s.success_rate / rrt->success_rate : 0.0}};
   }
-  j += "}";
-  std::printf("%s\n", j.c_str());
+  std::printf("%s\n", j.dump(2).c_str());
 }
 
 void print_table(const rt::nmpc::Scene& scene, const Summary& s, const Summary* rrt) {
@@ -256,8 +373,8 @@ void print_table(const rt::nmpc::Scene& scene, const Summary& s, const Summary* 
     std::snprintf(b, sizeof b, "%.4g", it->second);
     return b;
   };
-  std::printf("scene %s (task %s), method %s\n", scene.name.c_str(), scene.task.c_str(),
-              s.method.c_str());
+  std::printf("scene %s (task %s), method %s, %d repeat(s)\n", scene.name.c_str(),
+              scene.task.c_str(), s.method.c_str(), s.repeats);
   std::printf("%-28s %14s %14s%s\n", "metric", "ours", "paper", rrt ? "     rrtconnect  ours/rrt" : "");
   auto row = [&](const char* name, double v, const char* pk, double rv) {
     std::printf("%-28s %14.5g %14s", name, v, paper(pk).c_str());
@@ -265,87 +382,47 @@ void print_table(const rt::nmpc::Scene& scene, const Summary& s, const Summary* 
     std::printf("\n");
   };
   row("normalized path length", s.path, "path_length_normalized", rrt ? rrt->path : 0);
-  row("plan time mean (ms)", s.plan_mean, "plan_ms_mean", rrt ? rrt->plan_mean : 0);
-  row("plan time p50 (ms)", s.plan_p50, "-", rrt ? rrt->plan_p50 : 0);
-  row("plan time p99 (ms)", s.plan_p99, "-", rrt ? rrt->plan_p99 : 0);
-  row("plan time max (ms)", s.plan_max, "-", rrt ? rrt->plan_max : 0);
-  row("plan CPU time p50 (ms)", s.cpu_p50, "-", 0);
-  row("plan CPU time p99 (ms)", s.cpu_p99, "-", 0);
+  row("plan time mean (ms)", s.plan.mean, "plan_ms_mean", rrt ? rrt->plan.mean : 0);
+  row("plan time p50 (ms)", s.plan.p50, "-", rrt ? rrt->plan.p50 : 0);
+  row("plan time p99 (ms)", s.plan.p99, "-", rrt ? rrt->plan.p99 : 0);
+  row("plan time max (ms)", s.plan.max, "-", rrt ? rrt->plan.max : 0);
+  row("plan CPU time p50 (ms)", s.cpu.p50, "-", 0);
+  row("plan CPU time p99 (ms)", s.cpu.p99, "-", 0);
+  row("plan CPU time max (ms)", s.cpu.max, "-", 0);
   row("mean joint velocity (rad/s)", s.joint_vel, "mean_joint_velocity", rrt ? rrt->joint_vel : 0);
   row("final pos sq err (m^2)", s.pos_sq, "pos_sq_err", rrt ? rrt->pos_sq : 0);
   row("final quat sq err", s.quat_sq, "quat_sq_err", rrt ? rrt->quat_sq : 0);
   row("success rate", s.success_rate, "success_rate", rrt ? rrt->success_rate : 0);
   row("min clearance (sd - TH, m)", s.min_clearance, "-", rrt ? rrt->min_clearance : 0);
   row("SQP evaluations / step", s.iterations, "-", 0);
-  std::printf("plan steps %d, failures %d, missed deadlines %d, limit violation %s, fault %s, final %s\n",
-              s.plan_steps, s.failures, s.missed, s.limit_violation ? "yes" : "no", s.faulted ? "yes" : "no",
+  std::printf("repeats succeeded %d/%d%s\n", s.repeats_succeeded, s.repeats,
+              s.runs.size() > 1 ? (s.identical ? ", identical trajectories" : ", trajectories differ") : "");
+  std::printf("plan steps %d, failures %d (", s.plan_steps, s.failures);
+  for (std::size_t k = 0; k < kFailureKinds.size(); ++k) {
+    std::printf("%s%s %d", k ? ", " : "", kFailureKinds[k], s.by_kind[k]);
+  }
+  std::printf("), time-cap hits %d, missed deadlines %d, limit violation %s, fault %s, final %s\n",
+              s.time_cap_hits, s.missed, s.limit_violation ? "yes" : "no", s.faulted ? "yes" : "no",
               s.final_state.c_str());
 }
 
-int usage() {
-  std::fprintf(stderr,
-               "usage: sai-bench plan --robot FILE --scene FILE [--json] "
-               "[--baseline rrtconnect|rmrc] [--compare rrtconnect] [--threads N] "
-               "[--iterations N] [--repeats N]\n");
-  return 2;
-}
-
-}  // namespace
-
-int main(int argc, char** argv) {
-  if (argc < 2 || std::strcmp(argv[1], "plan") != 0) return usage();
-  std::string robot_file, scene_file, baseline, compare;
-  bool json = false;
-  int threads = 0, repeats = 5, iterations = 0;
-  for (int i = 2; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
-    const char* v = nullptr;
-    if (a == "--json") {
-      json = true;
-    } else if ((a == "--robot" || a == "--scene" || a == "--baseline" || a == "--compare" ||
-                a == "--threads" || a == "--repeats" || a == "--iterations") &&
-               (v = next()) != nullptr) {
-      if (a == "--robot") robot_file = v;
-      if (a == "--scene") scene_file = v;
-      if (a == "--baseline") baseline = v;
-      if (a == "--compare") compare = v;
-      if (a == "--threads") threads = std::atoi(v);
-      if (a == "--repeats") repeats = std::max(1, std::atoi(v));
-      if (a == "--iterations") iterations = std::atoi(v);
-    } else {
-      std::fprintf(stderr, "sai-bench: unknown or incomplete argument '%s'\n", a.c_str());
-      return usage();
-    }
-  }
-  if (scene_file.empty()) return usage();
+int plan_command(Options o) {
   // Names as well as files: scenes/NAME.yaml, robots/NAME.yaml in the config search path.
-  {
-    auto sf = config::resolve_config("scenes", scene_file);
-    if (!sf) {
-      std::fprintf(stderr, "sai-bench: --scene: %s\n", sf.error().message.c_str());
+  auto sf = config::resolve_config("scenes", o.scene);
+  if (!sf) {
+    std::fprintf(stderr, "sai-bench: --scene: %s\n", sf.error().message.c_str());
+    return 2;
+  }
+  const std::string scene_file = sf->string();
+  std::string robot_file;
+  if (!o.robot.empty()) {
+    auto rf = config::resolve_config("robots", o.robot);
+    if (!rf) {
+      std::fprintf(stderr, "sai-bench: --robot: %s\n", rf.error().message.c_str());
       return 2;
     }
-    scene_file = sf->string();
-    if (!robot_file.empty()) {
-      auto rf = config::resolve_config("robots", robot_file);
-      if (!rf) {
-        std::fprintf(stderr, "sai-bench: --robot: %s\n", rf.error().message.c_str());
-        return 2;
-      }
-      robot_file = rf->string();
-    }
-  }
-  if (!baseline.empty() && baseline != "rrtconnect" && baseline != "rmrc") {
-    std::fprintf(stderr, "sai-bench: --baseline: unknown '%s' (use rrtconnect or rmrc)\n",
-                 baseline.c_str());
-    return 2;
-  }
-  if (!compare.empty() && compare != "rrtconnect") {
-    std::fprintf(stderr, "sai-bench: --compare: unknown '%s' (use rrtconnect)\n", compare.c_str());
-    return 2;
-  }
-  if (robot_file.empty()) {
+    robot_file = rf->string();
+  } else {
     auto r = rt::nmpc::peek_scene_robot(scene_file);
     if (!r) {
       std::fprintf(stderr, "sai-bench: %s\n", r.error().message.c_str());
@@ -367,28 +444,69 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "sai-bench: %s\n", scene.error().message.c_str());
     return 2;
   }
-  auto params = rt::nmpc::NmpcPlanner::params_for(*robot, &scene->source);
+  auto params = rt::nmpc::params_for(*robot, &scene->source);
   if (!params) {
     std::fprintf(stderr, "sai-bench: %s\n", params.error().message.c_str());
     return 2;
   }
+  // RRT-Connect repeats its planning per goal (default 5); the closed loop runs once per repeat.
+  const int rrt_repeats = o.repeats_given ? o.repeats : o.rrt_repeats;
   Summary s;
-  if (baseline == "rrtconnect") {
-    s = run_rrt(*robot, *scene, repeats, params->th);
+  if (o.baseline == "rrtconnect") {
+    s = run_rrt(*robot, *scene, rrt_repeats, params->th);
   } else {
-    auto r = run_loop(*robot, *scene, baseline.empty() ? "nmpc" : baseline, threads, iterations);
-    if (!r) {
-      std::fprintf(stderr, "sai-bench: %s\n", r.error().message.c_str());
-      return 2;
+    const std::string method = o.baseline.empty() ? "nmpc" : o.baseline;
+    std::vector<Run> runs;
+    for (int i = 0; i < o.repeats; ++i) {
+      auto r = run_loop(*robot, *scene, method, o);
+      if (!r) {
+        std::fprintf(stderr, "sai-bench: %s\n", r.error().message.c_str());
+        return 2;
+      }
+      runs.push_back(std::move(*r));
     }
-    s = *r;
+    s = summarize(method, std::move(runs));
   }
   std::optional<Summary> rrt;
-  if (compare == "rrtconnect") rrt = run_rrt(*robot, *scene, repeats, params->th);
-  if (json) {
+  if (o.compare == "rrtconnect") rrt = run_rrt(*robot, *scene, rrt_repeats, params->th);
+  if (o.json) {
     print_json(*scene, s, rrt ? &*rrt : nullptr);
   } else {
     print_table(*scene, s, rrt ? &*rrt : nullptr);
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"sai-bench: scenario benchmarks of the planners (closed loop on a virtual clock)"};
+  app.require_subcommand(1);
+  Options o;
+  auto* plan = app.add_subcommand(
+      "plan", "NMPC-MP (or a baseline) in the closed loop on the sim arm over a scene");
+  plan->add_option("--scene", o.scene, "scene: NAME (config/scenes/NAME.yaml) or FILE")->required();
+  plan->add_option("--robot", o.robot, "robot: NAME or FILE (default: the scene's robot:)");
+  plan->add_flag("--json", o.json, "one JSON object instead of the table");
+  plan->add_option("--baseline", o.baseline, "run a baseline instead of NMPC-MP")
+      ->check(CLI::IsMember({"rrtconnect", "rmrc"}));
+  plan->add_option("--compare", o.compare, "also run RRT-Connect and print ours / its ratios")
+      ->check(CLI::IsMember({"rrtconnect"}));
+  plan->add_option("--threads", o.threads, "NMPC evaluation threads (default: the parameters')")
+      ->check(CLI::Range(1, 64));
+  plan->add_option("--iterations", o.iterations, "SLSQP evaluations per step (default: the parameters')")
+      ->check(CLI::Range(1, 10000));
+  auto* rep = plan->add_option("--repeats", o.repeats,
+                               "closed-loop repeats (default 1); RRT-Connect plans per goal (default 5)")
+                  ->check(CLI::Range(1, 1000));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // --help prints and exits 0; every usage error exits 2 (like the configuration errors).
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
+  o.repeats_given = rep->count() > 0;
+  if (!o.repeats_given) o.repeats = 1;
+  return plan_command(o);
 }

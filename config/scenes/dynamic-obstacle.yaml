@@ -6,7 +6,7 @@ robot: ../robots/jaco2.yaml
 duration_s: 20
 planner_rate_hz: 100
 # Weights as far-goals.yaml / static-obstacle.yaml (docs/nmpc.md, "Weights").
-nmpc: {th: 0.05, q_quat: 2, pf_quat: 20, r: 0.2, time_budget_ms: 6}
+nmpc: {th: 0.05, q_quat: 2, pf_quat: 20, r: 0.2}
 obstacles:
   - {id: 1, shape: sphere, radius: 0.05, xyz: [0.466, -0.29, 1.0], velocity: [0.0, 0.0, -0.05]}
 goals:

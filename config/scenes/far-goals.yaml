@@ -7,8 +7,8 @@ planner_rate_hz: 100
 # nmpc: Table 4.2's Q_quat 0.1 / P_f quat 10 against R 2 make the orientation a ~7-10 s time
 # constant (docs/nmpc.md, "Weights"): the orientation drifts while the position converges and
 # does not come back within a segment. These weights (orientation x20, R / 10) converge pose
-# errors to < 1e-3 within each segment; the time budget is cut to 6 ms so p99 stays <= 10 ms.
-nmpc: {q_quat: 2, pf_quat: 20, r: 0.2, time_budget_ms: 6}
+# errors to < 1e-3 within each segment.
+nmpc: {q_quat: 2, pf_quat: 20, r: 0.2}
 goals:
   - {t: 0,  offset: [0.15, 0.25, 0.10]}
   - {t: 6,  offset: [0.10, -0.25, 0.20]}

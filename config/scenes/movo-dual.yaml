@@ -6,7 +6,7 @@ robot: ../robots/movo.yaml
 duration_s: 16
 planner_rate_hz: 100
 # Weights as far-goals.yaml (docs/nmpc.md, "Weights"): Table 4.2's leave the pose 3-7 cm / 0.2 off.
-nmpc: {q_quat: 2, pf_quat: 20, r: 0.2, time_budget_ms: 6}
+nmpc: {q_quat: 2, pf_quat: 20, r: 0.2}
 obstacles:
   - {id: 1, shape: sphere, radius: 0.06, xyz: [0.75, 0.9, 0.75], velocity: [0.0, -0.1, 0.0]}
 goals:

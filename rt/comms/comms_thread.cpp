@@ -560,7 +560,12 @@ void CommsThread::serve() {
         a->set_applied_sample_stamp_ns(ac.applied_sample_stamp_ns);
         a->set_applied_stamp_ns(ac.applied_stamp_ns);
         a->set_plan_seq(sn.plan_seq);
-        if (arms_[i].planner != nullptr) a->set_plan_status(to_string(arms_[i].planner->stats().last_status));
+        if (arms_[i].planner != nullptr) {
+          const PlannerStats ps = arms_[i].planner->stats();
+          a->set_plan_status(to_string(ps.last_status));
+          a->set_plan_failure(ps.last_failure);
+          a->set_plan_failures(ps.failures);
+        }
         // A goal is active until the servo loop clears it (e-stop, fault, hold, reset, cancel, a
         // newer jog): motion authority, docs/safety.md.
         const bool goal_active =

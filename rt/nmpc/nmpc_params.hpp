@@ -28,7 +28,10 @@ struct NmpcParams {
   int ch = 10;  // control horizon (inputs), ch <= ph
   double ts = 0.2;  // s, model step t_s (the plan's dt); ph * ts = 4 s as in Fig. 4.9a
   int max_iterations = 20;   // SLSQP evaluations per plan step
-  double time_budget_ms = 8.0;  // SLSQP wall-clock cap per plan step (0: none)
+  // Safety cap of one plan step (restoration + solves; 0: none) in the planner thread's CPU time.
+  // Steps are bounded by max_iterations; a healthy step never reaches this (sai-bench counts the
+  // steps that do).
+  double time_budget_ms = 50.0;
   int restore_iterations = 40;  // feasibility restoration (eq. 4.70)
   double th = 0.02;          // m, safety distance TH
   double inner_margin = 0.01;   // m, the optimizer uses TH + inner_margin

@@ -6,7 +6,6 @@
 
 #include "rt/nmpc/shooting.hpp"
 #include "shared/math/quaternion.hpp"
-#include "shared/realtime/clock.hpp"
 
 namespace sai::rt::nmpc {
 
@@ -254,7 +253,7 @@ PlanStatus NmpcPlanner::plan(const PlannerInput& in, Plan& out) noexcept {
     return PlanStatus::kFailed;
   }
   solver_.set_step_deadline(params_.time_budget_ms > 0
-                                ? realtime::monotonic_ns() +
+                                ? SlsqpSolver::cap_clock_ns() +
                                       static_cast<std::int64_t>(params_.time_budget_ms * 1e6)
                                 : 0);
   bool solved = solver_.solve(x_.data(), stats_);

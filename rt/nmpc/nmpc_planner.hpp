@@ -17,8 +17,9 @@
 // the check is never returned (kFailed; the servo goes on with the previous plan until it is
 // stale, then Hold(planner-failure)). A goal inside a static obstacle (within TH) fails with
 // FailureReason::kGoalInCollision.
-// Allocation: only in the constructor, add_static_geometry() and connect_peer(); NLopt's SLSQP
-// allocates its own work arrays inside nlopt_optimize (planner thread, not the servo thread).
+// Allocation: our code only in the constructor, add_static_geometry() and connect_peer(); FCL's
+// signed-distance queries and NLopt's SLSQP (nlopt_optimize) allocate inside every step
+// (planner thread, not the servo thread; counted in tests/unit/test_nmpc.cpp, NmpcAlloc).
 #pragma once
 
 #include <cstdint>
@@ -63,6 +64,10 @@ class NmpcPlanner : public Planner {
 
   PlanStatus plan(const PlannerInput& in, Plan& out) noexcept override;
   const char* name() const noexcept override { return "nmpc"; }
+  // "time-cap" when the time cap (CPU time) cut the failed step short, else to_string(last_failure()).
+  const char* failure_reason() const noexcept override {
+    return stats_.time_capped ? "time-cap" : to_string(stats_.failure);
+  }
 
   // Before planning starts (allocates).
   void add_static_geometry(const StaticGeometry& g);

@@ -24,6 +24,7 @@ struct NmpcStepStats {
   bool restored = false;        // restoration ran
   bool rescreened = false;      // second solve after the check found unscreened pairs
   bool guess_feasible = false;
+  bool time_capped = false;     // the time cap (time_budget_ms, CPU time) cut a solve short
   double cost = 0.0;
   double min_sd = 0.0;          // minimum signed distance over the checked horizon
   double solve_ms = 0.0;

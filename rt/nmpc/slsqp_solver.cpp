@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <ctime>
 #include <limits>
 
 #include <nlopt.h>
@@ -46,6 +47,12 @@ SlsqpSolver::SlsqpSolver(const NmpcParams& params, HorizonProblem& problem, int 
   restore_opt_ = nlopt_create(NLOPT_LD_SLSQP, static_cast<unsigned>(nu_));
 }
 
+std::int64_t SlsqpSolver::cap_clock_ns() noexcept {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000LL + t.tv_nsec;
+}
+
 SlsqpSolver::~SlsqpSolver() {
   if (opt_ != nullptr) nlopt_destroy(opt_);
   if (restore_opt_ != nullptr) nlopt_destroy(restore_opt_);
@@ -60,7 +67,8 @@ void SlsqpSolver::unscale(const double* y) noexcept {
 double SlsqpSolver::cost_cb(unsigned, const double* y, double* grad, void* data) {
   auto* self = static_cast<SlsqpSolver*>(data);
   ++self->evals_;
-  if (self->deadline_ns_ != 0 && realtime::monotonic_ns() > self->deadline_ns_) {
+  if (self->deadline_ns_ != 0 && cap_clock_ns() > self->deadline_ns_) {
+    self->capped_ = true;
     nlopt_force_stop(self->opt_);
   }
   self->unscale(y);
@@ -88,10 +96,11 @@ double SlsqpSolver::zero_cb(unsigned n, const double*, double* grad, void* data)
   auto* self = static_cast<SlsqpSolver*>(data);
   ++self->evals_;
   if (grad != nullptr) std::fill(grad, grad + n, 0.0);
-  if (self->have_best_ ||
-      (self->deadline_ns_ != 0 && realtime::monotonic_ns() > self->deadline_ns_)) {
-    nlopt_force_stop(self->restore_opt_);
+  if (!self->have_best_ && self->deadline_ns_ != 0 &&
+      cap_clock_ns() > self->deadline_ns_) {
+    self->capped_ = true;
   }
+  if (self->have_best_ || self->capped_) nlopt_force_stop(self->restore_opt_);
   return 0.0;
 }
 
@@ -112,8 +121,7 @@ void SlsqpSolver::cons_cb(unsigned, double* result, unsigned, const double* y, d
   if (self->restoring_) self->record_if_feasible(x, 0.0);
 }
 
-int SlsqpSolver::run(nlopt_opt_s* opt, bool restoration, double* x, int max_eval,
-                     double budget_ms) noexcept {
+int SlsqpSolver::run(nlopt_opt_s* opt, bool restoration, double* x, int max_eval) noexcept {
   restoring_ = restoration;
   const int m = problem_.constraints_size();
   nlopt_remove_inequality_constraints(opt);
@@ -134,7 +142,7 @@ int SlsqpSolver::run(nlopt_opt_s* opt, bool restoration, double* x, int max_eval
   nlopt_set_upper_bounds(opt, sub_.data());
   nlopt_set_min_objective(opt, restoration ? &SlsqpSolver::zero_cb : &SlsqpSolver::cost_cb, this);
   nlopt_set_maxeval(opt, std::max(1, max_eval));
-  nlopt_set_maxtime(opt, budget_ms > 0 ? budget_ms * 1e-3 : 0.0);
+  nlopt_set_maxtime(opt, 0.0);  // the cap is ours (thread CPU time, checked per evaluation)
   nlopt_set_ftol_rel(opt, restoration ? 0.0 : params_.ftol_rel);
   nlopt_set_xtol_rel(opt, restoration ? 0.0 : 1e-8);
   double f = 0.0;
@@ -151,7 +159,9 @@ bool SlsqpSolver::restore(NmpcStepStats& stats) noexcept {
   best_cost_ = kInf;
   evals_ = 0;
   if (problem_.constraints_size() == 0) return true;
-  run(restore_opt_, true, x_.data(), params_.restore_iterations, 0.0);
+  capped_ = false;
+  run(restore_opt_, true, x_.data(), params_.restore_iterations);
+  stats.time_capped = stats.time_capped || capped_;
   stats.restore_evaluations = evals_;
   stats.restored = true;
   if (!have_best_) return false;
@@ -162,7 +172,7 @@ bool SlsqpSolver::restore(NmpcStepStats& stats) noexcept {
 bool SlsqpSolver::solve(double* u, NmpcStepStats& stats) noexcept {
   const std::int64_t t0 = realtime::monotonic_ns();
   deadline_ns_ = params_.time_budget_ms > 0
-                     ? t0 + static_cast<std::int64_t>(params_.time_budget_ms * 1e6)
+                     ? cap_clock_ns() + static_cast<std::int64_t>(params_.time_budget_ms * 1e6)
                      : 0;
   // A repeated solve in the same plan() step (after a re-screen) gets what is left of the step's
   // budget, so one step stays within time_budget_ms (plus the check).
@@ -186,12 +196,9 @@ bool SlsqpSolver::solve(double* u, NmpcStepStats& stats) noexcept {
     have_best_ = true;
   }
   evals_ = 0;
-  double budget = 0.0;
-  if (deadline_ns_ != 0) {
-    budget = 1e-6 * static_cast<double>(deadline_ns_ - realtime::monotonic_ns());
-    if (budget <= 0.05) budget = 0.05;
-  }
-  stats.nlopt_result = run(opt_, false, x_.data(), params_.max_iterations, budget);
+  capped_ = false;
+  stats.nlopt_result = run(opt_, false, x_.data(), params_.max_iterations);
+  stats.time_capped = stats.time_capped || capped_;
   stats.evaluations = evals_;
   deadline_ns_ = 0;
   stats.solve_ms = 1e-6 * static_cast<double>(realtime::monotonic_ns() - t0);

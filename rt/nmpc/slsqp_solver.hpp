@@ -5,9 +5,12 @@
 //  * the best feasible iterate (violation within inner_margin / 2) as the result, not NLopt's
 //    last point;
 //  * restoration (eq. 4.70): SLSQP with a constant cost until an iterate is feasible;
-//  * budgets: max_iterations (restore_iterations) evaluations and a wall-clock deadline
-//    (time_budget_ms per solve, and a step deadline shared by the solves of one plan step).
-// NLopt allocates its SLSQP work arrays inside nlopt_optimize (planner thread, not the servo).
+//  * budgets: max_iterations (restore_iterations) evaluations decide the result; time_budget_ms
+//    is a safety cap in the planner thread's CPU time (time the thread is preempted does not
+//    count, so a loaded machine does not change the result; on the RT core CPU time ~ wall
+//    time), checked at every evaluation, per solve and per plan step (later solves of a step
+//    get what is left). A run the cap stopped is reported (NmpcStepStats::time_capped).
+// NLopt allocates inside every nlopt_optimize (planner thread, not the servo).
 #pragma once
 
 #include <cstdint>
@@ -29,7 +32,9 @@ class SlsqpSolver {
   SlsqpSolver(const SlsqpSolver&) = delete;
   SlsqpSolver& operator=(const SlsqpSolver&) = delete;
 
-  // The wall-clock deadline of the whole plan step (0: none); later solves get what is left.
+  // The clock of the cap: this thread's CPU time (ns).
+  static std::int64_t cap_clock_ns() noexcept;
+  // The cap deadline of the whole plan step on cap_clock_ns() (0: none).
   void set_step_deadline(std::int64_t ns) noexcept { step_deadline_ns_ = ns; }
   // Restoration from the problem's guess; on success the feasible iterate replaces the guess.
   bool restore(NmpcStepStats& stats) noexcept;
@@ -38,7 +43,7 @@ class SlsqpSolver {
   bool solve(double* u, NmpcStepStats& stats) noexcept;
 
  private:
-  int run(nlopt_opt_s* opt, bool restoration, double* x, int max_eval, double budget_ms) noexcept;
+  int run(nlopt_opt_s* opt, bool restoration, double* x, int max_eval) noexcept;
   void unscale(const double* y) noexcept;
   void record_if_feasible(const double* x, double f) noexcept;
   static double cost_cb(unsigned n, const double* y, double* grad, void* data);
@@ -57,6 +62,7 @@ class SlsqpSolver {
   bool have_best_ = false;
   int evals_ = 0;
   bool restoring_ = false;
+  bool capped_ = false;  // the deadline stopped the current run
   std::int64_t deadline_ns_ = 0;
   std::int64_t step_deadline_ns_ = 0;
 };

@@ -16,10 +16,12 @@ PlanStatus FaultInjectingPlanner::plan(const PlannerInput& in, Plan& out) noexce
     for (const auto& w : windows_) {
       if (t >= w.start_ns && t < w.end_ns) {
         injected_.fetch_add(1, std::memory_order_relaxed);
+        injected_last_ = true;
         return PlanStatus::kFailed;
       }
     }
   }
+  injected_last_ = false;
   return inner_->plan(in, out);
 }
 

@@ -29,6 +29,9 @@ class FaultInjectingPlanner : public Planner {
 
   PlanStatus plan(const PlannerInput& in, Plan& out) noexcept override;
   const char* name() const noexcept override { return inner_->name(); }
+  const char* failure_reason() const noexcept override {
+    return injected_last_ ? "injected" : inner_->failure_reason();
+  }
   Planner& inner() { return *inner_; }
   std::uint64_t injected() const { return injected_.load(std::memory_order_relaxed); }
 
@@ -37,6 +40,7 @@ class FaultInjectingPlanner : public Planner {
   std::vector<InjectionWindow> windows_;
   std::function<std::int64_t()> first_motion_ns_;
   std::atomic<std::uint64_t> injected_{0};
+  bool injected_last_ = false;
 };
 
 }  // namespace sai::rt

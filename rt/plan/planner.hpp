@@ -32,6 +32,9 @@ class Planner {
   virtual ~Planner() = default;
   virtual PlanStatus plan(const PlannerInput& in, Plan& out) noexcept = 0;
   virtual const char* name() const noexcept = 0;
+  // Why the last kFailed step failed: a static string (e.g. NMPC's "goal-in-collision",
+  // "infeasible", "check-failed", "time-cap"), valid until the next plan() call.
+  virtual const char* failure_reason() const noexcept { return "failed"; }
 };
 
 }  // namespace sai::rt

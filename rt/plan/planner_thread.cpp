@@ -43,6 +43,7 @@ PlannerStats PlannerThread::stats() const {
   s.missed_deadlines = missed_.load();
   s.last_status = last_status_.load();
   s.goals_dropped = goals_dropped_.load();
+  s.last_failure = last_failure_.load();
   return s;
 }
 
@@ -79,6 +80,7 @@ PlanStatus PlannerThread::step(std::int64_t now_ns) noexcept {
     loop_.report_planner_failure(false);
     plans_.fetch_add(1, std::memory_order_relaxed);
   } else if (st == PlanStatus::kFailed) {
+    last_failure_.store(planner_.failure_reason(), std::memory_order_relaxed);
     failures_.fetch_add(1, std::memory_order_relaxed);
     loop_.report_planner_failure(true);
   }

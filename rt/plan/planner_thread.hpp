@@ -32,6 +32,7 @@ struct PlannerStats {
   std::uint64_t missed_deadlines = 0;
   PlanStatus last_status = PlanStatus::kNoGoal;
   std::uint64_t goals_dropped = 0;  // goals cleared by the servo loop (motion authority)
+  const char* last_failure = "";    // Planner::failure_reason() of the last failed step ("": none)
 };
 
 class PlannerThread {
@@ -78,6 +79,7 @@ class PlannerThread {
   std::atomic<std::uint64_t> missed_{0};
   std::atomic<std::uint64_t> goals_dropped_{0};
   std::atomic<PlanStatus> last_status_{PlanStatus::kNoGoal};
+  std::atomic<const char*> last_failure_{""};
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };

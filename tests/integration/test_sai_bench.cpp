@@ -1,13 +1,14 @@
 // sai-bench plan end to end: the jogging scene (ph = ch = 1, short) through the real binary with
-// --json gives the required keys; a short obstacle scene succeeds with a real clearance; bad
-// arguments and bad scene files exit 2 with a message.
+// --json gives the required keys (read back with nlohmann-json); --repeats reports success over
+// the repeats and identical trajectories; a short obstacle scene succeeds with a real clearance;
+// bad arguments (also unknown options) and bad scene files exit 2 with a message.
 #include <array>
 #include <cstdio>
 #include <fstream>
-#include <regex>
 #include <string>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 namespace {
 
@@ -26,22 +27,44 @@ std::string run(const std::string& args, int& rc) {
   return out;
 }
 
+nlohmann::json parse(const std::string& out) {
+  auto j = nlohmann::json::parse(out, nullptr, /*allow_exceptions=*/false);
+  EXPECT_FALSE(j.is_discarded()) << "not JSON:\n" << out;
+  return j;
+}
+
 TEST(SaiBench, JoggingJsonHasTheIssueKeys) {
   int rc = 0;
   const std::string out = run("plan --robot " SAI_CONFIG_DIR "/robots/jaco2.yaml --scene " SAI_CONFIG_DIR
                               "/scenes/jogging.yaml --json", rc);
   ASSERT_EQ(rc, 0) << out;
-  for (const char* key : {"\"success_rate\"", "\"min_clearance_m\"", "\"plan_ms\"", "\"mean\"",
-                          "\"p50\"", "\"p99\"", "\"max\"", "\"path_length_normalized\"",
-                          "\"pos_sq_err\"", "\"quat_sq_err\"", "\"iterations\"", "\"paper\""}) {
-    EXPECT_NE(out.find(key), std::string::npos) << key << "\n" << out;
+  const auto j = parse(out);
+  for (const char* key : {"success_rate", "min_clearance_m", "plan_ms", "path_length_normalized",
+                          "pos_sq_err", "quat_sq_err", "iterations", "paper", "failures",
+                          "time_cap_hits", "repeats", "repeats_succeeded"}) {
+    EXPECT_TRUE(j.contains(key)) << key << "\n" << out;
   }
+  for (const char* key : {"mean", "p50", "p99", "max"}) EXPECT_TRUE(j["plan_ms"].contains(key)) << key;
+  // Failure reasons per kind (issue 20 §5); they add up to plan_failures.
+  int sum = 0;
+  for (const char* kind : {"goal_in_collision", "infeasible", "check_failed", "time_cap"}) {
+    ASSERT_TRUE(j["failures"].contains(kind)) << kind << "\n" << out;
+  }
+  for (const auto& [k, v] : j["failures"].items()) sum += v.get<int>();
+  EXPECT_EQ(sum, j["plan_failures"].get<int>());
 }
 
-double number(const std::string& out, const std::string& key) {
-  std::smatch m;
-  if (!std::regex_search(out, m, std::regex("\"" + key + "\": (-?[0-9.eE+-]+)"))) return -1e300;
-  return std::stod(m[1]);
+// --repeats N (issue 20 §1): success over the repeats, one trajectory hash per repeat, all equal.
+TEST(SaiBench, RepeatsReportSuccessAndIdenticalTrajectories) {
+  int rc = 0;
+  const std::string out =
+      run("plan --scene " SAI_CONFIG_DIR "/scenes/jogging.yaml --json --repeats 3", rc);
+  ASSERT_EQ(rc, 0) << out;
+  const auto j = parse(out);
+  EXPECT_EQ(j["repeats"].get<int>(), 3);
+  ASSERT_EQ(j["runs"].size(), 3u);
+  EXPECT_EQ(j["repeats_succeeded"].get<int>(), 3) << out;
+  if (j["time_cap_hits"].get<int>() == 0) EXPECT_TRUE(j["identical_trajectories"].get<bool>()) << out;
 }
 
 // A short scene (3 s, one 10 cm goal beside a sphere): NMPC-MP reaches the goal, keeps the safety
@@ -50,19 +73,20 @@ TEST(SaiBench, ShortObstacleSceneSucceedsWithClearance) {
   const std::string scene = std::string(SAI_BINARY_DIR) + "/short_obstacle_for_sai_bench.yaml";
   std::ofstream(scene) << "name: short-obstacle\ntask: iii\nrobot: " SAI_CONFIG_DIR "/robots/jaco2.yaml\n"
                           "duration_s: 3\nplanner_rate_hz: 100\n"
-                          "nmpc: {q_quat: 2, pf_quat: 20, r: 0.2, time_budget_ms: 6}\n"
+                          "nmpc: {q_quat: 2, pf_quat: 20, r: 0.2}\n"
                           "obstacles:\n  - {id: 1, shape: sphere, xyz: [0.45, -0.05, 0.35], radius: 0.05}\n"
                           "goals:\n  - {t: 0, offset: [0.0, -0.10, 0.0]}\n"
                           "success: {pos_tol: 0.02, ori_tol: 0.1}\n";
   int rc = 0;
   const std::string out = run("plan --scene " + scene + " --json", rc);
   ASSERT_EQ(rc, 0) << out;
-  EXPECT_EQ(number(out, "success_rate"), 1.0) << out;
-  const double clearance = number(out, "min_clearance_m");
+  const auto j = parse(out);
+  EXPECT_EQ(j["success_rate"].get<double>(), 1.0) << out;
+  const double clearance = j["min_clearance_m"].get<double>();
   EXPECT_GE(clearance, 0.0) << "the arm came closer than the safety distance\n" << out;
   EXPECT_LT(clearance, 0.5) << "no real distance to the obstacle was measured\n" << out;
-  EXPECT_NE(out.find("\"limit_violation\": false"), std::string::npos) << out;
-  EXPECT_NE(out.find("\"faulted\": false"), std::string::npos) << out;
+  EXPECT_FALSE(j["limit_violation"].get<bool>()) << out;
+  EXPECT_FALSE(j["faulted"].get<bool>()) << out;
 }
 
 TEST(SaiBench, RmrcBaselineRuns) {
@@ -77,6 +101,12 @@ TEST(SaiBench, BadInputsExitTwoWithAReason) {
   std::string out = run("plan --scene " SAI_CONFIG_DIR "/scenes/jogging.yaml --baseline nope", rc);
   EXPECT_EQ(rc, 2);
   EXPECT_NE(out.find("nope"), std::string::npos) << out;
+  out = run("plan --scene " SAI_CONFIG_DIR "/scenes/jogging.yaml --repaets 3", rc);  // a typo
+  EXPECT_EQ(rc, 2);
+  EXPECT_NE(out.find("repaets"), std::string::npos) << out;
+  out = run("plan --scene " SAI_CONFIG_DIR "/scenes/jogging.yaml --repeats 0", rc);
+  EXPECT_EQ(rc, 2);
+  EXPECT_NE(out.find("repeats"), std::string::npos) << out;
   const std::string bad = std::string(SAI_BINARY_DIR) + "/bad_scene_for_sai_bench.yaml";
   std::ofstream(bad) << "robot: " SAI_CONFIG_DIR "/robots/jaco2.yaml\n"
                         "obstacles:\n  - {shape: sphere, xyz: [0, 0, 1], radius: -1}\n"

@@ -92,6 +92,7 @@ ClosedLoopResult run_closed_loop(const robot::RobotModel& robot, const Scene& sc
                                                    static_cast<std::int64_t>(options.clearance_dt * 1e9));
   std::int64_t next_plan = t0;
   std::int64_t next_clear = t0;
+  std::uint64_t hash = 14695981039346656037ULL;
   double vel_sum = 0.0;
   std::int64_t vel_n = 0;
   for (int a = 0; a < na; ++a) {
@@ -149,6 +150,10 @@ ClosedLoopResult run_closed_loop(const robot::RobotModel& robot, const Scene& sc
       l.step(now_ns);
       const auto& snap = l.last_snapshot();
       q[static_cast<std::size_t>(a)] = snap.position;
+      const auto* bytes = reinterpret_cast<const unsigned char*>(snap.position.data());
+      for (std::size_t b = 0; b < sizeof(snap.position); ++b) {
+        hash = (hash ^ bytes[b]) * 1099511628211ULL;
+      }
       const auto& arm = robot.arms[static_cast<std::size_t>(a)];
       const Eigen::Vector3d e = ee_of(a).translation();
       if (cur_goal[static_cast<std::size_t>(a)] >= 0) {
@@ -181,6 +186,7 @@ ClosedLoopResult run_closed_loop(const robot::RobotModel& robot, const Scene& sc
     }
   }
   for (int a = 0; a < na; ++a) close_segment(a);
+  res.trajectory_hash = hash;
   res.mean_joint_velocity = vel_n > 0 ? vel_sum / static_cast<double>(vel_n) : 0.0;
   for (auto& l : loops) {
     res.final_state.push_back(l->state());

@@ -51,6 +51,9 @@ struct ClosedLoopResult {
   std::vector<SafetyState> final_state;
   std::vector<Reason> final_reason;
   int holds = 0;
+  // FNV-1a over the bytes of every arm's executed joint positions at every servo cycle: equal
+  // hashes = bit-identical trajectories (determinism checks across runs).
+  std::uint64_t trajectory_hash = 0;
   double success_rate() const;
   double mean_path_normalized() const;
 };

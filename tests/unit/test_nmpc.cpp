@@ -1,6 +1,7 @@
 // NMPC-MP planner (issue 3 §5): gradients against finite differences, restoration, the
 // independent check, warm vs cold iterations, parameter parsing.
 #include <cmath>
+#include <iostream>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -9,6 +10,7 @@
 #include "rt/nmpc/nmpc_planner.hpp"
 #include "tests/support/nmpc_access.hpp"
 #include "shared/robot/robot_model.hpp"
+#include "support/alloc_counter.hpp"
 
 namespace sai::rt::nmpc {
 namespace {
@@ -147,6 +149,70 @@ TEST(NmpcParams, ParsesOverridesAndRejectsBadValuesNamingFileAndField) {
   auto t = parse_nmpc_params(*typo->child("nmpc"), NmpcParams{});
   ASSERT_FALSE(t.has_value());
   EXPECT_NE(t.error().message.find("qpos"), std::string::npos) << t.error().message;
+}
+
+// Allocation (issue 20 §1), measured per part. Our own code (set-up, screening, FK, Jacobians,
+// cost, constraint assembly, the check) allocates nothing: with no obstacle there is no FCL
+// query and the whole set-up + evaluation + check counts 0. FCL's signed-distance query
+// (fcl::distance with GJK/EPA through libccd) allocates in every call, and NLopt's SLSQP inside
+// every nlopt_optimize: those counts are printed for the report, and the test fails if either
+// library stops allocating (then the planner can be proven allocation-free: tighten this test).
+TEST(NmpcAlloc, OnlyFclAndNloptAllocateInAPlanStep) {
+  auto model = load("jaco2.yaml");
+  const auto& arm = model.arms[0];
+  NmpcParams p;  // Table 4.2: ph 20, ch 10
+  p.time_budget_ms = 0;
+  NmpcPlanner planner(model, 0, p);
+  NmpcPlannerTestAccess t(planner);
+  const std::vector<double> v0(7, 0.0);
+  const GoalPose g = goal_from(arm, arm.home, {0.1, -0.2, 0.0});
+  const ObstacleSet obs = one_sphere(ee_at(arm, arm.home) + Eigen::Vector3d(0.0, -0.1, 0.0), 0.04);
+  std::vector<double> u(static_cast<std::size_t>(planner.variables()), 0.05);
+  std::vector<double> grad(u.size(), 0.0);
+  std::vector<double> cons(512, 0.0);
+  auto parts = [&](const ObstacleSet& o) {
+    test::AllocationGuard guard;
+    t.prepare(arm.home, v0, g, o, 1'000'000'000);
+    (void)t.cost(u.data(), grad.data());
+    t.constraints(u.data(), cons.data(), nullptr);
+    (void)t.max_violation(u.data());
+    double sd = 0.0;
+    (void)t.check(u.data(), sd);
+    return guard.count();
+  };
+  (void)parts(obs);  // warm-up: thread-local probes, lazily built FCL state
+  EXPECT_EQ(parts(ObstacleSet{}), 0u) << "our code allocates (no FCL query was made)";
+  const std::uint64_t with_fcl = parts(obs);
+  ASSERT_LE(t.num_constraints(), static_cast<int>(cons.size()));
+  // One FCL signed-distance query.
+  fcl::Sphered a(0.05);
+  fcl::Sphered b(0.05);
+  a.computeLocalAABB();
+  b.computeLocalAABB();
+  Eigen::Isometry3d ta = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d tb = Eigen::Isometry3d::Identity();
+  tb.translation() = Eigen::Vector3d(0.3, 0.0, 0.0);
+  Eigen::Vector3d pa;
+  Eigen::Vector3d pb;
+  std::uint64_t fcl_query = 0;
+  {
+    test::AllocationGuard guard;
+    (void)signed_distance(&a, ta, &b, tb, pa, pb);
+    fcl_query = guard.count();
+  }
+  // One SLSQP solve without obstacles: only NLopt allocates.
+  t.prepare(arm.home, v0, g, ObstacleSet{}, 1'000'000'000);
+  std::uint64_t nlopt_solve = 0;
+  {
+    test::AllocationGuard guard;
+    ASSERT_TRUE(t.solve(u.data()));
+    nlopt_solve = guard.count();
+  }
+  std::cout << "[ alloc ] set-up + evaluation + check with one sphere: " << with_fcl
+            << " (all in FCL queries); one FCL signed-distance query: " << fcl_query
+            << "; one SLSQP solve (20 evaluations, no obstacle): " << nlopt_solve << "\n";
+  EXPECT_GT(fcl_query, 0u) << "FCL no longer allocates: tighten this test";
+  EXPECT_GT(nlopt_solve, 0u) << "NLopt no longer allocates: tighten this test";
 }
 
 }  // namespace

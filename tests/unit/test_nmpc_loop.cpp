@@ -5,7 +5,10 @@
 // ends in Hold(planner-failure) without collision. Short horizons and runs keep this fast;
 // nothing here asserts timing.
 #include <cmath>
+#include <filesystem>
+#include <iostream>
 #include <random>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -36,6 +39,8 @@ struct LoopRun {
   ClosedLoopResult result;
   double mean_evals = 0;
   FailureReason last_failure = FailureReason::kNone;
+  std::string last_failure_reason;
+  int time_cap_hits = 0;
 };
 
 LoopRun run(const robot::RobotModel& robot, const Scene& scene, const NmpcParams& p) {
@@ -60,11 +65,14 @@ LoopRun run(const robot::RobotModel& robot, const Scene& scene, const NmpcParams
   ClosedLoopOptions opt;
   opt.th = p.th;
   opt.clearance_dt = 0.002;
-  opt.iterations = [](int, Planner& pl) {
-    return static_cast<NmpcPlanner&>(pl).last_stats().evaluations;
-  };
   LoopRun r;
+  opt.iterations = [&r](int, Planner& pl) {
+    const auto& st = static_cast<NmpcPlanner&>(pl).last_stats();
+    r.time_cap_hits += st.time_capped ? 1 : 0;
+    return st.evaluations;
+  };
   r.result = run_closed_loop(robot, scene, arms, now, monitor, opt);
+  r.last_failure_reason = planners[0]->failure_reason();
   double s = 0;
   for (int v : r.result.iterations) s += v;
   r.mean_evals = r.result.iterations.empty() ? 0 : s / static_cast<double>(r.result.iterations.size());
@@ -233,8 +241,52 @@ TEST(NmpcLoop, GoalInsideObstacleEndsInSafeHold) {
   EXPECT_EQ(r.result.final_state[0], SafetyState::kHold);
   EXPECT_EQ(r.result.final_reason[0], Reason::kPlannerFailure);
   EXPECT_EQ(r.last_failure, FailureReason::kGoalInCollision);
+  EXPECT_EQ(r.last_failure_reason, "goal-in-collision");
   EXPECT_GE(r.result.min_clearance_m, 0.0);
   EXPECT_FALSE(r.result.faulted);
+}
+
+// Issue 20 §1: the evaluation budget decides the trajectory, the time cap (CPU time) is only a
+// safety net. The static-obstacle scene (shortened) with its shipped parameters runs
+// bit-identically twice without the cap, and with the default cap gives the same trajectory
+// whenever no step hit it (a step could only if the VM took CPU time from the thread; then only
+// the count is reported, nothing is asserted).
+TEST(NmpcLoop, EvaluationBudgetDecidesTheTrajectoryNotTheClock) {
+  auto robot = load("jaco2.yaml");
+  const std::filesystem::path file = SAI_CONFIG_DIR "/scenes/static-obstacle.yaml";
+  auto scene = load_scene(file, robot);
+  ASSERT_TRUE(scene.has_value()) << scene.error().message;
+  auto params = NmpcPlanner::params_for(robot, &file);
+  ASSERT_TRUE(params.has_value()) << params.error().message;
+  EXPECT_GT(params->time_budget_ms, 20.0) << "the shipped cap must be a safety cap";
+  Scene s = *scene;
+  s.duration_s = 3.0;
+  NmpcParams p = *params;
+  p.time_budget_ms = 0;
+  const LoopRun a = run(robot, s, p);
+  const LoopRun b = run(robot, s, p);
+  EXPECT_EQ(a.result.trajectory_hash, b.result.trajectory_hash);
+  EXPECT_EQ(a.result.plan_failures, b.result.plan_failures);
+  EXPECT_EQ(a.time_cap_hits, 0);
+  ASSERT_FALSE(a.result.goals.empty());
+  EXPECT_GT(a.result.goals[0].length_m, 0.05);
+  const LoopRun c = run(robot, s, *params);
+  if (c.time_cap_hits == 0) {
+    EXPECT_EQ(c.result.trajectory_hash, a.result.trajectory_hash);
+  } else {
+    std::cout << "[ note ] " << c.time_cap_hits << " step(s) hit the time cap\n";
+  }
+}
+
+// A cap that every step hits is reported as such (time_capped in the step's stats).
+TEST(NmpcLoop, HittingTheTimeCapIsCounted) {
+  auto robot = load("jaco2.yaml");
+  Scene s = simple_scene(robot, {0.1, 0.2, 0.1}, 0.5);
+  NmpcParams p = fast_params();
+  p.time_budget_ms = 1e-3;  // 1 us: every solve runs past it
+  const LoopRun r = run(robot, s, p);
+  EXPECT_GT(r.result.plan_steps, 0);
+  EXPECT_EQ(r.time_cap_hits, r.result.plan_steps);
 }
 
 }  // namespace

@@ -22,6 +22,7 @@ class FailingPlanner : public Planner {
  public:
   PlanStatus plan(const PlannerInput&, Plan&) noexcept override { return PlanStatus::kFailed; }
   const char* name() const noexcept override { return "failing"; }
+  const char* failure_reason() const noexcept override { return "infeasible"; }
 };
 
 struct Closed {
@@ -158,6 +159,9 @@ TEST(PlannerThread, FailureBecomesTheHoldReason) {
   EXPECT_EQ(c.loop.state(), SafetyState::kHold);
   EXPECT_EQ(c.loop.reason(), Reason::kPlannerFailure);
   EXPECT_GT(bad.stats().failures, 10u);
+  // Why it holds (issue 20 §5): the planner's reason of its last failed step.
+  EXPECT_STREQ(bad.stats().last_failure, "infeasible");
+  EXPECT_STREQ(good.stats().last_failure, "");
 }
 
 TEST(PlannerThread, RunsAsAThreadAndCountsSteps) {
