@@ -64,7 +64,9 @@ TEST(SaiBench, RepeatsReportSuccessAndIdenticalTrajectories) {
   EXPECT_EQ(j["repeats"].get<int>(), 3);
   ASSERT_EQ(j["runs"].size(), 3u);
   EXPECT_EQ(j["repeats_succeeded"].get<int>(), 3) << out;
-  if (j["time_cap_hits"].get<int>() == 0) EXPECT_TRUE(j["identical_trajectories"].get<bool>()) << out;
+  if (j["time_cap_hits"].get<int>() == 0) {
+    EXPECT_TRUE(j["identical_trajectories"].get<bool>()) << out;
+  }
 }
 
 // A short scene (3 s, one 10 cm goal beside a sphere): NMPC-MP reaches the goal, keeps the safety
