@@ -18,7 +18,9 @@
 #include <vector>
 
 #include "host/gateway/gateway_config.hpp"
+#include "host/foxglove/foxglove_server.hpp"
 #include "host/gateway/shared_mode.hpp"
+#include "host/record/recorder.hpp"
 #include "shared/error.hpp"
 #include "shared/robot/robot_model.hpp"
 
@@ -31,6 +33,13 @@ struct GatewayOptions {
   std::filesystem::path rt_keys_dir;  // CURVE on the sai-rt link: host.key, rt.pub; empty: none
   // MODE_SHARED: skill models and config (its `config` is replaced by config.shared).
   std::optional<SharedModeOptions> shared;
+  // Recording (issue 19, docs/recording.md): the recorder behind `saictl record start|stop`
+  // (robot name and arms are filled in from the model) and, when record_dir is set, a rotating
+  // recording from start-up (sai-host --record DIR).
+  record::RecorderOptions recording;
+  std::filesystem::path record_dir;
+  // The Foxglove WebSocket server (issue 19 §2, docs/recording.md); unset: none.
+  std::optional<foxglove::FoxgloveOptions> foxglove;
 };
 
 struct GatewayStats {
@@ -55,6 +64,7 @@ class Gateway {
   void run(const std::atomic<bool>& stop);
   GatewayStats stats() const;
   std::string describe() const;  // endpoints and security, for the start-up line
+  std::uint16_t foxglove_port() const;  // 0: no Foxglove server
   // Start-up warnings (e.g. the old flat allowlist folder), for the log.
   const std::vector<std::string>& warnings() const;
 
