@@ -122,6 +122,9 @@ sai_add_test(test_motion_authority LABELS unit LIBS sai_rt sai_hal sai_shared)
 sai_add_test(test_netmon LABELS unit LIBS sai_netmon)
 sai_add_test(test_nmpc LABELS unit LIBS sai_rt sai_shared)
 sai_add_test(test_nmpc_loop LABELS unit LIBS sai_rt sai_sim sai_shared)
+# The closed-loop scene runner (planner + servo loop + sim arm on a virtual clock), shared with
+# sai-bench.
+target_sources(test_nmpc_loop PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support/closed_loop.cpp)
 sai_add_test(test_pbf_solver LABELS unit LIBS sai_liquid sai_pour sai_shared)
 sai_add_test(test_planner LABELS unit tsan LIBS sai_rt sai_hal sai_shared)
 sai_add_test(test_pour_policy LABELS unit LIBS sai_host_pour sai_shared)

@@ -7,6 +7,7 @@
 
 #include "shared/config/yaml_util.hpp"
 #include "shared/error.hpp"
+#include "shared/robot/robot_model.hpp"
 
 namespace sai::rt::nmpc {
 
@@ -27,7 +28,10 @@ struct NmpcParams {
   int ch = 10;  // control horizon (inputs), ch <= ph
   double ts = 0.2;  // s, model step t_s (the plan's dt); ph * ts = 4 s as in Fig. 4.9a
   int max_iterations = 20;   // SLSQP evaluations per plan step
-  double time_budget_ms = 8.0;  // SLSQP wall-clock cap per plan step (0: none)
+  // Safety cap of one plan step (restoration + solves; 0: none) in the planner thread's CPU time.
+  // Steps are bounded by max_iterations; a healthy step never reaches this (sai-bench counts the
+  // steps that do).
+  double time_budget_ms = 50.0;
   int restore_iterations = 40;  // feasibility restoration (eq. 4.70)
   double th = 0.02;          // m, safety distance TH
   double inner_margin = 0.01;   // m, the optimizer uses TH + inner_margin
@@ -54,5 +58,9 @@ Result<NmpcParams> parse_nmpc_params(const config::Node& node, const NmpcParams&
 Result<NmpcParams> load_nmpc_params(const std::filesystem::path& robot_yaml);
 // Range checks (names the source in messages).
 Result<void> validate(const NmpcParams& p, const std::string& source);
+// A planner's parameters: Table 4.2 defaults <- robot YAML `nmpc:` (robot.source) <- the scene's
+// `nmpc:` (if `scene` is given), validated.
+Result<NmpcParams> params_for(const robot::RobotModel& robot,
+                              const std::filesystem::path* scene = nullptr);
 
 }  // namespace sai::rt::nmpc

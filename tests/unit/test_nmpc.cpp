@@ -1,13 +1,16 @@
 // NMPC-MP planner (issue 3 §5): gradients against finite differences, restoration, the
 // independent check, warm vs cold iterations, parameter parsing.
 #include <cmath>
+#include <iostream>
 #include <random>
 
 #include <gtest/gtest.h>
 
 #include "rt/nmpc/collision_world.hpp"
 #include "rt/nmpc/nmpc_planner.hpp"
+#include "tests/support/nmpc_access.hpp"
 #include "shared/robot/robot_model.hpp"
+#include "support/alloc_counter.hpp"
 
 namespace sai::rt::nmpc {
 namespace {
@@ -52,9 +55,10 @@ TEST(NmpcGradient, CostMatchesFiniteDifferencesAtRandomU) {
     p.ph = 8;
     p.ch = 4;
     NmpcPlanner planner(model, 0, p);
+    NmpcPlannerTestAccess t(planner);
     const auto& arm = model.arms[0];
     const std::vector<double> v0(static_cast<std::size_t>(arm.chain.dof()), 0.0);
-    planner.prepare(arm.home, v0, goal_from(arm, arm.home, {0.2, -0.1, 0.1}), ObstacleSet{}, 0);
+    t.prepare(arm.home, v0, goal_from(arm, arm.home, {0.2, -0.1, 0.1}), ObstacleSet{}, 0);
     std::mt19937 rng(3);
     std::uniform_real_distribution<double> u(-0.4, 0.4);
     const int n = planner.variables();
@@ -62,14 +66,14 @@ TEST(NmpcGradient, CostMatchesFiniteDifferencesAtRandomU) {
       std::vector<double> x(static_cast<std::size_t>(n));
       for (auto& v : x) v = u(rng);
       std::vector<double> g(static_cast<std::size_t>(n));
-      planner.cost(x.data(), g.data());
+      t.cost(x.data(), g.data());
       for (int i = 0; i < n; ++i) {
         auto xp = x;
         auto xm = x;
         const double h = 1e-6;
         xp[static_cast<std::size_t>(i)] += h;
         xm[static_cast<std::size_t>(i)] -= h;
-        const double fd = (planner.cost(xp.data(), nullptr) - planner.cost(xm.data(), nullptr)) / (2 * h);
+        const double fd = (t.cost(xp.data(), nullptr) - t.cost(xm.data(), nullptr)) / (2 * h);
         EXPECT_NEAR(g[static_cast<std::size_t>(i)], fd, 1e-5 * std::max(1.0, std::abs(fd)))
             << f << " var " << i;
       }
@@ -86,6 +90,7 @@ TEST(NmpcGradient, CollisionConstraintsMatchFiniteDifferencesAtRandomU) {
   p.aggregation = Aggregation::kPair;
   p.screen_margin = 10.0;  // keep every pair
   NmpcPlanner planner(model, 0, p);
+  NmpcPlannerTestAccess t(planner);
   const std::vector<double> v0(7, 0.0);
   const Eigen::Vector3d e = ee_at(arm, arm.home);
   const ObstacleSet obs = one_sphere(e + Eigen::Vector3d(0.0, 0.0, 0.25), 0.05);
@@ -95,13 +100,13 @@ TEST(NmpcGradient, CollisionConstraintsMatchFiniteDifferencesAtRandomU) {
   for (int trial = 0; trial < 4; ++trial) {
     std::vector<double> x(static_cast<std::size_t>(7 * p.ch));
     for (auto& v : x) v = u(rng);
-    planner.prepare(arm.home, v0, goal_from(arm, arm.home, {0.1, 0.1, 0.0}), obs, 0, x);
-    const int m = planner.num_constraints();
+    t.prepare(arm.home, v0, goal_from(arm, arm.home, {0.1, 0.1, 0.0}), obs, 0, x);
+    const int m = t.num_constraints();
     ASSERT_GT(m, 0);
     const int n = planner.variables();
     std::vector<double> g(static_cast<std::size_t>(m));
     std::vector<double> jac(static_cast<std::size_t>(m * n));
-    planner.constraints(x.data(), g.data(), jac.data());
+    t.constraints(x.data(), g.data(), jac.data());
     std::vector<double> gp(static_cast<std::size_t>(m));
     std::vector<double> gm(static_cast<std::size_t>(m));
     for (int i = 0; i < n; ++i) {
@@ -110,8 +115,8 @@ TEST(NmpcGradient, CollisionConstraintsMatchFiniteDifferencesAtRandomU) {
       const double h = 1e-6;
       xp[static_cast<std::size_t>(i)] += h;
       xm[static_cast<std::size_t>(i)] -= h;
-      planner.constraints(xp.data(), gp.data(), nullptr);
-      planner.constraints(xm.data(), gm.data(), nullptr);
+      t.constraints(xp.data(), gp.data(), nullptr);
+      t.constraints(xm.data(), gm.data(), nullptr);
       for (int c = 0; c < m; ++c) {
         const double fd = (gp[static_cast<std::size_t>(c)] - gm[static_cast<std::size_t>(c)]) / (2 * h);
         // Separated pairs only (eq. 4.60 is exact there; witness points move smoothly).
@@ -146,6 +151,70 @@ TEST(NmpcParams, ParsesOverridesAndRejectsBadValuesNamingFileAndField) {
   EXPECT_NE(t.error().message.find("qpos"), std::string::npos) << t.error().message;
 }
 
+// Allocation (issue 20 §1), measured per part. Our own code (set-up, screening, FK, Jacobians,
+// cost, constraint assembly, the check) allocates nothing: with no obstacle there is no FCL
+// query and the whole set-up + evaluation + check counts 0. FCL's signed-distance query
+// (fcl::distance with GJK/EPA through libccd) allocates in every call, and NLopt's SLSQP inside
+// every nlopt_optimize: those counts are printed for the report, and the test fails if either
+// library stops allocating (then the planner can be proven allocation-free: tighten this test).
+TEST(NmpcAlloc, OnlyFclAndNloptAllocateInAPlanStep) {
+  auto model = load("jaco2.yaml");
+  const auto& arm = model.arms[0];
+  NmpcParams p;  // Table 4.2: ph 20, ch 10
+  p.time_budget_ms = 0;
+  NmpcPlanner planner(model, 0, p);
+  NmpcPlannerTestAccess t(planner);
+  const std::vector<double> v0(7, 0.0);
+  const GoalPose g = goal_from(arm, arm.home, {0.1, -0.2, 0.0});
+  const ObstacleSet obs = one_sphere(ee_at(arm, arm.home) + Eigen::Vector3d(0.0, -0.1, 0.0), 0.04);
+  std::vector<double> u(static_cast<std::size_t>(planner.variables()), 0.05);
+  std::vector<double> grad(u.size(), 0.0);
+  std::vector<double> cons(512, 0.0);
+  auto parts = [&](const ObstacleSet& o) {
+    test::AllocationGuard guard;
+    t.prepare(arm.home, v0, g, o, 1'000'000'000);
+    (void)t.cost(u.data(), grad.data());
+    t.constraints(u.data(), cons.data(), nullptr);
+    (void)t.max_violation(u.data());
+    double sd = 0.0;
+    (void)t.check(u.data(), sd);
+    return guard.count();
+  };
+  (void)parts(obs);  // warm-up: thread-local probes, lazily built FCL state
+  EXPECT_EQ(parts(ObstacleSet{}), 0u) << "our code allocates (no FCL query was made)";
+  const std::uint64_t with_fcl = parts(obs);
+  ASSERT_LE(t.num_constraints(), static_cast<int>(cons.size()));
+  // One FCL signed-distance query.
+  fcl::Sphered a(0.05);
+  fcl::Sphered b(0.05);
+  a.computeLocalAABB();
+  b.computeLocalAABB();
+  Eigen::Isometry3d ta = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d tb = Eigen::Isometry3d::Identity();
+  tb.translation() = Eigen::Vector3d(0.3, 0.0, 0.0);
+  Eigen::Vector3d pa;
+  Eigen::Vector3d pb;
+  std::uint64_t fcl_query = 0;
+  {
+    test::AllocationGuard guard;
+    (void)signed_distance(&a, ta, &b, tb, pa, pb);
+    fcl_query = guard.count();
+  }
+  // One SLSQP solve without obstacles: only NLopt allocates.
+  t.prepare(arm.home, v0, g, ObstacleSet{}, 1'000'000'000);
+  std::uint64_t nlopt_solve = 0;
+  {
+    test::AllocationGuard guard;
+    ASSERT_TRUE(t.solve(u.data()));
+    nlopt_solve = guard.count();
+  }
+  std::cout << "[ alloc ] set-up + evaluation + check with one sphere: " << with_fcl
+            << " (all in FCL queries); one FCL signed-distance query: " << fcl_query
+            << "; one SLSQP solve (20 evaluations, no obstacle): " << nlopt_solve << "\n";
+  EXPECT_GT(fcl_query, 0u) << "FCL no longer allocates: tighten this test";
+  EXPECT_GT(nlopt_solve, 0u) << "NLopt no longer allocates: tighten this test";
+}
+
 }  // namespace
 }  // namespace sai::rt::nmpc
 
@@ -164,6 +233,7 @@ void check_orientation_gradient(double angle, bool flip) {
   p.pf_pos = 0.0;
   p.r = 0.0;
   NmpcPlanner planner(model, 0, p);
+  NmpcPlannerTestAccess t(planner);
   kinematics::ChainState fk;
   arm.chain.forward(arm.home, fk);
   Eigen::Quaterniond r(fk.ee.linear() * Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitX()));
@@ -172,7 +242,7 @@ void check_orientation_gradient(double angle, bool flip) {
   g.position = {fk.ee.translation().x(), fk.ee.translation().y(), fk.ee.translation().z()};
   g.orientation = {r.w(), r.x(), r.y(), r.z()};
   const std::vector<double> v0(7, 0.0);
-  planner.prepare(arm.home, v0, g, ObstacleSet{}, 0);
+  t.prepare(arm.home, v0, g, ObstacleSet{}, 0);
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> u(-0.1, 0.1);
   const int n = planner.variables();
@@ -180,7 +250,7 @@ void check_orientation_gradient(double angle, bool flip) {
     std::vector<double> x(static_cast<std::size_t>(n));
     for (auto& v : x) v = u(rng);
     std::vector<double> gr(static_cast<std::size_t>(n));
-    const double f = planner.cost(x.data(), gr.data());
+    const double f = t.cost(x.data(), gr.data());
     EXPECT_GT(f, 0.1 * (p.ph * p.q_quat + p.pf_quat) * std::pow(std::sin(0.25 * angle), 2));
     double gnorm = 0.0;
     for (int i = 0; i < n; ++i) {
@@ -189,7 +259,7 @@ void check_orientation_gradient(double angle, bool flip) {
       const double h = 1e-6;
       xp[static_cast<std::size_t>(i)] += h;
       xm[static_cast<std::size_t>(i)] -= h;
-      const double fd = (planner.cost(xp.data(), nullptr) - planner.cost(xm.data(), nullptr)) / (2 * h);
+      const double fd = (t.cost(xp.data(), nullptr) - t.cost(xm.data(), nullptr)) / (2 * h);
       EXPECT_NEAR(gr[static_cast<std::size_t>(i)], fd, 1e-6 + 1e-5 * std::abs(fd))
           << "angle " << angle << " flip " << flip << " var " << i;
       gnorm += fd * fd;
@@ -215,12 +285,13 @@ TEST(NmpcSolve, ConvergesWithinTheEvaluationBudgetOnAnOrientationError) {
   NmpcParams p;  // Table 4.2: ph 20, ch 10, 20 evaluations
   p.time_budget_ms = 0;
   NmpcPlanner planner(model, 0, p);
+  NmpcPlannerTestAccess t(planner);
   const std::vector<double> v0(7, 0.0);
-  planner.prepare(arm.home, v0, goal_from(arm, arm.home, {0.0, 0.0, 0.0}), ObstacleSet{}, 0);
+  t.prepare(arm.home, v0, goal_from(arm, arm.home, {0.0, 0.0, 0.0}), ObstacleSet{}, 0);
   std::vector<double> u(static_cast<std::size_t>(planner.variables()));
-  ASSERT_TRUE(planner.solve(u.data()));
+  ASSERT_TRUE(t.solve(u.data()));
   std::vector<double> gr(u.size());
-  planner.cost(u.data(), gr.data());
+  t.cost(u.data(), gr.data());
   double gn = 0.0;
   for (double v : gr) gn += v * v;
   EXPECT_LT(std::sqrt(gn), 1e-2);

@@ -1,4 +1,4 @@
-#include "rt/nmpc/closed_loop.hpp"
+#include "tests/support/closed_loop.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -77,8 +77,7 @@ ClosedLoopResult run_closed_loop(const robot::RobotModel& robot, const Scene& sc
     auto& m = seg[static_cast<std::size_t>(a)];
     const Eigen::Isometry3d e = ee_of(a);
     const Eigen::Vector3d pd(g.position[0], g.position[1], g.position[2]);
-    const Eigen::Quaterniond qd(g.orientation[0], g.orientation[1], g.orientation[2],
-                                g.orientation[3]);
+    const Eigen::Quaterniond qd = math::quaternion_from_wxyz(g.orientation);
     m.pos_sq_err = (e.translation() - pd).squaredNorm();
     const Eigen::Vector3d dq = math::quaternion_error(qd, Eigen::Quaterniond(e.linear()));
     m.quat_sq_err = dq.squaredNorm();
@@ -93,6 +92,7 @@ ClosedLoopResult run_closed_loop(const robot::RobotModel& robot, const Scene& sc
                                                    static_cast<std::int64_t>(options.clearance_dt * 1e9));
   std::int64_t next_plan = t0;
   std::int64_t next_clear = t0;
+  std::uint64_t hash = 14695981039346656037ULL;
   double vel_sum = 0.0;
   std::int64_t vel_n = 0;
   for (int a = 0; a < na; ++a) {
@@ -150,6 +150,10 @@ ClosedLoopResult run_closed_loop(const robot::RobotModel& robot, const Scene& sc
       l.step(now_ns);
       const auto& snap = l.last_snapshot();
       q[static_cast<std::size_t>(a)] = snap.position;
+      const auto* bytes = reinterpret_cast<const unsigned char*>(snap.position.data());
+      for (std::size_t b = 0; b < sizeof(snap.position); ++b) {
+        hash = (hash ^ bytes[b]) * 1099511628211ULL;
+      }
       const auto& arm = robot.arms[static_cast<std::size_t>(a)];
       const Eigen::Vector3d e = ee_of(a).translation();
       if (cur_goal[static_cast<std::size_t>(a)] >= 0) {
@@ -182,6 +186,7 @@ ClosedLoopResult run_closed_loop(const robot::RobotModel& robot, const Scene& sc
     }
   }
   for (int a = 0; a < na; ++a) close_segment(a);
+  res.trajectory_hash = hash;
   res.mean_joint_velocity = vel_n > 0 ? vel_sum / static_cast<double>(vel_n) : 0.0;
   for (auto& l : loops) {
     res.final_state.push_back(l->state());
