@@ -9,7 +9,7 @@
 #   shared   -
 #   hal      shared
 #   proto    shared                              (generated sai/v1/*.pb.h are not a folder)
-#   sim      shared, hal
+#   sim      shared, hal                         exception: sim/train -> host/pour (below)
 #   rt       shared, hal, proto                  no HAL backend headers (hal/mock/, hal/socketcan/):
 #                                                backends come from the registry (hal/registry.hpp)
 #   host     shared, proto
@@ -37,6 +37,10 @@ allowed() {  # allowed FOLDER -> the folders it may include, itself included
 # FILE TARGET-FOLDER: a reviewed exception, with its reason.
 exceptions=(
   "tools/sai_canopen.cpp hal"  # the CANopen bring-up tool drives the HAL's bus code (transport, SDO, emulator) directly
+  # The PourNet trainer (sai-train, a tool, never linked by sai-rt or sai-host) writes the policy
+  # file sai-host runs and evaluates the same controllers: one definition, in host/pour/.
+  "sim/train/ppo.hpp host"
+  "sim/train/evaluate.hpp host"
 )
 is_exception() {
   local e

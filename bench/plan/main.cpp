@@ -25,6 +25,7 @@
 #include "rt/nmpc/scene.hpp"
 #include "rt/plan/rmrc_planner.hpp"
 #include "shared/config/search_path.hpp"
+#include "shared/stats/percentile.hpp"
 #include "sim/arm/sim_arm.hpp"
 #include "tests/support/closed_loop.hpp"
 
@@ -32,16 +33,6 @@ namespace {
 
 using namespace sai;
 using nlohmann::json;
-
-// Nearest-rank percentile (rank max(1, ceil(p n)) of the sorted samples), the definition of
-// LatencyHistogram and the other tools.
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double n = static_cast<double>(v.size());
-  const auto rank = static_cast<std::size_t>(std::max(1.0, std::ceil(std::clamp(p, 0.0, 1.0) * n)));
-  return v[std::min(rank, v.size()) - 1];
-}
 
 double mean(const std::vector<double>& v) {
   double s = 0;
@@ -56,9 +47,10 @@ struct Times {
 Times times_of(const std::vector<double>& ms) {
   Times t;
   t.mean = mean(ms);
-  t.p50 = percentile(ms, 0.50);
-  t.p99 = percentile(ms, 0.99);
-  t.max = ms.empty() ? 0.0 : *std::max_element(ms.begin(), ms.end());
+  const auto p = stats::summarize(ms);  // the one nearest-rank definition (shared/stats)
+  t.p50 = p.p50;
+  t.p99 = p.p99;
+  t.max = p.max;
   return t;
 }
 

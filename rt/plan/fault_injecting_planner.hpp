@@ -2,7 +2,7 @@
 // planner_fail@T[+D][:ARM], docs/safety.md "Fault campaign"). While a window is active, plan()
 // reports kFailed without calling the inner planner, exactly as a failed NMPC step does, so the
 // planner thread and the servo loop take their real failure paths. Windows count from the
-// arm's first motion, read from an atomic set by the HAL side (sim::FaultTrigger). RT-safe:
+// arm's first motion, read from an atomic set by the HAL side (hal::fault::FaultTrigger). RT-safe:
 // no allocation, no locks.
 #pragma once
 

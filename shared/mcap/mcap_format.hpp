@@ -2,10 +2,13 @@
 // writer and the reader. Internal to shared/mcap.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <string>
 #include <string_view>
+
+#include <zlib.h>
 
 namespace sai::mcap::format {
 
@@ -58,6 +61,18 @@ inline T get_le(const char* p) {
     v |= static_cast<T>(static_cast<std::uint8_t>(p[i])) << (8 * i);
   }
   return v;
+}
+
+// CRC-32 (MCAP's checksum: zlib's crc32) of b, continuing from crc; zlib takes uInt lengths, so
+// large buffers go in pieces.
+inline std::uint32_t crc32_update(std::uint32_t crc, std::string_view b) {
+  while (!b.empty()) {
+    const std::size_t n = std::min<std::size_t>(b.size(), 1u << 30);
+    crc = static_cast<std::uint32_t>(
+        ::crc32(crc, reinterpret_cast<const Bytef*>(b.data()), static_cast<uInt>(n)));
+    b.remove_prefix(n);
+  }
+  return crc;
 }
 
 }  // namespace sai::mcap::format

@@ -1,7 +1,6 @@
 #include "shared/mcap/mcap_reader.hpp"
 
 #include <lz4frame.h>
-#include <zlib.h>
 #include <zstd.h>
 
 #include <algorithm>
@@ -61,15 +60,7 @@ class Cursor {
   bool ok_ = true;
 };
 
-std::uint32_t crc32_of(std::string_view b, std::uint32_t crc = 0) {
-  while (!b.empty()) {
-    const std::size_t n = std::min<std::size_t>(b.size(), 1u << 30);
-    crc = static_cast<std::uint32_t>(
-        ::crc32(crc, reinterpret_cast<const Bytef*>(b.data()), static_cast<uInt>(n)));
-    b.remove_prefix(n);
-  }
-  return crc;
-}
+std::uint32_t crc32_of(std::string_view b) { return format::crc32_update(0, b); }
 
 Result<std::string> decompress(std::string_view compression, std::string_view in,
                                std::uint64_t size) {

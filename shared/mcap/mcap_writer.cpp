@@ -3,7 +3,6 @@
 #include <fcntl.h>
 #include <lz4frame.h>
 #include <unistd.h>
-#include <zlib.h>
 #include <zstd.h>
 
 #include <algorithm>
@@ -34,17 +33,6 @@ Result<Compression> parse_compression(std::string_view name) {
 }
 
 namespace {
-
-std::uint32_t crc32_of(std::uint32_t crc, std::string_view b) {
-  // zlib's crc32 takes uInt lengths: feed large buffers in pieces.
-  while (!b.empty()) {
-    const std::size_t n = std::min<std::size_t>(b.size(), 1u << 30);
-    crc = static_cast<std::uint32_t>(
-        ::crc32(crc, reinterpret_cast<const Bytef*>(b.data()), static_cast<uInt>(n)));
-    b.remove_prefix(n);
-  }
-  return crc;
-}
 
 Result<std::string> compress(Compression c, std::string_view in) {
   std::string out;
@@ -93,7 +81,7 @@ Result<std::unique_ptr<Writer>> Writer::open(Sink sink, WriterOptions options) {
 
 Result<void> Writer::emit(std::string_view bytes) {
   if (auto r = sink_(bytes); !r) return r;
-  data_crc_ = crc32_of(data_crc_, bytes);
+  data_crc_ = format::crc32_update(data_crc_, bytes);
   offset_ += bytes.size();
   stats_.bytes = offset_;
   return {};
@@ -188,7 +176,7 @@ Result<void> Writer::flush_chunk() {
   put_u64(c, chunk_start_ns_);
   put_u64(c, chunk_end_ns_);
   put_u64(c, chunk_.size());
-  put_u32(c, crc32_of(0, chunk_));
+  put_u32(c, format::crc32_update(0, chunk_));
   put_str(c, compression_name(options_.compression));
   put_u64(c, packed->size());
   c.append(*packed);
@@ -229,7 +217,7 @@ Result<void> Writer::add_attachment(std::string_view name, std::string_view medi
   put_str(c, media_type);
   put_u64(c, data.size());
   c.append(data);
-  put_u32(c, crc32_of(0, c));
+  put_u32(c, format::crc32_update(0, c));
   const auto rec = record(kAttachment, c);
   std::string ai;
   put_u64(ai, offset_);
@@ -286,7 +274,7 @@ Result<void> Writer::close() {
     Group g{op, offset_, 0};
     for (const auto& r : recs) {
       if (auto w = emit(r); !w) return w;
-      summary_crc = crc32_of(summary_crc, r);
+      summary_crc = format::crc32_update(summary_crc, r);
     }
     g.length = offset_ - g.start;
     groups.push_back(g);
@@ -342,7 +330,7 @@ Result<void> Writer::close() {
     put_u64(c, g.length);
     const auto rec = record(kSummaryOffset, c);
     if (auto r = emit(rec); !r) return r;
-    summary_crc = crc32_of(summary_crc, rec);
+    summary_crc = format::crc32_update(summary_crc, rec);
   }
   std::string f;
   put_u64(f, summary_start);
@@ -351,7 +339,7 @@ Result<void> Writer::close() {
   put_u8(footer, kFooter);
   put_u64(footer, 8 + 8 + 4);
   footer += f;
-  summary_crc = crc32_of(summary_crc, footer);
+  summary_crc = format::crc32_update(summary_crc, footer);
   put_u32(footer, summary_crc);
   if (auto r = emit(footer); !r) return r;
   return emit(kMagic);
