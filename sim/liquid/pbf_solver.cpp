@@ -522,7 +522,7 @@ void PbfSolver::post_velocity() {
           oy[k] = uz[k] * gx - ux[k] * gz;
           oz[k] = ux[k] * gy - uy[k] * gx;
           const float ks_raw = 4.0f * (r - d0) * (h - r) * inv_shell / rs;
-          const float ks = ok & (r > d0) ? ks_raw : 0.0f;
+          const float ks = (ok & (r > d0)) ? ks_raw : 0.0f;
           cx[k] = -ks * dx[k], cy[k] = -ks * dy[k], cz[k] = -ks * dz[k];
         }
         if (coh > 0.0f) {
