@@ -11,7 +11,11 @@ canopen:
   heartbeat_timeout_ms: 400  # consumer: no heartbeat for this long -> Fault naming the node
   boot_timeout_ms: 3000
   sdo_timeout_ms: 500
-  tpdo_miss_limit: 50        # consecutive cycles without a node's TPDOs -> Fault
+  # consecutive cycles without a node's TPDOs -> Fault. 250 (250 ms at 1 kHz) because this file
+  # is for trying the backend on a development machine, whose non-RT scheduler stalls the servo
+  # thread for tens of ms at random (a 57 ms stall faulted the arm at 50); real drives on an RT
+  # kernel: jaco2-can0.yaml keeps a tight limit.
+  tpdo_miss_limit: 250
   enable_timeout_ms: 1000
   quick_stop: estop          # drive quick stop on: estop | hold | never
   quick_stop_decel: 4.0      # rad/s^2 at the joint (0x6085)
