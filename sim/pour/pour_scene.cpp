@@ -150,18 +150,11 @@ void PourScene::track_arm() {
 }
 
 void PourScene::advance(double duration, const Eigen::Vector3d& pivot, double tilt_rad) {
-  const double dt = config_.solver.substep_s;
-  const int steps = std::max(1, static_cast<int>(std::lround(duration / dt)));
-  const Eigen::Vector3d p0 = pivot_;
-  const double a0 = tilt_;
-  for (int k = 1; k <= steps; ++k) {
-    const double s = static_cast<double>(k) / steps;
-    pivot_ = p0 + s * (pivot - p0);
-    tilt_ = a0 + s * (tilt_rad - a0);
+  interpolate_motion(duration, config_.solver.substep_s, pivot_, tilt_, pivot, tilt_rad, [&] {
     solver_.set_container_pose(src_id_, source_pose());
     solver_.substep();
     if (solver_.time() + 1e-9 >= next_sample_t_) sample_sensor();
-  }
+  });
   track_arm();
 }
 

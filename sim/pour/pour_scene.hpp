@@ -13,7 +13,9 @@
 // reports the arm's joint positions that reach it (damped least squares on the shared chain).
 #pragma once
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -27,6 +29,23 @@
 #include "sim/liquid/pbf_solver.hpp"
 
 namespace sai::sim::pour {
+
+// One motion of the source, as both pouring plants (PourScene, RomPlant) advance it: `duration`
+// cut into substeps of `dt` (at least one), pivot and tilt moved linearly from their current
+// values to the targets, `substep()` called after each increment.
+template <class Substep>
+void interpolate_motion(double duration, double dt, Eigen::Vector3d& pivot, double& tilt,
+                        const Eigen::Vector3d& to_pivot, double to_tilt, Substep&& substep) {
+  const int steps = std::max(1, static_cast<int>(std::lround(duration / dt)));
+  const Eigen::Vector3d p0 = pivot;
+  const double a0 = tilt;
+  for (int k = 1; k <= steps; ++k) {
+    const double s = static_cast<double>(k) / steps;
+    pivot = p0 + s * (to_pivot - p0);
+    tilt = a0 + s * (to_tilt - a0);
+    substep();
+  }
+}
 
 struct SceneConfig {
   liquid::SolverParams solver;

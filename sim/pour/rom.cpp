@@ -260,15 +260,8 @@ Eigen::Isometry3d RomPlant::source_pose() const {
 }
 
 void RomPlant::advance(double duration, const Eigen::Vector3d& pivot, double tilt_rad) {
-  const int steps = std::max(1, static_cast<int>(std::lround(duration / substep_s_)));
-  const Eigen::Vector3d p0 = pivot_;
-  const double a0 = tilt_;
-  for (int k = 1; k <= steps; ++k) {
-    const double s = static_cast<double>(k) / steps;
-    pivot_ = p0 + s * (pivot - p0);
-    tilt_ = a0 + s * (tilt_rad - a0);
-    substep(substep_s_);
-  }
+  interpolate_motion(duration, substep_s_, pivot_, tilt_, pivot, tilt_rad,
+                     [&] { substep(substep_s_); });
 }
 
 void RomPlant::substep(double dt) {
