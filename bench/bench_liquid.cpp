@@ -74,9 +74,8 @@ void BM_PbfPour(benchmark::State& state) {
       benchmark::Counter(psteps / kSplishSplashPsteps, benchmark::Counter::kIsRate);
   state.counters["psteps_per_s"] =
       benchmark::Counter(static_cast<double>(substeps) * particles, benchmark::Counter::kIsRate);
-  state.counters["rt_factor"] =
-      benchmark::Counter(static_cast<double>(substeps) * cfg.solver.substep_s,
-                         benchmark::Counter::kIsRate);
+  state.counters["rt_factor"] = benchmark::Counter(
+      static_cast<double>(substeps) * cfg.solver.substep_s, benchmark::Counter::kIsRate);
   state.counters["particles"] = particles;
 }
 

@@ -5,8 +5,8 @@
 #include <benchmark/benchmark.h>
 
 #include "rt/nmpc/nmpc_planner.hpp"
-#include "tests/support/nmpc_access.hpp"
 #include "shared/robot/robot_model.hpp"
+#include "tests/support/nmpc_access.hpp"
 
 namespace {
 
@@ -53,13 +53,15 @@ void prepare(rt::nmpc::NmpcPlanner& pl, std::vector<double>& u) {
   const auto& arm = f.robot.arms[0];
   u.assign(static_cast<std::size_t>(pl.variables()), 0.0);
   for (std::size_t i = 0; i < u.size(); ++i) u[i] = (i % 7 == 0) ? -0.3 : 0.05;
-  rt::nmpc::NmpcPlannerTestAccess(pl).prepare(arm.home, std::vector<double>(7, 0.0), f.goal, f.obstacles, 0, u);
+  rt::nmpc::NmpcPlannerTestAccess(pl).prepare(arm.home, std::vector<double>(7, 0.0), f.goal,
+                                              f.obstacles, 0, u);
 }
 
 void prepare_with(rt::nmpc::NmpcPlanner& pl, const std::vector<double>& u) {
   auto& f = fixture();
   const auto& arm = f.robot.arms[0];
-  rt::nmpc::NmpcPlannerTestAccess(pl).prepare(arm.home, std::vector<double>(7, 0.0), f.goal, f.obstacles, 0, u);
+  rt::nmpc::NmpcPlannerTestAccess(pl).prepare(arm.home, std::vector<double>(7, 0.0), f.goal,
+                                              f.obstacles, 0, u);
 }
 
 void BM_FkJacobiansHorizon(benchmark::State& st) {

@@ -30,7 +30,9 @@ void run_loop(benchmark::State& state, rt::ServoLoop& loop, std::int64_t& now) {
     if (i % 10 == 0) {
       sp.stamp_ns = now;
       sp.seq = i;
-      for (int j = 0; j < 7; ++j) sp.velocity[static_cast<std::size_t>(j)] = 0.2 * std::sin(1e-3 * static_cast<double>(i) + j);
+      for (int j = 0; j < 7; ++j)
+        sp.velocity[static_cast<std::size_t>(j)] =
+            0.2 * std::sin(1e-3 * static_cast<double>(i) + j);
       loop.submit_setpoint(sp);
     }
     loop.step(now);

@@ -38,7 +38,8 @@ const Setup& setup() {
     Setup out;
     const char* env = std::getenv("SAI_DATA_DIR");
     const auto dir = std::filesystem::path(env ? env : SAI_DEFAULT_DATA_DIR) / "letters2d" / "csv";
-    out.models = std::filesystem::temp_directory_path() / ("sai-bench-skills-" + std::to_string(::getpid()));
+    out.models =
+        std::filesystem::temp_directory_path() / ("sai-bench-skills-" + std::to_string(::getpid()));
     std::filesystem::create_directories(out.models);
     const auto cfg = sk::default_skill_config();
     auto files = sk::list_files(dir, ".csv");
@@ -153,10 +154,15 @@ void BM_GatewaySwitchDeadlineToFirstGoal(benchmark::State& state) {
     state.counters["p95_ms"] = stats::percentile(ms, 95.0);
     state.counters["max_ms"] = ms.back();
   }
-  state.counters["switched"] = benchmark::Counter(static_cast<double>(switched), benchmark::Counter::kAvgIterations);
-  state.counters["goal_sent"] = benchmark::Counter(static_cast<double>(sent), benchmark::Counter::kAvgIterations);
+  state.counters["switched"] =
+      benchmark::Counter(static_cast<double>(switched), benchmark::Counter::kAvgIterations);
+  state.counters["goal_sent"] =
+      benchmark::Counter(static_cast<double>(sent), benchmark::Counter::kAvgIterations);
 }
-BENCHMARK(BM_GatewaySwitchDeadlineToFirstGoal)->Unit(benchmark::kMillisecond)->UseManualTime()->Iterations(52);
+BENCHMARK(BM_GatewaySwitchDeadlineToFirstGoal)
+    ->Unit(benchmark::kMillisecond)
+    ->UseManualTime()
+    ->Iterations(52);
 
 }  // namespace
 

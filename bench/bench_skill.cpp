@@ -17,13 +17,13 @@
 
 #include <Eigen/Geometry>
 
-#include "tests/support/cpd_problems.hpp"
 #include "host/skill/arbitration.hpp"
 #include "host/skill/cpd.hpp"
 #include "host/skill/demo_io.hpp"
 #include "host/skill/hsmm.hpp"
 #include "host/skill/recognizer.hpp"
 #include "host/skill/skill_config.hpp"
+#include "tests/support/cpd_problems.hpp"
 
 namespace sk = sai::host::skill;
 
@@ -132,7 +132,8 @@ const Skills& skills() {
         t.col(0) *= 1.0 + 0.02 * i + 0.01 * n;
         demos.push_back(t);
       }
-      out.models.push_back(*sk::train_hsmm("syn" + std::to_string(i), demos, cfg.sample_period_s, cfg.hsmm));
+      out.models.push_back(
+          *sk::train_hsmm("syn" + std::to_string(i), demos, cfg.sample_period_s, cfg.hsmm));
       out.operators.push_back(demos.front());
     }
     return out;

@@ -15,10 +15,10 @@ using JointArray = std::array<double, kMaxJoints>;
 // Result of a HAL call. No exceptions and no strings on the RT path.
 enum class HalStatus : std::uint8_t {
   kOk = 0,
-  kStale,      // no new sample since the last read (stamp unchanged)
-  kTimeout,    // device did not answer in time
-  kFault,      // device reports a fault (see fault_code)
-  kDisabled,   // write refused: arm not enabled
+  kStale,     // no new sample since the last read (stamp unchanged)
+  kTimeout,   // device did not answer in time
+  kFault,     // device reports a fault (see fault_code)
+  kDisabled,  // write refused: arm not enabled
   kIoError,
 };
 
@@ -38,9 +38,9 @@ struct ArmState {
 
 struct JointVelocityCommand {
   int dof = 0;
-  JointArray velocity{};       // rad/s
-  std::int64_t stamp_ns = 0;   // when the command was computed
-  std::uint64_t seq = 0;       // servo cycle counter
+  JointArray velocity{};      // rad/s
+  std::int64_t stamp_ns = 0;  // when the command was computed
+  std::uint64_t seq = 0;      // servo cycle counter
 };
 
 struct WrenchSample {

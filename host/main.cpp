@@ -8,19 +8,19 @@
 #include <cerrno>
 #include <cmath>
 #include <csignal>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <cstdlib>
 #include <iostream>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "host/gateway/gateway.hpp"
-#include "shared/cli/cli.hpp"
 #include "proto/curve_keys.hpp"
-#include "shared/realtime/clock.hpp"
+#include "shared/cli/cli.hpp"
 #include "shared/config/search_path.hpp"
+#include "shared/realtime/clock.hpp"
 #include "shared/robot/robot_model.hpp"
 
 namespace {
@@ -36,10 +36,11 @@ int serve(int argc, const char* const* argv) {
   std::string foxglove_port, foxglove_address = "127.0.0.1";
   bool insecure = false;
   double duration = 0.0;
-  CLI::App app{"sai-host: the host server (operator gateway, Skill-CPD shared autonomy).\n"
-               "usage: sai-host [serve] --robot NAME|FILE [--insecure | --keys DIR] [options]\n"
-               "       sai-host skills train|eval ...   (Skill-CPD tools; `sai-host skills --help`)",
-               "sai-host"};
+  CLI::App app{
+      "sai-host: the host server (operator gateway, Skill-CPD shared autonomy).\n"
+      "usage: sai-host [serve] --robot NAME|FILE [--insecure | --keys DIR] [options]\n"
+      "       sai-host skills train|eval ...   (Skill-CPD tools; `sai-host skills --help`)",
+      "sai-host"};
   app.add_option("--robot", robot_file,
                  "robot model: a name (robots/NAME.yaml in the config search path) or a YAML file");
   app.add_option_function<std::string>(
@@ -69,7 +70,8 @@ int serve(int argc, const char* const* argv) {
   app.add_option("--duration", duration, "serve S seconds then exit (0 = until SIGINT / SIGTERM)")
       ->check(sai::cli::non_negative())
       ->capture_default_str();
-  app.add_option("--skills", skills_dir, "enable MODE_SHARED with the skill models DIR/*.hsmm.yaml");
+  app.add_option("--skills", skills_dir,
+                 "enable MODE_SHARED with the skill models DIR/*.hsmm.yaml");
   app.add_option("--skill-config", skill_config,
                  "Skill-CPD parameters (default skills/skill_cpd.yaml in the search path)");
   app.add_option("--policy", policy,
@@ -132,9 +134,12 @@ int serve(int argc, const char* const* argv) {
     sai::host::SharedModeOptions so;
     so.models_dir = skills_dir;
     so.skill_config = skill_config;
-    if (policy == "skill_cpd") so.policy = sai::host::skill::SharedAutonomy::kSkillCpd;
-    else if (policy == "standard") so.policy = sai::host::skill::SharedAutonomy::kStandard;
-    else if (policy == "none") so.policy = sai::host::skill::SharedAutonomy::kNone;
+    if (policy == "skill_cpd")
+      so.policy = sai::host::skill::SharedAutonomy::kSkillCpd;
+    else if (policy == "standard")
+      so.policy = sai::host::skill::SharedAutonomy::kStandard;
+    else if (policy == "none")
+      so.policy = sai::host::skill::SharedAutonomy::kNone;
     else {
       std::cerr << "sai-host: --policy: '" << policy << "' is not skill_cpd, standard or none\n";
       return 2;

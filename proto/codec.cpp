@@ -67,8 +67,8 @@ std::string first_non_finite(const google::protobuf::Message& msg) {
 
 WireResult<v1::Frame> decode(const void* data, std::size_t size, std::size_t max_bytes) {
   if (size == 0) {
-    return std::unexpected(wire_error(v1::Error::MALFORMED,
-                                      "empty message; send one serialized sai.v1.Frame per message"));
+    return std::unexpected(wire_error(
+        v1::Error::MALFORMED, "empty message; send one serialized sai.v1.Frame per message"));
   }
   if (size > max_bytes) {
     return std::unexpected(wire_error(
@@ -77,17 +77,17 @@ WireResult<v1::Frame> decode(const void* data, std::size_t size, std::size_t max
   }
   v1::Frame f;
   if (!f.ParseFromArray(data, static_cast<int>(size))) {
-    return std::unexpected(wire_error(
-        v1::Error::MALFORMED, "could not parse " + std::to_string(size) +
-                                  " bytes as sai.v1.Frame (truncated or not protobuf); "
-                                  "serialize a Frame from proto/sai/v1/sai.proto"));
+    return std::unexpected(
+        wire_error(v1::Error::MALFORMED, "could not parse " + std::to_string(size) +
+                                             " bytes as sai.v1.Frame (truncated or not protobuf); "
+                                             "serialize a Frame from proto/sai/v1/sai.proto"));
   }
   if (!f.has_header() || f.header().version() != kProtocolVersion) {
     const std::uint32_t v = f.has_header() ? f.header().version() : 0;
     return std::unexpected(wire_error(
-        v1::Error::BAD_VERSION, "protocol version " + std::to_string(v) +
-                                    " is not supported; set header.version = " +
-                                    std::to_string(kProtocolVersion)));
+        v1::Error::BAD_VERSION,
+        "protocol version " + std::to_string(v) +
+            " is not supported; set header.version = " + std::to_string(kProtocolVersion)));
   }
   if (f.body_case() == v1::Frame::BODY_NOT_SET) {
     return std::unexpected(wire_error(v1::Error::MALFORMED,
@@ -96,8 +96,8 @@ WireResult<v1::Frame> decode(const void* data, std::size_t size, std::size_t max
   }
   const std::string bad = first_non_finite(f);
   if (!bad.empty()) {
-    return std::unexpected(wire_error(v1::Error::NOT_FINITE,
-                                      "field '" + bad + "' is NaN or infinite; send finite numbers"));
+    return std::unexpected(wire_error(
+        v1::Error::NOT_FINITE, "field '" + bad + "' is NaN or infinite; send finite numbers"));
   }
   return f;
 }

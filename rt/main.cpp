@@ -122,11 +122,12 @@ Result<std::vector<double>> parse_goal(const std::string& text) {
 // message after --help.
 Step<Args> parse_args(int argc, char** argv) {
   Args a;
-  CLI::App app{"sai-rt: the real-time process; owns the robot (servo loop per arm, planner "
-               "threads, host link). Exit codes: 0 ok, 2 bad arguments or config, 3 RT set-up "
-               "refused (--rt enforce), 4 calibration failed, 5 an arm ended in Fault, 6 the "
-               "comms thread failed",
-               "sai-rt"};
+  CLI::App app{
+      "sai-rt: the real-time process; owns the robot (servo loop per arm, planner "
+      "threads, host link). Exit codes: 0 ok, 2 bad arguments or config, 3 RT set-up "
+      "refused (--rt enforce), 4 calibration failed, 5 an arm ended in Fault, 6 the "
+      "comms thread failed",
+      "sai-rt"};
   app.add_option("--robot", a.robot,
                  "robot model: a name (jaco2, panda, movo: robots/NAME.yaml in the config search "
                  "path) or a YAML file");
@@ -149,9 +150,10 @@ Step<Args> parse_args(int argc, char** argv) {
   app.add_option("--hal-config", a.hal_config,
                  "backend configuration (canopen: config/hal/*.yaml, docs/canopen.md)");
   for (const auto& [name, what] : std::vector<std::pair<std::string, std::string>>{
-           {"liquid", "sim only: the arm with the wrist F/T sensor holds a container of this "
-                      "liquid (liquids/NAME.yaml), simulated by RRS-PL in its own thread "
-                      "(docs/liquids.md \"The twin pours\"); a receiving bowl on the table"},
+           {"liquid",
+            "sim only: the arm with the wrist F/T sensor holds a container of this "
+            "liquid (liquids/NAME.yaml), simulated by RRS-PL in its own thread "
+            "(docs/liquids.md \"The twin pours\"); a receiving bowl on the table"},
            {"container", "the held container (containers/NAME.yaml; default cup)"},
            {"fill-g", "liquid in it at start (default 250 g)"}}) {
     app.add_option_function<std::string>(
@@ -201,8 +203,9 @@ Step<Args> parse_args(int argc, char** argv) {
   app.add_option("--calibrate-ft", a.calibrate_ft,
                  "drive the wrist through >= 12 static poses, fit bias, mass and centre of mass, "
                  "write FILE, and exit");
-  app.add_option("--flight-dump", a.flight_dump,
-                 "where each fault's flight recorder is dumped (PREFIX-<arm>-<UTC time>-<pid>-<n>.csv)")
+  app.add_option(
+         "--flight-dump", a.flight_dump,
+         "where each fault's flight recorder is dumped (PREFIX-<arm>-<UTC time>-<pid>-<n>.csv)")
       ->capture_default_str();
   app.add_option("--histograms", a.histograms,
                  "on exit, write every timing histogram (servo wake-up and execution, planner "
@@ -264,9 +267,9 @@ Step<Args> parse_args(int argc, char** argv) {
     a.inject.push_back(*spec);
   }
   if (a.robot.empty()) {
-    return std::unexpected(exit_with(
-        2, "--robot NAME|FILE is required (see --help); configs are searched in:\n" +
-               config::describe_search_path()));
+    return std::unexpected(
+        exit_with(2, "--robot NAME|FILE is required (see --help); configs are searched in:\n" +
+                         config::describe_search_path()));
   }
   auto robot_file = config::resolve_config("robots", a.robot);
   if (!robot_file) return std::unexpected(exit_with(2, robot_file.error().message));
@@ -277,9 +280,9 @@ Step<Args> parse_args(int argc, char** argv) {
     a.scene = scene_file->string();
   }
   if (!a.inject.empty() && a.hal != "sim" && a.hal != "mock") {
-    return std::unexpected(exit_with(
-        2, "--inject: fault injection is only for the sim and mock HALs, not '" + a.hal +
-               "' (never inject faults into a real arm)"));
+    return std::unexpected(
+        exit_with(2, "--inject: fault injection is only for the sim and mock HALs, not '" + a.hal +
+                         "' (never inject faults into a real arm)"));
   }
   if (a.hal == "canopen" && a.hal_config.empty()) {
     return std::unexpected(exit_with(
@@ -319,8 +322,9 @@ Step<Config> load_config(const Args& args) {
   c.rate = args.rate.value_or(c.model.servo.rate_hz);
   for (const auto& spec : args.inject) {
     if (!spec.arm.empty() && c.model.arm_index(spec.arm) < 0) {
-      return std::unexpected(exit_with(2, std::string("--inject ") + hal::fault::to_string(spec.kind) +
-                                              ": no arm named '" + spec.arm + "' in " + args.robot));
+      return std::unexpected(
+          exit_with(2, std::string("--inject ") + hal::fault::to_string(spec.kind) +
+                           ": no arm named '" + spec.arm + "' in " + args.robot));
     }
   }
   if (args.host_endpoint && !args.calibrate_ft && !c.model.workspace) {
@@ -332,7 +336,8 @@ Step<Config> load_config(const Args& args) {
   }
   // F/T calibration: explicit file, else the robot's, else none (compensation of bias only 0).
   std::optional<std::filesystem::path> cal_file;
-  if (args.ft_calibration) cal_file = *args.ft_calibration;
+  if (args.ft_calibration)
+    cal_file = *args.ft_calibration;
   else if (c.model.servo.ft_calibration && std::filesystem::exists(*c.model.servo.ft_calibration))
     cal_file = c.model.servo.ft_calibration;
   if (cal_file && !args.calibrate_ft) {
@@ -379,13 +384,15 @@ Step<std::vector<ArmRig>> build_arms(const Args& args, const Config& c) {
     bc.seed = args.seed;
     bc.options = args.sim_options;
     auto backend = hal::make_arm(args.hal, bc);
-    if (!backend) return std::unexpected(exit_with(2, "--hal " + args.hal + ": " + backend.error().message));
+    if (!backend)
+      return std::unexpected(exit_with(2, "--hal " + args.hal + ": " + backend.error().message));
     for (const auto& n : backend->notes) std::cerr << "sai-rt: " << n << "\n";
     const double stale_window_ms = backend->stale_window_ms;
     rig.arm = std::move(backend->arm);
     rig.ft = std::move(backend->ft);
     rig.liquid_realtime_factor = std::move(backend->liquid_realtime_factor);
-    const bool has_ft = rig.ft != nullptr && model.ft_sensor && model.ft_sensor->arm == static_cast<int>(i);
+    const bool has_ft =
+        rig.ft != nullptr && model.ft_sensor && model.ft_sensor->arm == static_cast<int>(i);
     for (const auto& spec : args.inject) {
       if (spec.arm.empty() || spec.arm == arm.name) rig.faults.push_back(spec);
     }
@@ -394,22 +401,25 @@ Step<std::vector<ArmRig>> build_arms(const Args& args, const Config& c) {
       rig.arm = std::make_unique<hal::fault::FaultInjectingArm>(std::move(rig.arm), rig.faults,
                                                                 *rig.fault_trigger);
       for (const auto& spec : rig.faults) {
-        std::cerr << "sai-rt: FAULT INJECTION on arm '" << arm.name << "': " << spec.describe() << "\n";
+        std::cerr << "sai-rt: FAULT INJECTION on arm '" << arm.name << "': " << spec.describe()
+                  << "\n";
       }
     }
     std::optional<rt::FtPipeline> pipeline;
     if (has_ft) {
-      auto pl = rt::FtPipeline::create(*model.ft_sensor, c.calibration.value_or(rt::FtCalibration{}),
-                                       model.servo.ft_filter_order, model.servo.ft_sample_hz,
-                                       model.servo.ft_cutoff_hz);
+      auto pl = rt::FtPipeline::create(
+          *model.ft_sensor, c.calibration.value_or(rt::FtCalibration{}),
+          model.servo.ft_filter_order, model.servo.ft_sample_hz, model.servo.ft_cutoff_hz);
       if (!pl) return std::unexpected(exit_with(2, "F/T filter: " + pl.error().message));
       pipeline = std::move(*pl);
     }
     auto opts = rt::ServoOptions::from_config(model.servo);
     opts.rate_hz = c.rate;
     opts.hal_stale_ms = std::max(opts.hal_stale_ms, stale_window_ms);
-    rig.loop = std::make_unique<rt::ServoLoop>(arm, opts, *rig.arm, rig.ft.get(), std::move(pipeline));
-    const std::string script = args.script.value_or(args.goal || args.host_endpoint ? "none" : "demo");
+    rig.loop =
+        std::make_unique<rt::ServoLoop>(arm, opts, *rig.arm, rig.ft.get(), std::move(pipeline));
+    const std::string script =
+        args.script.value_or(args.goal || args.host_endpoint ? "none" : "demo");
     if (!args.calibrate_ft && script != "none") {
       if (script == "demo") {
         rig.script = std::make_unique<rt::CommandScript>(rt::CommandScript::demo(arm));
@@ -435,7 +445,8 @@ Step<void> build_planners(const Args& args, const Config& c, std::vector<ArmRig>
     }
     std::filesystem::path scene_path;
     if (args.scene) scene_path = *args.scene;
-    auto np = rt::nmpc::NmpcPlanner::create(model, static_cast<int>(i), args.scene ? &scene_path : nullptr);
+    auto np = rt::nmpc::NmpcPlanner::create(model, static_cast<int>(i),
+                                            args.scene ? &scene_path : nullptr);
     if (!np) return std::unexpected(exit_with(2, np.error().message));
     if (c.scene) {
       for (const auto& g : c.scene->geometry) (*np)->add_static_geometry(g);
@@ -459,14 +470,16 @@ Step<void> build_planners(const Args& args, const Config& c, std::vector<ArmRig>
     }
     if (windows.empty()) continue;
     const hal::fault::FaultTrigger* trigger = rig.fault_trigger.get();
-    rig.planner = std::make_unique<rt::FaultInjectingPlanner>(std::move(rig.planner), std::move(windows),
-                                                              [trigger] { return trigger->t0(); });
+    rig.planner = std::make_unique<rt::FaultInjectingPlanner>(
+        std::move(rig.planner), std::move(windows), [trigger] { return trigger->t0(); });
   }
   if (args.goal) {
     int idx = 0;
     if (!args.goal_arm.empty()) {
       idx = model.arm_index(args.goal_arm);
-      if (idx < 0) return std::unexpected(exit_with(2, "--arm: no arm named '" + args.goal_arm + "' in " + args.robot));
+      if (idx < 0)
+        return std::unexpected(
+            exit_with(2, "--arm: no arm named '" + args.goal_arm + "' in " + args.robot));
     }
     const auto& arm = model.arms[static_cast<std::size_t>(idx)];
     const auto& g = *args.goal;
@@ -527,7 +540,8 @@ Step<void> start_threads(const Args& args, const Config& c, std::vector<ArmRig>&
   topts.thread = {"sai-servo", args.priority, args.cpu};
   t.servo = std::make_unique<rt::ServoThread>(loops, topts);
   auto thr = t.servo->start();
-  if (!thr) return std::unexpected(exit_with(3, "servo thread set-up failed: " + thr.error().message));
+  if (!thr)
+    return std::unexpected(exit_with(3, "servo thread set-up failed: " + thr.error().message));
   for (const auto& w : thr->warnings) std::cerr << "sai-rt: warning: " << w << "\n";
   t.servo_report = *thr;
 
@@ -536,10 +550,13 @@ Step<void> start_threads(const Args& args, const Config& c, std::vector<ArmRig>&
     rt::PlannerThreadOptions po;
     po.rate_hz = args.plan_rate;
     po.mode = c.mode;
-    po.thread = {("sai-plan-" + model.arms[i].name).substr(0, 15), args.priority > 0 ? 80 : 0, args.cpu};
-    rigs[i].planner_thread = std::make_unique<rt::PlannerThread>(*rigs[i].loop, *rigs[i].planner, po);
+    po.thread = {("sai-plan-" + model.arms[i].name).substr(0, 15), args.priority > 0 ? 80 : 0,
+                 args.cpu};
+    rigs[i].planner_thread =
+        std::make_unique<rt::PlannerThread>(*rigs[i].loop, *rigs[i].planner, po);
     auto pr = rigs[i].planner_thread->start();
-    if (!pr) return std::unexpected(exit_with(3, "planner thread set-up failed: " + pr.error().message));
+    if (!pr)
+      return std::unexpected(exit_with(3, "planner thread set-up failed: " + pr.error().message));
     for (const auto& w : pr->warnings) std::cerr << "sai-rt: warning: " << w << "\n";
   }
 
@@ -579,7 +596,8 @@ Step<void> start_threads(const Args& args, const Config& c, std::vector<ArmRig>&
   if (!cr) return std::unexpected(exit_with(2, cr.error().message));
   std::cerr << "sai-rt: serving the host on " << *args.host_endpoint
             << (args.rt_keys ? " (CURVE, admitting " + *args.rt_keys + "/host.pub only)"
-                : proto::is_loopback(*args.host_endpoint) && args.host_endpoint->rfind("tcp://", 0) == 0
+                : proto::is_loopback(*args.host_endpoint) &&
+                        args.host_endpoint->rfind("tcp://", 0) == 0
                     ? " (loopback tcp without CURVE: any local process may connect; prefer "
                       "--host or --rt-keys)"
                     : "")
@@ -595,7 +613,8 @@ void dump_faults(const Args& args, const Config& c, std::vector<ArmRig>& rigs) {
     if (!rec.frozen() || rigs[i].dumped == rec.freezes()) continue;
     rigs[i].dumped = rec.freezes();
     const auto& arm = c.model.arms[i];
-    const std::string file = rt::flight_dump_path(args.flight_dump, arm.name, rigs[i].dumped).string();
+    const std::string file =
+        rt::flight_dump_path(args.flight_dump, arm.name, rigs[i].dumped).string();
     auto r = rec.dump_csv(file, arm.chain.dof());
     const auto code = rigs[i].loop->last_snapshot().hal_fault_code;
     std::cerr << "sai-rt: arm '" << arm.name << "' faulted"
@@ -607,8 +626,9 @@ void dump_faults(const Args& args, const Config& c, std::vector<ArmRig>& rigs) {
 // Step 7, one of three drivers. Returns the exit code so far.
 int calibrate_ft(const Args& args, const Config& c, std::vector<ArmRig>& rigs) {
   const int idx = c.model.ft_sensor ? c.model.ft_sensor->arm : 0;
-  auto cal = rt::run_ft_calibration(*rigs[static_cast<std::size_t>(idx)].loop, {}, g_stop,
-                                    [](const std::string& l) { std::cerr << "sai-rt: " << l << "\n"; });
+  auto cal =
+      rt::run_ft_calibration(*rigs[static_cast<std::size_t>(idx)].loop, {}, g_stop,
+                             [](const std::string& l) { std::cerr << "sai-rt: " << l << "\n"; });
   if (!cal) {
     std::cerr << "sai-rt: " << cal.error().message << "\n";
     return 4;
@@ -618,13 +638,14 @@ int calibrate_ft(const Args& args, const Config& c, std::vector<ArmRig>& rigs) {
     std::cerr << "sai-rt: " << w.error().message << "\n";
     return 4;
   }
-  std::printf("F/T calibration (%d poses): mass %.1f g, centre of mass (%.2f, %.2f, %.2f) mm, "
-              "force bias (%.3f, %.3f, %.3f) N, torque bias (%.4f, %.4f, %.4f) Nm, "
-              "fit rms %.3f N / %.4f Nm -> %s\n",
-              cal->poses, cal->mass_kg * 1e3, cal->com_m.x() * 1e3, cal->com_m.y() * 1e3,
-              cal->com_m.z() * 1e3, cal->force_bias.x(), cal->force_bias.y(), cal->force_bias.z(),
-              cal->torque_bias.x(), cal->torque_bias.y(), cal->torque_bias.z(), cal->force_rms,
-              cal->torque_rms, args.calibrate_ft->c_str());
+  std::printf(
+      "F/T calibration (%d poses): mass %.1f g, centre of mass (%.2f, %.2f, %.2f) mm, "
+      "force bias (%.3f, %.3f, %.3f) N, torque bias (%.4f, %.4f, %.4f) Nm, "
+      "fit rms %.3f N / %.4f Nm -> %s\n",
+      cal->poses, cal->mass_kg * 1e3, cal->com_m.x() * 1e3, cal->com_m.y() * 1e3,
+      cal->com_m.z() * 1e3, cal->force_bias.x(), cal->force_bias.y(), cal->force_bias.z(),
+      cal->torque_bias.x(), cal->torque_bias.y(), cal->torque_bias.z(), cal->force_rms,
+      cal->torque_rms, args.calibrate_ft->c_str());
   return 0;
 }
 
@@ -646,7 +667,8 @@ int serve_host(const Args& args, const Config& c, std::vector<ArmRig>& rigs, rt:
 
 // Command source standing in for the host's comms thread: 100 Hz setpoints from the scripts,
 // the --goal and the scene's obstacles (as seen at the start).
-int play_script(const Args& args, const Config& c, std::vector<ArmRig>& rigs, std::int64_t t_start) {
+int play_script(const Args& args, const Config& c, std::vector<ArmRig>& rigs,
+                std::int64_t t_start) {
   std::uint64_t seq = 0;
   while (!g_stop.load()) {
     const std::int64_t now = realtime::monotonic_ns();
@@ -681,8 +703,10 @@ int play_script(const Args& args, const Config& c, std::vector<ArmRig>& rigs, st
 
 double goal_error(const robot::ArmModel& arm, const rt::ServoSnapshot& s, const rt::GoalPose& g) {
   kinematics::ChainState fk;
-  arm.chain.forward(std::span<const double>(s.position.data(), static_cast<std::size_t>(s.dof)), fk);
-  return (fk.ee.translation() - Eigen::Vector3d(g.position[0], g.position[1], g.position[2])).norm();
+  arm.chain.forward(std::span<const double>(s.position.data(), static_cast<std::size_t>(s.dof)),
+                    fk);
+  return (fk.ee.translation() - Eigen::Vector3d(g.position[0], g.position[1], g.position[2]))
+      .norm();
 }
 
 std::string fmt_summary(const realtime::LatencyHistogram::Summary& s) {
@@ -693,8 +717,9 @@ std::string fmt_summary(const realtime::LatencyHistogram::Summary& s) {
 }
 
 json json_summary(const realtime::LatencyHistogram::Summary& s) {
-  return {{"count", s.count},   {"p50_us", s.p50_us},   {"p99_us", s.p99_us},     {"p999_us", s.p999_us},
-          {"max_us", s.max_us}, {"mean_us", s.mean_us}, {"overflow", s.overflow}};
+  return {{"count", s.count},      {"p50_us", s.p50_us}, {"p99_us", s.p99_us},
+          {"p999_us", s.p999_us},  {"max_us", s.max_us}, {"mean_us", s.mean_us},
+          {"overflow", s.overflow}};
 }
 
 template <typename A>
@@ -746,19 +771,20 @@ void report(const Args& args, const Config& c, const std::vector<ArmRig>& rigs, 
            {"exec_time", json_summary(timing.exec)}};
     if (t.comms) {
       const auto cs = t.comms->stats();
-      j["comms"] = {{"frames", cs.frames}, {"rejected", cs.rejected}, {"seq_gaps", cs.seq_gaps},
-                    {"goals", cs.goals},   {"jogs", cs.jogs},         {"states", cs.states},
+      j["comms"] = {{"frames", cs.frames},
+                    {"rejected", cs.rejected},
+                    {"seq_gaps", cs.seq_gaps},
+                    {"goals", cs.goals},
+                    {"jogs", cs.jogs},
+                    {"states", cs.states},
                     {"link_losses", cs.link_losses}};
     }
     json arms = json::array();
     for (std::size_t i = 0; i < rigs.size(); ++i) {
       const auto& s = rigs[i].loop->last_snapshot();
-      json a{{"name", model.arms[i].name},
-             {"state", rt::to_string(s.state)},
-             {"reason", rt::to_string(s.reason)},
-             {"position", first_n(s.position, s.dof)},
-             {"command", first_n(s.command, s.dof)},
-             {"wrench", first_n(s.wrench, 6)}};
+      json a{{"name", model.arms[i].name},           {"state", rt::to_string(s.state)},
+             {"reason", rt::to_string(s.reason)},    {"position", first_n(s.position, s.dof)},
+             {"command", first_n(s.command, s.dof)}, {"wrench", first_n(s.wrench, 6)}};
       if (rigs[i].goal) {
         a["goal_error_m"] = goal_error(model.arms[i], s, *rigs[i].goal);
         const auto ps = rigs[i].planner_thread->stats();
@@ -782,44 +808,52 @@ void report(const Args& args, const Config& c, const std::vector<ArmRig>& rigs, 
   }
   std::printf("sai-rt: %s on %s HAL, %.0f Hz, %.2f s, %llu cycles\n", model.name.c_str(),
               args.hal.c_str(), c.rate, elapsed, static_cast<unsigned long long>(timing.cycles));
-  std::printf("  kernel PREEMPT_RT: %s   mlockall: %s   SCHED_FIFO: %s\n", proc.preempt_rt ? "yes" : "no",
-              proc.memory_locked ? "yes" : "no", t.servo_report.fifo ? "yes" : "no");
+  std::printf("  kernel PREEMPT_RT: %s   mlockall: %s   SCHED_FIFO: %s\n",
+              proc.preempt_rt ? "yes" : "no", proc.memory_locked ? "yes" : "no",
+              t.servo_report.fifo ? "yes" : "no");
   std::printf("  wake-up latency  %s\n", fmt_summary(timing.wakeup).c_str());
   std::printf("  execution time   %s\n", fmt_summary(timing.exec).c_str());
-  std::printf("  overruns (periods skipped): %llu\n", static_cast<unsigned long long>(timing.overruns));
+  std::printf("  overruns (periods skipped): %llu\n",
+              static_cast<unsigned long long>(timing.overruns));
   if (t.comms) {
     const auto cs = t.comms->stats();
-    std::printf("  host link: %llu frames (%llu rejected, %llu lost by seq), %llu goals, %llu jog "
-                "samples, %llu states published, %llu link losses\n",
-                static_cast<unsigned long long>(cs.frames), static_cast<unsigned long long>(cs.rejected),
-                static_cast<unsigned long long>(cs.seq_gaps), static_cast<unsigned long long>(cs.goals),
-                static_cast<unsigned long long>(cs.jogs), static_cast<unsigned long long>(cs.states),
-                static_cast<unsigned long long>(cs.link_losses));
+    std::printf(
+        "  host link: %llu frames (%llu rejected, %llu lost by seq), %llu goals, %llu jog "
+        "samples, %llu states published, %llu link losses\n",
+        static_cast<unsigned long long>(cs.frames), static_cast<unsigned long long>(cs.rejected),
+        static_cast<unsigned long long>(cs.seq_gaps), static_cast<unsigned long long>(cs.goals),
+        static_cast<unsigned long long>(cs.jogs), static_cast<unsigned long long>(cs.states),
+        static_cast<unsigned long long>(cs.link_losses));
   }
   for (std::size_t i = 0; i < rigs.size(); ++i) {
     const auto& s = rigs[i].loop->last_snapshot();
-    std::printf("  arm %-6s state %-8s reason %-14s q [", model.arms[i].name.c_str(), rt::to_string(s.state),
-                rt::to_string(s.reason));
-    for (int j = 0; j < s.dof; ++j) std::printf("%s%.4f", j ? ", " : "", s.position[static_cast<std::size_t>(j)]);
+    std::printf("  arm %-6s state %-8s reason %-14s q [", model.arms[i].name.c_str(),
+                rt::to_string(s.state), rt::to_string(s.reason));
+    for (int j = 0; j < s.dof; ++j)
+      std::printf("%s%.4f", j ? ", " : "", s.position[static_cast<std::size_t>(j)]);
     std::printf("] rad\n");
     if (s.hal_fault_code != 0) {
-      std::printf("           HAL fault: %s\n", rigs[i].arm->describe_fault(s.hal_fault_code).c_str());
+      std::printf("           HAL fault: %s\n",
+                  rigs[i].arm->describe_fault(s.hal_fault_code).c_str());
     }
     std::printf("           final command [");
-    for (int j = 0; j < s.dof; ++j) std::printf("%s%.1e", j ? ", " : "", s.command[static_cast<std::size_t>(j)]);
+    for (int j = 0; j < s.dof; ++j)
+      std::printf("%s%.1e", j ? ", " : "", s.command[static_cast<std::size_t>(j)]);
     std::printf("] rad/s\n");
     if (rigs[i].goal) {
       const auto ps = rigs[i].planner_thread->stats();
-      std::printf("           goal error %.2f mm; planner %s: %llu plans, %llu failures, %llu missed "
-                  "deadlines, plan time %s\n",
-                  1e3 * goal_error(model.arms[i], s, *rigs[i].goal), rigs[i].planner->name(),
-                  static_cast<unsigned long long>(ps.plans), static_cast<unsigned long long>(ps.failures),
-                  static_cast<unsigned long long>(ps.missed_deadlines),
-                  fmt_summary(rigs[i].planner_thread->plan_time().summary()).c_str());
+      std::printf(
+          "           goal error %.2f mm; planner %s: %llu plans, %llu failures, %llu missed "
+          "deadlines, plan time %s\n",
+          1e3 * goal_error(model.arms[i], s, *rigs[i].goal), rigs[i].planner->name(),
+          static_cast<unsigned long long>(ps.plans), static_cast<unsigned long long>(ps.failures),
+          static_cast<unsigned long long>(ps.missed_deadlines),
+          fmt_summary(rigs[i].planner_thread->plan_time().summary()).c_str());
     }
     if (rigs[i].ft) {
-      std::printf("           F/T external wrench (filtered) F [%.2f %.2f %.2f] N  M [%.3f %.3f %.3f] Nm\n",
-                  s.wrench[0], s.wrench[1], s.wrench[2], s.wrench[3], s.wrench[4], s.wrench[5]);
+      std::printf(
+          "           F/T external wrench (filtered) F [%.2f %.2f %.2f] N  M [%.3f %.3f %.3f] Nm\n",
+          s.wrench[0], s.wrench[1], s.wrench[2], s.wrench[3], s.wrench[4], s.wrench[5]);
     }
   }
 }
@@ -857,13 +891,17 @@ int run(const Args& args) {
   }
   const std::int64_t t_start = realtime::monotonic_ns();
   int rc = 0;
-  if (args.calibrate_ft) rc = calibrate_ft(args, c, *rigs);
-  else if (threads.comms) rc = serve_host(args, c, *rigs, *threads.comms, t_start);
-  else rc = play_script(args, c, *rigs, t_start);
+  if (args.calibrate_ft)
+    rc = calibrate_ft(args, c, *rigs);
+  else if (threads.comms)
+    rc = serve_host(args, c, *rigs, *threads.comms, t_start);
+  else
+    rc = play_script(args, c, *rigs, t_start);
   threads.stop();
   dump_faults(args, c, *rigs);
 
-  report(args, c, *rigs, threads, *proc, static_cast<double>(realtime::monotonic_ns() - t_start) * 1e-9);
+  report(args, c, *rigs, threads, *proc,
+         static_cast<double>(realtime::monotonic_ns() - t_start) * 1e-9);
   if (args.histograms) {
     if (auto w = dump_histograms(args, c, *rigs, threads, *proc); !w) {
       std::cerr << "sai-rt: " << w.error().message << "\n";

@@ -11,6 +11,8 @@ PACKAGES=(
   libzmq3-dev cppzmq-dev libprotobuf-dev protobuf-compiler python3 python3-zmq python3-protobuf
   rt-tests
   ccache
+  # scripts/lint.sh (ctest check_format): Debian 12's clang-format 14 is the tree's formatter.
+  clang-format
   # The fuzz harnesses (tests/fuzz, scripts/test.sh --fuzz, scripts/fuzz.sh): clang 16 with
   # libFuzzer and its sanitizer runtimes, OpenMP for clang (sai_liquid).
   clang-16 libclang-rt-16-dev libomp-16-dev

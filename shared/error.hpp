@@ -17,7 +17,7 @@ enum class ErrorCode {
   kPermission,       // privileges missing (RT scheduling, mlock)
   kUnsupported,      // feature not available on this system
   kTimeout,
-  kFault,            // hardware or safety fault
+  kFault,  // hardware or safety fault
   kInternal,
 };
 

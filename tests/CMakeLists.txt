@@ -264,4 +264,5 @@ add_subdirectory(deploy)
 # test on made-up violating trees.
 add_test(NAME check_layers COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check-layers.sh ${PROJECT_SOURCE_DIR})
 add_test(NAME test_check_layers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/lint/test_check_layers.sh)
-set_tests_properties(check_layers test_check_layers PROPERTIES LABELS lint TIMEOUT 180)
+add_test(NAME check_format COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/lint.sh --format)
+set_tests_properties(check_layers test_check_layers check_format PROPERTIES LABELS lint TIMEOUT 180)

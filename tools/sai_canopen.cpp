@@ -77,17 +77,19 @@ std::vector<int> node_range(const std::string& spec, const std::string& what) {
 
 Args parse(int argc, char** argv) {
   Args a;
-  CLI::App app{"sai-canopen: bring-up tool for CANopen / CiA 402 buses (docs/canopen.md).\n"
-               "commands:\n"
-               "  emulate [--nodes 1-7] [--seconds S]     emulated CiA 402 drives on IF until SIGINT (or S s)\n"
-               "  scan [--nodes 1-127] [--timeout-ms 20]  the nodes that answer SDO reads of 0x1000/0x1018\n"
-               "  nmt start|stop|preop|reset|reset-comm NODE|all\n"
-               "  sdo read NODE INDEX SUB [--string]\n"
-               "  sdo write NODE INDEX SUB VALUE [--size 1|2|4 | --string]\n"
-               "  dump [--seconds S] [--count N]          decoded frames, one per line\n"
-               "Numbers may be decimal or 0x-hex. Bring a real bus up first:\n"
-               "  ip link set can0 up type can bitrate 1000000",
-               "sai-canopen"};
+  CLI::App app{
+      "sai-canopen: bring-up tool for CANopen / CiA 402 buses (docs/canopen.md).\n"
+      "commands:\n"
+      "  emulate [--nodes 1-7] [--seconds S]     emulated CiA 402 drives on IF until SIGINT (or S "
+      "s)\n"
+      "  scan [--nodes 1-127] [--timeout-ms 20]  the nodes that answer SDO reads of 0x1000/0x1018\n"
+      "  nmt start|stop|preop|reset|reset-comm NODE|all\n"
+      "  sdo read NODE INDEX SUB [--string]\n"
+      "  sdo write NODE INDEX SUB VALUE [--size 1|2|4 | --string]\n"
+      "  dump [--seconds S] [--count N]          decoded frames, one per line\n"
+      "Numbers may be decimal or 0x-hex. Bring a real bus up first:\n"
+      "  ip link set can0 up type can bitrate 1000000",
+      "sai-canopen"};
   app.add_option("command", a.pos, "COMMAND and its arguments (see above)");
   app.add_option("--iface", a.iface,
                  "CAN interface (can0, vcan0), or 'emulator' for drives emulated in-process");

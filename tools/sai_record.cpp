@@ -46,15 +46,14 @@ class Decoder {
     if (!e.prototype) {
       pb::FileDescriptorSet set;
       if (!set.ParseFromString(m.schema->data)) {
-        return sai::make_error(sai::ErrorCode::kParse, "schema '" + m.schema->name +
-                                                           "': data is not a FileDescriptorSet");
+        return sai::make_error(sai::ErrorCode::kParse,
+                               "schema '" + m.schema->name + "': data is not a FileDescriptorSet");
       }
       e.pool = std::make_unique<pb::DescriptorPool>();
       for (const auto& f : set.file()) {
         if (e.pool->BuildFile(f) == nullptr) {
-          return sai::make_error(sai::ErrorCode::kParse, "schema '" + m.schema->name +
-                                                             "': file " + f.name() +
-                                                             " does not build");
+          return sai::make_error(sai::ErrorCode::kParse, "schema '" + m.schema->name + "': file " +
+                                                             f.name() + " does not build");
         }
       }
       const auto* d = e.pool->FindMessageTypeByName(m.schema->name);
@@ -111,7 +110,8 @@ json info_json(const sai::mcap::ScanResult& r) {
   j["compression"] = r.compression;
   j["attachments"] = json::array();
   for (const auto& a : r.attachments) {
-    j["attachments"].push_back({{"name", a.name}, {"media_type", a.media_type}, {"bytes", a.data.size()}});
+    j["attachments"].push_back(
+        {{"name", a.name}, {"media_type", a.media_type}, {"bytes", a.data.size()}});
   }
   j["metadata"] = json::object();
   for (const auto& [name, m] : r.metadata) j["metadata"][name] = m;
@@ -132,12 +132,15 @@ int cmd_info(const std::string& file, bool as_json) {
     std::cout << info_json(*r).dump(2) << "\n";
     return r->complete ? 0 : 3;
   }
-  std::printf("file:        %s (%llu bytes)\n", file.c_str(), static_cast<unsigned long long>(r->file_size));
+  std::printf("file:        %s (%llu bytes)\n", file.c_str(),
+              static_cast<unsigned long long>(r->file_size));
   std::printf("library:     %s\n", r->library.c_str());
-  std::printf("messages:    %llu in %llu chunks (%s)\n", static_cast<unsigned long long>(r->messages),
+  std::printf("messages:    %llu in %llu chunks (%s)\n",
+              static_cast<unsigned long long>(r->messages),
               static_cast<unsigned long long>(r->chunks),
               r->compression.empty() ? "uncompressed" : r->compression.c_str());
-  std::printf("time:        %llu .. %llu ns (%.3f s)\n", static_cast<unsigned long long>(r->start_ns),
+  std::printf("time:        %llu .. %llu ns (%.3f s)\n",
+              static_cast<unsigned long long>(r->start_ns),
               static_cast<unsigned long long>(r->end_ns),
               static_cast<double>(r->end_ns - r->start_ns) * 1e-9);
   std::printf("channels:\n");
@@ -149,7 +152,8 @@ int cmd_info(const std::string& file, bool as_json) {
                 s != r->schemas.end() ? s->second.name.c_str() : "-", c.message_encoding.c_str());
   }
   for (const auto& a : r->attachments) {
-    std::printf("attachment:  %s (%s, %zu bytes)\n", a.name.c_str(), a.media_type.c_str(), a.data.size());
+    std::printf("attachment:  %s (%s, %zu bytes)\n", a.name.c_str(), a.media_type.c_str(),
+                a.data.size());
   }
   if (r->complete) {
     std::printf("complete:    yes (summary, indexes and CRCs check out)\n");
@@ -167,7 +171,9 @@ int cmd_cat(const std::string& file, const std::vector<std::string>& topics, std
   std::string error;
   auto r = sai::mcap::scan(file, [&](const sai::mcap::MessageView& m) {
     if (!error.empty() || (limit > 0 && n >= limit)) return;
-    if (!topics.empty() && std::find(topics.begin(), topics.end(), m.channel->topic) == topics.end()) return;
+    if (!topics.empty() &&
+        std::find(topics.begin(), topics.end(), m.channel->topic) == topics.end())
+      return;
     auto j = dec.decode(m);
     if (!j) {
       error = j.error().message;
@@ -187,11 +193,13 @@ int cmd_cat(const std::string& file, const std::vector<std::string>& topics, std
   return 0;
 }
 
-void flatten(const json& j, const std::string& prefix, std::vector<std::pair<std::string, std::string>>& out) {
+void flatten(const json& j, const std::string& prefix,
+             std::vector<std::pair<std::string, std::string>>& out) {
   if (j.is_object()) {
     for (const auto& [k, v] : j.items()) flatten(v, prefix.empty() ? k : prefix + "." + k, out);
   } else if (j.is_array()) {
-    for (std::size_t i = 0; i < j.size(); ++i) flatten(j[i], prefix + "[" + std::to_string(i) + "]", out);
+    for (std::size_t i = 0; i < j.size(); ++i)
+      flatten(j[i], prefix + "[" + std::to_string(i) + "]", out);
   } else if (j.is_string()) {
     out.emplace_back(prefix, j.get<std::string>());
   } else {
@@ -273,7 +281,8 @@ int cmd_recover(const std::string& file, std::string out) {
   };
   std::vector<Msg> msgs;
   auto r = sai::mcap::scan(file, [&](const sai::mcap::MessageView& m) {
-    msgs.push_back({m.channel->id, m.sequence, m.log_time_ns, m.publish_time_ns, std::string(m.data)});
+    msgs.push_back(
+        {m.channel->id, m.sequence, m.log_time_ns, m.publish_time_ns, std::string(m.data)});
   });
   if (!r) return fail(r.error().message);
   if (out.empty()) out = file;
@@ -304,12 +313,15 @@ int cmd_recover(const std::string& file, std::string out) {
     if (auto x = (*w)->add_metadata(name, m); !x) return fail(x.error().message);
   }
   for (const auto& a : r->attachments) {
-    if (auto x = (*w)->add_attachment(a.name, a.media_type, a.log_time_ns, a.create_time_ns, a.data); !x) {
+    if (auto x =
+            (*w)->add_attachment(a.name, a.media_type, a.log_time_ns, a.create_time_ns, a.data);
+        !x) {
       return fail(x.error().message);
     }
   }
   for (const auto& m : msgs) {
-    if (auto x = (*w)->write_message(channel_map[m.channel], m.sequence, m.log, m.publish, m.data); !x) {
+    if (auto x = (*w)->write_message(channel_map[m.channel], m.sequence, m.log, m.publish, m.data);
+        !x) {
       return fail(x.error().message);
     }
   }
@@ -332,18 +344,26 @@ int main(int argc, char** argv) {
   std::vector<std::string> topics;
   bool as_json = false;
   std::uint64_t limit = 0;
-  auto* info = app.add_subcommand("info", "channels, message counts, time range and chunks; exit 3 when the file is incomplete");
+  auto* info = app.add_subcommand(
+      "info",
+      "channels, message counts, time range and chunks; exit 3 when the file is incomplete");
   info->add_option("file", file, "the .mcap file")->required();
-  info->add_flag("--json", as_json, "one JSON object: channels [{topic, schema, encoding, message_count}], message_count, start_ns, end_ns, chunks, ...");
-  auto* cat = app.add_subcommand("cat", "messages as JSON lines, decoded with the file's own schemas");
+  info->add_flag("--json", as_json,
+                 "one JSON object: channels [{topic, schema, encoding, message_count}], "
+                 "message_count, start_ns, end_ns, chunks, ...");
+  auto* cat =
+      app.add_subcommand("cat", "messages as JSON lines, decoded with the file's own schemas");
   cat->add_option("file", file, "the .mcap file")->required();
   cat->add_option("--topic", topics, "only these topics (repeatable)");
   cat->add_option("--limit", limit, "at most N messages (0 = all)");
-  auto* exp = app.add_subcommand("export", "one topic as CSV: log_time_ns, publish_time_ns and every field (arrays as name[i])");
+  auto* exp = app.add_subcommand(
+      "export",
+      "one topic as CSV: log_time_ns, publish_time_ns and every field (arrays as name[i])");
   exp->add_option("file", file, "the .mcap file")->required();
   exp->add_option("--topic", topic, "the topic, e.g. /sai/robot_state")->required();
   exp->add_option("--csv", csv, "output CSV file ('-' = stdout)")->required();
-  auto* rec = app.add_subcommand("recover", "rewrite a recording cut short with its summary and indexes");
+  auto* rec =
+      app.add_subcommand("recover", "rewrite a recording cut short with its summary and indexes");
   rec->add_option("file", file, "the .mcap file")->required();
   rec->add_option("-o,--output", out, "write here instead of replacing FILE (atomically)");
   CLI11_PARSE(app, argc, argv);

@@ -76,12 +76,18 @@ int fail(const Error& e) {
 
 const char* state_name(v1::SafetyState s) {
   switch (s) {
-    case v1::SAFETY_DISABLED: return "disabled";
-    case v1::SAFETY_READY: return "ready";
-    case v1::SAFETY_ENABLED: return "enabled";
-    case v1::SAFETY_HOLD: return "hold";
-    case v1::SAFETY_FAULT: return "fault";
-    default: return "?";
+    case v1::SAFETY_DISABLED:
+      return "disabled";
+    case v1::SAFETY_READY:
+      return "ready";
+    case v1::SAFETY_ENABLED:
+      return "enabled";
+    case v1::SAFETY_HOLD:
+      return "hold";
+    case v1::SAFETY_FAULT:
+      return "fault";
+    default:
+      return "?";
   }
 }
 
@@ -121,7 +127,9 @@ int cmd_status(Client& c, const Opts& o) {
   for (const auto& a : s->arms()) std::printf(" %s", a.c_str());
   std::printf("\nlease: %s%s\nrt link: %s, mode %s\n",
               s->lease_holder().empty() ? "free" : s->lease_holder().c_str(),
-              s->lease_holder().empty() ? "" : (" (" + std::to_string(s->lease_expires_in_s()) + " s left)").c_str(),
+              s->lease_holder().empty()
+                  ? ""
+                  : (" (" + std::to_string(s->lease_expires_in_s()) + " s left)").c_str(),
               s->rt_link_ok() ? "ok" : "DOWN", v1::Mode_Name(s->mode()).c_str());
   for (const auto& a : s->state().arms()) {
     std::printf("  arm %-6s %-8s reason %-16s ee (%.4f, %.4f, %.4f) m%s%s%s\n", a.arm().c_str(),
@@ -131,10 +139,11 @@ int cmd_status(Client& c, const Opts& o) {
                 a.plan_failure().empty() ? "" : "  last plan failure: ", a.plan_failure().c_str());
   }
   for (const auto& cl : s->clients()) {
-    std::printf("  client %-16s %-14s requests %llu errors %llu rate-limited %llu%s\n", cl.name().c_str(),
-                v1::Role_Name(cl.role()).c_str(), static_cast<unsigned long long>(cl.requests()),
-                static_cast<unsigned long long>(cl.errors()),
-                static_cast<unsigned long long>(cl.rate_limited()), cl.lease_holder() ? " (lease)" : "");
+    std::printf(
+        "  client %-16s %-14s requests %llu errors %llu rate-limited %llu%s\n", cl.name().c_str(),
+        v1::Role_Name(cl.role()).c_str(), static_cast<unsigned long long>(cl.requests()),
+        static_cast<unsigned long long>(cl.errors()),
+        static_cast<unsigned long long>(cl.rate_limited()), cl.lease_holder() ? " (lease)" : "");
   }
   return 0;
 }
@@ -149,7 +158,8 @@ int cmd_lease(Client& c, const Opts& o) {
     v1::Frame f;
     f.mutable_lease()->set_action(v1::LeaseRequest::RENEW);
     auto rr = c.request(f);
-    if (!rr || rr->has_error()) return fail(rr ? Error{ErrorCode::kPermission, client::describe(rr->error())} : rr.error());
+    if (!rr || rr->has_error())
+      return fail(rr ? Error{ErrorCode::kPermission, client::describe(rr->error())} : rr.error());
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }
   auto rel = c.release_lease();
@@ -221,7 +231,8 @@ int cmd_jog(Client& c, const Opts& o) {
     j->set_sample_stamp_ns(static_cast<std::uint64_t>(realtime::monotonic_ns()));
     (void)c.send_async(f);
     c.poll_replies(0);
-    if (c.last_async_error()) return fail({ErrorCode::kInvalidArgument, client::describe(*c.last_async_error())});
+    if (c.last_async_error())
+      return fail({ErrorCode::kInvalidArgument, client::describe(*c.last_async_error())});
     t += period;
     realtime::sleep_until_ns(t);
   }
@@ -253,19 +264,21 @@ int cmd_stream(Client& c, const Opts& o) {
     }
     map.center = {cv[0], cv[1], cv[2]};
   } else {
-    map.center = {a0->ee_pose().position().x(), a0->ee_pose().position().y(), a0->ee_pose().position().z()};
+    map.center = {a0->ee_pose().position().x(), a0->ee_pose().position().y(),
+                  a0->ee_pose().position().z()};
   }
   std::string file = o.pos;
   if (file.size() == 1 && std::isalpha(static_cast<unsigned char>(file[0]))) {
-    file = client::letter_file(static_cast<char>(std::toupper(static_cast<unsigned char>(file[0])))).string();
+    file = client::letter_file(static_cast<char>(std::toupper(static_cast<unsigned char>(file[0]))))
+               .string();
   }
   auto traj = client::load_trajectory(file, o.demo, map);
   if (!traj) return fail(traj.error());
   const bool shared = o.shared;
   const double drop_at = o.drop_at.value_or(-1.0);
   const double drop_for = o.drop_for.value_or(0.0);
-  if (o.drop_at.has_value() != o.drop_for.has_value() || (o.drop_at && !(drop_at >= 0.0 && drop_at < 1.0)) ||
-      drop_for < 0.0) {
+  if (o.drop_at.has_value() != o.drop_for.has_value() ||
+      (o.drop_at && !(drop_at >= 0.0 && drop_at < 1.0)) || drop_for < 0.0) {
     std::cerr << "saictl stream: --drop-at F (0 <= F < 1) and --drop-for S (S >= 0) go together\n";
     return 2;
   }
@@ -294,7 +307,9 @@ int cmd_stream(Client& c, const Opts& o) {
   const double drop_t1 = drop_t0 + drop_for;
   client::StreamMetrics metrics(arm, samples, drop_t0, drop_t1);
   std::int64_t t0 = 0;
-  auto traj_time = [&] { return t0 == 0 ? -1.0 : static_cast<double>(realtime::monotonic_ns() - t0) * 1e-9; };
+  auto traj_time = [&] {
+    return t0 == 0 ? -1.0 : static_cast<double>(realtime::monotonic_ns() - t0) * 1e-9;
+  };
   auto collect = [&] {
     c.poll_replies(0);
     while (auto f = c.next_telemetry(0)) metrics.observe(*f, traj_time());
@@ -368,18 +383,18 @@ int cmd_stream(Client& c, const Opts& o) {
   const double duration_s = static_cast<double>(t_end - t0) * 1e-9;
   if (o.json) {
     nlohmann::ordered_json j{{"file", file},
-                     {"arm", arm},
-                     {"samples", seq},
-                     {"errors", c.async_errors()},
-                     {"duration_s", duration_s},
-                     {"path_error_rms_mm", m.path_error_rms_m * 1e3},
-                     {"path_error_max_mm", m.path_error_max_m * 1e3},
-                     {"lag_error_p50_mm", m.lag_m.p50 * 1e3},
-                     {"final_error_mm", final_err * 1e3},
-                     {"state", state},
-                     {"delivery_p50_us", m.delivery_us.p50},
-                     {"delivery_p99_us", m.delivery_us.p99},
-                     {"telemetry", m.telemetry}};
+                             {"arm", arm},
+                             {"samples", seq},
+                             {"errors", c.async_errors()},
+                             {"duration_s", duration_s},
+                             {"path_error_rms_mm", m.path_error_rms_m * 1e3},
+                             {"path_error_max_mm", m.path_error_max_m * 1e3},
+                             {"lag_error_p50_mm", m.lag_m.p50 * 1e3},
+                             {"final_error_mm", final_err * 1e3},
+                             {"state", state},
+                             {"delivery_p50_us", m.delivery_us.p50},
+                             {"delivery_p99_us", m.delivery_us.p99},
+                             {"telemetry", m.telemetry}};
     if (shared || drop_t0 >= 0.0) {
       j["shared"] = shared;
       j["dropped_samples"] = dropped;
@@ -397,30 +412,33 @@ int cmd_stream(Client& c, const Opts& o) {
     }
     std::cout << j.dump() << std::endl;
   } else {
-    std::printf("stream %s -> arm %s: %zu samples in %.2f s (%llu sent, %llu error replies%s%s)\n",
-                file.c_str(), arm.c_str(), samples.size(), duration_s,
-                static_cast<unsigned long long>(seq), static_cast<unsigned long long>(c.async_errors()),
-                c.last_async_error() ? ", last: " : "",
-                c.last_async_error() ? client::describe(*c.last_async_error()).c_str() : "");
-    std::printf("  tracking error (end effector to the streamed path): rms %.2f mm, max %.2f mm; "
-                "lag behind the latest sample p50 %.2f mm; final %.2f mm (%s)\n",
-                m.path_error_rms_m * 1e3, m.path_error_max_m * 1e3, m.lag_m.p50 * 1e3,
-                final_err * 1e3, state.c_str());
-    std::printf("  latency operator sample -> sai-rt planner input: p50 %.0f us, p99 %.0f us (%zu "
-                "matched by sequence number)\n",
-                m.delivery_us.p50, m.delivery_us.p99, m.delivery_us.n);
+    std::printf(
+        "stream %s -> arm %s: %zu samples in %.2f s (%llu sent, %llu error replies%s%s)\n",
+        file.c_str(), arm.c_str(), samples.size(), duration_s, static_cast<unsigned long long>(seq),
+        static_cast<unsigned long long>(c.async_errors()), c.last_async_error() ? ", last: " : "",
+        c.last_async_error() ? client::describe(*c.last_async_error()).c_str() : "");
+    std::printf(
+        "  tracking error (end effector to the streamed path): rms %.2f mm, max %.2f mm; "
+        "lag behind the latest sample p50 %.2f mm; final %.2f mm (%s)\n",
+        m.path_error_rms_m * 1e3, m.path_error_max_m * 1e3, m.lag_m.p50 * 1e3, final_err * 1e3,
+        state.c_str());
+    std::printf(
+        "  latency operator sample -> sai-rt planner input: p50 %.0f us, p99 %.0f us (%zu "
+        "matched by sequence number)\n",
+        m.delivery_us.p50, m.delivery_us.p99, m.delivery_us.n);
     if (drop_t0 >= 0.0) {
       std::string ms;
       for (const auto& x : m.modes) ms += (ms.empty() ? "" : " -> ") + x;
-      std::printf("  dropout %.2f s at %.2f s (%llu samples not sent): end effector moved %.1f mm, "
-                  "at most %.1f mm off the path (goals: %.1f mm); largest goal step %.2f mm; modes %s; "
-                  "skill '%s'; "
-                  "switch latency %.0f us; largest goal step from a dropout to direct again %.3f "
-                  "skill units (sai-host)\n",
-                  drop_for, drop_t0, static_cast<unsigned long long>(dropped), m.drop_travel_m * 1e3,
-                  m.drop_path_error_max_m * 1e3, m.drop_goal_path_error_max_m * 1e3,
-                  m.goal_step_max_m * 1e3, ms.empty() ? "(no shared mode)" : ms.c_str(),
-                  m.skill.c_str(), m.switch_latency_max_us, m.switch_step_max);
+      std::printf(
+          "  dropout %.2f s at %.2f s (%llu samples not sent): end effector moved %.1f mm, "
+          "at most %.1f mm off the path (goals: %.1f mm); largest goal step %.2f mm; modes %s; "
+          "skill '%s'; "
+          "switch latency %.0f us; largest goal step from a dropout to direct again %.3f "
+          "skill units (sai-host)\n",
+          drop_for, drop_t0, static_cast<unsigned long long>(dropped), m.drop_travel_m * 1e3,
+          m.drop_path_error_max_m * 1e3, m.drop_goal_path_error_max_m * 1e3,
+          m.goal_step_max_m * 1e3, ms.empty() ? "(no shared mode)" : ms.c_str(), m.skill.c_str(),
+          m.switch_latency_max_us, m.switch_step_max);
     }
   }
   return 0;
@@ -448,30 +466,30 @@ int cmd_watch(Client& c, const Opts& o, bool record) {
       const auto st = google::protobuf::util::MessageToJsonString(*f, &js);
       if (!st.ok()) {
         return fail({ErrorCode::kInternal, "saictl record: telemetry frame " + std::to_string(n) +
-                                               " could not be converted to JSON (" +
-                                               st.ToString() + "); " + o.pos +
-                                               " was not written"});
+                                               " could not be converted to JSON (" + st.ToString() +
+                                               "); " + o.pos + " was not written"});
       }
       js += '\n';
       if (auto w = out->write(js); !w) {
-        return fail({w.error().code, "saictl record: " + w.error().message + "; " + o.pos +
-                                         " was not written"});
+        return fail({w.error().code,
+                     "saictl record: " + w.error().message + "; " + o.pos + " was not written"});
       }
       continue;
     }
     const auto now = realtime::monotonic_ns();
     if (f->has_timing()) {
       const auto& ts = f->timing();
-      std::printf("timing: servo %llu cycles %llu overruns; planner %llu plans %llu failures; "
-                  "rt frames %llu (%llu rejected, %llu lost); latency p50 %.0f p99 %.0f us\n",
-                  static_cast<unsigned long long>(ts.servo_cycles()),
-                  static_cast<unsigned long long>(ts.servo_overruns()),
-                  static_cast<unsigned long long>(ts.planner_plans()),
-                  static_cast<unsigned long long>(ts.planner_failures()),
-                  static_cast<unsigned long long>(ts.frames_received()),
-                  static_cast<unsigned long long>(ts.frames_rejected()),
-                  static_cast<unsigned long long>(ts.seq_gaps()), ts.command_latency().p50_us(),
-                  ts.command_latency().p99_us());
+      std::printf(
+          "timing: servo %llu cycles %llu overruns; planner %llu plans %llu failures; "
+          "rt frames %llu (%llu rejected, %llu lost); latency p50 %.0f p99 %.0f us\n",
+          static_cast<unsigned long long>(ts.servo_cycles()),
+          static_cast<unsigned long long>(ts.servo_overruns()),
+          static_cast<unsigned long long>(ts.planner_plans()),
+          static_cast<unsigned long long>(ts.planner_failures()),
+          static_cast<unsigned long long>(ts.frames_received()),
+          static_cast<unsigned long long>(ts.frames_rejected()),
+          static_cast<unsigned long long>(ts.seq_gaps()), ts.command_latency().p50_us(),
+          ts.command_latency().p99_us());
     } else if (f->has_robot_state() && now >= next_print) {
       next_print = now + 100000000;
       for (const auto& a : f->robot_state().arms()) {
@@ -479,17 +497,17 @@ int cmd_watch(Client& c, const Opts& o, bool record) {
                     a.arm().c_str(), state_name(a.state()), a.reason().c_str(),
                     a.ee_pose().position().x(), a.ee_pose().position().y(),
                     a.ee_pose().position().z(), a.wrench_size() > 2 ? a.wrench(0) : 0.0,
-                    a.wrench_size() > 2 ? a.wrench(1) : 0.0, a.wrench_size() > 2 ? a.wrench(2) : 0.0,
-                    a.plan_status().c_str(), a.plan_failure().empty() ? "" : ", last failure ",
-                    a.plan_failure().c_str());
+                    a.wrench_size() > 2 ? a.wrench(1) : 0.0,
+                    a.wrench_size() > 2 ? a.wrench(2) : 0.0, a.plan_status().c_str(),
+                    a.plan_failure().empty() ? "" : ", last failure ", a.plan_failure().c_str());
       }
     }
     std::fflush(stdout);
   }
   if (record) {
     if (auto done = out->commit(); !done) {
-      return fail({done.error().code, "saictl record: " + done.error().message + "; " + o.pos +
-                                       " was not written"});
+      return fail({done.error().code,
+                   "saictl record: " + done.error().message + "; " + o.pos + " was not written"});
     }
     std::printf("recorded %llu telemetry frames to %s\n", static_cast<unsigned long long>(n),
                 o.pos.c_str());
@@ -499,12 +517,12 @@ int cmd_watch(Client& c, const Opts& o, bool record) {
 
 // record start|stop|status, replay: requests to sai-host's recorder (issue 19 §1).
 int print_record_status(const v1::RecordStatus& s, const char* what) {
-  std::printf("%s: %s %s: %llu messages, %llu chunks, %llu bytes, %llu dropped%s%s\n", what,
-              s.recording() ? "recording" : "not recording", s.path().c_str(),
-              static_cast<unsigned long long>(s.messages()),
-              static_cast<unsigned long long>(s.chunks()), static_cast<unsigned long long>(s.bytes()),
-              static_cast<unsigned long long>(s.dropped()), s.last_error().empty() ? "" : "; error: ",
-              s.last_error().c_str());
+  std::printf(
+      "%s: %s %s: %llu messages, %llu chunks, %llu bytes, %llu dropped%s%s\n", what,
+      s.recording() ? "recording" : "not recording", s.path().c_str(),
+      static_cast<unsigned long long>(s.messages()), static_cast<unsigned long long>(s.chunks()),
+      static_cast<unsigned long long>(s.bytes()), static_cast<unsigned long long>(s.dropped()),
+      s.last_error().empty() ? "" : "; error: ", s.last_error().c_str());
   return 0;
 }
 
@@ -590,9 +608,11 @@ int cmd_bench(Client& c, const Opts& o) {
       }
       if (!f->has_robot_state()) continue;
       const auto* a = find_arm(f->robot_state(), arm);
-      if (a == nullptr || a->applied_seq() == last_applied || a->applied_sample_stamp_ns() == 0) continue;
+      if (a == nullptr || a->applied_seq() == last_applied || a->applied_sample_stamp_ns() == 0)
+        continue;
       last_applied = a->applied_seq();
-      lat_us.push_back(static_cast<double>(a->applied_stamp_ns() - a->applied_sample_stamp_ns()) * 1e-3);
+      lat_us.push_back(static_cast<double>(a->applied_stamp_ns() - a->applied_sample_stamp_ns()) *
+                       1e-3);
     }
   };
   const auto period = static_cast<std::int64_t>(1e9 / rate);
@@ -606,7 +626,8 @@ int cmd_bench(Client& c, const Opts& o) {
     j->set_arm(arm);
     // A slow sine on the last joint, well inside its limits.
     for (int k = 0; k < dof; ++k) {
-      j->add_velocity(k == dof - 1 ? 0.05 * std::sin(static_cast<double>(t - t0) * 1e-9 * 2.0) : 0.0);
+      j->add_velocity(k == dof - 1 ? 0.05 * std::sin(static_cast<double>(t - t0) * 1e-9 * 2.0)
+                                   : 0.0);
     }
     j->set_sample_seq(++seq);
     j->set_sample_stamp_ns(static_cast<std::uint64_t>(realtime::monotonic_ns()));
@@ -638,31 +659,32 @@ int cmd_bench(Client& c, const Opts& o) {
   const std::uint64_t errors = c.async_errors();
   if (o.json) {
     const nlohmann::ordered_json j{{"arm", arm},
-                           {"rate_hz", rate},
-                           {"duration_s", elapsed},
-                           {"sent", seq},
-                           {"error_replies", errors},
-                           {"rt_jogs_in_window", rt_jog},
-                           {"rt_seq_gaps", rt_gaps - rt_gaps0},
-                           {"late_sends", late},
-                           {"latency_n", p.n},
-                           {"latency_p50_us", p.p50},
-                           {"latency_p99_us", p.p99},
-                           {"latency_max_us", p.max}};
+                                   {"rate_hz", rate},
+                                   {"duration_s", elapsed},
+                                   {"sent", seq},
+                                   {"error_replies", errors},
+                                   {"rt_jogs_in_window", rt_jog},
+                                   {"rt_seq_gaps", rt_gaps - rt_gaps0},
+                                   {"late_sends", late},
+                                   {"latency_n", p.n},
+                                   {"latency_p50_us", p.p50},
+                                   {"latency_p99_us", p.p99},
+                                   {"latency_max_us", p.max}};
     std::cout << j.dump() << std::endl;
   } else {
-    std::printf("bench: %llu jog samples at %.0f Hz for %.2f s to arm %s: %llu error replies "
-                "(%s); sai-rt accepted %llu jog samples after its first statistics frame, %llu "
-                "frames lost by seq (host -> rt); %llu periods skipped by the sender (late)\n",
-                static_cast<unsigned long long>(seq), rate, elapsed, arm.c_str(),
-                static_cast<unsigned long long>(errors),
-                c.last_async_error() ? client::describe(*c.last_async_error()).c_str() : "none",
-                static_cast<unsigned long long>(rt_jog),
-                static_cast<unsigned long long>(rt_gaps - rt_gaps0),
-                static_cast<unsigned long long>(late));
-    std::printf("  end-to-end latency operator sample -> servo command applied: p50 %.0f us, p99 "
-                "%.0f us, max %.0f us (%zu samples matched by sequence number)\n",
-                p.p50, p.p99, p.max, p.n);
+    std::printf(
+        "bench: %llu jog samples at %.0f Hz for %.2f s to arm %s: %llu error replies "
+        "(%s); sai-rt accepted %llu jog samples after its first statistics frame, %llu "
+        "frames lost by seq (host -> rt); %llu periods skipped by the sender (late)\n",
+        static_cast<unsigned long long>(seq), rate, elapsed, arm.c_str(),
+        static_cast<unsigned long long>(errors),
+        c.last_async_error() ? client::describe(*c.last_async_error()).c_str() : "none",
+        static_cast<unsigned long long>(rt_jog),
+        static_cast<unsigned long long>(rt_gaps - rt_gaps0), static_cast<unsigned long long>(late));
+    std::printf(
+        "  end-to-end latency operator sample -> servo command applied: p50 %.0f us, p99 "
+        "%.0f us, max %.0f us (%zu samples matched by sequence number)\n",
+        p.p50, p.p99, p.max, p.n);
   }
   return 0;
 }
@@ -682,8 +704,7 @@ int main(int argc, char** argv) {
   app.add_option("--server-key", o.c.server_key_file,
                  "the server's public key file (default $SAI_KEYS_DIR/server.pub)");
   app.add_option("--key", o.c.key_file, "your secret key file (default $SAI_KEYS_DIR/client.key)");
-  app.add_option("--connect", o.c.endpoint,
-                 "sai-host's request address; telemetry on port + 1")
+  app.add_option("--connect", o.c.endpoint, "sai-host's request address; telemetry on port + 1")
       ->capture_default_str();
   app.add_option("--name", o.c.name, "this client's session name")->capture_default_str();
 
@@ -693,19 +714,24 @@ int main(int argc, char** argv) {
   auto* status = app.add_subcommand("status", "robot, lease and session state");
   status->add_flag("--json", o.json, "the Status message as JSON");
   auto* lease = app.add_subcommand("lease", "take the control lease, keep it, then release it");
-  lease->add_option("--hold", o.hold, "seconds to keep it (default 0)")->check(sai::cli::non_negative());
-  auto* goal = app.add_subcommand("goal", "send an end-effector goal and keep the lease until reached (5 mm)");
+  lease->add_option("--hold", o.hold, "seconds to keep it (default 0)")
+      ->check(sai::cli::non_negative());
+  auto* goal = app.add_subcommand(
+      "goal", "send an end-effector goal and keep the lease until reached (5 mm)");
   goal->add_option("pose", o.pos, "X,Y,Z[,QW,QX,QY,QZ] in the world frame (m)")->required();
   arm_opt(goal, "arm (default the first)");
-  goal->add_option("--wait", o.wait, "give up after S s (default 10)")->check(sai::cli::non_negative());
+  goal->add_option("--wait", o.wait, "give up after S s (default 10)")
+      ->check(sai::cli::non_negative());
   auto* jog = app.add_subcommand("jog", "joint-velocity jog");
   jog->add_option("velocities", o.pos, "V1,...,Vn (rad/s)")->required();
   arm_opt(jog, "arm (default the first)");
   jog->add_option("--duration", o.duration, "seconds (default 1)")->check(sai::cli::non_negative());
-  jog->add_option("--rate", o.rate, "samples per second (default 100)")->check(sai::cli::positive());
+  jog->add_option("--rate", o.rate, "samples per second (default 100)")
+      ->check(sai::cli::positive());
   auto* estop = app.add_subcommand(
-      "estop", "latch the e-stop and wait until sai-rt's state shows the latch on every arm; "
-               "exits 1 if that is not confirmed in time");
+      "estop",
+      "latch the e-stop and wait until sai-rt's state shows the latch on every arm; "
+      "exits 1 if that is not confirmed in time");
   estop->add_option("--timeout-ms", o.timeout_ms, "confirmation timeout, (0, 60000] (default 250)")
       ->check(sai::cli::finite());
   app.add_subcommand("reset", "clear the e-stop (takes the lease); never re-drives an old goal");
@@ -720,14 +746,17 @@ int main(int argc, char** argv) {
       "mapped onto a workspace plane, or a CSV t,x,y,z; prints tracking error and latency");
   stream->add_option("trajectory", o.pos, "FILE.csv or a letter A..Z")->required();
   arm_opt(stream, "arm (default the first)");
-  stream->add_option("--plane", o.plane, "workspace plane of the letter's x,y")->capture_default_str();
+  stream->add_option("--plane", o.plane, "workspace plane of the letter's x,y")
+      ->capture_default_str();
   stream->add_option("--scale", o.scale, "m per letter unit (default 0.01: 1 unit = 1 cm)")
       ->check(sai::cli::positive());
-  stream->add_option("--center", o.center, "X,Y,Z of the letter origin (default: the current end effector)");
+  stream->add_option("--center", o.center,
+                     "X,Y,Z of the letter origin (default: the current end effector)");
   stream->add_option("--demo", o.demo, "which demonstration of the letter (0-based)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  stream->add_option("--rate", o.rate, "samples per second (default 100)")->check(sai::cli::positive());
+  stream->add_option("--rate", o.rate, "samples per second (default 100)")
+      ->check(sai::cli::positive());
   stream->add_option("--settle", o.settle, "seconds holding the last sample (default 1)")
       ->check(sai::cli::non_negative());
   stream->add_flag("--shared", o.shared,
@@ -742,29 +771,35 @@ int main(int argc, char** argv) {
   watch->add_option("--duration", o.duration, "seconds (default 0: until SIGINT)")
       ->check(sai::cli::finite());
   auto* record = app.add_subcommand(
-      "record", "record FILE: write telemetry to FILE (JSON lines; FILE appears only when every "
-                "write succeeded). record start FILE.mcap | stop | status: an MCAP recording of "
-                "everything sai-host relays, written by sai-host (docs/recording.md)");
+      "record",
+      "record FILE: write telemetry to FILE (JSON lines; FILE appears only when every "
+      "write succeeded). record start FILE.mcap | stop | status: an MCAP recording of "
+      "everything sai-host relays, written by sai-host (docs/recording.md)");
   record->add_option("what", o.pos, "FILE, or start | stop | status")->required();
   record->add_option("mcap", o.mcap, "FILE.mcap (after start)");
   record->add_option("--duration", o.duration, "seconds (default 0: until SIGINT)")
       ->check(sai::cli::finite());
   auto* bench = app.add_subcommand(
-      "bench", "stream jog samples: end-to-end latency (sample sent -> servo command applied, by "
-               "sequence number) and loss");
+      "bench",
+      "stream jog samples: end-to-end latency (sample sent -> servo command applied, by "
+      "sequence number) and loss");
   arm_opt(bench, "arm (default the first)");
-  bench->add_option("--rate", o.rate, "samples per second (default 1000)")->check(sai::cli::positive());
-  bench->add_option("--duration", o.duration, "seconds (default 5)")->check(sai::cli::non_negative());
+  bench->add_option("--rate", o.rate, "samples per second (default 1000)")
+      ->check(sai::cli::positive());
+  bench->add_option("--duration", o.duration, "seconds (default 5)")
+      ->check(sai::cli::non_negative());
   bench->add_flag("--json", o.json, "the report as one JSON object");
   auto* replay = app.add_subcommand(
-      "replay", "re-publish an MCAP recording as live telemetry (observers see it as live; "
-                "takes the lease); replay --stop ends one");
+      "replay",
+      "re-publish an MCAP recording as live telemetry (observers see it as live; "
+      "takes the lease); replay --stop ends one");
   replay->add_option("file", o.pos, "FILE.mcap");
   replay->add_option("--speed", o.speed, "playback speed (default 1)")->check(sai::cli::positive());
   replay->add_flag("--stop", o.stop, "stop the replay in progress");
   auto* keygen = app.add_subcommand(
-      "keygen", "write a CURVE key pair PREFIX.key (mode 0600) / PREFIX.pub. Clients that may "
-                "operate: KEYS/clients/operators/NAME; watch-only: KEYS/clients/observers/NAME");
+      "keygen",
+      "write a CURVE key pair PREFIX.key (mode 0600) / PREFIX.pub. Clients that may "
+      "operate: KEYS/clients/operators/NAME; watch-only: KEYS/clients/observers/NAME");
   keygen->add_option("prefix", o.pos, "PREFIX")->required();
   keygen->add_flag("--force", o.force, "replace an existing pair");
   if (auto rc = sai::cli::parse(app, argc, argv)) return *rc;
@@ -778,8 +813,8 @@ int main(int argc, char** argv) {
                 kp->public_key.c_str());
     return 0;
   }
-  const bool record_control = o.command == "record" &&
-                              (o.pos == "start" || o.pos == "stop" || o.pos == "status");
+  const bool record_control =
+      o.command == "record" && (o.pos == "start" || o.pos == "stop" || o.pos == "status");
   if (o.command == "status" || o.command == "watch" ||
       (o.command == "record" && (!record_control || o.pos == "status"))) {
     o.c.role = v1::ROLE_OBSERVER;
@@ -798,7 +833,8 @@ int main(int argc, char** argv) {
   if (record_control) return cmd_record_control(cl, o);
   if (o.command == "record") {
     if (!o.mcap.empty()) {
-      std::cerr << "saictl: record takes one FILE (JSON lines), or start FILE.mcap | stop | status\n";
+      std::cerr
+          << "saictl: record takes one FILE (JSON lines), or start FILE.mcap | stop | status\n";
       return 2;
     }
     return cmd_watch(cl, o, true);

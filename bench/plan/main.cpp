@@ -55,18 +55,23 @@ Times times_of(const std::vector<double>& ms) {
 }
 
 // Failed planning steps by reason; a step cut by the time cap counts as time_cap.
-constexpr std::array<const char*, 6> kFailureKinds = {"goal_in_collision", "infeasible",
-                                                      "check_failed",      "bad_input",
-                                                      "unknown_obstacle",  "time_cap"};
+constexpr std::array<const char*, 6> kFailureKinds = {
+    "goal_in_collision", "infeasible", "check_failed", "bad_input", "unknown_obstacle", "time_cap"};
 std::size_t failure_index(rt::nmpc::FailureReason r) {
   using R = rt::nmpc::FailureReason;
   switch (r) {
-    case R::kGoalInCollision: return 0;
-    case R::kInfeasible: return 1;
-    case R::kCheckFailed: return 2;
-    case R::kBadInput: return 3;
-    case R::kUnknownObstacle: return 4;
-    case R::kNone: break;
+    case R::kGoalInCollision:
+      return 0;
+    case R::kInfeasible:
+      return 1;
+    case R::kCheckFailed:
+      return 2;
+    case R::kBadInput:
+      return 3;
+    case R::kUnknownObstacle:
+      return 4;
+    case R::kNone:
+      break;
   }
   return 1;
 }
@@ -146,7 +151,8 @@ Result<Run> run_loop(const robot::RobotModel& robot, const rt::nmpc::Scene& scen
   }
   std::vector<rt::nmpc::ClosedLoopArm> arms;
   for (int a = 0; a < na; ++a) {
-    arms.push_back({sims[static_cast<std::size_t>(a)].get(), planners[static_cast<std::size_t>(a)].get()});
+    arms.push_back(
+        {sims[static_cast<std::size_t>(a)].get(), planners[static_cast<std::size_t>(a)].get()});
   }
   rt::nmpc::ClearanceMonitor monitor(robot);
   for (const auto& g : scene.geometry) monitor.add_geometry(g);
@@ -169,10 +175,9 @@ Result<Run> run_loop(const robot::RobotModel& robot, const rt::nmpc::Scene& scen
       std::fprintf(stderr,
                    "  plan: evals %d restore %d cons %d coll %d minsd %.4f fail %s guessfeas %d "
                    "restored %d rescreened %d capped %d solve_ms %.3f\n",
-                   st.evaluations, st.restore_evaluations, st.constraints,
-                   st.collision_constraints, st.min_sd, rt::nmpc::to_string(st.failure),
-                   st.guess_feasible ? 1 : 0, st.restored ? 1 : 0, st.rescreened ? 1 : 0,
-                   st.time_capped ? 1 : 0, st.solve_ms);
+                   st.evaluations, st.restore_evaluations, st.constraints, st.collision_constraints,
+                   st.min_sd, rt::nmpc::to_string(st.failure), st.guess_feasible ? 1 : 0,
+                   st.restored ? 1 : 0, st.rescreened ? 1 : 0, st.time_capped ? 1 : 0, st.solve_ms);
     }
     return st.evaluations;
   };
@@ -181,8 +186,9 @@ Result<Run> run_loop(const robot::RobotModel& robot, const rt::nmpc::Scene& scen
     // The five slowest steps in CPU time and what they did (the maxima investigation).
     std::vector<std::size_t> idx(std::min(steps.size(), res.plan_cpu_ms.size()));
     for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
-    std::sort(idx.begin(), idx.end(),
-              [&](std::size_t x, std::size_t y) { return res.plan_cpu_ms[x] > res.plan_cpu_ms[y]; });
+    std::sort(idx.begin(), idx.end(), [&](std::size_t x, std::size_t y) {
+      return res.plan_cpu_ms[x] > res.plan_cpu_ms[y];
+    });
     for (std::size_t r = 0; r < std::min<std::size_t>(5, idx.size()); ++r) {
       const auto& st = steps[idx[r]];
       std::fprintf(stderr,
@@ -193,7 +199,8 @@ Result<Run> run_loop(const robot::RobotModel& robot, const rt::nmpc::Scene& scen
                    st.restored ? 1 : 0, st.rescreened ? 1 : 0, rt::nmpc::to_string(st.failure));
     }
     for (const auto& g : res.goals) {
-      std::fprintf(stderr, "goal arm %d: success %d straight %.3f length %.3f pos_sq %.3g quat_sq %.3g\n",
+      std::fprintf(stderr,
+                   "goal arm %d: success %d straight %.3f length %.3f pos_sq %.3g quat_sq %.3g\n",
                    g.arm, g.success ? 1 : 0, g.straight_m, g.length_m, g.pos_sq_err, g.quat_sq_err);
     }
   }
@@ -215,8 +222,8 @@ Result<Run> run_loop(const robot::RobotModel& robot, const rt::nmpc::Scene& scen
   run.faulted = res.faulted;
   for (std::size_t a = 0; a < res.final_state.size(); ++a) {
     if (a) run.final_state += ",";
-    run.final_state += std::string(rt::to_string(res.final_state[a])) + "/" +
-                       rt::to_string(res.final_reason[a]);
+    run.final_state +=
+        std::string(rt::to_string(res.final_state[a])) + "/" + rt::to_string(res.final_reason[a]);
   }
   run.trajectory_hash = res.trajectory_hash;
   return run;
@@ -303,7 +310,9 @@ std::string hex(std::uint64_t h) {
 }
 
 json to_json(const Summary& x) {
-  auto t = [](const Times& v) { return json{{"mean", v.mean}, {"p50", v.p50}, {"p99", v.p99}, {"max", v.max}}; };
+  auto t = [](const Times& v) {
+    return json{{"mean", v.mean}, {"p50", v.p50}, {"p99", v.p99}, {"max", v.max}};
+  };
   json failures = json::object();
   for (std::size_t k = 0; k < kFailureKinds.size(); ++k) failures[kFailureKinds[k]] = x.by_kind[k];
   json j = {{"method", x.method},
@@ -367,7 +376,8 @@ void print_table(const rt::nmpc::Scene& scene, const Summary& s, const Summary* 
   };
   std::printf("scene %s (task %s), method %s, %d repeat(s)\n", scene.name.c_str(),
               scene.task.c_str(), s.method.c_str(), s.repeats);
-  std::printf("%-28s %14s %14s%s\n", "metric", "ours", "paper", rrt ? "     rrtconnect  ours/rrt" : "");
+  std::printf("%-28s %14s %14s%s\n", "metric", "ours", "paper",
+              rrt ? "     rrtconnect  ours/rrt" : "");
   auto row = [&](const char* name, double v, const char* pk, double rv) {
     std::printf("%-28s %14.5g %14s", name, v, paper(pk).c_str());
     if (rrt) std::printf(" %14.5g %9.3g", rv, rv != 0 ? v / rv : 0.0);
@@ -388,7 +398,9 @@ void print_table(const rt::nmpc::Scene& scene, const Summary& s, const Summary* 
   row("min clearance (sd - TH, m)", s.min_clearance, "-", rrt ? rrt->min_clearance : 0);
   row("SQP evaluations / step", s.iterations, "-", 0);
   std::printf("repeats succeeded %d/%d%s\n", s.repeats_succeeded, s.repeats,
-              s.runs.size() > 1 ? (s.identical ? ", identical trajectories" : ", trajectories differ") : "");
+              s.runs.size() > 1
+                  ? (s.identical ? ", identical trajectories" : ", trajectories differ")
+                  : "");
   std::printf("plan steps %d, failures %d (", s.plan_steps, s.failures);
   for (std::size_t k = 0; k < kFailureKinds.size(); ++k) {
     std::printf("%s%s %d", k ? ", " : "", kFailureKinds[k], s.by_kind[k]);
@@ -421,7 +433,8 @@ int plan_command(Options o) {
       return 2;
     }
     if (!r->has_value()) {
-      std::fprintf(stderr, "sai-bench: %s: no robot: field; pass --robot FILE\n", scene_file.c_str());
+      std::fprintf(stderr, "sai-bench: %s: no robot: field; pass --robot FILE\n",
+                   scene_file.c_str());
       return 2;
     }
     robot_file = r->value().string();
@@ -486,11 +499,13 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"rrtconnect"}));
   plan->add_option("--threads", o.threads, "NMPC evaluation threads (default: the parameters')")
       ->check(CLI::Range(1, 64));
-  plan->add_option("--iterations", o.iterations, "SLSQP evaluations per step (default: the parameters')")
+  plan->add_option("--iterations", o.iterations,
+                   "SLSQP evaluations per step (default: the parameters')")
       ->check(CLI::Range(1, 10000));
-  auto* rep = plan->add_option("--repeats", o.repeats,
-                               "closed-loop repeats (default 1); RRT-Connect plans per goal (default 5)")
-                  ->check(CLI::Range(1, 1000));
+  auto* rep =
+      plan->add_option("--repeats", o.repeats,
+                       "closed-loop repeats (default 1); RRT-Connect plans per goal (default 5)")
+          ->check(CLI::Range(1, 1000));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

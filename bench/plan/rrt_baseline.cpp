@@ -155,7 +155,8 @@ std::vector<RrtGoalResult> run_rrtconnect(const robot::RobotModel& robot,
         arm.chain.forward(qg, fk);
         r.pos_sq_err = (fk.ee.translation() - pd).squaredNorm();
         const Eigen::Quaterniond qd = math::quaternion_from_wxyz(sg.pose.orientation);
-        r.quat_sq_err = math::quaternion_error(qd, Eigen::Quaterniond(fk.ee.linear())).squaredNorm();
+        r.quat_sq_err =
+            math::quaternion_error(qd, Eigen::Quaterniond(fk.ee.linear())).squaredNorm();
         r.min_clearance_m = minc;
         r.success = true;
         qs = qg;

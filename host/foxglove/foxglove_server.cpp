@@ -165,7 +165,8 @@ struct Session : std::enable_shared_from_this<Session> {
           subs[id] = ch;
         }
       }
-    } else if (op == "unsubscribe" && j.contains("subscriptionIds") && j["subscriptionIds"].is_array()) {
+    } else if (op == "unsubscribe" && j.contains("subscriptionIds") &&
+               j["subscriptionIds"].is_array()) {
       for (const auto& id : j["subscriptionIds"]) {
         if (id.is_number_unsigned()) subs.erase(id.get<std::uint32_t>());
       }
@@ -193,8 +194,10 @@ struct Session : std::enable_shared_from_this<Session> {
       }
       if (!self->out.front().first) self->im.sent.fetch_add(1, std::memory_order_relaxed);
       self->out.pop_front();
-      if (self->out.empty()) self->writing = false;
-      else self->write_next();
+      if (self->out.empty())
+        self->writing = false;
+      else
+        self->write_next();
     });
   }
 };
@@ -301,7 +304,7 @@ Result<std::unique_ptr<FoxgloveServer>> FoxgloveServer::start(const FoxgloveOpti
                          {"supportedEncodings", json::array()},
                          {"metadata", {{"robot", model.name}}},
                          {"sessionId", std::to_string(realtime::monotonic_ns())}}
-                       .dump();
+                        .dump();
   beast::error_code ec;
   const auto addr = net::ip::make_address(options.address, ec);
   if (ec) {
@@ -316,7 +319,8 @@ Result<std::unique_ptr<FoxgloveServer>> FoxgloveServer::start(const FoxgloveOpti
   if (ec) {
     return make_error(ErrorCode::kIo, "Foxglove WebSocket server: cannot listen on " +
                                           options.address + ":" + std::to_string(options.port) +
-                                          " (" + ec.message() + "); choose another --foxglove-port");
+                                          " (" + ec.message() +
+                                          "); choose another --foxglove-port");
   }
   im->port = im->acceptor.local_endpoint(ec).port();
   auto* p = im.get();
@@ -335,7 +339,8 @@ FoxgloveServer::~FoxgloveServer() {
     beast::error_code ec;
     p->acceptor.close(ec);
     p->timer.cancel();
-    for (const auto& s : std::vector<std::shared_ptr<Session>>(p->sessions.begin(), p->sessions.end())) {
+    for (const auto& s :
+         std::vector<std::shared_ptr<Session>>(p->sessions.begin(), p->sessions.end())) {
       s->close();
     }
     p->io.stop();

@@ -5,8 +5,9 @@
 //   /sai/robot_state  sai.v1.RobotState   joint states, end-effector poses, wrench, goals
 //   /sai/timing       sai.v1.TimingStats
 //   /sai/skill_status sai.v1.SkillStatus
-//   /tf               foxglove.FrameTransforms  world -> <arm>/link0 -> ... <arm>/link<dof> -> <arm>/ee
-//   /sai/scene        foxglove.SceneUpdate      the arms' collision capsules (cylinder + two
+//   /tf               foxglove.FrameTransforms  world -> <arm>/link0 -> ... <arm>/link<dof> ->
+//   <arm>/ee /sai/scene        foxglove.SceneUpdate      the arms' collision capsules (cylinder +
+//   two
 //                                               spheres each) and the obstacles operators set
 // Clients subscribe / unsubscribe by channel id; each message goes out as a binary frame
 // (opcode 1, subscription id, log time ns, payload). The gateway thread only copies a frame into
@@ -28,17 +29,17 @@ namespace sai::host::foxglove {
 
 struct FoxgloveOptions {
   std::string address = "127.0.0.1";
-  std::uint16_t port = 8765;           // 0: an ephemeral port (port() tells which)
-  std::size_t queue_capacity = 4096;   // frames from the gateway waiting for the server thread
-  std::size_t client_queue = 512;      // messages waiting per client
-  double scene_rate_hz = 10.0;         // /tf and /sai/scene from robot states, at most this often
+  std::uint16_t port = 8765;          // 0: an ephemeral port (port() tells which)
+  std::size_t queue_capacity = 4096;  // frames from the gateway waiting for the server thread
+  std::size_t client_queue = 512;     // messages waiting per client
+  double scene_rate_hz = 10.0;        // /tf and /sai/scene from robot states, at most this often
 };
 
 struct FoxgloveStats {
-  std::uint64_t clients = 0;          // connected now
+  std::uint64_t clients = 0;  // connected now
   std::uint64_t messages_sent = 0;
-  std::uint64_t dropped_ingest = 0;   // publish() while the queue was full
-  std::uint64_t dropped_client = 0;   // a client's send queue was full
+  std::uint64_t dropped_ingest = 0;  // publish() while the queue was full
+  std::uint64_t dropped_client = 0;  // a client's send queue was full
 };
 
 class FoxgloveServer {

@@ -16,7 +16,6 @@ void add_file(const google::protobuf::FileDescriptor* f, std::set<std::string>& 
   f->CopyTo(set.add_file());
 }
 
-
 void set_stamp(google::protobuf::Timestamp* t, std::int64_t ns) {
   t->set_seconds(ns / 1'000'000'000);
   t->set_nanos(static_cast<std::int32_t>(ns % 1'000'000'000));
@@ -46,7 +45,8 @@ void add_capsule(::foxglove::SceneEntity* e, const Eigen::Vector3d& p0, const Ei
   const double len = d.norm();
   if (len > 1e-9) {
     auto* cyl = e->add_cylinders();
-    const Eigen::Quaterniond q = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), d / len);
+    const Eigen::Quaterniond q =
+        Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), d / len);
     set_pose(cyl->mutable_pose(), 0.5 * (p0 + p1), q);
     cyl->mutable_size()->set_x(2 * r);
     cyl->mutable_size()->set_y(2 * r);
@@ -83,14 +83,15 @@ void SceneBuilder::set_obstacles(const v1::ObstacleSet& set) {
   obstacles_[set.arm()] = set;
 }
 
-bool SceneBuilder::build(const v1::RobotState& rs, std::int64_t log_ns, ::foxglove::FrameTransforms& tf_out,
-                         ::foxglove::SceneUpdate& scene_out) {
+bool SceneBuilder::build(const v1::RobotState& rs, std::int64_t log_ns,
+                         ::foxglove::FrameTransforms& tf_out, ::foxglove::SceneUpdate& scene_out) {
   ::foxglove::FrameTransforms tf;
   ::foxglove::SceneUpdate scene;
   bool any = false;
   scene.add_deletions()->set_type(::foxglove::SceneEntityDeletion::ALL);
   set_stamp(scene.mutable_deletions(0)->mutable_timestamp(), log_ns);
-  auto add_tf = [&](const std::string& parent, const std::string& child, const Eigen::Isometry3d& T) {
+  auto add_tf = [&](const std::string& parent, const std::string& child,
+                    const Eigen::Isometry3d& T) {
     auto* t = tf.add_transforms();
     set_stamp(t->mutable_timestamp(), log_ns);
     t->set_parent_frame_id(parent);
@@ -112,11 +113,13 @@ bool SceneBuilder::build(const v1::RobotState& rs, std::int64_t log_ns, ::foxglo
     if (a.position_size() != dof) continue;
     any = true;
     auto& st = fk_[static_cast<std::size_t>(idx)];
-    arm.chain.forward(std::span<const double>(a.position().data(), static_cast<std::size_t>(dof)), st);
+    arm.chain.forward(std::span<const double>(a.position().data(), static_cast<std::size_t>(dof)),
+                      st);
     add_tf("world", a.arm() + "/link0", st.link[0]);
     for (int i = 1; i <= dof; ++i) {
       add_tf(a.arm() + "/link" + std::to_string(i - 1), a.arm() + "/link" + std::to_string(i),
-             st.link[static_cast<std::size_t>(i - 1)].inverse() * st.link[static_cast<std::size_t>(i)]);
+             st.link[static_cast<std::size_t>(i - 1)].inverse() *
+                 st.link[static_cast<std::size_t>(i)]);
     }
     add_tf(a.arm() + "/link" + std::to_string(dof), a.arm() + "/ee",
            st.link[static_cast<std::size_t>(dof)].inverse() * st.ee);

@@ -30,7 +30,7 @@ struct Gateway::Impl {
   std::vector<std::string> warnings;
   std::uint64_t rt_seq = 0;
   GatewayStats stats;
-  std::map<std::string, bool> delimited;  // per client id: REQ-style empty delimiter frame
+  std::map<std::string, bool> delimited;       // per client id: REQ-style empty delimiter frame
   std::unique_ptr<record::Recorder> recorder;  // issue 19: never blocks this thread
   record::Replayer replayer;
   std::unique_ptr<foxglove::FoxgloveServer> fox;  // issue 19 §2: never blocks this thread
@@ -70,7 +70,8 @@ struct Gateway::Impl {
     const auto& rc = f.record_control();
     switch (rc.action()) {
       case v1::RecordControl::START: {
-        if (rc.path().empty()) return fail(v1::Error::OUT_OF_RANGE, "record start: give the .mcap path");
+        if (rc.path().empty())
+          return fail(v1::Error::OUT_OF_RANGE, "record start: give the .mcap path");
         if (auto s = recorder->start(rc.path()); !s) {
           return fail(v1::Error::OUT_OF_RANGE, "record start: " + s.error().message);
         }
@@ -121,7 +122,8 @@ struct Gateway::Impl {
     return p;
   }
 
-  Impl(GatewayOptions o, const robot::RobotModel& m) : options(std::move(o)), core(options.config, m) {}
+  Impl(GatewayOptions o, const robot::RobotModel& m)
+      : options(std::move(o)), core(options.config, m) {}
 
   void send_rt(v1::Frame& f) {
     if (f.has_obstacles()) {  // accepted obstacles: the 3-D scene live and in recordings
@@ -160,7 +162,10 @@ struct Gateway::Impl {
           user = z85;
         }
       }
-      if (status == "200") ++stats.zap_allowed; else ++stats.zap_denied;
+      if (status == "200")
+        ++stats.zap_allowed;
+      else
+        ++stats.zap_denied;
       const std::string version = parts.size() > 0 ? parts[0].to_string() : "1.0";
       const std::string id = parts.size() > 1 ? parts[1].to_string() : "";
       zap.send(zmq::buffer(version), zmq::send_flags::sndmore);
@@ -217,23 +222,22 @@ Result<std::unique_ptr<Gateway>> Gateway::create(GatewayOptions options,
     auto sec = proto::read_curve_secret_key(options.keys_dir / "server.key");
     if (!sec && sec.error().code == ErrorCode::kPermission) return std::unexpected(sec.error());
     if (!sec) {
-      return make_error(ErrorCode::kNotFound,
-                        sec.error().message + "; authentication is on by default: create " +
-                            (options.keys_dir / "server").string() +
-                            ".{key,pub} with `saictl keygen " +
-                            (options.keys_dir / "server").string() +
-                            "` and put client .pub files in " +
-                            (options.keys_dir / "clients/operators").string() + "/ or " +
-                            (options.keys_dir / "clients/observers").string() +
-                            "/, or pass --insecure for local development");
+      return make_error(
+          ErrorCode::kNotFound,
+          sec.error().message + "; authentication is on by default: create " +
+              (options.keys_dir / "server").string() + ".{key,pub} with `saictl keygen " +
+              (options.keys_dir / "server").string() + "` and put client .pub files in " +
+              (options.keys_dir / "clients/operators").string() + "/ or " +
+              (options.keys_dir / "clients/observers").string() +
+              "/, or pass --insecure for local development");
     }
     server_secret = *sec;
     const auto clients = options.keys_dir / "clients";
     std::error_code ec;
     bool any_dir = false;
     // Observers first, so that a key listed as both is caught below.
-    for (const auto& [sub, role] : {std::pair{"observers", v1::ROLE_OBSERVER},
-                                    std::pair{"operators", v1::ROLE_OPERATOR}}) {
+    for (const auto& [sub, role] :
+         {std::pair{"observers", v1::ROLE_OBSERVER}, std::pair{"operators", v1::ROLE_OPERATOR}}) {
       const auto dir = clients / sub;
       if (!std::filesystem::is_directory(dir, ec)) continue;
       any_dir = true;
@@ -266,8 +270,7 @@ Result<std::unique_ptr<Gateway>> Gateway::create(GatewayOptions options,
     if (!any_dir) {
       return make_error(ErrorCode::kNotFound,
                         "no client allowlist: create " + (clients / "operators").string() +
-                            "/ (keys that may operate) and/or " +
-                            (clients / "observers").string() +
+                            "/ (keys that may operate) and/or " + (clients / "observers").string() +
                             "/ (watch only) with the clients' .pub files (`saictl keygen " +
                             (clients / "operators" / "NAME").string() + "`)");
     }
@@ -349,10 +352,10 @@ std::string Gateway::describe() const {
   const auto* sh = im.core.shared();
   return "requests " + im.ops.first + ", telemetry " + im.ops.second + ", sai-rt " + im.rt.first +
          " / " + im.rt.second + (im.options.rt_keys_dir.empty() ? "" : " (CURVE)") +
-         (im.options.insecure ? ", INSECURE (no authentication)"
-                              : ", CURVE with " + std::to_string(im.stats.operator_keys) +
-                                    " operator and " + std::to_string(im.stats.observer_keys) +
-                                    " observer key(s)") +
+         (im.options.insecure
+              ? ", INSECURE (no authentication)"
+              : ", CURVE with " + std::to_string(im.stats.operator_keys) + " operator and " +
+                    std::to_string(im.stats.observer_keys) + " observer key(s)") +
          (sh != nullptr ? ", shared mode with " + std::to_string(sh->arbitrator().models().size()) +
                               " skills (" + std::string(skill::to_string(sh->policy())) + ")"
                         : "") +
@@ -375,7 +378,9 @@ GatewayStats Gateway::stats() const {
 void Gateway::run(const std::atomic<bool>& stop) {
   auto& im = *impl_;
   std::vector<v1::Frame> to_rt, to_ops;
-  const auto hb_period = [&] { return static_cast<std::int64_t>(1e9 / im.core.config().heartbeat_hz); };
+  const auto hb_period = [&] {
+    return static_cast<std::int64_t>(1e9 / im.core.config().heartbeat_hz);
+  };
   std::int64_t next_hb = realtime::monotonic_ns();
   std::vector<zmq::message_t> parts;
   std::vector<std::pair<std::string, v1::Frame>> deferred;

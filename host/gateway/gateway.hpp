@@ -17,8 +17,8 @@
 #include <string>
 #include <vector>
 
-#include "host/gateway/gateway_config.hpp"
 #include "host/foxglove/foxglove_server.hpp"
+#include "host/gateway/gateway_config.hpp"
 #include "host/gateway/shared_mode.hpp"
 #include "host/record/recorder.hpp"
 #include "shared/error.hpp"
@@ -29,7 +29,7 @@ namespace sai::host {
 struct GatewayOptions {
   GatewayConfig config;
   bool insecure = false;
-  std::filesystem::path keys_dir;  // server.key, server.pub, clients/{operators,observers}/*.pub
+  std::filesystem::path keys_dir;     // server.key, server.pub, clients/{operators,observers}/*.pub
   std::filesystem::path rt_keys_dir;  // CURVE on the sai-rt link: host.key, rt.pub; empty: none
   // MODE_SHARED: skill models and config (its `config` is replaced by config.shared).
   std::optional<SharedModeOptions> shared;
@@ -63,7 +63,7 @@ class Gateway {
   // Serves until `stop` is set.
   void run(const std::atomic<bool>& stop);
   GatewayStats stats() const;
-  std::string describe() const;  // endpoints and security, for the start-up line
+  std::string describe() const;         // endpoints and security, for the start-up line
   std::uint16_t foxglove_port() const;  // 0: no Foxglove server
   // Start-up warnings (e.g. the old flat allowlist folder), for the log.
   const std::vector<std::string>& warnings() const;

@@ -16,8 +16,8 @@ Result<WorkspaceBox> workspace_for(const GatewayConfig& config, const std::strin
     std::string known;
     for (const auto& [name, box] : config.workspace) known += (known.empty() ? "" : ", ") + name;
     return make_error(ErrorCode::kInvalidArgument,
-                      "gateway config: no workspace box for robot '" + robot + "' (boxes for: " +
-                          (known.empty() ? std::string("none") : known) +
+                      "gateway config: no workspace box for robot '" + robot +
+                          "' (boxes for: " + (known.empty() ? std::string("none") : known) +
                           "); add `workspace: {" + robot +
                           ": {min: [x, y, z], max: [x, y, z]}}` (world frame, m) to the gateway "
                           "config (config/host/gateway.yaml)");
@@ -28,10 +28,10 @@ Result<WorkspaceBox> workspace_for(const GatewayConfig& config, const std::strin
 Result<GatewayConfig> load_gateway_config(const std::filesystem::path& file) {
   auto root = config::Node::load_file(file);
   if (!root) return std::unexpected(root.error());
-  auto keys = root->expect_keys({"listen", "rt", "lease_timeout_s", "max_frame_bytes",
-                                 "requests_per_s", "request_burst", "teleop_max_rate_hz",
-                                 "heartbeat_hz", "rt_timeout_ms", "max_sessions", "workspace",
-                                 "shared", "estop_ack_timeout_ms"});
+  auto keys =
+      root->expect_keys({"listen", "rt", "lease_timeout_s", "max_frame_bytes", "requests_per_s",
+                         "request_burst", "teleop_max_rate_hz", "heartbeat_hz", "rt_timeout_ms",
+                         "max_sessions", "workspace", "shared", "estop_ack_timeout_ms"});
   if (!keys) return std::unexpected(keys.error());
   GatewayConfig c;
   auto str = [&](const char* k, std::string& out) -> Result<void> {
@@ -51,12 +51,13 @@ Result<GatewayConfig> load_gateway_config(const std::filesystem::path& file) {
   }
   double max_bytes = static_cast<double>(c.max_frame_bytes);
   double sessions = c.max_sessions;
-  for (auto r : {positive("lease_timeout_s", c.lease_timeout_s), positive("max_frame_bytes", max_bytes),
-                 positive("requests_per_s", c.requests_per_s), positive("request_burst", c.request_burst),
-                 positive("teleop_max_rate_hz", c.teleop_max_rate_hz),
-                 positive("heartbeat_hz", c.heartbeat_hz), positive("rt_timeout_ms", c.rt_timeout_ms),
-                 positive("estop_ack_timeout_ms", c.estop_ack_timeout_ms),
-                 positive("max_sessions", sessions)}) {
+  for (auto r :
+       {positive("lease_timeout_s", c.lease_timeout_s), positive("max_frame_bytes", max_bytes),
+        positive("requests_per_s", c.requests_per_s), positive("request_burst", c.request_burst),
+        positive("teleop_max_rate_hz", c.teleop_max_rate_hz),
+        positive("heartbeat_hz", c.heartbeat_hz), positive("rt_timeout_ms", c.rt_timeout_ms),
+        positive("estop_ack_timeout_ms", c.estop_ack_timeout_ms),
+        positive("max_sessions", sessions)}) {
     if (!r) return std::unexpected(r.error());
   }
   c.max_frame_bytes = static_cast<std::size_t>(max_bytes);
@@ -77,9 +78,9 @@ Result<GatewayConfig> load_gateway_config(const std::filesystem::path& file) {
         b.min[static_cast<std::size_t>(i)] = (*mn)[i];
         b.max[static_cast<std::size_t>(i)] = (*mx)[i];
         if (!(b.min[static_cast<std::size_t>(i)] < b.max[static_cast<std::size_t>(i)])) {
-          return make_error(ErrorCode::kInvalidArgument,
-                            file.string() + ": workspace." + name + ": min must be < max on every "
-                                                                    "axis");
+          return make_error(ErrorCode::kInvalidArgument, file.string() + ": workspace." + name +
+                                                             ": min must be < max on every "
+                                                             "axis");
         }
       }
       c.workspace[name] = b;
@@ -92,9 +93,8 @@ Result<GatewayConfig> load_gateway_config(const std::filesystem::path& file) {
     if (!k) return std::unexpected(k.error());
     auto plane = sh->get_string("plane", c.shared.plane);
     if (!plane) return std::unexpected(plane.error());
-    const bool two_axes = plane->size() == 2 && (*plane)[0] != (*plane)[1] &&
-                          (*plane)[0] >= 'x' && (*plane)[0] <= 'z' && (*plane)[1] >= 'x' &&
-                          (*plane)[1] <= 'z';
+    const bool two_axes = plane->size() == 2 && (*plane)[0] != (*plane)[1] && (*plane)[0] >= 'x' &&
+                          (*plane)[0] <= 'z' && (*plane)[1] >= 'x' && (*plane)[1] <= 'z';
     if (!two_axes) {
       return make_error(ErrorCode::kInvalidArgument,
                         file.string() + ": shared.plane: '" + *plane +

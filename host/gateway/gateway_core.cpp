@@ -94,7 +94,8 @@ void GatewayCore::drain_telemetry(std::vector<v1::Frame>& to_ops) {
   telemetry_.clear();
 }
 
-v1::Frame GatewayCore::set_mode(ClientRecord& c, const v1::Frame& f, std::vector<v1::Frame>& to_rt) {
+v1::Frame GatewayCore::set_mode(ClientRecord& c, const v1::Frame& f,
+                                std::vector<v1::Frame>& to_rt) {
   using E = v1::Error;
   auto err = [&](E::Code code, const std::string& msg) {
     return error_reply(c, proto::wire_error(code, msg));
@@ -105,8 +106,9 @@ v1::Frame GatewayCore::set_mode(ClientRecord& c, const v1::Frame& f, std::vector
     return err(E::OUT_OF_RANGE, "set_mode.mode must be DIRECT, SHARED or AUTONOMOUS");
   }
   if (m == v1::MODE_AUTONOMOUS) {
-    return err(E::UNSUPPORTED, "MODE_AUTONOMOUS is not available in this version; use DIRECT or "
-                               "SHARED");
+    return err(E::UNSUPPORTED,
+               "MODE_AUTONOMOUS is not available in this version; use DIRECT or "
+               "SHARED");
   }
   if (m == v1::MODE_DIRECT) {
     end_shared(nullptr);
@@ -115,14 +117,16 @@ v1::Frame GatewayCore::set_mode(ClientRecord& c, const v1::Frame& f, std::vector
     return ok_reply();
   }
   if (!shared_) {
-    return err(E::UNSUPPORTED, "MODE_SHARED needs skill models: start sai-host with --skills DIR "
-                               "(trained by `sai-host skills train`)");
+    return err(E::UNSUPPORTED,
+               "MODE_SHARED needs skill models: start sai-host with --skills DIR "
+               "(trained by `sai-host skills train`)");
   }
   const std::string arm = sm.arm().empty() ? arms_.front().name : sm.arm();
   if (arm_index(arm) < 0) {
     std::string known;
     for (const auto& a : arms_) known += (known.empty() ? "" : ", ") + a.name;
-    return err(E::UNKNOWN_ARM, "set_mode.arm: unknown arm '" + arm + "'; " + robot_ + " has: " + known);
+    return err(E::UNKNOWN_ARM,
+               "set_mode.arm: unknown arm '" + arm + "'; " + robot_ + " has: " + known);
   }
   Eigen::Vector3d origin;
   if (sm.has_skill_origin()) {
@@ -138,8 +142,9 @@ v1::Frame GatewayCore::set_mode(ClientRecord& c, const v1::Frame& f, std::vector
       }
     }
     if (st == nullptr) {
-      return err(E::RT_UNAVAILABLE, "set_mode: no state of arm '" + arm + "' from sai-rt yet to "
-                                    "anchor the skill frame; retry, or send skill_origin");
+      return err(E::RT_UNAVAILABLE, "set_mode: no state of arm '" + arm +
+                                        "' from sai-rt yet to "
+                                        "anchor the skill frame; retry, or send skill_origin");
     }
     origin = {st->ee_pose().position().x(), st->ee_pose().position().y(),
               st->ee_pose().position().z()};
@@ -199,7 +204,8 @@ v1::Frame GatewayCore::on_request(const std::string& id, const PeerCredentials& 
       auto victim = clients_.end();
       for (auto c = clients_.begin(); c != clients_.end(); ++c) {
         if (lease_holder_ && *lease_holder_ == c->first) continue;
-        if (victim == clients_.end() || c->second.last_seen_ns < victim->second.last_seen_ns) victim = c;
+        if (victim == clients_.end() || c->second.last_seen_ns < victim->second.last_seen_ns)
+          victim = c;
       }
       if (victim != clients_.end()) clients_.erase(victim);
     }
@@ -216,22 +222,23 @@ v1::Frame GatewayCore::on_request(const std::string& id, const PeerCredentials& 
   c.last_seen_ns = now_ns;
 
   // Rate limit (token bucket), before any parsing work.
-  c.tokens = std::min(config_.request_burst,
-                      c.tokens + static_cast<double>(now_ns - c.last_refill_ns) * 1e-9 *
-                                     config_.requests_per_s);
+  c.tokens =
+      std::min(config_.request_burst, c.tokens + static_cast<double>(now_ns - c.last_refill_ns) *
+                                                     1e-9 * config_.requests_per_s);
   c.last_refill_ns = now_ns;
   if (c.tokens < 1.0) {
-    return error_reply(c, proto::wire_error(v1::Error::RATE_LIMITED,
-                                            "more than " + std::to_string(config_.requests_per_s) +
-                                                " requests/s (burst " +
-                                                std::to_string(config_.request_burst) +
-                                                "); slow down"));
+    return error_reply(
+        c, proto::wire_error(v1::Error::RATE_LIMITED,
+                             "more than " + std::to_string(config_.requests_per_s) +
+                                 " requests/s (burst " + std::to_string(config_.request_burst) +
+                                 "); slow down"));
   }
   c.tokens -= 1.0;
 
   auto f = proto::decode(data, size, config_.max_frame_bytes);
   if (!f) {
-    if (f.error().code() == v1::Error::MALFORMED || f.error().code() == v1::Error::TOO_LARGE) ++malformed_;
+    if (f.error().code() == v1::Error::MALFORMED || f.error().code() == v1::Error::TOO_LARGE)
+      ++malformed_;
     return error_reply(c, f.error());
   }
   v1::Frame reply = dispatch(id, c, *f, now_ns, to_rt);
@@ -284,8 +291,8 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
     }
     if (holds_lease(id, now_ns)) return std::nullopt;
     if (lease_holder_ && now_ns <= lease_deadline_ns()) {
-      return err(E::LEASE_HELD, "the control lease is held by '" +
-                                    clients_[*lease_holder_].name + "'; wait for its release");
+      return err(E::LEASE_HELD, "the control lease is held by '" + clients_[*lease_holder_].name +
+                                    "'; wait for its release");
     }
     return err(E::NO_LEASE, std::string(proto::body_name(f)) +
                                 " needs the control lease; acquire it first (saictl lease)");
@@ -333,7 +340,8 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
       const bool expired = !lease_holder_ || now_ns > lease_deadline_ns();
       if (a == v1::LeaseRequest::ACQUIRE || a == v1::LeaseRequest::RENEW) {
         if (c.role != v1::ROLE_OPERATOR) {
-          return err(E::NOT_PERMITTED, "observers cannot take the control lease; hello as operator");
+          return err(E::NOT_PERMITTED,
+                     "observers cannot take the control lease; hello as operator");
         }
         if (!expired && *lease_holder_ != id) {
           return err(E::LEASE_HELD, "the control lease is held by '" +
@@ -362,7 +370,8 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
       auto* lr = r.mutable_lease_reply();
       lr->set_held(holds_lease(id, now_ns));
       lr->set_holder(lease_holder_ ? clients_[*lease_holder_].name : "");
-      lr->set_expires_in_s(lease_holder_ ? static_cast<double>(lease_deadline_ns() - now_ns) * 1e-9 : 0.0);
+      lr->set_expires_in_s(lease_holder_ ? static_cast<double>(lease_deadline_ns() - now_ns) * 1e-9
+                                         : 0.0);
       return r;
     }
     case v1::Frame::kStatusRequest: {
@@ -376,10 +385,23 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
       const std::string& name = set ? f.param_set().name() : f.param_get().name();
       double* p = nullptr;
       double lo = 0, hi = 0;
-      if (name == "lease_timeout_s") { p = &config_.lease_timeout_s; lo = 0.05; hi = 60; }
-      else if (name == "teleop_max_rate_hz") { p = &config_.teleop_max_rate_hz; lo = 1; hi = 20000; }
-      else if (name == "requests_per_s") { p = &config_.requests_per_s; lo = 1; hi = 100000; }
-      else if (name == "heartbeat_hz") { p = &config_.heartbeat_hz; lo = 10; hi = 1000; }
+      if (name == "lease_timeout_s") {
+        p = &config_.lease_timeout_s;
+        lo = 0.05;
+        hi = 60;
+      } else if (name == "teleop_max_rate_hz") {
+        p = &config_.teleop_max_rate_hz;
+        lo = 1;
+        hi = 20000;
+      } else if (name == "requests_per_s") {
+        p = &config_.requests_per_s;
+        lo = 1;
+        hi = 100000;
+      } else if (name == "heartbeat_hz") {
+        p = &config_.heartbeat_hz;
+        lo = 10;
+        hi = 1000;
+      }
       if (p == nullptr) {
         return err(E::UNKNOWN_PARAM, "unknown parameter '" + name +
                                          "'; known: lease_timeout_s, teleop_max_rate_hz, "
@@ -415,9 +437,9 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
         if (auto e = check_arm(f.cancel_goal().arm(), idx)) return *e;
       }
       to_rt.push_back(f);
-      return ok_reply(f.cancel_goal().arm().empty() ? "goals cancelled on every arm"
-                                                    : "goal cancelled on arm '" +
-                                                          f.cancel_goal().arm() + "'");
+      return ok_reply(f.cancel_goal().arm().empty()
+                          ? "goals cancelled on every arm"
+                          : "goal cancelled on arm '" + f.cancel_goal().arm() + "'");
     }
     case v1::Frame::kTare: {
       // Zeroes the held-mass estimate that pour tasks measure against: an operator action.
@@ -473,7 +495,8 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
       if (auto e = proto::check_jog(f.jog(), arm.vel_max)) return error_reply(c, *e);
       if (auto e = check_rate(idx)) return *e;
       v1::Frame out = f;
-      if (out.jog().sample_stamp_ns() == 0) out.mutable_jog()->set_sample_stamp_ns(f.header().stamp_ns());
+      if (out.jog().sample_stamp_ns() == 0)
+        out.mutable_jog()->set_sample_stamp_ns(f.header().stamp_ns());
       to_rt.push_back(std::move(out));
       return ok_reply();
     }
@@ -494,8 +517,9 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
         if (auto e = need_lease()) return *e;
       } else if (f.record_control().action() != v1::RecordControl::STATUS &&
                  c.role != v1::ROLE_OPERATOR) {
-        return err(E::NOT_PERMITTED, "starting or stopping a recording is an operator action; "
-                                     "this session is an observer");
+        return err(E::NOT_PERMITTED,
+                   "starting or stopping a recording is an operator action; "
+                   "this session is an observer");
       }
       if (!control_) return err(E::UNSUPPORTED, "this sai-host has no recorder");
       v1::Frame r = control_(f);
@@ -503,8 +527,8 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
       return r;
     }
     default:
-      return err(E::UNSUPPORTED, std::string("'") + proto::body_name(f) +
-                                     "' is not a request a client may send");
+      return err(E::UNSUPPORTED,
+                 std::string("'") + proto::body_name(f) + "' is not a request a client may send");
   }
 }
 
@@ -551,8 +575,9 @@ void GatewayCore::tick(std::int64_t now_ns, std::vector<v1::Frame>& to_rt) {
     std::vector<v1::Frame> produced;
     shared_->tick(now_ns, produced, telemetry_);
     for (auto& f : produced) {
-      const v1::Pose* p = f.has_goal() ? &f.goal().pose() : f.has_teleop() ? &f.teleop().pose()
-                                                                            : nullptr;
+      const v1::Pose* p = f.has_goal()     ? &f.goal().pose()
+                          : f.has_teleop() ? &f.teleop().pose()
+                                           : nullptr;
       if (p != nullptr && outside_workspace(*p, "shared-mode goal")) {
         ++shared_goals_refused_;
         continue;

@@ -14,7 +14,8 @@ Eigen::VectorXd SkillFrame::to_skill(const Eigen::Vector3d& world) const {
   return axes.transpose() * (world - origin) / scale;
 }
 
-Eigen::Vector3d SkillFrame::to_world(const Eigen::VectorXd& s, const Eigen::Vector3d& reference) const {
+Eigen::Vector3d SkillFrame::to_world(const Eigen::VectorXd& s,
+                                     const Eigen::Vector3d& reference) const {
   Eigen::Vector3d off = reference - origin;
   off -= axes * (axes.transpose() * off);
   return origin + off + scale * (axes * s);
@@ -28,18 +29,20 @@ Result<SkillFrame> make_skill_frame(const std::string& plane, const Eigen::Vecto
   }
   bool valid = plane.size() == 2 || plane.size() == 3;
   for (std::size_t i = 0; i < plane.size(); ++i) {
-    valid = valid && plane[i] >= 'x' && plane[i] <= 'z' && plane.find(plane[i], i + 1) == std::string::npos;
+    valid = valid && plane[i] >= 'x' && plane[i] <= 'z' &&
+            plane.find(plane[i], i + 1) == std::string::npos;
   }
   if (!valid) {
     return make_error(ErrorCode::kInvalidArgument,
-                      "skill frame: plane '" + plane + "' must name 2 or 3 distinct world axes "
-                      "(xy, xz, yz, yx, zx, zy; xyz for 3D skills)");
+                      "skill frame: plane '" + plane +
+                          "' must name 2 or 3 distinct world axes "
+                          "(xy, xz, yz, yx, zx, zy; xyz for 3D skills)");
   }
   if (static_cast<int>(plane.size()) != dim) {
     return make_error(ErrorCode::kInvalidArgument,
                       "skill frame: plane '" + plane + "' has " + std::to_string(plane.size()) +
-                          " axes but the skill models are " + std::to_string(dim) +
-                          "-D; use " + (dim == 3 ? "xyz" : "two axes such as yz"));
+                          " axes but the skill models are " + std::to_string(dim) + "-D; use " +
+                          (dim == 3 ? "xyz" : "two axes such as yz"));
   }
   SkillFrame f;
   f.origin = origin;
@@ -51,8 +54,8 @@ Result<SkillFrame> make_skill_frame(const std::string& plane, const Eigen::Vecto
 }
 
 Result<std::unique_ptr<SharedMode>> SharedMode::create(const SharedModeOptions& options) {
-  auto cfg = skill::load_skill_config(options.skill_config.empty() ? skill::default_skill_config_path()
-                                                                   : options.skill_config);
+  auto cfg = skill::load_skill_config(
+      options.skill_config.empty() ? skill::default_skill_config_path() : options.skill_config);
   if (!cfg) return std::unexpected(cfg.error());
   auto files = skill::list_files(options.models_dir, ".hsmm.yaml");
   if (!files) return std::unexpected(files.error());
@@ -69,11 +72,14 @@ Result<std::unique_ptr<SharedMode>> SharedMode::create(const SharedModeOptions& 
     models.push_back(std::move(*m));
   }
   for (const auto& m : models) {
-    if (m.position_dim != models.front().position_dim || std::abs(m.dt - models.front().dt) > 1e-12) {
-      return make_error(ErrorCode::kInvalidArgument,
-                        "shared mode: skill '" + m.name + "' has another dimension or sample period "
-                        "than '" + models.front().name + "'; all models of " +
-                            options.models_dir.string() + " must match");
+    if (m.position_dim != models.front().position_dim ||
+        std::abs(m.dt - models.front().dt) > 1e-12) {
+      return make_error(ErrorCode::kInvalidArgument, "shared mode: skill '" + m.name +
+                                                         "' has another dimension or sample period "
+                                                         "than '" +
+                                                         models.front().name + "'; all models of " +
+                                                         options.models_dir.string() +
+                                                         " must match");
     }
   }
   if (!(options.config.max_autonomy_s > 0.0) || !(options.config.status_hz > 0.0)) {
@@ -84,9 +90,9 @@ Result<std::unique_ptr<SharedMode>> SharedMode::create(const SharedModeOptions& 
   const auto& p = cfg->params;
   auto arb = skill::Arbitrator::create(std::move(models), p, options.policy);
   if (!arb) return std::unexpected(arb.error());
-  return std::unique_ptr<SharedMode>(new SharedMode(
-      options, std::move(*arb), dt, p.update_period_s, p.resample_step,
-      static_cast<std::int64_t>(std::llround(p.deadline_s * 1e9))));
+  return std::unique_ptr<SharedMode>(
+      new SharedMode(options, std::move(*arb), dt, p.update_period_s, p.resample_step,
+                     static_cast<std::int64_t>(std::llround(p.deadline_s * 1e9))));
 }
 
 SharedMode::SharedMode(SharedModeOptions options, skill::Arbitrator arb, double sample_period_s,
@@ -153,7 +159,8 @@ void SharedMode::on_teleop(const v1::TeleopSample& s, std::int64_t now_ns) {
   orientation_ = s.pose().orientation();
   // Take the operator's samples at the models' sample period (by its own stamps; arrival time
   // when it sends none). After a gap the grid restarts at the sample.
-  const auto stamp = s.sample_stamp_ns() != 0 ? static_cast<std::int64_t>(s.sample_stamp_ns()) : now_ns;
+  const auto stamp =
+      s.sample_stamp_ns() != 0 ? static_cast<std::int64_t>(s.sample_stamp_ns()) : now_ns;
   if (have_sample_ && stamp < next_sample_stamp_ - sample_period_ns_ / 2) return;
   if (!have_sample_ || stamp > next_sample_stamp_ + 2 * sample_period_ns_) {
     next_sample_stamp_ = stamp + sample_period_ns_;
@@ -181,7 +188,8 @@ void SharedMode::on_teleop(const v1::TeleopSample& s, std::int64_t now_ns) {
     for (std::size_t k = 1; k < n; ++k) {
       len += (recent_[(oldest + k) % n].first - recent_[(oldest + k - 1) % n].first).norm();
     }
-    const double span = static_cast<double>(recent_[(oldest + n - 1) % n].second - recent_[oldest].second) * 1e-9;
+    const double span =
+        static_cast<double>(recent_[(oldest + n - 1) % n].second - recent_[oldest].second) * 1e-9;
     if (span > 0.0 && !link_.in_dropout() && arb_.mode() == skill::ArbitrationMode::kDirect) {
       operator_speed_ = len / span;
     }

@@ -58,7 +58,8 @@ void DeadlineDetector::reset() { *this = DeadlineDetector(deadline_ns_); }
 
 LinkEvent NetworkMonitor::on_sample(const std::string& operator_id, std::int64_t t_ns) {
   auto it = detectors_.find(operator_id);
-  if (it == detectors_.end()) it = detectors_.emplace(operator_id, DeadlineDetector(deadline_ns_)).first;
+  if (it == detectors_.end())
+    it = detectors_.emplace(operator_id, DeadlineDetector(deadline_ns_)).first;
   return it->second.on_sample(t_ns);
 }
 

@@ -2,7 +2,8 @@
 // lambda_deadline ms" = disconnection, regardless of the link type; DESIGN.md §1, §5).
 //
 // Promises:
-//  * on_sample(t) records an operator sample's arrival (CLOCK_MONOTONIC ns) and returns kReconnected
+//  * on_sample(t) records an operator sample's arrival (CLOCK_MONOTONIC ns) and returns
+//  kReconnected
 //    if the operator was in dropout; poll(now) returns kDropout once, when now - last arrival
 //    exceeds the deadline. Before the first sample nothing fires.
 //  * Inter-arrival statistics (count, mean, stddev by Welford, min, max) and counters of dropouts.

@@ -24,21 +24,21 @@
 namespace sai::host::pour {
 
 struct BaselineParams {
-  double max_rotation_speed = 1.5;     // rad/s (the handler's clamp)
-  double translation_speed = 0.2;      // m/s towards the pour position
-  double stop_threshold_g = 5.0;       // regulator / pd: at target - this, tilt back at full speed
-  double fill_ml = 250.0;              // open loop: the source's known initial fill
-  double open_loop_speed = 0.5;        // rad/s
+  double max_rotation_speed = 1.5;  // rad/s (the handler's clamp)
+  double translation_speed = 0.2;   // m/s towards the pour position
+  double stop_threshold_g = 5.0;    // regulator / pd: at target - this, tilt back at full speed
+  double fill_ml = 250.0;           // open loop: the source's known initial fill
+  double open_loop_speed = 0.5;     // rad/s
   double open_loop_hold_s = 2.5;
-  double regulator_speed = 0.5;        // rad/s far from the target
-  double regulator_slow_g = 60.0;      // slow down over the last ... g
-  double regulator_min_speed = 0.08;   // rad/s
-  double pd_kp = 0.012;                // rad/s per g
-  double pd_kd = 0.03;                 // rad/s per g/s
-  double flow_max_gps = 40.0;          // flow reference cap, g/s
-  double flow_approach_s = 1.5;        // reference = remaining / approach time
-  double flow_gain = 0.02;             // rad/s per g/s of flow error
-  double flow_lag_s = 0.45;            // fall delay + filter group delay
+  double regulator_speed = 0.5;       // rad/s far from the target
+  double regulator_slow_g = 60.0;     // slow down over the last ... g
+  double regulator_min_speed = 0.08;  // rad/s
+  double pd_kp = 0.012;               // rad/s per g
+  double pd_kd = 0.03;                // rad/s per g/s
+  double flow_max_gps = 40.0;         // flow reference cap, g/s
+  double flow_approach_s = 1.5;       // reference = remaining / approach time
+  double flow_gain = 0.02;            // rad/s per g/s of flow error
+  double flow_lag_s = 0.45;           // fall delay + filter group delay
 };
 
 class PourController {

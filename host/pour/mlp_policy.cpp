@@ -22,9 +22,14 @@ const Eigen::VectorXd& MlpPolicy::forward(const PourObservation& obs) {
     y.noalias() = l.weight * *x;
     y += l.bias;
     switch (l.activation) {
-      case Activation::kTanh: y = y.array().tanh().matrix(); break;
-      case Activation::kRelu: y = y.cwiseMax(0.0); break;
-      case Activation::kIdentity: break;
+      case Activation::kTanh:
+        y = y.array().tanh().matrix();
+        break;
+      case Activation::kRelu:
+        y = y.cwiseMax(0.0);
+        break;
+      case Activation::kIdentity:
+        break;
     }
     x = &y;
   }

@@ -29,15 +29,19 @@ void put_u64(std::string& s, std::uint64_t v) {
 
 std::uint64_t get_u64(const char* p) {
   std::uint64_t v = 0;
-  for (int i = 0; i < 8; ++i) v |= static_cast<std::uint64_t>(static_cast<unsigned char>(p[i])) << (8 * i);
+  for (int i = 0; i < 8; ++i)
+    v |= static_cast<std::uint64_t>(static_cast<unsigned char>(p[i])) << (8 * i);
   return v;
 }
 
 const char* activation_name(Activation a) {
   switch (a) {
-    case Activation::kTanh: return "tanh";
-    case Activation::kRelu: return "relu";
-    case Activation::kIdentity: return "identity";
+    case Activation::kTanh:
+      return "tanh";
+    case Activation::kRelu:
+      return "relu";
+    case Activation::kIdentity:
+      return "identity";
   }
   return "identity";
 }
@@ -58,13 +62,14 @@ Result<void> PolicyFile::validate(const std::string& where) const {
     const auto& l = layers[i];
     const std::string f = "layers[" + std::to_string(i) + "]";
     if (l.weight.cols() != in) {
-      return bad(where, f + ".in", "expected " + std::to_string(in) + " inputs, got " +
-                                       std::to_string(l.weight.cols()));
+      return bad(
+          where, f + ".in",
+          "expected " + std::to_string(in) + " inputs, got " + std::to_string(l.weight.cols()));
     }
     if (l.bias.size() != l.weight.rows() || l.weight.rows() < 1) {
-      return bad(where, f + ".out", "bias has " + std::to_string(l.bias.size()) +
-                                        " entries for " + std::to_string(l.weight.rows()) +
-                                        " outputs");
+      return bad(where, f + ".out",
+                 "bias has " + std::to_string(l.bias.size()) + " entries for " +
+                     std::to_string(l.weight.rows()) + " outputs");
     }
     if (!l.weight.allFinite() || !l.bias.allFinite()) return bad(where, f, "NaN or Inf weight");
     in = l.weight.rows();
@@ -96,7 +101,8 @@ std::string PolicyFile::serialize() const {
   nlohmann::json ls = nlohmann::json::array();
   std::size_t count = 0;
   for (const auto& l : layers) {
-    ls.push_back({{"in", l.weight.cols()}, {"out", l.weight.rows()},
+    ls.push_back({{"in", l.weight.cols()},
+                  {"out", l.weight.rows()},
                   {"activation", activation_name(l.activation)}});
     count += static_cast<std::size_t>(l.weight.size() + l.bias.size());
   }
@@ -147,8 +153,9 @@ Result<PolicyFile> PolicyFile::parse(const std::string& s, const std::string& wh
   const std::uint64_t stored = get_u64(s.data() + s.size() - 8);
   const std::uint64_t hlen = get_u64(s.data() + 8);
   if (hlen > s.size() - 32) {
-    return bad(where, "header", "file truncated (header of " + std::to_string(hlen) +
-                                    " bytes, file of " + std::to_string(s.size()) + ")");
+    return bad(where, "header",
+               "file truncated (header of " + std::to_string(hlen) + " bytes, file of " +
+                   std::to_string(s.size()) + ")");
   }
   nlohmann::json h;
   try {
@@ -159,9 +166,9 @@ Result<PolicyFile> PolicyFile::parse(const std::string& s, const std::string& wh
   const std::size_t wpos = 16 + hlen;
   const std::uint64_t count = get_u64(s.data() + wpos);
   if (count > (s.size() - wpos - 16) / 4 || wpos + 8 + count * 4 + 8 != s.size()) {
-    return bad(where, "weights", "file truncated or padded: " + std::to_string(count) +
-                                     " weights announced, " +
-                                     std::to_string((s.size() - wpos - 16) / 4) + " present");
+    return bad(where, "weights",
+               "file truncated or padded: " + std::to_string(count) + " weights announced, " +
+                   std::to_string((s.size() - wpos - 16) / 4) + " present");
   }
   if (fnv1a(s.data(), s.size() - 8) != stored) {
     return bad(where, "checksum", "FNV-1a checksum mismatch: the file is corrupted");
@@ -170,21 +177,24 @@ Result<PolicyFile> PolicyFile::parse(const std::string& s, const std::string& wh
   try {
     const int ver = h.at("format_version").get<int>();
     if (ver != kFormatVersion) {
-      return bad(where, "format_version", "version " + std::to_string(ver) +
-                                              " is not supported (this build reads " +
-                                              std::to_string(kFormatVersion) + ")");
+      return bad(where, "format_version",
+                 "version " + std::to_string(ver) + " is not supported (this build reads " +
+                     std::to_string(kFormatVersion) + ")");
     }
     if (h.at("obs_dim").get<int>() != kObsDim) {
-      return bad(where, "obs_dim", "expected " + std::to_string(kObsDim) + ", got " +
-                                       std::to_string(h.at("obs_dim").get<int>()));
+      return bad(where, "obs_dim",
+                 "expected " + std::to_string(kObsDim) + ", got " +
+                     std::to_string(h.at("obs_dim").get<int>()));
     }
     if (h.at("act_dim").get<int>() != kActDim) {
-      return bad(where, "act_dim", "expected " + std::to_string(kActDim) + ", got " +
-                                       std::to_string(h.at("act_dim").get<int>()));
+      return bad(where, "act_dim",
+                 "expected " + std::to_string(kActDim) + ", got " +
+                     std::to_string(h.at("act_dim").get<int>()));
     }
     auto vec = [&](const char* key) {
       const auto v = h.at(key).get<std::vector<double>>();
-      return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<long>(v.size())));
+      return Eigen::VectorXd(
+          Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<long>(v.size())));
     };
     p.obs_mean = vec("obs_mean");
     p.obs_std = vec("obs_std");
@@ -207,18 +217,24 @@ Result<PolicyFile> PolicyFile::parse(const std::string& s, const std::string& wh
       const std::string act = ls[i].at("activation").get<std::string>();
       const std::string f = "layers[" + std::to_string(i) + "]";
       if (in < 1 || out < 1 || in > 4096 || out > 4096) {
-        return bad(where, f, "sizes must be in [1, 4096], got " + std::to_string(in) + " x " +
-                                 std::to_string(out));
+        return bad(
+            where, f,
+            "sizes must be in [1, 4096], got " + std::to_string(in) + " x " + std::to_string(out));
       }
       if (used + static_cast<std::size_t>(in * out + out) > count) {
-        return bad(where, f, "more weights declared by the layers than stored (" +
-                                 std::to_string(count) + ")");
+        return bad(
+            where, f,
+            "more weights declared by the layers than stored (" + std::to_string(count) + ")");
       }
       PolicyLayer l;
-      if (act == "tanh") l.activation = Activation::kTanh;
-      else if (act == "relu") l.activation = Activation::kRelu;
-      else if (act == "identity") l.activation = Activation::kIdentity;
-      else return bad(where, f + ".activation", "unknown '" + act + "' (tanh, relu, identity)");
+      if (act == "tanh")
+        l.activation = Activation::kTanh;
+      else if (act == "relu")
+        l.activation = Activation::kRelu;
+      else if (act == "identity")
+        l.activation = Activation::kIdentity;
+      else
+        return bad(where, f + ".activation", "unknown '" + act + "' (tanh, relu, identity)");
       l.weight.resize(out, in);
       l.bias.resize(out);
       for (long r = 0; r < out; ++r)
@@ -227,8 +243,8 @@ Result<PolicyFile> PolicyFile::parse(const std::string& s, const std::string& wh
       p.layers.push_back(std::move(l));
     }
     if (used != count) {
-      return bad(where, "weights", std::to_string(count) + " stored, the layers use " +
-                                       std::to_string(used));
+      return bad(where, "weights",
+                 std::to_string(count) + " stored, the layers use " + std::to_string(used));
     }
   } catch (const nlohmann::json::exception& e) {
     return bad(where, "header", std::string("missing or mistyped field: ") + e.what());
@@ -242,8 +258,9 @@ Result<PolicyFile> PolicyFile::load(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
   if (!in) {
     return make_error(ErrorCode::kNotFound,
-                      file.string() + ": cannot open the policy file (train one with `sai-train` "
-                                      "or use config/policies/pournet.policy)");
+                      file.string() +
+                          ": cannot open the policy file (train one with `sai-train` "
+                          "or use config/policies/pournet.policy)");
   }
   std::ostringstream ss;
   ss << in.rdbuf();

@@ -37,10 +37,10 @@ struct PolicyFile {
   std::vector<PolicyLayer> layers;    // the actor's mean network (last layer: kIdentity)
   Eigen::VectorXd obs_mean, obs_std;  // normalisation: clip((o - mean) / std, +-obs_clip)
   double obs_clip = 10.0;
-  Eigen::VectorXd action_scale;       // env action = clamp(out, -1, 1) * scale
-  long long steps = 0;                // environment steps it was trained for
-  std::string command;                // the command line that produced it
-  std::string train_config;           // the training config (YAML text)
+  Eigen::VectorXd action_scale;  // env action = clamp(out, -1, 1) * scale
+  long long steps = 0;           // environment steps it was trained for
+  std::string command;           // the command line that produced it
+  std::string train_config;      // the training config (YAML text)
 
   // Checks shapes, finiteness and dimensions; `where` prefixes messages.
   Result<void> validate(const std::string& where) const;

@@ -6,11 +6,11 @@
 
 #include <algorithm>
 #include <chrono>
-#include <tuple>
 #include <ctime>
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include "shared/realtime/clock.hpp"
 
@@ -107,8 +107,8 @@ Result<void> Recorder::open_file(const std::filesystem::path& file_in) {
   std::filesystem::path file = file_in;
   const std::int64_t now_rt = realtime_ns();
   if (!dir_.empty()) {
-    file = dir_ / ("sai-" + utc_stamp(now_rt, "%Y%m%dT%H%M%SZ") + "-" +
-                   std::to_string(files_ + 1) + ".mcap");
+    file = dir_ / ("sai-" + utc_stamp(now_rt, "%Y%m%dT%H%M%SZ") + "-" + std::to_string(files_ + 1) +
+                   ".mcap");
   }
   if (file.extension() != ".mcap") {
     return make_error(ErrorCode::kInvalidArgument,
@@ -192,8 +192,8 @@ bool Recorder::offer_frame(const v1::Frame& f, std::int64_t log_time_ns) {
 }
 
 bool Recorder::offer_request(const std::string& client_id, const std::string& client_name,
-                             const void* request, std::size_t request_size,
-                             const v1::Frame& reply, std::int64_t log_time_ns) {
+                             const void* request, std::size_t request_size, const v1::Frame& reply,
+                             std::int64_t log_time_ns) {
   if (!recording()) return false;
   Item it;
   it.data.assign(static_cast<const char*>(request), request_size);
@@ -239,17 +239,17 @@ Result<void> Recorder::write_item(const Item& it) {
       if (!s) return std::unexpected(s.error());
       // Obstacle sets are operator commands sai-host accepted, not telemetry (never replayed).
       const bool command = it.body_field == v1::Frame::kObstacles;
-      auto c = writer_->add_channel(*s, "/sai/" + field->name(), "protobuf",
-                                    {{"sai.kind", command ? "command" : "telemetry"},
-                                     {"sai.frame_field", field->name()}});
+      auto c = writer_->add_channel(
+          *s, "/sai/" + field->name(), "protobuf",
+          {{"sai.kind", command ? "command" : "telemetry"}, {"sai.frame_field", field->name()}});
       if (!c) return std::unexpected(c.error());
       found = channel_by_field_.emplace(it.body_field, *c).first;
     }
     ch = found->second;
   }
-  if (auto w = writer_->write_message(ch, ++sequence_, it.log_ns, it.publish_ns,
-                                      it.body_field == 0 ? std::string_view(bytes)
-                                                         : std::string_view(it.data));
+  if (auto w = writer_->write_message(
+          ch, ++sequence_, it.log_ns, it.publish_ns,
+          it.body_field == 0 ? std::string_view(bytes) : std::string_view(it.data));
       !w) {
     return w;
   }
@@ -266,7 +266,8 @@ Result<void> Recorder::write_scene(const Item& it) {
   }
   const auto period = static_cast<std::int64_t>(1e9 / std::max(0.1, options_.scene_rate_hz));
   const auto log = static_cast<std::int64_t>(it.log_ns);
-  if (it.body_field != v1::Frame::kRobotState || (last_scene_ns_ != 0 && log - last_scene_ns_ < period)) {
+  if (it.body_field != v1::Frame::kRobotState ||
+      (last_scene_ns_ != 0 && log - last_scene_ns_ < period)) {
     return {};
   }
   v1::RobotState rs;

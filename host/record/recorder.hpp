@@ -35,12 +35,12 @@ namespace sai::host::record {
 
 struct RecorderOptions {
   mcap::Compression compression = mcap::Compression::kZstd;
-  std::size_t queue_capacity = 8192;                  // offers waiting for the recorder thread
-  std::size_t chunk_size = 256 * 1024;                // uncompressed bytes per chunk
-  std::int64_t flush_interval_ns = 500'000'000;       // a chunk is closed at least this often
-  std::uint64_t rotate_bytes = 0;                     // directory mode: 0 = no size limit
-  std::int64_t rotate_ns = 0;                         // directory mode: 0 = no time limit
-  std::filesystem::path robot_file;                   // attached as robot.yaml when set
+  std::size_t queue_capacity = 8192;             // offers waiting for the recorder thread
+  std::size_t chunk_size = 256 * 1024;           // uncompressed bytes per chunk
+  std::int64_t flush_interval_ns = 500'000'000;  // a chunk is closed at least this often
+  std::uint64_t rotate_bytes = 0;                // directory mode: 0 = no size limit
+  std::int64_t rotate_ns = 0;                    // directory mode: 0 = no time limit
+  std::filesystem::path robot_file;              // attached as robot.yaml when set
   std::string robot_name;
   std::vector<std::string> arms;
   // When set: /tf (foxglove.FrameTransforms) and /sai/scene (foxglove.SceneUpdate) are written

@@ -58,7 +58,8 @@ Result<void> Replayer::start(const std::filesystem::path& path, double speed) {
   }
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
-    return make_error(ErrorCode::kNotFound, path.string() + ": no such recording on sai-host's machine");
+    return make_error(ErrorCode::kNotFound,
+                      path.string() + ": no such recording on sai-host's machine");
   }
   stop();
   {

@@ -11,20 +11,28 @@ namespace sai::host::skill {
 
 std::string_view to_string(ArbitrationMode mode) {
   switch (mode) {
-    case ArbitrationMode::kDirect: return "direct";
-    case ArbitrationMode::kToSkill: return "to_skill";
-    case ArbitrationMode::kSkill: return "skill";
-    case ArbitrationMode::kTakeover: return "takeover";
-    case ArbitrationMode::kHold: return "hold";
+    case ArbitrationMode::kDirect:
+      return "direct";
+    case ArbitrationMode::kToSkill:
+      return "to_skill";
+    case ArbitrationMode::kSkill:
+      return "skill";
+    case ArbitrationMode::kTakeover:
+      return "takeover";
+    case ArbitrationMode::kHold:
+      return "hold";
   }
   return "unknown";
 }
 
 std::string_view to_string(SharedAutonomy policy) {
   switch (policy) {
-    case SharedAutonomy::kNone: return "none";
-    case SharedAutonomy::kStandard: return "standard";
-    case SharedAutonomy::kSkillCpd: return "skill_cpd";
+    case SharedAutonomy::kNone:
+      return "none";
+    case SharedAutonomy::kStandard:
+      return "standard";
+    case SharedAutonomy::kSkillCpd:
+      return "skill_cpd";
   }
   return "unknown";
 }
@@ -80,8 +88,8 @@ Result<void> Arbitrator::push_sample(std::int64_t, const Eigen::VectorXd& positi
   const int d = models_.front().position_dim;
   if (position.size() != d || !position.allFinite()) {
     ++status_.rejected_samples;
-    status_.last_error = "operator sample rejected: need " + std::to_string(d) +
-                         " finite coordinates";
+    status_.last_error =
+        "operator sample rejected: need " + std::to_string(d) + " finite coordinates";
     return make_error(ErrorCode::kInvalidArgument, status_.last_error + "; sample dropped");
   }
   connected_ = true;
@@ -95,8 +103,10 @@ Result<void> Arbitrator::push_sample(std::int64_t, const Eigen::VectorXd& positi
     // now and the hand-back (eq. 5.10, rate-limited) closes the gap.
     gap_ = false;
     const double step = params_.resample_step;
-    const double near = step + std::max(step, has_raw_ ? 2.0 * (last_raw_ - prev_raw_).norm() : 0.0);
-    timed_ok_ = false;  // samples were lost: the operator's time index no longer matches the skill's
+    const double near =
+        step + std::max(step, has_raw_ ? 2.0 * (last_raw_ - prev_raw_).norm() : 0.0);
+    timed_ok_ =
+        false;  // samples were lost: the operator's time index no longer matches the skill's
     timed_.clear();
     const bool resume = last_goal_ && last_goal_->size() == position.size() &&
                         (position - *last_goal_).norm() <= near;
@@ -167,9 +177,8 @@ Goal Arbitrator::emit(std::int64_t t_ns, const Eigen::VectorXd& p, double alpha)
   if (p.size() > 0 && p.allFinite()) {
     // Every goal outside direct teleoperation moves at most Delta_d per tick (the switch, the
     // skill, the hand-back). kNone is the paper's "no shared autonomy" baseline and jumps back.
-    last_goal_ = (mode_ == ArbitrationMode::kDirect || policy_ == SharedAutonomy::kNone)
-                     ? p
-                     : limit_step(p);
+    last_goal_ =
+        (mode_ == ArbitrationMode::kDirect || policy_ == SharedAutonomy::kNone) ? p : limit_step(p);
   }
   if (last_goal_) {
     g.position = *last_goal_;
@@ -228,7 +237,8 @@ void Arbitrator::switch_to_skill() {
     // converges onto the registered skill, as the standard reproduction does in the skill's own
     // frame. Falls back to the closest-step continuation (eq. 5.9) if that fails.
     // An operator drawing the registered skill itself (reg->on_skill) keeps the closest-step
-    // continuation: an LQT restart at the HSMM progress would re-time the skill and cut its corners.
+    // continuation: an LQT restart at the HSMM progress would re-time the skill and cut its
+    // corners.
     const Eigen::MatrixXd lin = reg->rigid.linear();
     const Eigen::VectorXd& t = reg->rigid.translation;
     if (!reg->on_skill && lin.rows() == d && lin.cols() == d && t.size() == d &&
@@ -347,9 +357,8 @@ Goal Arbitrator::takeover_tick(std::int64_t t_ns) {
   // Once alpha = 1 the goal pursues the operator's resampled path point and the takeover ends
   // (Direct) at the first tick where it reaches it, so direct teleoperation resumes without a
   // jump. While the rate limit binds the mode stays kTakeover with alpha reported as 1.
-  const int i = refined_.rows() > 0
-                    ? std::clamp<int>(step_, 0, static_cast<int>(refined_.rows()) - 1)
-                    : -1;
+  const int i =
+      refined_.rows() > 0 ? std::clamp<int>(step_, 0, static_cast<int>(refined_.rows()) - 1) : -1;
   const Eigen::VectorXd h = next_operator_point();
   const Eigen::VectorXd s =
       i >= 0 ? Eigen::VectorXd(refined_.row(i).transpose()) : (last_goal_ ? *last_goal_ : h);

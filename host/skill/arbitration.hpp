@@ -8,20 +8,21 @@
 //    a dropout with no recognised skill, or a failed registration, holds the last goal.
 //  * Policies: kSkillCpd (Algorithm 3 registration), kStandard (LQT reproduction from the robot's
 //    current state, no registration), kNone (hold during a dropout, jump back on reconnection).
-//  * Outside Direct the goal moves at most Delta_d (resample_step) per tick: the first skill goal is
+//  * Outside Direct the goal moves at most Delta_d (resample_step) per tick: the first skill goal
+//  is
 //    Delta_d from the last direct goal, the refined trajectory keeps Delta_d steps, and every
 //    ToSkill / Skill / Takeover goal is rate-limited to Delta_d from the previous goal (kNone, the
 //    paper's "no shared autonomy" baseline, is not: it holds and jumps back).
 //  * Takeover (eq. 5.1, 5.10): blend b = (1 - alpha) xi_c + alpha h, alpha = 0, alpha_step, ..., 1
 //    (the skill keeps advancing), the goal moving towards b by at most Delta_d per tick; once
 //    alpha = 1 the goal pursues the operator's resampled path point (mode still kTakeover, alpha
-//    reported as 1) and Direct resumes at the first tick where that point is within Delta_d. With no
-//    divergence this is exactly the paper's 10-tick ramp; a skill that drifted from the operator
+//    reported as 1) and Direct resumes at the first tick where that point is within Delta_d. With
+//    no divergence this is exactly the paper's 10-tick ramp; a skill that drifted from the operator
 //    makes the hand-back longer instead of jumping. A hold (nothing recognised) hands back the same
 //    way, from the held goal (alpha = 1 at once; refined() is then that single held point).
 //  * kSkillCpd: the registration T of Algorithm 3 (register_skill) is applied to an LQT
-//    continuation of the skill from the robot's current state (T^-1 of position and velocity) at the
-//    HSMM progress: xi_c = T(LQT(...)), re-sampled at Delta_d from the robot. When the operator
+//    continuation of the skill from the robot's current state (T^-1 of position and velocity) at
+//    the HSMM progress: xi_c = T(LQT(...)), re-sampled at Delta_d from the robot. When the operator
 //    draws the registered skill itself (SkillRegistration::on_skill, from the operator's raw
 //    samples before the first dropout), and as the fallback, it is register_skill's closest-step
 //    (eq. 5.9) continuation of T(skill).
@@ -29,8 +30,8 @@
 //    new sample is within Delta_d + max(Delta_d, two pre-dropout sample steps) of it (the skill
 //    kept up), keeping the operator's phase.
 //  * Never emits a non-finite goal: NaN/Inf samples are rejected with an error and counted; a
-//    non-finite computed goal is replaced by the last goal (hold). Before any sample, tick() returns
-//    a goal with valid = false.
+//    non-finite computed goal is replaced by the last goal (hold). Before any sample, tick()
+//    returns a goal with valid = false.
 //  * Operator samples are expected at the skill models' sample period (the recognizer's rate).
 //  * Direct goals follow the operator's Delta_d-resampled path one point per tick, at most
 //    kMaxDirectLag points behind (then it skips ahead), so a fast stroke is not one big jump

@@ -58,9 +58,9 @@ Result<std::vector<Trajectory>> select_demos(const std::vector<Trajectory>& demo
     begin = count >= 0 ? std::max(0, n - count) : std::min(n, -count);
   }
   if (begin >= end) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      "demo selection '" + spec + "' leaves no demonstrations out of " +
-                          std::to_string(n));
+    return make_error(
+        ErrorCode::kInvalidArgument,
+        "demo selection '" + spec + "' leaves no demonstrations out of " + std::to_string(n));
   }
   return std::vector<Trajectory>(demos.begin() + begin, demos.begin() + end);
 }

@@ -140,16 +140,18 @@ Result<void> HsmmModel::validate() const {
   }
   if (transitions.rows() != k || transitions.cols() != k || !transitions.allFinite() ||
       (transitions.array() < 0.0).any()) {
-    return bad("transitions", "must be a non-negative " + std::to_string(k) + "x" +
-                                  std::to_string(k) + " matrix");
+    return bad("transitions",
+               "must be a non-negative " + std::to_string(k) + "x" + std::to_string(k) + " matrix");
   }
   for (int i = 0; i < k; ++i) {
     const double s = transitions.row(i).sum();
     if (s != 0.0 && std::abs(s - 1.0) > 1e-6) {
-      return bad("transitions[" + std::to_string(i) + "]", "row must sum to 1 (or 0 for a final state)");
+      return bad("transitions[" + std::to_string(i) + "]",
+                 "row must sum to 1 (or 0 for a final state)");
     }
     if (transitions(i, i) != 0.0) {
-      return bad("transitions[" + std::to_string(i) + "]", "diagonal must be 0 (durations are explicit)");
+      return bad("transitions[" + std::to_string(i) + "]",
+                 "diagonal must be 0 (durations are explicit)");
     }
   }
   if (static_cast<int>(means.size()) != k || static_cast<int>(covariances.size()) != k) {
@@ -157,11 +159,12 @@ Result<void> HsmmModel::validate() const {
   }
   for (int i = 0; i < k; ++i) {
     if (means[i].size() != dim || !means[i].allFinite()) {
-      return bad("means[" + std::to_string(i) + "]", "must hold " + std::to_string(dim) + " finite numbers");
+      return bad("means[" + std::to_string(i) + "]",
+                 "must hold " + std::to_string(dim) + " finite numbers");
     }
     const auto& c = covariances[i];
-    if (c.rows() != dim || c.cols() != dim || !c.allFinite() ||
-        !c.isApprox(c.transpose(), 1e-9) || Eigen::LLT<Eigen::MatrixXd>(c).info() != Eigen::Success) {
+    if (c.rows() != dim || c.cols() != dim || !c.allFinite() || !c.isApprox(c.transpose(), 1e-9) ||
+        Eigen::LLT<Eigen::MatrixXd>(c).info() != Eigen::Success) {
       return bad("covariances[" + std::to_string(i) + "]", "must be symmetric positive definite");
     }
   }
@@ -176,8 +179,9 @@ Result<void> HsmmModel::validate() const {
   for (size_t n = 0; n < templates.size(); ++n) {
     const auto& t = templates[n];
     if (t.rows() < 1 || t.cols() != position_dim || !t.allFinite()) {
-      return bad("templates[" + std::to_string(n) + "]",
-                 "must be a non-empty list of finite " + std::to_string(position_dim) + "-D points");
+      return bad(
+          "templates[" + std::to_string(n) + "]",
+          "must be a non-empty list of finite " + std::to_string(position_dim) + "-D points");
     }
   }
   return {};
@@ -203,7 +207,8 @@ StateGaussians::StateGaussians(const HsmmModel& model) {
   for (int i = 0; i < model.states(); ++i) {
     Eigen::LLT<Eigen::MatrixXd> llt(model.covariances[i]);
     const Eigen::MatrixXd l = llt.matrixL();
-    inv_chol_.push_back(l.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(dim, dim)));
+    inv_chol_.push_back(
+        l.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(dim, dim)));
     means_.push_back(model.means[i]);
     log_norm_.push_back(-0.5 * (dim * kLog2Pi) - l.diagonal().array().log().sum());
   }
@@ -226,8 +231,8 @@ void StateGaussians::log_densities(const Eigen::VectorXd& x, Eigen::VectorXd& ou
     // m2 = |L^{-1} (x - mu)|^2 with the lower-triangular L^{-1} (column-major), no temporaries;
     // the 2-D case (dim 4) has fixed-size loops.
     const double m2 = dim == 4 ? mahalanobis2<4>(inv_chol_[i].data(), means_[i].data(), x.data())
-                                : mahalanobis2<0>(inv_chol_[i].data(), means_[i].data(), x.data(),
-                                                  dim, work_.data());
+                               : mahalanobis2<0>(inv_chol_[i].data(), means_[i].data(), x.data(),
+                                                 dim, work_.data());
     if (dof_ > 0.0) {
       out(i) = log_norm_[i] - 0.5 * (dof_ + static_cast<double>(dim)) * std::log1p(m2 / dof_);
     } else {
@@ -252,9 +257,9 @@ Result<HsmmModel> train_hsmm(const std::string& name, const std::vector<Trajecto
   }
   const int d = static_cast<int>(demos.front().cols());
   if (d != 2 && d != 3) {
-    return make_error(ErrorCode::kInvalidArgument, "skill '" + name +
-                                                       "': demonstrations must be 2-D or 3-D, got " +
-                                                       std::to_string(d) + " columns");
+    return make_error(ErrorCode::kInvalidArgument,
+                      "skill '" + name + "': demonstrations must be 2-D or 3-D, got " +
+                          std::to_string(d) + " columns");
   }
   std::vector<Eigen::MatrixXd> obs;
   HsmmModel m;
@@ -266,10 +271,10 @@ Result<HsmmModel> train_hsmm(const std::string& name, const std::vector<Trajecto
     const auto& demo = demos[n];
     if (demo.cols() != d || demo.rows() < 2 * k || !all_finite(demo)) {
       return make_error(ErrorCode::kInvalidArgument,
-                        "skill '" + name + "': demonstration " + std::to_string(n) +
-                            " must have " + std::to_string(d) + " finite columns and at least " +
-                            std::to_string(2 * k) + " samples (has " +
-                            std::to_string(demo.rows()) + ")");
+                        "skill '" + name + "': demonstration " + std::to_string(n) + " must have " +
+                            std::to_string(d) + " finite columns and at least " +
+                            std::to_string(2 * k) + " samples (has " + std::to_string(demo.rows()) +
+                            ")");
     }
     obs.push_back(observation_sequence(demo, dt));
     m.origin += demo.row(0).transpose() / static_cast<double>(demos.size());
@@ -295,8 +300,7 @@ Result<HsmmModel> train_hsmm(const std::string& name, const std::vector<Trajecto
       sq += o.array().square().colwise().sum().matrix().transpose();
       count += static_cast<double>(o.rows());
     }
-    const Eigen::VectorXd var =
-        (sq / count - (sum / count).cwiseAbs2()).cwiseMax(1e-12);
+    const Eigen::VectorXd var = (sq / count - (sum / count).cwiseAbs2()).cwiseMax(1e-12);
     psi.diagonal() += n0 * options.shrinkage_scale * var;
   }
   init_left_right(obs, k, psi, n0, m);
@@ -332,9 +336,10 @@ Result<HsmmModel> train_hsmm(const std::string& name, const std::vector<Trajecto
     rep.objective.push_back(objective);
     rep.iterations = iter + 1;
     if (!std::isfinite(objective)) {
-      return make_error(ErrorCode::kInternal, "skill '" + name +
-                                                  "': EM objective became non-finite; check the "
-                                                  "demonstrations for repeated or constant samples");
+      return make_error(ErrorCode::kInternal,
+                        "skill '" + name +
+                            "': EM objective became non-finite; check the "
+                            "demonstrations for repeated or constant samples");
     }
     if (iter > 0 && std::abs(objective - prev) <= options.tolerance * std::abs(prev)) {
       rep.converged = true;

@@ -34,12 +34,12 @@ struct HsmmModel {
   int position_dim = 2;
   double dt = 0.01;  // sample period [s] the durations and velocities refer to
   Eigen::VectorXd origin;
-  Eigen::VectorXd priors;       // K
-  Eigen::MatrixXd transitions;  // K x K, zero diagonal; a zero row marks a final state
+  Eigen::VectorXd priors;                    // K
+  Eigen::MatrixXd transitions;               // K x K, zero diagonal; a zero row marks a final state
   std::vector<Eigen::VectorXd> means;        // K x (2 * position_dim)
   std::vector<Eigen::MatrixXd> covariances;  // K x (2d x 2d), symmetric positive definite
-  Eigen::VectorXd duration_means;    // K, samples
-  Eigen::VectorXd duration_stddevs;  // K, samples
+  Eigen::VectorXd duration_means;            // K, samples
+  Eigen::VectorXd duration_stddevs;          // K, samples
   // Emission density used for recognition: 0 = Gaussian N(mu, Sigma); > 0 = multivariate
   // Student-t with this many degrees of freedom and scale matrix Sigma (heavy tails: one sample
   // far from every state costs O(log) instead of O(squared distance)).
@@ -58,8 +58,8 @@ struct HsmmModel {
 struct HsmmTrainOptions {
   int states = 5;
   int max_iterations = 100;
-  double tolerance = 1e-6;         // relative change of the EM objective
-  double covariance_prior = 1e-2;  // eps in Sigma = (S + eps I) / N_k (MAP, keeps EM monotone)
+  double tolerance = 1e-6;           // relative change of the EM objective
+  double covariance_prior = 1e-2;    // eps in Sigma = (S + eps I) / N_k (MAP, keeps EM monotone)
   double min_duration_stddev = 2.0;  // samples
   // Conjugate (inverse-Wishart-like) covariance prior: Sigma_k = (S_k + eps I + n0 Sigma0) /
   // (N_k + n0), Sigma0 = shrinkage_scale * diag(variance of all observations of the skill), i.e.

@@ -11,9 +11,9 @@ Result<LqtReference> skill_reference(const HsmmModel& model, double start_fracti
   auto ok = model.validate();
   if (!ok) return std::unexpected(ok.error());
   if (!(start_fraction >= 0.0 && start_fraction <= 1.0)) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      "LQT reference: start_fraction must be in [0, 1], got " +
-                          std::to_string(start_fraction));
+    return make_error(
+        ErrorCode::kInvalidArgument,
+        "LQT reference: start_fraction must be in [0, 1], got " + std::to_string(start_fraction));
   }
   const int d = model.position_dim;
   std::vector<int> seq;
@@ -47,9 +47,9 @@ Result<Eigen::MatrixXd> lqt_track(const LqtReference& reference, const Eigen::Ve
                       "LQT: the reference needs at least one step and one precision per step");
   }
   if (x0.size() != n || !x0.allFinite()) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      "LQT: the start state must be " + std::to_string(n) +
-                          " finite numbers [position, velocity]");
+    return make_error(ErrorCode::kInvalidArgument, "LQT: the start state must be " +
+                                                       std::to_string(n) +
+                                                       " finite numbers [position, velocity]");
   }
   if (!(dt > 0.0) || !(control_weight > 0.0)) {
     return make_error(ErrorCode::kInvalidArgument,
@@ -62,8 +62,8 @@ Result<Eigen::MatrixXd> lqt_track(const LqtReference& reference, const Eigen::Ve
   b.bottomRows(d) = dt * Eigen::MatrixXd::Identity(d, d);
   const Eigen::MatrixXd r = control_weight * Eigen::MatrixXd::Identity(d, d);
 
-  std::vector<Eigen::MatrixXd> gain(t_len);    // K_t
-  std::vector<Eigen::VectorXd> feed(t_len);    // k_t
+  std::vector<Eigen::MatrixXd> gain(t_len);  // K_t
+  std::vector<Eigen::VectorXd> feed(t_len);  // k_t
   Eigen::MatrixXd p = reference.precisions[t_len - 1];
   Eigen::VectorXd pv = p * reference.means.row(t_len - 1).transpose();
   for (int t = t_len - 2; t >= 0; --t) {

@@ -21,7 +21,7 @@
 namespace sai::host::skill {
 
 struct LqtReference {
-  Eigen::MatrixXd means;                   // T x 2d: [x, xdot] per step
+  Eigen::MatrixXd means;                    // T x 2d: [x, xdot] per step
   std::vector<Eigen::MatrixXd> precisions;  // T of 2d x 2d (Q_t)
 };
 

@@ -35,7 +35,8 @@ Result<SkillRecognizer> SkillRecognizer::create(std::span<const HsmmModel> model
     r.template_weight_ = 1.0 / (2.0 * options.template_sigma * options.template_sigma);
   }
   r.dt_ = models.front().dt;
-  r.discount_ = options.template_memory_s > 0.0 ? std::exp(-r.dt_ / options.template_memory_s) : 0.0;
+  r.discount_ =
+      options.template_memory_s > 0.0 ? std::exp(-r.dt_ / options.template_memory_s) : 0.0;
   const int pd = models.front().position_dim;
   for (const auto& m : models) {
     auto ok = m.validate();
@@ -97,9 +98,10 @@ Result<SkillRecognizer> SkillRecognizer::create(std::span<const HsmmModel> model
         Eigen::MatrixXd f(2 * pd, t.rows());
         for (int j = 0; j < t.rows(); ++j) {
           f.col(j).head(pd) = t.row(j).transpose();
-          f.col(j).tail(pd) = j == 0 ? Eigen::VectorXd::Zero(pd)
-                                     : Eigen::VectorXd(options.template_velocity_s *
-                                                       (t.row(j) - t.row(j - 1)).transpose() / m.dt);
+          f.col(j).tail(pd) = j == 0
+                                  ? Eigen::VectorXd::Zero(pd)
+                                  : Eigen::VectorXd(options.template_velocity_s *
+                                                    (t.row(j) - t.row(j - 1)).transpose() / m.dt);
         }
         s.templates.push_back(std::move(f));
         s.dtw_rows.push_back(Eigen::VectorXd::Zero(2 * (2 * r.band_ + 1)));
@@ -171,9 +173,9 @@ double SkillRecognizer::score(int s) const {
 Result<void> SkillRecognizer::update(const Eigen::VectorXd& position) {
   const int pd = static_cast<int>(first_.size());
   if (position.size() != pd || !position.allFinite()) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      "recognizer: sample must be " + std::to_string(pd) +
-                          " finite coordinates; dropped it");
+    return make_error(
+        ErrorCode::kInvalidArgument,
+        "recognizer: sample must be " + std::to_string(pd) + " finite coordinates; dropped it");
   }
   if (samples_ == 0) {
     first_ = position;

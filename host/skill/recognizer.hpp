@@ -7,7 +7,8 @@
 //  * update() costs O(sum_i D_i + K^2) <= O(K * D_max + K^2) per skill (state i keeps
 //    D_i = ceil(mu_i + n sigma_i) duration buckets) and allocates nothing after construction.
 //  * Emissions are the models' StateGaussians (Gaussian, or Student-t when emission_dof > 0).
-//  * Nearest-demonstration term (RecognitionOptions::template_sigma > 0): every skill also keeps its
+//  * Nearest-demonstration term (RecognitionOptions::template_sigma > 0): every skill also keeps
+//  its
 //    training demonstrations (HsmmModel::templates). Per template, a banded dynamic time warping
 //    (DTW) cost C_n(t) of the operator's features f = [p - p_0, tau v] against the template's,
 //    ending at the template's own sample t (the operator's elapsed time; the band keeps the warp
@@ -61,7 +62,7 @@ class SkillRecognizer {
   int skills() const { return static_cast<int>(skills_.size()); }
   const std::string& name(int s) const { return skills_[s].name; }
   double log_likelihood(int s) const { return skills_[s].log_likelihood; }  // the HSMM's
-  double template_cost(int s) const { return skills_[s].template_cost; }  // min_n C_n(t)
+  double template_cost(int s) const { return skills_[s].template_cost; }    // min_n C_n(t)
   double score(int s) const;  // what the posterior is a softmax of
   double posterior(int s) const { return posterior_(s); }
   const Eigen::VectorXd& posteriors() const { return posterior_; }

@@ -30,11 +30,11 @@ std::filesystem::path default_skill_config_path() {
 
 namespace {
 
-#define SAI_TRY_ASSIGN(target, expr)            \
-  do {                                          \
-    auto _v = (expr);                           \
+#define SAI_TRY_ASSIGN(target, expr)             \
+  do {                                           \
+    auto _v = (expr);                            \
     if (!_v) return std::unexpected(_v.error()); \
-    target = *_v;                               \
+    target = *_v;                                \
   } while (0)
 
 Result<config::Node> section(const config::Node& root, const std::string& key) {
@@ -122,7 +122,8 @@ Result<SkillConfig> load_skill_config(const std::filesystem::path& file) {
     double ms = c.params.update_period_s * 1e3;
     SAI_TRY_ASSIGN(ms, s->get_double("update_period_ms", ms));
     c.params.update_period_s = ms * 1e-3;
-    SAI_TRY_ASSIGN(c.params.resample_step, s->get_double("resample_step_cm", c.params.resample_step));
+    SAI_TRY_ASSIGN(c.params.resample_step,
+                   s->get_double("resample_step_cm", c.params.resample_step));
     SAI_TRY_ASSIGN(c.params.window, s->get_int("window_steps", c.params.window));
     SAI_TRY_ASSIGN(c.params.rigid_error, s->get_double("rigid_error_cm", c.params.rigid_error));
     SAI_TRY_ASSIGN(c.params.on_skill_error,
@@ -140,9 +141,8 @@ Result<SkillConfig> load_skill_config(const std::filesystem::path& file) {
   {
     auto s = section(*root, "cpd");
     if (!s) return std::unexpected(s.error());
-    auto k = s->expect_keys({"w", "beta", "lambda", "max_iterations", "tolerance",
-                             "time_budget_ms", "kernel", "low_rank", "coarse_levels",
-                             "coarse_switch", "accelerate"});
+    auto k = s->expect_keys({"w", "beta", "lambda", "max_iterations", "tolerance", "time_budget_ms",
+                             "kernel", "low_rank", "coarse_levels", "coarse_switch", "accelerate"});
     if (!k) return std::unexpected(k.error());
     CpdOptions& o = c.params.rigid_cpd;
     SAI_TRY_ASSIGN(o.w, s->get_double("w", o.w));
@@ -160,8 +160,9 @@ Result<SkillConfig> load_skill_config(const std::filesystem::path& file) {
     } else if (kernel == "low_rank") {
       o.kernel = GaussKernel::kLowRank;
     } else {
-      return std::unexpected(s->error(ErrorCode::kInvalidArgument,
-                                      "kernel: expected 'direct' or 'low_rank', got '" + kernel + "'"));
+      return std::unexpected(
+          s->error(ErrorCode::kInvalidArgument,
+                   "kernel: expected 'direct' or 'low_rank', got '" + kernel + "'"));
     }
     SAI_TRY_ASSIGN(o.low_rank, s->get_int("low_rank", o.low_rank));
     SAI_TRY_ASSIGN(o.coarse_levels, s->get_int("coarse_levels", o.coarse_levels));

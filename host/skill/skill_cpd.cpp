@@ -67,7 +67,8 @@ namespace {
 
 double mean_distance(const Trajectory& points, const Trajectory& poly) {
   double s = 0.0;
-  for (int i = 0; i < points.rows(); ++i) s += distance_to_polyline(points.row(i).transpose(), poly);
+  for (int i = 0; i < points.rows(); ++i)
+    s += distance_to_polyline(points.row(i).transpose(), poly);
   return s / std::max<Eigen::Index>(points.rows(), 1);
 }
 
@@ -128,8 +129,9 @@ Result<SkillRegistration> register_skill(const Trajectory& h, const Trajectory& 
   if (h.rows() < 2 || skill.rows() < 2 || skill.cols() != d) {
     return make_error(ErrorCode::kInvalidArgument,
                       "Skill-CPD: need at least 2 operator points and 2 skill points of the same "
-                      "dimension (operator " + std::to_string(h.rows()) + ", skill " +
-                          std::to_string(skill.rows()) + "); hold instead");
+                      "dimension (operator " +
+                          std::to_string(h.rows()) + ", skill " + std::to_string(skill.rows()) +
+                          "); hold instead");
   }
   if (!h.allFinite() || !skill.allFinite()) {
     return make_error(ErrorCode::kInvalidArgument, "Skill-CPD: non-finite trajectory points");
@@ -179,7 +181,8 @@ Result<SkillRegistration> register_skill(const Trajectory& h, const Trajectory& 
   if (timed != nullptr && timed->rows() >= 3 && timed->rows() <= skill.rows() &&
       timed->cols() == d && timed->allFinite()) {
     const int n = static_cast<int>(timed->rows());
-    const Eigen::MatrixXd tf = Eigen::umeyama(skill.topRows(n).transpose(), timed->transpose(), true);
+    const Eigen::MatrixXd tf =
+        Eigen::umeyama(skill.topRows(n).transpose(), timed->transpose(), true);
     const Eigen::MatrixXd lin = tf.topLeftCorner(d, d);
     const double scale = std::pow(std::abs(lin.determinant()), 1.0 / d);
     if (tf.allFinite() && scale > 1e-6) {
@@ -196,7 +199,8 @@ Result<SkillRegistration> register_skill(const Trajectory& h, const Trajectory& 
     // Model selection: the untransformed skill unless the similarity explains the operator's path
     // better by more than P_rigid_error (a short, nearly straight prefix constrains rotation and
     // scale poorly, and a wrong similarity is amplified along the rest of the skill).
-    const Trajectory cand = skill.topRows(std::clamp(dense_split + half, 1, static_cast<int>(skill.rows()) - 1) + 1);
+    const Trajectory cand =
+        skill.topRows(std::clamp(dense_split + half, 1, static_cast<int>(skill.rows()) - 1) + 1);
     const int dd = static_cast<int>(h.cols());
     const double e_id = mean_distance(h, cand);
     // Translation only: start points aligned, then ICP on the translation.
@@ -243,7 +247,8 @@ Result<SkillRegistration> register_skill(const Trajectory& h, const Trajectory& 
   SkillRegistration out;
   out.rigid = *rigid;
   Trajectory registered = rigid->apply(skill);
-  Trajectory reg_prefix = registered.topRows(std::clamp(dense_split + 1, 2, static_cast<int>(skill.rows())));
+  Trajectory reg_prefix =
+      registered.topRows(std::clamp(dense_split + 1, 2, static_cast<int>(skill.rows())));
   out.rigid_error = mean_distance(h, reg_prefix);
   out.error = out.rigid_error;
   out.on_skill = on_skill;

@@ -30,21 +30,21 @@
 namespace sai::host::skill {
 
 struct SkillCpdParams {
-  double resample_step = 0.6;     // Delta_d [data units, cm]
-  int window = 10;                // w: closest-step window, +-steps
-  double rigid_error = 0.1;       // P_rigid_error [cm]
+  double resample_step = 0.6;  // Delta_d [data units, cm]
+  int window = 10;             // w: closest-step window, +-steps
+  double rigid_error = 0.1;    // P_rigid_error [cm]
   // Mean residual [cm] of the time-aligned similarity (register_skill's `timed`) at or below which
   // the operator is taken to be drawing the registered skill itself, at its pace (a replayed
   // skill; no human comes near 0.1 mm): the robot continues on it from the closest step (eq. 5.9)
   // instead of an LQT re-synthesis from its own state (which re-times the skill from the HSMM
   // progress and cuts its corners).
   double on_skill_error = 0.01;
-  double alpha_step = 0.1;        // eq. 5.10
+  double alpha_step = 0.1;         // eq. 5.10
   RecognitionOptions recognition;  // lambda_minconf, the nearest-demonstration term
-  double deadline_s = 0.05;       // lambda_deadline
+  double deadline_s = 0.05;        // lambda_deadline
   double update_period_s = 0.033;  // Delta_t
   double lqt_control_weight = 1e-5;
-  CpdOptions rigid_cpd;      // transform-specific options (beta / lambda used by non-rigid)
+  CpdOptions rigid_cpd;  // transform-specific options (beta / lambda used by non-rigid)
   CpdOptions nonrigid_cpd;
 };
 
@@ -78,7 +78,7 @@ double distance_to_polyline(const Eigen::VectorXd& p, const Trajectory& polyline
 Trajectory to_trajectory(const std::vector<Eigen::VectorXd>& points, int dim);
 
 struct SkillRegistration {
-  Trajectory refined;   // xi_c from the robot position onwards, Delta_d steps; row 0 = first goal
+  Trajectory refined;  // xi_c from the robot position onwards, Delta_d steps; row 0 = first goal
   bool non_rigid = false;
   double rigid_error = 0.0;  // E after the rigid step
   double error = 0.0;        // E of the registration used

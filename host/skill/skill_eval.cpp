@@ -178,9 +178,10 @@ void split_folds(const std::vector<std::vector<Trajectory>>& demos, int folds, i
 
 }  // namespace
 
-Result<CrossValReport> cross_validate_recognition(
-    const std::vector<std::string>& names, const std::vector<std::vector<Trajectory>>& demos,
-    double dt, const HsmmTrainOptions& train, const CrossValOptions& options) {
+Result<CrossValReport> cross_validate_recognition(const std::vector<std::string>& names,
+                                                  const std::vector<std::vector<Trajectory>>& demos,
+                                                  double dt, const HsmmTrainOptions& train,
+                                                  const CrossValOptions& options) {
   if (names.size() != demos.size() || names.size() < 2) {
     return make_error(ErrorCode::kInvalidArgument,
                       "cv: need at least 2 skills, each with a name and its demonstrations");
@@ -218,7 +219,8 @@ Result<CrossValReport> cross_validate_recognition(
         if (sc.correct_at) {
           ++fold_correct;
         } else {
-          ++report.confusions[{names[s], sc.recognised_at >= 0 ? rec->name(sc.recognised_at) : "-"}];
+          ++report
+                .confusions[{names[s], sc.recognised_at >= 0 ? rec->name(sc.recognised_at) : "-"}];
         }
         if (sc.stays_from >= 0.0) {
           frac_sum += sc.stays_from;
@@ -277,8 +279,9 @@ Result<NestedCrossValReport> nested_cross_validate_recognition(
     if (n - (n + options.folds - 1) / options.folds < inner_folds || n < options.folds) {
       return make_error(ErrorCode::kInvalidArgument,
                         "cv --nested: skill '" + names[s] + "' has " + std::to_string(n) +
-                            " demonstrations, too few for --folds " + std::to_string(options.folds) +
-                            " with " + std::to_string(inner_folds) + " inner folds");
+                            " demonstrations, too few for --folds " +
+                            std::to_string(options.folds) + " with " + std::to_string(inner_folds) +
+                            " inner folds");
     }
   }
   NestedCrossValReport report;
@@ -304,8 +307,8 @@ Result<NestedCrossValReport> nested_cross_validate_recognition(
         }
       }
     }
-    const size_t best = static_cast<size_t>(
-        std::max_element(score.begin(), score.end()) - score.begin());
+    const size_t best =
+        static_cast<size_t>(std::max_element(score.begin(), score.end()) - score.begin());
     auto models = train_all(names, rest, dt, train);
     if (!models) return std::unexpected(models.error());
     auto rec = SkillRecognizer::create(*models, grid[best]);
@@ -380,11 +383,14 @@ Result<EvalReport> run_dropout_eval(const std::vector<HsmmModel>& models,
       const Trajectory raw = apply_variant(demo.positions, v);
       std::vector<std::pair<double, double>> scenarios = {
           {options.disconnect_fraction, options.fixed_dropout_s}};
-      for (int i = 0; i < options.random_dropouts; ++i) scenarios.push_back({start_u(rng), dur_u(rng)});
+      for (int i = 0; i < options.random_dropouts; ++i)
+        scenarios.push_back({start_u(rng), dur_u(rng)});
       for (const auto& [frac, dur] : scenarios) {
-        const int drop_steps = std::max(1, static_cast<int>(std::lround(dur / params.update_period_s)));
+        const int drop_steps =
+            std::max(1, static_cast<int>(std::lround(dur / params.update_period_s)));
         for (size_t p = 0; p < arbs.size(); ++p) {
-          const RunResult r = run_one(arbs[p], raw, demo.truth, params.resample_step, frac, drop_steps);
+          const RunResult r =
+              run_one(arbs[p], raw, demo.truth, params.resample_step, frac, drop_steps);
           const auto key = std::make_pair(v.group, std::string(to_string(policies[p])));
           auto it = rows.find(key);
           if (it == rows.end()) {

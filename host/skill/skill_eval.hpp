@@ -1,11 +1,12 @@
 // The dissertation's §5.4.2 dropout experiment (issue 5 §2), shared by the CLI and the tests.
 //
 // For every held-out operator trajectory: recognition on the untransformed trajectory, then per
-// transform (identity, +-translate_cm translation (10 cm), +-30 deg rotation about the centroid, x1.3, x1/1.3
-// about the centroid) and per disconnection scenario (one at 40 % lasting `fixed_dropout_s`, plus
-// `random_dropouts` starting uniformly in 40-80 % and lasting up to 5 s; a disconnection waits
-// until a skill is recognised, at most until 80 %), each mode (none / standard / skill_cpd) runs
-// through Arbitrator in steps of Delta_t, the operator advancing Delta_d per step. Metrics:
+// transform (identity, +-translate_cm translation (10 cm), +-30 deg rotation about the centroid,
+// x1.3, x1/1.3 about the centroid) and per disconnection scenario (one at 40 % lasting
+// `fixed_dropout_s`, plus `random_dropouts` starting uniformly in 40-80 % and lasting up to 5 s; a
+// disconnection waits until a skill is recognised, at most until 80 %), each mode (none / standard
+// / skill_cpd) runs through Arbitrator in steps of Delta_t, the operator advancing Delta_d per
+// step. Metrics:
 //  * displacement at the switch (§5.4.5: the jump of the robot's goal at the disconnection point,
 //    which the paper reports when it exceeds Delta_d): the largest Euclidean step between
 //    consecutive goals from the tick of the disconnection (the switch to the skill, or the hold)
@@ -51,7 +52,7 @@ struct EvalRow {
   std::string mode;
   double max_displacement_cm = 0.0;  // mean over runs of the run's largest goal step at the switch
   double worst_displacement_cm = 0.0;  // largest over runs
-  double rmse_cm = 0.0;              // mean over runs
+  double rmse_cm = 0.0;                // mean over runs
   // Mean RMSE over the runs whose recognised skill at the disconnection was the truth (Table 5.1's
   // premise: "assuming ... the predicted skill from HSMMs is correct"); 0 when there is none.
   double rmse_recognised_cm = 0.0;
@@ -64,7 +65,8 @@ struct EvalRow {
 struct EvalReport {
   double accuracy = 0.0;  // recognised skill == truth at disconnect_fraction of the trajectory
   int n = 0;
-  double mean_fraction_at_recognition = 0.0;  // first fraction from which the truth stays recognised
+  double mean_fraction_at_recognition =
+      0.0;  // first fraction from which the truth stays recognised
   int never_recognised = 0;
   std::vector<EvalRow> rows;
 };
@@ -96,9 +98,10 @@ struct CrossValReport {
   std::vector<int> fold_n;
   std::map<std::pair<std::string, std::string>, int> confusions;  // (truth, recognised or "-")
 };
-Result<CrossValReport> cross_validate_recognition(
-    const std::vector<std::string>& names, const std::vector<std::vector<Trajectory>>& demos,
-    double dt, const HsmmTrainOptions& train, const CrossValOptions& options);
+Result<CrossValReport> cross_validate_recognition(const std::vector<std::string>& names,
+                                                  const std::vector<std::vector<Trajectory>>& demos,
+                                                  double dt, const HsmmTrainOptions& train,
+                                                  const CrossValOptions& options);
 
 // Nested cross-validation of the recognition procedure "pick the recognition options by CV, then
 // train on everything" (`sai-skills cv --nested`): the outer folds are those of

@@ -62,7 +62,8 @@ Args parse(int argc, char** argv, int first, const std::vector<std::string>& wit
   const std::string name = std::string("sai-skills ") + (first - 1 < argc ? argv[first - 1] : "");
   CLI::App app{kUsage, name};
   for (const auto& opt : with_value) {
-    app.add_option_function<std::string>(opt, [&a, opt](const std::string& v) { a.values[opt] = v; });
+    app.add_option_function<std::string>(opt,
+                                         [&a, opt](const std::string& v) { a.values[opt] = v; });
   }
   for (const auto& flag : flags) {
     app.add_flag_function(flag, [&a, flag](std::int64_t) { a.flags.push_back(flag); });
@@ -164,8 +165,8 @@ int train(int argc, char** argv) {
   } else if (out.has_parent_path()) {
     std::filesystem::create_directories(out.parent_path(), ec);
     if (ec) {
-      return fail({ErrorCode::kIo, "cannot create the folder of --out '" + out.string() +
-                                       "': " + ec.message()});
+      return fail({ErrorCode::kIo,
+                   "cannot create the folder of --out '" + out.string() + "': " + ec.message()});
     }
   }
   auto staging = io::stage_directory(out);
@@ -198,9 +199,9 @@ int train(int argc, char** argv) {
       std::snprintf(buf, sizeof(buf), "%s%.1f", i ? " " : "", model->duration_means(i));
       durs += buf;
     }
-    std::printf("%-8s %5zu %6d %5d %9s %14.3f  %s\n", name.c_str(), picked->size(),
-                model->states(), rep.iterations, rep.converged ? "yes" : "no",
-                rep.objective.back() / samples, durs.c_str());
+    std::printf("%-8s %5zu %6d %5d %9s %14.3f  %s\n", name.c_str(), picked->size(), model->states(),
+                rep.iterations, rep.converged ? "yes" : "no", rep.objective.back() / samples,
+                durs.c_str());
   }
   guard.dir.clear();  // commit_directory removes it on failure
   if (auto c = io::commit_directory(*staging, out); !c) {
@@ -247,7 +248,8 @@ int eval(int argc, char** argv) {
                  {"--json"});
   const std::string op_source = a.values.contains("--operator") ? a.values["--operator"] : "demos";
   if (op_source != "demos" && op_source != "reproduction") {
-    std::fprintf(stderr, "sai-skills eval: --operator must be 'demos' or 'reproduction', got '%s'\n",
+    std::fprintf(stderr,
+                 "sai-skills eval: --operator must be 'demos' or 'reproduction', got '%s'\n",
                  op_source.c_str());
     return 2;
   }
@@ -261,7 +263,8 @@ int eval(int argc, char** argv) {
   auto cfg = config_from(a);
   if (!cfg) return fail(cfg.error());
   EvalOptions opt;
-  for (auto ok : {read_option(a, "--random", opt.random_dropouts), read_option(a, "--seed", opt.seed)}) {
+  for (auto ok :
+       {read_option(a, "--random", opt.random_dropouts), read_option(a, "--seed", opt.seed)}) {
     if (!ok) return fail(ok.error());
   }
   for (const char* key : {"--dropout", "--max-dropout"}) {
@@ -318,8 +321,8 @@ int eval(int argc, char** argv) {
     bool known = false;
     for (const auto& m : models) known = known || m.name == name;
     if (!known) {
-      return fail({ErrorCode::kNotFound, "demonstration file '" + f.string() +
-                                             "' names skill '" + name +
+      return fail({ErrorCode::kNotFound, "demonstration file '" + f.string() + "' names skill '" +
+                                             name +
                                              "' but no model of that name is in --models; train it "
                                              "or remove the file"});
     }
@@ -350,20 +353,23 @@ int eval(int argc, char** argv) {
                       {"unrecognised", r.unrecognised},
                       {"wrong", r.wrong}});
     }
-    const nlohmann::ordered_json j{{"recognition",
-                                    {{"accuracy", rep->accuracy},
-                                     {"n", rep->n},
-                                     {"mean_fraction_at_recognition", rep->mean_fraction_at_recognition}}},
-                                   {"rows", rows}};
+    const nlohmann::ordered_json j{
+        {"recognition",
+         {{"accuracy", rep->accuracy},
+          {"n", rep->n},
+          {"mean_fraction_at_recognition", rep->mean_fraction_at_recognition}}},
+        {"rows", rows}};
     std::printf("%s\n", j.dump().c_str());
     return 0;
   }
-  std::printf("recognition: %d operator trajectories, accuracy at %.0f %% of the trajectory %.1f %%, "
-              "mean fraction at recognition %.3f, never recognised %d\n\n",
-              rep->n, opt.disconnect_fraction * 100, rep->accuracy * 100,
-              rep->mean_fraction_at_recognition, rep->never_recognised);
+  std::printf(
+      "recognition: %d operator trajectories, accuracy at %.0f %% of the trajectory %.1f %%, "
+      "mean fraction at recognition %.3f, never recognised %d\n\n",
+      rep->n, opt.disconnect_fraction * 100, rep->accuracy * 100, rep->mean_fraction_at_recognition,
+      rep->never_recognised);
   std::printf("%-15s %-10s %5s | %10s %10s %12s | %8s %10s %12s | %s\n", "transform", "mode", "n",
-              "max_disp", "worst", "paper_disp", "rmse", "rmse_recog", "paper_rmse", "unrecog/wrong");
+              "max_disp", "worst", "paper_disp", "rmse", "rmse_recog", "paper_rmse",
+              "unrecog/wrong");
   const bool three_d = !models.empty() && models.front().position_dim == 3;
   static const PaperRow kNoFigure{"-", "-", "-", "-", "-", "-"};
   for (const auto& r : rep->rows) {
@@ -372,18 +378,27 @@ int eval(int argc, char** argv) {
     const bool none = r.mode == "none", std_mode = r.mode == "standard";
     std::printf("%-15s %-10s %5d | %10.3f %10.3f %12s | %8.4f %10.4f %12s | %d/%d\n",
                 r.transform.c_str(), r.mode.c_str(), r.n, r.max_displacement_cm,
-                r.worst_displacement_cm, none ? p.none_disp : std_mode ? p.std_disp : p.cpd_disp,
+                r.worst_displacement_cm,
+                none       ? p.none_disp
+                : std_mode ? p.std_disp
+                           : p.cpd_disp,
                 r.rmse_cm, r.rmse_recognised_cm,
-                none ? p.none_rmse : std_mode ? p.std_rmse : p.cpd_rmse, r.unrecognised, r.wrong);
+                none       ? p.none_rmse
+                : std_mode ? p.std_rmse
+                           : p.cpd_rmse,
+                r.unrecognised, r.wrong);
   }
-  std::printf("\n(cm; max_disp = mean over runs of the largest step between consecutive goals from "
-              "the disconnection to the end of the hand-back, worst = largest over runs; rmse over "
-              "the whole run, rmse_recog = over the runs that recognised the right skill at the disconnection "
-              "(the premise of Table 5.1); paper = dissertation Table 5.1; unrecog/wrong = runs with "
-              "no / a wrong recognised skill at the disconnection)\n");
+  std::printf(
+      "\n(cm; max_disp = mean over runs of the largest step between consecutive goals from "
+      "the disconnection to the end of the hand-back, worst = largest over runs; rmse over "
+      "the whole run, rmse_recog = over the runs that recognised the right skill at the "
+      "disconnection "
+      "(the premise of Table 5.1); paper = dissertation Table 5.1; unrecog/wrong = runs with "
+      "no / a wrong recognised skill at the disconnection)\n");
   if (three_d) {
-    std::printf("(3-D: the transforms act on x, y; the paper's 3-D figures are Table 5.1 task iii, "
-                "real Movo, translated +-15 cm: --translate 15)\n");
+    std::printf(
+        "(3-D: the transforms act on x, y; the paper's 3-D figures are Table 5.1 task iii, "
+        "real Movo, translated +-15 cm: --translate 15)\n");
   }
   return 0;
 }
@@ -400,8 +415,8 @@ int cv(int argc, char** argv) {
   if (!cfg) return fail(cfg.error());
   CrossValOptions opt;
   opt.recognition = cfg->params.recognition;
-  for (auto ok : {read_option(a, "--states", cfg->hsmm.states), read_option(a, "--folds", opt.folds),
-                  read_option(a, "--at", opt.at_fraction)}) {
+  for (auto ok : {read_option(a, "--states", cfg->hsmm.states),
+                  read_option(a, "--folds", opt.folds), read_option(a, "--at", opt.at_fraction)}) {
     if (!ok) return fail(ok.error());
   }
   auto files = list_files(demo_dir(a.values["--demos"]), ".csv");
@@ -442,17 +457,19 @@ int cv(int argc, char** argv) {
       std::printf("%s\n", j.dump().c_str());
       return 0;
     }
-    std::printf("nested %d-fold cross-validation (inner 3-fold over %d template settings), %zu "
-                "skills, K = %d: %d demonstrations, accuracy at %.0f %% of the trajectory %.1f %% "
-                "(HSMM alone %.1f %%)\n",
-                opt.folds, rep->candidates, names.size(), cfg->hsmm.states, rep->n,
-                opt.at_fraction * 100, rep->accuracy * 100, rep->hsmm_only_accuracy * 100);
+    std::printf(
+        "nested %d-fold cross-validation (inner 3-fold over %d template settings), %zu "
+        "skills, K = %d: %d demonstrations, accuracy at %.0f %% of the trajectory %.1f %% "
+        "(HSMM alone %.1f %%)\n",
+        opt.folds, rep->candidates, names.size(), cfg->hsmm.states, rep->n, opt.at_fraction * 100,
+        rep->accuracy * 100, rep->hsmm_only_accuracy * 100);
     for (size_t i = 0; i < rep->chosen.size(); ++i) {
       const auto& c = rep->chosen[i];
-      std::printf("  fold %zu: %5.1f %% of %d with template_sigma_cm %g, template_memory_s %g, "
-                  "template_band %d, template_velocity_s %g\n",
-                  i, rep->fold_accuracy[i] * 100, rep->fold_n[i], c.template_sigma,
-                  c.template_memory_s, c.template_band, c.template_velocity_s);
+      std::printf(
+          "  fold %zu: %5.1f %% of %d with template_sigma_cm %g, template_memory_s %g, "
+          "template_band %d, template_velocity_s %g\n",
+          i, rep->fold_accuracy[i] * 100, rep->fold_n[i], c.template_sigma, c.template_memory_s,
+          c.template_band, c.template_velocity_s);
     }
     return 0;
   }
@@ -467,19 +484,21 @@ int cv(int argc, char** argv) {
     for (const auto& [k, count] : rep->confusions) {
       confusions.push_back({{"truth", k.first}, {"recognised", k.second}, {"n", count}});
     }
-    const nlohmann::ordered_json j{{"accuracy", rep->accuracy},
-                                   {"n", rep->n},
-                                   {"mean_fraction_at_recognition", rep->mean_fraction_at_recognition},
-                                   {"never_recognised", rep->never_recognised},
-                                   {"folds", folds},
-                                   {"confusions", confusions}};
+    const nlohmann::ordered_json j{
+        {"accuracy", rep->accuracy},
+        {"n", rep->n},
+        {"mean_fraction_at_recognition", rep->mean_fraction_at_recognition},
+        {"never_recognised", rep->never_recognised},
+        {"folds", folds},
+        {"confusions", confusions}};
     std::printf("%s\n", j.dump().c_str());
     return 0;
   }
-  std::printf("%d-fold cross-validation, %zu skills, K = %d: %d demonstrations, accuracy at %.0f %% "
-              "of the trajectory %.1f %%, mean fraction at recognition %.3f, never recognised %d\n",
-              opt.folds, names.size(), cfg->hsmm.states, rep->n, opt.at_fraction * 100,
-              rep->accuracy * 100, rep->mean_fraction_at_recognition, rep->never_recognised);
+  std::printf(
+      "%d-fold cross-validation, %zu skills, K = %d: %d demonstrations, accuracy at %.0f %% "
+      "of the trajectory %.1f %%, mean fraction at recognition %.3f, never recognised %d\n",
+      opt.folds, names.size(), cfg->hsmm.states, rep->n, opt.at_fraction * 100, rep->accuracy * 100,
+      rep->mean_fraction_at_recognition, rep->never_recognised);
   for (size_t i = 0; i < rep->fold_accuracy.size(); ++i) {
     std::printf("  fold %zu: %5.1f %% of %d\n", i, rep->fold_accuracy[i] * 100, rep->fold_n[i]);
   }
@@ -506,19 +525,20 @@ std::vector<std::string> split_list(const std::string& s) {
 }
 
 int feeding_operator(int argc, char** argv) {
-  Args a = parse(argc, argv, 2,
-                 {"--out", "--per-destination", "--seed", "--destinations", "--rate", "--duration",
-                  "--noise"},
-                 {});
+  Args a = parse(
+      argc, argv, 2,
+      {"--out", "--per-destination", "--seed", "--destinations", "--rate", "--duration", "--noise"},
+      {});
   if (!a.error.empty() || !a.values.contains("--out")) {
     std::fprintf(stderr, "sai-skills feeding-operator: %s\n%s",
                  a.error.empty() ? "--out is required" : a.error.c_str(), kUsage);
     return 2;
   }
   OperatorOptions opt;
-  for (auto ok : {read_option(a, "--per-destination", opt.per_destination),
-                  read_option(a, "--seed", opt.seed), read_option(a, "--rate", opt.rate_hz),
-                  read_option(a, "--duration", opt.duration_s), read_option(a, "--noise", opt.noise_m)}) {
+  for (auto ok :
+       {read_option(a, "--per-destination", opt.per_destination),
+        read_option(a, "--seed", opt.seed), read_option(a, "--rate", opt.rate_hz),
+        read_option(a, "--duration", opt.duration_s), read_option(a, "--noise", opt.noise_m)}) {
     if (!ok) return fail(ok.error());
   }
   if (a.values.contains("--destinations")) opt.only = split_list(a.values["--destinations"]);
@@ -529,7 +549,8 @@ int feeding_operator(int argc, char** argv) {
   std::error_code ec;
   std::filesystem::create_directories(out / "commanded", ec);
   if (ec) {
-    return fail({ErrorCode::kIo, "cannot create --out folder '" + out.string() + "': " + ec.message()});
+    return fail(
+        {ErrorCode::kIo, "cannot create --out folder '" + out.string() + "': " + ec.message()});
   }
   std::map<std::string, std::vector<Trajectory>> commanded;
   std::printf("%-12s %-5s %8s %8s  %-26s %-26s\n", "destination", "demo", "T [s]", "tv [s]",
@@ -547,7 +568,8 @@ int feeding_operator(int argc, char** argv) {
     for (int i = 0; i < n; ++i) {
       while (k + 2 < r.t.size() && r.t[k + 1] < t[static_cast<size_t>(i)]) ++k;
       const double dt = r.t[k + 1] - r.t[k];
-      const double u = dt > 0 ? std::clamp((t[static_cast<size_t>(i)] - r.t[k]) / dt, 0.0, 1.0) : 0.0;
+      const double u =
+          dt > 0 ? std::clamp((t[static_cast<size_t>(i)] - r.t[k]) / dt, 0.0, 1.0) : 0.0;
       cm.row(i) = 100.0 * ((1 - u) * r.positions.row(static_cast<Eigen::Index>(k)) +
                            u * r.positions.row(static_cast<Eigen::Index>(k + 1)));
     }
@@ -595,7 +617,8 @@ int import_record_cmd(int argc, char** argv) {
     }
   }
   if (out.empty() || inputs.empty()) {
-    std::fprintf(stderr, "sai-skills import-record: --out and at least one recording are required\n%s",
+    std::fprintf(stderr,
+                 "sai-skills import-record: --out and at least one recording are required\n%s",
                  kUsage);
     return 2;
   }
@@ -603,10 +626,11 @@ int import_record_cmd(int argc, char** argv) {
   for (const auto& f : inputs) {
     auto d = import_record(f, opt);
     if (!d) return fail(d.error());
-    std::printf("%s: %ld samples (%.2f s), start (%.1f, %.1f, %.1f) cm, end (%.1f, %.1f, %.1f) cm\n",
-                f.string().c_str(), static_cast<long>(d->rows()), (d->rows() - 1) * opt.dt_s,
-                (*d)(0, 0), (*d)(0, 1), (*d)(0, 2), (*d)(d->rows() - 1, 0), (*d)(d->rows() - 1, 1),
-                (*d)(d->rows() - 1, 2));
+    std::printf(
+        "%s: %ld samples (%.2f s), start (%.1f, %.1f, %.1f) cm, end (%.1f, %.1f, %.1f) cm\n",
+        f.string().c_str(), static_cast<long>(d->rows()), (d->rows() - 1) * opt.dt_s, (*d)(0, 0),
+        (*d)(0, 1), (*d)(0, 2), (*d)(d->rows() - 1, 0), (*d)(d->rows() - 1, 1),
+        (*d)(d->rows() - 1, 2));
     demos.push_back(std::move(*d));
   }
   auto w = write_demos_csv(demos, out);

@@ -1,4 +1,5 @@
-// `sai-skills` / `sai-host skills`: train and evaluate Skill-CPD skills (issue 5 §2, docs/skills.md).
+// `sai-skills` / `sai-host skills`: train and evaluate Skill-CPD skills (issue 5 §2,
+// docs/skills.md).
 #pragma once
 
 namespace sai::host::skill {

@@ -11,8 +11,8 @@
 
 #include "proto/codec.hpp"
 #include "proto/curve_keys.hpp"
-#include "proto/limits.hpp"
 #include "proto/endpoint.hpp"
+#include "proto/limits.hpp"
 #include "shared/realtime/clock.hpp"
 #include "shared/realtime/latency_histogram.hpp"
 
@@ -49,11 +49,16 @@ struct ArmComms {
 
 v1::SafetyState to_wire(SafetyState s) {
   switch (s) {
-    case SafetyState::kDisabled: return v1::SAFETY_DISABLED;
-    case SafetyState::kReady: return v1::SAFETY_READY;
-    case SafetyState::kEnabled: return v1::SAFETY_ENABLED;
-    case SafetyState::kHold: return v1::SAFETY_HOLD;
-    case SafetyState::kFault: return v1::SAFETY_FAULT;
+    case SafetyState::kDisabled:
+      return v1::SAFETY_DISABLED;
+    case SafetyState::kReady:
+      return v1::SAFETY_READY;
+    case SafetyState::kEnabled:
+      return v1::SAFETY_ENABLED;
+    case SafetyState::kHold:
+      return v1::SAFETY_HOLD;
+    case SafetyState::kFault:
+      return v1::SAFETY_FAULT;
   }
   return v1::SAFETY_FAULT;
 }
@@ -109,9 +114,9 @@ CommsThread::~CommsThread() {
 
 Result<void> CommsThread::start() {
   if (!(options_.state_rate_hz >= 1.0 && options_.state_rate_hz <= 2000.0)) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      "--state-rate: " + std::to_string(options_.state_rate_hz) +
-                          " Hz is outside 1..2000");
+    return make_error(
+        ErrorCode::kInvalidArgument,
+        "--state-rate: " + std::to_string(options_.state_rate_hz) + " Hz is outside 1..2000");
   }
   if (!(options_.host_timeout_ms > 0.0)) {
     return make_error(ErrorCode::kInvalidArgument, "host timeout must be > 0 ms");
@@ -142,18 +147,17 @@ Result<void> CommsThread::start() {
     auto sec = proto::read_curve_secret_key(options_.keys_dir / "rt.key");
     if (!sec) {
       impl_.reset();
-      return make_error(sec.error().code,
-                        "sai-rt comms: --rt-keys: " + sec.error().message +
-                            " (make the pair with `saictl keygen " +
-                            (options_.keys_dir / "rt").string() + "`)");
+      return make_error(sec.error().code, "sai-rt comms: --rt-keys: " + sec.error().message +
+                                              " (make the pair with `saictl keygen " +
+                                              (options_.keys_dir / "rt").string() + "`)");
     }
     auto host = proto::read_curve_key(options_.keys_dir / "host.pub");
     if (!host) {
       impl_.reset();
-      return make_error(host.error().code,
-                        "sai-rt comms: --rt-keys: " + host.error().message +
-                            " (copy sai-host's host.pub there; `saictl keygen " +
-                            (options_.keys_dir / "host").string() + "` makes one)");
+      return make_error(host.error().code, "sai-rt comms: --rt-keys: " + host.error().message +
+                                               " (copy sai-host's host.pub there; `saictl keygen " +
+                                               (options_.keys_dir / "host").string() +
+                                               "` makes one)");
     }
     secret = *sec;
     impl_->host_key = *host;
@@ -407,7 +411,8 @@ void CommsThread::serve() {
       }
       case v1::Frame::kJog: {
         const int idx = arm_index(f.jog().arm());
-        if (idx < 0 || f.jog().velocity_size() != arms_[static_cast<std::size_t>(idx)].model->chain.dof()) {
+        if (idx < 0 ||
+            f.jog().velocity_size() != arms_[static_cast<std::size_t>(idx)].model->chain.dof()) {
           rejected_.fetch_add(1, std::memory_order_relaxed);
           break;
         }
@@ -453,8 +458,12 @@ void CommsThread::serve() {
         for (auto& a : arms_) a.loop->request_estop(now);
         events_.fetch_add(1, std::memory_order_relaxed);
         break;
-      case v1::Frame::kReset: post_all(EventType::kReset, now); break;
-      case v1::Frame::kHold: hold_all(now); break;
+      case v1::Frame::kReset:
+        post_all(EventType::kReset, now);
+        break;
+      case v1::Frame::kHold:
+        hold_all(now);
+        break;
       case v1::Frame::kCancelGoal: {
         const auto& arm = f.cancel_goal().arm();
         const int idx = arm.empty() ? -1 : arm_index(arm);
@@ -476,7 +485,9 @@ void CommsThread::serve() {
         events_.fetch_add(1, std::memory_order_relaxed);
         break;
       }
-      case v1::Frame::kSetMode: im.mode = f.set_mode().mode(); break;
+      case v1::Frame::kSetMode:
+        im.mode = f.set_mode().mode();
+        break;
       default:
         rejected_.fetch_add(1, std::memory_order_relaxed);
         break;

@@ -51,7 +51,7 @@ struct CommsArm {
 };
 
 struct CommsOptions {
-  std::string endpoint;  // base (proto/endpoint.hpp); empty: proto::default_rt_endpoint()
+  std::string endpoint;            // base (proto/endpoint.hpp); empty: proto::default_rt_endpoint()
   std::filesystem::path keys_dir;  // CURVE: rt.key + host.pub; empty: no CURVE (loopback only)
   // Goals and teleop samples outside this box (world frame, m) are refused; unset: any
   // position (tests only: sai-rt will not serve a host without the robot's workspace).

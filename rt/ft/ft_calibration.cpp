@@ -82,8 +82,8 @@ void write_vec(std::ostream& os, const char* key, const Eigen::Vector3d& v) {
 Result<void> save_ft_calibration(const FtCalibration& cal, const std::filesystem::path& file) {
   std::ostringstream os;
   os.precision(10);
-  os << "# F/T calibration written by sai-rt --calibrate-ft (static least squares, "
-     << cal.poses << " poses)\n";
+  os << "# F/T calibration written by sai-rt --calibrate-ft (static least squares, " << cal.poses
+     << " poses)\n";
   os << "mass_kg: " << cal.mass_kg << "\n";
   write_vec(os, "com_m", cal.com_m);
   write_vec(os, "force_bias", cal.force_bias);

@@ -15,16 +15,17 @@ std::vector<hal::JointArray> calibration_poses(const robot::ArmModel& arm, int c
   // Offsets (rad) for the last three joints: tilts about different axes in both directions,
   // ordered so that consecutive poses are close (short moves).
   static constexpr double kOffsets[][3] = {
-      {0, 0, 0},      {0.8, 0, 0},     {0.8, 0.8, 0},    {0, 0.8, 0},      {-0.8, 0.8, 0},
-      {-0.8, 0, 0},   {-0.8, -0.8, 0}, {0, -0.8, 0},     {0.8, -0.8, 0},   {0.8, -0.8, 1.2},
-      {0, -0.8, 1.2}, {0, 0, 1.2},     {0, 0.8, 1.2},    {0, 0.8, -1.0},   {0, 0, -1.0},
-      {0.8, 0, -1.0},
+      {0, 0, 0},      {0.8, 0, 0},      {0.8, 0.8, 0},   {0, 0.8, 0},
+      {-0.8, 0.8, 0}, {-0.8, 0, 0},     {-0.8, -0.8, 0}, {0, -0.8, 0},
+      {0.8, -0.8, 0}, {0.8, -0.8, 1.2}, {0, -0.8, 1.2},  {0, 0, 1.2},
+      {0, 0.8, 1.2},  {0, 0.8, -1.0},   {0, 0, -1.0},    {0.8, 0, -1.0},
   };
   constexpr int kAvailable = static_cast<int>(sizeof(kOffsets) / sizeof(kOffsets[0]));
   std::vector<hal::JointArray> poses;
   for (int k = 0; k < std::min(count, kAvailable); ++k) {
     hal::JointArray q{};
-    for (int j = 0; j < dof; ++j) q[static_cast<std::size_t>(j)] = arm.home[static_cast<std::size_t>(j)];
+    for (int j = 0; j < dof; ++j)
+      q[static_cast<std::size_t>(j)] = arm.home[static_cast<std::size_t>(j)];
     for (int w = 0; w < 3 && dof - 3 + w >= 0; ++w) {
       const auto j = static_cast<std::size_t>(dof - 3 + w);
       const auto& lim = arm.limits[j];
@@ -84,7 +85,8 @@ Result<FtCalibration> run_ft_calibration(ServoLoop& loop, const FtCalibrationRun
     while (true) {
       if (stop.load()) return make_error(ErrorCode::kFault, "F/T calibration interrupted");
       if (!wait_snapshot(loop, snap)) {
-        return make_error(ErrorCode::kTimeout, "F/T calibration: no servo state (is sai-servo running?)");
+        return make_error(ErrorCode::kTimeout,
+                          "F/T calibration: no servo state (is sai-servo running?)");
       }
       if (snap.state == SafetyState::kFault) {
         return make_error(ErrorCode::kFault, std::string("F/T calibration: servo fault (") +
@@ -133,7 +135,8 @@ Result<FtCalibration> run_ft_calibration(ServoLoop& loop, const FtCalibrationRun
           f[static_cast<Eigen::Index>(i)] += snap.wrench_raw[i];
           t[static_cast<Eigen::Index>(i)] += snap.wrench_raw[i + 3];
         }
-        for (int j = 0; j < dof; ++j) q_sum[static_cast<std::size_t>(j)] += snap.position[static_cast<std::size_t>(j)];
+        for (int j = 0; j < dof; ++j)
+          q_sum[static_cast<std::size_t>(j)] += snap.position[static_cast<std::size_t>(j)];
         ++n;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
@@ -144,11 +147,13 @@ Result<FtCalibration> run_ft_calibration(ServoLoop& loop, const FtCalibrationRun
                             " (is the robot's ft_sensor configured and the sensor streaming?)");
     }
     hal::JointArray q{};
-    for (int j = 0; j < dof; ++j) q[static_cast<std::size_t>(j)] = q_sum[static_cast<std::size_t>(j)] / n;
+    for (int j = 0; j < dof; ++j)
+      q[static_cast<std::size_t>(j)] = q_sum[static_cast<std::size_t>(j)] / n;
     arm.chain.forward(std::span<const double>(q.data(), static_cast<std::size_t>(dof)), fk);
     FtPoseSample s;
-    s.r_world_sensor = (fk.link[static_cast<std::size_t>(loop.ft_mount().link)] *
-                        loop.ft_mount().pose_in_link).linear();
+    s.r_world_sensor =
+        (fk.link[static_cast<std::size_t>(loop.ft_mount().link)] * loop.ft_mount().pose_in_link)
+            .linear();
     s.force = f / n;
     s.torque = t / n;
     samples.push_back(s);

@@ -13,10 +13,10 @@
 namespace sai::rt {
 
 struct FtCalibrationRunOptions {
-  int poses = 14;            // >= 12
-  double reach_tolerance = 0.02;  // rad; the pose used is the measured one, averaged
-  double settle_s = 0.3;     // wait after reaching a pose
-  double average_s = 0.6;    // averaging window per pose
+  int poses = 14;                   // >= 12
+  double reach_tolerance = 0.02;    // rad; the pose used is the measured one, averaged
+  double settle_s = 0.3;            // wait after reaching a pose
+  double average_s = 0.6;           // averaging window per pose
   double max_speed_fraction = 0.8;  // of each joint's vel_max
   double pose_timeout_s = 8.0;
 };

@@ -37,7 +37,8 @@ bool FtPipeline::process(const hal::WrenchSample& raw, const kinematics::ChainSt
   for (int i = 0; i < 3; ++i) {
     if (!std::isfinite(raw.force[i]) || !std::isfinite(raw.torque[i])) return false;
   }
-  const Eigen::Isometry3d sensor = fk.link[static_cast<std::size_t>(mount_.link)] * mount_.pose_in_link;
+  const Eigen::Isometry3d sensor =
+      fk.link[static_cast<std::size_t>(mount_.link)] * mount_.pose_in_link;
   Eigen::Vector3d f0;
   Eigen::Vector3d t0;
   expected_at_rest(sensor.linear(), f0, t0);

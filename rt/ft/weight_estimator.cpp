@@ -12,8 +12,8 @@ Result<WeightEstimator> WeightEstimator::create(const WeightEstimatorOptions& op
                       "weight estimator: gravity vector must be finite and non-zero (norm " +
                           std::to_string(g) + ")");
   }
-  auto mass = filters::ButterworthDesign::lowpass(options.order, options.sample_hz,
-                                                  options.cutoff_hz);
+  auto mass =
+      filters::ButterworthDesign::lowpass(options.order, options.sample_hz, options.cutoff_hz);
   if (!mass) {
     return make_error(mass.error().code, "weight estimator: mass filter: " + mass.error().message);
   }

@@ -23,18 +23,18 @@
 namespace sai::rt {
 
 struct WeightEstimate {
-  bool valid = false;      // a sample was processed since construction / reset
-  double held_g = 0.0;     // mass beyond the calibrated payload minus the tare, g
-  double tare_g = 0.0;     // the tare in force, g
-  double flow_gps = 0.0;   // d held_g / dt, filtered, g/s
+  bool valid = false;     // a sample was processed since construction / reset
+  double held_g = 0.0;    // mass beyond the calibrated payload minus the tare, g
+  double tare_g = 0.0;    // the tare in force, g
+  double flow_gps = 0.0;  // d held_g / dt, filtered, g/s
 };
 
 struct WeightEstimatorOptions {
-  int order = 2;                  // low-pass on the mass (paper's F/T filter: order 2, 1 Hz)
+  int order = 2;  // low-pass on the mass (paper's F/T filter: order 2, 1 Hz)
   double sample_hz = 100.0;
   double cutoff_hz = 1.0;
-  int flow_order = 2;             // low-pass on the rate of change (FtPipeline: half the
-  double flow_cutoff_hz = 0.5;    // mass filter's cut-off)
+  int flow_order = 2;           // low-pass on the rate of change (FtPipeline: half the
+  double flow_cutoff_hz = 0.5;  // mass filter's cut-off)
   Eigen::Vector3d gravity_world{0.0, 0.0, -9.81};
 };
 

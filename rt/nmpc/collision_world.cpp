@@ -62,9 +62,9 @@ Eigen::Isometry3d obstacle_pose(const Obstacle& o, double dt) noexcept {
   Eigen::Quaterniond q(o.orientation[0], o.orientation[1], o.orientation[2], o.orientation[3]);
   if (q.norm() < 1e-9) q = Eigen::Quaterniond::Identity();
   t.linear() = q.normalized().toRotationMatrix();
-  t.translation() = Eigen::Vector3d(o.position[0] + o.velocity[0] * dt,
-                                    o.position[1] + o.velocity[1] * dt,
-                                    o.position[2] + o.velocity[2] * dt);
+  t.translation() =
+      Eigen::Vector3d(o.position[0] + o.velocity[0] * dt, o.position[1] + o.velocity[1] * dt,
+                      o.position[2] + o.velocity[2] * dt);
   return t;
 }
 

@@ -10,12 +10,12 @@
 #include <span>
 #include <vector>
 
-#include <Eigen/Geometry>
 #include <fcl/geometry/shape/box.h>
 #include <fcl/geometry/shape/capsule.h>
 #include <fcl/geometry/shape/cylinder.h>
 #include <fcl/geometry/shape/sphere.h>
 #include <fcl/narrowphase/distance.h>
+#include <Eigen/Geometry>
 
 #include "hal/types.hpp"
 #include "rt/plan/targets.hpp"

@@ -23,8 +23,8 @@ ConstraintScreen::ConstraintScreen(const robot::ArmModel& arm, const NmpcParams&
 }
 
 void ConstraintScreen::reserve(int max_obstacles) {
-  const std::size_t max_pairs =
-      static_cast<std::size_t>(params_.ph) * capsules_.size() * static_cast<std::size_t>(max_obstacles);
+  const std::size_t max_pairs = static_cast<std::size_t>(params_.ph) * capsules_.size() *
+                                static_cast<std::size_t>(max_obstacles);
   pairs_.reserve(max_pairs);
   groups_.reserve(max_pairs);
   if (group_sd_.size() < max_pairs + 1) group_sd_.assign(max_pairs + 1, 0.0);
@@ -95,7 +95,10 @@ void ConstraintScreen::screen(const hal::JointArray& q0, const double* guess, co
       const double mid = 0.5 * (lo + hi);
       int cnt = 0;
       for (int g = 0; g < ng; ++g) cnt += group_sd_[static_cast<std::size_t>(g)] <= mid ? 1 : 0;
-      if (cnt > params_.max_constraints) hi = mid; else lo = mid;
+      if (cnt > params_.max_constraints)
+        hi = mid;
+      else
+        lo = mid;
     }
     int out = 0;
     for (int g = 0; g < ng; ++g) {

@@ -64,7 +64,7 @@ class ConstraintScreen {
   int max_m_ = 0;
   std::vector<Pair> pairs_;
   std::vector<Group> groups_;
-  std::vector<double> group_sd_;  // per group: its min signed distance on the screened paths
+  std::vector<double> group_sd_;       // per group: its min signed distance on the screened paths
   std::vector<int> step_group_begin_;  // [ph + 2]
   std::vector<LinCon> lin_;
   std::vector<hal::JointArray> q_;        // guess trajectory, q_0..q_ph

@@ -34,7 +34,8 @@ void HorizonObstacles::connect_peer(const robot::ArmModel& peer_arm,
   }
 }
 
-Eigen::Isometry3d* HorizonObstacles::add(const fcl::CollisionGeometryd* g, bool is_static) noexcept {
+Eigen::Isometry3d* HorizonObstacles::add(const fcl::CollisionGeometryd* g,
+                                         bool is_static) noexcept {
   auto& o = slots_[static_cast<std::size_t>(count_)];
   o.geom = g;
   o.is_static = is_static;

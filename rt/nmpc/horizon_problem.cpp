@@ -45,8 +45,8 @@ HorizonProblem::HorizonProblem(const robot::ArmModel& arm, const NmpcParams& par
 }
 
 void HorizonProblem::reserve(int max_obstacles) {
-  const std::size_t max_groups =
-      static_cast<std::size_t>(params_.ph) * capsules_.size() * static_cast<std::size_t>(max_obstacles);
+  const std::size_t max_groups = static_cast<std::size_t>(params_.ph) * capsules_.size() *
+                                 static_cast<std::size_t>(max_obstacles);
   if (group_value_.size() < max_groups + 1) {
     group_value_.assign(max_groups + 1, 0.0);
     group_grad_.assign((max_groups + 1) * static_cast<std::size_t>(n_), 0.0);
@@ -132,7 +132,8 @@ void HorizonProblem::eval_steps(int worker, int begin, int end) noexcept {
         // Touching (witness points coincide): the direction between the centres.
         const auto& c = capsules_[static_cast<std::size_t>(best_k)];
         const Eigen::Vector3d cc = capsule_pose(w.fk, c).translation();
-        const Eigen::Vector3d oc = obstacles_.pose(best_l, s) * obstacles_.geometry(best_l)->aabb_center;
+        const Eigen::Vector3d oc =
+            obstacles_.pose(best_l, s) * obstacles_.geometry(best_l)->aabb_center;
         nrm = cc - oc;
         const double nn = nrm.norm();
         nrm = nn > 1e-12 ? Eigen::Vector3d(nrm / nn) : Eigen::Vector3d::UnitZ();

@@ -95,9 +95,9 @@ class HorizonProblem {
   std::vector<double> group_value_;      // [groups]
   std::vector<double> group_grad_;       // [groups * n] (w.r.t. q_step)
   double cache_cost_ = 0.0;
-  std::vector<double> cache_grad_;       // [nu]
-  std::vector<double> acc_;              // [n] suffix sum
-  std::vector<double> cons_tmp_;         // [screen max size]
+  std::vector<double> cache_grad_;  // [nu]
+  std::vector<double> acc_;         // [n] suffix sum
+  std::vector<double> cons_tmp_;    // [screen max size]
   std::vector<WorkerScratch> scratch_;
   WorkerPool pool_;
 };

@@ -23,12 +23,34 @@ Result<NmpcParams> parse_nmpc_params(const config::Node& node, const NmpcParams&
   if (!node.is_map()) {
     return std::unexpected(node.error(ErrorCode::kParse, "expected a map of NMPC parameters"));
   }
-  auto keys = node.expect_keys({"q_pos", "q_quat", "pf_pos", "pf_quat", "r", "ph", "ch", "ts",
-                                "max_iterations", "time_budget_ms", "restore_iterations", "th",
-                                "inner_margin", "screen_margin", "aggregation", "max_constraints",
-                                "threads", "warm_start", "restoration", "acc_bounds",
-                                "limit_margin", "limit_band", "vel_scale", "ftol_rel",
-                                "reached_pos", "reached_ori", "check_tol", "check_substeps"});
+  auto keys = node.expect_keys({"q_pos",
+                                "q_quat",
+                                "pf_pos",
+                                "pf_quat",
+                                "r",
+                                "ph",
+                                "ch",
+                                "ts",
+                                "max_iterations",
+                                "time_budget_ms",
+                                "restore_iterations",
+                                "th",
+                                "inner_margin",
+                                "screen_margin",
+                                "aggregation",
+                                "max_constraints",
+                                "threads",
+                                "warm_start",
+                                "restoration",
+                                "acc_bounds",
+                                "limit_margin",
+                                "limit_band",
+                                "vel_scale",
+                                "ftol_rel",
+                                "reached_pos",
+                                "reached_ori",
+                                "check_tol",
+                                "check_substeps"});
   if (!keys) return std::unexpected(keys.error());
   NmpcParams p = base;
   struct D {
@@ -37,11 +59,15 @@ Result<NmpcParams> parse_nmpc_params(const config::Node& node, const NmpcParams&
     double lo;
     double hi;
   };
-  const D doubles[] = {{"q_pos", &p.q_pos, 0, 1e6},          {"q_quat", &p.q_quat, 0, 1e6},
-                       {"pf_pos", &p.pf_pos, 0, 1e6},        {"pf_quat", &p.pf_quat, 0, 1e6},
-                       {"r", &p.r, 0, 1e6},                  {"ts", &p.ts, 1e-3, 1.0},
+  const D doubles[] = {{"q_pos", &p.q_pos, 0, 1e6},
+                       {"q_quat", &p.q_quat, 0, 1e6},
+                       {"pf_pos", &p.pf_pos, 0, 1e6},
+                       {"pf_quat", &p.pf_quat, 0, 1e6},
+                       {"r", &p.r, 0, 1e6},
+                       {"ts", &p.ts, 1e-3, 1.0},
                        {"time_budget_ms", &p.time_budget_ms, 0, 1e5},
-                       {"th", &p.th, 0, 1.0},                {"inner_margin", &p.inner_margin, 0, 0.5},
+                       {"th", &p.th, 0, 1.0},
+                       {"inner_margin", &p.inner_margin, 0, 0.5},
                        {"screen_margin", &p.screen_margin, 0, 10.0},
                        {"limit_margin", &p.limit_margin, 0, 1.0},
                        {"limit_band", &p.limit_band, 0, 10.0},
@@ -54,9 +80,9 @@ Result<NmpcParams> parse_nmpc_params(const config::Node& node, const NmpcParams&
     auto v = node.get_double(d.key, *d.v);
     if (!v) return std::unexpected(v.error());
     if (!(*v >= d.lo && *v <= d.hi)) {
-      return std::unexpected(range_error(node, d.key, *v,
-                                         ("in [" + std::to_string(d.lo) + ", " +
-                                          std::to_string(d.hi) + "]").c_str()));
+      return std::unexpected(
+          range_error(node, d.key, *v,
+                      ("in [" + std::to_string(d.lo) + ", " + std::to_string(d.hi) + "]").c_str()));
     }
     *d.v = *v;
   }
@@ -77,9 +103,9 @@ Result<NmpcParams> parse_nmpc_params(const config::Node& node, const NmpcParams&
     auto v = node.get_int(d.key, *d.v);
     if (!v) return std::unexpected(v.error());
     if (*v < d.lo || *v > d.hi) {
-      return std::unexpected(range_error(node, d.key, *v,
-                                         ("an integer in [" + std::to_string(d.lo) + ", " +
-                                          std::to_string(d.hi) + "]").c_str()));
+      return std::unexpected(range_error(
+          node, d.key, *v,
+          ("an integer in [" + std::to_string(d.lo) + ", " + std::to_string(d.hi) + "]").c_str()));
     }
     *d.v = *v;
   }
@@ -105,15 +131,15 @@ Result<NmpcParams> parse_nmpc_params(const config::Node& node, const NmpcParams&
     } else if (*s == "step") {
       p.aggregation = Aggregation::kStep;
     } else {
-      return std::unexpected(node.error(
-          ErrorCode::kInvalidArgument,
-          "aggregation: unknown value '" + *s + "' (use pair, capsule or step)"));
+      return std::unexpected(
+          node.error(ErrorCode::kInvalidArgument,
+                     "aggregation: unknown value '" + *s + "' (use pair, capsule or step)"));
     }
   }
   if (p.ch > p.ph) {
-    return std::unexpected(node.error(ErrorCode::kInvalidArgument,
-                                      "ch: must be <= ph (" + std::to_string(p.ph) + "), got " +
-                                          std::to_string(p.ch)));
+    return std::unexpected(node.error(
+        ErrorCode::kInvalidArgument,
+        "ch: must be <= ph (" + std::to_string(p.ph) + "), got " + std::to_string(p.ch)));
   }
   return p;
 }

@@ -24,32 +24,32 @@ struct NmpcParams {
   double pf_pos = 50.0;
   double pf_quat = 10.0;
   double r = 2.0;
-  int ph = 20;  // prediction horizon (steps)
-  int ch = 10;  // control horizon (inputs), ch <= ph
-  double ts = 0.2;  // s, model step t_s (the plan's dt); ph * ts = 4 s as in Fig. 4.9a
-  int max_iterations = 20;   // SLSQP evaluations per plan step
+  int ph = 20;              // prediction horizon (steps)
+  int ch = 10;              // control horizon (inputs), ch <= ph
+  double ts = 0.2;          // s, model step t_s (the plan's dt); ph * ts = 4 s as in Fig. 4.9a
+  int max_iterations = 20;  // SLSQP evaluations per plan step
   // Safety cap of one plan step (restoration + solves; 0: none) in the planner thread's CPU time.
   // Steps are bounded by max_iterations; a healthy step never reaches this (sai-bench counts the
   // steps that do).
   double time_budget_ms = 50.0;
   int restore_iterations = 40;  // feasibility restoration (eq. 4.70)
-  double th = 0.02;          // m, safety distance TH
+  double th = 0.02;             // m, safety distance TH
   double inner_margin = 0.01;   // m, the optimizer uses TH + inner_margin
   double screen_margin = 0.10;  // m, pairs with predicted sd > TH + margin are left out
   Aggregation aggregation = Aggregation::kCapsule;
-  int max_constraints = 60;     // collision constraints kept per step (smallest sd first)
-  int threads = 1;              // evaluation threads (the caller counts as one)
+  int max_constraints = 60;  // collision constraints kept per step (smallest sd first)
+  int threads = 1;           // evaluation threads (the caller counts as one)
   bool warm_start = true;
   bool restoration = true;
-  bool acc_bounds = true;       // |u_0 - v| and |u_k - u_{k-1}| <= acc_max * ts
-  double limit_margin = 0.02;   // rad, joint-position limits are tightened by this
-  double limit_band = 0.3;      // rad, position-limit constraints only within this band
-  double vel_scale = 1.0;       // fraction of vel_max used as the bound on u
-  double ftol_rel = 1e-6;       // SLSQP relative cost tolerance
-  double reached_pos = 2e-3;    // m
-  double reached_ori = 1e-2;    // |Delta p|
-  double check_tol = 1e-4;      // m, independent check accepts sd >= TH - check_tol
-  int check_substeps = 2;       // samples per model step in the independent check
+  bool acc_bounds = true;      // |u_0 - v| and |u_k - u_{k-1}| <= acc_max * ts
+  double limit_margin = 0.02;  // rad, joint-position limits are tightened by this
+  double limit_band = 0.3;     // rad, position-limit constraints only within this band
+  double vel_scale = 1.0;      // fraction of vel_max used as the bound on u
+  double ftol_rel = 1e-6;      // SLSQP relative cost tolerance
+  double reached_pos = 2e-3;   // m
+  double reached_ori = 1e-2;   // |Delta p|
+  double check_tol = 1e-4;     // m, independent check accepts sd >= TH - check_tol
+  int check_substeps = 2;      // samples per model step in the independent check
 };
 
 // Reads `node` (a map: the `nmpc:` section) over `base`: every present field overrides.

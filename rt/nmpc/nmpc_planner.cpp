@@ -20,12 +20,18 @@ inline bool finite_span(const double* v, int n) {
 
 const char* to_string(FailureReason r) {
   switch (r) {
-    case FailureReason::kNone: return "none";
-    case FailureReason::kBadInput: return "bad-input";
-    case FailureReason::kGoalInCollision: return "goal-in-collision";
-    case FailureReason::kInfeasible: return "infeasible";
-    case FailureReason::kCheckFailed: return "check-failed";
-    case FailureReason::kUnknownObstacle: return "unknown-obstacle";
+    case FailureReason::kNone:
+      return "none";
+    case FailureReason::kBadInput:
+      return "bad-input";
+    case FailureReason::kGoalInCollision:
+      return "goal-in-collision";
+    case FailureReason::kInfeasible:
+      return "infeasible";
+    case FailureReason::kCheckFailed:
+      return "check-failed";
+    case FailureReason::kUnknownObstacle:
+      return "unknown-obstacle";
   }
   return "unknown";
 }
@@ -39,9 +45,10 @@ Result<std::unique_ptr<NmpcPlanner>> NmpcPlanner::create(const robot::RobotModel
                           " arms)");
   }
   if (robot.arms[static_cast<std::size_t>(arm)].capsules.empty()) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      robot.source.string() + ": arms[" + std::to_string(arm) +
-                          "].capsules: NMPC-MP needs collision capsules (add them, docs/robots.md)");
+    return make_error(
+        ErrorCode::kInvalidArgument,
+        robot.source.string() + ": arms[" + std::to_string(arm) +
+            "].capsules: NMPC-MP needs collision capsules (add them, docs/robots.md)");
   }
   auto p = nmpc::params_for(robot, scene);
   if (!p) return std::unexpected(p.error());
@@ -73,7 +80,9 @@ NmpcPlanner::NmpcPlanner(const robot::RobotModel& robot, int arm, NmpcParams par
 
 NmpcPlanner::~NmpcPlanner() = default;
 
-void NmpcPlanner::add_static_geometry(const StaticGeometry& g) { obstacles_.add_static_geometry(g); }
+void NmpcPlanner::add_static_geometry(const StaticGeometry& g) {
+  obstacles_.add_static_geometry(g);
+}
 
 void NmpcPlanner::connect_peer(NmpcPlanner& peer) {
   obstacles_.connect_peer(peer.arm_, peer.prediction_);

@@ -64,7 +64,8 @@ class NmpcPlanner : public Planner {
 
   PlanStatus plan(const PlannerInput& in, Plan& out) noexcept override;
   const char* name() const noexcept override { return "nmpc"; }
-  // "time-cap" when the time cap (CPU time) cut the failed step short, else to_string(last_failure()).
+  // "time-cap" when the time cap (CPU time) cut the failed step short, else
+  // to_string(last_failure()).
   const char* failure_reason() const noexcept override {
     return stats_.time_capped ? "time-cap" : to_string(stats_.failure);
   }

@@ -7,11 +7,11 @@ namespace sai::rt::nmpc {
 
 enum class FailureReason : std::uint8_t {
   kNone = 0,
-  kBadInput,          // missing or non-finite state / goal
-  kGoalInCollision,   // goal position within TH of a static obstacle
-  kInfeasible,        // no feasible iterate (restoration failed too)
-  kCheckFailed,       // the independent check rejected the solution (and the fallback)
-  kUnknownObstacle,   // an obstacle of unknown shape: no plan can be checked against it
+  kBadInput,         // missing or non-finite state / goal
+  kGoalInCollision,  // goal position within TH of a static obstacle
+  kInfeasible,       // no feasible iterate (restoration failed too)
+  kCheckFailed,      // the independent check rejected the solution (and the fallback)
+  kUnknownObstacle,  // an obstacle of unknown shape: no plan can be checked against it
 };
 const char* to_string(FailureReason r);
 
@@ -20,13 +20,13 @@ struct NmpcStepStats {
   int restore_evaluations = 0;  // of the restoration solve
   int constraints = 0;          // collision + linear constraints handed to SLSQP
   int collision_constraints = 0;
-  bool warm = false;            // started from the shifted previous solution
-  bool restored = false;        // restoration ran
-  bool rescreened = false;      // second solve after the check found unscreened pairs
+  bool warm = false;        // started from the shifted previous solution
+  bool restored = false;    // restoration ran
+  bool rescreened = false;  // second solve after the check found unscreened pairs
   bool guess_feasible = false;
-  bool time_capped = false;     // the time cap (time_budget_ms, CPU time) cut a solve short
+  bool time_capped = false;  // the time cap (time_budget_ms, CPU time) cut a solve short
   double cost = 0.0;
-  double min_sd = 0.0;          // minimum signed distance over the checked horizon
+  double min_sd = 0.0;  // minimum signed distance over the checked horizon
   double solve_ms = 0.0;
   FailureReason failure = FailureReason::kNone;
   int nlopt_result = 0;

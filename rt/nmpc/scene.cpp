@@ -39,9 +39,9 @@ Result<Eigen::Quaterniond> read_orientation(const config::Node& n, const Eigen::
     auto v = c->as_doubles();
     if (!v) return std::unexpected(v.error());
     if (v->size() != 4) {
-      return std::unexpected(c->error(ErrorCode::kInvalidArgument,
-                                      "expected [w, x, y, z], got " + std::to_string(v->size()) +
-                                          " numbers"));
+      return std::unexpected(
+          c->error(ErrorCode::kInvalidArgument,
+                   "expected [w, x, y, z], got " + std::to_string(v->size()) + " numbers"));
     }
     Eigen::Quaterniond q((*v)[0], (*v)[1], (*v)[2], (*v)[3]);
     if (q.norm() < 1e-6) {
@@ -58,8 +58,8 @@ Result<Eigen::Quaterniond> read_orientation(const config::Node& n, const Eigen::
 }
 
 Result<void> read_obstacle(const config::Node& n, Obstacle& o, int index) {
-  auto k = n.expect_keys({"id", "shape", "xyz", "rpy", "quat", "size", "velocity", "radius",
-                          "length"});
+  auto k =
+      n.expect_keys({"id", "shape", "xyz", "rpy", "quat", "size", "velocity", "radius", "length"});
   if (!k) return std::unexpected(k.error());
   auto shape = n.required_string("shape");
   if (!shape) return std::unexpected(shape.error());
@@ -81,9 +81,10 @@ Result<void> read_obstacle(const config::Node& n, Obstacle& o, int index) {
   auto positive = [&](const char* key, double v) -> Result<void> {
     if (!(v > 0.0)) {
       auto c = n.child(key);
-      return std::unexpected((c ? *c : n).error(
-          ErrorCode::kInvalidArgument,
-          std::string("must be > 0, got ") + std::to_string(v) + " (sizes are in m)"));
+      return std::unexpected(
+          (c ? *c : n)
+              .error(ErrorCode::kInvalidArgument,
+                     std::string("must be > 0, got ") + std::to_string(v) + " (sizes are in m)"));
     }
     return {};
   };
@@ -116,9 +117,11 @@ Result<void> read_obstacle(const config::Node& n, Obstacle& o, int index) {
     o.size = {*r, *l, 0};
   } else {
     auto c = n.child("shape");
-    return std::unexpected((c ? *c : n).error(
-        ErrorCode::kInvalidArgument,
-        "unknown shape '" + *shape + "' (use sphere, box, capsule, cylinder, mesh or octomap)"));
+    return std::unexpected(
+        (c ? *c : n)
+            .error(ErrorCode::kInvalidArgument,
+                   "unknown shape '" + *shape +
+                       "' (use sphere, box, capsule, cylinder, mesh or octomap)"));
   }
   return {};
 }
@@ -155,10 +158,10 @@ Result<StaticGeometry> read_geometry(const config::Node& n, const std::string& s
       }
       for (double x : *v) {
         if (x < 0 || x >= static_cast<double>(verts.size()) || x != std::floor(x)) {
-          return std::unexpected(e->error(ErrorCode::kInvalidArgument,
-                                          "vertex index " + std::to_string(x) +
-                                              " out of range [0, " +
-                                              std::to_string(verts.size()) + ")"));
+          return std::unexpected(
+              e->error(ErrorCode::kInvalidArgument, "vertex index " + std::to_string(x) +
+                                                        " out of range [0, " +
+                                                        std::to_string(verts.size()) + ")"));
         }
       }
       tris.emplace_back(static_cast<std::size_t>((*v)[0]), static_cast<std::size_t>((*v)[1]),
@@ -182,8 +185,9 @@ Result<StaticGeometry> read_geometry(const config::Node& n, const std::string& s
   if (!res) return std::unexpected(res.error());
   if (!(*res > 0)) {
     auto c = n.child("resolution");
-    return std::unexpected((c ? *c : n).error(ErrorCode::kInvalidArgument,
-                                              "must be > 0, got " + std::to_string(*res)));
+    return std::unexpected(
+        (c ? *c : n)
+            .error(ErrorCode::kInvalidArgument, "must be > 0, got " + std::to_string(*res)));
   }
   std::shared_ptr<octomap::OcTree> tree;
   if (n.has("file")) {
@@ -194,9 +198,10 @@ Result<StaticGeometry> read_geometry(const config::Node& n, const std::string& s
     tree = std::make_shared<octomap::OcTree>(*res);
     if (!std::filesystem::exists(p) || !tree->readBinary(p.string())) {
       auto c = n.child("file");
-      return std::unexpected((c ? *c : n).error(ErrorCode::kNotFound,
-                                                "cannot read OctoMap file '" + p.string() +
-                                                    "' (write it with octomap's writeBinary)"));
+      return std::unexpected(
+          (c ? *c : n)
+              .error(ErrorCode::kNotFound, "cannot read OctoMap file '" + p.string() +
+                                               "' (write it with octomap's writeBinary)"));
     }
   } else {
     auto pn = n.child("points");
@@ -235,9 +240,9 @@ Result<Scene> load_scene(const std::filesystem::path& file, const robot::RobotMo
   auto root = config::Node::load_file(file);
   if (!root) return std::unexpected(root.error());
   if (!root->is_map()) return std::unexpected(root->error(ErrorCode::kParse, "expected a map"));
-  auto keys = root->expect_keys({"name", "task", "robot", "start", "obstacles", "goals",
-                                 "duration_s", "planner_rate_hz", "success", "nmpc", "paper",
-                                 "description"});
+  auto keys =
+      root->expect_keys({"name", "task", "robot", "start", "obstacles", "goals", "duration_s",
+                         "planner_rate_hz", "success", "nmpc", "paper", "description"});
   if (!keys) return std::unexpected(keys.error());
   Scene s;
   s.source = file;
@@ -253,33 +258,35 @@ Result<Scene> load_scene(const std::filesystem::path& file, const robot::RobotMo
   auto dur = root->get_double("duration_s", 10.0);
   if (!dur) return std::unexpected(dur.error());
   if (!(*dur > 0 && *dur <= 3600)) {
-    return std::unexpected(root->error(ErrorCode::kInvalidArgument,
-                                       "duration_s: must be in (0, 3600], got " +
-                                           std::to_string(*dur)));
+    return std::unexpected(
+        root->error(ErrorCode::kInvalidArgument,
+                    "duration_s: must be in (0, 3600], got " + std::to_string(*dur)));
   }
   s.duration_s = *dur;
   auto rate = root->get_double("planner_rate_hz", 100.0);
   if (!rate) return std::unexpected(rate.error());
   if (!(*rate >= 1 && *rate <= 1000)) {
-    return std::unexpected(root->error(ErrorCode::kInvalidArgument,
-                                       "planner_rate_hz: must be in [1, 1000], got " +
-                                           std::to_string(*rate)));
+    return std::unexpected(
+        root->error(ErrorCode::kInvalidArgument,
+                    "planner_rate_hz: must be in [1, 1000], got " + std::to_string(*rate)));
   }
   s.planner_rate_hz = *rate;
   const int na = static_cast<int>(robot.arms.size());
   s.start.assign(static_cast<std::size_t>(na), {});
-  for (int a = 0; a < na; ++a) s.start[static_cast<std::size_t>(a)] = robot.arms[static_cast<std::size_t>(a)].home;
+  for (int a = 0; a < na; ++a)
+    s.start[static_cast<std::size_t>(a)] = robot.arms[static_cast<std::size_t>(a)].home;
   if (root->has("start")) {
     auto st = root->child("start");
     if (!st) return std::unexpected(st.error());
     auto read_q = [&](const config::Node& n, int a) -> Result<void> {
       auto v = n.as_doubles();
       if (!v) return std::unexpected(v.error());
-      const auto dof = static_cast<std::size_t>(robot.arms[static_cast<std::size_t>(a)].chain.dof());
+      const auto dof =
+          static_cast<std::size_t>(robot.arms[static_cast<std::size_t>(a)].chain.dof());
       if (v->size() != dof) {
         return std::unexpected(n.error(ErrorCode::kInvalidArgument,
-                                       "expected " + std::to_string(dof) + " joint positions, got " +
-                                           std::to_string(v->size())));
+                                       "expected " + std::to_string(dof) +
+                                           " joint positions, got " + std::to_string(v->size())));
       }
       s.start[static_cast<std::size_t>(a)] = *v;
       return {};
@@ -316,9 +323,9 @@ Result<Scene> load_scene(const std::filesystem::path& file, const robot::RobotMo
         continue;
       }
       if (s.obstacles.count >= kMaxObstacles) {
-        return std::unexpected(on->error(ErrorCode::kInvalidArgument,
-                                         "too many primitive obstacles (at most " +
-                                             std::to_string(kMaxObstacles) + ")"));
+        return std::unexpected(on->error(
+            ErrorCode::kInvalidArgument,
+            "too many primitive obstacles (at most " + std::to_string(kMaxObstacles) + ")"));
       }
       auto r = read_obstacle(*on, s.obstacles.items[static_cast<std::size_t>(s.obstacles.count)],
                              static_cast<int>(i));
@@ -350,8 +357,9 @@ Result<Scene> load_scene(const std::filesystem::path& file, const robot::RobotMo
       g.arm = robot.arm_index(*an);
       if (g.arm < 0) {
         auto c = gn->child("arm");
-        return std::unexpected((c ? *c : *gn).error(ErrorCode::kNotFound,
-                                                    "unknown arm '" + *an + "' in " + robot.name));
+        return std::unexpected(
+            (c ? *c : *gn)
+                .error(ErrorCode::kNotFound, "unknown arm '" + *an + "' in " + robot.name));
       }
     }
     auto t = gn->get_double("t", 0.0);

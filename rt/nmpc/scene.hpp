@@ -36,9 +36,9 @@ struct Scene {
   std::vector<SceneGoal> goals;                // sorted by t
   double duration_s = 10.0;
   double planner_rate_hz = 100.0;
-  double pos_tol = 0.01;   // m, success: final position error below this
-  double ori_tol = 0.05;   // |Delta p| (eq. 4.46) below this
-  bool orientation = true;  // false: only the position counts (Table 4.5 baselines)
+  double pos_tol = 0.01;                // m, success: final position error below this
+  double ori_tol = 0.05;                // |Delta p| (eq. 4.46) below this
+  bool orientation = true;              // false: only the position counts (Table 4.5 baselines)
   std::map<std::string, double> paper;  // figures from Tables 4.3-4.5 (printed beside ours)
 };
 

@@ -22,9 +22,8 @@ SlsqpSolver::SlsqpSolver(const NmpcParams& params, HorizonProblem& problem, int 
   const auto nu = static_cast<std::size_t>(nu_);
   x_.assign(nu, 0.0);
   best_x_.assign(nu, 0.0);
-  tol_.assign(static_cast<std::size_t>(
-                  params_.max_constraints + 2 * dof * (params_.ph + params_.ch)),
-              0.0);
+  tol_.assign(
+      static_cast<std::size_t>(params_.max_constraints + 2 * dof * (params_.ph + params_.ch)), 0.0);
   // y_k = d_k u_k with d_k^2 ~ the cost Hessian's diagonal for input k: 2 R_bar_k plus the pose
   // terms through S_U (eq. 4.48) with a nominal |J|^2 of 0.1 m^2 (position) / 0.25 (quaternion).
   scale_.assign(nu, 1.0);
@@ -37,8 +36,9 @@ SlsqpSolver::SlsqpSolver(const NmpcParams& params, HorizonProblem& problem, int 
     for (int i = 1; i <= params_.ph; ++i) {
       const double c = params_.ts * shooting_coef(i, k, params_.ch);
       const bool term = i == params_.ph;
-      h += 2.0 * c * c * (0.1 * (term ? params_.pf_pos : params_.q_pos) +
-                          0.25 * (term ? params_.pf_quat : params_.q_quat));
+      h += 2.0 * c * c *
+           (0.1 * (term ? params_.pf_pos : params_.q_pos) +
+            0.25 * (term ? params_.pf_quat : params_.q_quat));
     }
     const double d = std::sqrt(std::max(h, 1e-6));
     for (int j = 0; j < dof; ++j) scale_[static_cast<std::size_t>(k * dof + j)] = d;
@@ -96,8 +96,7 @@ double SlsqpSolver::zero_cb(unsigned n, const double*, double* grad, void* data)
   auto* self = static_cast<SlsqpSolver*>(data);
   ++self->evals_;
   if (grad != nullptr) std::fill(grad, grad + n, 0.0);
-  if (!self->have_best_ && self->deadline_ns_ != 0 &&
-      cap_clock_ns() > self->deadline_ns_) {
+  if (!self->have_best_ && self->deadline_ns_ != 0 && cap_clock_ns() > self->deadline_ns_) {
     self->capped_ = true;
   }
   if (self->have_best_ || self->capped_) nlopt_force_stop(self->restore_opt_);

@@ -41,7 +41,8 @@ void WorkerPool::run(int n, Body body, void* ctx) noexcept {
   chunk(n, threads_, 0, b, e);
   body(ctx, 0, b, e);
   int left = pending_.load(std::memory_order_acquire);
-  for (int spin = 0; left != 0 && spin < 20000; ++spin) left = pending_.load(std::memory_order_acquire);
+  for (int spin = 0; left != 0 && spin < 20000; ++spin)
+    left = pending_.load(std::memory_order_acquire);
   while (left != 0) {
     pending_.wait(left, std::memory_order_acquire);
     left = pending_.load(std::memory_order_acquire);
@@ -52,7 +53,8 @@ void WorkerPool::worker_main(int w) noexcept {
   std::uint64_t seen = 0;
   for (;;) {
     std::uint64_t g = generation_.load(std::memory_order_acquire);
-    for (int spin = 0; g == seen && spin < 2000; ++spin) g = generation_.load(std::memory_order_acquire);
+    for (int spin = 0; g == seen && spin < 2000; ++spin)
+      g = generation_.load(std::memory_order_acquire);
     while (g == seen) {
       generation_.wait(seen, std::memory_order_acquire);
       g = generation_.load(std::memory_order_acquire);

@@ -19,10 +19,10 @@ struct PlannerInput {
 };
 
 enum class PlanStatus : std::uint8_t {
-  kOk = 0,      // `out` holds a new, checked plan
-  kNoGoal,      // nothing to do
-  kReached,     // at the goal: `out` holds a zero plan
-  kFailed,      // no acceptable plan this step (the previous one may continue if still valid)
+  kOk = 0,   // `out` holds a new, checked plan
+  kNoGoal,   // nothing to do
+  kReached,  // at the goal: `out` holds a zero plan
+  kFailed,   // no acceptable plan this step (the previous one may continue if still valid)
 };
 
 const char* to_string(PlanStatus s);

@@ -11,10 +11,14 @@ namespace sai::rt {
 
 const char* to_string(PlanStatus s) {
   switch (s) {
-    case PlanStatus::kOk: return "ok";
-    case PlanStatus::kNoGoal: return "no-goal";
-    case PlanStatus::kReached: return "reached";
-    case PlanStatus::kFailed: return "failed";
+    case PlanStatus::kOk:
+      return "ok";
+    case PlanStatus::kNoGoal:
+      return "no-goal";
+    case PlanStatus::kReached:
+      return "reached";
+    case PlanStatus::kFailed:
+      return "failed";
   }
   return "unknown";
 }
@@ -54,7 +58,8 @@ void RmrcPlanner::velocity(std::span<const double> q, const GoalPose& goal, hal:
     if (std::abs(qd[j]) > lim) scale = std::min(scale, lim / std::abs(qd[j]));
   }
   u.fill(0.0);
-  for (int j = 0; j < n; ++j) u[static_cast<std::size_t>(j)] = std::isfinite(qd[j]) ? qd[j] * scale : 0.0;
+  for (int j = 0; j < n; ++j)
+    u[static_cast<std::size_t>(j)] = std::isfinite(qd[j]) ? qd[j] * scale : 0.0;
 }
 
 PlanStatus RmrcPlanner::plan(const PlannerInput& in, Plan& out) noexcept {

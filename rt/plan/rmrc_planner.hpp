@@ -14,14 +14,14 @@
 namespace sai::rt {
 
 struct RmrcOptions {
-  double k_pos = 2.0;            // 1/s
-  double k_ori = 2.0;            // 1/s
-  double max_linear = 0.25;      // m/s
-  double max_angular = 1.0;      // rad/s
-  double damping = 0.02;         // lambda of the damped pseudo-inverse
-  double reached_pos = 1e-3;     // m
-  double reached_ori = 1e-2;     // rad
-  double plan_dt = 0.05;         // s; the plan holds one velocity
+  double k_pos = 2.0;         // 1/s
+  double k_ori = 2.0;         // 1/s
+  double max_linear = 0.25;   // m/s
+  double max_angular = 1.0;   // rad/s
+  double damping = 0.02;      // lambda of the damped pseudo-inverse
+  double reached_pos = 1e-3;  // m
+  double reached_ori = 1e-2;  // rad
+  double plan_dt = 0.05;      // s; the plan holds one velocity
 };
 
 class RmrcPlanner : public Planner {

@@ -12,8 +12,8 @@ namespace sai::rt {
 
 // End-effector goal in the world frame (the robot YAML's base frames are in the world frame).
 struct GoalPose {
-  std::array<double, 3> position{};                  // m
-  std::array<double, 4> orientation{1.0, 0, 0, 0};   // unit quaternion w, x, y, z
+  std::array<double, 3> position{};                 // m
+  std::array<double, 4> orientation{1.0, 0, 0, 0};  // unit quaternion w, x, y, z
   std::int64_t stamp_ns = 0;
   std::uint64_t seq = 0;
 };

@@ -36,18 +36,21 @@ std::string explain_errno(const std::string& what, int err) {
   std::string msg = what + ": " + std::strerror(err) + " (errno " + std::to_string(err) + ")";
   switch (err) {
     case EPERM:
-      msg += " -> the process lacks CAP_SYS_NICE / CAP_IPC_LOCK or its RLIMIT_RTPRIO / "
-             "RLIMIT_MEMLOCK is too low -> run as root, or `setcap cap_sys_nice,cap_ipc_lock+ep "
-             "sai-rt`, or add `@realtime - rtprio 95` and `@realtime - memlock unlimited` to "
-             "/etc/security/limits.conf; inside a container also allow SYS_NICE";
+      msg +=
+          " -> the process lacks CAP_SYS_NICE / CAP_IPC_LOCK or its RLIMIT_RTPRIO / "
+          "RLIMIT_MEMLOCK is too low -> run as root, or `setcap cap_sys_nice,cap_ipc_lock+ep "
+          "sai-rt`, or add `@realtime - rtprio 95` and `@realtime - memlock unlimited` to "
+          "/etc/security/limits.conf; inside a container also allow SYS_NICE";
       break;
     case ENOMEM:
-      msg += " -> RLIMIT_MEMLOCK is smaller than the memory to lock -> raise it (`ulimit -l "
-             "unlimited`, limits.conf memlock) or lower the heap prefault budget";
+      msg +=
+          " -> RLIMIT_MEMLOCK is smaller than the memory to lock -> raise it (`ulimit -l "
+          "unlimited`, limits.conf memlock) or lower the heap prefault budget";
       break;
     case EINVAL:
-      msg += " -> the requested priority or CPU is invalid on this machine -> use a priority in "
-             "1..99 and a CPU listed by `nproc`/isolcpus";
+      msg +=
+          " -> the requested priority or CPU is invalid on this machine -> use a priority in "
+          "1..99 and a CPU listed by `nproc`/isolcpus";
       break;
     case EAGAIN:
       msg += " -> the memory could not be locked right now -> raise RLIMIT_MEMLOCK or retry";
@@ -121,7 +124,8 @@ Result<RtProcessReport> setup_process(const RtProcessOptions& options) {
       rep.warnings.push_back(msg);
     } else {
       const long page = sysconf(_SC_PAGESIZE);
-      for (std::size_t i = 0; i < options.heap_prefault_bytes; i += static_cast<std::size_t>(page)) {
+      for (std::size_t i = 0; i < options.heap_prefault_bytes;
+           i += static_cast<std::size_t>(page)) {
         p[i] = 1;
       }
       std::free(p);
@@ -160,10 +164,9 @@ Result<RtThreadReport> setup_current_thread(const RtThreadOptions& options, RtMo
     sp.sched_priority = options.priority;
     const int err = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
     if (err != 0) {
-      const std::string msg = explain_errno("SCHED_FIFO priority " +
-                                                std::to_string(options.priority) + " for '" +
-                                                options.name + "'",
-                                            err);
+      const std::string msg = explain_errno(
+          "SCHED_FIFO priority " + std::to_string(options.priority) + " for '" + options.name + "'",
+          err);
       if (enforce) return make_error(ErrorCode::kPermission, msg);
       rep.warnings.push_back(msg);
     } else {

@@ -31,22 +31,22 @@ bool is_preempt_rt(const KernelFacts& facts);
 
 struct RtProcessOptions {
   RtMode mode = RtMode::kBestEffort;
-  std::size_t heap_prefault_bytes = 64u << 20;  // heap budget touched before the loops start
+  std::size_t heap_prefault_bytes = 64u << 20;       // heap budget touched before the loops start
   std::optional<KernelFacts> kernel = std::nullopt;  // empty: read_kernel_facts() (tests inject)
 };
 
 struct RtProcessReport {
-  std::string kernel;         // uname -r -v
-  bool preempt_rt = false;    // /sys/kernel/realtime == 1 or PREEMPT_RT in uname
+  std::string kernel;       // uname -r -v
+  bool preempt_rt = false;  // /sys/kernel/realtime == 1 or PREEMPT_RT in uname
   bool memory_locked = false;
   std::size_t heap_prefaulted = 0;
   std::vector<std::string> warnings;
 };
 
 struct RtThreadOptions {
-  std::string name;      // <= 15 characters
-  int priority = 0;      // SCHED_FIFO priority 1..99; 0 = leave SCHED_OTHER
-  int cpu = -1;          // pin to this CPU; -1 = no pinning
+  std::string name;  // <= 15 characters
+  int priority = 0;  // SCHED_FIFO priority 1..99; 0 = leave SCHED_OTHER
+  int cpu = -1;      // pin to this CPU; -1 = no pinning
   std::size_t stack_prefault_bytes = 256u << 10;
 };
 

@@ -11,9 +11,10 @@ namespace sai::rt {
 Result<CommandScript> CommandScript::from_csv(const std::filesystem::path& file, int dof) {
   std::ifstream is(file);
   if (!is) {
-    return make_error(ErrorCode::kNotFound,
-                      "command script '" + file.string() + "' cannot be opened; pass an existing "
-                      "CSV with header t,v0,...,v" + std::to_string(dof - 1) + " or 'demo'");
+    return make_error(ErrorCode::kNotFound, "command script '" + file.string() +
+                                                "' cannot be opened; pass an existing "
+                                                "CSV with header t,v0,...,v" +
+                                                std::to_string(dof - 1) + " or 'demo'");
   }
   CommandScript s;
   s.dof_ = dof;
@@ -30,23 +31,24 @@ Result<CommandScript> CommandScript::from_csv(const std::filesystem::path& file,
       char* end = nullptr;
       const double v = std::strtod(cell.c_str(), &end);
       if (end == cell.c_str() || !std::isfinite(v)) {
-        return make_error(ErrorCode::kParse, file.string() + ":" + std::to_string(lineno) +
-                                                 ": '" + cell + "' is not a finite number");
+        return make_error(ErrorCode::kParse, file.string() + ":" + std::to_string(lineno) + ": '" +
+                                                 cell + "' is not a finite number");
       }
       vals.push_back(v);
     }
     if (static_cast<int>(vals.size()) != dof + 1) {
-      return make_error(ErrorCode::kParse,
-                        file.string() + ":" + std::to_string(lineno) + ": expected " +
-                            std::to_string(dof + 1) + " columns (t + " + std::to_string(dof) +
-                            " velocities), got " + std::to_string(vals.size()));
+      return make_error(ErrorCode::kParse, file.string() + ":" + std::to_string(lineno) +
+                                               ": expected " + std::to_string(dof + 1) +
+                                               " columns (t + " + std::to_string(dof) +
+                                               " velocities), got " + std::to_string(vals.size()));
     }
     if (!s.times_.empty() && vals[0] <= s.times_.back()) {
-      return make_error(ErrorCode::kParse, file.string() + ":" + std::to_string(lineno) +
-                                               ": times must increase");
+      return make_error(ErrorCode::kParse,
+                        file.string() + ":" + std::to_string(lineno) + ": times must increase");
     }
     hal::JointArray row{};
-    for (int j = 0; j < dof; ++j) row[static_cast<std::size_t>(j)] = vals[static_cast<std::size_t>(j + 1)];
+    for (int j = 0; j < dof; ++j)
+      row[static_cast<std::size_t>(j)] = vals[static_cast<std::size_t>(j + 1)];
     s.times_.push_back(vals[0]);
     s.rows_.push_back(row);
   }

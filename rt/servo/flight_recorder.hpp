@@ -26,7 +26,8 @@ struct FlightRecord {
   hal::JointArray q{};
   hal::JointArray dq{};
   hal::JointArray command{};
-  std::uint32_t hal_fault_code = 0;  // the device's fault code (e.g. canopen: kind, node, EMCY code)
+  std::uint32_t hal_fault_code =
+      0;  // the device's fault code (e.g. canopen: kind, node, EMCY code)
 };
 
 class FlightRecorder {

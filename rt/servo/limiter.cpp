@@ -8,7 +8,8 @@ namespace sai::rt {
 JointLimiter::JointLimiter(std::span<const robot::JointLimits> limits, LimiterConfig config)
     : dof_(static_cast<int>(std::min<std::size_t>(limits.size(), hal::kMaxJoints))),
       config_(config) {
-  for (int i = 0; i < dof_; ++i) limits_[static_cast<std::size_t>(i)] = limits[static_cast<std::size_t>(i)];
+  for (int i = 0; i < dof_; ++i)
+    limits_[static_cast<std::size_t>(i)] = limits[static_cast<std::size_t>(i)];
 }
 
 void JointLimiter::reset() noexcept {

@@ -17,9 +17,9 @@
 namespace sai::rt {
 
 struct LimiterConfig {
-  double dt = 0.001;             // servo period, s
-  double limit_margin = 0.01;    // rad kept clear of each position limit
-  double lookahead_s = 0.03;     // actuator lag covered by the braking envelope
+  double dt = 0.001;           // servo period, s
+  double limit_margin = 0.01;  // rad kept clear of each position limit
+  double lookahead_s = 0.03;   // actuator lag covered by the braking envelope
 };
 
 class JointLimiter {

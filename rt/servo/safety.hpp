@@ -29,7 +29,7 @@ enum class Reason : std::uint16_t {
   kWriteFailed,         // consecutive failed HAL writes
   kShutdown,            // process stopping
   kPlannerFailure,
-  kEncoderFrozen,       // the reading did not change while the arm was commanded to move
+  kEncoderFrozen,  // the reading did not change while the arm was commanded to move
 };
 
 const char* to_string(SafetyState s);

@@ -24,8 +24,8 @@ ServoLoop::ServoLoop(const robot::ArmModel& arm, const ServoOptions& options, ha
       dof_(arm.chain.dof()),
       staleness_ns_(static_cast<std::int64_t>(options.staleness_ms * 1e6)),
       hal_stale_ns_(static_cast<std::int64_t>(options.hal_stale_ms * 1e6)),
-      limiter_(arm.limits, LimiterConfig{1.0 / options.rate_hz, options.limit_margin,
-                                         options.lookahead_s}),
+      limiter_(arm.limits,
+               LimiterConfig{1.0 / options.rate_hz, options.limit_margin, options.lookahead_s}),
       recorder_(options.flight_recorder_len) {
   command_.dof = dof_;
   snap_.dof = dof_;
@@ -37,8 +37,8 @@ namespace {
 
 void store_max(std::atomic<std::int64_t>& a, std::int64_t v) noexcept {
   std::int64_t cur = a.load(std::memory_order_relaxed);
-  while (cur < v && !a.compare_exchange_weak(cur, v, std::memory_order_release,
-                                             std::memory_order_relaxed)) {
+  while (cur < v &&
+         !a.compare_exchange_weak(cur, v, std::memory_order_release, std::memory_order_relaxed)) {
   }
 }
 
@@ -293,7 +293,8 @@ void ServoLoop::step(std::int64_t now_ns) noexcept {
     const Plan& p = plans_.read();
     bool ok = p.steps > 0 && p.steps <= kMaxPlanSteps && std::isfinite(p.dt) && p.dt > 0.0;
     for (int k = 0; ok && k < p.steps; ++k) {
-      for (int j = 0; j < dof_; ++j) ok = ok && std::isfinite(p.velocity[static_cast<std::size_t>(k)][j]);
+      for (int j = 0; j < dof_; ++j)
+        ok = ok && std::isfinite(p.velocity[static_cast<std::size_t>(k)][j]);
     }
     if (!ok) {
       ++counters_.plans_rejected;
@@ -368,9 +369,9 @@ void ServoLoop::step(std::int64_t now_ns) noexcept {
 
   // 7. The stop state for devices with a stop function of their own (CiA 402 quick stop), then
   // the HAL write.
-  const hal::StopRequest stop = estop_ ? hal::StopRequest::kEstop
-                                       : (state_ == SafetyState::kHold ? hal::StopRequest::kHold
-                                                                       : hal::StopRequest::kNone);
+  const hal::StopRequest stop =
+      estop_ ? hal::StopRequest::kEstop
+             : (state_ == SafetyState::kHold ? hal::StopRequest::kHold : hal::StopRequest::kNone);
   if (stop != stop_sent_) {
     hal_.request_stop(stop);
     stop_sent_ = stop;

@@ -76,19 +76,19 @@ struct ServoSnapshot {
   bool estop_latched = false;
   std::uint32_t hal_fault_code = 0;
   hal::JointArray position{};
-  hal::JointArray velocity{};          // measured
-  hal::JointArray command{};           // written
+  hal::JointArray velocity{};  // measured
+  hal::JointArray command{};   // written
   hal::JointArray command_accel{};
-  std::uint64_t plan_seq = 0;          // last plan applied
-  std::uint64_t setpoint_seq = 0;      // last setpoint applied
+  std::uint64_t plan_seq = 0;      // last plan applied
+  std::uint64_t setpoint_seq = 0;  // last setpoint applied
   std::int64_t setpoint_stamp_ns = 0;
-  std::int64_t goal_floor_ns = 0;      // goals stamped before this are void (cleared)
-  std::int64_t jog_floor_ns = 0;       // jog setpoints stamped before this are void
-  std::int64_t plan_goal_stamp_ns = 0; // goal served by the last plan accepted
+  std::int64_t goal_floor_ns = 0;       // goals stamped before this are void (cleared)
+  std::int64_t jog_floor_ns = 0;        // jog setpoints stamped before this are void
+  std::int64_t plan_goal_stamp_ns = 0;  // goal served by the last plan accepted
   std::uint64_t plan_goal_seq = 0;
   bool ft_valid = false;
-  Wrench6 wrench{};                    // compensated + filtered external wrench
-  Wrench6 wrench_raw{};                // last raw sensor sample
+  Wrench6 wrench{};      // compensated + filtered external wrench
+  Wrench6 wrench_raw{};  // last raw sensor sample
   std::uint64_t ft_sample_count = 0;
   // Held mass beyond the calibrated payload (rt/ft/weight_estimator.hpp): valid once the F/T
   // pipeline has processed a sample.
@@ -105,8 +105,8 @@ struct ServoOptions {
   double stop_decel_scale = 1.0;
   double limit_margin = 0.01;
   double lookahead_s = 0.03;
-  int hal_error_limit = 5;           // consecutive failed reads/writes before Fault
-  double hal_stale_ms = 20.0;        // stamp not advancing for this long -> Fault
+  int hal_error_limit = 5;     // consecutive failed reads/writes before Fault
+  double hal_stale_ms = 20.0;  // stamp not advancing for this long -> Fault
   // A joint whose reading stays bit-identical while the commands written since its last change
   // add up to this much travel -> Fault(encoder-frozen): the stamps advance but the encoder (or
   // the drive's reporting) is stuck, and the arm would run on blind. 0 disables the check.
@@ -206,8 +206,8 @@ class ServoLoop {
   Reason reason_ = Reason::kNone;
   bool estop_ = false;
   bool disable_pending_ = false;
-  std::int64_t now_ns_ = 0;            // this cycle's time
-  std::int64_t goal_floor_ns_ = 0;     // motion authority floors (see the header comment)
+  std::int64_t now_ns_ = 0;         // this cycle's time
+  std::int64_t goal_floor_ns_ = 0;  // motion authority floors (see the header comment)
   std::int64_t jog_floor_ns_ = 0;
   std::int64_t estop_cleared_ns_ = 0;  // e-stop requests stamped at or before this are reset
   std::int64_t hold_seen_ns_ = 0;

@@ -59,7 +59,8 @@ void ServoThread::run() noexcept {
     exec_.record_ns(t1 - t0);
     cycles_.fetch_add(1, std::memory_order_relaxed);
     const auto skipped = timer.advance(t1);
-    if (skipped > 0) overruns_.fetch_add(static_cast<std::uint64_t>(skipped), std::memory_order_relaxed);
+    if (skipped > 0)
+      overruns_.fetch_add(static_cast<std::uint64_t>(skipped), std::memory_order_relaxed);
 
     if (stop_.load(std::memory_order_acquire)) {
       if (stop_deadline == 0) {

@@ -34,7 +34,7 @@ inline void collect_extras(CLI::App& app) {
 // way): nullopt when the program should go on, else {exit code, message}; the message is empty
 // after --help (already printed to stdout).
 inline std::optional<std::pair<int, std::string>> try_parse(CLI::App& app, int argc,
-                                                             const char* const* argv) {
+                                                            const char* const* argv) {
   // Extras are collected rather than thrown, so the error names the first one the sai way.
   detail::collect_extras(app);
   try {
@@ -42,9 +42,9 @@ inline std::optional<std::pair<int, std::string>> try_parse(CLI::App& app, int a
     const auto rest = app.remaining(true);
     if (!rest.empty()) {
       const std::string& first = rest.front();
-      return std::pair{2, (first.size() > 1 && first[0] == '-' ? "unknown option '"
-                                                               : "unexpected argument '") +
-                              first + "'"};
+      return std::pair{
+          2, (first.size() > 1 && first[0] == '-' ? "unknown option '" : "unexpected argument '") +
+                 first + "'"};
     }
     return std::nullopt;
   } catch (const CLI::CallForHelp&) {

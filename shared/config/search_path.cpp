@@ -34,7 +34,8 @@ std::vector<std::string> split_colons(const std::string& s) {
   std::size_t start = 0;
   while (start <= s.size()) {
     const std::size_t end = s.find(':', start);
-    const std::string part = s.substr(start, end == std::string::npos ? std::string::npos : end - start);
+    const std::string part =
+        s.substr(start, end == std::string::npos ? std::string::npos : end - start);
     if (!part.empty()) out.push_back(part);
     if (end == std::string::npos) break;
     start = end + 1;
@@ -141,12 +142,13 @@ Result<fs::path> find_config_file(std::string_view relative) {
 Result<fs::path> resolve_config(std::string_view kind, std::string_view name_or_path) {
   const std::string arg(name_or_path);
   if (arg.empty()) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      "empty " + std::string(kind) + " name: give a name (e.g. jaco2) or a YAML file");
+    return make_error(
+        ErrorCode::kInvalidArgument,
+        "empty " + std::string(kind) + " name: give a name (e.g. jaco2) or a YAML file");
   }
   const fs::path as_path(arg);
-  const bool looks_like_path = arg.find('/') != std::string::npos || as_path.extension() == ".yaml" ||
-                               as_path.extension() == ".yml";
+  const bool looks_like_path = arg.find('/') != std::string::npos ||
+                               as_path.extension() == ".yaml" || as_path.extension() == ".yml";
   if (is_file(as_path) || looks_like_path) {
     if (!is_file(as_path)) {
       return make_error(ErrorCode::kNotFound, std::string(kind) + " file '" + arg +
@@ -183,10 +185,9 @@ Result<fs::path> find_config_root(std::string_view kind) {
   for (const auto& d : search_path()) {
     if (is_dir(d.dir / kind)) return d.dir;
   }
-  return make_error(ErrorCode::kNotFound, "no folder '" + std::string(kind) +
-                                              "/' in the config search path:\n" +
-                                              describe_search_path() +
-                                              "set SAI_CONFIG_PATH or pass --config-dir DIR");
+  return make_error(ErrorCode::kNotFound,
+                    "no folder '" + std::string(kind) + "/' in the config search path:\n" +
+                        describe_search_path() + "set SAI_CONFIG_PATH or pass --config-dir DIR");
 }
 
 std::optional<fs::path> data_dir() {

@@ -265,8 +265,8 @@ Result<double> Node::get_in_range(const std::string& key, double fallback, doubl
   auto v = get_double(key, fallback);
   if (!v || (*v >= lo && *v <= hi)) return v;
   const auto c = child(key);
-  const std::string what = "expected a number in [" + num_text(lo) + ", " + num_text(hi) +
-                           "], got " + num_text(*v);
+  const std::string what =
+      "expected a number in [" + num_text(lo) + ", " + num_text(hi) + "], got " + num_text(*v);
   return std::unexpected(c ? c->error(ErrorCode::kInvalidArgument, what)
                            : error(ErrorCode::kInvalidArgument, key + ": " + what));
 }

@@ -46,7 +46,8 @@ bool is_demo_csv(const std::filesystem::path& file) {
 Result<DemoCsv> read_demo_csv(const std::filesystem::path& file) {
   std::ifstream is(file);
   if (!is) {
-    return make_error(ErrorCode::kNotFound, "cannot open demonstration file '" + file.string() + "'");
+    return make_error(ErrorCode::kNotFound,
+                      "cannot open demonstration file '" + file.string() + "'");
   }
   std::string line;
   if (!std::getline(is, line)) {
@@ -86,7 +87,8 @@ Result<DemoCsv> read_demo_csv(const std::filesystem::path& file) {
     std::stable_sort(samples.begin(), samples.end(),
                      [](const DemoSample& a, const DemoSample& b) { return a.t < b.t; });
   }
-  if (out.demos.empty()) return make_error(ErrorCode::kParse, file.string() + ": no samples after the header");
+  if (out.demos.empty())
+    return make_error(ErrorCode::kParse, file.string() + ": no samples after the header");
   return out;
 }
 

@@ -18,13 +18,13 @@
 namespace sai::io {
 
 struct DemoSample {
-  double t = 0.0;                  // the file's t column (letters2d: sample index, dt 0.01 s)
-  std::array<double, 3> p{};       // x, y and (dim 3) z; z = 0 when the file has none
+  double t = 0.0;             // the file's t column (letters2d: sample index, dt 0.01 s)
+  std::array<double, 3> p{};  // x, y and (dim 3) z; z = 0 when the file has none
 };
 
 struct DemoCsv {
-  int dim = 2;                                       // 3 when the header has z
-  std::map<long, std::vector<DemoSample>> demos;     // demo id -> samples ordered by t
+  int dim = 2;                                    // 3 when the header has z
+  std::map<long, std::vector<DemoSample>> demos;  // demo id -> samples ordered by t
 };
 
 // True when the file's first line is such a header (it has demo, t, x and y).

@@ -70,7 +70,8 @@ Eigen::Vector3d quaternion_error(const Eigen::Quaterniond& desired,
   return quaternion_error_matrix(desired) * wxyz(current);
 }
 
-Eigen::Vector3d angular_error(const Eigen::Quaterniond& desired, const Eigen::Quaterniond& current) {
+Eigen::Vector3d angular_error(const Eigen::Quaterniond& desired,
+                              const Eigen::Quaterniond& current) {
   Eigen::Quaterniond dq = desired * current.conjugate();
   if (dq.w() < 0) dq.coeffs() = -dq.coeffs();
   return 2.0 * dq.vec();

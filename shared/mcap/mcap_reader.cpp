@@ -128,9 +128,8 @@ Result<std::string> decompress(std::string_view compression, std::string_view in
     }
     return out;
   }
-  return make_error(ErrorCode::kUnsupported,
-                    "chunk compression '" + std::string(compression) +
-                        "' is not supported (zstd, lz4 or none)");
+  return make_error(ErrorCode::kUnsupported, "chunk compression '" + std::string(compression) +
+                                                 "' is not supported (zstd, lz4 or none)");
 }
 
 struct Pass {
@@ -407,7 +406,8 @@ Result<ScanResult> scan_bytes(std::string_view b, const std::string& name,
           stop("summary CRC mismatch (Footer)");
           break;
         }
-        if (p.summary_stats && (p.summary_messages != r.messages || p.summary_counts != r.message_counts)) {
+        if (p.summary_stats &&
+            (p.summary_messages != r.messages || p.summary_counts != r.message_counts)) {
           stop("summary Statistics say " + std::to_string(p.summary_messages) +
                " messages, the data section holds " + std::to_string(r.messages));
           break;

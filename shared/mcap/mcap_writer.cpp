@@ -17,9 +17,12 @@ using namespace format;
 
 std::string_view compression_name(Compression c) {
   switch (c) {
-    case Compression::kZstd: return "zstd";
-    case Compression::kLz4: return "lz4";
-    case Compression::kNone: break;
+    case Compression::kZstd:
+      return "zstd";
+    case Compression::kLz4:
+      return "lz4";
+    case Compression::kNone:
+      break;
   }
   return "";
 }
@@ -90,7 +93,8 @@ Result<void> Writer::emit(std::string_view bytes) {
 Result<std::uint16_t> Writer::add_schema(std::string_view name, std::string_view encoding,
                                          std::string_view data) {
   if (closed_) return make_error(ErrorCode::kInvalidArgument, "mcap writer: closed");
-  if (next_schema_ == 0xFFFF) return make_error(ErrorCode::kInvalidArgument, "mcap: too many schemas");
+  if (next_schema_ == 0xFFFF)
+    return make_error(ErrorCode::kInvalidArgument, "mcap: too many schemas");
   const std::uint16_t id = next_schema_++;
   std::string c;
   put_u16(c, id);
@@ -108,11 +112,12 @@ Result<std::uint16_t> Writer::add_channel(std::uint16_t schema_id, std::string_v
                                           const std::map<std::string, std::string>& metadata) {
   if (closed_) return make_error(ErrorCode::kInvalidArgument, "mcap writer: closed");
   if (schema_id >= next_schema_) {
-    return make_error(ErrorCode::kNotFound,
-                      "mcap: channel '" + std::string(topic) + "': unknown schema id " +
-                          std::to_string(schema_id));
+    return make_error(ErrorCode::kNotFound, "mcap: channel '" + std::string(topic) +
+                                                "': unknown schema id " +
+                                                std::to_string(schema_id));
   }
-  if (next_channel_ == 0xFFFF) return make_error(ErrorCode::kInvalidArgument, "mcap: too many channels");
+  if (next_channel_ == 0xFFFF)
+    return make_error(ErrorCode::kInvalidArgument, "mcap: too many channels");
   const std::uint16_t id = next_channel_++;
   std::string c;
   put_u16(c, id);
@@ -154,7 +159,8 @@ Result<void> Writer::write_message(std::uint16_t channel_id, std::uint32_t seque
   put_u64(chunk_, log_time_ns);
   put_u64(chunk_, publish_time_ns);
   chunk_.append(data);
-  if (stats_.messages == 0 || log_time_ns < stats_.message_start_ns) stats_.message_start_ns = log_time_ns;
+  if (stats_.messages == 0 || log_time_ns < stats_.message_start_ns)
+    stats_.message_start_ns = log_time_ns;
   stats_.message_end_ns = std::max(stats_.message_end_ns, log_time_ns);
   ++stats_.messages;
   ++channel_counts_[channel_id];
@@ -186,8 +192,9 @@ Result<void> Writer::flush_chunk() {
   // One Message Index per channel in the chunk, entries in log-time order.
   const std::uint64_t index_start = offset_;
   for (auto& [ch, entries] : chunk_index_) {
-    std::stable_sort(entries.begin(), entries.end(),
-                     [](const IndexEntry& a, const IndexEntry& b) { return a.log_time_ns < b.log_time_ns; });
+    std::stable_sort(entries.begin(), entries.end(), [](const IndexEntry& a, const IndexEntry& b) {
+      return a.log_time_ns < b.log_time_ns;
+    });
     std::string m;
     put_u16(m, ch);
     put_u32(m, static_cast<std::uint32_t>(entries.size() * 16));
@@ -374,8 +381,8 @@ Result<Sink> file_sink(const std::filesystem::path& path, bool sync) {
       b.remove_prefix(static_cast<std::size_t>(n));
     }
     if (sync && ::fdatasync(holder->fd) != 0) {
-      return make_error(ErrorCode::kIo, path.string() + ": fdatasync failed (" +
-                                            std::strerror(errno) + ")");
+      return make_error(ErrorCode::kIo,
+                        path.string() + ": fdatasync failed (" + std::strerror(errno) + ")");
     }
     return {};
   });

@@ -51,8 +51,8 @@ std::optional<Options> parse(int argc, char** argv, std::string& command, int& r
   auto* render = app.add_subcommand(
       "render", "the pour of each liquid as side-view PNG frames plus mass_vs_time.png");
   const auto value = [&o](CLI::App* sub, const std::string& name, const std::string& what) {
-    sub->add_option_function<std::string>(name, [&o, name](const std::string& v) { o.kv[name] = v; },
-                                          what);
+    sub->add_option_function<std::string>(
+        name, [&o, name](const std::string& v) { o.kv[name] = v; }, what);
   };
   for (CLI::App* sub : {pour, render}) {
     value(sub, "--liquid", "liquid profile (liquids/NAME.yaml; default water)");
@@ -66,13 +66,15 @@ std::optional<Options> parse(int argc, char** argv, std::string& command, int& r
     value(sub, "--spacing", "particle rest distance in m (default 0.005)");
     value(sub, "--iterations", "solver iterations per substep, [1, 100] (default 4)");
     value(sub, "--substep", "substep in s, (0, 0.01] (default 0.002)");
-    value(sub, "--config-dir", "config root of liquids/, containers/, robots/ (default: the "
-                               "config search path)");
+    value(sub, "--config-dir",
+          "config root of liquids/, containers/, robots/ (default: the "
+          "config search path)");
     sub->add_flag("--arm", o.arm, "the Jaco2 arm holds the source and follows the tilt");
   }
   value(pour, "--out", "CSV of the pour's history (written atomically)");
   pour->add_flag("--json", o.json, "the result as one JSON object");
-  value(render, "--liquids", "liquids to render, a,b,... (default --liquid, else water,milk,dish_soap,honey)");
+  value(render, "--liquids",
+        "liquids to render, a,b,... (default --liquid, else water,milk,dish_soap,honey)");
   value(render, "--frames", "output folder (required)");
   value(render, "--frame-every", "seconds between frames (default 0.1)");
   if (auto r = sai::cli::parse(app, argc, argv)) {
@@ -144,11 +146,13 @@ std::optional<Run> prepare(const Options& o, const std::string& liquid_name, std
   auto spacing = number(o, "--spacing", 0.005, err);
   auto iters = number(o, "--iterations", 4, err);
   auto substep = number(o, "--substep", 0.002, err);
-  if (!particles || !seed || !threads || !fill || !spacing || !iters || !substep) return std::nullopt;
+  if (!particles || !seed || !threads || !fill || !spacing || !iters || !substep)
+    return std::nullopt;
   if (*particles < 0 || *particles > 2e6 || *threads < 1 || *threads > 256 || *iters < 1 ||
       *iters > 100 || *substep <= 0 || *substep > 0.01 || *fill <= 0 || *seed < 0) {
-    err = "out of range: --particles [0, 2e6], --threads [1, 256], --iterations [1, 100], "
-          "--substep (0, 0.01] s, --fill-ml > 0, --seed >= 0";
+    err =
+        "out of range: --particles [0, 2e6], --threads [1, 256], --iterations [1, 100], "
+        "--substep (0, 0.01] s, --fill-ml > 0, --seed >= 0";
     return std::nullopt;
   }
   r.scene.particles = static_cast<int>(*particles);
@@ -195,7 +199,8 @@ void print_json(const pour::PourResult& r, const Run& run, const pour::PourScene
       {"wall_s", r.wall_s},
       {"realtime_factor", r.realtime_factor()},
       {"particle_steps_per_s",
-       r.wall_s > 0 ? r.initial_particles * (r.sim_s / run.scene.solver.substep_s) / r.wall_s : 0.0},
+       r.wall_s > 0 ? r.initial_particles * (r.sim_s / run.scene.solver.substep_s) / r.wall_s
+                    : 0.0},
       {"arm_tracking_error_m", scene.arm_tracking_error_m()}};
   std::cout << j.dump() << std::endl;
 }
@@ -247,10 +252,11 @@ int cmd_pour(const Options& o) {
   if (o.json) {
     print_json(r, *run, **scene);
   } else {
-    std::printf("%s: initial %.1f g, poured %.1f g (sensor %.1f g), spilled %.1f g, remaining %.1f g; "
-                "%d particles, %.2f s simulated in %.2f s (x%.2f real time)\n",
-                run->liquid.name.c_str(), r.initial_g, r.poured_g, r.measured_g, r.spilled_g,
-                r.remaining_g, r.initial_particles, r.sim_s, r.wall_s, r.realtime_factor());
+    std::printf(
+        "%s: initial %.1f g, poured %.1f g (sensor %.1f g), spilled %.1f g, remaining %.1f g; "
+        "%d particles, %.2f s simulated in %.2f s (x%.2f real time)\n",
+        run->liquid.name.c_str(), r.initial_g, r.poured_g, r.measured_g, r.spilled_g, r.remaining_g,
+        r.initial_particles, r.sim_s, r.wall_s, r.realtime_factor());
   }
   return 0;
 }
@@ -313,8 +319,8 @@ int cmd_render(const Options& o) {
     legend << k << ": " << names[k] << " rgb(" << int(c.r) << "," << int(c.g) << "," << int(c.b)
            << ") poured " << r.poured_g << " g of " << r.initial_g << " g, spilled " << r.spilled_g
            << " g\n";
-    std::printf("%s: %d frames, poured %.1f g, spilled %.1f g, remaining %.1f g\n", names[k].c_str(),
-                frame, r.poured_g, r.spilled_g, r.remaining_g);
+    std::printf("%s: %d frames, poured %.1f g, spilled %.1f g, remaining %.1f g\n",
+                names[k].c_str(), frame, r.poured_g, r.spilled_g, r.remaining_g);
   }
   if (auto lw = io::write_file_atomic(dir / "mass_vs_time.txt", legend.str()); !lw) {
     std::cerr << "sai-sim render: " << lw.error().message << "\n";

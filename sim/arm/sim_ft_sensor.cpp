@@ -22,7 +22,8 @@ void SimFtSensor::set_external(const Eigen::Vector3d& force, const Eigen::Vector
 void SimFtSensor::ideal_wrench(std::span<const double> q, Eigen::Vector3d& force,
                                Eigen::Vector3d& torque) const {
   model_.chain.forward(q, fk_);
-  const Eigen::Isometry3d sensor = fk_.link[static_cast<std::size_t>(mount_.link)] * mount_.pose_in_link;
+  const Eigen::Isometry3d sensor =
+      fk_.link[static_cast<std::size_t>(mount_.link)] * mount_.pose_in_link;
   const Eigen::Vector3d g_sensor = sensor.linear().transpose() * params_.gravity;
   const Eigen::Vector3d held = sensor.linear().transpose() * held_.force_world;
   force = params_.mass_kg * g_sensor + params_.force_bias + ext_force_ + held;

@@ -30,7 +30,7 @@ struct HeldLoad {
 struct SimFtParams {
   double mass_kg = 1.435;
   Eigen::Vector3d com_m{-0.0011, 0.0008, 0.0786};
-  Eigen::Vector3d force_bias{1.2, -0.8, 2.5};     // N
+  Eigen::Vector3d force_bias{1.2, -0.8, 2.5};      // N
   Eigen::Vector3d torque_bias{0.03, -0.02, 0.01};  // Nm
   std::array<double, 3> force_noise_std{0.15, 0.15, 0.15};
   std::array<double, 3> torque_noise_std{0.005, 0.005, 0.002};

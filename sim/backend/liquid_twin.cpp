@@ -20,13 +20,14 @@ std::string num(double v) {
 }  // namespace
 
 Result<std::unique_ptr<LiquidTwin>> LiquidTwin::create(const LiquidTwinConfig& config,
-                                                        const robot::ArmModel& model, SimArm& arm,
-                                                        const robot::FtSensorModel& mount,
-                                                        SimFtSensor& sensor) {
+                                                       const robot::ArmModel& model, SimArm& arm,
+                                                       const robot::FtSensorModel& mount,
+                                                       SimFtSensor& sensor) {
   if (auto v = liquid::validate(config.liquid, "liquid '" + config.liquid.name + "'"); !v) {
     return std::unexpected(v.error());
   }
-  if (auto v = liquid::validate(config.container, "container '" + config.container.name + "'"); !v) {
+  if (auto v = liquid::validate(config.container, "container '" + config.container.name + "'");
+      !v) {
     return std::unexpected(v.error());
   }
   if (auto v = liquid::validate(config.receiver, "receiver '" + config.receiver.name + "'"); !v) {
@@ -57,8 +58,7 @@ Result<std::unique_ptr<LiquidTwin>> LiquidTwin::create(const LiquidTwinConfig& c
   cup.linear().col(1) = Eigen::Vector3d::UnitZ().cross(ahead);
   cup.linear().col(2) = Eigen::Vector3d::UnitZ();
   const auto& c = config.container;
-  cup.translation() = ee.translation() +
-                      (0.5 * c.inner_diameter + c.wall_thickness) * ahead -
+  cup.translation() = ee.translation() + (0.5 * c.inner_diameter + c.wall_thickness) * ahead -
                       config.grasp_height * Eigen::Vector3d::UnitZ();
   t->cup_in_ee_ = ee.inverse() * cup;
   t->receiver_pose_.translation() = cup.translation() + config.receiver_ahead * ahead;
@@ -82,13 +82,13 @@ Result<std::unique_ptr<LiquidTwin>> LiquidTwin::create(const LiquidTwinConfig& c
   auto pts = pour::fill_container(*t->cup_shape_, cup, config.solver.rest_distance,
                                   std::max(1, count), config.seed);
   if (!pts) {
-    return make_error(pts.error().code, "--fill-g " + num(config.fill_g) + ": " +
-                                            pts.error().message);
+    return make_error(pts.error().code,
+                      "--fill-g " + num(config.fill_g) + ": " + pts.error().message);
   }
   t->solver_->add_particles(*pts);
   t->v_before_.assign(pts->size(), liquid::Vec3f{});
-  t->per_update_ = std::max(1, static_cast<int>(std::lround(config.sensor_period_s /
-                                                            config.solver.substep_s)));
+  t->per_update_ =
+      std::max(1, static_cast<int>(std::lround(config.sensor_period_s / config.solver.substep_s)));
   t->feed_.position = q;
   t->feed_.stamp_ns = 0;
   t->source_g_.store(static_cast<double>(pts->size()) * t->particle_g_);
@@ -165,8 +165,8 @@ void LiquidTwin::substep_and_measure() {
   const Eigen::Vector3d f_cup = config_.container.mass_kg * g;
   const Eigen::Vector3d c_cup = cup * Eigen::Vector3d(0.0, 0.0, config_.container.depth / 3.0);
   const double wl = f_liq.norm(), wc = f_cup.norm();
-  const Eigen::Vector3d point = wl + wc > 0.0 ? Eigen::Vector3d((wl * c_liq + wc * c_cup) / (wl + wc))
-                                              : c_cup;
+  const Eigen::Vector3d point =
+      wl + wc > 0.0 ? Eigen::Vector3d((wl * c_liq + wc * c_cup) / (wl + wc)) : c_cup;
   const Eigen::Isometry3d sensor =
       fk_.link[static_cast<std::size_t>(mount_.link)] * mount_.pose_in_link;
   sensor_.set_held_load({f_liq + f_cup, sensor.inverse() * point});

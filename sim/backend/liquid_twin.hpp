@@ -39,13 +39,13 @@ namespace sai::sim {
 
 struct LiquidTwinConfig {
   liquid::LiquidProfile liquid;
-  liquid::ContainerSpec container;                  // held (config/containers/cup.yaml)
+  liquid::ContainerSpec container;  // held (config/containers/cup.yaml)
   liquid::ContainerSpec receiver{"bowl", 0.09, 0.08, 0.003, 0.004, 0, 0, 0, 0, 0, 0, 0.2};
-  double fill_g = 250.0;                            // liquid in the held container at start
-  liquid::SolverParams solver;                      // substep, iterations, threads (default 2)
-  double grasp_height = 0.055;                      // tool point above the container bottom, m
-  double receiver_ahead = 0.10;                     // receiver centre ahead of the cup, m
-  double sensor_period_s = 0.01;                    // substeps averaged per held-load update
+  double fill_g = 250.0;          // liquid in the held container at start
+  liquid::SolverParams solver;    // substep, iterations, threads (default 2)
+  double grasp_height = 0.055;    // tool point above the container bottom, m
+  double receiver_ahead = 0.10;   // receiver centre ahead of the cup, m
+  double sensor_period_s = 0.01;  // substeps averaged per held-load update
   std::uint64_t seed = 1;
 };
 

@@ -65,9 +65,10 @@ Result<hal::ArmBackend> make_sim(const hal::ArmBackendConfig& c) {
   auto s = std::make_unique<SimArm>(arm, p);
   const bool has_ft = c.robot->ft_sensor && c.robot->ft_sensor->arm == c.arm_index;
   if (liquid && !c.robot->ft_sensor) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      "--liquid: robot '" + c.robot->name +
-                          "' has no wrist F/T sensor (ft_sensor: in its YAML) to hold the container");
+    return make_error(
+        ErrorCode::kInvalidArgument,
+        "--liquid: robot '" + c.robot->name +
+            "' has no wrist F/T sensor (ft_sensor: in its YAML) to hold the container");
   }
   if (has_ft) {
     SimFtParams fp;
@@ -111,9 +112,9 @@ Result<hal::ArmBackend> make_sim(const hal::ArmBackendConfig& c) {
       if (!st) return std::unexpected(st.error());
       LiquidTwin* tw = twin->get();
       b.notes.push_back("sim: arm '" + arm.name + "' holds a " + tc.container.name + " with " +
-                        std::to_string(tw->particles()) + " particles of " + tc.liquid.name +
-                        " (" + std::to_string(static_cast<int>(std::lround(
-                                   static_cast<double>(tw->particles()) * tw->particle_g()))) +
+                        std::to_string(tw->particles()) + " particles of " + tc.liquid.name + " (" +
+                        std::to_string(static_cast<int>(
+                            std::lround(static_cast<double>(tw->particles()) * tw->particle_g()))) +
                         " g); the liquid runs in thread sai-liquid");
       holder->set_twin(std::move(*twin));
       b.liquid_realtime_factor = [tw] { return tw->realtime_factor(); };

@@ -14,7 +14,9 @@ std::vector<Vec2> build_polygon(const ContainerSpec& s, double depth) {
   const double b = s.bottom_thickness;
   const double t = s.wall_thickness;
   std::vector<Vec2> p;
-  auto add = [&p](double r, double z) { p.push_back({static_cast<float>(r), static_cast<float>(z)}); };
+  auto add = [&p](double r, double z) {
+    p.push_back({static_cast<float>(r), static_cast<float>(z)});
+  };
   add(0.0, -b);
   add(ro, -b);
   if (s.neck_diameter > 0.0) {
@@ -141,9 +143,10 @@ Result<ContainerSpec> load_container_named(const std::filesystem::path& config_d
                                            const std::string& name) {
   const auto file = config_dir / "containers" / (name + ".yaml");
   if (!std::filesystem::exists(file)) {
-    return make_error(ErrorCode::kNotFound, file.string() + ": no such container file; known "
-                                                            "containers are the *.yaml files in " +
-                                                            (config_dir / "containers").string());
+    return make_error(ErrorCode::kNotFound, file.string() +
+                                                ": no such container file; known "
+                                                "containers are the *.yaml files in " +
+                                                (config_dir / "containers").string());
   }
   return load_container(file);
 }

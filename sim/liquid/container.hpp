@@ -24,13 +24,13 @@ struct ContainerSpec {
   double depth = 0.09;            // m, inner bottom to rim
   double wall_thickness = 0.003;  // m
   double bottom_thickness = 0.004;
-  double lip_width = 0.0;          // m, outward flare of the wall at the rim (0: none)
-  double lip_height = 0.0;         // m, height over which the flare happens
-  double neck_diameter = 0.0;      // m, bottle neck inner diameter (0: no neck)
-  double neck_height = 0.0;        // m, straight neck length below the rim
-  double spout_width_rad = 0.0;    // angular width of the rim notch around local +x (0: none)
-  double spout_depth = 0.0;        // m, how far the rim is lowered in the notch
-  double mass_kg = 0.15;           // empty container (for the weighing model)
+  double lip_width = 0.0;        // m, outward flare of the wall at the rim (0: none)
+  double lip_height = 0.0;       // m, height over which the flare happens
+  double neck_diameter = 0.0;    // m, bottle neck inner diameter (0: no neck)
+  double neck_height = 0.0;      // m, straight neck length below the rim
+  double spout_width_rad = 0.0;  // angular width of the rim notch around local +x (0: none)
+  double spout_depth = 0.0;      // m, how far the rim is lowered in the notch
+  double mass_kg = 0.15;         // empty container (for the weighing model)
 };
 
 // Checks ranges and consistency (e.g. neck narrower than the body); `where` prefixes messages.

@@ -38,10 +38,10 @@ Result<void> validate(const LiquidProfile& p, const std::string& where) {
 Result<LiquidProfile> load_liquid_profile(const std::filesystem::path& file) {
   auto root = config::Node::load_file(file);
   if (!root) return std::unexpected(root.error());
-  auto keys = root->expect_keys({"name", "density", "viscosity_cp", "xsph_viscosity",
-                                 "viscosity_passes", "vorticity", "cohesion", "adhesion",
-                                 "surface_tension", "static_friction", "dynamic_friction",
-                                 "wall_drag", "damping", "flex", "source"});
+  auto keys =
+      root->expect_keys({"name", "density", "viscosity_cp", "xsph_viscosity", "viscosity_passes",
+                         "vorticity", "cohesion", "adhesion", "surface_tension", "static_friction",
+                         "dynamic_friction", "wall_drag", "damping", "flex", "source"});
   if (!keys) return std::unexpected(keys.error());
   LiquidProfile p;
   auto name = root->get_string("name", file.stem().string());
@@ -74,10 +74,10 @@ Result<LiquidProfile> load_liquid_profile(const std::filesystem::path& file) {
   if (root->has("flex")) {
     auto flex = root->child("flex");
     if (!flex) return std::unexpected(flex.error());
-    auto fk = flex->expect_keys({"adhesion", "cohesion", "surface_tension", "viscosity",
-                                 "static_friction", "dynamic_friction", "dissipation",
-                                 "damping", "solid_rest", "fluid_rest", "particle_friction",
-                                 "buoyancy", "table"});
+    auto fk =
+        flex->expect_keys({"adhesion", "cohesion", "surface_tension", "viscosity",
+                           "static_friction", "dynamic_friction", "dissipation", "damping",
+                           "solid_rest", "fluid_rest", "particle_friction", "buoyancy", "table"});
     if (!fk) return std::unexpected(fk.error());
     const Field ff[] = {{"adhesion", &p.flex.adhesion, false},
                         {"cohesion", &p.flex.cohesion, false},
@@ -103,8 +103,9 @@ Result<LiquidProfile> load_liquid_named(const std::filesystem::path& config_dir,
   const auto file = config_dir / "liquids" / (name + ".yaml");
   if (!std::filesystem::exists(file)) {
     return make_error(ErrorCode::kNotFound,
-                      file.string() + ": no such liquid profile; known liquids are the *.yaml "
-                                      "files in " +
+                      file.string() +
+                          ": no such liquid profile; known liquids are the *.yaml "
+                          "files in " +
                           (config_dir / "liquids").string());
   }
   return load_liquid_profile(file);

@@ -25,8 +25,8 @@ struct FlexParams {
 
 struct LiquidProfile {
   std::string name = "water";
-  double density = 1000.0;      // kg/m^3 (Table 3.3 or common values)
-  double viscosity_cp = 1.0;    // measured dynamic viscosity (Table 3.4 or common values), cP
+  double density = 1000.0;    // kg/m^3 (Table 3.3 or common values)
+  double viscosity_cp = 1.0;  // measured dynamic viscosity (Table 3.4 or common values), cP
   // Solver parameters (all dimensionless unless noted; see docs/liquids.md).
   double xsph_viscosity = 0.01;   // [0, 1]: fraction of the neighbour-average velocity blended in
   int viscosity_passes = 1;       // XSPH smoothing passes per substep, [1, 8]

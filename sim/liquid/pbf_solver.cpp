@@ -8,7 +8,6 @@
 namespace sai::sim::liquid {
 namespace {
 
-
 // Sum of v[0..n) (n a multiple of kLanes) in kLanes partial sums added in a fixed order: the same
 // result for any thread count and vector width, and a loop the compiler vectorises (no
 // reassociation needed).
@@ -162,7 +161,8 @@ void radix_sort(std::vector<std::uint64_t>& key, std::vector<std::uint32_t>& idx
     bool one_bucket = false;
     for (int b = 1; b <= 256; ++b) one_bucket = one_bucket || count[static_cast<size_t>(b)] == n;
     if (one_bucket) continue;  // this byte is the same in every key
-    for (int b = 0; b < 256; ++b) count[static_cast<size_t>(b) + 1] += count[static_cast<size_t>(b)];
+    for (int b = 0; b < 256; ++b)
+      count[static_cast<size_t>(b) + 1] += count[static_cast<size_t>(b)];
     for (std::size_t i = 0; i < n; ++i) {
       const std::uint32_t at = count[(key[i] >> shift) & 0xFFu]++;
       key_tmp[at] = key[i];
@@ -194,7 +194,8 @@ void PbfSolver::sort_and_find_neighbours() {
   constexpr std::int64_t kMaxCells = 1 << 20;
   std::int64_t dim[3];
   for (int k = 0; k < 3; ++k) {
-    dim[k] = std::min<std::int64_t>(kMaxCells, static_cast<std::int64_t>((mx[k] - mn[k]) * inv_h) + 1);
+    dim[k] =
+        std::min<std::int64_t>(kMaxCells, static_cast<std::int64_t>((mx[k] - mn[k]) * inv_h) + 1);
   }
   const std::int64_t nx = dim[0], ny = dim[1], nz = dim[2];
   auto coord = [&](float v, int k) {
@@ -205,8 +206,8 @@ void PbfSolver::sort_and_find_neighbours() {
   perm_.resize(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) {
     const Vec3f& p = xp_[static_cast<size_t>(i)];
-    sort_key_[static_cast<size_t>(i)] = static_cast<std::uint64_t>(
-        (coord(p.z, 2) * ny + coord(p.y, 1)) * nx + coord(p.x, 0));
+    sort_key_[static_cast<size_t>(i)] =
+        static_cast<std::uint64_t>((coord(p.z, 2) * ny + coord(p.y, 1)) * nx + coord(p.x, 0));
     perm_[static_cast<size_t>(i)] = static_cast<std::uint32_t>(i);
   }
   radix_sort(sort_key_, perm_, key_tmp_, perm_tmp_);
@@ -260,7 +261,8 @@ void PbfSolver::sort_and_find_neighbours() {
   pz_.resize(static_cast<size_t>(n));
   for (int k = 0; k < n; ++k) {
     const Vec3f& p = xp_[static_cast<size_t>(k)];
-    px_[static_cast<size_t>(k)] = p.x, py_[static_cast<size_t>(k)] = p.y, pz_[static_cast<size_t>(k)] = p.z;
+    px_[static_cast<size_t>(k)] = p.x, py_[static_cast<size_t>(k)] = p.y,
+    pz_[static_cast<size_t>(k)] = p.z;
   }
   const float* px = px_.data();
   const float* py = py_.data();
@@ -270,7 +272,8 @@ void PbfSolver::sort_and_find_neighbours() {
 #pragma omp parallel for schedule(static) num_threads(params_.threads)
   for (int i = 0; i < n; ++i) {
     const float xi = px[i], yi = py[i], zi = pz[i];
-    const std::uint32_t* rr = &row_range_[static_cast<size_t>(cell_of_[static_cast<size_t>(i)]) * 18];
+    const std::uint32_t* rr =
+        &row_range_[static_cast<size_t>(cell_of_[static_cast<size_t>(i)]) * 18];
     int count = 0;
     int* out = &nb_[static_cast<size_t>(i) * kMaxNeighbours];
     constexpr int kChunk = 64;
@@ -308,9 +311,7 @@ void PbfSolver::collide(Vec3f& p, const Vec3f& x0, const Vec3f* q0s) const {
       return q.x * q.x + q.y * q.y > br * br || q.z > sh.z_max() + rp || q.z < sh.z_min() - rp;
     };
     const float cr = sh.clear_radius() - rp;
-    auto clear_inside = [&](const Vec3f& q) {
-      return q.z > rp && q.x * q.x + q.y * q.y < cr * cr;
-    };
+    auto clear_inside = [&](const Vec3f& q) { return q.z > rp && q.x * q.x + q.y * q.y < cr * cr; };
     if ((outside(q1) && outside(q0)) || (clear_inside(q1) && clear_inside(q0))) continue;
     float nx, ny, nz;
     const Vec3f seg = sub(q1, q0);
@@ -436,11 +437,11 @@ void PbfSolver::solve_iteration() {
     const float* gy = &pair_gy_[static_cast<size_t>(i) * kMaxNeighbours];
     const float* gz = &pair_gz_[static_cast<size_t>(i) * kMaxNeighbours];
     const float* ps = &pair_scorr_[static_cast<size_t>(i) * kMaxNeighbours];
-    alignas(32) float f[kMaxNeighbours], ex[kMaxNeighbours], ey[kMaxNeighbours],
-        ez[kMaxNeighbours];
+    alignas(32) float f[kMaxNeighbours], ex[kMaxNeighbours], ey[kMaxNeighbours], ez[kMaxNeighbours];
     for (int k = 0; k < cnt; ++k) f[k] = li + lambda_[static_cast<size_t>(nb[k])] + ps[k];
     for (int k = cnt; k < padded; ++k) f[k] = 0.0f;
-    for (int k = 0; k < padded; ++k) ex[k] = f[k] * gx[k], ey[k] = f[k] * gy[k], ez[k] = f[k] * gz[k];
+    for (int k = 0; k < padded; ++k)
+      ex[k] = f[k] * gx[k], ey[k] = f[k] * gy[k], ez[k] = f[k] * gz[k];
     Vec3f p{pi.x + lane_sum(ex, padded), pi.y + lane_sum(ey, padded), pi.z + lane_sum(ez, padded)};
     collide(p, x_[static_cast<size_t>(i)],
             start_local_.data() + static_cast<size_t>(i) * containers_.size());

@@ -44,15 +44,15 @@ struct Vec3f {
 };
 
 struct SolverParams {
-  double rest_distance = 0.005;   // m, particle spacing at rest density (cup scale: 4-6 mm)
-  double kernel_ratio = 2.0;      // h / rest_distance
-  int iterations = 4;             // solver iterations per substep
-  double substep_s = 0.002;       // s
-  double cfm_relaxation = 0.01;   // epsilon of eq. 2.76 relative to the rest-state denominator
-  double scorr_dq = 0.2;          // delta q of eq. 2.79 in units of h
-  double gravity = -9.81;         // m/s^2 along world z
-  double max_speed = 2.0;         // m/s cap (keeps a substep's motion below the wall thickness)
-  bool table = true;              // infinite table plane at table_z
+  double rest_distance = 0.005;  // m, particle spacing at rest density (cup scale: 4-6 mm)
+  double kernel_ratio = 2.0;     // h / rest_distance
+  int iterations = 4;            // solver iterations per substep
+  double substep_s = 0.002;      // s
+  double cfm_relaxation = 0.01;  // epsilon of eq. 2.76 relative to the rest-state denominator
+  double scorr_dq = 0.2;         // delta q of eq. 2.79 in units of h
+  double gravity = -9.81;        // m/s^2 along world z
+  double max_speed = 2.0;        // m/s cap (keeps a substep's motion below the wall thickness)
+  bool table = true;             // infinite table plane at table_z
   double table_z = 0.0;
   double table_friction = 0.5;
   double world_half_extent = 0.5;  // m, invisible walls at |x|, |y| <= this, z <= table_z + 1
@@ -70,7 +70,9 @@ class PbfSolver {
   // Pose the container will have at the end of the next substep (default: unchanged).
   void set_container_pose(int id, const Eigen::Isometry3d& pose);
   Eigen::Isometry3d container_pose(int id) const;
-  const ContainerShape& container(int id) const { return *containers_[static_cast<size_t>(id)].shape; }
+  const ContainerShape& container(int id) const {
+    return *containers_[static_cast<size_t>(id)].shape;
+  }
   int num_containers() const { return static_cast<int>(containers_.size()); }
 
   void add_particles(std::span<const Vec3f> positions);

@@ -45,9 +45,9 @@ Result<Observation> PourEnv::reset(const liquid::LiquidProfile& profile,
                                    const liquid::ContainerSpec& receiver, double target_g,
                                    std::uint64_t seed) {
   if (!(target_g > 0.0 && target_g < 1e4)) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      "PourEnv::reset: target_g must be in (0, 1e4) g, got " +
-                          std::to_string(target_g));
+    return make_error(
+        ErrorCode::kInvalidArgument,
+        "PourEnv::reset: target_g must be in (0, 1e4) g, got " + std::to_string(target_g));
   }
   std::mt19937_64 rng(seed);
   auto factor = [&rng](double x) {
@@ -99,8 +99,7 @@ Eigen::Vector3d PourEnv::pour_position() const {
   const SceneConfig& c = plant_->config();
   // The lip is about (inner radius + depth - grasp height)/sqrt(2) ahead of the pivot mid-pour.
   const double lead = 0.5 * c.source.inner_diameter + 0.25 * (c.source.depth - c.grasp_height);
-  return Eigen::Vector3d(c.receiver_position.x() - lead, c.receiver_position.y(),
-                         c.pivot.z());
+  return Eigen::Vector3d(c.receiver_position.x() - lead, c.receiver_position.y(), c.pivot.z());
 }
 
 double PourEnv::average_error_g() const {
@@ -135,16 +134,17 @@ StepResult PourEnv::step(const Action& action) {
     return r;
   }
   const double dt = config_.control_period_s;
-  const double w = std::clamp(action.rotation_speed, -config_.max_rotation_speed,
-                              config_.max_rotation_speed);
-  const double v = std::clamp(std::abs(action.translation_speed), 0.0,
-                              config_.max_translation_speed);
+  const double w =
+      std::clamp(action.rotation_speed, -config_.max_rotation_speed, config_.max_rotation_speed);
+  const double v =
+      std::clamp(std::abs(action.translation_speed), 0.0, config_.max_translation_speed);
   // Algorithm 4: the action handler.
   const SceneConfig& c = plant_->config();
   const Eigen::Vector3d s = plant_->pivot();
   const Eigen::Vector3d target = pour_position();
   const double rx = 0.5 * c.receiver.inner_diameter;
-  const bool above = std::abs(s.x() - target.x()) <= 0.25 * rx && std::abs(s.y() - target.y()) <= 0.25 * rx;
+  const bool above =
+      std::abs(s.x() - target.x()) <= 0.25 * rx && std::abs(s.y() - target.y()) <= 0.25 * rx;
   const double weight = plant_->measured_receiver_g();
   Eigen::Vector3d pivot = s;
   double tilt = plant_->tilt();

@@ -64,15 +64,15 @@ struct Randomization {
 };
 
 struct EnvConfig {
-  SceneConfig scene;              // solver, geometry defaults, sensor
+  SceneConfig scene;               // solver, geometry defaults, sensor
   double control_period_s = 0.05;  // one step()
   int max_steps = 400;
-  double tolerance_g = 5.0;       // Delta L_w
+  double tolerance_g = 5.0;            // Delta L_w
   double max_rotation_speed = 1.5;     // rad/s (actions are clamped)
   double max_translation_speed = 0.2;  // m/s
   double max_tilt_rad = 2.4;
   Eigen::Vector3d start_offset{-0.12, 0.0, 0.0};  // source start relative to the pour position
-  int history_episodes = 10;      // n of Algorithm 5
+  int history_episodes = 10;                      // n of Algorithm 5
   Randomization randomization;
   std::function<void(liquid::LiquidProfile&, std::mt19937_64&)> hook;
   PlantFactory plant;  // empty: RRS-PL (rrs_pl_plant())

@@ -19,7 +19,8 @@ Eigen::Isometry3d grasp_in_source(const liquid::ContainerSpec& s, double grasp_h
   r.col(1) = Eigen::Vector3d::UnitX();
   r.col(2) = Eigen::Vector3d::UnitY();
   g.linear() = r;
-  g.translation() = Eigen::Vector3d(0.0, -(0.5 * s.inner_diameter + s.wall_thickness), grasp_height);
+  g.translation() =
+      Eigen::Vector3d(0.0, -(0.5 * s.inner_diameter + s.wall_thickness), grasp_height);
   return g;
 }
 
@@ -34,8 +35,8 @@ Eigen::Isometry3d arm_mount() {
 }  // namespace
 
 Result<std::vector<Vec3f>> fill_container(const liquid::ContainerShape& shape,
-                                          const Eigen::Isometry3d& pose, double spacing,
-                                          int count, std::uint64_t seed) {
+                                          const Eigen::Isometry3d& pose, double spacing, int count,
+                                          std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> jit(-0.01 * spacing, 0.01 * spacing);
   std::vector<Vec3f> out;
@@ -49,7 +50,8 @@ Result<std::vector<Vec3f>> fill_container(const liquid::ContainerShape& shape,
         const double x = ix * spacing, y = iy * spacing;
         if (x * x + y * y > r * r) continue;
         const Eigen::Vector3d w = pose * Eigen::Vector3d(x + jit(rng), y + jit(rng), z + jit(rng));
-        out.push_back({static_cast<float>(w.x()), static_cast<float>(w.y()), static_cast<float>(w.z())});
+        out.push_back(
+            {static_cast<float>(w.x()), static_cast<float>(w.y()), static_cast<float>(w.z())});
       }
     }
   }
@@ -188,8 +190,8 @@ void PourScene::sample_sensor() {
   const double raw = true_n + config_.sensor_noise_n * noise_(rng_);
   const double filtered = filter_.apply_channel(0, raw);
   measured_g_ = (filtered / kG - config_.receiver.mass_kg) * 1000.0;
-  history_.push_back({solver_.time(), tilt_, grams(c.source), grams(c.receiver), grams(c.spilled),
-                      measured_g_});
+  history_.push_back(
+      {solver_.time(), tilt_, grams(c.source), grams(c.receiver), grams(c.spilled), measured_g_});
   next_sample_t_ += 1.0 / config_.sensor_rate_hz;
 }
 

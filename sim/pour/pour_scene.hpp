@@ -51,10 +51,10 @@ struct SceneConfig {
   liquid::SolverParams solver;
   liquid::ContainerSpec source;
   liquid::ContainerSpec receiver{"bowl", 0.09, 0.08, 0.003, 0.004, 0, 0, 0, 0, 0, 0, 0.2};
-  double fill_ml = 250.0;   // liquid volume in the source at start
-  int particles = 0;        // > 0 overrides fill_ml / rest_distance^3
-  double grasp_height = 0.055;                       // pivot height in the source frame, m
-  Eigen::Vector3d pivot{0.0, 0.0, 0.17};            // initial pivot position (world)
+  double fill_ml = 250.0;                              // liquid volume in the source at start
+  int particles = 0;                                   // > 0 overrides fill_ml / rest_distance^3
+  double grasp_height = 0.055;                         // pivot height in the source frame, m
+  Eigen::Vector3d pivot{0.0, 0.0, 0.17};               // initial pivot position (world)
   Eigen::Vector3d receiver_position{0.045, 0.0, 0.0};  // receiver base centre on the table
   double sensor_rate_hz = 100.0;
   double sensor_noise_n = 0.15;  // SensONE force resolution (Table 3.1) as noise std

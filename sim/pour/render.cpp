@@ -43,8 +43,10 @@ void Image::line(double x0, double y0, double x1, double y1, Rgb c, int thicknes
 }
 
 void Image::disc(double cx, double cy, double radius, Rgb c) {
-  const int x0 = static_cast<int>(std::floor(cx - radius)), x1 = static_cast<int>(std::ceil(cx + radius));
-  const int y0 = static_cast<int>(std::floor(cy - radius)), y1 = static_cast<int>(std::ceil(cy + radius));
+  const int x0 = static_cast<int>(std::floor(cx - radius)),
+            x1 = static_cast<int>(std::ceil(cx + radius));
+  const int y0 = static_cast<int>(std::floor(cy - radius)),
+            y1 = static_cast<int>(std::ceil(cy + radius));
   for (int y = y0; y <= y1; ++y)
     for (int x = x0; x <= x1; ++x)
       if ((x - cx) * (x - cx) + (y - cy) * (y - cy) <= radius * radius) set(x, y, c);
@@ -93,12 +95,14 @@ Image render_side_view(const PourScene& scene) {
   // Draw back to front (by y) so the nearer particles are on top.
   std::vector<std::size_t> order(x.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return x[a].y > x[b].y; });
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return x[a].y > x[b].y; });
   for (std::size_t i : order) {
     const double sp = std::sqrt(v[i].x * v[i].x + v[i].y * v[i].y + v[i].z * v[i].z);
     const double t = std::min(1.0, sp / 1.5);
     const double depth = std::clamp(0.5 - x[i].y / 0.1, 0.0, 1.0);
-    const Rgb c{static_cast<std::uint8_t>(30 + 200 * t), static_cast<std::uint8_t>(80 + 100 * t * depth),
+    const Rgb c{static_cast<std::uint8_t>(30 + 200 * t),
+                static_cast<std::uint8_t>(80 + 100 * t * depth),
                 static_cast<std::uint8_t>(200 - 60 * t + 40 * depth)};
     img.disc(px(x[i].x), pz(x[i].z), rpx, c);
   }
@@ -127,9 +131,9 @@ Image render_side_view(const PourScene& scene) {
 }
 
 Rgb series_color(int index) {
-  static const Rgb colors[] = {{31, 119, 180}, {255, 127, 14}, {44, 160, 44}, {214, 39, 40},
-                               {148, 103, 189}, {140, 86, 75}, {227, 119, 194}, {127, 127, 127},
-                               {188, 189, 34}};
+  static const Rgb colors[] = {{31, 119, 180},  {255, 127, 14},  {44, 160, 44},
+                               {214, 39, 40},   {148, 103, 189}, {140, 86, 75},
+                               {227, 119, 194}, {127, 127, 127}, {188, 189, 34}};
   return colors[static_cast<std::size_t>(index) % 9];
 }
 
@@ -138,8 +142,10 @@ Image plot_series(const std::vector<PlotSeries>& series, double t_max, double g_
   Image img(w, h, {255, 255, 255});
   auto px = [&](double t) { return ml + t / t_max * (w - ml - mr); };
   auto py = [&](double g) { return h - mb - g / g_max * (h - mt - mb); };
-  for (double t = 0; t <= t_max + 1e-9; t += 1.0) img.line(px(t), py(0), px(t), py(g_max), {225, 225, 225});
-  for (double g = 0; g <= g_max + 1e-9; g += 50.0) img.line(px(0), py(g), px(t_max), py(g), {225, 225, 225});
+  for (double t = 0; t <= t_max + 1e-9; t += 1.0)
+    img.line(px(t), py(0), px(t), py(g_max), {225, 225, 225});
+  for (double g = 0; g <= g_max + 1e-9; g += 50.0)
+    img.line(px(0), py(g), px(t_max), py(g), {225, 225, 225});
   img.line(px(0), py(0), px(t_max), py(0), {0, 0, 0}, 2);
   img.line(px(0), py(0), px(0), py(g_max), {0, 0, 0}, 2);
   for (std::size_t k = 0; k < series.size(); ++k) {

@@ -71,13 +71,13 @@ Result<RomTable> RomTable::load(const std::filesystem::path& file) {
     const std::string name = kv.first.as<std::string>();
     auto n = liquids->child(name);
     if (!n) return std::unexpected(n.error());
-    auto k = n->expect_keys({"discharge", "yield_head_m", "onset_tau_s", "film_fraction",
-                             "fall_extra_s", "ref_viscosity", "ref_cohesion", "ref_adhesion",
-                             "rms_g"});
+    auto k =
+        n->expect_keys({"discharge", "yield_head_m", "onset_tau_s", "film_fraction", "fall_extra_s",
+                        "ref_viscosity", "ref_cohesion", "ref_adhesion", "rms_g"});
     if (!k) return std::unexpected(k.error());
     RomCoefficients c;
-    double* fields[] = {&c.discharge,     &c.yield_head_m,  &c.onset_tau_s,  &c.film_fraction,
-                        &c.fall_extra_s,  &c.ref_viscosity, &c.ref_cohesion, &c.ref_adhesion};
+    double* fields[] = {&c.discharge,    &c.yield_head_m,  &c.onset_tau_s,  &c.film_fraction,
+                        &c.fall_extra_s, &c.ref_viscosity, &c.ref_cohesion, &c.ref_adhesion};
     const char* names[] = {"discharge",    "yield_head_m",  "onset_tau_s",  "film_fraction",
                            "fall_extra_s", "ref_viscosity", "ref_cohesion", "ref_adhesion"};
     for (int i = 0; i < 8; ++i) {
@@ -145,22 +145,22 @@ Result<std::unique_ptr<RomPlant>> RomPlant::create(const SceneConfig& config,
                                                     config.filter_cutoff_hz);
   if (!design) return std::unexpected(design.error());
   if (!(config.sensor_rate_hz >= 20.0 && config.sensor_rate_hz <= 2000.0)) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      "ROM: sensor_rate_hz must be in [20, 2000], got " +
-                          std::to_string(config.sensor_rate_hz));
+    return make_error(
+        ErrorCode::kInvalidArgument,
+        "ROM: sensor_rate_hz must be in [20, 2000], got " + std::to_string(config.sensor_rate_hz));
   }
   std::unique_ptr<RomPlant> p(new RomPlant(config, liquid, coefficients));
   const liquid::ContainerShape& s = p->source_shape_;
   const double depth = config.source.depth;
-  const double fill_m3 =
-      config.particles > 0
-          ? config.particles * std::pow(config.solver.rest_distance, 3)
-          : config.fill_ml * 1e-6;
+  const double fill_m3 = config.particles > 0
+                             ? config.particles * std::pow(config.solver.rest_distance, 3)
+                             : config.fill_ml * 1e-6;
   const double cavity = s.volume_below(depth);
   if (!(fill_m3 > 0.0) || fill_m3 > 0.98 * cavity) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      "ROM: fill " + std::to_string(fill_m3 * 1e6) + " ml does not fit container '" +
-                          config.source.name + "' (" + std::to_string(cavity * 1e6) + " ml)");
+    return make_error(ErrorCode::kInvalidArgument, "ROM: fill " + std::to_string(fill_m3 * 1e6) +
+                                                       " ml does not fit container '" +
+                                                       config.source.name + "' (" +
+                                                       std::to_string(cavity * 1e6) + " ml)");
   }
   // Lip: the rim point that is lowest when tilted towards +x (the rim's radius at the top).
   p->r_lip_ = s.inner_radius_at(depth - 1e-4);
@@ -168,7 +168,8 @@ Result<std::unique_ptr<RomPlant>> RomPlant::create(const SceneConfig& config,
   // Capacity table: V(h, theta) = sum over z slices of the disc segment below the plane.
   std::array<double, kSlices> radius{};
   const double dz = depth / kSlices;
-  for (int k = 0; k < kSlices; ++k) radius[static_cast<std::size_t>(k)] = s.inner_radius_at((k + 0.5) * dz);
+  for (int k = 0; k < kSlices; ++k)
+    radius[static_cast<std::size_t>(k)] = s.inner_radius_at((k + 0.5) * dz);
   auto volume_below_level = [&](double h, double c, double sn) {
     double v = 0.0;
     for (int k = 0; k < kSlices; ++k) {
@@ -217,8 +218,7 @@ Result<std::unique_ptr<RomPlant>> RomPlant::create(const SceneConfig& config,
   p->v_film_ = p->coef_.film_fraction * fill_m3;
   p->initial_g_ = fill_m3 * p->density_ * 1000.0;
   p->receiver_capacity_g_ =
-      p->receiver_shape_.volume_below(config.receiver.depth) *
-      p->density_ * 1000.0;
+      p->receiver_shape_.volume_below(config.receiver.depth) * p->density_ * 1000.0;
   p->filter_.reset_to({config.receiver.mass_kg * kG});
   p->sample_sensor();
   return p;
@@ -372,8 +372,9 @@ bool RomPlant::containers_collide() const {
 }
 
 PlantFactory rom_plant(RomTable table) {
-  return [table = std::move(table)](const SceneConfig& sc, const liquid::LiquidProfile& lp)
-             -> Result<std::unique_ptr<PourPlant>> {
+  return [table = std::move(table)](
+             const SceneConfig& sc,
+             const liquid::LiquidProfile& lp) -> Result<std::unique_ptr<PourPlant>> {
     auto it = table.liquids.find(lp.name);
     if (it == table.liquids.end()) {
       std::string known;

@@ -35,11 +35,11 @@
 namespace sai::sim::pour {
 
 struct RomCoefficients {
-  double discharge = 0.6;       // C_d of the weir law, (0, 3]
-  double yield_head_m = 0.0;    // head that must be exceeded before liquid flows, [0, 0.03] m
-  double onset_tau_s = 0.05;    // first-order lag of the outflow, [0.001, 5] s
-  double film_fraction = 0.0;   // share of the initial volume that stays on the walls, [0, 0.6]
-  double fall_extra_s = 0.0;    // delay beyond free fall from lip to receiver, [0, 2] s
+  double discharge = 0.6;      // C_d of the weir law, (0, 3]
+  double yield_head_m = 0.0;   // head that must be exceeded before liquid flows, [0, 0.03] m
+  double onset_tau_s = 0.05;   // first-order lag of the outflow, [0.001, 5] s
+  double film_fraction = 0.0;  // share of the initial volume that stays on the walls, [0, 0.6]
+  double fall_extra_s = 0.0;   // delay beyond free fall from lip to receiver, [0, 2] s
   // FleX values of the liquid the coefficients were fitted on: a randomised liquid scales
   // C_d by (viscosity_ref / viscosity)^0.2, d_yield by cohesion / cohesion_ref and the film by
   // sqrt(adhesion / adhesion_ref), each ratio clamped to [0.2, 5].
@@ -78,7 +78,7 @@ class RomPlant final : public PourPlant {
   double true_receiver_g() const { return receiver_g_; }
   const RomCoefficients& effective() const { return coef_; }
 
-  static constexpr int kTableSize = 91;     // 0..180 deg, 2 deg apart
+  static constexpr int kTableSize = 91;  // 0..180 deg, 2 deg apart
   static constexpr int kHeads = 16;
   static constexpr int kFlightSlots = 256;  // in-flight ring (2.56 s at 100 Hz)
 
@@ -96,8 +96,8 @@ class RomPlant final : public PourPlant {
   std::array<double, kTableSize> cap_{};
   std::array<std::array<double, kHeads>, kTableSize> above_{};  // volume above the lip at d_k
   double r_lip_ = 0.0, rim_z_ = 0.0;
-  double v_ = 0.0, v_film_ = 0.0, q_ = 0.0;  // m^3, m^3, m^3/s
-  std::array<double, kFlightSlots> flight_{};   // grams arriving at each future substep
+  double v_ = 0.0, v_film_ = 0.0, q_ = 0.0;              // m^3, m^3, m^3/s
+  std::array<double, kFlightSlots> flight_{};            // grams arriving at each future substep
   std::array<unsigned char, kFlightSlots> flight_in_{};  // 1: lands inside the receiver
   int slot_ = 0;
   double in_flight_g_ = 0.0, receiver_g_ = 0.0, spilled_g_ = 0.0, initial_g_ = 0.0;

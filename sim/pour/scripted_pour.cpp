@@ -5,8 +5,7 @@
 
 namespace sai::sim::pour {
 
-PourResult run_scripted_pour(PourScene& scene, const TiltProfile& profile,
-                             double control_period_s,
+PourResult run_scripted_pour(PourScene& scene, const TiltProfile& profile, double control_period_s,
                              const std::function<void(const PourScene&)>& on_frame,
                              double frame_every_s) {
   const auto t0 = std::chrono::steady_clock::now();

@@ -51,31 +51,29 @@ Result<TiltProfile> TiltProfile::load(const std::filesystem::path& file) {
     auto v = item->as_doubles();
     if (!v) return std::unexpected(v.error());
     if (v->size() != 2) {
-      return std::unexpected(item->error(ErrorCode::kInvalidArgument,
-                                         "expected [time_s, angle_deg], got " +
-                                             std::to_string(v->size()) + " numbers"));
+      return std::unexpected(item->error(
+          ErrorCode::kInvalidArgument,
+          "expected [time_s, angle_deg], got " + std::to_string(v->size()) + " numbers"));
     }
     const double t = (*v)[0], a = (*v)[1];
     if (!p.points.empty() && t <= p.points.back().first) {
       return std::unexpected(item->error(
-          ErrorCode::kInvalidArgument,
-          "times must increase, got " + std::to_string(t) + " after " +
-              std::to_string(p.points.back().first)));
+          ErrorCode::kInvalidArgument, "times must increase, got " + std::to_string(t) + " after " +
+                                           std::to_string(p.points.back().first)));
     }
     if (t < 0.0 || a < -30.0 || a > 180.0) {
-      return std::unexpected(item->error(
-          ErrorCode::kInvalidArgument,
-          "time must be >= 0 and angle in [-30, 180] deg, got [" + std::to_string(t) + ", " +
-              std::to_string(a) + "]"));
+      return std::unexpected(item->error(ErrorCode::kInvalidArgument,
+                                         "time must be >= 0 and angle in [-30, 180] deg, got [" +
+                                             std::to_string(t) + ", " + std::to_string(a) + "]"));
     }
     p.points.emplace_back(t, a * std::numbers::pi / 180.0);
   }
   auto dur = root->get_double("duration_s", p.points.back().first + 1.0);
   if (!dur) return std::unexpected(dur.error());
   if (*dur <= 0.0 || *dur > 600.0) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      file.string() + ": duration_s: must be in (0, 600] s, got " +
-                          std::to_string(*dur));
+    return make_error(
+        ErrorCode::kInvalidArgument,
+        file.string() + ": duration_s: must be in (0, 600] s, got " + std::to_string(*dur));
   }
   p.duration_s = *dur;
   return p;

@@ -14,7 +14,7 @@ namespace sai::sim::pour {
 
 struct TiltProfile {
   std::vector<std::pair<double, double>> points;  // (t in s, angle in rad), t increasing
-  double duration_s = 0.0;                         // length of the scripted pour
+  double duration_s = 0.0;                        // length of the scripted pour
 
   double angle_at(double t) const;
   // 0.3 s upright, then 0 -> 110 deg over 3 s, held until 5 s.

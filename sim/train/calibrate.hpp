@@ -31,7 +31,7 @@ Result<std::vector<double>> rom_trace(const pour::SceneConfig& scene,
 
 struct CalibrationResult {
   pour::RomCoefficients coefficients;
-  double rms_g = 0.0;                // over every sample of every trace
+  double rms_g = 0.0;  // over every sample of every trace
   std::vector<double> rms_per_trace;
   int evaluations = 0;
 };

@@ -9,8 +9,8 @@ namespace sai::sim::train {
 
 Result<EvalResult> evaluate(const EvalOptions& o) {
   if (o.pours < 1) {
-    return make_error(ErrorCode::kInvalidArgument, "eval: --pours must be >= 1, got " +
-                                                       std::to_string(o.pours));
+    return make_error(ErrorCode::kInvalidArgument,
+                      "eval: --pours must be >= 1, got " + std::to_string(o.pours));
   }
   for (double t : o.targets) {
     if (!(t > 0.0 && t < 1e4)) {
@@ -55,7 +55,8 @@ Result<EvalResult> evaluate(const EvalOptions& o) {
         liquid::ContainerSpec src = containers[rng() % containers.size()];
         src.inner_diameter *= scale(rng);
         src.depth *= scale(rng);
-        if (src.neck_diameter > 0.0) src.neck_diameter = std::min(src.neck_diameter, 0.9 * src.inner_diameter);
+        if (src.neck_diameter > 0.0)
+          src.neck_diameter = std::min(src.neck_diameter, 0.9 * src.inner_diameter);
         const std::uint64_t seed = rng();
         // Each evaluation pour starts with no history (Algorithm 5's average error = 0).
         env.set_error_history({});

@@ -12,10 +12,10 @@
 #include <iostream>
 #include <map>
 
-#include <CLI/CLI.hpp>
-#include <mpi.h>
-#include <nlohmann/json.hpp>
 #include <ATen/Parallel.h>
+#include <mpi.h>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include "shared/config/search_path.hpp"
 #include "sim/pour/render.hpp"
@@ -78,9 +78,9 @@ std::filesystem::path default_config_dir() {
 // Table 6.3 (LSTM-based PourNet in RRS-PL), mean |error| in g; '-' cells are absent.
 std::optional<double> paper_table_6_3(const std::string& liquid, double target) {
   static const std::map<std::string, std::array<double, 4>> t{
-      {"water", {7.72, 2.3, 4.96, 4.76}},   {"ink", {4.44, 6.34, 8.38, 5.9}},
-      {"oil", {4.66, 8.64, 6.44, 7.38}},    {"glycerine", {4.4, 7.66, 8.8, 6.9}},
-      {"honey", {9.1, 5.26, 12.0, 10.54}},  {"ketchup", {11.66, 20.36, -1, -1}}};
+      {"water", {7.72, 2.3, 4.96, 4.76}},  {"ink", {4.44, 6.34, 8.38, 5.9}},
+      {"oil", {4.66, 8.64, 6.44, 7.38}},   {"glycerine", {4.4, 7.66, 8.8, 6.9}},
+      {"honey", {9.1, 5.26, 12.0, 10.54}}, {"ketchup", {11.66, 20.36, -1, -1}}};
   auto it = t.find(liquid);
   if (it == t.end()) return std::nullopt;
   for (int k = 0; k < 4; ++k) {
@@ -122,7 +122,9 @@ int cmd_calibrate(const std::vector<std::string>& liquids, const std::filesystem
     auto recv = liquid::load_container_named(cfg_dir, "bowl");
     if (!lp || !src || !recv) {
       std::cerr << "sai-train calibrate: "
-                << (!lp ? lp.error().message : !src ? src.error().message : recv.error().message)
+                << (!lp    ? lp.error().message
+                    : !src ? src.error().message
+                           : recv.error().message)
                 << "\n";
       return 2;
     }
@@ -185,11 +187,11 @@ int cmd_calibrate(const std::vector<std::string>& liquids, const std::filesystem
     if (!png) std::cerr << "sai-train calibrate: " << png.error().message << "\n";
     const auto& c = fit->coefficients;
     if (!json) {
-      std::printf("%-10s RMS %6.2f g (fast %6.2f, slow %6.2f)  C_d %.4f  yield %.2f mm  tau %.3f s  "
-                  "film %.3f  fall +%.3f s  [%d evaluations]\n",
-                  name.c_str(), fit->rms_g, fit->rms_per_trace[0], fit->rms_per_trace[1],
-                  c.discharge, c.yield_head_m * 1e3, c.onset_tau_s, c.film_fraction,
-                  c.fall_extra_s, fit->evaluations);
+      std::printf(
+          "%-10s RMS %6.2f g (fast %6.2f, slow %6.2f)  C_d %.4f  yield %.2f mm  tau %.3f s  "
+          "film %.3f  fall +%.3f s  [%d evaluations]\n",
+          name.c_str(), fit->rms_g, fit->rms_per_trace[0], fit->rms_per_trace[1], c.discharge,
+          c.yield_head_m * 1e3, c.onset_tau_s, c.film_fraction, c.fall_extra_s, fit->evaluations);
     }
     out.push_back({{"liquid", name},
                    {"rms_g", fit->rms_g},
@@ -214,8 +216,9 @@ int cmd_calibrate(const std::vector<std::string>& liquids, const std::filesystem
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"sai-train: PourNet training (PPO + ICM + curriculum on the ROM), ROM calibration "
-               "and evaluation on RRS-PL (docs/pournet.md)"};
+  CLI::App app{
+      "sai-train: PourNet training (PPO + ICM + curriculum on the ROM), ROM calibration "
+      "and evaluation on RRS-PL (docs/pournet.md)"};
   app.require_subcommand(0, 1);
   std::string config_file, out_dir, config_dir_opt;
   long long steps = 0, seed = -1;
@@ -226,7 +229,8 @@ int main(int argc, char** argv) {
   app.add_option("--out", out_dir, "run folder: log.csv, checkpoints, pournet.policy");
   app.add_option("--steps", steps, "environment steps (overrides the config)")
       ->check(CLI::Range(1LL, 100000000000LL));
-  app.add_option("--envs", envs, "environments per process (overrides)")->check(CLI::Range(1, 4096));
+  app.add_option("--envs", envs, "environments per process (overrides)")
+      ->check(CLI::Range(1, 4096));
   app.add_option("--seed", seed, "seed (overrides)")->check(CLI::Range(0LL, 1LL << 53));
   app.add_flag("--resume", resume, "continue from --out's checkpoint");
   app.add_flag("--no-icm", no_icm, "train without the curiosity module (ablation)");
@@ -242,7 +246,8 @@ int main(int argc, char** argv) {
   int threads = 1;
   bool json = false;
   cal->add_option("--liquid", cal_liquids, "liquid name(s), comma-separated")->required();
-  cal->add_option("--reference-dir", ref_dir, "RRS-PL reference pours (reused if present) and plots");
+  cal->add_option("--reference-dir", ref_dir,
+                  "RRS-PL reference pours (reused if present) and plots");
   cal->add_option("--rom", rom_out, "coefficient table to update (default config/train/rom.yaml)");
   cal->add_option("--threads", threads, "RRS-PL solver threads")->check(CLI::Range(1, 64));
   cal->add_flag("--json", json, "JSON output");
@@ -279,17 +284,17 @@ int main(int argc, char** argv) {
   const std::filesystem::path default_rom = cfg_dir / "train" / "rom.yaml";
 
   if (cal->parsed()) {
-    return cmd_calibrate(split(cal_liquids), ref_dir, rom_out.empty() ? default_rom : std::filesystem::path(rom_out),
-                         cfg_dir, threads, json);
+    return cmd_calibrate(split(cal_liquids), ref_dir,
+                         rom_out.empty() ? default_rom : std::filesystem::path(rom_out), cfg_dir,
+                         threads, json);
   }
   if (ev->parsed()) {
     train::EvalOptions o;
     o.controller = controller;
     std::optional<host::pour::PolicyFile> pf;
     if (controller == "policy") {
-      const std::filesystem::path p =
-          policy_file.empty() ? cfg_dir / "policies" / "pournet.policy"
-                              : std::filesystem::path(policy_file);
+      const std::filesystem::path p = policy_file.empty() ? cfg_dir / "policies" / "pournet.policy"
+                                                          : std::filesystem::path(policy_file);
       auto f = host::pour::PolicyFile::load(p);
       if (!f) {
         std::cerr << "sai-train eval: " << f.error().message << "\n";
@@ -320,7 +325,8 @@ int main(int argc, char** argv) {
     o.env.scene.solver.threads = threads;
     std::optional<pour::RomTable> rom;
     if (plant == "rom") {
-      auto t = pour::RomTable::load(rom_file.empty() ? default_rom : std::filesystem::path(rom_file));
+      auto t =
+          pour::RomTable::load(rom_file.empty() ? default_rom : std::filesystem::path(rom_file));
       if (!t) {
         std::cerr << "sai-train eval: " << t.error().message << "\n";
         return 2;
@@ -379,8 +385,8 @@ int main(int argc, char** argv) {
                  "calibrate, eval; --help)\n";
     return 2;
   }
-  const bool under_mpi = std::getenv("OMPI_COMM_WORLD_SIZE") != nullptr ||
-                         std::getenv("PMI_SIZE") != nullptr;
+  const bool under_mpi =
+      std::getenv("OMPI_COMM_WORLD_SIZE") != nullptr || std::getenv("PMI_SIZE") != nullptr;
   std::unique_ptr<train::Reducer> reducer;
   if (under_mpi) {
     MPI_Init(&argc, &argv);
@@ -406,10 +412,11 @@ int main(int argc, char** argv) {
     std::cerr << "sai-train: " << r.error().message << "\n";
     rc = 2;
   } else if (reducer->rank() == 0) {
-    std::printf("trained %lld steps (%lld updates, %d process%s) in %.1f s: %.0f steps/min; "
-                "policy %s\n",
-                r->steps, r->updates, reducer->size(), reducer->size() > 1 ? "es" : "", r->wall_s,
-                r->steps_per_min, r->policy.string().c_str());
+    std::printf(
+        "trained %lld steps (%lld updates, %d process%s) in %.1f s: %.0f steps/min; "
+        "policy %s\n",
+        r->steps, r->updates, reducer->size(), reducer->size() > 1 ? "es" : "", r->wall_s,
+        r->steps_per_min, r->policy.string().c_str());
   }
   if (under_mpi) {
     if (rc != 0) MPI_Abort(MPI_COMM_WORLD, rc);

@@ -72,14 +72,15 @@ EpisodeSpec PourVectorEnv::draw_spec() {
   s.lesson = lesson_;
   const auto& ls = lesson_liquids_[static_cast<std::size_t>(lesson_)];
   s.liquid = ls[std::uniform_int_distribution<std::size_t>(0, ls.size() - 1)(rng_)];
-  s.container = static_cast<int>(
-      std::uniform_int_distribution<std::size_t>(0, containers_.size() - 1)(rng_));
+  s.container =
+      static_cast<int>(std::uniform_int_distribution<std::size_t>(0, containers_.size() - 1)(rng_));
   const double k = config_.container_scale;
   std::uniform_real_distribution<double> f(1.0 - k, 1.0 + k);
   const auto& c = containers_[static_cast<std::size_t>(s.container)];
   s.diameter = c.inner_diameter * f(rng_);
   s.depth = c.depth * f(rng_);
-  s.target_g = std::uniform_real_distribution<double>(config_.target_min_g, config_.target_max_g)(rng_);
+  s.target_g =
+      std::uniform_real_distribution<double>(config_.target_min_g, config_.target_max_g)(rng_);
   s.seed = rng_();
   return s;
 }
@@ -97,8 +98,8 @@ Result<void> PourVectorEnv::start(std::size_t i, const EpisodeSpec& spec) {
   src.inner_diameter = spec.diameter;
   if (src.neck_diameter > 0.0) src.neck_diameter = std::min(src.neck_diameter, 0.9 * spec.diameter);
   src.depth = spec.depth;
-  auto o = env.reset(liquids_[static_cast<std::size_t>(spec.liquid)], src, receiver_,
-                     spec.target_g, spec.seed);
+  auto o = env.reset(liquids_[static_cast<std::size_t>(spec.liquid)], src, receiver_, spec.target_g,
+                     spec.seed);
   if (!o) return std::unexpected(o.error());
   slot.obs = *o;
   return {};
@@ -129,7 +130,8 @@ void PourVectorEnv::step(const std::vector<float>& actions, StepBatch& out) {
     ++slot.length;
     slot.obs = r.observation;
     out.rewards[i] = static_cast<float>(r.reward);
-    for (std::size_t k = 0; k < 12; ++k) out.terminal_obs[i * 12 + k] = static_cast<float>(r.observation[k]);
+    for (std::size_t k = 0; k < 12; ++k)
+      out.terminal_obs[i * 12 + k] = static_cast<float>(r.observation[k]);
     if (r.done) {
       out.dones[i] = 1;
       out.ended.push_back({static_cast<int>(i), slot.spec.lesson, slot.ret, slot.length,
@@ -166,17 +168,18 @@ Result<void> PourVectorEnv::load_state(const std::string& state) {
   int lesson = 0;
   in >> magic >> n >> lesson;
   if (magic != "pourvec1" || n != slots_.size()) {
-    return make_error(ErrorCode::kParse,
-                      "checkpoint: environment state is for " + std::to_string(n) +
-                          " envs, this run has " + std::to_string(slots_.size()) +
-                          " (resume with the same --envs)");
+    return make_error(ErrorCode::kParse, "checkpoint: environment state is for " +
+                                             std::to_string(n) + " envs, this run has " +
+                                             std::to_string(slots_.size()) +
+                                             " (resume with the same --envs)");
   }
   in >> rng_;
   lesson_ = lesson;
   for (std::size_t i = 0; i < n; ++i) {
     EpisodeSpec p;
     std::size_t nh = 0, na = 0;
-    in >> p.lesson >> p.liquid >> p.container >> p.diameter >> p.depth >> p.target_g >> p.seed >> nh;
+    in >> p.lesson >> p.liquid >> p.container >> p.diameter >> p.depth >> p.target_g >> p.seed >>
+        nh;
     std::deque<double> hist(nh);
     for (double& e : hist) in >> e;
     in >> na;

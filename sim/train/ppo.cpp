@@ -43,7 +43,8 @@ torch::nn::Sequential mlp(int in, const std::vector<int>& hidden, int out, bool 
 struct RunningNorm {
   std::vector<double> mean, var;
   double count = 1e-4;
-  explicit RunningNorm(int n) : mean(static_cast<std::size_t>(n), 0.0), var(static_cast<std::size_t>(n), 1.0) {}
+  explicit RunningNorm(int n)
+      : mean(static_cast<std::size_t>(n), 0.0), var(static_cast<std::size_t>(n), 1.0) {}
   void merge(const std::vector<double>& bsum, const std::vector<double>& bsq, double bcount) {
     if (bcount <= 0.0) return;
     const double tot = count + bcount;
@@ -91,11 +92,13 @@ struct PpoTrainer::Impl {
     std::vector<torch::Tensor> params = actor->parameters();
     for (auto& p : critic->parameters()) params.push_back(p);
     params.push_back(log_std);
-    opt = std::make_unique<torch::optim::Adam>(params, torch::optim::AdamOptions(c.learning_rate).eps(1e-5));
+    opt = std::make_unique<torch::optim::Adam>(
+        params, torch::optim::AdamOptions(c.learning_rate).eps(1e-5));
     std::vector<torch::Tensor> ip = enc->parameters();
     for (auto& p : inv->parameters()) ip.push_back(p);
     for (auto& p : fwd->parameters()) ip.push_back(p);
-    icm_opt = std::make_unique<torch::optim::Adam>(ip, torch::optim::AdamOptions(c.icm.learning_rate));
+    icm_opt =
+        std::make_unique<torch::optim::Adam>(ip, torch::optim::AdamOptions(c.icm.learning_rate));
     // Every rank starts from rank 0's parameters.
     for (auto* o : {opt.get(), icm_opt.get()}) {
       for (auto& g : o->param_groups()) {
@@ -114,7 +117,8 @@ struct PpoTrainer::Impl {
   // Box-Muller without a cached second value: the generator alone is the state.
   float gauss() {
     const double u1 = uniform(), u2 = uniform();
-    return static_cast<float>(std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2));
+    return static_cast<float>(std::sqrt(-2.0 * std::log(u1)) *
+                              std::cos(2.0 * std::numbers::pi * u2));
   }
 
   torch::Tensor normalize(const std::vector<float>& raw, int n) const {
@@ -123,7 +127,8 @@ struct PpoTrainer::Impl {
     for (int i = 0; i < n; ++i) {
       for (int k = 0; k < obs_dim; ++k) {
         const auto kk = static_cast<std::size_t>(k);
-        const double z = (raw[static_cast<std::size_t>(i * obs_dim + k)] - norm.mean[kk]) / norm.std_of(kk);
+        const double z =
+            (raw[static_cast<std::size_t>(i * obs_dim + k)] - norm.mean[kk]) / norm.std_of(kk);
         p[i * obs_dim + k] = static_cast<float>(std::clamp(z, -kObsClip, kObsClip));
       }
     }
@@ -140,10 +145,11 @@ struct PpoTrainer::Impl {
       }
     }
     auto flat = torch::cat([&] {
-      std::vector<torch::Tensor> v;
-      for (auto& g : gs) v.push_back(g.reshape({-1}));
-      return v;
-    }()).contiguous();
+                  std::vector<torch::Tensor> v;
+                  for (auto& g : gs) v.push_back(g.reshape({-1}));
+                  return v;
+                }())
+                    .contiguous();
     reducer->sum(flat.data_ptr<float>(), static_cast<int>(flat.numel()));
     flat.div_(static_cast<float>(reducer->size()));
     std::int64_t off = 0;
@@ -156,8 +162,7 @@ struct PpoTrainer::Impl {
 
   torch::Tensor log_prob(const torch::Tensor& mean, const torch::Tensor& a) const {
     const auto std = log_std.exp();
-    return (-0.5 * ((a - mean) / std).pow(2) - log_std -
-            0.5 * std::log(2.0 * std::numbers::pi))
+    return (-0.5 * ((a - mean) / std).pow(2) - log_std - 0.5 * std::log(2.0 * std::numbers::pi))
         .sum(-1);
   }
 
@@ -166,8 +171,8 @@ struct PpoTrainer::Impl {
     const auto f1 = enc->forward(s), f2 = enc->forward(s2);
     const auto a_hat = inv->forward(torch::cat({f1, f2}, 1));
     const auto f2_hat = fwd->forward(torch::cat({f1, a.clamp(-1.0, 1.0)}, 1));
-    const auto inv_loss = (a_hat - a.clamp(-1.0, 1.0)).pow(2).sum(1);           // per sample
-    const auto fwd_err = 0.5 * (f2_hat - f2.detach()).pow(2).sum(1);            // per sample
+    const auto inv_loss = (a_hat - a.clamp(-1.0, 1.0)).pow(2).sum(1);  // per sample
+    const auto fwd_err = 0.5 * (f2_hat - f2.detach()).pow(2).sum(1);   // per sample
     return {inv_loss, fwd_err};
   }
 };
@@ -188,17 +193,21 @@ UpdateStats PpoTrainer::iterate(VectorEnv& env, double lr, std::vector<EpisodeEn
   std::vector<float> raw, obs_all(static_cast<std::size_t>(T) * N * static_cast<std::size_t>(od));
   std::vector<float> next_raw(obs_all.size());
   std::vector<float> acts(static_cast<std::size_t>(T) * N * static_cast<std::size_t>(ad));
-  std::vector<float> logps(static_cast<std::size_t>(T) * N), values((static_cast<std::size_t>(T) + 1) * N);
+  std::vector<float> logps(static_cast<std::size_t>(T) * N),
+      values((static_cast<std::size_t>(T) + 1) * N);
   std::vector<float> rewards(static_cast<std::size_t>(T) * N);
   std::vector<std::uint8_t> dones(static_cast<std::size_t>(T) * N);
-  std::vector<double> bsum(static_cast<std::size_t>(od), 0.0), bsq(static_cast<std::size_t>(od), 0.0);
+  std::vector<double> bsum(static_cast<std::size_t>(od), 0.0),
+      bsq(static_cast<std::size_t>(od), 0.0);
   StepBatch sb;
   std::vector<float> a(N * static_cast<std::size_t>(ad));
   const auto stdv = m.log_std.detach().exp();
   const float* sd = stdv.data_ptr<float>();
   for (int t = 0; t < T; ++t) {
     env.observe(raw);
-    std::copy(raw.begin(), raw.end(), obs_all.begin() + static_cast<long>(static_cast<std::size_t>(t) * N * static_cast<std::size_t>(od)));
+    std::copy(raw.begin(), raw.end(),
+              obs_all.begin() + static_cast<long>(static_cast<std::size_t>(t) * N *
+                                                  static_cast<std::size_t>(od)));
     for (std::size_t i = 0; i < raw.size(); ++i) {
       bsum[i % static_cast<std::size_t>(od)] += raw[i];
       bsq[i % static_cast<std::size_t>(od)] += static_cast<double>(raw[i]) * raw[i];
@@ -220,14 +229,17 @@ UpdateStats PpoTrainer::iterate(VectorEnv& env, double lr, std::vector<EpisodeEn
       logps[static_cast<std::size_t>(t) * N + i] = static_cast<float>(lp);
       values[static_cast<std::size_t>(t) * N + i] = v.data_ptr<float>()[i];
     }
-    std::copy(a.begin(), a.end(), acts.begin() + static_cast<long>(static_cast<std::size_t>(t) * N * static_cast<std::size_t>(ad)));
+    std::copy(a.begin(), a.end(),
+              acts.begin() + static_cast<long>(static_cast<std::size_t>(t) * N *
+                                               static_cast<std::size_t>(ad)));
     env.step(a, sb);
     for (std::size_t i = 0; i < N; ++i) {
       rewards[static_cast<std::size_t>(t) * N + i] = sb.rewards[i];
       dones[static_cast<std::size_t>(t) * N + i] = sb.dones[i];
     }
     std::copy(sb.terminal_obs.begin(), sb.terminal_obs.end(),
-              next_raw.begin() + static_cast<long>(static_cast<std::size_t>(t) * N * static_cast<std::size_t>(od)));
+              next_raw.begin() + static_cast<long>(static_cast<std::size_t>(t) * N *
+                                                   static_cast<std::size_t>(od)));
     ended.insert(ended.end(), sb.ended.begin(), sb.ended.end());
   }
   const int B = T * n;
@@ -236,7 +248,8 @@ UpdateStats PpoTrainer::iterate(VectorEnv& env, double lr, std::vector<EpisodeEn
     torch::NoGradGuard ng;
     env.observe(raw);
     const auto v = m.critic->forward(m.normalize(raw, n)).reshape({-1}).contiguous();
-    for (std::size_t i = 0; i < N; ++i) values[static_cast<std::size_t>(T) * N + i] = v.data_ptr<float>()[i];
+    for (std::size_t i = 0; i < N; ++i)
+      values[static_cast<std::size_t>(T) * N + i] = v.data_ptr<float>()[i];
     x_all = m.normalize(obs_all, B);
     x_next = m.normalize(next_raw, B);
     a_all = torch::from_blob(acts.data(), {B, ad}, torch::kFloat32).clone();
@@ -265,7 +278,8 @@ UpdateStats PpoTrainer::iterate(VectorEnv& env, double lr, std::vector<EpisodeEn
   const auto val_t = torch::from_blob(values.data(), {B}, torch::kFloat32).clone();
   for (auto& g : m.opt->param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
   const double icm_lr = m.c.icm.learning_rate * lr / m.c.learning_rate;
-  for (auto& g : m.icm_opt->param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(icm_lr);
+  for (auto& g : m.icm_opt->param_groups())
+    static_cast<torch::optim::AdamOptions&>(g.options()).lr(icm_lr);
   const int mb = std::max(1, B / m.c.minibatches);
   std::vector<std::int64_t> perm(static_cast<std::size_t>(B));
   int count = 0;
@@ -303,7 +317,8 @@ UpdateStats PpoTrainer::iterate(VectorEnv& env, double lr, std::vector<EpisodeEn
         torch::NoGradGuard ng;
         const auto lr_ = ratio.log();
         st.approx_kl += ((ratio - 1.0) - lr_).mean().item<double>();
-        st.clip_fraction += ((ratio - 1.0).abs() > m.c.clip).to(torch::kFloat32).mean().item<double>();
+        st.clip_fraction +=
+            ((ratio - 1.0).abs() > m.c.clip).to(torch::kFloat32).mean().item<double>();
         st.policy_loss += pol.item<double>();
         st.value_loss += vl.item<double>();
         st.entropy += ent.item<double>();
@@ -323,8 +338,9 @@ UpdateStats PpoTrainer::iterate(VectorEnv& env, double lr, std::vector<EpisodeEn
     }
   }
   if (count > 0) {
-    for (double* p : {&st.policy_loss, &st.value_loss, &st.entropy, &st.approx_kl,
-                      &st.clip_fraction, &st.icm_inverse_loss, &st.icm_forward_loss, &st.grad_norm}) {
+    for (double* p :
+         {&st.policy_loss, &st.value_loss, &st.entropy, &st.approx_kl, &st.clip_fraction,
+          &st.icm_inverse_loss, &st.icm_forward_loss, &st.grad_norm}) {
       *p /= count;
     }
   }
@@ -361,7 +377,8 @@ std::string PpoTrainer::save() const {
   std::ostringstream s;
   s.precision(17);
   s << m.updates << ' ' << m.norm.count;
-  for (std::size_t k = 0; k < m.norm.mean.size(); ++k) s << ' ' << m.norm.mean[k] << ' ' << m.norm.var[k];
+  for (std::size_t k = 0; k < m.norm.mean.size(); ++k)
+    s << ' ' << m.norm.mean[k] << ' ' << m.norm.var[k];
   s << ' ' << m.rng;
   const std::string blob = s.str();
   ar.write("state", torch::from_blob(const_cast<char*>(blob.data()),
@@ -419,14 +436,16 @@ Result<void> PpoTrainer::load(const std::string& bytes) {
 host::pour::PolicyFile PpoTrainer::export_policy(const std::vector<double>& action_scale) const {
   const Impl& m = *impl_;
   host::pour::PolicyFile f;
-  const auto acti = m.c.activation == "relu" ? host::pour::Activation::kRelu : host::pour::Activation::kTanh;
+  const auto acti =
+      m.c.activation == "relu" ? host::pour::Activation::kRelu : host::pour::Activation::kTanh;
   for (const auto& mod : m.actor->children()) {
     if (auto* lin = mod->as<torch::nn::Linear>()) {
       host::pour::PolicyLayer l;
       const auto w = lin->weight.detach().to(torch::kFloat64).contiguous();
       const auto b = lin->bias.detach().to(torch::kFloat64).contiguous();
-      l.weight = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-          w.data_ptr<double>(), w.size(0), w.size(1));
+      l.weight =
+          Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+              w.data_ptr<double>(), w.size(0), w.size(1));
       l.bias = Eigen::Map<const Eigen::VectorXd>(b.data_ptr<double>(), b.size(0));
       l.activation = acti;
       f.layers.push_back(std::move(l));
@@ -440,7 +459,8 @@ host::pour::PolicyFile PpoTrainer::export_policy(const std::vector<double>& acti
     f.obs_std(k) = m.norm.std_of(static_cast<std::size_t>(k));
   }
   f.obs_clip = kObsClip;
-  f.action_scale = Eigen::Map<const Eigen::VectorXd>(action_scale.data(), static_cast<long>(action_scale.size()));
+  f.action_scale = Eigen::Map<const Eigen::VectorXd>(action_scale.data(),
+                                                     static_cast<long>(action_scale.size()));
   f.train_config = m.c.text;
   return f;
 }
@@ -465,7 +485,8 @@ std::pair<double, double> PpoTrainer::icm_losses(const std::vector<float>& obs,
   torch::NoGradGuard ng;
   Impl& m = *impl_;
   const int n = static_cast<int>(obs.size()) / m.obs_dim;
-  auto a = torch::from_blob(const_cast<float*>(actions.data()), {n, m.act_dim}, torch::kFloat32).clone();
+  auto a =
+      torch::from_blob(const_cast<float*>(actions.data()), {n, m.act_dim}, torch::kFloat32).clone();
   const auto [i, f] = m.icm_terms(m.normalize(obs, n), a, m.normalize(next_obs, n));
   return {i.mean().item<double>(), f.mean().item<double>()};
 }
@@ -474,7 +495,8 @@ void PpoTrainer::train_icm(const std::vector<float>& obs, const std::vector<floa
                            const std::vector<float>& next_obs) {
   Impl& m = *impl_;
   const int n = static_cast<int>(obs.size()) / m.obs_dim;
-  auto a = torch::from_blob(const_cast<float*>(actions.data()), {n, m.act_dim}, torch::kFloat32).clone();
+  auto a =
+      torch::from_blob(const_cast<float*>(actions.data()), {n, m.act_dim}, torch::kFloat32).clone();
   const auto [i, f] = m.icm_terms(m.normalize(obs, n), a, m.normalize(next_obs, n));
   const auto loss = (1.0 - m.c.icm.beta) * i.mean() + m.c.icm.beta * f.mean();
   m.icm_opt->zero_grad();

@@ -39,9 +39,9 @@ Result<std::vector<std::string>> strings(const Node& n) {
 Result<TrainConfig> TrainConfig::load(const std::filesystem::path& file) {
   std::ifstream in(file);
   if (!in) {
-    return make_error(ErrorCode::kNotFound,
-                      file.string() + ": cannot open the training config (see "
-                                      "config/train/pournet.yaml)");
+    return make_error(ErrorCode::kNotFound, file.string() +
+                                                ": cannot open the training config (see "
+                                                "config/train/pournet.yaml)");
   }
   std::ostringstream ss;
   ss << in.rdbuf();
@@ -51,12 +51,15 @@ Result<TrainConfig> TrainConfig::load(const std::filesystem::path& file) {
 Result<TrainConfig> TrainConfig::parse(const std::string& yaml, const std::string& where) {
   auto root = Node::load_string(yaml, where);
   if (!root) return std::unexpected(root.error());
-  auto keys = root->expect_keys({"seed", "steps", "envs", "rollout_steps", "epochs", "minibatches",
-                                 "gamma", "lambda", "clip", "value_clip", "value_coef",
-                                 "entropy_coef", "max_grad_norm", "learning_rate", "hidden",
-                                 "activation", "init_log_std", "icm", "env", "targets_g",
-                                 "curriculum", "containers", "container_scale", "receiver", "rom",
-                                 "checkpoint_every"});
+  auto keys = root->expect_keys({"seed",          "steps",           "envs",
+                                 "rollout_steps", "epochs",          "minibatches",
+                                 "gamma",         "lambda",          "clip",
+                                 "value_clip",    "value_coef",      "entropy_coef",
+                                 "max_grad_norm", "learning_rate",   "hidden",
+                                 "activation",    "init_log_std",    "icm",
+                                 "env",           "targets_g",       "curriculum",
+                                 "containers",    "container_scale", "receiver",
+                                 "rom",           "checkpoint_every"});
   if (!keys) return std::unexpected(keys.error());
   TrainConfig c;
   c.text = yaml;
@@ -73,18 +76,16 @@ Result<TrainConfig> TrainConfig::parse(const std::string& yaml, const std::strin
     return {};
   };
   double seed = static_cast<double>(c.seed), steps = static_cast<double>(c.steps);
-  for (auto r : {dbl(*root, "seed", seed), dbl(*root, "steps", steps),
-                 integer(*root, "envs", c.envs), integer(*root, "rollout_steps", c.rollout_steps),
-                 integer(*root, "epochs", c.epochs), integer(*root, "minibatches", c.minibatches),
-                 dbl(*root, "gamma", c.gamma), dbl(*root, "lambda", c.lambda),
-                 dbl(*root, "clip", c.clip), dbl(*root, "value_clip", c.value_clip),
-                 dbl(*root, "value_coef", c.value_coef),
-                 dbl(*root, "entropy_coef", c.entropy_coef),
-                 dbl(*root, "max_grad_norm", c.max_grad_norm),
-                 dbl(*root, "learning_rate", c.learning_rate),
-                 dbl(*root, "init_log_std", c.init_log_std),
-                 dbl(*root, "container_scale", c.container_scale),
-                 integer(*root, "checkpoint_every", c.checkpoint_every)}) {
+  for (auto r :
+       {dbl(*root, "seed", seed), dbl(*root, "steps", steps), integer(*root, "envs", c.envs),
+        integer(*root, "rollout_steps", c.rollout_steps), integer(*root, "epochs", c.epochs),
+        integer(*root, "minibatches", c.minibatches), dbl(*root, "gamma", c.gamma),
+        dbl(*root, "lambda", c.lambda), dbl(*root, "clip", c.clip),
+        dbl(*root, "value_clip", c.value_clip), dbl(*root, "value_coef", c.value_coef),
+        dbl(*root, "entropy_coef", c.entropy_coef), dbl(*root, "max_grad_norm", c.max_grad_norm),
+        dbl(*root, "learning_rate", c.learning_rate), dbl(*root, "init_log_std", c.init_log_std),
+        dbl(*root, "container_scale", c.container_scale),
+        integer(*root, "checkpoint_every", c.checkpoint_every)}) {
     if (!r) return std::unexpected(r.error());
   }
   if (!(seed >= 0 && seed < 9e15 && seed == std::floor(seed))) {
@@ -123,7 +124,8 @@ Result<TrainConfig> TrainConfig::parse(const std::string& yaml, const std::strin
     if (!t) return std::unexpected(t.error());
     auto v = t->as_doubles();
     if (!v) return std::unexpected(v.error());
-    if (v->size() != 2) return out_of_range(where, "targets_g", v->size(), "[min, max] (2 numbers)");
+    if (v->size() != 2)
+      return out_of_range(where, "targets_g", v->size(), "[min, max] (2 numbers)");
     c.target_min_g = (*v)[0];
     c.target_max_g = (*v)[1];
   }
@@ -152,8 +154,8 @@ Result<TrainConfig> TrainConfig::parse(const std::string& yaml, const std::strin
     auto n = root->child("env");
     if (!n) return std::unexpected(n.error());
     auto k = n->expect_keys({"control_period_s", "max_steps", "tolerance_g", "fill_ml",
-                             "max_rotation_speed", "max_translation_speed",
-                             "error_penalty_per_g", "spill_penalty_per_g"});
+                             "max_rotation_speed", "max_translation_speed", "error_penalty_per_g",
+                             "spill_penalty_per_g"});
     if (!k) return std::unexpected(k.error());
     for (auto r : {dbl(*n, "control_period_s", c.env.control_period_s),
                    integer(*n, "max_steps", c.env.max_steps),
@@ -230,10 +232,13 @@ Result<void> TrainConfig::validate(const std::string& where) const {
     return out_of_range(where, "init_log_std", init_log_std, "in [-5, 1]");
   }
   if (icm.feature_dim < 1 || icm.feature_dim > 512 || icm.hidden < 1 || icm.hidden > 1024) {
-    return out_of_range(where, "icm.feature_dim/hidden", icm.feature_dim, "in [1, 512] / [1, 1024]");
+    return out_of_range(where, "icm.feature_dim/hidden", icm.feature_dim,
+                        "in [1, 512] / [1, 1024]");
   }
-  if (!(icm.beta >= 0.0 && icm.beta <= 1.0)) return out_of_range(where, "icm.beta", icm.beta, "in [0, 1]");
-  if (!(icm.eta >= 0.0 && icm.eta <= 10.0)) return out_of_range(where, "icm.eta", icm.eta, "in [0, 10]");
+  if (!(icm.beta >= 0.0 && icm.beta <= 1.0))
+    return out_of_range(where, "icm.beta", icm.beta, "in [0, 1]");
+  if (!(icm.eta >= 0.0 && icm.eta <= 10.0))
+    return out_of_range(where, "icm.eta", icm.eta, "in [0, 10]");
   if (!(icm.learning_rate > 0.0 && icm.learning_rate <= 1.0)) {
     return out_of_range(where, "icm.learning_rate", icm.learning_rate, "in (0, 1]");
   }
@@ -280,7 +285,8 @@ Result<void> TrainConfig::validate(const std::string& where) const {
   if (!(container_scale >= 0.0 && container_scale < 0.5)) {
     return out_of_range(where, "container_scale", container_scale, "in [0, 0.5)");
   }
-  if (checkpoint_every < 1) return out_of_range(where, "checkpoint_every", checkpoint_every, ">= 1");
+  if (checkpoint_every < 1)
+    return out_of_range(where, "checkpoint_every", checkpoint_every, ">= 1");
   return {};
 }
 

@@ -96,7 +96,8 @@ Result<TrainSummary> run_training(const TrainOptions& o, Reducer& reducer) {
     std::string t, e, meta, log;
     if (s.compare(0, 8, kCkptMagic) != 0 || !get(s, pos, t) || !get(s, pos, e) ||
         !get(s, pos, meta) || !get(s, pos, log)) {
-      return make_error(ErrorCode::kParse, ckpt.string() + ": not a sai-train checkpoint or truncated");
+      return make_error(ErrorCode::kParse,
+                        ckpt.string() + ": not a sai-train checkpoint or truncated");
     }
     auto lt = ppo.load(t);
     if (!lt) return make_error(ErrorCode::kParse, ckpt.string() + ": " + lt.error().message);
@@ -128,7 +129,8 @@ Result<TrainSummary> run_training(const TrainOptions& o, Reducer& reducer) {
     ended.clear();
     const UpdateStats st = ppo.iterate(**env, lr, ended);
     steps += per_update;
-    // Episode statistics over every rank: count, length, return, error (+ per lesson), success, spill.
+    // Episode statistics over every rank: count, length, return, error (+ per lesson), success,
+    // spill.
     std::vector<double> ep(12, 0.0);
     for (const EpisodeEnd& e : ended) {
       ep[0] += 1;
@@ -142,7 +144,8 @@ Result<TrainSummary> run_training(const TrainOptions& o, Reducer& reducer) {
       ep[11] += e.spill_g;
     }
     reducer.sum(ep.data(), static_cast<int>(ep.size()));
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double sps = wall > 0 ? static_cast<double>(steps - steps0) / wall : 0.0;
     const double nan = std::nan("");
     const double n_ep = ep[0];
@@ -150,23 +153,22 @@ Result<TrainSummary> run_training(const TrainOptions& o, Reducer& reducer) {
     std::ostringstream row;
     row << ppo.updates() << ',' << steps << ',' << (*env)->lesson() + 1 << ',' << fmt(lr) << ','
         << fmt(st.extrinsic_reward) << ',' << fmt(st.intrinsic_reward) << ',' << n_ep << ','
-        << fmt(mean(ep[1], n_ep)) << ',' << fmt(mean(ep[2], n_ep)) << ','
-        << fmt(mean(ep[3], n_ep)) << ',' << fmt(mean(ep[4], ep[5])) << ','
-        << fmt(mean(ep[6], ep[7])) << ',' << fmt(mean(ep[8], ep[9])) << ','
-        << fmt(mean(ep[10], n_ep)) << ',' << fmt(mean(ep[11], n_ep)) << ','
-        << fmt(st.policy_loss) << ',' << fmt(st.value_loss) << ',' << fmt(st.entropy) << ','
-        << fmt(st.approx_kl) << ',' << fmt(st.clip_fraction) << ',' << fmt(st.icm_inverse_loss)
-        << ',' << fmt(st.icm_forward_loss) << ',' << fmt(st.grad_norm) << ',' << fmt(sps) << ','
-        << fmt(wall) << '\n';
+        << fmt(mean(ep[1], n_ep)) << ',' << fmt(mean(ep[2], n_ep)) << ',' << fmt(mean(ep[3], n_ep))
+        << ',' << fmt(mean(ep[4], ep[5])) << ',' << fmt(mean(ep[6], ep[7])) << ','
+        << fmt(mean(ep[8], ep[9])) << ',' << fmt(mean(ep[10], n_ep)) << ','
+        << fmt(mean(ep[11], n_ep)) << ',' << fmt(st.policy_loss) << ',' << fmt(st.value_loss) << ','
+        << fmt(st.entropy) << ',' << fmt(st.approx_kl) << ',' << fmt(st.clip_fraction) << ','
+        << fmt(st.icm_inverse_loss) << ',' << fmt(st.icm_forward_loss) << ',' << fmt(st.grad_norm)
+        << ',' << fmt(sps) << ',' << fmt(wall) << '\n';
     csv += row.str();
     if (lead && o.progress) {
       const double frac = std::min(1.0, static_cast<double>(steps) / static_cast<double>(c.steps));
       const int bar = static_cast<int>(frac * 30);
-      std::fprintf(stderr, "\r[%-30s] %5.1f%% %lld/%lld steps  %.0f steps/s  ETA %s  lesson %d  err %.1f g ",
-                   std::string(static_cast<std::size_t>(bar), '#').c_str(), 100 * frac, steps,
-                   c.steps, sps,
-                   hms(sps > 0 ? static_cast<double>(c.steps - steps) / sps : 0.0).c_str(),
-                   (*env)->lesson() + 1, n_ep > 0 ? ep[3] / n_ep : nan);
+      std::fprintf(
+          stderr, "\r[%-30s] %5.1f%% %lld/%lld steps  %.0f steps/s  ETA %s  lesson %d  err %.1f g ",
+          std::string(static_cast<std::size_t>(bar), '#').c_str(), 100 * frac, steps, c.steps, sps,
+          hms(sps > 0 ? static_cast<double>(c.steps - steps) / sps : 0.0).c_str(),
+          (*env)->lesson() + 1, n_ep > 0 ? ep[3] / n_ep : nan);
     }
     const bool pause = o.stop_after_updates > 0 && ppo.updates() >= o.stop_after_updates;
     if (ppo.updates() % c.checkpoint_every == 0 || steps >= c.steps || pause) {
@@ -180,7 +182,8 @@ Result<TrainSummary> run_training(const TrainOptions& o, Reducer& reducer) {
   sum.steps = steps;
   sum.updates = ppo.updates();
   sum.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  sum.steps_per_min = sum.wall_s > 0 ? 60.0 * static_cast<double>(steps - steps0) / sum.wall_s : 0.0;
+  sum.steps_per_min =
+      sum.wall_s > 0 ? 60.0 * static_cast<double>(steps - steps0) / sum.wall_s : 0.0;
   if (lead) {
     auto f = ppo.export_policy({c.env.max_rotation_speed, c.env.max_translation_speed});
     f.steps = steps;

@@ -21,7 +21,7 @@ struct TrainOptions {
   bool progress = true;
   long long stop_after_updates = 0;  // > 0: checkpoint and return after this many updates
                                      // (a paused run; --resume continues it)
-  std::string command;  // recorded in the policy file
+  std::string command;               // recorded in the policy file
 };
 
 struct TrainSummary {

@@ -23,10 +23,10 @@ struct EpisodeEnd {
 };
 
 struct StepBatch {
-  std::vector<float> rewards;           // [n]
-  std::vector<std::uint8_t> dones;      // [n]
-  std::vector<float> terminal_obs;      // [n x obs_dim]: the observation the step produced
-  std::vector<EpisodeEnd> ended;        // episodes that finished in this step
+  std::vector<float> rewards;       // [n]
+  std::vector<std::uint8_t> dones;  // [n]
+  std::vector<float> terminal_obs;  // [n x obs_dim]: the observation the step produced
+  std::vector<EpisodeEnd> ended;    // episodes that finished in this step
 };
 
 class VectorEnv {

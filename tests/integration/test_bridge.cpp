@@ -19,10 +19,10 @@
 #include <gtest/gtest.h>
 
 #include "proto/codec.hpp"
+#include "proto/curve_keys.hpp"
 #include "support/json.hpp"
 #include "support/process.hpp"
 #include "support/wait.hpp"
-#include "proto/curve_keys.hpp"
 #include "tools/client/sai_client.hpp"
 
 namespace {
@@ -47,14 +47,15 @@ class Bridge : public test::ProcessTest {
  protected:
   Bridge() : ProcessTest("sai_bridge") {}
   void start_rt(std::vector<std::string> extra = {}) {
-    std::vector<std::string> a{kBin + "/rt/sai-rt", "--robot", kRobot, "--hal", "sim",
-                               "--duration", "120", "--host-endpoint", rt_ep_};
+    std::vector<std::string> a{
+        kBin + "/rt/sai-rt", "--robot", kRobot, "--hal", "sim", "--duration", "120",
+        "--host-endpoint",   rt_ep_};
     a.insert(a.end(), extra.begin(), extra.end());
     rt_.start(a, dir_ / "rt.log");
   }
   void start_host(std::vector<std::string> security = {"--insecure"}) {
-    std::vector<std::string> a{kBin + "/host/sai-host", "serve", "--robot", kRobot, "--listen",
-                               op_ep_, "--rt", rt_ep_};
+    std::vector<std::string> a{
+        kBin + "/host/sai-host", "serve", "--robot", kRobot, "--listen", op_ep_, "--rt", rt_ep_};
     a.insert(a.end(), security.begin(), security.end());
     host_.start(a, dir_ / "host.log");
   }
@@ -222,7 +223,8 @@ TEST_F(Bridge, LeaseConflictBetweenTwoOperators) {
 }
 
 TEST_F(Bridge, UnauthorizedCurveKeyIsRefused) {
-  for (const auto& p : {dir_ / "keys" / "server", dir_ / "keys" / "clients" / "operators" / "good", dir_ / "rogue"}) {
+  for (const auto& p : {dir_ / "keys" / "server", dir_ / "keys" / "clients" / "operators" / "good",
+                        dir_ / "rogue"}) {
     auto kp = proto::generate_curve_keypair();
     ASSERT_TRUE(kp.has_value());
     ASSERT_TRUE(proto::write_curve_keypair(*kp, p).has_value());
@@ -255,7 +257,8 @@ TEST_F(Bridge, UnauthorizedCurveKeyIsRefused) {
 }
 
 TEST(BridgeCheck, ZapCountReadsTheNumberNotTheWord) {
-  const std::string line = "sai-host: stopped; 3 requests, 2 keys admitted, 0 refused, 0 lease expiries";
+  const std::string line =
+      "sai-host: stopped; 3 requests, 2 keys admitted, 0 refused, 0 lease expiries";
   EXPECT_EQ(zap_count(line, "keys admitted"), 2);
   EXPECT_EQ(zap_count(line, "refused"), 0);  // the old find("refused") check passed on this line
   EXPECT_EQ(zap_count("no summary", "refused"), -1);
@@ -275,7 +278,8 @@ TEST_F(Bridge, HostKilledThenSaiRtHolds) {
   std::optional<v1::ArmState> en;
   const int tries = static_cast<int>(300 * test::time_scale());
   for (int i = 0; i < tries && !en; ++i) {
-    (void)c->send_async(teleop(p.x(), p.y() + 0.0002 * i, p.z(), s0->ee_pose().orientation(), ++seq));
+    (void)c->send_async(
+        teleop(p.x(), p.y() + 0.0002 * i, p.z(), s0->ee_pose().orientation(), ++seq));
     c->poll_replies(0);
     auto f = c->next_telemetry(10);
     if (f && f->has_robot_state() && f->robot_state().arms(0).state() == v1::SAFETY_ENABLED) {
@@ -322,7 +326,8 @@ TEST_F(Bridge, SilentOperatorLosesTheLeaseAndTheRobotHolds) {
   std::optional<v1::ArmState> en;
   const int tries = static_cast<int>(300 * test::time_scale());
   for (int i = 0; i < tries && !en; ++i) {
-    (void)op->send_async(teleop(p.x(), p.y() + 0.0002 * i, p.z(), s0->ee_pose().orientation(), ++seq));
+    (void)op->send_async(
+        teleop(p.x(), p.y() + 0.0002 * i, p.z(), s0->ee_pose().orientation(), ++seq));
     op->poll_replies(0);
     auto f = obs->next_telemetry(10);
     if (f && f->has_robot_state() && f->robot_state().arms(0).state() == v1::SAFETY_ENABLED) {
@@ -380,8 +385,8 @@ TEST_F(Bridge, EstopIsConfirmedAndResetDoesNotRedriveTheOldGoal) {
   ASSERT_TRUE(c->acquire_lease().has_value());
   // Renews the lease while waiting (bounded) for an arm state satisfying pred.
   auto pump = [&](auto pred, double seconds) -> std::optional<v1::ArmState> {
-    const auto end = std::chrono::steady_clock::now() +
-                     std::chrono::duration<double>(test::scaled(seconds));
+    const auto end =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(test::scaled(seconds));
     auto renew = std::chrono::steady_clock::now();
     while (std::chrono::steady_clock::now() < end) {
       if (std::chrono::steady_clock::now() >= renew) {
@@ -413,7 +418,8 @@ TEST_F(Bridge, EstopIsConfirmedAndResetDoesNotRedriveTheOldGoal) {
   };
   ASSERT_TRUE(pump(moving, 15.0).has_value()) << "the goal did not start the arm";
   int rc = -1;
-  const std::string out = saictl("estop --timeout-ms " + std::to_string(test::scaled_ms(2000)), &rc);
+  const std::string out =
+      saictl("estop --timeout-ms " + std::to_string(test::scaled_ms(2000)), &rc);
   EXPECT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("e-stop latched"), std::string::npos) << out;
   auto stopped = [](const v1::ArmState& a) {
@@ -434,8 +440,8 @@ TEST_F(Bridge, EstopIsConfirmedAndResetDoesNotRedriveTheOldGoal) {
         return a.state() == v1::SAFETY_ENABLED || m > 0.0;
       },
       2.0);
-  EXPECT_FALSE(redriven.has_value()) << "after the reset the arm moved: "
-                                     << (redriven ? redriven->DebugString() : "");
+  EXPECT_FALSE(redriven.has_value())
+      << "after the reset the arm moved: " << (redriven ? redriven->DebugString() : "");
 }
 
 // Without sai-rt nothing confirms the latch: saictl estop says so and exits non-zero.

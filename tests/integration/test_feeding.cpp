@@ -74,7 +74,8 @@ TEST_F(Feeding, RecordedReachesAreWellFormedAndFollowTheCommand) {
   const std::string skills_bin = kBin + "/host/skill/sai-skills";
   ASSERT_TRUE(fs::exists(skills_bin)) << "build sai-skills first";
   ASSERT_EQ(run_cmd(saictl_bin + " keygen " + (dir_ / "keys/server").string()).find("wrote"), 0u);
-  ASSERT_EQ(run_cmd(saictl_bin + " keygen " + (dir_ / "keys/clients/operators/op").string()).find("wrote"),
+  ASSERT_EQ(run_cmd(saictl_bin + " keygen " + (dir_ / "keys/clients/operators/op").string())
+                .find("wrote"),
             0u);
   const std::string rt_ep = "ipc://" + (dir_ / "rt").string();
   const std::string op_ep = "ipc://" + (dir_ / "op").string();
@@ -93,10 +94,10 @@ TEST_F(Feeding, RecordedReachesAreWellFormedAndFollowTheCommand) {
   rt_.start({kBin + "/rt/sai-rt", "--robot", robot.string(), "--hal", "sim", "--duration", "0",
              "--planner", "rmrc", "--host-timeout", "10000", "--host-endpoint", rt_ep},
             dir_ / "rt.log");
-  host_.start({kBin + "/host/sai-host", "serve", "--robot", robot.string(), "--config",
-               gateway.string(), "--keys", (dir_ / "keys").string(), "--listen", op_ep, "--rt",
-               rt_ep},
-              dir_ / "host.log");
+  host_.start(
+      {kBin + "/host/sai-host", "serve", "--robot", robot.string(), "--config", gateway.string(),
+       "--keys", (dir_ / "keys").string(), "--listen", op_ep, "--rt", rt_ep},
+      dir_ / "host.log");
   const std::string saictl = saictl_bin + " --connect " + op_ep + " --server-key " +
                              (dir_ / "keys/server.pub").string() + " --key " +
                              (dir_ / "keys/clients/operators/op.key").string();
@@ -137,9 +138,9 @@ TEST_F(Feeding, RecordedReachesAreWellFormedAndFollowTheCommand) {
     Proc recorder;
     const double settle = 1.5;
     recorder.start(
-        {saictl_bin, "--connect", op_ep, "--server-key", (dir_ / "keys/server.pub").string(), "--key",
-         (dir_ / "keys/clients/operators/op.key").string(), "record", rec.string(), "--duration",
-         std::to_string(2.0 + r.duration_s + settle + 1.0)},
+        {saictl_bin, "--connect", op_ep, "--server-key", (dir_ / "keys/server.pub").string(),
+         "--key", (dir_ / "keys/clients/operators/op.key").string(), "record", rec.string(),
+         "--duration", std::to_string(2.0 + r.duration_s + settle + 1.0)},
         dir_ / "record.log");
     // Time for the recorder to subscribe. (Not observable today: saictl record writes a temp
     // file that becomes FILE only at the end; a "recording" line from it would make this a wait.)

@@ -50,8 +50,8 @@ class Recording : public test::ProcessTest {
     return file;
   }
   void start_host() {
-    host_.start({kBin + "/host/sai-host", "--robot", kRobot, "--insecure", "--listen", op_ep_, "--rt",
-                 rt_ep_, "--duration", "60"},
+    host_.start({kBin + "/host/sai-host", "--robot", kRobot, "--insecure", "--listen", op_ep_,
+                 "--rt", rt_ep_, "--duration", "60"},
                 dir_ / "host.log");
   }
   std::string saictl(const std::string& args, int* rc) {
@@ -73,8 +73,10 @@ TEST_F(Recording, ReplayIsSeenByAnObserverAsLiveTelemetry) {
   std::unique_ptr<client::Client> obs;
   for (int i = 0; i < 100 && !obs; ++i) {
     auto c = client::Client::connect(co);
-    if (c) obs = std::move(*c);
-    else std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    if (c)
+      obs = std::move(*c);
+    else
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   ASSERT_TRUE(obs) << "sai-host did not answer";
   int rc = -1;
@@ -89,7 +91,8 @@ TEST_F(Recording, ReplayIsSeenByAnObserverAsLiveTelemetry) {
     }
   }
   ASSERT_EQ(seen.size(), 50u) << "the observer saw " << seen.size() << " of 50 replayed states";
-  for (std::size_t i = 0; i < seen.size(); ++i) EXPECT_DOUBLE_EQ(seen[i], 1000.0 + static_cast<double>(i));
+  for (std::size_t i = 0; i < seen.size(); ++i)
+    EXPECT_DOUBLE_EQ(seen[i], 1000.0 + static_cast<double>(i));
   // A replay of a file that is not there: a clear error, exit 1.
   const auto bad = saictl("replay " + (dir_ / "none.mcap").string(), &rc);
   EXPECT_EQ(rc, 1);
@@ -125,7 +128,8 @@ TEST_F(Recording, RecordStartStopWritesTheRequestsWithTheirRefusals) {
   ASSERT_FALSE(refused.empty()) << "the refused jog is in the recording";
   bool jog_refusal = false;
   for (const auto& rr : refused) {
-    jog_refusal = jog_refusal || (rr.request().has_jog() && rr.refusal().find("OUT_OF_RANGE") == 0) ||
+    jog_refusal = jog_refusal ||
+                  (rr.request().has_jog() && rr.refusal().find("OUT_OF_RANGE") == 0) ||
                   rr.request().has_record_control();
   }
   EXPECT_TRUE(jog_refusal) << refused[0].DebugString();
@@ -158,7 +162,8 @@ TEST_F(Recording, SaiRecordInfoCatExportAndRecover) {
   EXPECT_EQ(line["message"]["arms"][0]["position"][0].get<double>(), 5.0);
 
   const auto csv = dir_ / "rs.csv";
-  out = sai_record("export " + file.string() + " --topic /sai/robot_state --csv " + csv.string(), &rc);
+  out = sai_record("export " + file.string() + " --topic /sai/robot_state --csv " + csv.string(),
+                   &rc);
   ASSERT_EQ(rc, 0) << out;
   std::ifstream in(csv);
   std::string header, row;

@@ -35,8 +35,10 @@ nlohmann::json parse(const std::string& out) {
 
 TEST(SaiBench, JoggingJsonHasTheIssueKeys) {
   int rc = 0;
-  const std::string out = run("plan --robot " SAI_CONFIG_DIR "/robots/jaco2.yaml --scene " SAI_CONFIG_DIR
-                              "/scenes/jogging.yaml --json", rc);
+  const std::string out =
+      run("plan --robot " SAI_CONFIG_DIR "/robots/jaco2.yaml --scene " SAI_CONFIG_DIR
+          "/scenes/jogging.yaml --json",
+          rc);
   ASSERT_EQ(rc, 0) << out;
   const auto j = parse(out);
   for (const char* key : {"success_rate", "min_clearance_m", "plan_ms", "path_length_normalized",
@@ -44,7 +46,8 @@ TEST(SaiBench, JoggingJsonHasTheIssueKeys) {
                           "time_cap_hits", "repeats", "repeats_succeeded"}) {
     EXPECT_TRUE(j.contains(key)) << key << "\n" << out;
   }
-  for (const char* key : {"mean", "p50", "p99", "max"}) EXPECT_TRUE(j["plan_ms"].contains(key)) << key;
+  for (const char* key : {"mean", "p50", "p99", "max"})
+    EXPECT_TRUE(j["plan_ms"].contains(key)) << key;
   // Failure reasons per kind (issue 20 §5); they add up to plan_failures.
   int sum = 0;
   for (const char* kind : {"goal_in_collision", "infeasible", "check_failed", "time_cap"}) {
@@ -73,12 +76,14 @@ TEST(SaiBench, RepeatsReportSuccessAndIdenticalTrajectories) {
 // distance, and the clearance is a real distance to the obstacle (1e9 would mean it was ignored).
 TEST(SaiBench, ShortObstacleSceneSucceedsWithClearance) {
   const std::string scene = std::string(SAI_BINARY_DIR) + "/short_obstacle_for_sai_bench.yaml";
-  std::ofstream(scene) << "name: short-obstacle\ntask: iii\nrobot: " SAI_CONFIG_DIR "/robots/jaco2.yaml\n"
-                          "duration_s: 3\nplanner_rate_hz: 100\n"
-                          "nmpc: {q_quat: 2, pf_quat: 20, r: 0.2}\n"
-                          "obstacles:\n  - {id: 1, shape: sphere, xyz: [0.45, -0.05, 0.35], radius: 0.05}\n"
-                          "goals:\n  - {t: 0, offset: [0.0, -0.10, 0.0]}\n"
-                          "success: {pos_tol: 0.02, ori_tol: 0.1}\n";
+  std::ofstream(scene)
+      << "name: short-obstacle\ntask: iii\nrobot: " SAI_CONFIG_DIR
+         "/robots/jaco2.yaml\n"
+         "duration_s: 3\nplanner_rate_hz: 100\n"
+         "nmpc: {q_quat: 2, pf_quat: 20, r: 0.2}\n"
+         "obstacles:\n  - {id: 1, shape: sphere, xyz: [0.45, -0.05, 0.35], radius: 0.05}\n"
+         "goals:\n  - {t: 0, offset: [0.0, -0.10, 0.0]}\n"
+         "success: {pos_tol: 0.02, ori_tol: 0.1}\n";
   int rc = 0;
   const std::string out = run("plan --scene " + scene + " --json", rc);
   ASSERT_EQ(rc, 0) << out;
@@ -93,7 +98,8 @@ TEST(SaiBench, ShortObstacleSceneSucceedsWithClearance) {
 
 TEST(SaiBench, RmrcBaselineRuns) {
   int rc = 0;
-  const std::string out = run("plan --scene " SAI_CONFIG_DIR "/scenes/jogging.yaml --baseline rmrc", rc);
+  const std::string out =
+      run("plan --scene " SAI_CONFIG_DIR "/scenes/jogging.yaml --baseline rmrc", rc);
   ASSERT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("method rmrc"), std::string::npos) << out;
 }
@@ -110,7 +116,8 @@ TEST(SaiBench, BadInputsExitTwoWithAReason) {
   EXPECT_EQ(rc, 2);
   EXPECT_NE(out.find("repeats"), std::string::npos) << out;
   const std::string bad = std::string(SAI_BINARY_DIR) + "/bad_scene_for_sai_bench.yaml";
-  std::ofstream(bad) << "robot: " SAI_CONFIG_DIR "/robots/jaco2.yaml\n"
+  std::ofstream(bad) << "robot: " SAI_CONFIG_DIR
+                        "/robots/jaco2.yaml\n"
                         "obstacles:\n  - {shape: sphere, xyz: [0, 0, 1], radius: -1}\n"
                         "goals:\n  - {t: 0, offset: [0.1, 0, 0]}\n";
   out = run("plan --scene " + bad, rc);

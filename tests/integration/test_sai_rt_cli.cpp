@@ -6,12 +6,12 @@
 
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <cmath>
-#include <vector>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -128,7 +128,8 @@ TEST(SaiRtCli, SigintStopsTheArmToZeroVelocityBeforeExit) {
   std::string out;
   std::array<char, 4096> buf{};
   ssize_t n;
-  while ((n = read(fds[0], buf.data(), buf.size())) > 0) out.append(buf.data(), static_cast<std::size_t>(n));
+  while ((n = read(fds[0], buf.data(), buf.size())) > 0)
+    out.append(buf.data(), static_cast<std::size_t>(n));
   close(fds[0]);
   int st = 0;
   waitpid(pid, &st, 0);
@@ -153,14 +154,17 @@ TEST(SaiRtCli, CalibrateFtRecoversThePayload) {
   EXPECT_NEAR(cal->com_m.z(), 0.0786, 0.001);
   EXPECT_GE(cal->poses, 12);
   // Loaded back by the servo loop: the compensated wrench at rest is ~0.
-  const auto again = run("--robot " + kRobots + "jaco2.yaml --hal sim --duration 2 --script none "
-                         "--ft-calibration " + file.string() + " --json");
+  const auto again = run("--robot " + kRobots +
+                         "jaco2.yaml --hal sim --duration 2 --script none "
+                         "--ft-calibration " +
+                         file.string() + " --json");
   ASSERT_EQ(again.rc, 0) << again.out;
   const auto j = sai::test::last_json_object(again.out);
   ASSERT_TRUE(j.is_object()) << again.out;
   const auto& wrench = j["arms"].at(0).at("wrench");
   ASSERT_EQ(wrench.size(), 6u) << again.out;
-  for (std::size_t i = 0; i < 3; ++i) EXPECT_LT(std::abs(wrench[i].get<double>()), 0.3) << again.out;
+  for (std::size_t i = 0; i < 3; ++i)
+    EXPECT_LT(std::abs(wrench[i].get<double>()), 0.3) << again.out;
 }
 
 double goal_error_m(const std::string& out) {

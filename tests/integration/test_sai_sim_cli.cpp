@@ -87,8 +87,9 @@ TEST(SaiSimCli, SameSeedSameOutput) {
 TEST(SaiSimCli, RenderWritesPngFramesAndPlot) {
   const auto dir = tmpdir() / "frames";
   std::filesystem::remove_all(dir);
-  const Out o = run("render --liquids water,honey --particles 300 --frame-every 0.5 --tilt-profile " +
-                    short_profile().string() + " --frames " + dir.string());
+  const Out o =
+      run("render --liquids water,honey --particles 300 --frame-every 0.5 --tilt-profile " +
+          short_profile().string() + " --frames " + dir.string());
   ASSERT_EQ(o.rc, 0) << o.text;
   for (const char* f : {"water_0000.png", "water_0002.png", "honey_0001.png", "mass_vs_time.png"}) {
     std::ifstream in(dir / f, std::ios::binary);
@@ -114,13 +115,15 @@ TEST(SaiSimCli, BadInputsFailWithClearMessages) {
   std::filesystem::copy_file(std::string(SAI_CONFIG_DIR) + "/containers/bowl.yaml",
                              cfg / "containers" / "bowl.yaml",
                              std::filesystem::copy_options::overwrite_existing);
-  std::ofstream(cfg / "containers" / "cup.yaml") << "inner_diameter: 0.07\ndepth: 2.0\nwall_thickness: 0.003\n";
+  std::ofstream(cfg / "containers" / "cup.yaml")
+      << "inner_diameter: 0.07\ndepth: 2.0\nwall_thickness: 0.003\n";
   o = run("pour --liquid water --config-dir " + cfg.string());
   EXPECT_NE(o.rc, 0);
   EXPECT_NE(o.text.find("cup.yaml"), std::string::npos) << o.text;
   EXPECT_NE(o.text.find("depth"), std::string::npos) << o.text;
 
-  std::ofstream(cfg / "liquids" / "bad.yaml") << "density: 1000\nviscosity_cp: 1\nxsph_viscosity: 0.1\ncohesion: [1]\n";
+  std::ofstream(cfg / "liquids" / "bad.yaml")
+      << "density: 1000\nviscosity_cp: 1\nxsph_viscosity: 0.1\ncohesion: [1]\n";
   o = run("pour --liquid bad --config-dir " + cfg.string());
   EXPECT_NE(o.rc, 0);
   EXPECT_NE(o.text.find("bad.yaml"), std::string::npos) << o.text;

@@ -5,13 +5,13 @@
 // figures are printed.
 #include <algorithm>
 #include <filesystem>
-#include <vector>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
-#include "support/json.hpp"
 #include "support/data.hpp"
+#include "support/json.hpp"
 #include "support/process.hpp"
 #include "tools/client/sai_client.hpp"
 
@@ -34,22 +34,24 @@ class SharedStream : public test::ProcessTest {
     fs::create_directories(dir_ / "demos");
     for (const char* l : {"A", "C", "L", "S", "W"}) {
       SAI_REQUIRE_DATA(letters_dir() / (std::string(l) + ".csv"));
-      fs::create_symlink(letters_dir() / (std::string(l) + ".csv"), dir_ / "demos" / (std::string(l) + ".csv"));
+      fs::create_symlink(letters_dir() / (std::string(l) + ".csv"),
+                         dir_ / "demos" / (std::string(l) + ".csv"));
     }
   }
 };
 
 TEST_F(SharedStream, DroppedStreamIsContinuedByTheSkillAndHandedBack) {
   // Train on all demonstrations but the last two of each letter; stream the last one.
-  const std::string train = run_cmd(kBin + "/host/sai-host skills train --demos " + (dir_ / "demos").string() +
-                                    " --select first:-2 --out " + (dir_ / "models").string());
+  const std::string train =
+      run_cmd(kBin + "/host/sai-host skills train --demos " + (dir_ / "demos").string() +
+              " --select first:-2 --out " + (dir_ / "models").string());
   ASSERT_TRUE(fs::exists(dir_ / "models" / "S.hsmm.yaml")) << train;
 
   rt_.start({kBin + "/rt/sai-rt", "--robot", kRobot, "--hal", "sim", "--duration", "120",
              "--host-endpoint", rt_ep_},
             dir_ / "rt.log");
-  host_.start({kBin + "/host/sai-host", "serve", "--robot", kRobot, "--listen", op_ep_, "--rt", rt_ep_,
-               "--insecure", "--skills", (dir_ / "models").string()},
+  host_.start({kBin + "/host/sai-host", "serve", "--robot", kRobot, "--listen", op_ep_, "--rt",
+               rt_ep_, "--insecure", "--skills", (dir_ / "models").string()},
               dir_ / "host.log");
   client::ClientOptions o;
   o.endpoint = op_ep_;
@@ -59,8 +61,10 @@ TEST_F(SharedStream, DroppedStreamIsContinuedByTheSkillAndHandedBack) {
   std::unique_ptr<client::Client> probe;
   for (int i = 0; i < 10 && !probe; ++i) {
     auto c = client::Client::connect(o);
-    if (c) probe = std::move(*c);
-    else std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    if (c)
+      probe = std::move(*c);
+    else
+      std::this_thread::sleep_for(std::chrono::milliseconds(300));
   }
   ASSERT_NE(probe, nullptr);
   ASSERT_TRUE(probe->latest_state(5000).has_value()) << "no telemetry from sai-rt";
@@ -108,11 +112,12 @@ TEST_F(SharedStream, DroppedStreamIsContinuedByTheSkillAndHandedBack) {
 TEST_F(SharedStream, SharedModeNeedsSkillsAndValidModels) {
   // Without --skills: MODE_SHARED is refused with a hint; with a missing models dir sai-host
   // does not start and says why.
-  const std::string bad = run_cmd(kBin + "/host/sai-host serve --robot " + kRobot + " --listen " + op_ep_ +
-                                  " --rt " + rt_ep_ + " --insecure --skills " + (dir_ / "none").string() +
-                                  " --duration 1");
+  const std::string bad =
+      run_cmd(kBin + "/host/sai-host serve --robot " + kRobot + " --listen " + op_ep_ + " --rt " +
+              rt_ep_ + " --insecure --skills " + (dir_ / "none").string() + " --duration 1");
   EXPECT_NE(bad.find((dir_ / "none").string()), std::string::npos) << bad;
-  const std::string policy = run_cmd(kBin + "/host/sai-host serve --robot " + kRobot + " --insecure --policy x");
+  const std::string policy =
+      run_cmd(kBin + "/host/sai-host serve --robot " + kRobot + " --insecure --policy x");
   EXPECT_NE(policy.find("--skills"), std::string::npos) << policy;
 }
 

@@ -79,20 +79,23 @@ class SkillsCli : public ::testing::Test {
 
 TEST_F(SkillsCli, TrainThenEvalJson) {
   const auto d = dir_.string();
-  CliRun t = run("train --demos " + d + "/demos --out " + d + "/models --states 6 --select first:-2");
+  CliRun t =
+      run("train --demos " + d + "/demos --out " + d + "/models --states 6 --select first:-2");
   ASSERT_EQ(t.rc, 0) << t.out;
   EXPECT_NE(t.out.find("arc"), std::string::npos);
   EXPECT_TRUE(fs::exists(dir_ / "models" / "arc.hsmm.yaml"));
-  CliRun e = run("eval --models " + d + "/models --demos " + d + "/demos --select last:2 --json --random 1");
+  CliRun e = run("eval --models " + d + "/models --demos " + d +
+                 "/demos --select last:2 --json --random 1");
   ASSERT_EQ(e.rc, 0) << e.out;
-  for (const char* key : {"\"recognition\"", "\"accuracy\"", "\"n\"", "\"mean_fraction_at_recognition\"",
-                          "\"rows\"", "\"transform\"", "\"mode\"", "\"max_displacement_cm\"",
-                          "\"rmse_cm\"", "\"skill_cpd\"", "\"standard\"", "\"none\"",
-                          "\"rotate_30deg\"", "\"translate_10cm\""}) {
+  for (const char* key :
+       {"\"recognition\"", "\"accuracy\"", "\"n\"", "\"mean_fraction_at_recognition\"", "\"rows\"",
+        "\"transform\"", "\"mode\"", "\"max_displacement_cm\"", "\"rmse_cm\"", "\"skill_cpd\"",
+        "\"standard\"", "\"none\"", "\"rotate_30deg\"", "\"translate_10cm\""}) {
     EXPECT_NE(e.out.find(key), std::string::npos) << key << " missing in " << e.out;
   }
   EXPECT_EQ(e.out.find("nan"), std::string::npos) << e.out;
-  CliRun table = run("eval --models " + d + "/models --demos " + d + "/demos --select last:1 --random 0");
+  CliRun table =
+      run("eval --models " + d + "/models --demos " + d + "/demos --select last:1 --random 0");
   ASSERT_EQ(table.rc, 0) << table.out;
   EXPECT_NE(table.out.find("paper_disp"), std::string::npos);
 }
@@ -178,7 +181,8 @@ TEST_F(SkillsCli, CrossValidationRecognisesEveryHeldOutDemoOnce) {
   EXPECT_EQ(nj.at("n"), 12) << nested.out;
   EXPECT_EQ(nj.at("candidates"), 96) << nested.out;
   ASSERT_EQ(nj.at("folds").size(), 3u) << nested.out;
-  for (const auto& fold : nj.at("folds")) EXPECT_TRUE(fold.contains("template_memory_s")) << nested.out;
+  for (const auto& fold : nj.at("folds"))
+    EXPECT_TRUE(fold.contains("template_memory_s")) << nested.out;
   CliRun nested_many = run("cv --demos " + d + "/demos --folds 7 --nested");
   EXPECT_NE(nested_many.rc, 0);
   EXPECT_NE(nested_many.out.find("too few for --folds 7"), std::string::npos) << nested_many.out;

@@ -80,10 +80,11 @@ TEST_F(TwinWeight, HeldMassOnTheStateStreamAndTareFromTheHost) {
   cal.force_bias = truth.force_bias;
   cal.torque_bias = truth.torque_bias;
   ASSERT_TRUE(rt::save_ft_calibration(cal, dir_ / "ft.yaml").has_value());
-  rt_.start({kBin + "/rt/sai-rt", "--robot", SAI_CONFIG_DIR "/robots/jaco2.yaml", "--hal", "sim",
-             "--liquid", "water", "--fill-g", "150", "--ft-calibration", (dir_ / "ft.yaml").string(),
-             "--duration", "120", "--planner", "rmrc", "--host-endpoint", rt_ep_},
-            dir_ / "rt.log");
+  rt_.start(
+      {kBin + "/rt/sai-rt", "--robot", SAI_CONFIG_DIR "/robots/jaco2.yaml", "--hal", "sim",
+       "--liquid", "water", "--fill-g", "150", "--ft-calibration", (dir_ / "ft.yaml").string(),
+       "--duration", "120", "--planner", "rmrc", "--host-endpoint", rt_ep_},
+      dir_ / "rt.log");
   HostPeer host(rt_ep_);
   // The held mass settles at cup + water (the weight filter's 1 Hz needs ~1 s; the liquid may
   // run slower than real time on a loaded machine, which only delays the settling).

@@ -9,8 +9,9 @@
 // checks (and free its blocks with the wrong allocator). Count through the runtime's hooks instead;
 // every malloc/calloc/realloc/aligned/new of the program reaches them.
 // (Declared here: GCC does not install <sanitizer/allocator_interface.h>.)
-extern "C" int __sanitizer_install_malloc_and_free_hooks(
-    void (*malloc_hook)(const volatile void*, std::size_t), void (*free_hook)(const volatile void*));
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*,
+                                                                             std::size_t),
+                                                         void (*free_hook)(const volatile void*));
 
 namespace {
 thread_local std::uint64_t g_allocs = 0;

@@ -46,8 +46,8 @@ ClosedLoopResult run_closed_loop(const robot::RobotModel& robot, const Scene& sc
                                                 *arms[static_cast<std::size_t>(a)].hal));
     PlannerThreadOptions po;
     po.rate_hz = scene.planner_rate_hz;
-    planners.push_back(std::make_unique<PlannerThread>(*loops.back(),
-                                                       *arms[static_cast<std::size_t>(a)].planner, po));
+    planners.push_back(std::make_unique<PlannerThread>(
+        *loops.back(), *arms[static_cast<std::size_t>(a)].planner, po));
   }
   const std::int64_t t0 = now_ns;
   for (auto& l : loops) {
@@ -88,8 +88,8 @@ ClosedLoopResult run_closed_loop(const robot::RobotModel& robot, const Scene& sc
     cur_goal[static_cast<std::size_t>(a)] = -1;
   };
   const auto end_ns = t0 + static_cast<std::int64_t>(scene.duration_s * 1e9);
-  const auto clear_period = std::max<std::int64_t>(servo_period,
-                                                   static_cast<std::int64_t>(options.clearance_dt * 1e9));
+  const auto clear_period =
+      std::max<std::int64_t>(servo_period, static_cast<std::int64_t>(options.clearance_dt * 1e9));
   std::int64_t next_plan = t0;
   std::int64_t next_clear = t0;
   std::uint64_t hash = 14695981039346656037ULL;
@@ -136,12 +136,14 @@ ClosedLoopResult run_closed_loop(const robot::RobotModel& robot, const Scene& sc
         clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
         if (st == PlanStatus::kNoGoal) continue;
         res.plan_ms.push_back(1e-6 * static_cast<double>(w1 - w0));
-        res.plan_cpu_ms.push_back(1e-6 * static_cast<double>((c1.tv_sec - c0.tv_sec) * 1'000'000'000LL +
-                                                             (c1.tv_nsec - c0.tv_nsec)));
+        res.plan_cpu_ms.push_back(1e-6 *
+                                  static_cast<double>((c1.tv_sec - c0.tv_sec) * 1'000'000'000LL +
+                                                      (c1.tv_nsec - c0.tv_nsec)));
         ++res.plan_steps;
         if (st == PlanStatus::kFailed) ++res.plan_failures;
         if (options.iterations) {
-          res.iterations.push_back(options.iterations(a, *arms[static_cast<std::size_t>(a)].planner));
+          res.iterations.push_back(
+              options.iterations(a, *arms[static_cast<std::size_t>(a)].planner));
         }
       }
     }
@@ -157,7 +159,8 @@ ClosedLoopResult run_closed_loop(const robot::RobotModel& robot, const Scene& sc
       const auto& arm = robot.arms[static_cast<std::size_t>(a)];
       const Eigen::Vector3d e = ee_of(a).translation();
       if (cur_goal[static_cast<std::size_t>(a)] >= 0) {
-        seg[static_cast<std::size_t>(a)].length_m += (e - ee_prev[static_cast<std::size_t>(a)]).norm();
+        seg[static_cast<std::size_t>(a)].length_m +=
+            (e - ee_prev[static_cast<std::size_t>(a)]).norm();
       }
       ee_prev[static_cast<std::size_t>(a)] = e;
       double vs = 0.0;
@@ -170,7 +173,8 @@ ClosedLoopResult run_closed_loop(const robot::RobotModel& robot, const Scene& sc
       vel_sum += vs / arm.chain.dof();
       ++vel_n;
       if (l.state() == SafetyState::kFault) res.faulted = true;
-      if (l.state() == SafetyState::kHold && prev_state[static_cast<std::size_t>(a)] != SafetyState::kHold) {
+      if (l.state() == SafetyState::kHold &&
+          prev_state[static_cast<std::size_t>(a)] != SafetyState::kHold) {
         ++res.holds;
       }
       prev_state[static_cast<std::size_t>(a)] = l.state();

@@ -34,15 +34,15 @@ struct GoalMetrics {
   double length_m = 0.0;
   double path_normalized = 0.0;  // length / straight (0 if straight < 1 cm)
   double pos_sq_err = 0.0;
-  double quat_sq_err = 0.0;      // |Pi_d xi|^2 (eq. 4.46)
+  double quat_sq_err = 0.0;  // |Pi_d xi|^2 (eq. 4.46)
 };
 
 struct ClosedLoopResult {
   std::vector<GoalMetrics> goals;
-  std::vector<double> plan_ms;  // every planning step, real clock (wall)
+  std::vector<double> plan_ms;      // every planning step, real clock (wall)
   std::vector<double> plan_cpu_ms;  // the same steps, CPU time of the calling thread
-  std::vector<int> iterations;  // per planning step (if the planner reports them)
-  double min_clearance_m = 1e9; // min over the run of (signed distance - TH)
+  std::vector<int> iterations;      // per planning step (if the planner reports them)
+  double min_clearance_m = 1e9;     // min over the run of (signed distance - TH)
   double mean_joint_velocity = 0.0;
   int plan_failures = 0;
   int plan_steps = 0;

@@ -32,7 +32,9 @@ class NmpcPlannerTestAccess {
   // Restoration on the prepared guess; true if the result is feasible (it replaces the guess).
   bool restore() { return p_.solver_.restore(p_.stats_); }
   // Independent check of U from the prepared state; min signed distance into min_sd.
-  bool check(const double* u, double& min_sd) { return p_.check_.check(p_.problem_.q0(), u, min_sd); }
+  bool check(const double* u, double& min_sd) {
+    return p_.check_.check(p_.problem_.q0(), u, min_sd);
+  }
   // One SLSQP solve from the prepared guess, result in `u` (size variables()).
   bool solve(double* u) { return p_.solver_.solve(u, p_.stats_); }
 

@@ -24,7 +24,8 @@ using train::TrainConfig;
 // step; 16 steps per episode. A still policy scores about -10.7, a good one above -3.
 class ReachEnv final : public train::VectorEnv {
  public:
-  ReachEnv(int n, std::uint64_t seed) : x_(static_cast<std::size_t>(n)), g_(x_.size()), t_(x_.size()), rng_(seed) {
+  ReachEnv(int n, std::uint64_t seed)
+      : x_(static_cast<std::size_t>(n)), g_(x_.size()), t_(x_.size()), rng_(seed) {
     for (std::size_t i = 0; i < x_.size(); ++i) restart(i);
   }
   int size() const override { return static_cast<int>(x_.size()); }
@@ -56,7 +57,8 @@ class ReachEnv final : public train::VectorEnv {
     std::ostringstream s;
     s.precision(9);
     s << rng_;
-    for (std::size_t i = 0; i < x_.size(); ++i) s << ' ' << x_[i] << ' ' << g_[i] << ' ' << t_[i] << ' ' << ret_[i];
+    for (std::size_t i = 0; i < x_.size(); ++i)
+      s << ' ' << x_[i] << ' ' << g_[i] << ' ' << t_[i] << ' ' << ret_[i];
     return s.str();
   }
   sai::Result<void> load_state(const std::string& st) override {
@@ -210,9 +212,18 @@ TEST(Export, EigenForwardPassMatchesLibTorchOn1000Observations) {
   std::vector<float> obs;
   for (int i = 0; i < 1000; ++i) {
     const double w = 250.0 * u(rng), t = 30.0 + 200.0 * u(rng);
-    const double o[12] = {0.8 + 0.8 * u(rng), 0.003 * u(rng), 0.008 * u(rng), 80.0 * u(rng),
-                          0.1 * u(rng),       0.05 + 0.05 * u(rng), 0.07 + 0.06 * u(rng), w,
-                          t,                  t - w, 20.0 * u(rng), 2.4 * u(rng)};
+    const double o[12] = {0.8 + 0.8 * u(rng),
+                          0.003 * u(rng),
+                          0.008 * u(rng),
+                          80.0 * u(rng),
+                          0.1 * u(rng),
+                          0.05 + 0.05 * u(rng),
+                          0.07 + 0.06 * u(rng),
+                          w,
+                          t,
+                          t - w,
+                          20.0 * u(rng),
+                          2.4 * u(rng)};
     for (double x : o) obs.push_back(static_cast<float>(x));
   }
   const std::vector<float> ref = ppo.actor_mean(obs);
@@ -283,7 +294,8 @@ TEST_F(TrainRunTest, ResumedRunEqualsAnUninterruptedOne) {
     s << f.rdbuf();
     return s.str();
   };
-  EXPECT_EQ(strip_timing(read(dir_ / "full" / "log.csv")), strip_timing(read(dir_ / "split" / "log.csv")));
+  EXPECT_EQ(strip_timing(read(dir_ / "full" / "log.csv")),
+            strip_timing(read(dir_ / "split" / "log.csv")));
   auto p1 = sai::host::pour::PolicyFile::load(dir_ / "full" / "pournet.policy");
   auto p2 = sai::host::pour::PolicyFile::load(dir_ / "split" / "pournet.policy");
   ASSERT_TRUE(p1 && p2);

@@ -8,8 +8,8 @@
 #include <Eigen/Geometry>
 
 #include <cmath>
-#include <numbers>
 #include <limits>
+#include <numbers>
 #include <random>
 
 namespace sai::host::skill {
@@ -24,7 +24,8 @@ std::vector<Trajectory> demos(int shape, int count, unsigned seed) {
     for (int t = 0; t < 150; ++t) {
       const double s = t / 149.0;
       if (shape == 0) {
-        tr.row(t) << 8 * std::cos(1.5 * std::numbers::pi * s), 8 * std::sin(1.5 * std::numbers::pi * s);
+        tr.row(t) << 8 * std::cos(1.5 * std::numbers::pi * s),
+            8 * std::sin(1.5 * std::numbers::pi * s);
       } else if (shape == 1) {
         tr.row(t) << -8 + 16 * s, 3 * std::sin(2 * std::numbers::pi * s);
       } else {
@@ -85,7 +86,8 @@ TEST_P(ArbitrationTest, ScriptedDropoutSwitchesAndHandsBack) {
     EXPECT_TRUE(goals.back().isApprox(before));  // held
   } else {
     EXPECT_GT((goals.back() - before).norm(), 3.0);  // kept drawing
-    for (size_t k = 1; k < goals.size(); ++k) EXPECT_LE((goals[k] - goals[k - 1]).norm(), 0.6 + 1e-9);
+    for (size_t k = 1; k < goals.size(); ++k)
+      EXPECT_LE((goals[k] - goals[k - 1]).norm(), 0.6 + 1e-9);
   }
   // Reconnection: takeover with alpha 0, 0.1, ..., 0.9, then (alpha = 1) the goal reaches the
   // operator at <= Delta_d per tick and direct teleoperation resumes.
@@ -149,7 +151,8 @@ TEST(Arbitration, HoldsWhenNothingIsRecognisedAndRejectsNaN) {
 // The operator comes back far from a held goal (nothing recognised): the goal walks to the
 // operator at Delta_d per tick (kTakeover, alpha = 1), then direct; kNone jumps back at once.
 TEST(Arbitration, HoldHandsBackAtDeltaDPerTick) {
-  for (auto policy : {SharedAutonomy::kSkillCpd, SharedAutonomy::kStandard, SharedAutonomy::kNone}) {
+  for (auto policy :
+       {SharedAutonomy::kSkillCpd, SharedAutonomy::kStandard, SharedAutonomy::kNone}) {
     SkillCpdParams p;
     auto arb = Arbitrator::create(models(), p, policy);
     ASSERT_TRUE(arb.has_value());
@@ -182,7 +185,8 @@ TEST(Arbitration, HoldHandsBackAtDeltaDPerTick) {
 // Degenerate inputs: no samples, one sample, identical samples, NaN bursts, reconnection without
 // samples, repeated dropouts: never a NaN goal, never a crash.
 TEST(Arbitration, DegenerateInputsNeverGiveNaNGoals) {
-  for (auto policy : {SharedAutonomy::kSkillCpd, SharedAutonomy::kStandard, SharedAutonomy::kNone}) {
+  for (auto policy :
+       {SharedAutonomy::kSkillCpd, SharedAutonomy::kStandard, SharedAutonomy::kNone}) {
     auto arb = Arbitrator::create(models(), SkillCpdParams{}, policy);
     ASSERT_TRUE(arb.has_value());
     // Dropout before any sample: no goal at all.
@@ -205,8 +209,8 @@ TEST(Arbitration, DegenerateInputsNeverGiveNaNGoals) {
     }
     // NaN / Inf samples while reconnecting are rejected; the goal stays finite.
     EXPECT_FALSE(arb->push_sample(40, Eigen::Vector2d(std::nan(""), 1.0)).has_value());
-    EXPECT_FALSE(
-        arb->push_sample(40, Eigen::Vector2d(std::numeric_limits<double>::infinity(), 1.0)).has_value());
+    EXPECT_FALSE(arb->push_sample(40, Eigen::Vector2d(std::numeric_limits<double>::infinity(), 1.0))
+                     .has_value());
     arb->on_reconnect(40);
     for (int k = 0; k < 5; ++k) ASSERT_TRUE(arb->tick(40 + k).position.allFinite());
     // Dropout / reconnection flapping every tick.
@@ -230,7 +234,6 @@ TEST(Arbitration, RejectsBadConfiguration) {
   EXPECT_FALSE(Arbitrator::create(models(), p).has_value());
   EXPECT_FALSE(Arbitrator::create({}, SkillCpdParams{}).has_value());
 }
-
 
 // Issue 5 goal: the goal never moves more than Delta_d per tick through a dropout, the skill and
 // the hand-back, for every transform of the §5.4.2 experiment (the operator draws two samples,
@@ -299,7 +302,8 @@ TEST(Arbitration, GoalStepNeverExceedsDeltaDThroughDropoutAndHandBack) {
             << what << ": the goal did not end at the operator";
       }
     }
-    EXPECT_GT(skill_ticks, 100) << to_string(policy) << ": the scripted dropouts never used the skill";
+    EXPECT_GT(skill_ticks, 100) << to_string(policy)
+                                << ": the scripted dropouts never used the skill";
     EXPECT_GT(takeover_ticks, 50) << to_string(policy);
   }
 }
@@ -373,7 +377,8 @@ TEST(Arbitration, OperatorWhoDrawsTheSkillItselfIsFollowedOnItsOwnDeltaDPoints) 
             for (int r = 0; r < path.rows(); ++r) {
               found = found || (path.row(r).transpose() - last_skill_goal).norm() < 1e-12;
             }
-            EXPECT_TRUE(found) << what << ": the operator's path did not resume from the robot's goal";
+            EXPECT_TRUE(found) << what
+                               << ": the operator's path did not resume from the robot's goal";
           }
         }
         const Goal g = arb->tick(k);
@@ -416,7 +421,8 @@ TEST(Arbitration, DropoutDuringTheHandBackFromAHoldDoesNotReturnToTheHeldPoint) 
     int i = 60;
     Eigen::VectorXd at_redrop;
     for (int k = 0; k < 4; ++k, ++tick) {
-      for (int r = 0; r < 2; ++r, ++i) ASSERT_TRUE(arb->push_sample(tick, op.row(i).transpose()).has_value());
+      for (int r = 0; r < 2; ++r, ++i)
+        ASSERT_TRUE(arb->push_sample(tick, op.row(i).transpose()).has_value());
       const Goal g = arb->tick(tick);
       ASSERT_EQ(g.mode, ArbitrationMode::kTakeover) << to_string(policy);
       at_redrop = g.position;

@@ -49,7 +49,8 @@ TEST(CommandScript, DemoStaysWithinVelocityLimits) {
   hal::JointArray v;
   for (double t = 0; t < 20; t += 0.013) {
     demo.velocity_at(t, v);
-    for (int j = 0; j < 3; ++j) ASSERT_LE(std::abs(v[static_cast<std::size_t>(j)]), 0.4 * 0.6 + 1e-12);
+    for (int j = 0; j < 3; ++j)
+      ASSERT_LE(std::abs(v[static_cast<std::size_t>(j)]), 0.4 * 0.6 + 1e-12);
   }
 }
 

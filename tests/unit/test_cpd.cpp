@@ -207,8 +207,7 @@ TEST(Cpd, DegenerateInputsAreErrorsOrSafe) {
   EXPECT_EQ(nonrigid0->stop, CpdStop::kDegenerate);
   EXPECT_LT((nonrigid0->apply(one_place) - one_place).norm(), 1e-12);
   // One point each.
-  auto one = cpd_rigid(Eigen::MatrixXd::Constant(1, 2, 1.0),
-                          Eigen::MatrixXd::Constant(1, 2, 0.0));
+  auto one = cpd_rigid(Eigen::MatrixXd::Constant(1, 2, 1.0), Eigen::MatrixXd::Constant(1, 2, 0.0));
   ASSERT_TRUE(one.has_value());
   EXPECT_TRUE(one->transformed.allFinite());
   // Collinear source for affine: an error naming the problem.
@@ -219,7 +218,8 @@ TEST(Cpd, DegenerateInputsAreErrorsOrSafe) {
   EXPECT_NE(aff.error().message.find("collinear"), std::string::npos);
 }
 
-// --- The benchmark's problems (support/cpd_problems.hpp, shared with bench_skill) are solved to the accuracy it reports ---
+// --- The benchmark's problems (support/cpd_problems.hpp, shared with bench_skill) are solved to
+// the accuracy it reports ---
 
 TEST(CpdBench, RigidProblemIsSolvedWithTheRuntimeOptions) {
   const sai::bench::SimilarityProblem b = sai::bench::similarity_problem();

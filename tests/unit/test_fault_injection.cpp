@@ -8,10 +8,10 @@
 
 #include <gtest/gtest.h>
 
+#include "hal/fault/fault_injecting_arm.hpp"
 #include "hal/mock/mock_arm.hpp"
 #include "rt/plan/fault_injecting_planner.hpp"
 #include "rt/servo/servo_loop.hpp"
-#include "hal/fault/fault_injecting_arm.hpp"
 #include "support/alloc_counter.hpp"
 #include "support/test_arm.hpp"
 

@@ -1,4 +1,5 @@
-// The 3-D feeding task's scripted operator and telemetry importer (host/skill/feeding_operator.hpp, record_import.hpp).
+// The 3-D feeding task's scripted operator and telemetry importer (host/skill/feeding_operator.hpp,
+// record_import.hpp).
 #include "host/skill/feeding_operator.hpp"
 
 #include <unistd.h>

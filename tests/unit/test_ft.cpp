@@ -35,9 +35,11 @@ struct SimWrist {
       }
     }
     kinematics::ChainState fk;
-    model.arms[0].chain.forward(std::span<const double>(q.data(), static_cast<std::size_t>(dof)), fk);
-    s.r_world_sensor = (fk.link[static_cast<std::size_t>(model.ft_sensor->link)] *
-                        model.ft_sensor->pose_in_link).linear();
+    model.arms[0].chain.forward(std::span<const double>(q.data(), static_cast<std::size_t>(dof)),
+                                fk);
+    s.r_world_sensor =
+        (fk.link[static_cast<std::size_t>(model.ft_sensor->link)] * model.ft_sensor->pose_in_link)
+            .linear();
     return s;
   }
   robot::RobotModel model;
@@ -55,8 +57,8 @@ TEST(FtCalibration, RecoversPaperGripperFrom14Poses) {
   for (const auto& q : poses) samples.push_back(w.sample_at(q, 60));  // 0.6 s per pose
   auto cal = calibrate_ft(samples);
   ASSERT_TRUE(cal.has_value()) << cal.error().message;
-  EXPECT_NEAR(cal->mass_kg, 1.435, 0.002);          // within 2 g
-  EXPECT_NEAR(cal->com_m.x(), -0.0011, 0.001);      // within 1 mm
+  EXPECT_NEAR(cal->mass_kg, 1.435, 0.002);      // within 2 g
+  EXPECT_NEAR(cal->com_m.x(), -0.0011, 0.001);  // within 1 mm
   EXPECT_NEAR(cal->com_m.y(), 0.0008, 0.001);
   EXPECT_NEAR(cal->com_m.z(), 0.0786, 0.001);
   EXPECT_LT((cal->force_bias - w.ft.params().force_bias).norm(), 0.05);
@@ -80,7 +82,8 @@ TEST(FtCalibration, CompensatedWrenchAtRestIsWithinSensorNoise) {
   const int dof = w.model.arms[0].chain.dof();
   w.arm.set_position(std::span<const double>(q.data(), static_cast<std::size_t>(dof)));
   kinematics::ChainState fk;
-  w.model.arms[0].chain.forward(std::span<const double>(q.data(), static_cast<std::size_t>(dof)), fk);
+  w.model.arms[0].chain.forward(std::span<const double>(q.data(), static_cast<std::size_t>(dof)),
+                                fk);
   double mean_f[3] = {0, 0, 0};
   constexpr int kN = 500;
   for (int i = 0; i < kN; ++i) {
@@ -88,7 +91,8 @@ TEST(FtCalibration, CompensatedWrenchAtRestIsWithinSensorNoise) {
     hal::WrenchSample s;
     ASSERT_EQ(w.ft.read(s), hal::HalStatus::kOk);
     ASSERT_TRUE(pipeline->process(s, fk));
-    for (int k = 0; k < 3; ++k) mean_f[k] += pipeline->compensated()[static_cast<std::size_t>(k)] / kN;
+    for (int k = 0; k < 3; ++k)
+      mean_f[k] += pipeline->compensated()[static_cast<std::size_t>(k)] / kN;
   }
   for (int k = 0; k < 3; ++k) {
     EXPECT_LT(std::abs(mean_f[k]), 0.15) << "axis " << k;  // mean within the 0.15 N resolution

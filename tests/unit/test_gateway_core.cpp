@@ -40,7 +40,8 @@ class GatewayCoreTest : public ::testing::Test {
     f.mutable_lease()->set_action(a);
     return send(id, f);
   }
-  v1::Frame teleop(const std::string& id, double x, double y, double z, const std::string& arm = "arm") {
+  v1::Frame teleop(const std::string& id, double x, double y, double z,
+                   const std::string& arm = "arm") {
     v1::Frame f;
     f.mutable_teleop()->set_arm(arm);
     auto* p = f.mutable_teleop()->mutable_pose();

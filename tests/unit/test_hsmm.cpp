@@ -40,10 +40,22 @@ std::vector<Trajectory> synthetic_demos(int shape, int count, unsigned seed) {
       const double s = std::min(1.0, sp * t / (t_len - 1.0));
       double x = 0, y = 0;
       switch (shape) {
-        case 0: x = 8 * std::cos(2 * std::numbers::pi * s); y = 8 * std::sin(2 * std::numbers::pi * s); break;
-        case 1: x = -8 + 16 * s; y = 0; break;
-        case 2: x = 8 * std::sin(2 * std::numbers::pi * s); y = 8 - 16 * s; break;
-        default: x = 0; y = -8 + 16 * s; break;
+        case 0:
+          x = 8 * std::cos(2 * std::numbers::pi * s);
+          y = 8 * std::sin(2 * std::numbers::pi * s);
+          break;
+        case 1:
+          x = -8 + 16 * s;
+          y = 0;
+          break;
+        case 2:
+          x = 8 * std::sin(2 * std::numbers::pi * s);
+          y = 8 - 16 * s;
+          break;
+        default:
+          x = 0;
+          y = -8 + 16 * s;
+          break;
       }
       tr(t, 0) = x + noise(rng);
       tr(t, 1) = y + noise(rng);
@@ -131,11 +143,13 @@ TEST(Hsmm, EmNeverDecreasesWithTheShrinkagePrior) {
     det_plain += std::log(p->covariances[i].determinant());
   }
   EXPECT_GT(det_prior, det_plain);
-  EXPECT_FALSE(train_hsmm("B", *demos, 0.01, [] {
-                 HsmmTrainOptions o;
-                 o.shrinkage_scale = 0.0;
-                 return o;
-               }()).has_value());
+  EXPECT_FALSE(train_hsmm("B", *demos, 0.01,
+                          [] {
+                            HsmmTrainOptions o;
+                            o.shrinkage_scale = 0.0;
+                            return o;
+                          }())
+                   .has_value());
 }
 
 TEST(Hsmm, StudentTEmissionTendsToTheGaussian) {
@@ -298,7 +312,8 @@ TEST(Recognizer, PicksTheRightSyntheticSkill) {
   for (int s = 0; s < 4; ++s) {
     const Trajectory test = synthetic_demos(s, 1, 999 + s).front();
     rec->reset();
-    for (int t = 0; t < test.rows(); ++t) ASSERT_TRUE(rec->update(test.row(t).transpose()).has_value());
+    for (int t = 0; t < test.rows(); ++t)
+      ASSERT_TRUE(rec->update(test.row(t).transpose()).has_value());
     EXPECT_EQ(rec->recognised(), s);
     EXPECT_NEAR(rec->posteriors().sum(), 1.0, 1e-9);
     EXPECT_TRUE(std::isfinite(rec->log_likelihood(s)));
@@ -367,7 +382,8 @@ double brute_force_dtw(const Trajectory& op, int t, const Trajectory& tmpl, int 
       if (j > 0) from = std::min(from, d(i, j - 1));
       if (i > 0) from = std::min(from, d(i - 1, j));
       if (i > 0 && j > 0) from = std::min(from, d(i - 1, j - 1));
-      d(i, j) = from == inf ? inf : (feature(op, i) - feature(tmpl, j)).squaredNorm() + gamma * from;
+      d(i, j) =
+          from == inf ? inf : (feature(op, i) - feature(tmpl, j)).squaredNorm() + gamma * from;
     }
   }
   return d(t, std::min(t, len - 1));
@@ -415,7 +431,8 @@ TEST(Recognizer, TheNearestDemonstrationTermIsABandedDtw) {
   opt.template_sigma = 0.0;
   auto hsmm_only = SkillRecognizer::create(models, opt);
   ASSERT_TRUE(hsmm_only.has_value());
-  for (int t = 0; t < op.rows(); ++t) ASSERT_TRUE(hsmm_only->update(op.row(t).transpose()).has_value());
+  for (int t = 0; t < op.rows(); ++t)
+    ASSERT_TRUE(hsmm_only->update(op.row(t).transpose()).has_value());
   EXPECT_EQ(hsmm_only->template_cost(0), 0.0);
   EXPECT_EQ(hsmm_only->score(0), hsmm_only->log_likelihood(0));
   // A model without templates (an older file) is a clear error unless the term is off; bad
@@ -427,11 +444,10 @@ TEST(Recognizer, TheNearestDemonstrationTermIsABandedDtw) {
   ASSERT_FALSE(no_templates.has_value());
   EXPECT_NE(no_templates.error().message.find("shape0"), std::string::npos);
   EXPECT_NE(no_templates.error().message.find("template_sigma_cm: 0"), std::string::npos);
-  for (auto bad : {RecognitionOptions{.template_sigma = -1.0},
-                   RecognitionOptions{.template_band = -1},
-                   RecognitionOptions{.template_velocity_s = std::nan("")},
-                   RecognitionOptions{.template_memory_s = -0.1},
-                   RecognitionOptions{.min_confidence = 1.0}}) {
+  for (auto bad :
+       {RecognitionOptions{.template_sigma = -1.0}, RecognitionOptions{.template_band = -1},
+        RecognitionOptions{.template_velocity_s = std::nan("")},
+        RecognitionOptions{.template_memory_s = -0.1}, RecognitionOptions{.min_confidence = 1.0}}) {
     EXPECT_FALSE(SkillRecognizer::create(models, bad).has_value());
   }
 }
@@ -458,7 +474,8 @@ TEST(Recognizer, PicksTheRightLetterOnHeldOutDemos) {
   int correct = 0;
   for (const auto& [truth, traj] : held_out) {
     rec->reset();
-    for (int t = 0; t < traj.rows(); ++t) ASSERT_TRUE(rec->update(traj.row(t).transpose()).has_value());
+    for (int t = 0; t < traj.rows(); ++t)
+      ASSERT_TRUE(rec->update(traj.row(t).transpose()).has_value());
     if (rec->recognised() == truth) ++correct;
   }
   EXPECT_GE(correct, static_cast<int>(held_out.size()) - 1) << correct << "/" << held_out.size();
@@ -530,17 +547,18 @@ void expect_config_errors(const std::string& name, std::initializer_list<const c
 }
 
 TEST(SkillConfig, ReadsAndChecksTheCpdAccelerationKnobs) {
-  auto c = load_config_text("sai_test_cpd_knobs.yaml",
-                            "cpd:\n  coarse_levels: 0\n  coarse_switch: 2.5\n  accelerate: false\n");
+  auto c =
+      load_config_text("sai_test_cpd_knobs.yaml",
+                       "cpd:\n  coarse_levels: 0\n  coarse_switch: 2.5\n  accelerate: false\n");
   ASSERT_TRUE(c.has_value()) << c.error().message;
   for (const auto* o : {&c->params.rigid_cpd, &c->params.nonrigid_cpd}) {
     EXPECT_EQ(o->coarse_levels, 0);
     EXPECT_DOUBLE_EQ(o->coarse_switch, 2.5);
     EXPECT_FALSE(o->accelerate);
   }
-  expect_config_errors("sai_test_cpd_knobs.yaml",
-                       {"cpd:\n  coarse_levels: 9\n", "cpd:\n  coarse_switch: 0\n",
-                        "cpd:\n  accelerate: maybe\n"});
+  expect_config_errors(
+      "sai_test_cpd_knobs.yaml",
+      {"cpd:\n  coarse_levels: 9\n", "cpd:\n  coarse_switch: 0\n", "cpd:\n  accelerate: maybe\n"});
 }
 
 TEST(SkillConfig, ReadsAndChecksTheOnSkillError) {
@@ -562,14 +580,12 @@ TEST(SkillConfig, ReadsAndChecksTheNearestDemonstrationTerm) {
   EXPECT_EQ(c->params.recognition.template_band, 4);
   EXPECT_DOUBLE_EQ(c->params.recognition.template_velocity_s, 0.2);
   EXPECT_DOUBLE_EQ(c->params.recognition.template_memory_s, 0.5);
-  expect_config_errors("sai_test_templates.yaml",
-                       {"recognition:\n  template_sigma_cm: -0.1\n",
-                        "recognition:\n  template_sigma_cm: .inf\n",
-                        "recognition:\n  template_band: -1\n",
-                        "recognition:\n  template_band: 2.5\n",
-                        "recognition:\n  template_velocity_s: fast\n",
-                        "recognition:\n  template_memory_s: -1\n",
-                        "recognition:\n  template_width: 3\n"});
+  expect_config_errors(
+      "sai_test_templates.yaml",
+      {"recognition:\n  template_sigma_cm: -0.1\n", "recognition:\n  template_sigma_cm: .inf\n",
+       "recognition:\n  template_band: -1\n", "recognition:\n  template_band: 2.5\n",
+       "recognition:\n  template_velocity_s: fast\n", "recognition:\n  template_memory_s: -1\n",
+       "recognition:\n  template_width: 3\n"});
 }
 
 }  // namespace

@@ -24,8 +24,8 @@ std::filesystem::path write_tmp(const std::string& name, const std::string& text
 
 TEST(LiquidConfig, AllShippedProfilesLoadAndAreOrderedByViscosity) {
   const std::filesystem::path cfg = SAI_CONFIG_DIR;
-  for (const char* n : {"water", "milk", "dish_soap", "honey", "ketchup", "hand_gel", "ink", "oil",
-                        "glycerine"}) {
+  for (const char* n :
+       {"water", "milk", "dish_soap", "honey", "ketchup", "hand_gel", "ink", "oil", "glycerine"}) {
     auto p = liquid::load_liquid_named(cfg, n);
     ASSERT_TRUE(p.has_value()) << p.error().message;
     EXPECT_EQ(p->name, n);
@@ -53,14 +53,16 @@ TEST(LiquidConfig, AllShippedContainersLoad) {
 }
 
 TEST(LiquidConfig, BadProfileNamesFileAndField) {
-  const auto f1 = write_tmp("bad1.yaml", "name: x\ndensity: 1000\nviscosity_cp: 1\nxsph_viscosity: 3\n");
+  const auto f1 =
+      write_tmp("bad1.yaml", "name: x\ndensity: 1000\nviscosity_cp: 1\nxsph_viscosity: 3\n");
   auto r1 = liquid::load_liquid_profile(f1);
   ASSERT_FALSE(r1.has_value());
   EXPECT_NE(r1.error().message.find(f1.string()), std::string::npos) << r1.error().message;
   EXPECT_NE(r1.error().message.find("xsph_viscosity"), std::string::npos) << r1.error().message;
   EXPECT_NE(r1.error().message.find("[0"), std::string::npos) << r1.error().message;
 
-  const auto f2 = write_tmp("bad2.yaml", "name: x\ndensity: abc\nviscosity_cp: 1\nxsph_viscosity: 0.1\n");
+  const auto f2 =
+      write_tmp("bad2.yaml", "name: x\ndensity: abc\nviscosity_cp: 1\nxsph_viscosity: 0.1\n");
   auto r2 = liquid::load_liquid_profile(f2);
   ASSERT_FALSE(r2.has_value());
   EXPECT_NE(r2.error().message.find("density"), std::string::npos) << r2.error().message;
@@ -71,8 +73,8 @@ TEST(LiquidConfig, BadProfileNamesFileAndField) {
   ASSERT_FALSE(r3.has_value());
   EXPECT_NE(r3.error().message.find("xsph_viscosity"), std::string::npos) << r3.error().message;
 
-  const auto f4 = write_tmp("bad4.yaml",
-                            "name: x\ndensity: 1000\nviscosity_cp: 1\nxsph_viscosty: 0.1\n");
+  const auto f4 =
+      write_tmp("bad4.yaml", "name: x\ndensity: 1000\nviscosity_cp: 1\nxsph_viscosty: 0.1\n");
   auto r4 = liquid::load_liquid_profile(f4);
   ASSERT_FALSE(r4.has_value());
   EXPECT_NE(r4.error().message.find("xsph_viscosty"), std::string::npos) << r4.error().message;

@@ -78,8 +78,9 @@ TEST(LiquidTwin, ContainerFollowsTheArmHoldsUprightAndPoursWhenTilted) {
   // The held load (world) along gravity: cup + liquid (sloshing has settled to within 10 g).
   kinematics::ChainState fk;
   r.model.arms[0].chain.forward(r.model.arms[0].home, fk);
-  const Eigen::Matrix3d rs = (fk.link[static_cast<std::size_t>(r.model.ft_sensor->link)] *
-                              r.model.ft_sensor->pose_in_link).linear();
+  const Eigen::Matrix3d rs =
+      (fk.link[static_cast<std::size_t>(r.model.ft_sensor->link)] * r.model.ft_sensor->pose_in_link)
+          .linear();
   SimFtSensor empty(r.arm, r.model.arms[0], *r.model.ft_sensor, SimFtParams{},
                     [&] { return r.now; });
   Eigen::Vector3d f0, t0;
@@ -182,9 +183,10 @@ TEST(LiquidTwin, LiquidThreadBesideTheServoLoop) {
     allocs = guard.count();
   }
   const double rtf = b->liquid_realtime_factor();
-  std::printf("held before tare %.1f g (truth 200 g water + 120 g cup), after tare %.1f g "
-              "(tare %.1f g), liquid real-time factor %.2f (loaded machine)\n",
-              before.held_mass_g, after.held_mass_g, after.tare_g, rtf);
+  std::printf(
+      "held before tare %.1f g (truth 200 g water + 120 g cup), after tare %.1f g "
+      "(tare %.1f g), liquid real-time factor %.2f (loaded machine)\n",
+      before.held_mass_g, after.held_mass_g, after.tare_g, rtf);
   EXPECT_EQ(allocs, 0u);
   ASSERT_TRUE(before.weight_valid);
   EXPECT_NEAR(before.held_mass_g, 320.0, 25.0);

@@ -48,7 +48,8 @@ TEST(Lqt, HoldsAConstantTargetWithZeroVelocity) {
   LqtReference ref;
   ref.means = Eigen::MatrixXd::Zero(200, 4);
   ref.means.col(0).setConstant(2.0);
-  for (int t = 0; t < 200; ++t) ref.precisions.push_back(Eigen::Vector4d(1, 1, 0.1, 0.1).asDiagonal());
+  for (int t = 0; t < 200; ++t)
+    ref.precisions.push_back(Eigen::Vector4d(1, 1, 0.1, 0.1).asDiagonal());
   auto xs = lqt_track(ref, Eigen::Vector4d(2.0, 0, 0, 0), 0.01, 1e-3);
   ASSERT_TRUE(xs.has_value());
   EXPECT_LT((xs->rowwise() - ref.means.row(0)).rowwise().norm().maxCoeff(), 1e-9);

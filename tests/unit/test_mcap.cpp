@@ -19,8 +19,8 @@ using namespace sai;
 
 struct Written {
   std::string bytes;
-  std::vector<std::string> payloads;  // in write order
-  std::vector<std::size_t> chunk_ends;  // file size after each chunk and its message indexes
+  std::vector<std::string> payloads;        // in write order
+  std::vector<std::size_t> chunk_ends;      // file size after each chunk and its message indexes
   std::vector<std::size_t> chunk_messages;  // messages written up to that chunk
 };
 
@@ -37,18 +37,24 @@ Written write_sample(mcap::Compression c, int messages, std::size_t chunk_size) 
       o);
   EXPECT_TRUE(wr.has_value());
   auto& writer = **wr;
-  auto s = writer.add_schema("test.Msg", "protobuf", std::string("\x0a\x03" "abc", 5));
+  auto s = writer.add_schema("test.Msg", "protobuf",
+                             std::string("\x0a\x03"
+                                         "abc",
+                                         5));
   EXPECT_TRUE(s.has_value());
   auto a = writer.add_channel(*s, "/a", "protobuf", {{"k", "v"}});
   auto b = writer.add_channel(*s, "/b", "protobuf");
   EXPECT_TRUE(a && b);
   EXPECT_TRUE(writer.add_metadata("sai", {{"robot", "jaco2"}}).has_value());
-  EXPECT_TRUE(writer.add_attachment("robot.yaml", "application/yaml", 5, 6, "name: x\n").has_value());
+  EXPECT_TRUE(
+      writer.add_attachment("robot.yaml", "application/yaml", 5, 6, "name: x\n").has_value());
   std::uint64_t chunks = 0;
   for (int i = 0; i < messages; ++i) {
-    std::string p = "payload-" + std::to_string(i) + std::string(static_cast<std::size_t>(i % 37), 'x');
-    EXPECT_TRUE(writer.write_message(i % 3 == 0 ? *b : *a, static_cast<std::uint32_t>(i),
-                                     1000 + static_cast<std::uint64_t>(i) * 10, 7, p)
+    std::string p =
+        "payload-" + std::to_string(i) + std::string(static_cast<std::size_t>(i % 37), 'x');
+    EXPECT_TRUE(writer
+                    .write_message(i % 3 == 0 ? *b : *a, static_cast<std::uint32_t>(i),
+                                   1000 + static_cast<std::uint64_t>(i) * 10, 7, p)
                     .has_value());
     if (writer.stats().chunks != chunks) {
       chunks = writer.stats().chunks;
@@ -163,7 +169,8 @@ TEST(Mcap, WriterRefusesUnknownIdsAndFileSinkNeverOverwrites) {
   EXPECT_FALSE((*w)->write_message(3, 0, 0, 0, "x").has_value());
   EXPECT_FALSE(mcap::parse_compression("gzip").has_value());
 
-  const auto dir = std::filesystem::temp_directory_path() / ("sai_mcap_sink_" + std::to_string(::getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("sai_mcap_sink_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const auto file = dir / "a.mcap";
   std::ofstream(file) << "old";

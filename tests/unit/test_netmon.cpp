@@ -9,7 +9,7 @@ namespace {
 constexpr std::int64_t kMs = 1'000'000;
 
 TEST(DeadlineDetector, FiresOnceAfterTheDeadlineAndReconnects) {
-  DeadlineDetector d;  // 50 ms
+  DeadlineDetector d;                               // 50 ms
   EXPECT_EQ(d.poll(1000 * kMs), LinkEvent::kNone);  // nothing before the first sample
   EXPECT_FALSE(d.connected());
   std::int64_t t = 0;

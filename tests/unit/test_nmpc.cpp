@@ -8,9 +8,9 @@
 
 #include "rt/nmpc/collision_world.hpp"
 #include "rt/nmpc/nmpc_planner.hpp"
-#include "tests/support/nmpc_access.hpp"
 #include "shared/robot/robot_model.hpp"
 #include "support/alloc_counter.hpp"
+#include "tests/support/nmpc_access.hpp"
 
 namespace sai::rt::nmpc {
 namespace {
@@ -118,10 +118,12 @@ TEST(NmpcGradient, CollisionConstraintsMatchFiniteDifferencesAtRandomU) {
       t.constraints(xp.data(), gp.data(), nullptr);
       t.constraints(xm.data(), gm.data(), nullptr);
       for (int c = 0; c < m; ++c) {
-        const double fd = (gp[static_cast<std::size_t>(c)] - gm[static_cast<std::size_t>(c)]) / (2 * h);
+        const double fd =
+            (gp[static_cast<std::size_t>(c)] - gm[static_cast<std::size_t>(c)]) / (2 * h);
         // Separated pairs only (eq. 4.60 is exact there; witness points move smoothly).
         if (g[static_cast<std::size_t>(c)] > p.th + p.inner_margin - 1e-3) continue;
-        EXPECT_NEAR(jac[static_cast<std::size_t>(c * n + i)], fd, 1e-3 + 1e-2 * std::abs(fd)) << "constraint " << c << " var " << i;
+        EXPECT_NEAR(jac[static_cast<std::size_t>(c * n + i)], fd, 1e-3 + 1e-2 * std::abs(fd))
+            << "constraint " << c << " var " << i;
         ++checked;
       }
     }
@@ -318,7 +320,7 @@ TEST(NmpcSolve, UnknownObstacleShapeIsAPlanningFailure) {
   in.obstacles = &obs;
   Plan out;
   ASSERT_NE(planner.plan(in, out), PlanStatus::kFailed);  // a far sphere: plans
-  obs.items[0].shape = static_cast<ObstacleShape>(9);    // what a newer client might send
+  obs.items[0].shape = static_cast<ObstacleShape>(9);     // what a newer client might send
   EXPECT_EQ(planner.plan(in, out), PlanStatus::kFailed);
   EXPECT_EQ(planner.last_stats().failure, FailureReason::kUnknownObstacle);
 

@@ -12,10 +12,10 @@
 
 #include <gtest/gtest.h>
 
-#include "tests/support/closed_loop.hpp"
 #include "rt/nmpc/nmpc_planner.hpp"
-#include "tests/support/nmpc_access.hpp"
 #include "sim/arm/sim_arm.hpp"
+#include "tests/support/closed_loop.hpp"
+#include "tests/support/nmpc_access.hpp"
 
 namespace sai::rt::nmpc {
 namespace {
@@ -75,7 +75,8 @@ LoopRun run(const robot::RobotModel& robot, const Scene& scene, const NmpcParams
   r.last_failure_reason = planners[0]->failure_reason();
   double s = 0;
   for (int v : r.result.iterations) s += v;
-  r.mean_evals = r.result.iterations.empty() ? 0 : s / static_cast<double>(r.result.iterations.size());
+  r.mean_evals =
+      r.result.iterations.empty() ? 0 : s / static_cast<double>(r.result.iterations.size());
   r.last_failure = planners[0]->last_failure();
   return r;
 }
@@ -124,7 +125,8 @@ TEST(NmpcLoop, RandomScenesNeverViolateThreshold) {
     for (int i = 0; i < n; ++i) {
       auto& o = s.obstacles.items[static_cast<std::size_t>(i)];
       const double f = 0.3 + 0.4 * (0.5 + 0.5 * u(rng));
-      const Eigen::Vector3d c = e + f * off + Eigen::Vector3d(0.08 * u(rng), 0.08 * u(rng), 0.08 * u(rng));
+      const Eigen::Vector3d c =
+          e + f * off + Eigen::Vector3d(0.08 * u(rng), 0.08 * u(rng), 0.08 * u(rng));
       o.position = {c.x(), c.y(), c.z()};
       if ((scenes + i) % 3 == 0) {
         o.shape = ObstacleShape::kBox;

@@ -32,7 +32,8 @@ ColumnStats stats(const liquid::PbfSolver& s, const liquid::ContainerShape& shap
       c.interior_density += rho[i];
       ++c.interior;
     }
-    c.max_speed = std::max(c.max_speed, std::sqrt(double(v[i].x * v[i].x + v[i].y * v[i].y + v[i].z * v[i].z)));
+    c.max_speed = std::max(c.max_speed,
+                           std::sqrt(double(v[i].x * v[i].x + v[i].y * v[i].y + v[i].z * v[i].z)));
     c.com_z += x[i].z;
     const auto q = s.to_local(0, x[i]);
     if (!shape.in_cavity(q.x, q.y, q.z)) ++c.outside;
@@ -67,8 +68,8 @@ TEST(PbfSolver, RestingColumnSettlesToRestDensityAndStaysStable) {
   EXPECT_GT(a.interior, 50);
   EXPECT_NEAR(a.interior_density, 1.0, 0.01);
   EXPECT_NEAR(b.interior_density, 1.0, 0.01);
-  EXPECT_LT(b.max_speed, 0.05);                  // at rest: no explosion
-  EXPECT_NEAR(b.com_z, a.com_z, 0.001);          // no drift (1 mm)
+  EXPECT_LT(b.max_speed, 0.05);          // at rest: no explosion
+  EXPECT_NEAR(b.com_z, a.com_z, 0.001);  // no drift (1 mm)
   EXPECT_EQ(b.outside, 0);
 }
 

@@ -6,8 +6,8 @@
 #include <random>
 
 #define EIGEN_RUNTIME_NO_MALLOC
-#include <Eigen/Core>
 #include <gtest/gtest.h>
+#include <Eigen/Core>
 
 #include "host/pour/controllers.hpp"
 #include "support/alloc_counter.hpp"
@@ -113,12 +113,15 @@ TEST(MlpPolicy, ForwardPassMatchesAReferenceAndDoesNotAllocate) {
   for (std::size_t i = 0; i < o.size(); ++i) o[i] = 0.1 * static_cast<double>(i) - 0.3;
   // Reference with plain loops.
   std::vector<double> x(12);
-  for (int i = 0; i < 12; ++i) x[static_cast<std::size_t>(i)] = std::clamp((o[static_cast<std::size_t>(i)] - 0.5) / 2.0, -10.0, 10.0);
+  for (int i = 0; i < 12; ++i)
+    x[static_cast<std::size_t>(i)] =
+        std::clamp((o[static_cast<std::size_t>(i)] - 0.5) / 2.0, -10.0, 10.0);
   for (const auto& l : f.layers) {
     std::vector<double> y(static_cast<std::size_t>(l.weight.rows()));
     for (Eigen::Index r = 0; r < l.weight.rows(); ++r) {
       double s = l.bias(r);
-      for (Eigen::Index c = 0; c < l.weight.cols(); ++c) s += l.weight(r, c) * x[static_cast<std::size_t>(c)];
+      for (Eigen::Index c = 0; c < l.weight.cols(); ++c)
+        s += l.weight(r, c) * x[static_cast<std::size_t>(c)];
       y[static_cast<std::size_t>(r)] = l.activation == Activation::kTanh ? std::tanh(s) : s;
     }
     x = y;

@@ -7,10 +7,10 @@
 
 #include <gtest/gtest.h>
 
-#include "support/alloc_counter.hpp"
-#include "support/temp_dir.hpp"
 #include "sim/pour/pour_env.hpp"
 #include "sim/pour/rom.hpp"
+#include "support/alloc_counter.hpp"
+#include "support/temp_dir.hpp"
 
 namespace {
 

@@ -40,7 +40,8 @@ TEST(PourScene, MassConservedAndNoParticleInOrThroughAWall) {
   auto& s = **scene;
   const int n = s.initial_particles();
   const auto profile_tilt = pour::TiltProfile::ramp(120.0, 1.5, 2.5);  // fast: 80 deg/s
-  const auto& shapes = std::array<const liquid::ContainerShape*, 2>{&s.source_shape(), &s.receiver_shape()};
+  const auto& shapes =
+      std::array<const liquid::ContainerShape*, 2>{&s.source_shape(), &s.receiver_shape()};
   std::vector<int> where(static_cast<std::size_t>(n), 0);  // 1 source, 2 receiver, 0 other
   auto classify = [&](const liquid::Vec3f& p, int id) {
     for (int c = 0; c < 2; ++c) {
@@ -87,7 +88,7 @@ TEST(PourScene, MassConservedAndNoParticleInOrThroughAWall) {
               m.spilled, n, exits);
   EXPECT_EQ(inside_wall, 0);
   EXPECT_EQ(tunnelled, 0);
-  EXPECT_GT(exits, n / 2);            // the liquid did pour
+  EXPECT_GT(exits, n / 2);  // the liquid did pour
   EXPECT_GT(m.receiver, n / 2);
 }
 
@@ -133,7 +134,8 @@ TEST(PourScene, AdhesionLeavesMoreResidue) {
     return pour::run_scripted_pour(**scene, pour::TiltProfile::ramp(130.0, 1.5, 3.0)).remaining_g;
   };
   const double clean = run(0.0, 0.0), sticky = run(1.5, 0.5);
-  std::printf("residue in the source: adhesion 0 -> %.1f g, adhesion 1.5 -> %.1f g\n", clean, sticky);
+  std::printf("residue in the source: adhesion 0 -> %.1f g, adhesion 1.5 -> %.1f g\n", clean,
+              sticky);
   EXPECT_GT(sticky, clean + 2.0);
 }
 
@@ -194,13 +196,13 @@ TEST(PourEnv, ResetAndStepFollowAlgorithms4And5) {
   }
   std::printf("episode: %d steps, reward %.3f, measured %.1f g, poured %.1f g, spilled %.1f g\n",
               steps, total, r.info.measured_g, r.info.poured_g, r.info.spilled_g);
-  EXPECT_FALSE(tilted_before_above);        // translates first, then tilts
+  EXPECT_FALSE(tilted_before_above);  // translates first, then tilts
   EXPECT_GT(env.scene()->pivot().x(), x0 + 0.1);
   EXPECT_TRUE(r.done);
   EXPECT_FALSE(r.info.collision);
-  EXPECT_GT(r.info.poured_g, 40.0);         // it poured towards the target
+  EXPECT_GT(r.info.poured_g, 40.0);  // it poured towards the target
   EXPECT_LT(total, 2.0 + 1e-9);
-  EXPECT_GT(total, -1.0);                   // no collision penalty
+  EXPECT_GT(total, -1.0);  // no collision penalty
   // After done, step() is a no-op that reports done.
   EXPECT_TRUE(env.step({1.0, 0.2}).done);
 }

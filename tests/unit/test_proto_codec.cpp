@@ -66,7 +66,8 @@ TEST(ProtoCodec, RejectsNonFiniteAnywhere) {
   auto r = proto::decode(s.data(), s.size());
   ASSERT_FALSE(r.has_value());
   EXPECT_EQ(r.error().code(), v1::Error::NOT_FINITE);
-  EXPECT_NE(r.error().message().find("teleop.pose.position.x"), std::string::npos) << r.error().message();
+  EXPECT_NE(r.error().message().find("teleop.pose.position.x"), std::string::npos)
+      << r.error().message();
   v1::Frame j;
   j.mutable_jog()->add_velocity(0.0);
   j.mutable_jog()->add_velocity(INFINITY);
@@ -90,7 +91,8 @@ TEST(ProtoEndpoint, TcpAndIpc) {
 TEST(ProtoCurveKeys, GenerateWriteRead) {
   auto kp = proto::generate_curve_keypair();
   ASSERT_TRUE(kp.has_value()) << kp.error().message;
-  const auto dir = std::filesystem::temp_directory_path() / ("sai_keys_" + std::to_string(::getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("sai_keys_" + std::to_string(::getpid()));
   ASSERT_TRUE(proto::write_curve_keypair(*kp, dir / "c").has_value());
   auto pub = proto::read_curve_key(dir / "c.pub");
   ASSERT_TRUE(pub.has_value());

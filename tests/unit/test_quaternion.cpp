@@ -104,7 +104,8 @@ TEST(Quaternion, AngularErrorIsTheWorldFrameFormOfTheQuaternionError) {
     const Eigen::Quaterniond d = random_quaternion(rng);
     const Eigen::Quaterniond c = random_quaternion(rng);
     const double w = (d.conjugate() * c).w();
-    const Eigen::Vector3d expect = -2.0 * (w < 0 ? -1.0 : 1.0) * (d.toRotationMatrix() * quaternion_error(d, c));
+    const Eigen::Vector3d expect =
+        -2.0 * (w < 0 ? -1.0 : 1.0) * (d.toRotationMatrix() * quaternion_error(d, c));
     EXPECT_LT((angular_error(d, c) - expect).norm(), 1e-12);
     const Eigen::Quaterniond neg(-c.w(), -c.x(), -c.y(), -c.z());
     EXPECT_LT((angular_error(d, c) - angular_error(d, neg)).norm(), 1e-14);
@@ -122,7 +123,8 @@ TEST(Quaternion, FromWxyzNormalisesAndFallsBackToIdentity) {
   EXPECT_NEAR(q.z(), std::sqrt(0.5), 1e-15);
   EXPECT_TRUE(quaternion_from_wxyz({0.0, 0.0, 0.0, 0.0}).isApprox(Eigen::Quaterniond::Identity()));
   EXPECT_TRUE(quaternion_from_wxyz({NAN, 0.0, 0.0, 0.0}).isApprox(Eigen::Quaterniond::Identity()));
-  EXPECT_TRUE(quaternion_from_wxyz({1.0, INFINITY, 0.0, 0.0}).isApprox(Eigen::Quaterniond::Identity()));
+  EXPECT_TRUE(
+      quaternion_from_wxyz({1.0, INFINITY, 0.0, 0.0}).isApprox(Eigen::Quaterniond::Identity()));
 }
 
 TEST(Quaternion, RateMatrixMatchesFiniteDifferences) {

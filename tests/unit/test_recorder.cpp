@@ -76,11 +76,13 @@ TEST_F(RecorderTest, TelemetryAndRequestsGoToTheirChannelsWithTheProtoSchemas) {
     if (m.channel->topic == "/sai/robot_state") {
       EXPECT_EQ(m.schema->name, "sai.v1.RobotState");
       EXPECT_EQ(m.channel->metadata.at("sai.kind"), "telemetry");
-      ASSERT_TRUE(states.emplace_back().ParseFromArray(m.data.data(), static_cast<int>(m.data.size())));
+      ASSERT_TRUE(
+          states.emplace_back().ParseFromArray(m.data.data(), static_cast<int>(m.data.size())));
       EXPECT_EQ(m.publish_time_ns, states.size()) << "publish_time = Header.stamp_ns";
     } else if (m.channel->topic == "/sai/requests") {
       EXPECT_EQ(m.schema->name, "sai.v1.RequestRecord");
-      ASSERT_TRUE(requests.emplace_back().ParseFromArray(m.data.data(), static_cast<int>(m.data.size())));
+      ASSERT_TRUE(
+          requests.emplace_back().ParseFromArray(m.data.data(), static_cast<int>(m.data.size())));
     }
   });
   ASSERT_TRUE(r.has_value()) << r.error().message;
@@ -114,7 +116,8 @@ TEST_F(RecorderTest, AFullQueueDropsAndCountsAndTheFileSaysSo) {
   int accepted = 0;
   for (int i = 0; i < offered; ++i) accepted += rec.offer_frame(state(i), i) ? 1 : 0;
   const auto st = rec.stop();
-  EXPECT_EQ(static_cast<std::uint64_t>(accepted) + st.dropped(), static_cast<std::uint64_t>(offered));
+  EXPECT_EQ(static_cast<std::uint64_t>(accepted) + st.dropped(),
+            static_cast<std::uint64_t>(offered));
   EXPECT_GT(st.dropped(), 0u) << "50000 offers into a queue of 1 without a drop";
   std::uint64_t written = 0, last_dropped = 0;
   auto r = mcap::scan(file, [&](const mcap::MessageView& m) {
@@ -181,7 +184,8 @@ TEST_F(RecorderTest, ReplayHandsOutTheTelemetryAtTheRecordedSpacing) {
   {
     record::Recorder rec(opts_);
     ASSERT_TRUE(rec.start(file).has_value());
-    for (int i = 0; i < 10; ++i) ASSERT_TRUE(rec.offer_frame(state(i), 1'000'000'000 + i * 100'000'000LL));
+    for (int i = 0; i < 10; ++i)
+      ASSERT_TRUE(rec.offer_frame(state(i), 1'000'000'000 + i * 100'000'000LL));
     (void)rec.stop();
   }
   auto frames = record::load_telemetry(file);
@@ -247,8 +251,10 @@ TEST(GatewayRecordControl, OnlyOperatorsStartRecordingsAndReplayNeedsTheLease) {
   core.set_control_handler([&](const v1::Frame& f) {
     ++calls;
     v1::Frame r;
-    if (f.has_replay()) r.mutable_ok();
-    else r.mutable_record_status()->set_recording(true);
+    if (f.has_replay())
+      r.mutable_ok();
+    else
+      r.mutable_record_status()->set_recording(true);
     return r;
   });
   EXPECT_EQ(send("obs", start).error().code(), v1::Error::NOT_PERMITTED);

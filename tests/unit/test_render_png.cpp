@@ -26,7 +26,8 @@ TEST_F(RenderPng, WhatIsDrawnIsWhatADecoderReadsBack) {
   img.line(0, 0, 96, 60, {200, 10, 10}, 2);
   img.disc(40, 30, 9.5, {10, 120, 200});
   img.rect(80, 5, 90, 50, {60, 160, 60});
-  for (int x = 0; x < 97; ++x) img.set(x, 60, {static_cast<std::uint8_t>(x), 7, static_cast<std::uint8_t>(255 - x)});
+  for (int x = 0; x < 97; ++x)
+    img.set(x, 60, {static_cast<std::uint8_t>(x), 7, static_cast<std::uint8_t>(255 - x)});
   const auto file = dir_ / "a.png";
   ASSERT_TRUE(img.write_png(file).has_value());
 

@@ -33,7 +33,8 @@ TEST(RtSetup, BestEffortNeverFailsAndReportsKernel) {
   // Either it is a PREEMPT_RT kernel, or a warning says it is not and how to fix it.
   if (!rep->preempt_rt) {
     bool warned = false;
-    for (const auto& w : rep->warnings) warned = warned || w.find("PREEMPT_RT") != std::string::npos;
+    for (const auto& w : rep->warnings)
+      warned = warned || w.find("PREEMPT_RT") != std::string::npos;
     EXPECT_TRUE(warned);
   }
 }

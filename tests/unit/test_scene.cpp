@@ -57,7 +57,8 @@ TEST(Scene, BadFilesNameFileAndField) {
                "obstacles[0].xyz");
   expect_error("radius",
                "obstacles:\n  - {shape: sphere, xyz: [0, 0, 1], radius: 0.1}\n"
-               "  - {shape: capsule, xyz: [0, 0, 1], radius: -0.1, length: 0.2}\n" + goals,
+               "  - {shape: capsule, xyz: [0, 0, 1], radius: -0.1, length: 0.2}\n" +
+                   goals,
                "obstacles[1].radius");
   expect_error("box", "obstacles:\n  - {shape: box, xyz: [0, 0, 1], size: [0.1, 0, 0.1]}\n" + goals,
                "obstacles[0].size");
@@ -68,12 +69,13 @@ TEST(Scene, BadFilesNameFileAndField) {
 }
 
 TEST(Scene, MeshAndOctomapObstaclesLoad) {
-  const auto f = write("geom",
-                       "obstacles:\n"
-                       "  - {shape: mesh, xyz: [0.5, 0, 0.3], vertices: [[0,0,0],[0.1,0,0],[0,0.1,0],[0,0,0.1]],\n"
-                       "     triangles: [[0,1,2],[0,1,3],[0,2,3],[1,2,3]]}\n"
-                       "  - {shape: octomap, resolution: 0.05, points: [[0.6, 0.2, 0.2], [0.6, 0.25, 0.2]]}\n"
-                       "goals:\n  - {t: 0, offset: [0.1, 0, 0]}\n");
+  const auto f = write(
+      "geom",
+      "obstacles:\n"
+      "  - {shape: mesh, xyz: [0.5, 0, 0.3], vertices: [[0,0,0],[0.1,0,0],[0,0.1,0],[0,0,0.1]],\n"
+      "     triangles: [[0,1,2],[0,1,3],[0,2,3],[1,2,3]]}\n"
+      "  - {shape: octomap, resolution: 0.05, points: [[0.6, 0.2, 0.2], [0.6, 0.25, 0.2]]}\n"
+      "goals:\n  - {t: 0, offset: [0.1, 0, 0]}\n");
   auto robot = jaco();
   auto s = load_scene(f, robot);
   ASSERT_TRUE(s.has_value()) << s.error().message;

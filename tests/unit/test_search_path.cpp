@@ -4,11 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
-#include <unistd.h>
 
 namespace sai::config {
 namespace {
@@ -55,7 +55,8 @@ TEST_F(SearchPathTest, TestBinaryRunsFromTheBuildTreeAndSeesTheSourceConfig) {
 TEST_F(SearchPathTest, EnvFolderComesFirstFileByFile) {
   const fs::path mine = write("a/robots/jaco2.yaml", "name: mine\n");
   write("b/robots/extra.yaml", "name: extra\n");
-  const std::string env = (tmp_ / "a").string() + ":" + (tmp_ / "missing").string() + ":" + (tmp_ / "b").string();
+  const std::string env =
+      (tmp_ / "a").string() + ":" + (tmp_ / "missing").string() + ":" + (tmp_ / "b").string();
   ::setenv("SAI_CONFIG_PATH", env.c_str(), 1);
   auto p = resolve_config("robots", "jaco2");
   ASSERT_TRUE(p.has_value()) << p.error().message;

@@ -86,7 +86,8 @@ TEST(ServoLoop, StepDoesNotAllocateOver100kCycles) {
       if (i % 10 == 0) {
         sp.stamp_ns = now;
         sp.seq = static_cast<std::uint64_t>(i);
-        for (int j = 0; j < 7; ++j) sp.velocity[static_cast<std::size_t>(j)] = 0.3 * std::sin(i * 1e-3 + j);
+        for (int j = 0; j < 7; ++j)
+          sp.velocity[static_cast<std::size_t>(j)] = 0.3 * std::sin(i * 1e-3 + j);
         loop.submit_setpoint(sp);
       }
       if (i == 50000) loop.post_event(EventType::kEstop);
@@ -127,7 +128,8 @@ TEST(ServoLoop, StepDoesNotAllocateOnTheSimHalThroughNaNAndAFaultWithItsDump) {
       if (i % 10 == 0) {
         sp.stamp_ns = now;
         sp.seq = static_cast<std::uint64_t>(i + 1);
-        for (int j = 0; j < 7; ++j) sp.velocity[static_cast<std::size_t>(j)] = 0.2 * std::sin(i * 1e-3 + j);
+        for (int j = 0; j < 7; ++j)
+          sp.velocity[static_cast<std::size_t>(j)] = 0.2 * std::sin(i * 1e-3 + j);
         if (i % 1000 == 500) sp.velocity[3] = std::numeric_limits<double>::quiet_NaN();
         loop.submit_setpoint(sp);
       }
@@ -162,7 +164,8 @@ TEST(ServoLoop, StepDoesNotAllocateOnTheSimHalThroughNaNAndAFaultWithItsDump) {
   }
   std::filesystem::remove(file);
   EXPECT_EQ(lines, 1 + 2000);  // header + the full ring: more than 2000 cycles ran before it
-  EXPECT_NE(last.find(reason), std::string::npos) << "last record: " << last << ", reason " << reason;
+  EXPECT_NE(last.find(reason), std::string::npos)
+      << "last record: " << last << ", reason " << reason;
 
   // Mock HAL: a NaN in the measured state faults the arm, also without allocating.
   hal::MockArm mock(7, 0, [&] { return now; });

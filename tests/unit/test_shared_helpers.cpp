@@ -13,8 +13,8 @@
 
 #include "host/skill/demo_io.hpp"
 #include "shared/cli/cli.hpp"
-#include "shared/io/demo_csv.hpp"
 #include "shared/config/yaml_util.hpp"
+#include "shared/io/demo_csv.hpp"
 #include "shared/realtime/latency_histogram.hpp"
 #include "shared/stats/percentile.hpp"
 #include "support/temp_dir.hpp"
@@ -76,7 +76,8 @@ TEST(Cli, UnknownOptionsAndBadNumbersAreErrors) {
   EXPECT_EQ(rate, 10.0);
   testing::internal::CaptureStderr();
   EXPECT_EQ(parse(app, {"--rat", "10"}), 2);
-  EXPECT_NE(testing::internal::GetCapturedStderr().find("unknown option '--rat'"), std::string::npos);
+  EXPECT_NE(testing::internal::GetCapturedStderr().find("unknown option '--rat'"),
+            std::string::npos);
   for (const char* bad : {"nan", "inf", "-inf", "abc", "1e400", "0.5", "101", ""}) {
     CLI::App a{"test", "prog"};
     a.add_option("--rate", rate)->check(cli::in_range(1.0, 100.0));
@@ -129,11 +130,13 @@ TEST(ConfigValidators, PositiveAndInRangeNameFileFieldAndValue) {
   ASSERT_TRUE(n.has_value());
   auto r = n->get_positive("rate", 1.0);
   ASSERT_FALSE(r.has_value());
-  EXPECT_NE(r.error().message.find("cfg.yaml: rate: expected a number > 0, got -5"), std::string::npos)
+  EXPECT_NE(r.error().message.find("cfg.yaml: rate: expected a number > 0, got -5"),
+            std::string::npos)
       << r.error().message;
   auto q = n->get_in_range("ratio", 0.5, 0.0, 1.0);
   ASSERT_FALSE(q.has_value());
-  EXPECT_NE(q.error().message.find("ratio: expected a number in [0, 1], got 1.5"), std::string::npos)
+  EXPECT_NE(q.error().message.find("ratio: expected a number in [0, 1], got 1.5"),
+            std::string::npos)
       << q.error().message;
   EXPECT_EQ(n->get_positive("ok", 1.0).value_or(-1), 2.0);
   EXPECT_EQ(n->get_positive("absent", 3.0).value_or(-1), 3.0);
@@ -190,13 +193,15 @@ TEST_F(DemoCsv, BadFilesNameFileLineAndText) {
   std::ofstream(f) << "demo,t,x,y,z\n0,0,1,2,3\n0,1,nan,2,3\n";
   auto r = io::read_demo_csv(f);
   ASSERT_FALSE(r.has_value());
-  EXPECT_NE(r.error().message.find("bad.csv: line 3: expected finite numbers in demo,t,x,y,z, got '0,1,nan,2,3'"),
+  EXPECT_NE(r.error().message.find(
+                "bad.csv: line 3: expected finite numbers in demo,t,x,y,z, got '0,1,nan,2,3'"),
             std::string::npos)
       << r.error().message;
   std::ofstream(f) << "demo,t,x\n0,0,1\n";
   r = io::read_demo_csv(f);
   ASSERT_FALSE(r.has_value());
-  EXPECT_NE(r.error().message.find("lacks one of demo,t,x,y"), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("lacks one of demo,t,x,y"), std::string::npos)
+      << r.error().message;
   std::ofstream(f) << "demo,t,x,y\n0,0,1,2abc\n";
   EXPECT_FALSE(io::read_demo_csv(f).has_value());  // trailing text is not a number
   EXPECT_EQ(io::read_demo_csv(dir_ / "none.csv").error().code, ErrorCode::kNotFound);

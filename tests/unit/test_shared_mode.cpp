@@ -229,7 +229,8 @@ TEST_F(SharedModeTest, DropoutKeepsDrawingTheLetterAndHandsBackSmoothly) {
     const Eigen::Vector3d& g = goals_[k].p;
     ASSERT_TRUE(g.allFinite());
     EXPECT_NEAR(g.x(), origin_.x(), 1e-9);
-    const Eigen::VectorXd s = Eigen::Vector2d((g.y() - origin_.y()) / 0.01, (g.z() - origin_.z()) / 0.01);
+    const Eigen::VectorXd s =
+        Eigen::Vector2d((g.y() - origin_.y()) / 0.01, (g.z() - origin_.z()) / 0.01);
     const double d = sk::distance_to_polyline(s, path);
     worst = std::max(worst, d);
     mean += d;
@@ -237,7 +238,8 @@ TEST_F(SharedModeTest, DropoutKeepsDrawingTheLetterAndHandsBackSmoothly) {
     if (k > goals_before_drop) travel += (g - goals_[k - 1].p).norm();
   }
   // Goal steps from the switch through the hand-back: at most Delta_d (0.6 cm) plus a margin.
-  for (std::size_t k = goals_before_drop + 1; k < std::min(goals_.size(), goals_at_reconnect + 15); ++k) {
+  for (std::size_t k = goals_before_drop + 1; k < std::min(goals_.size(), goals_at_reconnect + 15);
+       ++k) {
     step_max = std::max(step_max, (goals_[k].p - goals_[k - 1].p).norm());
   }
   EXPECT_GT(travel, 0.05) << "the robot must keep drawing during the dropout";
@@ -368,15 +370,14 @@ TEST(SharedMode, MissingOrBrokenModelsGiveClearErrors) {
   auto r = host::SharedMode::create(so);
   ASSERT_FALSE(r.has_value());
   EXPECT_NE(r.error().message.find("/nonexistent/skills"), std::string::npos);
-  const auto empty = std::filesystem::temp_directory_path() / ("sai-empty-" + std::to_string(::getpid()));
+  const auto empty =
+      std::filesystem::temp_directory_path() / ("sai-empty-" + std::to_string(::getpid()));
   std::filesystem::create_directories(empty);
   so.models_dir = empty;
   r = host::SharedMode::create(so);
   ASSERT_FALSE(r.has_value());
   EXPECT_NE(r.error().message.find(empty.string()), std::string::npos) << r.error().message;
-  {
-    std::ofstream(empty / "X.hsmm.yaml") << "name: X\nstates: [1, 2\n";
-  }
+  { std::ofstream(empty / "X.hsmm.yaml") << "name: X\nstates: [1, 2\n"; }
   r = host::SharedMode::create(so);
   ASSERT_FALSE(r.has_value());
   EXPECT_NE(r.error().message.find("X.hsmm.yaml"), std::string::npos) << r.error().message;

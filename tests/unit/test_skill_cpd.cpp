@@ -43,7 +43,8 @@ TEST(Resample, ConsecutivePointsAreExactlyDeltaDApart) {
 TEST(RegisterSkill, TransformedCopyIsRegisteredAndTheSwitchIsOneStep) {
   const Trajectory skill = curve(300);  // dense reproduction in the learned frame
   const Eigen::Matrix2d r = Eigen::Rotation2Dd(0.4).toRotationMatrix();
-  const Trajectory op_dense = ((1.2 * skill * r.transpose()).rowwise() + Eigen::RowVector2d(10, -3));
+  const Trajectory op_dense =
+      ((1.2 * skill * r.transpose()).rowwise() + Eigen::RowVector2d(10, -3));
   const Trajectory op = resample_by_distance(op_dense, 0.6);
   const int td = static_cast<int>(0.4 * op.rows());
   SkillCpdParams p = default_skill_config().params;
@@ -51,7 +52,9 @@ TEST(RegisterSkill, TransformedCopyIsRegisteredAndTheSwitchIsOneStep) {
   auto reg = register_skill(op.topRows(td + 1), skill, 0.4, p);
   ASSERT_TRUE(reg.has_value()) << reg.error().message;
   // A prefix registered onto a prefix: the unmatched ends bias the scale by a few per cent.
-  EXPECT_NEAR(reg->rigid.scale, 1.2, 0.06) << "scale " << reg->rigid.scale << " iterations " << reg->rigid.iterations << " stop " << to_string(reg->rigid.stop) << " E " << reg->rigid_error << " nonrigid " << reg->non_rigid;
+  EXPECT_NEAR(reg->rigid.scale, 1.2, 0.06)
+      << "scale " << reg->rigid.scale << " iterations " << reg->rigid.iterations << " stop "
+      << to_string(reg->rigid.stop) << " E " << reg->rigid_error << " nonrigid " << reg->non_rigid;
   EXPECT_LT(reg->rigid_error, 0.1);
   // First goal exactly Delta_d from the robot, then on the operator's future path.
   EXPECT_NEAR((reg->refined.row(0) - op.row(td)).norm(), 0.6, 1e-9);

@@ -23,7 +23,8 @@ std::vector<TrajectorySample> path() {
 }
 
 v1::Frame state(double x, double y, std::optional<std::array<double, 3>> goal = std::nullopt,
-                std::uint64_t goal_seq = 0, std::uint64_t sample_ns = 0, std::uint64_t received_ns = 0) {
+                std::uint64_t goal_seq = 0, std::uint64_t sample_ns = 0,
+                std::uint64_t received_ns = 0) {
   v1::Frame f;
   auto* a = f.mutable_robot_state()->add_arms();
   a->set_arm("arm");
@@ -67,7 +68,7 @@ TEST(StreamMetrics, TrackingErrorOnlyWhileStreaming) {
   EXPECT_NEAR(r.path_error_max_m, 0.04, 1e-12);
   EXPECT_NEAR(r.path_error_rms_m, std::sqrt((0.03 * 0.03 + 0.04 * 0.04) / 2), 1e-12);
   EXPECT_NEAR(r.lag_m.p50, 0.03, 1e-12);  // nearest rank of {0.03, 0.04}
-  EXPECT_EQ(r.drop_travel_m, 0.0);  // no dropout window
+  EXPECT_EQ(r.drop_travel_m, 0.0);        // no dropout window
 }
 
 TEST(StreamMetrics, DeliveryCountsEachGoalSequenceOnce) {

@@ -74,10 +74,10 @@ TEST(Gae, MatchesAHandComputedSequence) {
   const std::vector<std::uint8_t> d{0, 1, 0, 0};
   std::vector<float> adv, ret;
   train::compute_gae(4, 1, r, v, d, 0.9, 0.8, adv, ret);
-  const double d3 = -1.0 + 0.9 * 0.4 - 0.3;              // -0.94
-  const double d2 = 0.5 + 0.9 * 0.3 - 0.2;               // 0.57
-  const double d1 = 2.0 - 1.0;                            // terminal: 1.0
-  const double d0 = 1.0 + 0.9 * 1.0 - 0.5;               // 1.4
+  const double d3 = -1.0 + 0.9 * 0.4 - 0.3;  // -0.94
+  const double d2 = 0.5 + 0.9 * 0.3 - 0.2;   // 0.57
+  const double d1 = 2.0 - 1.0;               // terminal: 1.0
+  const double d0 = 1.0 + 0.9 * 1.0 - 0.5;   // 1.4
   const double a3 = d3, a2 = d2 + 0.72 * a3, a1 = d1, a0 = d0 + 0.72 * a1;
   EXPECT_NEAR(adv[3], a3, 1e-6);
   EXPECT_NEAR(adv[2], a2, 1e-6);

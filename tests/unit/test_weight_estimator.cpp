@@ -10,8 +10,8 @@
 #include <numbers>
 #include <vector>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "rt/ft/ft_pipeline.hpp"
 #include "rt/ft/weight_estimator.hpp"
@@ -100,9 +100,9 @@ struct Wrist {
 };
 
 struct Errors {
-  double hold_max_g = 0.0;    // |error| in the holds, 1.5 s after each change
+  double hold_max_g = 0.0;  // |error| in the holds, 1.5 s after each change
   double hold_rms_g = 0.0;
-  double ramp_max_g = 0.0;    // |error| on the ramp (the 1 Hz filter's lag included)
+  double ramp_max_g = 0.0;      // |error| on the ramp (the 1 Hz filter's lag included)
   double flow_ramp_mean = 0.0;  // mean flow on the second half of the ramp (truth -25 g/s)
   double flow_hold_max = 0.0;   // |flow| in the last hold
 };
@@ -117,10 +117,14 @@ Errors run_sequence(Wrist& w, const std::vector<double>& q) {
     const double t = k * 0.01;
     double truth, since_change;
     bool ramp = false;
-    if (t < 2.0) truth = 0.0, since_change = t + 10.0;
-    else if (t < 5.0) truth = 250.0, since_change = t - 2.0;
-    else if (t < 11.0) truth = 250.0 - 25.0 * (t - 5.0), since_change = t - 5.0, ramp = true;
-    else truth = 100.0, since_change = t - 11.0;
+    if (t < 2.0)
+      truth = 0.0, since_change = t + 10.0;
+    else if (t < 5.0)
+      truth = 250.0, since_change = t - 2.0;
+    else if (t < 11.0)
+      truth = 250.0 - 25.0 * (t - 5.0), since_change = t - 5.0, ramp = true;
+    else
+      truth = 100.0, since_change = t - 11.0;
     const WeightEstimate& est = w.sample(q, truth);
     const double err = est.held_g - truth;
     if (ramp && since_change > 1.5) {
@@ -180,7 +184,7 @@ TEST(WeightEstimator, TiltingUnderConstantLoadIsNoMassChange) {
 TEST(WeightEstimator, TareZeroesTheHeldMassAndKeepsTracking) {
   Wrist w;
   const auto q = w.tilted(45.0 * kDeg);
-  EXPECT_FALSE(w.pipeline->tare());  // no sample yet
+  EXPECT_FALSE(w.pipeline->tare());                  // no sample yet
   for (int k = 0; k < 300; ++k) w.sample(q, 120.0);  // an empty cup of 120 g
   ASSERT_TRUE(w.pipeline->tare());
   EXPECT_DOUBLE_EQ(w.pipeline->weight().held_g, 0.0);
@@ -224,7 +228,8 @@ TEST(WeightEstimator, ServoLoopPublishesAndTaresWithoutAllocating) {
   std::int64_t now = 1'000'000'000;
   sim::SimArm arm(model.arms[0], sim::SimArmParams{}, [&] { return now; });
   arm.set_position(model.arms[0].home);
-  sim::SimFtSensor ft(arm, model.arms[0], *model.ft_sensor, sim::SimFtParams{}, [&] { return now; });
+  sim::SimFtSensor ft(arm, model.arms[0], *model.ft_sensor, sim::SimFtParams{},
+                      [&] { return now; });
   FtCalibration cal;
   cal.mass_kg = ft.params().mass_kg;
   cal.com_m = ft.params().com_m;

@@ -83,13 +83,14 @@ Result<std::unique_ptr<Client>> Client::connect(const ClientOptions& options) {
   hello.mutable_hello()->set_role(options.role);
   auto r = c->request(hello);
   if (!r) {
-    return make_error(r.error().code, r.error().message +
-                                          (options.insecure ? ""
-                                                            : " (with CURVE on, an unknown or wrong "
-                                                              "key looks like this: check that "
-                                                              "your .pub is in the server's "
-                                                              "clients/operators/ or "
-                                                              "clients/observers/ folder)"));
+    return make_error(
+        r.error().code,
+        r.error().message + (options.insecure ? ""
+                                              : " (with CURVE on, an unknown or wrong "
+                                                "key looks like this: check that "
+                                                "your .pub is in the server's "
+                                                "clients/operators/ or "
+                                                "clients/observers/ folder)"));
   }
   if (r->has_error()) return make_error(ErrorCode::kInvalidArgument, describe(r->error()));
   if (!r->has_welcome()) return make_error(ErrorCode::kParse, "hello: expected a Welcome reply");
@@ -135,7 +136,8 @@ Result<v1::Frame> Client::wait_reply(int timeout_ms) {
     if (impl_->dealer.recv(m, zmq::recv_flags::dontwait)) {
       if (outstanding_ > 0) --outstanding_;
       auto f = proto::decode(m.data(), m.size());
-      if (!f) return make_error(ErrorCode::kParse, "bad reply from sai-host: " + f.error().message());
+      if (!f)
+        return make_error(ErrorCode::kParse, "bad reply from sai-host: " + f.error().message());
       return *f;
     }
     const std::int64_t left = (end - realtime::monotonic_ns()) / 1000000;
@@ -199,7 +201,8 @@ Result<void> Client::simple(v1::Frame f) {
   const std::string what = proto::body_name(f);
   auto r = request(std::move(f));
   if (!r) return std::unexpected(r.error());
-  if (r->has_error()) return make_error(ErrorCode::kInvalidArgument, what + ": " + describe(r->error()));
+  if (r->has_error())
+    return make_error(ErrorCode::kInvalidArgument, what + ": " + describe(r->error()));
   return {};
 }
 
@@ -252,7 +255,8 @@ std::optional<v1::RobotState> Client::latest_state(int timeout_ms) {
   std::optional<v1::RobotState> out;
   const std::int64_t end = realtime::monotonic_ns() + std::int64_t{timeout_ms} * 1000000;
   while (true) {
-    const int left = static_cast<int>(std::max<std::int64_t>(0, (end - realtime::monotonic_ns()) / 1000000));
+    const int left =
+        static_cast<int>(std::max<std::int64_t>(0, (end - realtime::monotonic_ns()) / 1000000));
     auto f = next_telemetry(out ? 0 : left);
     if (!f) return out;
     if (f->has_robot_state()) out = f->robot_state();

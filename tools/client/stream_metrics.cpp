@@ -17,8 +17,10 @@ StreamMetrics::StreamMetrics(std::string arm, std::vector<TrajectorySample> path
     : arm_(std::move(arm)), path_(std::move(path)), drop_t0_(drop_start_s), drop_t1_(drop_end_s) {}
 
 void StreamMetrics::observe(const v1::Frame& frame, double tt) {
-  if (frame.has_skill_status()) observe_skill(frame.skill_status(), tt);
-  else if (frame.has_robot_state()) observe_state(frame.robot_state(), tt);
+  if (frame.has_skill_status())
+    observe_skill(frame.skill_status(), tt);
+  else if (frame.has_robot_state())
+    observe_state(frame.robot_state(), tt);
 }
 
 void StreamMetrics::observe_skill(const v1::SkillStatus& ss, double tt) {
@@ -62,7 +64,8 @@ void StreamMetrics::observe_state(const v1::RobotState& rs, double tt) {
       r_.drop_goal_path_error_max_m =
           std::max(r_.drop_goal_path_error_max_m, distance_to_path(path_, *goal));
     }
-    if (around && last_goal_) r_.goal_step_max_m = std::max(r_.goal_step_max_m, dist(*goal, *last_goal_));
+    if (around && last_goal_)
+      r_.goal_step_max_m = std::max(r_.goal_step_max_m, dist(*goal, *last_goal_));
     last_goal_ = goal;
   }
   if (streaming_) {
@@ -84,7 +87,8 @@ StreamReport StreamMetrics::report() const {
     sq += e * e;
     r.path_error_max_m = std::max(r.path_error_max_m, e);
   }
-  r.path_error_rms_m = path_err_.empty() ? 0.0 : std::sqrt(sq / static_cast<double>(path_err_.size()));
+  r.path_error_rms_m =
+      path_err_.empty() ? 0.0 : std::sqrt(sq / static_cast<double>(path_err_.size()));
   r.lag_m = stats::summarize(lag_err_);
   r.delivery_us = stats::summarize(deliver_us_);
   return r;

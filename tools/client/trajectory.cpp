@@ -28,16 +28,17 @@ Result<std::vector<TrajectorySample>> load_letter(const std::filesystem::path& f
   const int a0 = map.plane.size() == 2 ? axis(map.plane[0]) : -1;
   const int a1 = map.plane.size() == 2 ? axis(map.plane[1]) : -1;
   if (a0 < 0 || a1 < 0 || a0 == a1) {
-    return make_error(ErrorCode::kInvalidArgument, "--plane '" + map.plane + "': use xy, xz, yz, yx, zx or zy");
+    return make_error(ErrorCode::kInvalidArgument,
+                      "--plane '" + map.plane + "': use xy, xz, yz, yx, zx or zy");
   }
   auto csv = io::read_demo_csv(file);  // the one letters2d reader (shared/io/demo_csv.hpp)
   if (!csv) return std::unexpected(csv.error());
   const auto it = csv->demos.find(demo);
   if (it == csv->demos.end()) {
-    return make_error(ErrorCode::kNotFound,
-                      file.string() + ": no samples for demo " + std::to_string(demo) +
-                          "; the file has demos " + std::to_string(csv->demos.begin()->first) + ".." +
-                          std::to_string(csv->demos.rbegin()->first));
+    return make_error(ErrorCode::kNotFound, file.string() + ": no samples for demo " +
+                                                std::to_string(demo) + "; the file has demos " +
+                                                std::to_string(csv->demos.begin()->first) + ".." +
+                                                std::to_string(csv->demos.rbegin()->first));
   }
   std::vector<TrajectorySample> out;
   for (const auto& d : it->second) {
@@ -68,8 +69,8 @@ Result<std::vector<TrajectorySample>> load_world_csv(const std::filesystem::path
       char* end = nullptr;
       const double d = std::strtod(cell.c_str(), &end);
       if (end == cell.c_str() || !std::isfinite(d)) {
-        return make_error(ErrorCode::kParse, file.string() + ":" + std::to_string(line_no) +
-                                                 ": '" + cell + "' is not a finite number");
+        return make_error(ErrorCode::kParse, file.string() + ":" + std::to_string(line_no) + ": '" +
+                                                 cell + "' is not a finite number");
       }
       v.push_back(d);
     }
@@ -111,8 +112,8 @@ std::vector<TrajectorySample> resample(const std::vector<TrajectorySample>& in, 
     TrajectorySample s;
     s.t = t;
     for (int i = 0; i < 3; ++i) {
-      s.position[static_cast<std::size_t>(i)] =
-          a.position[static_cast<std::size_t>(i)] * (1 - u) + b.position[static_cast<std::size_t>(i)] * u;
+      s.position[static_cast<std::size_t>(i)] = a.position[static_cast<std::size_t>(i)] * (1 - u) +
+                                                b.position[static_cast<std::size_t>(i)] * u;
     }
     out.push_back(s);
   }

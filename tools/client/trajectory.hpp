@@ -18,14 +18,14 @@ struct TrajectorySample {
 };
 
 struct PlaneMapping {
-  std::string plane = "yz";                // letter x,y -> these two world axes
-  std::array<double, 3> center{};          // world point of the letter origin
-  double scale = 0.01;                     // m per letter unit (1 unit = 1 cm)
+  std::string plane = "yz";        // letter x,y -> these two world axes
+  std::array<double, 3> center{};  // world point of the letter origin
+  double scale = 0.01;             // m per letter unit (1 unit = 1 cm)
 };
 
 // Letter CSV: demo `demo` (0-based) of the file, mapped by `map`. Generic CSV: as written.
-Result<std::vector<TrajectorySample>> load_trajectory(const std::filesystem::path& file,
-                                                      int demo, const PlaneMapping& map);
+Result<std::vector<TrajectorySample>> load_trajectory(const std::filesystem::path& file, int demo,
+                                                      const PlaneMapping& map);
 // True when the file is in the letters2d format (a header with demo,t,x,y; read by
 // shared/io/demo_csv.hpp, the reader sai-skills uses too).
 bool is_letter_file(const std::filesystem::path& file);

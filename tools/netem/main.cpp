@@ -68,11 +68,13 @@ int main(int argc, char** argv) {
       {"telemetry-", {&o.telemetry}}};
   const std::vector<std::pair<std::string, std::string>> knobs{
       {"delay", "one-way delay of every message, ms (default 0)"},
-      {"jitter", "latency uniform in [delay - jitter, delay + jitter], ms (default 0); a jitter "
-                 "larger than the gap between two messages reorders them"},
+      {"jitter",
+       "latency uniform in [delay - jitter, delay + jitter], ms (default 0); a jitter "
+       "larger than the gap between two messages reorders them"},
       {"loss", "probability a message is dropped: 0..1 or N% (default 0)"},
-      {"reorder", "probability a message skips the delay and overtakes the queued ones, as Linux "
-                  "netem's reorder (default 0)"}};
+      {"reorder",
+       "probability a message skips the delay and overtakes the queued ones, as Linux "
+       "netem's reorder (default 0)"}};
   for (const auto& [prefix, targets] : dirs) {
     for (const auto& [knob, what] : knobs) {
       const std::string flag = "--" + prefix + knob;
@@ -86,11 +88,16 @@ int main(int argc, char** argv) {
               return;
             }
             for (auto* c : into) {
-              if (which == "delay") c->delay_ms = *d;
-              else if (which == "jitter") c->jitter_ms = *d;
-              else if (which == "loss") c->loss = *d;
-              else c->reorder = *d;
-              if (auto ok = validate(*c); !ok && bad.empty()) bad = flag + ": " + ok.error().message;
+              if (which == "delay")
+                c->delay_ms = *d;
+              else if (which == "jitter")
+                c->jitter_ms = *d;
+              else if (which == "loss")
+                c->loss = *d;
+              else
+                c->reorder = *d;
+              if (auto ok = validate(*c); !ok && bad.empty())
+                bad = flag + ": " + ok.error().message;
             }
           },
           prefix.empty() ? what : "the same, " + prefix.substr(0, prefix.size() - 1) + "s only");
