@@ -30,6 +30,12 @@ struct ArmBackendConfig {
   std::map<std::string, std::string> options;
 };
 
+// The simulated liquid's ground truth (sim backend with --liquid), grams.
+struct SimLiquidTruth {
+  double receiver_g = 0.0;
+  double spilled_g = 0.0;
+};
+
 // The hardware of one arm: the arm, and the wrist F/T sensor when the backend provides one.
 struct ArmBackend {
   std::unique_ptr<Arm> arm;
@@ -42,6 +48,9 @@ struct ArmBackend {
   // A simulated part that runs in its own thread (the sim backend's liquid, --liquid): its
   // simulated seconds per wall second. Empty for backends without one. Any thread, lock-free.
   std::function<double()> liquid_realtime_factor;
+  // Its ground truth (simulation only): grams in the receiving container and grams spilled
+  // (ArmState.twin_poured_g / twin_spilled_g). Empty for backends without one. Any thread.
+  std::function<SimLiquidTruth()> liquid_truth;
 };
 
 using ArmFactory = std::function<Result<ArmBackend>(const ArmBackendConfig&)>;

@@ -155,7 +155,10 @@ Step<Args> parse_args(int argc, char** argv) {
             "liquid (liquids/NAME.yaml), simulated by RRS-PL in its own thread "
             "(docs/liquids.md \"The twin pours\"); a receiving bowl on the table"},
            {"container", "the held container (containers/NAME.yaml; default cup)"},
-           {"fill-g", "liquid in it at start (default 250 g)"}}) {
+           {"fill-g", "liquid in it at start (default 250 g)"},
+           {"liquid-model",
+            "the twin's liquid model: pbf (RRS-PL particles, default) or rom (the reduced-order "
+            "pour model sim/pour/rom.*, real time on any machine)"}}) {
     app.add_option_function<std::string>(
         "--" + name, [&a, key = name](const std::string& v) { a.sim_options[key] = v; }, what);
   }
@@ -365,7 +368,8 @@ struct ArmRig {
   std::uint64_t dumped = 0;                                 // faults dumped so far
   std::unique_ptr<hal::fault::FaultTrigger> fault_trigger;  // with --inject for this arm
   std::vector<hal::fault::FaultSpec> faults;
-  std::function<double()> liquid_realtime_factor;  // sim --liquid: the held liquid's
+  std::function<double()> liquid_realtime_factor;     // sim --liquid: the held liquid's
+  std::function<hal::SimLiquidTruth()> liquid_truth;  // sim --liquid: its ground truth
 };
 
 // Step 4: per arm, the HAL backend (behind the fault injector with --inject), the F/T pipeline,
@@ -391,6 +395,7 @@ Step<std::vector<ArmRig>> build_arms(const Args& args, const Config& c) {
     rig.arm = std::move(backend->arm);
     rig.ft = std::move(backend->ft);
     rig.liquid_realtime_factor = std::move(backend->liquid_realtime_factor);
+    rig.liquid_truth = std::move(backend->liquid_truth);
     const bool has_ft =
         rig.ft != nullptr && model.ft_sensor && model.ft_sensor->arm == static_cast<int>(i);
     for (const auto& spec : args.inject) {
@@ -589,6 +594,7 @@ Step<void> start_threads(const Args& args, const Config& c, std::vector<ArmRig>&
   co.workspace = box;
   co.robot_name = model.name;
   for (auto& rig : rigs) co.liquid_realtime_factor.push_back(rig.liquid_realtime_factor);
+  for (auto& rig : rigs) co.liquid_truth.push_back(rig.liquid_truth);
   co.state_rate_hz = args.state_rate;
   co.host_timeout_ms = args.host_timeout_ms.value_or(2.5 * model.servo.staleness_ms);
   t.comms = std::make_unique<rt::CommsThread>(std::move(carms), t.servo.get(), co);

@@ -597,6 +597,11 @@ void CommsThread::serve() {
         if (i < options_.liquid_realtime_factor.size() && options_.liquid_realtime_factor[i]) {
           a->set_liquid_realtime_factor(options_.liquid_realtime_factor[i]());
         }
+        if (i < options_.liquid_truth.size() && options_.liquid_truth[i]) {
+          const hal::SimLiquidTruth truth = options_.liquid_truth[i]();
+          a->set_twin_poured_g(truth.receiver_g);
+          a->set_twin_spilled_g(truth.spilled_g);
+        }
         a->set_cycle(sn.cycle);
         a->set_servo_stamp_ns(static_cast<std::uint64_t>(sn.stamp_ns));
         a->set_applied_seq(ac.applied_seq);

@@ -34,6 +34,7 @@
 #include <thread>
 #include <vector>
 
+#include "hal/registry.hpp"
 #include "proto/command_checks.hpp"
 #include "rt/plan/planner_thread.hpp"
 #include "rt/servo/servo_loop.hpp"
@@ -64,6 +65,9 @@ struct CommsOptions {
   // factor (hal::ArmBackend::liquid_realtime_factor) for ArmState.liquid_realtime_factor.
   // Called from the comms thread only.
   std::vector<std::function<double()>> liquid_realtime_factor;
+  // Per arm, the simulated liquid's ground truth (hal::ArmBackend::liquid_truth) for
+  // ArmState.twin_poured_g / twin_spilled_g (unset on real HALs). Comms thread only.
+  std::vector<std::function<hal::SimLiquidTruth()>> liquid_truth;
 };
 
 struct CommsStats {

@@ -63,6 +63,8 @@ Result<std::unique_ptr<LiquidTwin>> LiquidTwin::create(const LiquidTwinConfig& c
   t->cup_in_ee_ = ee.inverse() * cup;
   t->receiver_pose_.translation() = cup.translation() + config.receiver_ahead * ahead;
   t->receiver_pose_.translation().z() = config.solver.table_z;
+  t->pour_frame_.linear() = cup.linear();
+  t->pour_frame_.translation() = t->receiver_pose_.translation();
   const double cup_bottom = cup.translation().z() - c.bottom_thickness;
   const double receiver_top = config.solver.table_z + config.receiver.depth + 0.01;
   if (cup_bottom < receiver_top) {
@@ -72,6 +74,13 @@ Result<std::unique_ptr<LiquidTwin>> LiquidTwin::create(const LiquidTwinConfig& c
                           " m): use a robot whose home holds the hand higher");
   }
 
+  t->feed_.position = q;
+  t->feed_.stamp_ns = 0;
+  if (config.model == LiquidModel::kRom) {
+    if (auto r = t->create_rom(cup); !r) return std::unexpected(r.error());
+    return t;
+  }
+  t->dt_ = config.solver.substep_s;
   t->cup_shape_ = std::make_unique<liquid::ContainerShape>(config.container);
   t->receiver_shape_ = std::make_unique<liquid::ContainerShape>(config.receiver);
   t->solver_ = std::make_unique<liquid::PbfSolver>(config.solver, config.liquid);
@@ -89,8 +98,6 @@ Result<std::unique_ptr<LiquidTwin>> LiquidTwin::create(const LiquidTwinConfig& c
   t->v_before_.assign(pts->size(), liquid::Vec3f{});
   t->per_update_ =
       std::max(1, static_cast<int>(std::lround(config.sensor_period_s / config.solver.substep_s)));
-  t->feed_.position = q;
-  t->feed_.stamp_ns = 0;
   t->source_g_.store(static_cast<double>(pts->size()) * t->particle_g_);
   return t;
 }
@@ -176,7 +183,67 @@ void LiquidTwin::substep_and_measure() {
   averaged_ = 0;
 }
 
-void LiquidTwin::step_once() { substep_and_measure(); }
+Result<void> LiquidTwin::create_rom(const Eigen::Isometry3d& cup) {
+  sim::pour::SceneConfig sc;
+  sc.solver = config_.solver;
+  sc.source = config_.container;
+  sc.receiver = config_.receiver;
+  sc.fill_ml = config_.fill_g / (config_.liquid.density * 1e-3);
+  sc.particles = 0;
+  sc.grasp_height = config_.grasp_height;
+  sc.seed = config_.seed;
+  sc.receiver_position = Eigen::Vector3d::Zero();  // the pour frame's origin
+  sc.pivot = pour_frame_.inverse() * (cup * Eigen::Vector3d(0.0, 0.0, config_.grasp_height));
+  auto plant = sim::pour::RomPlant::create(sc, config_.liquid, config_.rom);
+  if (!plant) {
+    return make_error(plant.error().code, "--liquid-model rom: " + plant.error().message);
+  }
+  rom_ = std::move(*plant);
+  dt_ = 1.0 / sc.sensor_rate_hz;
+  per_update_ = 1;
+  source_g_.store(rom_->masses().source_g);
+  return {};
+}
+
+// ROM substep: the cup's pose as the ROM's pivot and tilt in the pour frame, one ROM substep,
+// then the held load (container + the liquid still in it, at a quarter of the depth).
+void LiquidTwin::rom_substep() {
+  auto& jf = arm_.joint_feed();
+  if (jf.update()) feed_ = jf.read();
+  const std::span<const double> q(feed_.position.data(), static_cast<std::size_t>(arm_.dof()));
+  model_.chain.forward(q, fk_);
+  const Eigen::Isometry3d cup = fk_.ee * cup_in_ee_;
+  const Eigen::Isometry3d local = pour_frame_.inverse() * cup;
+  const Eigen::Vector3d axis = local.linear().col(2);
+  const double tilt = std::atan2(axis.x(), axis.z());
+  const Eigen::Vector3d pivot = local * Eigen::Vector3d(0.0, 0.0, config_.grasp_height);
+  rom_->advance(dt_, pivot, tilt);
+  const sim::pour::PlantMasses m = rom_->masses();
+  source_g_.store(m.source_g, std::memory_order_relaxed);
+  receiver_g_.store(m.receiver_g, std::memory_order_relaxed);
+  spilled_g_.store(m.spilled_g, std::memory_order_relaxed);
+  sim_time_.store(rom_->time(), std::memory_order_relaxed);
+  substeps_.fetch_add(1, std::memory_order_relaxed);
+  const Eigen::Vector3d g(0.0, 0.0, config_.solver.gravity);
+  const Eigen::Vector3d f_liq = m.source_g * 1e-3 * g;
+  const Eigen::Vector3d f_cup = config_.container.mass_kg * g;
+  const Eigen::Vector3d c_liq = cup * Eigen::Vector3d(0.0, 0.0, config_.container.depth / 4.0);
+  const Eigen::Vector3d c_cup = cup * Eigen::Vector3d(0.0, 0.0, config_.container.depth / 3.0);
+  const double wl = f_liq.norm(), wc = f_cup.norm();
+  const Eigen::Vector3d point =
+      wl + wc > 0.0 ? Eigen::Vector3d((wl * c_liq + wc * c_cup) / (wl + wc)) : c_cup;
+  const Eigen::Isometry3d sensor =
+      fk_.link[static_cast<std::size_t>(mount_.link)] * mount_.pose_in_link;
+  sensor_.set_held_load({f_liq + f_cup, sensor.inverse() * point});
+}
+
+void LiquidTwin::step_once() {
+  if (rom_) {
+    rom_substep();
+  } else {
+    substep_and_measure();
+  }
+}
 
 Result<void> LiquidTwin::start() {
   if (running_.load()) return {};
@@ -198,7 +265,7 @@ void LiquidTwin::stop() {
 
 void LiquidTwin::run() {
   using clock = std::chrono::steady_clock;
-  const double dt = config_.solver.substep_s;
+  const double dt = dt_;
   constexpr double kMaxBacklogS = 0.05;  // behind by more: drop the rest, keep following the arm
   auto t0 = clock::now();
   double sim = 0.0;
@@ -215,7 +282,7 @@ void LiquidTwin::run() {
       t0 += std::chrono::duration_cast<clock::duration>(
           std::chrono::duration<double>(wall - sim - kMaxBacklogS));
     }
-    substep_and_measure();
+    step_once();
     sim += dt;
     const auto after = clock::now();
     const double w = std::chrono::duration<double>(after - win_wall).count();

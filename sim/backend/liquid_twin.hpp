@@ -16,6 +16,12 @@
 //   particle in free fall weighs nothing), averaged over the substeps of one sensor period,
 //   acting at the contained liquid's centre of mass.
 // * Ground truth in grams (source, receiver, spilled) for tests and reports.
+// * `model = kRom` (sai-rt --liquid-model rom) replaces RRS-PL by the reduced-order pour model
+//   (sim/pour/rom.hpp, coefficients from config/train/rom.yaml) in the same thread, pacing and
+//   buffers, one ROM substep (10 ms) per sensor period: real time on any machine. The ROM sees
+//   the cup's pose as a pivot (the cup axis at grasp height) and a tilt towards the receiver in
+//   the vertical plane through the arm base and the cup (a sideways tilt is ignored); the wrist
+//   sensor sees the container plus the liquid left in it (no sloshing).
 // Promises: start()/stop() from one control thread; the accessors are lock-free from any thread.
 #pragma once
 
@@ -34,10 +40,15 @@
 #include "sim/liquid/container.hpp"
 #include "sim/liquid/liquid_profile.hpp"
 #include "sim/liquid/pbf_solver.hpp"
+#include "sim/pour/rom.hpp"
 
 namespace sai::sim {
 
+enum class LiquidModel { kPbf, kRom };
+
 struct LiquidTwinConfig {
+  LiquidModel model = LiquidModel::kPbf;
+  sim::pour::RomCoefficients rom;  // kRom: the liquid's fitted coefficients
   liquid::LiquidProfile liquid;
   liquid::ContainerSpec container;  // held (config/containers/cup.yaml)
   liquid::ContainerSpec receiver{"bowl", 0.09, 0.08, 0.003, 0.004, 0, 0, 0, 0, 0, 0, 0.2};
@@ -76,7 +87,8 @@ class LiquidTwin {
   double realtime_factor() const { return rtf_.load(std::memory_order_relaxed); }
   LiquidTruth truth() const;
   std::uint64_t substeps() const { return substeps_.load(std::memory_order_relaxed); }
-  std::size_t particles() const { return solver_->size(); }
+  std::size_t particles() const { return solver_ ? solver_->size() : 0; }
+  LiquidModel model() const { return config_.model; }
   double particle_g() const { return particle_g_; }
   // Container pose for joint positions q (world frame).
   Eigen::Isometry3d container_pose(std::span<const double> q) const;
@@ -88,6 +100,8 @@ class LiquidTwin {
              const robot::FtSensorModel& mount, SimFtSensor& sensor);
   void run();
   void substep_and_measure();
+  void rom_substep();
+  Result<void> create_rom(const Eigen::Isometry3d& cup);
 
   LiquidTwinConfig config_;
   const robot::ArmModel& model_;
@@ -96,6 +110,9 @@ class LiquidTwin {
   SimFtSensor& sensor_;
   std::unique_ptr<liquid::ContainerShape> cup_shape_, receiver_shape_;
   std::unique_ptr<liquid::PbfSolver> solver_;
+  std::unique_ptr<sim::pour::RomPlant> rom_;
+  Eigen::Isometry3d pour_frame_ = Eigen::Isometry3d::Identity();  // x: towards the receiver
+  double dt_ = 0.0;                                               // one substep, s
   int cup_id_ = 0, receiver_id_ = 0;
   Eigen::Isometry3d cup_in_ee_ = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d receiver_pose_ = Eigen::Isometry3d::Identity();

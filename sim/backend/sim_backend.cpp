@@ -7,6 +7,8 @@
 //               a container with that liquid in it (liquid_twin.hpp)
 //   container   held container (config/containers/<name>.yaml), default "cup"
 //   fill-g      liquid in it at start, g (default 250)
+//   liquid-model  pbf (RRS-PL particles, default) or rom (reduced-order model, coefficients of
+//               the liquid from train/rom.yaml in the config dir)
 //   config-dir  where liquids/ and containers/ are (default: the config search path)
 #include <cmath>
 #include <cstdlib>
@@ -46,16 +48,28 @@ Result<double> parse_grams(const std::string& s) {
 
 Result<hal::ArmBackend> make_sim(const hal::ArmBackendConfig& c) {
   for (const auto& [key, value] : c.options) {
-    if (key != "liquid" && key != "container" && key != "fill-g" && key != "config-dir") {
+    if (key != "liquid" && key != "container" && key != "fill-g" && key != "config-dir" &&
+        key != "liquid-model") {
       return make_error(ErrorCode::kInvalidArgument,
                         "sim backend: unknown option '" + key +
-                            "' (known: liquid, container, fill-g, config-dir)");
+                            "' (known: liquid, container, fill-g, liquid-model, config-dir)");
     }
   }
   const bool liquid = c.options.contains("liquid");
-  if (!liquid && (c.options.contains("container") || c.options.contains("fill-g"))) {
+  if (!liquid && (c.options.contains("container") || c.options.contains("fill-g") ||
+                  c.options.contains("liquid-model"))) {
     return make_error(ErrorCode::kInvalidArgument,
-                      "--container and --fill-g need --liquid NAME (the liquid in the container)");
+                      "--container, --fill-g and --liquid-model need --liquid NAME (the liquid in "
+                      "the container)");
+  }
+  LiquidModel model = LiquidModel::kPbf;
+  if (auto m = c.options.find("liquid-model"); m != c.options.end()) {
+    if (m->second == "rom") {
+      model = LiquidModel::kRom;
+    } else if (m->second != "pbf") {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "--liquid-model '" + m->second + "': expected pbf or rom");
+    }
   }
   const auto& arm = c.robot->arms[static_cast<std::size_t>(c.arm_index)];
   const auto i = static_cast<std::uint64_t>(c.arm_index);
@@ -102,6 +116,22 @@ Result<hal::ArmBackend> make_sim(const hal::ArmBackendConfig& c) {
         if (!g) return std::unexpected(g.error());
         tc.fill_g = *g;
       }
+      tc.model = model;
+      if (model == LiquidModel::kRom) {
+        const auto table_file = dir / "train" / "rom.yaml";
+        auto table = pour::RomTable::load(table_file);
+        if (!table) {
+          return make_error(table.error().code, "--liquid-model rom: " + table.error().message);
+        }
+        auto co = table->liquids.find(tc.liquid.name);
+        if (co == table->liquids.end()) {
+          return make_error(ErrorCode::kNotFound,
+                            "--liquid-model rom: " + table_file.string() +
+                                ": liquids: no coefficients for '" + tc.liquid.name +
+                                "' (run `sai-train calibrate --liquid " + tc.liquid.name + "`)");
+        }
+        tc.rom = co->second;
+      }
       tc.solver.threads = 2;
       tc.solver.world_half_extent = 1.5;  // the arm's reach around its base
       tc.seed = c.seed + 200 + i;
@@ -111,13 +141,25 @@ Result<hal::ArmBackend> make_sim(const hal::ArmBackendConfig& c) {
       auto st = (*twin)->start();
       if (!st) return std::unexpected(st.error());
       LiquidTwin* tw = twin->get();
-      b.notes.push_back("sim: arm '" + arm.name + "' holds a " + tc.container.name + " with " +
-                        std::to_string(tw->particles()) + " particles of " + tc.liquid.name + " (" +
-                        std::to_string(static_cast<int>(
-                            std::lround(static_cast<double>(tw->particles()) * tw->particle_g()))) +
-                        " g); the liquid runs in thread sai-liquid");
+      if (model == LiquidModel::kRom) {
+        b.notes.push_back("sim: arm '" + arm.name + "' holds a " + tc.container.name + " with " +
+                          std::to_string(static_cast<int>(std::lround(tw->truth().source_g))) +
+                          " g of " + tc.liquid.name +
+                          " (reduced-order model); the liquid runs in thread sai-liquid");
+      } else {
+        b.notes.push_back("sim: arm '" + arm.name + "' holds a " + tc.container.name + " with " +
+                          std::to_string(tw->particles()) + " particles of " + tc.liquid.name +
+                          " (" +
+                          std::to_string(static_cast<int>(std::lround(
+                              static_cast<double>(tw->particles()) * tw->particle_g()))) +
+                          " g); the liquid runs in thread sai-liquid");
+      }
       holder->set_twin(std::move(*twin));
       b.liquid_realtime_factor = [tw] { return tw->realtime_factor(); };
+      b.liquid_truth = [tw] {
+        const LiquidTruth t = tw->truth();
+        return hal::SimLiquidTruth{t.receiver_g, t.spilled_g};
+      };
       b.ft = std::move(holder);
     }
   }
