@@ -9,7 +9,7 @@
 #   shared   -
 #   hal      shared
 #   proto    shared                              (generated sai/v1/*.pb.h are not a folder)
-#   sim      shared, hal                         exception: sim/train -> host/pour (below)
+#   sim      shared, hal                         exceptions: sim/train, sim/pour/pour_env -> host/pour
 #   rt       shared, hal, proto                  no HAL backend headers (hal/mock/, hal/socketcan/):
 #                                                backends come from the registry (hal/registry.hpp)
 #   host     shared, proto
@@ -41,6 +41,9 @@ exceptions=(
   # file sai-host runs and evaluates the same controllers: one definition, in host/pour/.
   "sim/train/ppo.hpp host"
   "sim/train/evaluate.hpp host"
+  # Algorithm 4's action handler: one definition for the learning environment and sai-host's
+  # pour task, in host/pour/action_handler.hpp.
+  "sim/pour/pour_env.cpp host"
 )
 is_exception() {
   local e

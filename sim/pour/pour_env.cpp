@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "host/pour/action_handler.hpp"
+
 namespace sai::sim::pour {
 namespace {
 
@@ -97,9 +99,8 @@ Result<Observation> PourEnv::reset(const liquid::LiquidProfile& profile,
 
 Eigen::Vector3d PourEnv::pour_position() const {
   const SceneConfig& c = plant_->config();
-  // The lip is about (inner radius + depth - grasp height)/sqrt(2) ahead of the pivot mid-pour.
-  const double lead = 0.5 * c.source.inner_diameter + 0.25 * (c.source.depth - c.grasp_height);
-  return Eigen::Vector3d(c.receiver_position.x() - lead, c.receiver_position.y(), c.pivot.z());
+  return host::pour::pour_position(c.receiver_position, c.source.inner_diameter, c.source.depth,
+                                   c.grasp_height, c.pivot.z());
 }
 
 double PourEnv::average_error_g() const {
@@ -134,41 +135,27 @@ StepResult PourEnv::step(const Action& action) {
     return r;
   }
   const double dt = config_.control_period_s;
-  const double w =
-      std::clamp(action.rotation_speed, -config_.max_rotation_speed, config_.max_rotation_speed);
-  const double v =
-      std::clamp(std::abs(action.translation_speed), 0.0, config_.max_translation_speed);
-  // Algorithm 4: the action handler.
+  // Algorithm 4: the action handler (host/pour/action_handler.hpp, shared with sai-host's task).
   const SceneConfig& c = plant_->config();
-  const Eigen::Vector3d s = plant_->pivot();
-  const Eigen::Vector3d target = pour_position();
-  const double rx = 0.5 * c.receiver.inner_diameter;
-  const bool above =
-      std::abs(s.x() - target.x()) <= 0.25 * rx && std::abs(s.y() - target.y()) <= 0.25 * rx;
-  const double weight = plant_->measured_receiver_g();
-  Eigen::Vector3d pivot = s;
-  double tilt = plant_->tilt();
-  if (!above) {
-    const double t_top = c.receiver_position.z() + c.receiver.bottom_thickness + c.receiver.depth;
-    const double clearance = (c.source.depth - c.grasp_height) + c.source.bottom_thickness;
-    Eigen::Vector3d d;
-    if (s.z() - clearance >= t_top + 0.01) {
-      d = Eigen::Vector3d(target.x(), target.y(), s.z()) - s;  // horizontally towards T
-    } else {
-      d = Eigen::Vector3d::UnitZ();  // too low: move up first
-    }
-    const double len = d.norm();
-    if (len > 1e-9) pivot = s + std::min(len, v * dt) * d / len;
-    tilt = std::max(0.0, tilt - config_.max_rotation_speed * dt);  // stay upright while moving
-  } else if (!config_.stop_rule) {
-    tilt = std::clamp(tilt + w * dt, 0.0, config_.max_tilt_rad);
-  } else if (!filled_ && weight < target_g_ - config_.tolerance_g) {
-    tilt = std::clamp(tilt + w * dt, 0.0, config_.max_tilt_rad);
-  } else {
-    filled_ = true;
-    tilt = std::max(0.0, tilt - std::max(std::abs(w), 0.5) * dt);
-  }
-  plant_->advance(dt, pivot, tilt);
+  host::pour::HandlerGeometry g;
+  g.pour_position = pour_position();
+  g.receiver_inner_radius = 0.5 * c.receiver.inner_diameter;
+  g.receiver_top_z = c.receiver_position.z() + c.receiver.bottom_thickness + c.receiver.depth;
+  g.source_clearance = (c.source.depth - c.grasp_height) + c.source.bottom_thickness;
+  host::pour::HandlerLimits l;
+  l.tolerance_g = config_.tolerance_g;
+  l.max_rotation_speed = config_.max_rotation_speed;
+  l.max_translation_speed = config_.max_translation_speed;
+  l.max_tilt_rad = config_.max_tilt_rad;
+  l.stop_rule = config_.stop_rule;
+  host::pour::HandlerState hs;
+  hs.pivot = plant_->pivot();
+  hs.tilt = plant_->tilt();
+  hs.filled = filled_;
+  hs = host::pour::apply_action(g, l, hs, {action.rotation_speed, action.translation_speed},
+                                plant_->measured_receiver_g(), target_g_, dt);
+  filled_ = hs.filled;
+  plant_->advance(dt, hs.pivot, hs.tilt);
   ++step_;
   max_tilt_seen_ = std::max(max_tilt_seen_, plant_->tilt());
   if (!config_.stop_rule && max_tilt_seen_ > 0.2 && plant_->tilt() <= 1e-6) filled_ = true;
