@@ -23,7 +23,7 @@ target_link_libraries(sai_host_record PUBLIC sai_mcap sai_foxglove sai_proto sai
 file(GLOB SAI_HOST_GATEWAY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/gateway/*.cpp)
 add_library(sai_host STATIC ${SAI_HOST_GATEWAY_SOURCES})
 target_include_directories(sai_host PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(sai_host PUBLIC sai_skill sai_netmon sai_host_record sai_foxglove sai_proto sai_shared)
+target_link_libraries(sai_host PUBLIC sai_skill sai_netmon sai_pour_service sai_host_record sai_foxglove sai_proto sai_shared)
 add_executable(sai-host main.cpp)
 target_link_libraries(sai-host PRIVATE sai_host sai_proto sai_shared CLI11::CLI11)
 # `sai-host skills ...` runs sai-skills (host/skill/): built with it, not linked into it.

@@ -128,6 +128,7 @@ target_sources(test_nmpc_loop PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support/closed
 sai_add_test(test_pbf_solver LABELS unit LIBS sai_liquid sai_pour sai_shared)
 sai_add_test(test_planner LABELS unit tsan LIBS sai_rt sai_hal sai_shared)
 sai_add_test(test_pour_policy LABELS unit LIBS sai_host_pour sai_shared)
+sai_add_test(test_pour_task LABELS unit pour LIBS sai_pour_service sai_host_pour sai_proto sai_shared)
 sai_add_test(test_pour_rom LABELS unit LIBS sai_pour sai_liquid sai_shared)
 sai_add_test(test_pour_scene LABELS unit LIBS sai_pour sai_liquid sai_shared)
 sai_add_test(test_proto_codec LABELS unit LIBS sai_proto sai_shared)
@@ -176,6 +177,10 @@ sai_add_test(test_shared_stream LABELS integration LIBS sai_client sai_proto sai
 sai_add_test(test_skills_cli LABELS integration PROGRAMS sai-skills)
 sai_add_test(test_twin_weight LABELS integration LIBS sai_rt sai_sim sai_proto sai_shared
              PROGRAMS sai-rt)
+# The pour task through the whole stack on the twin (issue 16 §4): sai-rt --liquid-model rom,
+# sai-host, saictl pour.
+sai_add_test(test_pour_stack LABELS integration pour LIBS sai_client sai_rt sai_sim sai_proto sai_shared
+             PROGRAMS sai-rt sai-host saictl)
 
 # ---- fault/: the fault campaign (issue 13 §6, docs/safety.md): real processes, injected faults.
 sai_add_test(test_fault_hal LABELS fault LIBS sai_client sai_proto sai_shared

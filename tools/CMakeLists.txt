@@ -5,7 +5,7 @@ add_library(sai_client STATIC ${SAI_CLIENT_SOURCES})
 target_include_directories(sai_client PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sai_client PUBLIC sai_proto sai_shared)
 
-add_executable(saictl saictl.cpp)
+add_executable(saictl saictl.cpp saictl_pour.cpp)
 target_link_libraries(saictl PRIVATE sai_client sai_proto sai_shared CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 # sai-netem: network impairment proxy between operator clients and sai-host (delay, jitter,

@@ -26,6 +26,7 @@
 #include "tools/client/sai_client.hpp"
 #include "tools/client/stream_metrics.hpp"
 #include "tools/client/trajectory.hpp"
+#include "tools/saictl_pour.hpp"
 
 namespace {
 
@@ -802,6 +803,9 @@ int main(int argc, char** argv) {
       "operate: KEYS/clients/operators/NAME; watch-only: KEYS/clients/observers/NAME");
   keygen->add_option("prefix", o.pos, "PREFIX")->required();
   keygen->add_flag("--force", o.force, "replace an existing pair");
+  // saictl pour (issue 16 §3): tools/saictl_pour.cpp.
+  sai::saictl::PourOptions pour_opts;
+  sai::saictl::add_pour_subcommand(app, pour_opts);
   if (auto rc = sai::cli::parse(app, argc, argv)) return *rc;
   o.command = app.get_subcommands().front()->get_name();
   if (o.command == "keygen") {
@@ -841,6 +845,7 @@ int main(int argc, char** argv) {
   }
   if (o.command == "replay") return cmd_replay(cl, o);
   if (o.command == "bench") return cmd_bench(cl, o);
+  if (o.command == "pour") return sai::saictl::run_pour(cl, pour_opts, g_stop);
   v1::Frame f;
   if (o.command == "estop") {
     // sai-host answers only once sai-rt's state shows the latch on every arm.

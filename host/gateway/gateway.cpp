@@ -289,6 +289,9 @@ Result<std::unique_ptr<Gateway>> Gateway::create(GatewayOptions options,
   for (const auto& a : model.arms) options.recording.arms.push_back(a.name);
   auto impl = std::make_unique<Impl>(std::move(options), model);
   if (shared) impl->core.enable_shared(std::move(shared));
+  auto pour = pour::PourService::create(model);  // PourRequest (issue 16 §3)
+  if (!pour) return std::unexpected(pour.error());
+  impl->core.enable_pour(std::move(*pour));
   impl->recorder = std::make_unique<record::Recorder>(impl->options.recording);
   impl->core.set_control_handler([p = impl.get()](const v1::Frame& f) { return p->control(f); });
   if (impl->options.foxglove) {

@@ -44,6 +44,12 @@ int GatewayCore::arm_index(const std::string& name) const {
 }
 
 std::int64_t GatewayCore::lease_deadline_ns() const {
+  if (pour_ && pour_->autonomous()) {
+    // A dropout during a pour continues the pour (it needs no operator): issue 16 §3.
+    const auto& s = pour_->settings();
+    return lease_expires_ns_ +
+           static_cast<std::int64_t>((s.max_pour_s + s.tilt_back_timeout_s + s.settle_s) * 1e9);
+  }
   if (shared_ && shared_->autonomy_active()) {
     return lease_expires_ns_ + static_cast<std::int64_t>(shared_->config().max_autonomy_s * 1e9);
   }
@@ -69,6 +75,7 @@ void GatewayCore::end_shared(std::vector<v1::Frame>* to_rt) {
 }
 
 void GatewayCore::cancel_all_goals(std::vector<v1::Frame>& to_rt) {
+  if (pour_) pour_->abort("lease-lost", last_now_ns_);  // no task outlives its operator's lease
   v1::Frame c;
   c.mutable_cancel_goal();  // empty arm: every arm
   to_rt.push_back(std::move(c));
@@ -220,6 +227,7 @@ v1::Frame GatewayCore::on_request(const std::string& id, const PeerCredentials& 
   ClientRecord& c = it->second;
   ++c.requests;
   c.last_seen_ns = now_ns;
+  last_now_ns_ = now_ns;
 
   // Rate limit (token bucket), before any parsing work.
   c.tokens =
@@ -511,6 +519,11 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
       to_rt.push_back(f);
       return ok_reply();
     }
+    case v1::Frame::kPourRequest:
+    case v1::Frame::kPourCancel: {
+      if (auto e = need_lease()) return *e;
+      return dispatch_pour(c, f, now_ns);
+    }
     case v1::Frame::kRecordControl:
     case v1::Frame::kReplay: {
       if (f.has_replay()) {
@@ -532,10 +545,22 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
   }
 }
 
+v1::Frame GatewayCore::dispatch_pour(ClientRecord& c, const v1::Frame& f, std::int64_t now_ns) {
+  if (!pour_) {
+    return error_reply(c,
+                       proto::wire_error(v1::Error::UNSUPPORTED, "this sai-host has no pour task"));
+  }
+  auto r = f.has_pour_request() ? pour_->on_request(f.pour_request(), now_ns)
+                                : pour_->on_cancel(f.pour_cancel(), now_ns);
+  if (!r) return error_reply(c, r.error());
+  return ok_reply(*r);
+}
+
 void GatewayCore::on_rt_frame(const v1::Frame& f, std::int64_t now_ns) {
   rt_last_ns_ = now_ns;
   if (!f.has_robot_state()) return;
   rt_state_ = f.robot_state();
+  if (pour_) pour_->on_state(*rt_state_, now_ns);
   // E-stop acknowledgement: this state arrived after the requests; does it show every arm's
   // latch?
   if (pending_estops_.empty()) return;
@@ -549,6 +574,7 @@ void GatewayCore::on_rt_frame(const v1::Frame& f, std::int64_t now_ns) {
 }
 
 void GatewayCore::tick(std::int64_t now_ns, std::vector<v1::Frame>& to_rt) {
+  last_now_ns_ = now_ns;
   const auto ack_timeout = static_cast<std::int64_t>(config_.estop_ack_timeout_ms * 1e6);
   for (auto it = pending_estops_.begin(); it != pending_estops_.end();) {
     if (now_ns - it->sent_ns <= ack_timeout) {
@@ -581,6 +607,28 @@ void GatewayCore::tick(std::int64_t now_ns, std::vector<v1::Frame>& to_rt) {
       if (p != nullptr && outside_workspace(*p, "shared-mode goal")) {
         ++shared_goals_refused_;
         continue;
+      }
+      // A running pour owns its arm: the skill does not drive it meanwhile.
+      if (p != nullptr && pour_ && pour_->active_arm() &&
+          *pour_->active_arm() == (f.has_goal() ? f.goal().arm() : f.teleop().arm())) {
+        continue;
+      }
+      to_rt.push_back(std::move(f));
+    }
+  }
+  if (pour_) {
+    // The pour task's goals pass the same workspace box as operator goals; one outside ends it.
+    std::vector<v1::Frame> produced;
+    pour_->tick(now_ns, produced, telemetry_);
+    for (auto& f : produced) {
+      if (f.has_goal()) {
+        if (auto e = outside_workspace(f.goal().pose(), "pour goal")) {
+          pour_->abort("goal-outside-workspace: " + *e, now_ns);
+          v1::Frame cg;
+          cg.mutable_cancel_goal()->set_arm(f.goal().arm());
+          to_rt.push_back(std::move(cg));
+          break;
+        }
       }
       to_rt.push_back(std::move(f));
     }

@@ -22,6 +22,7 @@
 
 #include "host/gateway/gateway_config.hpp"
 #include "host/gateway/shared_mode.hpp"
+#include "host/pour/pour_service.hpp"
 #include "proto/codec.hpp"
 #include "shared/robot/robot_model.hpp"
 
@@ -89,6 +90,9 @@ class GatewayCore {
   // Makes MODE_SHARED available (sai-host --skills DIR).
   void enable_shared(std::unique_ptr<SharedMode> shared) { shared_ = std::move(shared); }
   const SharedMode* shared() const { return shared_.get(); }
+  // Makes PourRequest / PourCancel available (issue 16 §3; Gateway::create does it).
+  void enable_pour(std::unique_ptr<pour::PourService> p) { pour_ = std::move(p); }
+  const pour::PourService* pour() const { return pour_.get(); }
   // RecordControl and Replay requests go to this handler once the session and role checks
   // passed (START / STOP: operator role; STATUS: any session; Replay: the lease). The Gateway
   // sets it; without one they are UNSUPPORTED. An Error reply is counted as any other.
@@ -140,6 +144,10 @@ class GatewayCore {
   std::vector<std::pair<std::string, v1::Frame>> replies_;
   std::uint64_t shared_goals_refused_ = 0;
   ControlHandler control_;
+  // The pour task: dispatch_pour (requests), on_rt_frame (state), tick (goals, PourStatus).
+  v1::Frame dispatch_pour(ClientRecord& c, const v1::Frame& f, std::int64_t now_ns);
+  std::unique_ptr<pour::PourService> pour_;
+  std::int64_t last_now_ns_ = 0;
 };
 
 }  // namespace sai::host

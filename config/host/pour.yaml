@@ -1,0 +1,24 @@
+# sai-host's pour task (host/pour/pour_task.hpp, docs/pouring.md "The pour task"). Every field is
+# optional (defaults shown). Lengths in m, angles in rad, times in s.
+control_period_s: 0.05       # one controller step and one pose goal to sai-rt (PourEnv's period)
+tolerance_g: 5.0             # the stop rule: tilt back at target - tolerance
+max_rotation_speed: 1.5      # rad/s, the action handler's clamp
+max_translation_speed: 0.2   # m/s
+max_tilt_rad: 2.4
+max_tilt_lead_rad: 0.35      # the commanded tilt runs at most this far ahead of the measured one
+grasp_height: 0.055          # pivot (cup axis point at the tool point) above the inner bottom
+grasp_offset_m: 0.0          # cup axis ahead of the tool point; 0: the container's outer radius
+                             # (the twin's grasp, sim/backend/liquid_twin.hpp)
+receiver_ahead_m: 0.10       # default receiver: this far ahead of the cup axis (the twin's bowl)
+table_z: 0.0
+receiver_container: bowl     # config/containers/bowl.yaml: obstacle and geometry
+approach_tolerance_m: 0.008
+approach_timeout_s: 25.0
+weigh_s: 0.6                 # held still before the pour: the held mass at the start
+max_pour_s: 25.0             # then the stop rule is forced
+settle_s: 1.5                # upright again: the last liquid lands, the weight filter settles
+upright_tol_rad: 0.03
+tilt_back_timeout_s: 10.0
+retreat_timeout_s: 20.0
+state_timeout_s: 0.5         # no arm state from sai-rt for this long: abort
+max_target_g: 1000.0

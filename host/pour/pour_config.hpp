@@ -1,0 +1,53 @@
+// What sai-host's pour task needs to know about a pour (issue 16 §3): the liquid's features of
+// PourNet's observation (density and the FleX values of config/liquids/NAME.yaml), the held
+// container's geometry (config/containers/NAME.yaml), and the task's settings
+// (config/host/pour.yaml). Read with the shared YAML helpers: sai-host does not link the
+// simulator's loaders; errors name the file and the field.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+#include "shared/error.hpp"
+
+namespace sai::host::pour {
+
+struct LiquidFeatures {
+  std::string name;
+  double density = 1000.0;                                                        // kg/m^3
+  double cohesion = 0.0, surface_tension = 0.0, viscosity = 0.0, adhesion = 0.0;  // flex:
+};
+
+struct ContainerGeometry {
+  std::string name;
+  double inner_diameter = 0.07, depth = 0.09, wall_thickness = 0.003, bottom_thickness = 0.004;
+  double mass_kg = 0.0;  // empty container (optional field)
+};
+
+struct PourSettings {
+  double control_period_s = 0.05;  // one controller step (PourEnv's), one goal to sai-rt
+  double tolerance_g = 5.0;        // the stop rule's Delta L_w
+  double max_rotation_speed = 1.5, max_translation_speed = 0.2, max_tilt_rad = 2.4;
+  double max_tilt_lead_rad = 0.35;  // commanded tilt ahead of the measured one at most
+  double grasp_height = 0.055;      // pivot (cup axis point) above the container's inner bottom
+  double grasp_offset_m = 0.0;      // cup axis ahead of the tool point; 0: the outer radius
+  double receiver_ahead_m = 0.10;   // default receiver: this far ahead of the cup's axis
+  double table_z = 0.0;             // default receiver stands on z = table_z
+  std::string receiver_container = "bowl";  // its geometry (obstacle for the approach)
+  double approach_tolerance_m = 0.008;
+  double approach_timeout_s = 25.0;
+  double weigh_s = 0.6;      // held still before the pour, averaging the held mass
+  double max_pour_s = 25.0;  // then the stop rule is forced
+  double settle_s = 1.5;     // upright again: the last liquid lands, the filter settles
+  double upright_tol_rad = 0.03;
+  double tilt_back_timeout_s = 10.0;
+  double retreat_timeout_s = 20.0;
+  double state_timeout_s = 0.5;  // no state from sai-rt this long: abort
+  double max_target_g = 1000.0;
+};
+
+Result<LiquidFeatures> load_liquid_features(const std::filesystem::path& file);
+Result<ContainerGeometry> load_container_geometry(const std::filesystem::path& file);
+Result<PourSettings> load_pour_settings(const std::filesystem::path& file);
+
+}  // namespace sai::host::pour

@@ -1,0 +1,101 @@
+#!/usr/bin/env bash
+# The pour demo (issue 16 §4): the whole stack on the twin - sai-rt (simulated Jaco2 holding a
+# cup of liquid, --hal sim --liquid), sai-host and saictl - pours TARGETS g (default 100) with the
+# PD baseline and with the PourNet policy (the shipped config/policies/pournet.policy, or
+# POLICY=FILE), and prints the results side by side (measured, error, spilled on the twin, time).
+# The F/T sensor is calibrated first (sai-rt --calibrate-ft on the twin). Every pour gets a fresh
+# sai-rt and sai-host (a full cup). Options (environment):
+#   LIQUIDS="water" TARGETS="100" CONTROLLERS="pd policy" REPEATS=1 POLICY=FILE FILL=250
+#   MODEL=rom|pbf (default rom: the reduced-order liquid keeps real time on any machine; pbf:
+#   RRS-PL particles, slower than real time on a small machine) PLANNER=rmrc|nmpc (default rmrc:
+#   NMPC-MP tracks the tilt far too slowly for a pour, docs/pouring.md "Results")
+#   OUT=FILE.jsonl: also write every result as one JSON line (with liquid, target, repeat)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/build.sh sai-rt sai-host saictl >/dev/null
+BUILD_DIR=${SAI_BUILD_DIR:-build}
+ROBOT=config/robots/jaco2.yaml
+LIQUIDS=${LIQUIDS:-${LIQUID:-water}}
+TARGETS=${TARGETS:-${TARGET:-100}}
+MODEL=${MODEL:-rom}
+FILL=${FILL:-250}
+PLANNER=${PLANNER:-rmrc}
+POLICY=${POLICY:-}
+REPEATS=${REPEATS:-1}
+CONTROLLERS=${CONTROLLERS:-"pd policy"}
+if [[ -z "$POLICY" && ! -f config/policies/pournet.policy ]]; then
+  CONTROLLERS=${CONTROLLERS//policy/}
+  echo "== no policy file given or shipped: PD only"
+fi
+source scripts/lib/processes.sh sai-pour-demo
+SAICTL="$BUILD_DIR/tools/saictl --insecure --connect ipc://$RUN/op"
+RESULTS="$RUN/results.jsonl"
+: >"$RESULTS"
+
+echo "== calibrating the wrist F/T sensor on the twin (sai-rt --calibrate-ft)"
+"$BUILD_DIR/rt/sai-rt" --robot "$ROBOT" --hal sim --calibrate-ft "$RUN/ft.yaml" \
+  >"$RUN/calibrate.log" 2>&1 || { cat "$RUN/calibrate.log"; exit 1; }
+
+for liquid in $LIQUIDS; do
+  for target in $TARGETS; do
+    for ctl in $CONTROLLERS; do
+      for rep in $(seq "$REPEATS"); do
+        "$BUILD_DIR/rt/sai-rt" --robot "$ROBOT" --hal sim --liquid "$liquid" \
+          --liquid-model "$MODEL" --fill-g "$FILL" --ft-calibration "$RUN/ft.yaml" \
+          --planner "$PLANNER" --duration 0 --host-timeout 2000 --seed "$rep" \
+          --host-endpoint "ipc://$RUN/rt" >"$RUN/rt.log" 2>&1 &
+        PIDS+=($!)
+        "$BUILD_DIR/host/sai-host" serve --robot "$ROBOT" --insecure --listen "ipc://$RUN/op" \
+          --rt "ipc://$RUN/rt" >"$RUN/host.log" 2>&1 &
+        PIDS+=($!)
+        for _ in $(seq 50); do
+          if $SAICTL status >/dev/null 2>&1; then break; fi
+          sleep 0.2
+        done
+        sleep 2  # the held mass settles (the weight filter, the cup at rest)
+        echo "== $liquid $target g, $ctl, repeat $rep ($MODEL twin, planner $PLANNER)"
+        args=(pour --liquid "$liquid" --target "$target" --controller "$ctl" --json)
+        [[ "$ctl" == policy && -n "$POLICY" ]] && args+=(--policy "$POLICY")
+        out=$($SAICTL "${args[@]}" 2>&1 | tail -n 1) || true
+        echo "$out"
+        rtf=$($SAICTL status --json 2>/dev/null | python3 -c '
+import json, sys
+try:
+    a = json.load(sys.stdin)["state"]["arms"][0]
+    print(a.get("liquidRealtimeFactor", 0))
+except Exception:
+    print(0)')
+        if [[ "$out" == \{* ]]; then
+          echo "$out" | python3 -c '
+import json, sys
+r = json.loads(sys.stdin.read()); r.update(liquid=sys.argv[1], target=float(sys.argv[2]),
+    repeat=int(sys.argv[3]), model=sys.argv[4], liquid_realtime_factor=float(sys.argv[5]))
+print(json.dumps(r))' "$liquid" "$target" "$rep" "$MODEL" "$rtf" >>"$RESULTS"
+        fi
+        stop_all
+      done
+    done
+  done
+done
+[[ -n "${OUT:-}" ]] && cp "$RESULTS" "$OUT"
+
+echo
+echo "== pours on the $MODEL twin (loaded machine: times are wall-clock); medians over repeats"
+python3 - "$RESULTS" <<'PY'
+import json, statistics, sys
+rows = [json.loads(l) for l in open(sys.argv[1]) if l.strip()]
+cells = {}
+for r in rows:
+    cells.setdefault((r["liquid"], r["target"], r["controller"]), []).append(r)
+print("%-8s %7s %-10s %4s %5s %12s %12s %10s %8s %6s" % ("liquid", "target", "controller", "n",
+      "done", "|error| med", "|error| max", "spill med", "pour med", "rtf"))
+for (liquid, target, ctl), rs in sorted(cells.items()):
+    done = [r for r in rs if r["final_phase"] == "done"]
+    err = [abs(r["error_g"]) for r in done] or [float("nan")]
+    sp = [r["spilled_g"] for r in done if r["spilled_g"] is not None] or [float("nan")]
+    pt = [r["pour_s"] for r in done] or [float("nan")]
+    rtf = [r["liquid_realtime_factor"] for r in rs]
+    print("%-8s %5.0f g %-10s %4d %5d %10.1f g %10.1f g %8.1f g %6.1f s %6.2f" % (
+        liquid, target, ctl, len(rs), len(done), statistics.median(err), max(err),
+        statistics.median(sp), statistics.median(pt), statistics.median(rtf)))
+PY

@@ -1,0 +1,335 @@
+// sai-host's pour task frame by frame (issue 16 §3): Algorithm 4's action handler, the PourTask
+// state machine against an ideal arm (the end effector is where the last goal put it) holding a
+// toy liquid (outflow above a tilt threshold), and PourService's request validation.
+#include <cmath>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "host/pour/action_handler.hpp"
+#include "host/pour/pour_service.hpp"
+#include "host/pour/pour_task.hpp"
+#include "shared/robot/robot_model.hpp"
+
+namespace {
+
+using namespace sai;
+using namespace sai::host::pour;
+
+constexpr std::int64_t kMs = 1'000'000;
+
+TEST(ActionHandler, MovesTowardsThePourPositionUprightThenTiltsAndStops) {
+  HandlerGeometry g;
+  g.pour_position = {0.0, 0.0, 0.2};
+  HandlerLimits l;
+  HandlerState s;
+  s.pivot = {-0.1, 0.0, 0.2};
+  s.tilt = 0.3;
+  // Not above: horizontal motion at |r| * dt, tilt going back at the maximum speed.
+  HandlerState n = apply_action(g, l, s, {1.0, 0.1}, 0.0, 100.0, 0.05);
+  EXPECT_FALSE(n.above);
+  EXPECT_NEAR(n.pivot.x(), -0.095, 1e-12);
+  EXPECT_NEAR(n.pivot.z(), 0.2, 1e-12);
+  EXPECT_NEAR(n.tilt, 0.3 - 1.5 * 0.05, 1e-12);
+  // Too low: up first.
+  s.pivot.z() = 0.05;
+  n = apply_action(g, l, s, {1.0, 0.1}, 0.0, 100.0, 0.05);
+  EXPECT_NEAR(n.pivot.z(), 0.055, 1e-12);
+  EXPECT_NEAR(n.pivot.x(), -0.1, 1e-12);
+  // Above: tilt by omega dt while below target - tolerance, then latch and tilt back.
+  s.pivot = g.pour_position;
+  s.tilt = 0.5;
+  n = apply_action(g, l, s, {0.4, 0.0}, 50.0, 100.0, 0.05);
+  EXPECT_TRUE(n.above);
+  EXPECT_NEAR(n.tilt, 0.52, 1e-12);
+  EXPECT_FALSE(n.filled);
+  n = apply_action(g, l, n, {0.4, 0.0}, 96.0, 100.0, 0.05);
+  EXPECT_TRUE(n.filled);
+  EXPECT_NEAR(n.tilt, 0.52 - 0.5 * 0.05, 1e-12);
+  // Latched: the weight falling back below the threshold does not tilt forward again.
+  n = apply_action(g, l, n, {0.4, 0.0}, 10.0, 100.0, 0.05);
+  EXPECT_LT(n.tilt, 0.52 - 0.5 * 0.05);
+}
+
+// An ideal arm: the end effector goes to each goal at once; the cup (axis `offset` ahead of the
+// tool point) pours 40 g/s per rad of tilt beyond 0.6 rad; the held mass is what is left.
+struct ToyRig {
+  Eigen::Isometry3d ee = Eigen::Isometry3d::Identity();
+  double liquid_g = 250.0, poured_g = 0.0;
+  std::uint64_t cycle = 0;
+  bool estop = false;
+  ArmSafety safety = ArmSafety::kEnabled;
+  std::vector<Eigen::Isometry3d> goals;
+  int cancels = 0;
+  std::optional<TaskOutput::Obstacle> obstacle;
+  ToyRig() {
+    ee.translation() = Eigen::Vector3d(0.3, 0.0, 0.25);
+    ee.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  }
+  ArmSnapshot snapshot(std::int64_t now) {
+    ArmSnapshot s;
+    s.received_ns = now;
+    s.cycle = ++cycle;
+    s.ee = ee;
+    s.base = Eigen::Vector3d::Zero();
+    s.held_mass_g = 120.0 + liquid_g;
+    s.weight_valid = true;
+    s.safety = safety;
+    s.reason = safety == ArmSafety::kHold ? "user-hold" : "";
+    s.estop = estop;
+    s.twin_poured_g = poured_g;
+    s.twin_spilled_g = 0.0;
+    return s;
+  }
+  // One 10 ms step of the task and the rig.
+  void step(PourTask& t, std::int64_t now, double tilt) {
+    t.on_state(snapshot(now));
+    const TaskOutput out = t.tick(now);
+    if (out.obstacle) obstacle = out.obstacle;
+    if (out.goal) {
+      goals.push_back(*out.goal);
+      if (!estop) ee = *out.goal;
+    }
+    if (out.cancel_goal) ++cancels;
+    const double flow = std::max(0.0, tilt - 0.6) * 40.0 * 0.01;
+    const double d = std::min(flow, liquid_g);
+    liquid_g -= d;
+    poured_g += d;
+  }
+};
+
+PourSpec toy_spec(double target) {
+  PourSpec s;
+  s.arm = "arm";
+  s.liquid.name = "water";
+  s.container.name = "cup";
+  s.receiver = {"bowl", 0.09, 0.08, 0.003, 0.004, 0.2};
+  s.target_g = target;
+  s.controller = "pd";
+  return s;
+}
+
+std::unique_ptr<PourTask> make_task(double target, std::int64_t now) {
+  BaselineParams p;
+  auto c = make_controller("pd", p);
+  EXPECT_TRUE(c.has_value());
+  PourSettings st;
+  st.weigh_s = 0.1;
+  st.settle_s = 0.2;
+  return std::make_unique<PourTask>(toy_spec(target), std::move(*c), st, now);
+}
+
+// Runs until `until` holds or 60 s of task time; returns the time.
+template <class Pred>
+std::int64_t run(ToyRig& rig, PourTask& t, std::int64_t now, Pred until) {
+  for (int i = 0; i < 6000 && !until(); ++i) {
+    now += 10 * kMs;
+    rig.step(t, now, t.active() ? t.measured_tilt() : 0.0);
+  }
+  return now;
+}
+
+TEST(PourTask, PdPourGoesThroughEveryPhaseAndEndsNearTheTarget) {
+  ToyRig rig;
+  std::int64_t now = 1000 * kMs;
+  auto t = make_task(80.0, now);
+  std::vector<PourPhase> seen;
+  now = run(rig, *t, now, [&] {
+    if (seen.empty() || seen.back() != t->phase()) seen.push_back(t->phase());
+    return !t->active();
+  });
+  const std::vector<PourPhase> want = {
+      PourPhase::kApproach, PourPhase::kWeigh,   PourPhase::kPour, PourPhase::kTiltBack,
+      PourPhase::kSettle,   PourPhase::kRetreat, PourPhase::kDone};
+  EXPECT_EQ(seen, want);
+  const PourProgress p = t->progress(now);
+  EXPECT_EQ(p.phase, PourPhase::kDone);
+  EXPECT_NEAR(p.measured_g, rig.poured_g, 1e-6);  // held at start - held now
+  EXPECT_NEAR(p.measured_g, 80.0, 10.0);
+  ASSERT_TRUE(p.poured_truth_g.has_value());
+  EXPECT_NEAR(*p.poured_truth_g, rig.poured_g, 1e-9);
+  // The receiver went to sai-rt as an obstacle, the first goal keeps the cup upright, and the
+  // last goal is the pose the task started from.
+  ASSERT_TRUE(rig.obstacle.has_value());
+  EXPECT_NEAR(rig.obstacle->radius, 0.048, 1e-12);
+  ASSERT_FALSE(rig.goals.empty());
+  const Eigen::Vector3d axis0 =
+      rig.goals.front().linear() * (ToyRig().ee.linear().transpose() * Eigen::Vector3d::UnitZ());
+  EXPECT_NEAR(axis0.z(), 1.0, 1e-9);
+  EXPECT_NEAR((rig.goals.back().translation() - ToyRig().ee.translation()).norm(), 0.0, 1e-9);
+  EXPECT_EQ(rig.cancels, 0);
+}
+
+TEST(PourTask, CancelMidPourTiltsBackThenCancelsTheGoal) {
+  ToyRig rig;
+  std::int64_t now = 1000 * kMs;
+  auto t = make_task(150.0, now);
+  now =
+      run(rig, *t, now, [&] { return t->phase() == PourPhase::kPour && t->measured_tilt() > 0.7; });
+  ASSERT_EQ(t->phase(), PourPhase::kPour);
+  t->cancel(now);
+  const std::size_t goals_before = rig.goals.size();
+  now = run(rig, *t, now, [&] { return !t->active(); });
+  EXPECT_EQ(t->phase(), PourPhase::kCancelled);
+  EXPECT_EQ(rig.cancels, 1);
+  ASSERT_GT(rig.goals.size(), goals_before);
+  EXPECT_NEAR(t->measured_tilt(), 0.0, 0.03);  // upright where it stopped
+  EXPECT_EQ(t->progress(now).reason, "operator");
+  // Nothing more after the end.
+  const std::size_t n = rig.goals.size();
+  run(rig, *t, now, [&] { return false; });
+  EXPECT_EQ(rig.goals.size(), n);
+}
+
+TEST(PourTask, EstopMidPourAbortsWithoutAnotherGoal) {
+  ToyRig rig;
+  std::int64_t now = 1000 * kMs;
+  auto t = make_task(150.0, now);
+  now =
+      run(rig, *t, now, [&] { return t->phase() == PourPhase::kPour && t->measured_tilt() > 0.7; });
+  ASSERT_EQ(t->phase(), PourPhase::kPour);
+  rig.estop = true;
+  const std::size_t n = rig.goals.size();
+  now = run(rig, *t, now, [&] { return !t->active(); });
+  EXPECT_EQ(t->phase(), PourPhase::kAborted);
+  EXPECT_EQ(t->progress(now).reason, "estop");
+  EXPECT_EQ(rig.goals.size(), n);
+  EXPECT_GT(t->measured_tilt(), 0.6);  // the cup stays where it stopped
+}
+
+TEST(PourTask, StoppingHoldAndStaleStateAbort) {
+  {
+    ToyRig rig;
+    std::int64_t now = 1000 * kMs;
+    auto t = make_task(80.0, now);
+    now = run(rig, *t, now, [&] { return t->phase() == PourPhase::kPour; });
+    rig.safety = ArmSafety::kHold;
+    run(rig, *t, now, [&] { return !t->active(); });
+    EXPECT_EQ(t->phase(), PourPhase::kAborted);
+    EXPECT_EQ(t->progress(now).reason, "hold:user-hold");
+    EXPECT_EQ(rig.cancels, 1);
+  }
+  {
+    ToyRig rig;
+    std::int64_t now = 1000 * kMs;
+    auto t = make_task(80.0, now);
+    now = run(rig, *t, now, [&] { return t->phase() == PourPhase::kWeigh; });
+    const TaskOutput out = t->tick(now + 2000 * kMs);  // no state for 2 s
+    EXPECT_TRUE(out.cancel_goal);
+    EXPECT_EQ(t->phase(), PourPhase::kAborted);
+  }
+}
+
+TEST(PourTask, LeaseLossDuringTheApproachEndsTheTaskButThePourIsAutonomous) {
+  ToyRig rig;
+  std::int64_t now = 1000 * kMs;
+  auto t = make_task(80.0, now);
+  rig.step(*t, now, 0.0);
+  EXPECT_EQ(t->phase(), PourPhase::kApproach);
+  EXPECT_FALSE(t->autonomous());
+  now = run(rig, *t, now, [&] { return t->phase() == PourPhase::kPour; });
+  EXPECT_TRUE(t->autonomous());
+  t->abort("lease-lost", now);
+  EXPECT_EQ(t->phase(), PourPhase::kAborted);
+  EXPECT_EQ(t->progress(now).reason, "lease-lost");
+}
+
+// ---- PourService: validation ----
+
+class PourServiceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto m = robot::load_robot(SAI_CONFIG_DIR "/robots/jaco2.yaml");
+    ASSERT_TRUE(m.has_value()) << m.error().message;
+    model_ = std::make_unique<robot::RobotModel>(*m);
+    PourServiceOptions o;
+    o.config_dir = SAI_CONFIG_DIR;
+    svc_ = std::make_unique<PourService>(*model_, o);
+  }
+  void feed(std::int64_t now, v1::SafetyState st = v1::SAFETY_ENABLED, bool estop = false) {
+    v1::RobotState rs;
+    auto* a = rs.add_arms();
+    a->set_arm(model_->arms[0].name);
+    a->set_state(st);
+    a->set_estop_latched(estop);
+    a->set_ft_valid(true);
+    a->set_held_mass_g(370.0);
+    a->mutable_ee_pose()->mutable_orientation()->set_w(1.0);
+    svc_->on_state(rs, now);
+  }
+  v1::PourRequest req(const std::string& liquid, double target, const std::string& ctl = "pd") {
+    v1::PourRequest r;
+    r.set_liquid(liquid);
+    r.set_target_g(target);
+    r.set_controller(ctl);
+    return r;
+  }
+  std::unique_ptr<robot::RobotModel> model_;
+  std::unique_ptr<PourService> svc_;
+};
+
+TEST_F(PourServiceTest, BadRequestsGetTheirErrorCodes) {
+  const std::int64_t now = 1000 * kMs;
+  // No state from sai-rt yet.
+  auto r = svc_->on_request(req("water", 80), now);
+  ASSERT_FALSE(r.has_value());
+  EXPECT_EQ(r.error().code(), v1::Error::RT_UNAVAILABLE);
+  feed(now);
+  struct Case {
+    v1::PourRequest r;
+    v1::Error::Code code;
+  } cases[] = {{req("water", std::nan("")), v1::Error::NOT_FINITE},
+               {req("water", 0.0), v1::Error::OUT_OF_RANGE},
+               {req("water", 5000.0), v1::Error::OUT_OF_RANGE},
+               {req("lava", 80.0), v1::Error::UNKNOWN_NAME},
+               {req("../robots/jaco2", 80.0), v1::Error::UNKNOWN_NAME},
+               {req("water", 80.0, "magic"), v1::Error::UNKNOWN_NAME}};
+  for (const auto& c : cases) {
+    auto e = svc_->on_request(c.r, now);
+    ASSERT_FALSE(e.has_value()) << c.r.ShortDebugString();
+    EXPECT_EQ(e.error().code(), c.code) << e.error().message();
+  }
+  auto pol = req("water", 80.0, "pd");
+  pol.set_policy("x.policy");
+  auto e = svc_->on_request(pol, now);
+  ASSERT_FALSE(e.has_value());
+  EXPECT_EQ(e.error().code(), v1::Error::OUT_OF_RANGE);
+  auto missing = req("water", 80.0, "policy");
+  missing.set_policy("/nonexistent/pournet.policy");
+  e = svc_->on_request(missing, now);
+  ASSERT_FALSE(e.has_value());
+  EXPECT_EQ(e.error().code(), v1::Error::UNKNOWN_NAME);
+  EXPECT_NE(e.error().message().find("/nonexistent/pournet.policy"), std::string::npos)
+      << e.error().message();
+  auto arm = req("water", 80.0);
+  arm.set_arm("left");
+  e = svc_->on_request(arm, now);
+  ASSERT_FALSE(e.has_value());
+  EXPECT_EQ(e.error().code(), v1::Error::UNKNOWN_ARM);
+  // An e-stopped arm is refused; a ready one accepted once, then BUSY.
+  feed(now, v1::SAFETY_HOLD, true);
+  e = svc_->on_request(req("water", 80.0), now);
+  ASSERT_FALSE(e.has_value());
+  EXPECT_EQ(e.error().code(), v1::Error::RT_UNAVAILABLE);
+  feed(now);
+  auto ok = svc_->on_request(req("honey", 100.0, "policy"), now);
+  ASSERT_TRUE(ok.has_value()) << ok.error().message();
+  EXPECT_TRUE(svc_->active());
+  e = svc_->on_request(req("water", 80.0), now);
+  ASSERT_FALSE(e.has_value());
+  EXPECT_EQ(e.error().code(), v1::Error::BUSY);
+  // PourStatus telemetry: the policy's id, the phase.
+  std::vector<v1::Frame> to_rt, tel;
+  svc_->tick(now + kMs, to_rt, tel);
+  ASSERT_FALSE(tel.empty());
+  EXPECT_EQ(tel.back().pour_status().controller(), "policy");
+  EXPECT_NE(tel.back().pour_status().policy_id().find("pournet.policy@"), std::string::npos);
+  EXPECT_EQ(tel.back().pour_status().phase(), "approach");
+  EXPECT_TRUE(tel.back().pour_status().active());
+  // Cancel: Ok; a cancel without a pour afterwards is an Error.
+  EXPECT_TRUE(svc_->on_cancel(v1::PourCancel{}, now).has_value());
+}
+
+}  // namespace
