@@ -148,7 +148,7 @@ class PourStack : public test::ProcessTest {
   std::unique_ptr<client::Client> client_;
 };
 
-TEST_F(PourStack, PdPourOf80gOfWaterEndsWithin10gNothingSpilledUpright) {
+TEST_F(PourStack, PdPourOf80gOfWaterEndsDoneMeasuredAndUpright) {
   start_stack();
   if (HasFatalFailure()) return;
   auto before = wait_state([](const v1::ArmState&) { return true; }, 5.0);
