@@ -173,7 +173,7 @@ StepResult PourEnv::step(const Action& action) {
   max_tilt_seen_ = std::max(max_tilt_seen_, plant_->tilt());
   if (!config_.stop_rule && max_tilt_seen_ > 0.2 && plant_->tilt() <= 1e-6) filled_ = true;
   // Algorithm 5: extrinsic reward.
-  const double measured = plant_->measured_receiver_g();
+  double measured = plant_->measured_receiver_g();
   if (!filled_ && measured < target_g_ - config_.tolerance_g) r.reward -= 1.0 / config_.max_steps;
   r.info.collision = plant_->containers_collide();
   bool done = false;
@@ -182,6 +182,12 @@ StepResult PourEnv::step(const Action& action) {
     done = true;
   } else if ((filled_ && plant_->tilt() <= 1e-6) || step_ >= config_.max_steps) {
     done = true;
+    if (config_.settle_s > 0.0) {
+      const double back = plant_->tilt() / config_.max_rotation_speed;
+      if (back > 0.0) plant_->advance(back, plant_->pivot(), 0.0);
+      plant_->advance(config_.settle_s, plant_->pivot(), 0.0);
+      measured = plant_->measured_receiver_g();
+    }
     const double err = std::abs(measured - target_g_);
     r.info.error_g = err;
     if (err <= 10.0) {

@@ -46,7 +46,7 @@ struct Action {
 struct StepInfo {
   double poured_g = 0, spilled_g = 0, remaining_g = 0, measured_g = 0;
   bool collision = false;
-  double error_g = 0;  // |measured - target| at the end of the episode
+  double error_g = 0;  // |measured - target| at the end of the episode, after settling
   int step = 0;
 };
 
@@ -83,6 +83,12 @@ struct EnvConfig {
   // minus these per gram of |error| and per gram spilled.
   double error_penalty_per_g = 0.0;
   double spill_penalty_per_g = 0.0;
+  // The pour's result is weighed once the liquid has settled: at the end of an episode (not a
+  // collision) the source tilts upright at max_rotation_speed if it is not yet, then the plant
+  // runs this long more (the liquid still in flight lands, the 1 Hz sensor filter catches up)
+  // before the final weight and error are read. 0: read at once (what the scale shows while
+  // liquid is still falling and the filter lags).
+  double settle_s = 1.5;
 };
 
 class PourEnv {

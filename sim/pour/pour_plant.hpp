@@ -17,7 +17,8 @@ namespace sai::sim::pour {
 struct PlantMasses {
   double source_g = 0.0;
   double receiver_g = 0.0;
-  double spilled_g = 0.0;  // everything not in a container, liquid in flight included
+  double spilled_g = 0.0;    // everything not in a container, liquid in flight included
+  double in_flight_g = 0.0;  // of spilled_g: still falling (the ROM; 0 for RRS-PL)
 };
 
 class PourPlant {

@@ -344,6 +344,7 @@ PlantMasses RomPlant::masses() const {
   m.source_g = v_ * density_ * 1000.0;
   m.receiver_g = receiver_g_;
   m.spilled_g = spilled_g_ + std::max(0.0, in_flight_g_);
+  m.in_flight_g = std::max(0.0, in_flight_g_);
   return m;
 }
 

@@ -1,5 +1,7 @@
 #include "sim/train/evaluate.hpp"
 
+#include "shared/io/atomic_file.hpp"
+
 #include <chrono>
 #include <cmath>
 #include <random>
@@ -44,6 +46,13 @@ Result<EvalResult> evaluate(const EvalOptions& o) {
   EvalResult res;
   const auto t0 = std::chrono::steady_clock::now();
   double all = 0.0, spill = 0.0;
+  std::ostringstream trace;
+  const bool tracing = !o.trace_csv.empty();
+  if (tracing) {
+    trace.precision(6);
+    trace << "pour,liquid,container,target_g,t_s,tilt_rad,omega_cmd,measured_g,receiver_g,"
+             "in_flight_g,spilled_g,source_g,done\n";
+  }
   for (const auto& lq : liquids) {
     for (double target : o.targets) {
       EvalRow row;
@@ -70,6 +79,14 @@ Result<EvalResult> evaluate(const EvalOptions& o) {
           for (std::size_t i = 0; i < hob.size(); ++i) hob[i] = r.observation[i];
           const host::pour::PourCommand c = (*ctrl)->act(hob, ec.control_period_s);
           r = env.step({c.rotation_speed, c.translation_speed});
+          if (tracing) {
+            const pour::PlantMasses m = env.plant()->masses();
+            trace << res.pours.size() << ',' << lq.name << ',' << src.name << ',' << target << ','
+                  << env.plant()->time() << ',' << env.plant()->tilt() << ',' << c.rotation_speed
+                  << ',' << r.info.measured_g << ',' << m.receiver_g << ',' << m.in_flight_g << ','
+                  << m.spilled_g - m.in_flight_g << ',' << m.source_g << ',' << (r.done ? 1 : 0)
+                  << '\n';
+          }
         } while (!r.done);
         EvalPour p;
         p.liquid = lq.name;
@@ -107,6 +124,10 @@ Result<EvalResult> evaluate(const EvalOptions& o) {
       row.pour_s /= static_cast<double>(errs.size());
       res.rows.push_back(row);
     }
+  }
+  if (tracing) {
+    auto w = io::write_file_atomic(o.trace_csv, trace.str());
+    if (!w) return std::unexpected(w.error());
   }
   const double n = static_cast<double>(res.pours.size());
   res.mean_abs_error_g = all / n;

@@ -31,6 +31,9 @@ struct EvalOptions {
   host::pour::BaselineParams baseline;
   std::filesystem::path config_dir = "config";
   std::function<void(const std::string&)> progress;  // one line per pour
+  // Set: a CSV of every control step of every pour (diagnosis: weight, true mass, in flight,
+  // tilt, command), written atomically at the end.
+  std::filesystem::path trace_csv;
 };
 
 struct EvalPour {

@@ -275,6 +275,12 @@ int main(int argc, char** argv) {
   ev->add_option("--threads", threads, "RRS-PL solver threads")->check(CLI::Range(1, 64));
   ev->add_option("--max-steps", max_steps, "episode length cap (steps of 0.05 s)")
       ->check(CLI::Range(10, 100000));
+  std::string trace_csv;
+  double settle_s = pour::EnvConfig{}.settle_s;
+  ev->add_option("--settle-s", settle_s,
+                 "seconds the liquid settles before the final weight is read (0: read at once)")
+      ->check(CLI::Range(0.0, 30.0));
+  ev->add_option("--trace", trace_csv, "CSV of every control step of every pour (diagnosis)");
   ev->add_flag("--json", json, "JSON output");
   CLI11_PARSE(app, argc, argv);
 
@@ -322,6 +328,8 @@ int main(int argc, char** argv) {
     o.receiver = receiver;
     o.config_dir = cfg_dir;
     o.env.max_steps = max_steps;
+    o.trace_csv = trace_csv;
+    o.env.settle_s = settle_s;
     o.env.scene.solver.threads = threads;
     std::optional<pour::RomTable> rom;
     if (plant == "rom") {

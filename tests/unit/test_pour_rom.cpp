@@ -4,6 +4,7 @@
 // the open-loop flag of the action handler.
 #include <cmath>
 #include <fstream>
+#include <tuple>
 
 #include <gtest/gtest.h>
 
@@ -218,4 +219,40 @@ TEST(Rom, WithoutTheStopRuleTheControllerDecides) {
   EXPECT_TRUE(r.done) << "upright again after pouring ends the episode";
 }
 
+// The pour's result is what lands in the receiver: the episode's final weight is read after the
+// source is upright, the liquid still falling has landed and the 1 Hz sensor filter has caught
+// up (EnvConfig::settle_s), not while the scale still lags - e.g. when the step cap ends an
+// episode mid-pour.
+TEST(Rom, TheFinalWeightIsReadOnceTheLiquidHasSettled) {
+  pour::RomTable t;
+  t.liquids["water"] = water_like();
+  auto run = [&](double settle_s) {
+    pour::EnvConfig ec;
+    ec.plant = pour::rom_plant(t);
+    ec.settle_s = settle_s;
+    ec.max_steps = 70;              // ends while pouring
+    ec.scene.sensor_noise_n = 0.0;  // the filter's lag alone
+    pour::PourEnv env(ec);
+    auto sc = scene();
+    EXPECT_TRUE(env.reset(profile("water"), sc.source, sc.receiver, 200.0, 5).has_value());
+    pour::StepResult r;
+    for (int k = 0; k < 1000 && !r.done; ++k) r = env.step({0.6, 0.2});
+    EXPECT_TRUE(r.done);
+    const pour::PlantMasses m = env.plant()->masses();
+    return std::tuple{r, m, env.plant()->tilt()};
+  };
+  const auto [lagging, m0, tilt0] = run(0.0);
+  const auto [settled, m1, tilt1] = run(1.5);
+  EXPECT_GT(tilt0, 0.5) << "the step cap ended the episode mid-pour";
+  // Read at once, the filtered scale is far below what is (or will be) in the receiver.
+  EXPECT_GT(m0.receiver_g + m0.in_flight_g - lagging.info.measured_g, 10.0);
+  EXPECT_GT(m0.in_flight_g, 1.0);
+  EXPECT_NEAR(lagging.info.spilled_g, m0.spilled_g, 1e-9) << "spill counted the stream";
+  // Settled: upright, nothing in flight, the scale shows the receiver's content.
+  EXPECT_EQ(tilt1, 0.0);
+  EXPECT_NEAR(m1.in_flight_g, 0.0, 1e-9);
+  EXPECT_NEAR(settled.info.measured_g, m1.receiver_g, 0.5);
+  EXPECT_NEAR(settled.info.error_g, std::abs(settled.info.measured_g - 200.0), 1e-9);
+  EXPECT_NEAR(settled.info.spilled_g, m1.spilled_g - m1.in_flight_g, 1e-9);
+}
 }  // namespace
