@@ -251,6 +251,12 @@ if(TARGET sai_train AND NOT SAI_SANITIZE)
                      ${PROJECT_SOURCE_DIR}/config/train/pournet.yaml)
     set_tests_properties(test_sai_train_mpi PROPERTIES LABELS "integration;train" TIMEOUT 300
                          ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_btl=self,vader;OMPI_MCA_rmaps_base_oversubscribe=1")
+    # 1 x 2N envs against mpirun -np 2 x N envs (issue 15 §3).
+    target_compile_definitions(test_train_mpi_layouts PRIVATE SAI_MPIRUN="${SAI_MPIRUN}"
+                                                              SAI_TRAIN_BIN="$<TARGET_FILE:sai-train>")
+    add_dependencies(test_train_mpi_layouts sai-train)
+    set_tests_properties(test_train_mpi_layouts PROPERTIES
+                         ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_btl=self,vader;OMPI_MCA_rmaps_base_oversubscribe=1")
   endif()
 endif()
 

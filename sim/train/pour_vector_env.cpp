@@ -54,34 +54,41 @@ Result<std::unique_ptr<PourVectorEnv>> PourVectorEnv::create(
   auto r = liquid::load_container_named(config_dir, config.receiver);
   if (!r) return std::unexpected(r.error());
   v->receiver_ = *r;
-  v->rng_.seed(config.seed * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(rank) * 7919 + 1);
+  for (int i = 0; i < config.envs; ++i) {
+    std::seed_seq sq{config.seed,
+                     static_cast<std::uint64_t>(rank) * static_cast<std::uint64_t>(config.envs) +
+                         static_cast<std::uint64_t>(i),
+                     std::uint64_t{0xE4F}};
+    v->rngs_.emplace_back(sq);
+  }
   const pour::PlantFactory plant = pour::rom_plant(rom);
   for (int i = 0; i < config.envs; ++i) {
     v->envs_.push_back(std::make_unique<pour::PourEnv>(make_env_config(config, 0.0, plant)));
   }
   v->slots_.resize(static_cast<std::size_t>(config.envs));
   for (std::size_t i = 0; i < v->slots_.size(); ++i) {
-    auto s = v->start(i, v->draw_spec());
+    auto s = v->start(i, v->draw_spec(i));
     if (!s) return std::unexpected(s.error());
   }
   return v;
 }
 
-EpisodeSpec PourVectorEnv::draw_spec() {
+EpisodeSpec PourVectorEnv::draw_spec(std::size_t i) {
+  std::mt19937_64& rng = rngs_[i];
   EpisodeSpec s;
   s.lesson = lesson_;
   const auto& ls = lesson_liquids_[static_cast<std::size_t>(lesson_)];
-  s.liquid = ls[std::uniform_int_distribution<std::size_t>(0, ls.size() - 1)(rng_)];
+  s.liquid = ls[std::uniform_int_distribution<std::size_t>(0, ls.size() - 1)(rng)];
   s.container =
-      static_cast<int>(std::uniform_int_distribution<std::size_t>(0, containers_.size() - 1)(rng_));
+      static_cast<int>(std::uniform_int_distribution<std::size_t>(0, containers_.size() - 1)(rng));
   const double k = config_.container_scale;
   std::uniform_real_distribution<double> f(1.0 - k, 1.0 + k);
   const auto& c = containers_[static_cast<std::size_t>(s.container)];
-  s.diameter = c.inner_diameter * f(rng_);
-  s.depth = c.depth * f(rng_);
+  s.diameter = c.inner_diameter * f(rng);
+  s.depth = c.depth * f(rng);
   s.target_g =
-      std::uniform_real_distribution<double>(config_.target_min_g, config_.target_max_g)(rng_);
-  s.seed = rng_();
+      std::uniform_real_distribution<double>(config_.target_min_g, config_.target_max_g)(rng);
+  s.seed = rng();
   return s;
 }
 
@@ -137,7 +144,7 @@ void PourVectorEnv::step(const std::vector<float>& actions, StepBatch& out) {
       out.ended.push_back({static_cast<int>(i), slot.spec.lesson, slot.ret, slot.length,
                            std::abs(r.info.measured_g - slot.spec.target_g), r.info.spilled_g});
       // A reset cannot fail here: the same liquids and containers were validated in create().
-      (void)start(i, draw_spec());
+      (void)start(i, draw_spec(i));
     }
   }
 }
@@ -145,8 +152,9 @@ void PourVectorEnv::step(const std::vector<float>& actions, StepBatch& out) {
 std::string PourVectorEnv::save_state() const {
   std::ostringstream o;
   o.precision(17);
-  o << "pourvec1 " << slots_.size() << ' ' << lesson_ << '\n' << rng_ << '\n';
+  o << "pourvec2 " << slots_.size() << ' ' << lesson_ << '\n';
   for (std::size_t i = 0; i < slots_.size(); ++i) {
+    o << rngs_[i] << '\n';
     const Slot& s = slots_[i];
     const EpisodeSpec& p = s.spec;
     o << p.lesson << ' ' << p.liquid << ' ' << p.container << ' ' << p.diameter << ' ' << p.depth
@@ -167,15 +175,15 @@ Result<void> PourVectorEnv::load_state(const std::string& state) {
   std::size_t n = 0;
   int lesson = 0;
   in >> magic >> n >> lesson;
-  if (magic != "pourvec1" || n != slots_.size()) {
+  if (magic != "pourvec2" || n != slots_.size()) {
     return make_error(ErrorCode::kParse, "checkpoint: environment state is for " +
                                              std::to_string(n) + " envs, this run has " +
                                              std::to_string(slots_.size()) +
                                              " (resume with the same --envs)");
   }
-  in >> rng_;
   lesson_ = lesson;
   for (std::size_t i = 0; i < n; ++i) {
+    in >> rngs_[i];
     EpisodeSpec p;
     std::size_t nh = 0, na = 0;
     in >> p.lesson >> p.liquid >> p.container >> p.diameter >> p.depth >> p.target_g >> p.seed >>

@@ -26,7 +26,9 @@ struct EpisodeSpec {
 
 class PourVectorEnv final : public VectorEnv {
  public:
-  // config_dir holds liquids/ and containers/; `rank` decorrelates MPI processes.
+  // config_dir holds liquids/ and containers/. Environment i of `rank` draws its episodes from
+  // a generator keyed by its global index rank * envs + i: one process with 2N environments and
+  // two with N run the same episodes.
   static Result<std::unique_ptr<PourVectorEnv>> create(const TrainConfig& config,
                                                        const std::filesystem::path& config_dir,
                                                        const pour::RomTable& rom, int rank);
@@ -52,7 +54,7 @@ class PourVectorEnv final : public VectorEnv {
     int length = 0;
   };
   PourVectorEnv(const TrainConfig& c) : config_(c) {}
-  EpisodeSpec draw_spec();
+  EpisodeSpec draw_spec(std::size_t i);
   Result<void> start(std::size_t i, const EpisodeSpec& spec);
 
   TrainConfig config_;
@@ -62,7 +64,7 @@ class PourVectorEnv final : public VectorEnv {
   liquid::ContainerSpec receiver_;
   std::vector<std::unique_ptr<pour::PourEnv>> envs_;
   std::vector<Slot> slots_;
-  std::mt19937_64 rng_;
+  std::vector<std::mt19937_64> rngs_;  // per environment
   int lesson_ = 0;
 };
 

@@ -75,7 +75,11 @@ struct PpoTrainer::Impl {
   torch::nn::Sequential enc{nullptr}, inv{nullptr}, fwd{nullptr};
   std::unique_ptr<torch::optim::Adam> opt, icm_opt;
   RunningNorm norm;
+  // rng: minibatch order over the global batch (the same stream on every rank); env_rng: the
+  // action noise of each environment, keyed by its global index (rank * n + i), so that one
+  // process with 2N environments and two with N draw the same samples.
   std::mt19937_64 rng;
+  std::vector<std::mt19937_64> env_rng;
   long long updates = 0;
 
   Impl(const TrainConfig& cfg, int od, int ad, Reducer* r)
@@ -113,10 +117,22 @@ struct PpoTrainer::Impl {
     rng.seed(c.seed * 0xD1B54A32D192ED03ull + 3);
   }
 
-  double uniform() { return (static_cast<double>(rng() >> 11) + 0.5) * (1.0 / 9007199254740992.0); }
+  void ensure_env_rngs(int n) {
+    if (static_cast<int>(env_rng.size()) == n) return;
+    env_rng.clear();
+    const auto first = static_cast<std::uint64_t>(reducer->rank()) * static_cast<std::uint64_t>(n);
+    for (int i = 0; i < n; ++i) {
+      std::seed_seq sq{c.seed, first + static_cast<std::uint64_t>(i), std::uint64_t{0x5A1}};
+      env_rng.emplace_back(sq);
+    }
+  }
+
+  static double uniform(std::mt19937_64& g) {
+    return (static_cast<double>(g() >> 11) + 0.5) * (1.0 / 9007199254740992.0);
+  }
   // Box-Muller without a cached second value: the generator alone is the state.
-  float gauss() {
-    const double u1 = uniform(), u2 = uniform();
+  static float gauss(std::mt19937_64& g) {
+    const double u1 = uniform(g), u2 = uniform(g);
     return static_cast<float>(std::sqrt(-2.0 * std::log(u1)) *
                               std::cos(2.0 * std::numbers::pi * u2));
   }
@@ -135,6 +151,7 @@ struct PpoTrainer::Impl {
     return t;
   }
 
+  // Sums the gradients over ranks: each rank's loss is its share of the global minibatch's.
   void reduce_grads(torch::optim::Optimizer& o) {
     if (reducer->size() <= 1) return;
     std::vector<torch::Tensor> gs;
@@ -151,7 +168,6 @@ struct PpoTrainer::Impl {
                 }())
                     .contiguous();
     reducer->sum(flat.data_ptr<float>(), static_cast<int>(flat.numel()));
-    flat.div_(static_cast<float>(reducer->size()));
     std::int64_t off = 0;
     for (auto& g : gs) {
       const auto n = g.numel();
@@ -203,6 +219,7 @@ UpdateStats PpoTrainer::iterate(VectorEnv& env, double lr, std::vector<EpisodeEn
   std::vector<float> a(N * static_cast<std::size_t>(ad));
   const auto stdv = m.log_std.detach().exp();
   const float* sd = stdv.data_ptr<float>();
+  m.ensure_env_rngs(n);
   for (int t = 0; t < T; ++t) {
     env.observe(raw);
     std::copy(raw.begin(), raw.end(),
@@ -221,7 +238,7 @@ UpdateStats PpoTrainer::iterate(VectorEnv& env, double lr, std::vector<EpisodeEn
       double lp = 0.0;
       for (int k = 0; k < ad; ++k) {
         const std::size_t j = i * static_cast<std::size_t>(ad) + static_cast<std::size_t>(k);
-        const float e = m.gauss();
+        const float e = Impl::gauss(m.env_rng[i]);
         a[j] = mp[j] + sd[k] * e;
         lp += -0.5 * static_cast<double>(e) * e - std::log(static_cast<double>(sd[k])) -
               0.5 * std::log(2.0 * std::numbers::pi);
@@ -280,31 +297,63 @@ UpdateStats PpoTrainer::iterate(VectorEnv& env, double lr, std::vector<EpisodeEn
   const double icm_lr = m.c.icm.learning_rate * lr / m.c.learning_rate;
   for (auto& g : m.icm_opt->param_groups())
     static_cast<torch::optim::AdamOptions&>(g.options()).lr(icm_lr);
-  const int mb = std::max(1, B / m.c.minibatches);
-  std::vector<std::int64_t> perm(static_cast<std::size_t>(B));
+  // Minibatches over the global batch: sample (t, global env g) is t * G + g, G = n * world;
+  // this rank holds g in [rank * n, rank * n + n). Every rank draws the same permutation, takes
+  // its samples of each minibatch, normalises the advantages with the minibatch's global mean /
+  // std, and scales its losses by the global minibatch size: the summed gradient is then the
+  // one a single process with all G environments computes (up to floating-point reordering).
+  const int world = m.reducer->size();
+  const long long G = static_cast<long long>(n) * world,
+                  lo = static_cast<long long>(n) * m.reducer->rank();
+  const long long Bg = static_cast<long long>(T) * G;
+  const long long mb = std::max(1LL, Bg / m.c.minibatches);
+  std::vector<std::int64_t> perm(static_cast<std::size_t>(Bg)), local;
+  local.reserve(static_cast<std::size_t>(mb));
+  double kl_sum = 0.0, clip_sum = 0.0, samples = 0.0;
   int count = 0;
   for (int ep = 0; ep < m.c.epochs; ++ep) {
-    for (int i = 0; i < B; ++i) perm[static_cast<std::size_t>(i)] = i;
-    for (int i = B - 1; i > 0; --i) {
+    for (long long i = 0; i < Bg; ++i) perm[static_cast<std::size_t>(i)] = i;
+    for (long long i = Bg - 1; i > 0; --i) {
       const auto j = static_cast<std::size_t>(m.rng() % static_cast<std::uint64_t>(i + 1));
       std::swap(perm[static_cast<std::size_t>(i)], perm[j]);
     }
-    for (int s0 = 0; s0 + mb <= B; s0 += mb) {
-      const auto idx = torch::from_blob(perm.data() + s0, {mb}, torch::kInt64).clone();
+    for (long long s0 = 0; s0 + mb <= Bg; s0 += mb) {
+      local.clear();
+      for (long long k = s0; k < s0 + mb; ++k) {
+        const std::int64_t g = perm[static_cast<std::size_t>(k)];
+        const std::int64_t e = g % G, t = g / G;
+        if (e >= lo && e < lo + n) local.push_back(t * n + (e - lo));
+      }
+      const auto idx =
+          torch::from_blob(local.data(), {static_cast<std::int64_t>(local.size())}, torch::kInt64)
+              .clone();
       const auto x = x_all.index_select(0, idx), act = a_all.index_select(0, idx);
       auto adv_b = adv_t.index_select(0, idx);
-      adv_b = (adv_b - adv_b.mean()) / (adv_b.std() + 1e-8);
+      {
+        double mom[3] = {0.0, 0.0, static_cast<double>(local.size())};
+        const float* ap = adv_b.data_ptr<float>();
+        for (std::size_t k = 0; k < local.size(); ++k) {
+          mom[0] += ap[k];
+          mom[1] += static_cast<double>(ap[k]) * ap[k];
+        }
+        m.reducer->sum(mom, 3);
+        const double mean = mom[0] / mom[2];
+        const double var =
+            mom[2] > 1.0 ? std::max(0.0, (mom[1] - mom[2] * mean * mean) / (mom[2] - 1.0)) : 0.0;
+        adv_b = (adv_b - static_cast<float>(mean)) / static_cast<float>(std::sqrt(var) + 1e-8);
+      }
+      const double inv_mb = 1.0 / static_cast<double>(mb);
       const auto mean = m.actor->forward(x);
       const auto logp = m.log_prob(mean, act);
       const auto ratio = (logp - logp_t.index_select(0, idx)).exp();
       const auto s1 = ratio * adv_b, s2 = ratio.clamp(1.0 - m.c.clip, 1.0 + m.c.clip) * adv_b;
-      const auto pol = -torch::min(s1, s2).mean();
+      const auto pol = -torch::min(s1, s2).sum() * inv_mb;
       const auto v = m.critic->forward(x).reshape({-1});
       const auto v_old = val_t.index_select(0, idx), r_b = ret_t.index_select(0, idx);
       const auto v_clip = v_old + (v - v_old).clamp(-m.c.value_clip, m.c.value_clip);
-      const auto vl = 0.5 * torch::max((v - r_b).pow(2), (v_clip - r_b).pow(2)).mean();
+      const auto vl = 0.5 * torch::max((v - r_b).pow(2), (v_clip - r_b).pow(2)).sum() * inv_mb;
       const auto ent = (m.log_std + 0.5 * std::log(2.0 * std::numbers::pi * std::numbers::e)).sum();
-      const auto loss = pol + m.c.value_coef * vl - m.c.entropy_coef * ent;
+      const auto loss = pol + m.c.value_coef * vl - m.c.entropy_coef / world * ent;
       m.opt->zero_grad();
       loss.backward();
       m.reduce_grads(*m.opt);
@@ -316,16 +365,16 @@ UpdateStats PpoTrainer::iterate(VectorEnv& env, double lr, std::vector<EpisodeEn
       {
         torch::NoGradGuard ng;
         const auto lr_ = ratio.log();
-        st.approx_kl += ((ratio - 1.0) - lr_).mean().item<double>();
-        st.clip_fraction +=
-            ((ratio - 1.0).abs() > m.c.clip).to(torch::kFloat32).mean().item<double>();
+        kl_sum += ((ratio - 1.0) - lr_).sum().item<double>();
+        clip_sum += ((ratio - 1.0).abs() > m.c.clip).to(torch::kFloat32).sum().item<double>();
+        samples += static_cast<double>(local.size());
         st.policy_loss += pol.item<double>();
         st.value_loss += vl.item<double>();
         st.entropy += ent.item<double>();
       }
       if (m.c.icm.enabled) {
         const auto [inv_l, fwd_e] = m.icm_terms(x, act, x_next.index_select(0, idx));
-        const auto li = inv_l.mean(), lf = fwd_e.mean();
+        const auto li = inv_l.sum() * inv_mb, lf = fwd_e.sum() * inv_mb;
         const auto icm_loss = (1.0 - m.c.icm.beta) * li + m.c.icm.beta * lf;
         m.icm_opt->zero_grad();
         icm_loss.backward();
@@ -336,6 +385,23 @@ UpdateStats PpoTrainer::iterate(VectorEnv& env, double lr, std::vector<EpisodeEn
       }
       ++count;
     }
+  }
+  {
+    // Losses are this rank's shares of the global ones; KL and clip fraction are per sample.
+    double sums[7] = {kl_sum,
+                      clip_sum,
+                      samples,
+                      st.policy_loss,
+                      st.value_loss,
+                      st.icm_inverse_loss,
+                      st.icm_forward_loss};
+    m.reducer->sum(sums, 7);
+    st.approx_kl = sums[2] > 0 ? sums[0] / sums[2] * count : 0.0;
+    st.clip_fraction = sums[2] > 0 ? sums[1] / sums[2] * count : 0.0;
+    st.policy_loss = sums[3];
+    st.value_loss = sums[4];
+    st.icm_inverse_loss = sums[5];
+    st.icm_forward_loss = sums[6];
   }
   if (count > 0) {
     for (double* p :
@@ -379,7 +445,8 @@ std::string PpoTrainer::save() const {
   s << m.updates << ' ' << m.norm.count;
   for (std::size_t k = 0; k < m.norm.mean.size(); ++k)
     s << ' ' << m.norm.mean[k] << ' ' << m.norm.var[k];
-  s << ' ' << m.rng;
+  s << ' ' << m.rng << ' ' << m.env_rng.size();
+  for (const auto& g : m.env_rng) s << ' ' << g;
   const std::string blob = s.str();
   ar.write("state", torch::from_blob(const_cast<char*>(blob.data()),
                                      {static_cast<long>(blob.size())}, torch::kUInt8)
@@ -425,6 +492,11 @@ Result<void> PpoTrainer::load(const std::string& bytes) {
     s >> m.updates >> m.norm.count;
     for (std::size_t k = 0; k < m.norm.mean.size(); ++k) s >> m.norm.mean[k] >> m.norm.var[k];
     s >> m.rng;
+    std::size_t ne = 0;
+    s >> ne;
+    if (!s || ne > 65536) throw std::runtime_error("trainer state truncated");
+    m.env_rng.resize(ne);
+    for (auto& g : m.env_rng) s >> g;
     if (!s) throw std::runtime_error("trainer state truncated");
   } catch (const std::exception& e) {
     return make_error(ErrorCode::kParse, std::string("checkpoint: cannot restore the trainer (") +
