@@ -275,6 +275,14 @@ int main(int argc, char** argv) {
   ev->add_option("--threads", threads, "RRS-PL solver threads")->check(CLI::Range(1, 64));
   ev->add_option("--max-steps", max_steps, "episode length cap (steps of 0.05 s)")
       ->check(CLI::Range(10, 100000));
+  host::pour::BaselineParams baseline;
+  ev->add_option("--pd-kp", baseline.pd_kp, "pd: rad/s per g of remaining fill")
+      ->check(CLI::Range(0.0, 1.0));
+  ev->add_option("--pd-kd", baseline.pd_kd, "pd: rad/s per g/s of measured flow")
+      ->check(CLI::Range(0.0, 10.0));
+  ev->add_option("--stop-threshold-g", baseline.stop_threshold_g,
+                 "regulator / pd: tilt back at target - this")
+      ->check(CLI::Range(0.0, 100.0));
   std::string trace_csv;
   double settle_s = pour::EnvConfig{}.settle_s;
   ev->add_option("--settle-s", settle_s,
@@ -329,6 +337,7 @@ int main(int argc, char** argv) {
     o.config_dir = cfg_dir;
     o.env.max_steps = max_steps;
     o.trace_csv = trace_csv;
+    o.baseline = baseline;
     o.env.settle_s = settle_s;
     o.env.scene.solver.threads = threads;
     std::optional<pour::RomTable> rom;
