@@ -78,6 +78,7 @@ struct Args {
   std::string planner = "nmpc";
   std::optional<std::string> scene;
   double plan_rate = 100.0;
+  double horizon_rate = 10.0;
   std::optional<std::string> ft_calibration;
   std::optional<std::string> calibrate_ft;
   std::string flight_dump = "sai-rt-fault";
@@ -197,6 +198,11 @@ Step<Args> parse_args(int argc, char** argv) {
                  "link, its obstacles");
   app.add_option("--plan-rate", a.plan_rate, "planning rate in Hz")
       ->check(cli::in_range(1.0, 1000.0))
+      ->capture_default_str();
+  app.add_option("--horizon-rate", a.horizon_rate,
+                 "planned-horizon telemetry (PlanHorizon) per arm in Hz, 0: none "
+                 "(docs/protocol.md \"Planned horizon\")")
+      ->check(cli::in_range(0.0, 10.0))
       ->capture_default_str();
   app.add_option("--ft-calibration", a.ft_calibration,
                  "F/T calibration YAML to load (default: the robot's servo.ft_calibration)");
@@ -549,6 +555,7 @@ Step<void> start_threads(const Args& args, const Config& c, std::vector<ArmRig>&
     if (!rigs[i].goal && !args.host_endpoint) continue;
     rt::PlannerThreadOptions po;
     po.rate_hz = args.plan_rate;
+    po.horizon_rate_hz = args.horizon_rate;
     po.mode = c.mode;
     po.thread = {("sai-plan-" + model.arms[i].name).substr(0, 15), args.priority > 0 ? 80 : 0,
                  args.cpu};
@@ -792,6 +799,8 @@ void report(const Args& args, const Config& c, const std::vector<ArmRig>& rigs, 
                         {"plans", ps.plans},
                         {"failures", ps.failures},
                         {"missed_deadlines", ps.missed_deadlines},
+                        {"horizons", ps.horizons},
+                        {"horizons_dropped", ps.horizons_dropped},
                         {"plan_time", json_summary(rigs[i].planner_thread->plan_time().summary())}};
       }
       if (s.hal_fault_code != 0) {

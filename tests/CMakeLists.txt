@@ -126,6 +126,7 @@ sai_add_test(test_nmpc_loop LABELS unit LIBS sai_rt sai_sim sai_shared)
 # sai-bench.
 target_sources(test_nmpc_loop PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support/closed_loop.cpp)
 sai_add_test(test_pbf_solver LABELS unit LIBS sai_liquid sai_pour sai_shared)
+sai_add_test(test_plan_horizon LABELS unit LIBS sai_rt sai_hal sai_proto sai_shared)
 sai_add_test(test_planner LABELS unit tsan LIBS sai_rt sai_hal sai_shared)
 sai_add_test(test_pour_policy LABELS unit LIBS sai_host_pour sai_shared)
 sai_add_test(test_pour_rom LABELS unit LIBS sai_pour sai_liquid sai_shared)

@@ -13,6 +13,7 @@
 #include "proto/curve_keys.hpp"
 #include "proto/endpoint.hpp"
 #include "proto/limits.hpp"
+#include "rt/comms/horizon_wire.hpp"
 #include "shared/realtime/clock.hpp"
 #include "shared/realtime/latency_histogram.hpp"
 
@@ -102,6 +103,7 @@ struct CommsThread::Impl {
   bool heard_host = false;
   bool host_stale = false;
   v1::Mode mode = v1::MODE_DIRECT;
+  PlannedHorizon horizon{};  // popped from a planner thread's queue
 };
 
 CommsThread::CommsThread(std::vector<CommsArm> arms, const ServoThread* servo, CommsOptions options)
@@ -549,6 +551,17 @@ void CommsThread::serve() {
           ac.applied_stamp_ns = static_cast<std::uint64_t>(ac.snap.stamp_ns);
           im.latency.record_ns(ac.snap.stamp_ns - static_cast<std::int64_t>(p.sample_stamp_ns));
         }
+      }
+    }
+
+    // Planned horizons (issue 19 §2): whatever the planner threads queued, oldest first.
+    for (std::size_t i = 0; i < arms_.size(); ++i) {
+      if (arms_[i].planner == nullptr) continue;
+      while (arms_[i].planner->pop_horizon(im.horizon)) {
+        v1::Frame f;
+        horizon_to_wire(im.horizon, arms_[i].model->name, arms_[i].planner->planner_name(),
+                        *f.mutable_plan_horizon());
+        publish(f);
       }
     }
 

@@ -228,8 +228,66 @@ void NmpcPlanner::publish_prediction(std::int64_t now_ns) noexcept {
   prediction_.publish();
 }
 
+bool NmpcPlanner::horizon(PlannedHorizon& out) noexcept {
+  if (!have_rollout_) return false;
+  const int ph = params_.ph;
+  const int stride = horizon_stride(ph);
+  const Eigen::Vector3d& p_goal = problem_.goal_position();
+  const Eigen::Matrix<double, 3, 4> pi_d =
+      math::quaternion_error_matrix(problem_.goal_orientation());
+  out.dof = n_;
+  out.horizon_steps = ph;
+  out.has_clearance = obstacles_.count() > 0;
+  out.min_clearance = out.has_clearance ? stats_.min_sd : 0.0;
+  out.solve_ms = stats_.solve_ms;
+  out.cost = 0.0;
+  out.count = 0;
+  for (int i = 0; i <= ph; ++i) {
+    const auto& q = q_traj_[static_cast<std::size_t>(i)];
+    arm_.chain.forward(std::span<const double>(q.data(), static_cast<std::size_t>(n_)),
+                       horizon_fk_);
+    const Eigen::Vector3d ee = horizon_fk_.ee.translation();
+    const Eigen::Vector3d ep = p_goal - ee;
+    const Eigen::Quaterniond xi = math::quaternion_from_rotation(horizon_fk_.ee.linear());
+    const Eigen::Vector3d eq = pi_d * math::wxyz(xi);
+    const double stage = params_.q_pos * ep.squaredNorm() + params_.q_quat * eq.squaredNorm();
+    out.cost += stage;
+    if (i % stride != 0 && i != ph) continue;
+    if (out.count >= kMaxHorizonPoints) break;
+    auto& pt = out.points[static_cast<std::size_t>(out.count++)];
+    pt.t_s = i * params_.ts;
+    pt.q = q;
+    pt.ee = {ee.x(), ee.y(), ee.z()};
+    pt.stage_cost = stage;
+    pt.clearance = 0.0;
+    if (out.has_clearance) {
+      // Exact signed distance of every (capsule, obstacle) pair (no bounding-sphere shortcut).
+      const int s = i * params_.check_substeps;
+      double smin = std::numeric_limits<double>::infinity();
+      Eigen::Vector3d pr = Eigen::Vector3d::Zero();
+      Eigen::Vector3d po = Eigen::Vector3d::Zero();
+      for (const auto& c : capsules_) {
+        const Eigen::Isometry3d tc = capsule_pose(horizon_fk_, c);
+        for (int l = 0; l < obstacles_.count(); ++l) {
+          smin = std::min(smin, signed_distance(c.shape.get(), tc, obstacles_.geometry(l),
+                                                obstacles_.pose(l, s), pr, po));
+        }
+      }
+      pt.clearance = smin;
+      if (!std::isfinite(smin)) out.has_clearance = false;
+    }
+  }
+  if (!std::isfinite(out.min_clearance)) out.has_clearance = false;
+  if (!out.has_clearance) {
+    out.min_clearance = 0.0;
+    for (int k = 0; k < out.count; ++k) out.points[static_cast<std::size_t>(k)].clearance = 0.0;
+  }
+  return true;
+}
+
 PlanStatus NmpcPlanner::plan(const PlannerInput& in, Plan& out) noexcept {
   stats_ = NmpcStepStats{};
+  have_rollout_ = false;
   if (in.goal == nullptr) return PlanStatus::kNoGoal;
   if (in.state == nullptr || in.obstacles == nullptr) {
     stats_.failure = FailureReason::kBadInput;
@@ -310,6 +368,7 @@ PlanStatus NmpcPlanner::plan(const PlannerInput& in, Plan& out) noexcept {
   have_prev_ = true;
   prev_stamp_ns_ = in.now_ns;
   publish_prediction(in.now_ns);
+  have_rollout_ = true;
   return status;
 }
 

@@ -69,6 +69,11 @@ class NmpcPlanner : public Planner {
   const char* failure_reason() const noexcept override {
     return stats_.time_capped ? "time-cap" : to_string(stats_.failure);
   }
+  // The accepted plan's rollout decimated to kMaxHorizonPoints with each point's EE position,
+  // stage cost e^T Q e (Q_pos, Q_quat at every step, as Fig. 4.9 defines it) and clearance (the
+  // exact minimum signed distance over every capsule-obstacle pair at that step, FCL, which
+  // allocates inside as in every step). Our code does not allocate.
+  bool horizon(PlannedHorizon& out) noexcept override;
 
   // Before planning starts (allocates).
   void add_static_geometry(const StaticGeometry& g);
@@ -117,6 +122,8 @@ class NmpcPlanner : public Planner {
   bool goal_in_collision_ = false;
   std::vector<double> x_, prev_u_, zeros_, rejected_;
   std::vector<hal::JointArray> q_traj_;  // [ph + 1], the accepted plan's rollout
+  bool have_rollout_ = false;            // q_traj_ is this step's accepted plan
+  kinematics::ChainState horizon_fk_;
   bool have_prev_ = false;
   std::int64_t prev_stamp_ns_ = 0;
   NmpcStepStats stats_{};

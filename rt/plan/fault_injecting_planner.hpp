@@ -32,6 +32,10 @@ class FaultInjectingPlanner : public Planner {
   const char* failure_reason() const noexcept override {
     return injected_last_ ? "injected" : inner_->failure_reason();
   }
+  // The inner planner's horizon, unless this step was injected (no plan, no horizon).
+  bool horizon(PlannedHorizon& out) noexcept override {
+    return !injected_last_ && inner_->horizon(out);
+  }
   Planner& inner() { return *inner_; }
   std::uint64_t injected() const { return injected_.load(std::memory_order_relaxed); }
 

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 
+#include "rt/plan/plan_horizon.hpp"
 #include "rt/plan/targets.hpp"
 #include "rt/servo/servo_loop.hpp"
 
@@ -35,6 +36,14 @@ class Planner {
   // Why the last kFailed step failed: a static string (e.g. NMPC's "goal-in-collision",
   // "infeasible", "check-failed", "time-cap"), valid until the next plan() call.
   virtual const char* failure_reason() const noexcept { return "failed"; }
+  // The planned horizon of the plan the last plan() returned (kOk / kReached): rollout, EE
+  // positions, stage costs, clearances, decimated to kMaxHorizonPoints (plan_horizon.hpp). Called
+  // by the PlannerThread right after such a step, at most at its horizon rate; must not allocate
+  // in our code. False: this planner has no horizon (RMRC).
+  virtual bool horizon(PlannedHorizon& out) noexcept {
+    (void)out;
+    return false;
+  }
 };
 
 }  // namespace sai::rt

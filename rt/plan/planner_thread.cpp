@@ -44,6 +44,8 @@ PlannerStats PlannerThread::stats() const {
   s.last_status = last_status_.load();
   s.goals_dropped = goals_dropped_.load();
   s.last_failure = last_failure_.load();
+  s.horizons = horizons_sent_.load();
+  s.horizons_dropped = horizons_dropped_.load();
   return s;
 }
 
@@ -79,12 +81,30 @@ PlanStatus PlannerThread::step(std::int64_t now_ns) noexcept {
     loop_.submit_plan(plan_);
     loop_.report_planner_failure(false);
     plans_.fetch_add(1, std::memory_order_relaxed);
+    publish_horizon(now_ns);
   } else if (st == PlanStatus::kFailed) {
     last_failure_.store(planner_.failure_reason(), std::memory_order_relaxed);
     failures_.fetch_add(1, std::memory_order_relaxed);
     loop_.report_planner_failure(true);
   }
   return st;
+}
+
+void PlannerThread::publish_horizon(std::int64_t now_ns) noexcept {
+  if (!(options_.horizon_rate_hz > 0)) return;
+  const auto period = static_cast<std::int64_t>(1e9 / options_.horizon_rate_hz);
+  if (last_horizon_ns_ != 0 && now_ns - last_horizon_ns_ < period) return;
+  if (!planner_.horizon(horizon_)) return;
+  last_horizon_ns_ = now_ns;
+  horizon_.stamp_ns = plan_.stamp_ns;
+  horizon_.plan_seq = plan_.seq;
+  horizon_.goal_seq = plan_.goal_seq;
+  horizon_.dropped = horizons_dropped_.load(std::memory_order_relaxed);
+  if (horizons_.try_push(horizon_)) {
+    horizons_sent_.fetch_add(1, std::memory_order_relaxed);
+  } else {
+    horizons_dropped_.fetch_add(1, std::memory_order_relaxed);
+  }
 }
 
 void PlannerThread::run() noexcept {
