@@ -245,6 +245,7 @@ void FoxgloveServer::Impl::tick() {
       last_scene_ns = 0;  // show it with the next state
       continue;
     }
+    if (f.has_plan_horizon()) scene->set_horizon(f.plan_horizon(), it.log_ns);
     const auto* field = v1::Frame::descriptor()->FindFieldByNumber(static_cast<int>(f.body_case()));
     if (field == nullptr || field->message_type() == nullptr) continue;
     if (!sessions.empty()) {
@@ -279,6 +280,7 @@ Result<std::unique_ptr<FoxgloveServer>> FoxgloveServer::start(const FoxgloveOpti
       {"/sai/robot_state", v1::RobotState::descriptor()},
       {"/sai/timing", v1::TimingStats::descriptor()},
       {"/sai/skill_status", v1::SkillStatus::descriptor()},
+      {"/sai/plan_horizon", v1::PlanHorizon::descriptor()},
       {"/tf", ::foxglove::FrameTransforms::descriptor()},
       {"/sai/scene", ::foxglove::SceneUpdate::descriptor()}};
   json adv{{"op", "advertise"}, {"channels", json::array()}};

@@ -83,6 +83,11 @@ void SceneBuilder::set_obstacles(const v1::ObstacleSet& set) {
   obstacles_[set.arm()] = set;
 }
 
+void SceneBuilder::set_horizon(const v1::PlanHorizon& horizon, std::int64_t log_ns) {
+  if (model_.arm_index(horizon.arm()) < 0) return;
+  horizons_[horizon.arm()] = {horizon, log_ns};
+}
+
 bool SceneBuilder::build(const v1::RobotState& rs, std::int64_t log_ns,
                          ::foxglove::FrameTransforms& tf_out, ::foxglove::SceneUpdate& scene_out) {
   ::foxglove::FrameTransforms tf;
@@ -176,6 +181,38 @@ bool SceneBuilder::build(const v1::RobotState& rs, std::int64_t log_ns,
         }
       }
     }
+  }
+  for (auto it = horizons_.begin(); it != horizons_.end();) {
+    const auto& [h, at] = it->second;
+    if (log_ns - at > kHorizonMaxAgeNs || h.points_size() == 0) {
+      it = horizons_.erase(it);  // stale: the planner stopped planning (no goal, hold, failure)
+      continue;
+    }
+    auto* e = scene.add_entities();
+    set_stamp(e->mutable_timestamp(), log_ns);
+    e->set_frame_id("world");
+    e->set_id(it->first + "/plan");
+    auto* l = e->add_lines();
+    l->set_type(::foxglove::LinePrimitive::LINE_STRIP);
+    set_pose(l->mutable_pose(), Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity());
+    l->set_thickness(0.006);
+    l->set_scale_invariant(false);
+    set_color(l->mutable_color(), 0.1, 0.8, 0.3, 0.9);
+    for (const auto& p : h.points()) {
+      auto* pt = l->add_points();
+      pt->set_x(p.ee().x());
+      pt->set_y(p.ee().y());
+      pt->set_z(p.ee().z());
+    }
+    const auto& end = h.points(h.points_size() - 1).ee();
+    auto* s = e->add_spheres();
+    set_pose(s->mutable_pose(), Eigen::Vector3d(end.x(), end.y(), end.z()),
+             Eigen::Quaterniond::Identity());
+    s->mutable_size()->set_x(0.02);
+    s->mutable_size()->set_y(0.02);
+    s->mutable_size()->set_z(0.02);
+    set_color(s->mutable_color(), 0.1, 0.8, 0.3, 0.9);
+    ++it;
   }
   if (!any) return false;
   tf_out = std::move(tf);

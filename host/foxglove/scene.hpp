@@ -5,7 +5,9 @@
 //   foxglove.SceneUpdate:     delete-all, then per arm "<arm>/capsules" (each collision capsule
 //                             as a cylinder and two end spheres, frame "world") and per obstacle
 //                             of the last ObstacleSets "obstacle/[<arm>/]<id>" (sphere, box,
-//                             capsule, cylinder)
+//                             capsule, cylinder), and per arm with a recent planned horizon
+//                             (PlanHorizon, at most horizon_max_age_ns old) "<arm>/plan": the
+//                             planned end-effector path as a line strip, a sphere at its end
 #pragma once
 
 #include <cstdint>
@@ -28,6 +30,9 @@ class SceneBuilder {
   explicit SceneBuilder(robot::RobotModel model);
   // An ObstacleSet sai-host accepted: replaces that arm's set (empty arm: every arm's).
   void set_obstacles(const v1::ObstacleSet& set);
+  // NMPC-MP's planned horizon of one arm (replaces that arm's), received at log_ns.
+  void set_horizon(const v1::PlanHorizon& horizon, std::int64_t log_ns);
+  static constexpr std::int64_t kHorizonMaxAgeNs = 1'000'000'000;
   // False (outputs untouched) when no arm of the state matches the model (name and dof).
   bool build(const v1::RobotState& state, std::int64_t stamp_ns, ::foxglove::FrameTransforms& tf,
              ::foxglove::SceneUpdate& scene);
@@ -36,6 +41,7 @@ class SceneBuilder {
   robot::RobotModel model_;
   std::vector<kinematics::ChainState> fk_;
   std::map<std::string, v1::ObstacleSet> obstacles_;
+  std::map<std::string, std::pair<v1::PlanHorizon, std::int64_t>> horizons_;  // + log_ns
 };
 
 }  // namespace sai::host::foxglove

@@ -266,6 +266,11 @@ Result<void> Recorder::write_scene(const Item& it) {
   }
   const auto period = static_cast<std::int64_t>(1e9 / std::max(0.1, options_.scene_rate_hz));
   const auto log = static_cast<std::int64_t>(it.log_ns);
+  if (it.body_field == v1::Frame::kPlanHorizon) {
+    v1::PlanHorizon h;
+    if (h.ParseFromString(it.data)) scene_->set_horizon(h, log);
+    return {};
+  }
   if (it.body_field != v1::Frame::kRobotState ||
       (last_scene_ns_ != 0 && log - last_scene_ns_ < period)) {
     return {};

@@ -5,6 +5,8 @@
 // arrives: RobotState with the robot's joints, /tf with every arm's link and ee frames, /sai/scene
 // with each arm's capsules (a cylinder and two spheres per capsule of the robot model); a
 // subscription to a channel that does not exist gets an error status.
+// NMPC-MP's planned horizon (sai-rt with a goal): /sai/plan_horizon with at most 20 points of DOF
+// joints each, and the arm's "<arm>/plan" line strip in /sai/scene through those EE positions.
 //   node foxglove_check.cjs ws://127.0.0.1:PORT ROBOT ARM CAPSULES DOF [SECONDS]
 // Prints one JSON report line; exit 0 pass, 1 fail, 77 packages missing.
 "use strict";
@@ -33,10 +35,11 @@ const want = {
   "/sai/robot_state": "sai.v1.RobotState",
   "/sai/timing": "sai.v1.TimingStats",
   "/sai/skill_status": "sai.v1.SkillStatus",
+  "/sai/plan_horizon": "sai.v1.PlanHorizon",
   "/tf": "foxglove.FrameTransforms",
   "/sai/scene": "foxglove.SceneUpdate",
 };
-const needMessages = ["/sai/robot_state", "/tf", "/sai/scene"];
+const needMessages = ["/sai/robot_state", "/tf", "/sai/scene", "/sai/plan_horizon"];
 
 const client = new FoxgloveClient({ ws: new WebSocket(url, [FoxgloveClient.SUPPORTED_SUBPROTOCOL]) });
 const report = { url, channels: {}, messages: {} };
@@ -86,6 +89,7 @@ function compose(A, B) {
   return { t: [A.t[0] + r[0], A.t[1] + r[1], A.t[2] + r[2]], q: qmul(A.q, B.q) };
 }
 const eeByStamp = new Map();
+let lastHorizon = null;
 
 client.on("message", ({ subscriptionId, timestamp, data }) => {
   const s = types.get(subscriptionId);
@@ -128,9 +132,37 @@ client.on("message", ({ subscriptionId, timestamp, data }) => {
       fail(`/sai/scene: ${cylinders} cylinders and ${spheres} spheres for ${capsules} capsules`);
     }
     report.scene = { cylinders, spheres, frame: e.frame_id };
+    const plan = (m.entities || []).find((x) => x.id === `${arm}/plan`);
+    if (plan) {
+      const line = (plan.lines || [])[0];
+      if (!line || (line.type || 0) !== 0) fail("/sai/scene: the plan entity has no LINE_STRIP");
+      const pts = line.points || [];
+      if (pts.length < 2 || pts.length > 20) fail(`/sai/scene: plan line strip of ${pts.length} points`);
+      if (lastHorizon) {
+        // The strip runs through the EE positions of a recent horizon (its first point ~ the EE).
+        const d = Math.hypot((pts[0].x || 0) - lastHorizon[0], (pts[0].y || 0) - lastHorizon[1],
+                             (pts[0].z || 0) - lastHorizon[2]);
+        report.plan_start_vs_horizon_m = d;
+      }
+      report.plan_line_points = pts.length;
+      got.set("plan_line", (got.get("plan_line") || 0) + 1);
+    }
+  } else if (s.topic === "/sai/plan_horizon") {
+    if (m.arm !== arm) fail(`plan_horizon.arm '${m.arm}', want ${arm}`);
+    const pts = m.points || [];
+    if (pts.length < 2 || pts.length > 20) fail(`plan_horizon: ${pts.length} points (2..20)`);
+    for (const p of pts) {
+      if ((p.position || []).length !== dof) fail(`plan_horizon: a point without ${dof} joints`);
+      if (!(Number(p.stage_cost || 0) >= 0)) fail("plan_horizon: negative stage cost");
+    }
+    const e = pts[0].ee || {};
+    lastHorizon = [e.x || 0, e.y || 0, e.z || 0];
+    report.horizon = { points: pts.length, planner: m.planner, horizon_steps: m.horizon_steps,
+                       stage_cost0: pts[0].stage_cost || 0, cost: m.cost || 0 };
   }
   got.set(s.topic, (got.get(s.topic) || 0) + 1);
-  if (needMessages.every((t) => (got.get(t) || 0) >= 3) && report.bad_subscribe_refused) {
+  if (needMessages.every((t) => (got.get(t) || 0) >= 3) && (got.get("plan_line") || 0) >= 2 &&
+      report.bad_subscribe_refused) {
     clearTimeout(timer);
     report.messages = Object.fromEntries(got);
     console.log(JSON.stringify(report));
