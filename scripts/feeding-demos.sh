@@ -3,8 +3,9 @@
 # docs/skills.md "3D feeding task"): a scripted operator (sai-skills feeding-operator: minimum-jerk
 # reaches bowl -> lift via-point -> one of three cups, with per-reach jitter and smooth noise)
 # teleoperates the right arm through saictl (sai-rt sim HAL + sai-host with CURVE keys) while
-# `saictl record` writes the telemetry; `sai-skills import-record` turns each recording into a
-# demonstration (end-effector positions, cm, dt 0.01 s), one CSV per cup; then `sai-skills train`
+# sai-host records the telemetry in MCAP (`saictl record start/stop`); `sai-skills import-record`
+# turns each recording into a demonstration (end-effector positions, cm, dt 0.01 s), one CSV per
+# cup; then `sai-skills train`
 # and `sai-skills eval` (train on all but the last demonstration of each cup, evaluate on the last;
 # LOO=1 adds leave-one-out over all folds).
 #
@@ -68,22 +69,20 @@ if [[ "${RECORD:-1}" != 0 ]]; then
   for csv in "$OUT"/operator/*.csv; do
     name=$(basename "$csv" .csv)
     start=$(sed -n 2p "$csv" | cut -d, -f2-4)
-    T=$(tail -n 1 "$csv" | cut -d, -f1)
-    dur=$(awk -v t="$T" -v s="$SETTLE" 'BEGIN { printf "%.2f", 2.0 + t + s + 1.0 }')
     ok=0
     for attempt in 1 2 3; do
       # Bring the arm to this reach's start (the bowl), then record while saictl streams the reach
       # (saictl holds the first sample for 2 s, plays, then holds the last for SETTLE s).
       $SAICTL goal "$start" --arm "$ARM" --wait 3 >/dev/null || true
-      $SAICTL record "$OUT/rec/$name.jsonl" --duration "$dur" >"$RUN/record.log" 2>&1 &
-      rec=$!
-      sleep 0.3
+      rm -f "$OUT/rec/$name.mcap"
+      $SAICTL record start "$OUT/rec/$name.mcap" >"$RUN/record.log" 2>&1 || {
+        cat "$RUN/record.log" >&2; exit 1; }
       printf "%-10s " "$name"
       $SAICTL stream "$csv" --arm "$ARM" --settle "$SETTLE" --json || true
-      wait "$rec" || true
+      $SAICTL record stop >>"$RUN/record.log" 2>&1 || true
       # A reach the arm did not complete (a hold: a VM stall expired the lease or the host link)
       # is recorded again.
-      if msg=$("$SKILLS" import-record --arm "$ARM" --out "$RUN/check.csv" "$OUT/rec/$name.jsonl" 2>&1); then
+      if msg=$("$SKILLS" import-record --arm "$ARM" --out "$RUN/check.csv" "$OUT/rec/$name.mcap" 2>&1); then
         ok=1
         break
       fi
@@ -99,7 +98,7 @@ if [[ "${RECORD:-1}" != 0 ]]; then
 
   echo "== import: one demonstration per recording (end effector, cm, dt 0.01 s)"
   for dest in $(ls "$OUT"/operator/*.csv | sed 's#.*/##; s#_[0-9]*\.csv$##' | sort -u); do
-    "$SKILLS" import-record --arm "$ARM" --out "$OUT/demos/$dest.csv" $(ls "$OUT"/rec/"${dest}"_*.jsonl | sort -V)
+    "$SKILLS" import-record --arm "$ARM" --out "$OUT/demos/$dest.csv" $(ls "$OUT"/rec/"${dest}"_*.mcap | sort -V)
   done
 else
   ls "$OUT"/demos/*.csv >/dev/null 2>&1 ||

@@ -133,6 +133,8 @@ sai_add_test(test_pour_rom LABELS unit LIBS sai_pour sai_liquid sai_shared)
 sai_add_test(test_pour_scene LABELS unit LIBS sai_pour sai_liquid sai_shared)
 sai_add_test(test_proto_codec LABELS unit LIBS sai_proto sai_shared)
 sai_add_test(test_quaternion LABELS unit LIBS sai_shared)
+sai_add_test(test_record_import LABELS unit LIBS sai_skill_tools sai_skill sai_host_record sai_host sai_mcap
+             sai_proto sai_shared)
 sai_add_test(test_recorder LABELS unit LIBS sai_host_record sai_host sai_mcap sai_proto sai_shared)
 sai_add_test(test_render_png LABELS unit LIBS sai_pour sai_shared)
 sai_add_test(test_robot_model LABELS unit LIBS sai_shared)

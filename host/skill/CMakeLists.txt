@@ -13,10 +13,11 @@ target_include_directories(sai_skill PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sai_skill PUBLIC sai_shared)
 
 # sai_skill_tools: the sub-commands of sai-skills (`sai-host skills` runs it): training and
-# evaluation (skills_cli, skill_eval), the scripted feeding operator and the `saictl record`
-# importer (protobuf JSON, hence sai_proto). sai-host does not link it.
+# evaluation (skills_cli, skill_eval), the scripted feeding operator and the importer of
+# sai-host's MCAP recordings (shared/mcap's reader, protobuf: sai_mcap, sai_proto). sai-host does
+# not link it.
 add_library(sai_skill_tools STATIC ${SAI_SKILL_TOOL_SOURCES})
-target_link_libraries(sai_skill_tools PUBLIC sai_skill PRIVATE sai_proto CLI11::CLI11
+target_link_libraries(sai_skill_tools PUBLIC sai_skill PRIVATE sai_proto sai_mcap CLI11::CLI11
                                                       nlohmann_json::nlohmann_json)
 
 add_executable(sai-skills skills_main.cpp)

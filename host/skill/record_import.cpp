@@ -1,21 +1,20 @@
 #include "host/skill/record_import.hpp"
 
-#include <google/protobuf/util/json_util.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
+#include <optional>
 
 #include "sai/v1/sai.pb.h"
 #include "shared/io/atomic_file.hpp"
+#include "shared/mcap/mcap_reader.hpp"
 
 namespace sai::host::skill {
 namespace {
 
 namespace v1 = sai::v1;
 
-// A Pose's position (protobuf JSON omits default values: a missing component is 0).
+// A Pose's position (an unset component is 0).
 bool position_of(const v1::Pose& pose, Eigen::Vector3d& p) {
   if (!pose.has_position()) return false;
   p = Eigen::Vector3d(pose.position().x(), pose.position().y(), pose.position().z());
@@ -24,69 +23,94 @@ bool position_of(const v1::Pose& pose, Eigen::Vector3d& p) {
 
 }  // namespace
 
-Result<std::vector<RecordSample>> read_record_jsonl(const std::filesystem::path& file,
-                                                    const std::string& arm) {
-  std::ifstream is(file);
-  if (!is) {
-    return make_error(ErrorCode::kNotFound, "cannot open recording '" + file.string() +
-                                                "' (written by `saictl record FILE`)");
+Result<std::vector<RecordSample>> read_record(const std::filesystem::path& file,
+                                              const std::string& arm, ReadInfo* info) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec)) {
+    return make_error(ErrorCode::kNotFound,
+                      "cannot open recording '" + file.string() +
+                          "' (an MCAP file written by sai-host: `saictl record start FILE.mcap`)");
   }
-  google::protobuf::util::JsonParseOptions jo;
-  jo.ignore_unknown_fields = true;  // a newer saictl's fields (the protocol only adds fields)
   std::vector<RecordSample> out;
-  std::string line;
-  int line_no = 0;
-  int states = 0;
-  v1::Frame f;
-  while (std::getline(is, line)) {
-    ++line_no;
-    if (line.empty() || line == "\r") continue;
-    const std::string where = file.string() + ": line " + std::to_string(line_no) + ": ";
-    f.Clear();
-    const auto st = google::protobuf::util::JsonStringToMessage(line, &f, jo);
-    if (!st.ok()) {
-      // protobuf's message, without the position marker it adds on a second line.
-      const std::string why(st.message().substr(0, st.message().find('\n')));
-      return make_error(ErrorCode::kParse,
-                        where + "not valid JSON for one telemetry Frame (sai.v1.Frame): " + why +
-                            "; a recording cut off mid-line (saictl killed) can be repaired by "
-                            "deleting that line");
-    }
-    if (!f.has_robot_state()) continue;  // TimingStats and other frames
+  std::optional<Error> failed;
+  std::uint64_t states = 0;
+  const std::string topic = "/sai/robot_state";
+  const std::string type = v1::RobotState::descriptor()->full_name();
+  v1::RobotState rs;
+  auto scan = mcap::scan(file, [&](const mcap::MessageView& m) {
+    if (failed || m.channel->topic != topic) return;
     ++states;
+    char at[96];
+    std::snprintf(at, sizeof(at), ": %s message %llu (log time %llu ns): ", topic.c_str(),
+                  static_cast<unsigned long long>(states),
+                  static_cast<unsigned long long>(m.log_time_ns));
+    const std::string where = file.string() + at;
+    if (m.schema == nullptr || m.schema->name != type ||
+        m.channel->message_encoding != "protobuf") {
+      failed = Error{ErrorCode::kParse,
+                     where + "the channel is '" + m.channel->message_encoding + "' " +
+                         (m.schema != nullptr ? m.schema->name : std::string("(no schema)")) +
+                         ", want protobuf " + type};
+      return;
+    }
+    // Unknown fields (a newer sai-rt; the protocol only adds fields) are kept aside by protobuf.
+    if (!rs.ParseFromArray(m.data.data(), static_cast<int>(m.data.size()))) {
+      failed = Error{ErrorCode::kParse, where + "does not parse as " + type};
+      return;
+    }
     const v1::ArmState* a = nullptr;
     std::string known;
-    for (const auto& cand : f.robot_state().arms()) {
+    for (const auto& cand : rs.arms()) {
       known += (known.empty() ? "" : ", ") + cand.arm();
       if (cand.arm() == arm) a = &cand;
     }
     if (a == nullptr) {
-      return make_error(ErrorCode::kNotFound, where + "no arm '" + arm + "' in robotState (arms: " +
-                                                  known + "); use --arm");
+      failed = Error{ErrorCode::kNotFound,
+                     where + "no arm '" + arm + "' (arms: " + known + "); use --arm"};
+      return;
     }
     RecordSample s;
     if (a->servo_stamp_ns() == 0) {
-      return make_error(ErrorCode::kParse, where + "arm '" + arm + "' has no servoStampNs");
+      failed = Error{ErrorCode::kParse, where + "arm '" + arm + "' has no servo_stamp_ns"};
+      return;
     }
     s.t = static_cast<double>(a->servo_stamp_ns()) * 1e-9;
     if (!a->has_ee_pose() || !position_of(a->ee_pose(), s.ee)) {
-      return make_error(ErrorCode::kParse,
-                        where + "arm '" + arm + "' has no finite eePose.position (x, y, z)");
+      failed = Error{ErrorCode::kParse,
+                     where + "arm '" + arm + "' has no finite ee_pose.position (x, y, z)"};
+      return;
     }
     s.goal_active = a->goal_active();
     s.goal.setZero();
     if (s.goal_active && (!a->has_goal() || !position_of(a->goal(), s.goal))) {
-      return make_error(ErrorCode::kParse,
-                        where + "arm '" + arm + "' has goalActive but no finite goal.position");
+      failed = Error{ErrorCode::kParse,
+                     where + "arm '" + arm + "' has goal_active but no finite goal.position"};
+      return;
     }
     s.state = v1::SafetyState_Name(a->state());
     s.reason = a->reason();
     out.push_back(s);
+  });
+  if (!scan) {
+    return make_error(scan.error().code,
+                      scan.error().message +
+                          " (sai-skills import-record reads MCAP recordings of sai-host; "
+                          "`saictl record start FILE.mcap` makes one)");
+  }
+  if (failed) return std::unexpected(*failed);
+  if (info != nullptr) {
+    info->complete = scan->complete;
+    info->stop_reason = scan->stop_reason;
+    info->states = states;
   }
   if (states == 0) {
+    std::string topics;
+    for (const auto& [id, c] : scan->channels) topics += (topics.empty() ? "" : ", ") + c.topic;
     return make_error(ErrorCode::kParse,
-                      file.string() + ": no robotState frames in " + std::to_string(line_no) +
-                          " lines; was sai-host publishing telemetry while recording?");
+                      file.string() + ": no " + topic + " messages (channels: " +
+                          (topics.empty() ? std::string("none") : topics) +
+                          "); was sai-rt connected to sai-host while recording?" +
+                          (scan->complete ? "" : " The file is damaged: " + scan->stop_reason));
   }
   std::stable_sort(out.begin(), out.end(),
                    [](const RecordSample& x, const RecordSample& y) { return x.t < y.t; });
@@ -97,11 +121,12 @@ Result<std::vector<RecordSample>> read_record_jsonl(const std::filesystem::path&
   return out;
 }
 
-Result<Trajectory> import_record(const std::filesystem::path& file, const ImportOptions& o) {
+Result<Trajectory> import_record(const std::filesystem::path& file, const ImportOptions& o,
+                                 ReadInfo* info) {
   if (!(o.dt_s > 0)) {
     return make_error(ErrorCode::kInvalidArgument, "--dt must be > 0");
   }
-  auto rec = read_record_jsonl(file, o.arm);
+  auto rec = read_record(file, o.arm, info);
   if (!rec) return std::unexpected(rec.error());
   const auto& s = *rec;
   if (s.size() < 2) {

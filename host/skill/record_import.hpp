@@ -1,6 +1,6 @@
-// The importer that turns `saictl record` telemetry (JSON lines, one sai.v1.Frame each in
-// protobuf's JSON mapping) into skill demonstrations (`sai-skills import-record`, docs/skills.md
-// "3D feeding task"; a tool, not part of serving).
+// The importer that turns sai-host's MCAP recordings (host/record, `saictl record start
+// FILE.mcap` or `sai-host --record DIR`; read by shared/mcap's reader) into skill demonstrations
+// (`sai-skills import-record`, docs/skills.md "3D feeding task"; a tool, not part of serving).
 //
 // The end-effector positions of one arm from RobotState frames, time-stamped by the servo,
 // trimmed to the streamed reach (from the first frame whose goal leaves the start plateau that
@@ -8,10 +8,13 @@
 // settle_speed_m_s and within settle_distance_m of it) after the last goal change, at most
 // max_tail_s, or is held because saictl released the lease after its settle time) and resampled
 // to dt; written as `demo,t,x,y,z` (t = sample index, cm) like letters2d (demo_io.hpp).
-// Lines are parsed by protobuf (google::protobuf::util::JsonStringToMessage); fields this build
-// does not know (a newer saictl) are ignored, as the protocol only ever adds fields.
+// The /sai/robot_state channel's messages (protobuf sai.v1.RobotState) are parsed by protobuf;
+// fields this build does not know (a newer sai-rt) are ignored, as the protocol only ever adds
+// fields. A file whose recorder was killed is read up to its last complete chunk (ReadInfo says
+// so). The JSON lines of `saictl record FILE` are not read (no shipped data set has any).
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -33,11 +36,18 @@ struct RecordSample {
   std::string reason;    // safety reason code, e.g. "user-hold"
 };
 
-// All RobotState frames of `file` for `arm` (other frames, e.g. TimingStats, are skipped). A line
-// that is not valid JSON, is truncated, or lacks the arm's eePose is an error naming the file
-// and the line.
-Result<std::vector<RecordSample>> read_record_jsonl(const std::filesystem::path& file,
-                                                    const std::string& arm);
+// What reading a recording found beyond the samples.
+struct ReadInfo {
+  bool complete = true;      // false: damaged or cut short (read up to the last complete chunk)
+  std::string stop_reason;   // why reading stopped early
+  std::uint64_t states = 0;  // /sai/robot_state messages read
+};
+
+// Every /sai/robot_state message of `file` for `arm`, sorted by servo stamp (other channels are
+// skipped). A file that is not MCAP, a channel of another schema, a message that does not parse
+// or lacks the arm's ee_pose is an error naming the file, the message and the field.
+Result<std::vector<RecordSample>> read_record(const std::filesystem::path& file,
+                                              const std::string& arm, ReadInfo* info = nullptr);
 
 struct ImportOptions {
   std::string arm = "right";
@@ -53,7 +63,8 @@ struct ImportOptions {
 // Positions in cm, resampled to options.dt_s. With `trim`, a reach during which the arm was not
 // Enabled (a hold: stale commands, lease expiry, host link lost) is an error naming the reason,
 // so the reach can be recorded again.
-Result<Trajectory> import_record(const std::filesystem::path& file, const ImportOptions& options);
+Result<Trajectory> import_record(const std::filesystem::path& file, const ImportOptions& options,
+                                 ReadInfo* info = nullptr);
 
 // `demo,t,x,y,z` (t = sample index, positions as given, e.g. cm); demos numbered from 0.
 Result<void> write_demos_csv(const std::vector<Trajectory>& demos,

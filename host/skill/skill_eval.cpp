@@ -3,9 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <numbers>
 #include <random>
+
+#include "host/skill/lqt.hpp"
 
 namespace sai::host::skill {
 namespace {
@@ -53,8 +56,15 @@ struct RunResult {
   bool wrong = false;
 };
 
+Trajectory rows_of(const std::vector<Eigen::VectorXd>& pts, int dim) {
+  Trajectory t(static_cast<Eigen::Index>(pts.size()), dim);
+  for (size_t i = 0; i < pts.size(); ++i) t.row(static_cast<Eigen::Index>(i)) = pts[i].transpose();
+  return t;
+}
+
 RunResult run_one(Arbitrator& arb, const Trajectory& raw, const std::string& truth,
-                  double resample_step, double start_fraction, int dropout_steps) {
+                  double resample_step, double start_fraction, int dropout_steps,
+                  EvalTrace* trace = nullptr) {
   // Ground truth: the operator's trajectory resampled at Delta_d, and the raw sample index at
   // which each resampled point is emitted (the operator advances one point per Delta_t step).
   std::vector<Eigen::VectorXd> truth_pts;
@@ -68,6 +78,11 @@ RunResult run_one(Arbitrator& arb, const Trajectory& raw, const std::string& tru
   const int steps = static_cast<int>(truth_pts.size());
   arb.reset();
   RunResult res;
+  if (trace != nullptr) {
+    trace->operator_path = rows_of(truth_pts, static_cast<int>(raw.cols()));
+    trace->output.resize(steps, raw.cols());
+    trace->registered.resize(0, raw.cols());
+  }
   const int earliest = static_cast<int>(std::ceil(start_fraction * steps));
   const int latest = std::max(earliest, static_cast<int>(0.8 * steps));
   int drop_start = -1, drop_end = -1;
@@ -83,6 +98,11 @@ RunResult run_one(Arbitrator& arb, const Trajectory& raw, const std::string& tru
       const int s = arb.recognizer().recognised();
       res.recognised = s >= 0;
       res.wrong = s >= 0 && arb.recognizer().name(s) != truth;
+      if (trace != nullptr) {
+        trace->recognised = s >= 0 ? arb.recognizer().name(s) : "";
+        trace->dropout_start = drop_start;
+        trace->dropout_end = std::min(drop_end, steps);
+      }
       arb.on_dropout(0);
     }
     const bool disconnected = drop_start >= 0 && k < drop_end;
@@ -95,6 +115,13 @@ RunResult run_one(Arbitrator& arb, const Trajectory& raw, const std::string& tru
     }
     if (k == drop_start) switching = true;
     const Goal g = arb.tick(0);
+    if (trace != nullptr) {
+      trace->output.row(k).setConstant(std::numeric_limits<double>::quiet_NaN());
+      if (g.valid) trace->output.row(k) = g.position.transpose();
+      if (disconnected && trace->registered.rows() == 0 && arb.refined().rows() > 0) {
+        trace->registered = arb.refined();
+      }
+    }
     if (!g.valid) continue;
     // Displacement "at the switch" (§5.4.5): the largest step of the robot's goal from the
     // disconnection (the switch to the skill, or the hold) through the skill and the hand-back, up
@@ -111,6 +138,13 @@ RunResult run_one(Arbitrator& arb, const Trajectory& raw, const std::string& tru
   }
   res.rmse = counted > 0 ? std::sqrt(sq / counted) : 0.0;
   return res;
+}
+
+int skill_index(const std::vector<HsmmModel>& models, const std::string& name) {
+  for (size_t i = 0; i < models.size(); ++i) {
+    if (models[i].name == name) return static_cast<int>(i);
+  }
+  return -1;
 }
 
 }  // namespace
@@ -388,9 +422,25 @@ Result<EvalReport> run_dropout_eval(const std::vector<HsmmModel>& models,
       for (const auto& [frac, dur] : scenarios) {
         const int drop_steps =
             std::max(1, static_cast<int>(std::lround(dur / params.update_period_s)));
+        // Fig. 5.5: the untransformed trajectory with the fixed dropout, every mode.
+        const bool traced = options.traces && v.group == "identity" && &frac == &scenarios[0].first;
         for (size_t p = 0; p < arbs.size(); ++p) {
-          const RunResult r =
-              run_one(arbs[p], raw, demo.truth, params.resample_step, frac, drop_steps);
+          EvalTrace tr;
+          const RunResult r = run_one(arbs[p], raw, demo.truth, params.resample_step, frac,
+                                      drop_steps, traced ? &tr : nullptr);
+          if (traced) {
+            tr.truth = demo.truth;
+            tr.mode = to_string(policies[p]);
+            const int m = skill_index(models, tr.recognised.empty() ? demo.truth : tr.recognised);
+            if (m >= 0) {
+              Eigen::VectorXd x0 = Eigen::VectorXd::Zero(2 * raw.cols());
+              x0.head(raw.cols()) = raw.row(0).transpose();
+              auto sk = reproduce_skill(models[static_cast<size_t>(m)], x0, 0.0,
+                                        params.lqt_control_weight);
+              if (sk) tr.skill = std::move(*sk);
+            }
+            report.traces.push_back(std::move(tr));
+          }
           const auto key = std::make_pair(v.group, std::string(to_string(policies[p])));
           auto it = rows.find(key);
           if (it == rows.end()) {

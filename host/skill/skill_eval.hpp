@@ -34,6 +34,7 @@
 namespace sai::host::skill {
 
 struct EvalOptions {
+  bool traces = false;  // fill EvalReport::traces (Fig. 5.5's trajectories)
   double disconnect_fraction = 0.4;
   double fixed_dropout_s = 1.0;
   int random_dropouts = 2;
@@ -62,6 +63,20 @@ struct EvalRow {
   int wrong = 0;         // runs where the recognised skill was not the truth
 };
 
+// One run's trajectories (EvalOptions::traces: the untransformed operator trajectory with the
+// fixed dropout, every mode): what Fig. 5.5 draws. Rows are points in skill units (cm).
+struct EvalTrace {
+  std::string truth;       // the operator's skill
+  std::string mode;        // none, standard, skill_cpd
+  std::string recognised;  // at the disconnection ("" none)
+  int dropout_start = -1;  // step index (rows of `operator_path` / `output`)
+  int dropout_end = -1;
+  Trajectory operator_path;  // the operator's own trajectory resampled at Delta_d (ground truth)
+  Trajectory output;         // the goal of every step (the system's output; NaN rows: no goal)
+  Trajectory skill;          // the recognised skill's LQT reproduction from the operator's start
+  Trajectory registered;     // the skill as registered onto the operator at the switch (if any)
+};
+
 struct EvalReport {
   double accuracy = 0.0;  // recognised skill == truth at disconnect_fraction of the trajectory
   int n = 0;
@@ -69,6 +84,7 @@ struct EvalReport {
       0.0;  // first fraction from which the truth stays recognised
   int never_recognised = 0;
   std::vector<EvalRow> rows;
+  std::vector<EvalTrace> traces;  // EvalOptions::traces
 };
 
 // Recognition of one operator trajectory: is the truth recognised (posterior > lambda_minconf) at

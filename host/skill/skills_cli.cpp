@@ -33,6 +33,7 @@ constexpr const char* kUsage =
     "                  [--seed S] [--config FILE] [--operator demos|reproduction]\n"
     "                  [--dropout S] [--max-dropout S]   (fixed dropout 1 s, random up to 5 s)\n"
     "                  [--translate CM]                   (the +-translation, default 10 cm)\n"
+    "                  [--trajectories FILE.json]         (Fig. 5.5's trajectories, to plot)\n"
     "  sai-skills cv --demos DIR [--folds F] [--states K] [--at FRACTION] [--select SPEC]\n"
     "                  [--config FILE] [--nested] [--json]\n"
     "                  K-fold cross-validation of recognition: demo i of every skill is in fold\n"
@@ -42,8 +43,8 @@ constexpr const char* kUsage =
     "                  [--destinations A,B] [--rate HZ] [--duration S] [--noise M]\n"
     "                  scripted operator of the 3-D feeding task: DIR/DEST_I.csv (t,x,y,z in m,\n"
     "                  for saictl stream) and DIR/commanded/DEST.csv (demo,t,x,y,z in cm)\n"
-    "  sai-skills import-record --out FILE.csv [--arm A] [--dt S] [--no-trim] REC.jsonl...\n"
-    "                  saictl record telemetry -> one demonstration per recording (cm, dt)\n"
+    "  sai-skills import-record --out FILE.csv [--arm A] [--dt S] [--no-trim] REC.mcap...\n"
+    "                  sai-host MCAP recordings -> one demonstration per recording (cm, dt)\n"
     "SPEC picks demonstrations of every CSV: all | first:N | last:N | first:-N | last:-N\n"
     "(e.g. train on first:-2, evaluate on last:2). DIR may be the letters2d folder or its csv/.\n"
     "Defaults: config/skills/skill_cpd.yaml (Table 5.2). See docs/skills.md.\n";
@@ -241,10 +242,43 @@ const std::map<std::string, PaperRow>& paper_table_3d() {
   return t;
 }
 
+// Fig. 5.5's trajectories (scripts/plot/sai_plot.py skill): one object per run; points as
+// [x, y(, z)] in skill units (cm), a step without a goal as null.
+Result<void> write_traces(const EvalReport& rep, const std::filesystem::path& file) {
+  auto rows = [](const Trajectory& t) {
+    nlohmann::json a = nlohmann::json::array();
+    for (Eigen::Index i = 0; i < t.rows(); ++i) {
+      if (!t.row(i).allFinite()) {
+        a.push_back(nullptr);
+        continue;
+      }
+      nlohmann::json p = nlohmann::json::array();
+      for (Eigen::Index k = 0; k < t.cols(); ++k) p.push_back(t(i, k));
+      a.push_back(std::move(p));
+    }
+    return a;
+  };
+  nlohmann::ordered_json traces = nlohmann::ordered_json::array();
+  for (const auto& t : rep.traces) {
+    traces.push_back({{"skill", t.truth},
+                      {"mode", t.mode},
+                      {"recognised", t.recognised},
+                      {"dropout_start", t.dropout_start},
+                      {"dropout_end", t.dropout_end},
+                      {"operator", rows(t.operator_path)},
+                      {"output", rows(t.output)},
+                      {"skill_reproduction", rows(t.skill)},
+                      {"registered", rows(t.registered)}});
+  }
+  const nlohmann::ordered_json j{
+      {"what", "sai-skills eval trajectories (Fig. 5.5)"}, {"units", "cm"}, {"traces", traces}};
+  return io::write_file_atomic(file, j.dump() + "\n");
+}
+
 int eval(int argc, char** argv) {
   Args a = parse(argc, argv, 2,
                  {"--models", "--demos", "--select", "--random", "--seed", "--config", "--operator",
-                  "--dropout", "--max-dropout", "--translate"},
+                  "--dropout", "--max-dropout", "--translate", "--trajectories"},
                  {"--json"});
   const std::string op_source = a.values.contains("--operator") ? a.values["--operator"] : "demos";
   if (op_source != "demos" && op_source != "reproduction") {
@@ -337,8 +371,15 @@ int eval(int argc, char** argv) {
   SkillCpdParams params = cfg->params;
   params.rigid_cpd.time_budget_s = 0.0;
   params.nonrigid_cpd.time_budget_s = 0.0;
+  opt.traces = a.values.contains("--trajectories");
   auto rep = run_dropout_eval(models, demos, params, opt);
   if (!rep) return fail(rep.error());
+  if (opt.traces) {
+    auto w = write_traces(*rep, a.values["--trajectories"]);
+    if (!w) return fail(w.error());
+    std::fprintf(stderr, "sai-skills eval: wrote %zu trajectories (Fig. 5.5) to %s\n",
+                 rep->traces.size(), a.values["--trajectories"].c_str());
+  }
   if (json) {
     nlohmann::ordered_json rows = nlohmann::ordered_json::array();
     for (const auto& r : rep->rows) {
@@ -594,8 +635,9 @@ int import_record_cmd(int argc, char** argv) {
   std::vector<std::filesystem::path> inputs;
   {
     const std::string name = "sai-skills import-record";
-    CLI::App app{"saictl record telemetry -> one demonstration per recording (cm, dt)", name};
-    app.add_option("recordings", inputs, "REC.jsonl files written by saictl record");
+    CLI::App app{"sai-host MCAP recordings -> one demonstration per recording (cm, dt)", name};
+    app.add_option("recordings", inputs,
+                   "REC.mcap files recorded by sai-host (saictl record start FILE.mcap)");
     app.add_option("--out", out, "the demonstrations CSV (demo,t,x,y,z in cm)");
     app.add_option("--arm", opt.arm, "the arm whose end effector is the demonstration");
     std::string dt;
@@ -624,8 +666,16 @@ int import_record_cmd(int argc, char** argv) {
   }
   std::vector<Trajectory> demos;
   for (const auto& f : inputs) {
-    auto d = import_record(f, opt);
+    ReadInfo info;
+    auto d = import_record(f, opt, &info);
     if (!d) return fail(d.error());
+    if (!info.complete) {
+      std::fprintf(stderr,
+                   "sai-skills import-record: warning: %s is damaged (%s); read %llu robot "
+                   "states up to its last complete chunk (`sai-record recover` repairs it)\n",
+                   f.string().c_str(), info.stop_reason.c_str(),
+                   static_cast<unsigned long long>(info.states));
+    }
     std::printf(
         "%s: %ld samples (%.2f s), start (%.1f, %.1f, %.1f) cm, end (%.1f, %.1f, %.1f) cm\n",
         f.string().c_str(), static_cast<long>(d->rows()), (d->rows() - 1) * opt.dt_s, (*d)(0, 0),

@@ -1,7 +1,8 @@
 // The 3-D feeding task's recording path end to end (issue 5 §3, scripts/feeding-demos.sh): the
 // scripted operator's reaches streamed by saictl to sai-rt (simulated Movo, right arm) through
-// sai-host (CURVE), recorded by `saictl record`, imported by `sai-skills import-record`; the
-// demonstration is well-formed and follows the commanded reach. Two reaches, ~30 s.
+// sai-host (CURVE), recorded by sai-host in MCAP (`saictl record start/stop`), imported by
+// `sai-skills import-record`; the demonstration is well-formed and follows the commanded reach.
+// Two reaches, ~30 s.
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -30,7 +31,6 @@ namespace fs = std::filesystem;
 const std::string kBin = SAI_BINARY_DIR;
 const std::string kRobot = SAI_CONFIG_DIR "/robots/movo.yaml";
 
-using sai::test::Proc;
 using sai::test::run_cmd;
 using sai::test::slurp;
 
@@ -129,28 +129,23 @@ TEST_F(Feeding, RecordedReachesAreWellFormedAndFollowTheCommand) {
     ASSERT_TRUE(fs::exists(csv)) << gen;
     char start[96];
     std::snprintf(start, sizeof(start), "%.4f,%.4f,%.4f", r.start.x(), r.start.y(), r.start.z());
-    const fs::path rec = dir_ / (name + ".jsonl");
+    const fs::path rec = dir_ / (name + ".mcap");
     const fs::path demo = dir_ / (r.destination + ".csv");
     // To the reach's start: saictl goal returns 0 once the hand is within 5 mm (bounded at 30 s,
     // not a fixed 3 s that a loaded machine can overrun, which started the reach elsewhere).
     const std::string at_start = run_cmd(saictl + " goal " + start + " --arm right --wait 30", &rc);
     ASSERT_EQ(rc, 0) << at_start;
-    Proc recorder;
-    const double settle = 1.5;
-    recorder.start(
-        {saictl_bin, "--connect", op_ep, "--server-key", (dir_ / "keys/server.pub").string(),
-         "--key", (dir_ / "keys/clients/operators/op.key").string(), "record", rec.string(),
-         "--duration", std::to_string(2.0 + r.duration_s + settle + 1.0)},
-        dir_ / "record.log");
-    // Time for the recorder to subscribe. (Not observable today: saictl record writes a temp
-    // file that becomes FILE only at the end; a "recording" line from it would make this a wait.)
-    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    // sai-host records what it relays (MCAP, issue 19 §1) from the moment it answers.
+    const std::string started = run_cmd(saictl + " record start " + rec.string(), &rc);
+    ASSERT_EQ(rc, 0) << started;
     const std::string out =
         run_cmd(saictl + " stream " + csv.string() + " --arm right --settle 1.5 --json", &rc);
     std::printf("%s: %s", name.c_str(), out.c_str());
     ASSERT_EQ(rc, 0) << out;
     EXPECT_EQ(sai::test::last_json_object(out).value("errors", -1), 0) << out;
-    ASSERT_EQ(recorder.wait_exit(30.0), 0) << slurp(dir_ / "record.log");
+    const std::string stopped = run_cmd(saictl + " record stop", &rc);
+    ASSERT_EQ(rc, 0) << stopped;
+    EXPECT_NE(stopped.find(" 0 dropped"), std::string::npos) << stopped;
     const std::string imp = run_cmd(
         skills_bin + " import-record --arm right --out " + demo.string() + " " + rec.string(), &rc);
     ASSERT_EQ(rc, 0) << imp;

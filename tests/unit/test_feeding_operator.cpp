@@ -1,5 +1,5 @@
-// The 3-D feeding task's scripted operator and telemetry importer (host/skill/feeding_operator.hpp,
-// record_import.hpp).
+// The 3-D feeding task's scripted operator (host/skill/feeding_operator.hpp); the importer of
+// recordings is tested in test_record_import.cpp.
 #include "host/skill/feeding_operator.hpp"
 
 #include <unistd.h>
@@ -7,13 +7,11 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <string>
 
 #include <gtest/gtest.h>
 
 #include "host/skill/demo_io.hpp"
-#include "host/skill/record_import.hpp"
 #include "tools/client/trajectory.hpp"
 
 namespace {
@@ -159,220 +157,6 @@ TEST(FeedingOperator, CsvIsWhatSaictlStreams) {
                   r->front().positions(static_cast<Eigen::Index>(i), k), 1e-6);
     }
     EXPECT_NEAR((*traj)[i].t, r->front().t[i], 1e-4);
-  }
-}
-
-// A synthetic `saictl record` file: TimingStats and RobotState lines; the right arm's goal holds
-// at `a` for 1 s, moves linearly to `b` over 1 s, then holds; the end effector follows with a
-// first-order lag. Stamps 4 ms apart.
-std::string state_line(double t, const Eigen::Vector3d& ee, bool goal, const Eigen::Vector3d& g,
-                       bool held = false) {
-  char buf[1200];
-  std::snprintf(
-      buf, sizeof(buf),
-      "{\"header\":{\"stampNs\":\"%lld\",\"seq\":\"1\",\"source\":\"sai-rt\",\"version\":1},"
-      "\"robotState\":{\"robot\":\"movo\",\"arms\":[{\"arm\":\"left\",\"eePose\":{\"position\":"
-      "{\"x\":0.85,\"y\":0.49,\"z\":0.52}},\"servoStampNs\":\"%lld\"},{\"arm\":\"right\","
-      "\"state\":\"%s\",\"reason\":\"%s\",\"position\":[0.5,1.77,0,-2.94,0,-3.15,0],"
-      "\"eePose\":{\"position\":{\"x\":%.6f,\"y\":%.6f,\"z\":%.6f},\"orientation\":{\"w\":1}},"
-      "\"servoStampNs\":\"%lld\"%s%.6f,\"y\":%.6f,\"z\":%.6f}},\"goalActive\":%s}],"
-      "\"hostLinkOk\":true}}",
-      static_cast<long long>(t * 1e9), static_cast<long long>(t * 1e9),
-      held ? "SAFETY_HOLD" : "SAFETY_ENABLED", held ? "user-hold" : "none", ee.x(), ee.y(), ee.z(),
-      static_cast<long long>(t * 1e9), ",\"goal\":{\"position\":{\"x\":", g.x(), g.y(), g.z(),
-      goal ? "true" : "false");
-  return buf;
-}
-
-// `lag_s`: the first-order lag's time constant; [pause_from, pause_to): the end effector stands
-// still (a VM stall, the planner creeping) while the stamps go on.
-fs::path write_recording(const fs::path& f, bool with_goal = true, double hold_at = 1e9,
-                         double lag_s = 0.1, double pause_from = 1e9, double pause_to = 1e9) {
-  std::ofstream os(f);
-  const Eigen::Vector3d a(0.75, -0.40, 0.58), b(0.60, -0.20, 0.62);
-  Eigen::Vector3d ee = a;
-  for (int i = 0; i <= 1000; ++i) {
-    const double t = 100.0 + i * 0.004;
-    const double u = std::clamp((t - 101.0) / 1.0, 0.0, 1.0);
-    const Eigen::Vector3d g = a + u * (b - a);
-    if (t < pause_from || t >= pause_to) ee += (g - ee) * (0.004 / lag_s);
-    if (i % 250 == 0) os << "{\"header\":{\"seq\":\"3\"},\"timing\":{\"servoCycles\":\"1000\"}}\n";
-    os << state_line(t, ee, with_goal && t > 100.2, g, t >= hold_at) << "\n";
-  }
-  return f;
-}
-
-TEST(ImportRecord, TrimsToTheReachAndResamples) {
-  TempDir tmp;
-  const fs::path f = write_recording(tmp.path() / "rec.jsonl");
-  ImportOptions o;
-  auto tr = import_record(f, o);
-  ASSERT_TRUE(tr) << tr.error().message;
-  ASSERT_EQ(tr->cols(), 3);
-  // Starts just before the goal leaves the plateau (t = 101 s) at the start, in cm...
-  EXPECT_NEAR((*tr)(0, 0), 75.0, 0.05);
-  EXPECT_NEAR((*tr)(0, 1), -40.0, 0.05);
-  // ...and ends once the arm has settled (within 1.5 s of the last goal change at 102 s).
-  const Eigen::Index n = tr->rows();
-  EXPECT_GT(n, 100);
-  EXPECT_LE(n, 1 + 250);
-  EXPECT_LT((tr->row(n - 1).transpose() - Eigen::Vector3d(60, -20, 62)).norm(), 1.5);
-  // dt = 0.01 s: consecutive samples at most v_max * dt apart (v_max ~ 0.25 m/s).
-  for (Eigen::Index i = 1; i < n; ++i) EXPECT_LT((tr->row(i) - tr->row(i - 1)).norm(), 0.5);
-
-  o.trim = false;
-  auto whole = import_record(f, o);
-  ASSERT_TRUE(whole);
-  EXPECT_EQ(whole->rows(), 401);  // 4 s at 0.01 s
-  o.dt_s = 0.02;
-  auto coarse = import_record(f, o);
-  ASSERT_TRUE(coarse);
-  EXPECT_EQ(coarse->rows(), 201);
-}
-
-// A pause short of the goal is not the end of the reach: the arm (lag 0.3 s, ~5 cm behind when
-// the goal stops) stands still for 0.1 s right after the last goal change, then arrives.
-TEST(ImportRecord, APauseShortOfTheGoalDoesNotEndTheReach) {
-  TempDir tmp;
-  const fs::path f = write_recording(tmp.path() / "rec.jsonl", true, 1e9, 0.3, 102.1, 102.2);
-  auto tr = import_record(f, ImportOptions{});
-  ASSERT_TRUE(tr) << tr.error().message;
-  const Eigen::Index n = tr->rows();
-  EXPECT_LT((tr->row(n - 1).transpose() - Eigen::Vector3d(60, -20, 62)).norm(), 1.0)
-      << "the reach was cut at the pause, " << n << " samples";
-  EXPECT_LE(n, 1 + 250);  // still within max_tail_s (1.5 s) of the last goal change
-}
-
-TEST(ImportRecord, DemosCsvRoundTripsThroughTheReader) {
-  TempDir tmp;
-  const fs::path f = write_recording(tmp.path() / "rec.jsonl");
-  auto tr = import_record(f, ImportOptions{});
-  ASSERT_TRUE(tr);
-  const fs::path csv = tmp.path() / "cup_a.csv";
-  ASSERT_TRUE(write_demos_csv({*tr, *tr}, csv));
-  auto demos = load_demos_csv(csv);
-  ASSERT_TRUE(demos) << demos.error().message;
-  ASSERT_EQ(demos->size(), 2u);
-  EXPECT_EQ((*demos)[1].cols(), 3);
-  EXPECT_EQ((*demos)[1].rows(), tr->rows());
-  EXPECT_LT(((*demos)[1] - *tr).cwiseAbs().maxCoeff(), 1e-4);
-  EXPECT_FALSE(write_demos_csv({}, csv));
-}
-
-// Recordings are protobuf JSON of sai.v1.Frame: fields this build does not know (a newer saictl;
-// the protocol only adds fields) are ignored, known fields keep their meaning.
-TEST(ImportRecord, FieldsOfANewerProtocolAreIgnored) {
-  TempDir tmp;
-  const fs::path f = write_recording(tmp.path() / "rec.jsonl");
-  std::ifstream is(f);
-  std::string line, text;
-  while (std::getline(is, line)) {
-    const auto p = line.find("\"goalActive\"");
-    if (p != std::string::npos) line.insert(p, "\"futureField\":{\"x\":1},");
-    text += line + "\n";
-  }
-  is.close();
-  const fs::path g = tmp.path() / "newer.jsonl";
-  std::ofstream(g) << text;
-  auto a = import_record(f, ImportOptions{});
-  auto b = import_record(g, ImportOptions{});
-  ASSERT_TRUE(a && b) << (b ? "" : b.error().message);
-  ASSERT_EQ(a->rows(), b->rows());
-  EXPECT_EQ((*a - *b).cwiseAbs().maxCoeff(), 0.0);
-}
-
-std::string import_error(const fs::path& f, const ImportOptions& o = ImportOptions{}) {
-  auto r = import_record(f, o);
-  return r ? std::string() : r.error().message;
-}
-
-TEST(ImportRecord, BadInputGivesClearErrors) {
-  TempDir tmp;
-  const fs::path good = write_recording(tmp.path() / "good.jsonl");
-  std::string line;
-  std::ifstream is(good);
-  std::vector<std::string> lines;
-  while (std::getline(is, line)) lines.push_back(line);
-  auto write = [&](const std::string& name, std::vector<std::string> ls) {
-    const fs::path p = tmp.path() / name;
-    std::ofstream os(p);
-    for (const auto& l : ls) os << l << "\n";
-    return p;
-  };
-  // A line cut off mid-write (saictl killed): names the line, says why (protobuf's JSON parser)
-  // and how to repair the recording; the message is one line.
-  {
-    auto ls = lines;
-    ls[5] = ls[5].substr(0, ls[5].size() / 2);
-    const std::string e = import_error(write("cut.jsonl", ls));
-    EXPECT_NE(e.find("line 6: not valid JSON"), std::string::npos) << e;
-    EXPECT_NE(e.find("cut off mid-line"), std::string::npos) << e;
-    EXPECT_EQ(e.find('\n'), std::string::npos) << e;
-  }
-  {
-    auto ls = lines;
-    ls.back() = ls.back().substr(0, 40);
-    const std::string e = import_error(write("tail.jsonl", ls));
-    EXPECT_NE(e.find("line " + std::to_string(ls.size()) + ": not valid JSON"), std::string::npos)
-        << e;
-  }
-  {
-    auto ls = lines;
-    ls[2] = "not json at all";
-    const std::string e = import_error(write("garbage.jsonl", ls));
-    EXPECT_NE(e.find("line 3"), std::string::npos) << e;
-    EXPECT_NE(e.find("not valid JSON"), std::string::npos) << e;
-  }
-  {
-    auto ls = lines;
-    ls[1] += "}";
-    EXPECT_NE(import_error(write("trailing.jsonl", ls)).find("line 2: not valid JSON"),
-              std::string::npos);
-  }
-  {
-    auto ls = lines;
-    ls[1] = "[1, 2]";
-    EXPECT_NE(import_error(write("array.jsonl", ls)).find("line 2: not valid JSON"),
-              std::string::npos);
-  }
-  {
-    ImportOptions o;
-    o.arm = "middle";
-    const std::string e = import_error(good, o);
-    EXPECT_NE(e.find("no arm 'middle'"), std::string::npos) << e;
-    EXPECT_NE(e.find("left, right"), std::string::npos) << e;
-  }
-  {
-    auto ls = lines;
-    const auto p = ls[7].find("\"eePose\":{\"position\":{\"x\":0.7");
-    ASSERT_NE(p, std::string::npos);
-    ls[7].replace(p, 8, "\"eeXose\"");
-    const std::string e = import_error(write("noee.jsonl", ls));
-    EXPECT_NE(e.find("line 8"), std::string::npos) << e;
-    EXPECT_NE(e.find("eePose"), std::string::npos) << e;
-  }
-  EXPECT_NE(import_error(write("timing.jsonl", {lines[0]})).find("no robotState"),
-            std::string::npos);
-  EXPECT_NE(import_error(tmp.path() / "missing.jsonl").find("cannot open"), std::string::npos);
-  const fs::path nogoal = write_recording(tmp.path() / "nogoal.jsonl", false);
-  EXPECT_NE(import_error(nogoal).find("never had an active goal"), std::string::npos);
-  ImportOptions raw;
-  raw.trim = false;
-  EXPECT_EQ(import_error(nogoal, raw), "");
-  // A hold in the middle of the reach (lease expired, host link lost): incomplete.
-  {
-    const fs::path held = write_recording(tmp.path() / "held.jsonl", true, 101.5);
-    const std::string e = import_error(held);
-    EXPECT_NE(e.find("SAFETY_HOLD (reason 'user-hold')"), std::string::npos) << e;
-    EXPECT_NE(e.find("record it again"), std::string::npos) << e;
-    ImportOptions lax;
-    lax.require_enabled = false;
-    EXPECT_EQ(import_error(held, lax), "");
-  }
-  // Only the plateau recorded: the reach is missing.
-  {
-    std::vector<std::string> ls(lines.begin(), lines.begin() + 240);
-    EXPECT_NE(import_error(write("plateau.jsonl", ls)).find("never left"), std::string::npos);
   }
 }
 
