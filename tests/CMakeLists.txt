@@ -213,6 +213,14 @@ if(SAI_SYSTEM_PYTHON AND TARGET sai-host AND TARGET sai-rt AND TARGET sai_proto_
                        ENVIRONMENT "PYTHONPATH=${SAI_PROTO_PY_DIR}:${PROJECT_SOURCE_DIR}/tools/python")
 endif()
 
+# The plots (issue 19 §4, scripts/plot/README.md), label `plot`: each plot of
+# scripts/plot/sai_plot.py from a small generated input is a non-empty PNG of the expected pixel
+# size; broken inputs name the file and field. Debian's python3 with python3-matplotlib.
+if(SAI_SYSTEM_PYTHON)
+  add_test(NAME test_plots COMMAND ${SAI_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/plot/test_plots.py)
+  set_tests_properties(test_plots PROPERTIES LABELS plot TIMEOUT 120)
+endif()
+
 # The latency suite (issue 18 §4, scripts/latency.sh, docs/deployment.md "Latency"), label
 # `latency`: the report's percentile rule and errors on synthetic files plus bad options (fast),
 # and a smoke run of the whole suite (1 s per measurement, idle and stress-ng --cpu; ~30 s) that

@@ -17,7 +17,9 @@ import json
 import math
 import os
 import sys
-import tempfile
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import plotlib  # noqa: E402  (the style and atomic output every sai plot shares)
 
 METRICS = [  # (key, label)
     ("servo_wakeup", "servo wake-up latency"),
@@ -125,26 +127,14 @@ def from_cyclictest(path):
 
 
 def atomic_write(path, write):
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", dir=d)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    plotlib.atomic_write(path, write)
 
 
 def plot(out_dir, key, label, panels):
     """panels: [(title, {series: (summary, bins)})]; one log-log histogram per panel, the 1 us
     bins merged into 10 bins per decade so sparse tails stay visible."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
+    plt = plotlib.pyplot()
 
     fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6), squeeze=False,
                              sharey=True)
@@ -171,16 +161,16 @@ def plot(out_dir, key, label, panels):
     fig.suptitle(label, fontsize=11)
     fig.tight_layout()
     target = os.path.join(out_dir, f"latency-{key}.png")
-    atomic_write(target, lambda tmp: fig.savefig(tmp, format="png", dpi=100))
-    plt.close(fig)
+    plotlib.save_png(fig, target)
     return target
 
 
-def main():
-    if len(sys.argv) != 2 or sys.argv[1] in ("-h", "--help"):
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 1 or argv[0] in ("-h", "--help"):
         print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
         sys.exit(2)
-    out = sys.argv[1]
+    out = argv[0]
     conds = [c for c in CONDITIONS if os.path.isdir(os.path.join(out, c))]
     if not conds:
         fail(f"{out}: no condition folder ({', '.join(CONDITIONS)}): run scripts/latency.sh")
@@ -254,6 +244,7 @@ def main():
         print(f"p99 {c} / p99 idle: " + ", ".join(
             f"{key} {rs[key]:.2f}" if rs[key] is not None else f"{key} n/a" for key, _ in METRICS))
     print(f"(all in us; {target}, {', '.join(pngs)})")
+    return 0
 
 
 if __name__ == "__main__":
