@@ -14,11 +14,11 @@ namespace sai::rt {
 inline constexpr int kMaxHorizonPoints = 20;
 
 struct HorizonPoint {
-  double t_s = 0.0;                  // s after the plan's stamp
-  hal::JointArray q{};               // joint positions of the rollout, rad
-  std::array<double, 3> ee{};        // end-effector position, world frame, m
-  double stage_cost = 0.0;           // e^T Q e (pose error weighted by Q_pos / Q_quat)
-  double clearance = 0.0;            // min signed distance capsules-obstacles, m (has_clearance)
+  double t_s = 0.0;            // s after the plan's stamp
+  hal::JointArray q{};         // joint positions of the rollout, rad
+  std::array<double, 3> ee{};  // end-effector position, world frame, m
+  double stage_cost = 0.0;     // e^T Q e (pose error weighted by Q_pos / Q_quat)
+  double clearance = 0.0;      // min signed distance capsules-obstacles, m (has_clearance)
 };
 
 struct PlannedHorizon {
@@ -27,7 +27,7 @@ struct PlannedHorizon {
   int horizon_steps = 0;  // the planner's horizon before decimation
   std::array<HorizonPoint, kMaxHorizonPoints> points{};
   bool has_clearance = false;  // false: no obstacles (clearances left 0)
-  double cost = 0.0;  // stage costs e^T Q e summed over every horizon step 0..ph
+  double cost = 0.0;           // stage costs e^T Q e summed over every horizon step 0..ph
   // The independent plan check's minimum signed distance over its samples after the start
   // (has_clearance; exact within TH + 5 cm, a lower bound beyond).
   double min_clearance = 0.0;

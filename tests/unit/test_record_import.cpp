@@ -243,7 +243,8 @@ TEST_F(ImportRecord, BadInputGivesClearErrors) {
   // A message that is not a RobotState: the file, the channel and the message.
   {
     std::vector<std::string> p;
-    for (int i = 0; i < 5; ++i) p.push_back(states[static_cast<std::size_t>(i)].SerializeAsString());
+    for (int i = 0; i < 5; ++i)
+      p.push_back(states[static_cast<std::size_t>(i)].SerializeAsString());
     p[2] = std::string("\xff\xff\xff\xff", 4);
     const std::string e = import_error(write_raw(dir_ / "garbage.mcap", "sai.v1.RobotState", p));
     EXPECT_NE(e.find("garbage.mcap: /sai/robot_state message 3"), std::string::npos) << e;
