@@ -98,6 +98,28 @@ TEST_F(SkillsCli, TrainThenEvalJson) {
       run("eval --models " + d + "/models --demos " + d + "/demos --select last:1 --random 0");
   ASSERT_EQ(table.rc, 0) << table.out;
   EXPECT_NE(table.out.find("paper_disp"), std::string::npos);
+
+  // Fig. 5.5's trajectories (scripts/plot/sai_plot.py skill): per held-out operator trajectory,
+  // every mode, untransformed, the fixed dropout.
+  const fs::path tj = dir_ / "traj.json";
+  CliRun tr = run("eval --models " + d + "/models --demos " + d +
+                  "/demos --select last:1 --random 0 --trajectories " + tj.string());
+  ASSERT_EQ(tr.rc, 0) << tr.out;
+  std::ifstream is(tj);
+  const auto j = nlohmann::json::parse(is);
+  ASSERT_EQ(j["traces"].size(), 6u);  // 2 skills x 3 modes
+  for (const auto& t : j["traces"]) {
+    const auto op = t["operator"].size();
+    EXPECT_GT(op, 10u);
+    EXPECT_EQ(t["output"].size(), op);  // one goal (or null) per step
+    EXPECT_GT(t["skill_reproduction"].size(), 10u);
+    EXPECT_GE(t["dropout_start"].get<int>(), 0);
+    EXPECT_GT(t["dropout_end"].get<int>(), t["dropout_start"].get<int>());
+    EXPECT_EQ(t["operator"][0].size(), 2u);
+    // Registration happens only with shared autonomy.
+    EXPECT_EQ(t["registered"].empty(), t["mode"].get<std::string>() == "none")
+        << t["mode"].get<std::string>();
+  }
 }
 
 // The paper's "identical skill" protocol (Table 5.1): each skill's own reproduction, transformed,
