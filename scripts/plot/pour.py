@@ -3,7 +3,9 @@
 Inputs, each INPUT[:label]:
   *.csv    `sai-sim pour --out FILE.csv` (t_s, receiver_g, measured_receiver_g, ...): the
            receiver's mass (true, solid; as its scale measures it, dashed); label default: the
-           file's stem;
+           file's stem; or `sai-train eval --controller C --trace FILE.csv` (pour, liquid,
+           target_g, t_s, measured_g, ...): the weighed mass of each pour (give the controller as
+           the label), its target dotted;
   *.mcap   a sai-host recording with the pour task's PourStatus (/sai/pour_status), or the JSON
   other    lines of `sai-record cat` of one: measured_g against elapsed_s per pour (pour_id),
            labelled with its controller (and liquid), its target as a dotted line.
@@ -34,9 +36,12 @@ def from_csv(path, label):
             rows = list(csv.DictReader(f))
     except OSError as e:
         raise plotlib.InputError(f"{path}: {e.strerror}")
+    if rows and {"pour", "t_s", "measured_g", "target_g"} <= set(rows[0]):
+        return from_trace(path, rows, label)
     if not rows or "t_s" not in rows[0] or "receiver_g" not in rows[0]:
         raise plotlib.InputError(f"{path}: not a sai-sim pour --out CSV (no t_s, receiver_g "
-                                 "columns)")
+                                 "columns) nor a sai-train eval --trace CSV (no pour, t_s, "
+                                 "measured_g, target_g)")
     t, g, m = [], [], []
     for i, r in enumerate(rows, 2):
         t.append(plotlib.number(r["t_s"], f"{path}: line {i}: t_s"))
@@ -49,6 +54,24 @@ def from_csv(path, label):
     if len(m) == len(t):
         series.append({"label": f"{name} (scale)", "t": t, "g": m, "style": "--", "group": name})
     return series, []
+
+
+def from_trace(path, rows, label):
+    name = label or os.path.splitext(os.path.basename(path))[0]
+    pours = {}
+    for i, r in enumerate(rows, 2):
+        p = pours.setdefault(r["pour"], {"t": [], "g": [], "liquid": r.get("liquid", ""),
+                                         "target": plotlib.number(r["target_g"], f"{path}: line "
+                                                                  f"{i}: target_g")})
+        p["t"].append(plotlib.number(r["t_s"], f"{path}: line {i}: t_s"))
+        p["g"].append(plotlib.number(r["measured_g"], f"{path}: line {i}: measured_g"))
+    series, targets = [], []
+    for pid, p in pours.items():
+        lbl = f"{name} {p['liquid']} {p['target']:g} g" + (f" (pour {pid})" if len(pours) > 1
+                                                            else "")
+        series.append({"label": lbl, "t": p["t"], "g": p["g"], "style": "-", "group": lbl})
+        targets.append((p["target"], lbl))
+    return series, targets
 
 
 def from_recording(path, label, sai_record):

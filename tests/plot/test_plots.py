@@ -108,6 +108,17 @@ def pour_csv(path):
     return path
 
 
+def eval_trace(path):
+    rows = ["pour,liquid,container,target_g,t_s,tilt_rad,omega_cmd,measured_g,receiver_g,"
+            "in_flight_g,spilled_g,source_g,done"]
+    for pour, target in ((0, 50), (1, 100)):
+        for i in range(30):
+            g = min(target, 4.0 * i)
+            rows.append(f"{pour},water,cup,{target},{0.05 * i},0.5,0.1,{g},{g},0,0,{200 - g},0")
+    pathlib.Path(path).write_text("\n".join(rows) + "\n")
+    return path
+
+
 def pour_status(path):
     lines = []
     for pid, ctl in ((1, "pd"), (2, "policy")):
@@ -185,6 +196,8 @@ class Plots(unittest.TestCase):
         out = self.d / "pour.png"
         self.assertPng(out, run("pour", f"{pour_csv(self.d / 'scripted.csv')}:scripted tilt",
                                 pour_status(self.d / "pours.jsonl"), "--out", out), 1000, 600)
+        self.assertPng(out, run("pour", f"{eval_trace(self.d / 'pd.csv')}:pd", "--out", out),
+                       1000, 600)
         (self.d / "wrong.csv").write_text("a,b\n1,2\n")
         p = run("pour", self.d / "wrong.csv", "--out", out)
         self.assertEqual(p.returncode, 1)
