@@ -126,6 +126,7 @@ sai_add_test(test_nmpc_loop LABELS unit LIBS sai_rt sai_sim sai_shared)
 # sai-bench.
 target_sources(test_nmpc_loop PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support/closed_loop.cpp)
 sai_add_test(test_pbf_solver LABELS unit LIBS sai_liquid sai_pour sai_shared)
+sai_add_test(test_plan_horizon LABELS unit LIBS sai_rt sai_hal sai_proto sai_shared)
 sai_add_test(test_planner LABELS unit tsan LIBS sai_rt sai_hal sai_shared)
 sai_add_test(test_pour_policy LABELS unit LIBS sai_host_pour sai_shared)
 sai_add_test(test_pour_task LABELS unit pour LIBS sai_pour_service sai_host_pour sai_proto sai_shared)
@@ -133,6 +134,8 @@ sai_add_test(test_pour_rom LABELS unit LIBS sai_pour sai_liquid sai_shared)
 sai_add_test(test_pour_scene LABELS unit LIBS sai_pour sai_liquid sai_shared)
 sai_add_test(test_proto_codec LABELS unit LIBS sai_proto sai_shared)
 sai_add_test(test_quaternion LABELS unit LIBS sai_shared)
+sai_add_test(test_record_import LABELS unit LIBS sai_skill_tools sai_skill sai_host_record sai_host sai_mcap
+             sai_proto sai_shared)
 sai_add_test(test_recorder LABELS unit LIBS sai_host_record sai_host sai_mcap sai_proto sai_shared)
 sai_add_test(test_render_png LABELS unit LIBS sai_pour sai_shared)
 sai_add_test(test_robot_model LABELS unit LIBS sai_shared)
@@ -213,6 +216,14 @@ if(SAI_SYSTEM_PYTHON AND TARGET sai-host AND TARGET sai-rt AND TARGET sai_proto_
                    --bin ${PROJECT_BINARY_DIR} --robot ${PROJECT_SOURCE_DIR}/config/robots/jaco2.yaml)
   set_tests_properties(test_python_client PROPERTIES LABELS integration TIMEOUT 120
                        ENVIRONMENT "PYTHONPATH=${SAI_PROTO_PY_DIR}:${PROJECT_SOURCE_DIR}/tools/python")
+endif()
+
+# The plots (issue 19 §4, scripts/plot/README.md), label `plot`: each plot of
+# scripts/plot/sai_plot.py from a small generated input is a non-empty PNG of the expected pixel
+# size; broken inputs name the file and field. Debian's python3 with python3-matplotlib.
+if(SAI_SYSTEM_PYTHON)
+  add_test(NAME test_plots COMMAND ${SAI_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/plot/test_plots.py)
+  set_tests_properties(test_plots PROPERTIES LABELS plot TIMEOUT 120)
 endif()
 
 # The latency suite (issue 18 §4, scripts/latency.sh, docs/deployment.md "Latency"), label
