@@ -121,6 +121,8 @@ sai_add_test(test_mcap LABELS unit LIBS sai_mcap sai_shared)
 sai_add_test(test_motion_authority LABELS unit LIBS sai_rt sai_hal sai_shared)
 sai_add_test(test_netmon LABELS unit LIBS sai_netmon)
 sai_add_test(test_nmpc LABELS unit LIBS sai_rt sai_shared)
+sai_add_test(test_primitive_distance LABELS unit LIBS sai_rt sai_shared)
+sai_add_test(test_sphere_model LABELS unit LIBS sai_rt sai_shared)
 sai_add_test(test_nmpc_loop LABELS unit LIBS sai_rt sai_sim sai_shared)
 # The closed-loop scene runner (planner + servo loop + sim arm on a virtual clock), shared with
 # sai-bench.

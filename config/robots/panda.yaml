@@ -41,7 +41,20 @@ arms:
       - {name: upper_arm,  link: 3, p0: [0, 0, -0.316],     p1: [0, 0, 0],   radius: 0.08}
       - {name: elbow,      link: 4, p0: [0, 0, 0],          p1: [-0.0825, 0.1, 0], radius: 0.075}
       - {name: forearm,    link: 5, p0: [0, 0, -0.284],     p1: [0, 0, 0],   radius: 0.07}
-      - {name: wrist_hand, link: 7, p0: [0, 0, -0.107],     p1: [0, 0, 0.06], radius: 0.09}
+      - {name: wrist_hand, link: 7, p0: [0, 0, -0.107],     p1: [0, 0, 0.06], radius: 0.09, model: capsules}
+      # Fine geometry only (URDF, sphere set): the wrist housing up to the flange; the hand below.
+      - {name: wrist,      link: 7, p0: [0, 0, -0.107],     p1: [0, 0, 0],    radius: 0.07, model: spheres}
+    # Franka Hand in the flange frame (turned -45 deg about z like the TCP), fingers fully open
+    # (0.08 m between the pads): palm 0.065 x 0.204 x 0.0584, fingers 0.02 x 0.02 x 0.054 from
+    # the palm's top. The goal check and the sphere set use it; a grasp between the fingers is free.
+    hand:
+      - {name: palm,         link: 7, xyz: [0, 0, 0.0292],                 rpy: [0, 0, -pi/4], size: [0.065, 0.204, 0.0584]}
+      - {name: left_finger,  link: 7, xyz: [0.035355, 0.035355, 0.0854],   rpy: [0, 0, -pi/4], size: [0.02, 0.02, 0.054]}
+      - {name: right_finger, link: 7, xyz: [-0.035355, -0.035355, 0.0854], rpy: [0, 0, -pi/4], size: [0.02, 0.02, 0.054]}
+    # collision_model: capsules (the 5 capsules above, the fast default) or spheres (the sphere
+    # set generated from urdf/panda.urdf by scripts/gen-spheres.py; hand and fingers included).
+    collision_model: capsules
+    spheres: panda-spheres.yaml
 servo:
   rate_hz: 1000
   staleness_ms: 100

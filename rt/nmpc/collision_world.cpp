@@ -1,14 +1,75 @@
 #include "rt/nmpc/collision_world.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 
 namespace sai::rt::nmpc {
 
+Geometry Geometry::primitive(const geometry::Primitive& p) noexcept {
+  Geometry g;
+  g.set(p);
+  return g;
+}
+
+Geometry Geometry::primitive_with_mirror(const geometry::Primitive& p) {
+  Geometry g;
+  g.set(p);
+  auto m = make_fcl_shape(p);
+  g.mirror = m.get();
+  g.fcl_owner = std::move(m);
+  return g;
+}
+
+namespace {
+std::atomic<bool> g_fcl_for_primitives{false};
+}  // namespace
+
+void use_fcl_for_primitives(bool on) noexcept {
+  g_fcl_for_primitives.store(on, std::memory_order_relaxed);
+}
+bool fcl_for_primitives() noexcept { return g_fcl_for_primitives.load(std::memory_order_relaxed); }
+
+Geometry Geometry::from_fcl(std::shared_ptr<const fcl::CollisionGeometryd> g) {
+  Geometry out;
+  out.fcl = g.get();
+  out.aabb_center = g->aabb_center;
+  out.aabb_radius = g->aabb_radius;
+  out.fcl_owner = std::move(g);
+  return out;
+}
+
+void Geometry::set(const geometry::Primitive& p) noexcept {
+  prim = p;
+  fcl = nullptr;
+  aabb_center.setZero();
+  aabb_radius = p.bounding_radius();
+}
+
+std::shared_ptr<fcl::CollisionGeometryd> make_fcl_shape(const geometry::Primitive& p) {
+  std::shared_ptr<fcl::CollisionGeometryd> g;
+  switch (p.kind) {
+    case geometry::Kind::kSphere:
+      g = std::make_shared<fcl::Sphered>(p.radius);
+      break;
+    case geometry::Kind::kCapsule:
+      g = std::make_shared<fcl::Capsuled>(p.radius, std::max(2.0 * p.half_length, 1e-9));
+      break;
+    case geometry::Kind::kBox:
+      g = std::make_shared<fcl::Boxd>(2.0 * p.half.x(), 2.0 * p.half.y(), 2.0 * p.half.z());
+      break;
+    case geometry::Kind::kCylinder:
+      g = std::make_shared<fcl::Cylinderd>(p.radius, 2.0 * p.half_length);
+      break;
+  }
+  g->computeLocalAABB();
+  return g;
+}
+
 std::vector<CapsuleGeom> make_capsules(const robot::ArmModel& arm) {
   std::vector<CapsuleGeom> out;
-  for (const auto& c : arm.capsules) {
+  for (const auto& c : arm.bodies()) {
     CapsuleGeom g;
     g.link = c.link;
     const Eigen::Vector3d d = c.p1 - c.p0;
@@ -19,38 +80,66 @@ std::vector<CapsuleGeom> make_capsules(const robot::ArmModel& arm) {
       g.local.linear() =
           Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), d / len).toRotationMatrix();
     }
-    g.shape = std::make_shared<fcl::Capsuled>(c.radius, std::max(len, 1e-9));
-    g.shape->computeLocalAABB();  // aabb_center / aabb_radius feed the bounding-sphere screen
+    g.shape = std::make_shared<Geometry>(
+        Geometry::primitive_with_mirror(geometry::Primitive::capsule(c.radius, len)));
     out.push_back(g);
   }
   return out;
 }
 
-ShapeSlot::ShapeSlot()
+bool obstacle_primitive(const Obstacle& o, geometry::Primitive& out) noexcept {
+  auto pos = [](double v) { return std::isfinite(v) ? std::max(v, 1e-4) : 1e-4; };
+  switch (o.shape) {
+    case ObstacleShape::kSphere:
+      out = geometry::Primitive::sphere(pos(o.size[0]));
+      return true;
+    case ObstacleShape::kBox:
+      out = geometry::Primitive::box(pos(o.size[0]), pos(o.size[1]), pos(o.size[2]));
+      return true;
+    case ObstacleShape::kCapsule:
+      out = geometry::Primitive::capsule(pos(o.size[0]), pos(o.size[1]));
+      return true;
+    case ObstacleShape::kCylinder:
+      out = geometry::Primitive::cylinder(pos(o.size[0]), pos(o.size[1]));
+      return true;
+  }
+  return false;
+}
+
+const Geometry* ShapeSlot::set(const Obstacle& o) noexcept {
+  geometry::Primitive p;
+  if (!obstacle_primitive(o, p)) return nullptr;
+  geom_.set(p);
+  geom_.mirror = mirror_.set(o);
+  return &geom_;
+}
+
+FclShapeSlot::FclShapeSlot()
     : sphere_(std::make_shared<fcl::Sphered>(0.1)),
       box_(std::make_shared<fcl::Boxd>(0.1, 0.1, 0.1)),
       capsule_(std::make_shared<fcl::Capsuled>(0.1, 0.1)),
       cylinder_(std::make_shared<fcl::Cylinderd>(0.1, 0.1)) {}
 
-const fcl::CollisionGeometryd* ShapeSlot::set(const Obstacle& o) noexcept {
-  auto pos = [](double v) { return std::isfinite(v) ? std::max(v, 1e-4) : 1e-4; };
-  switch (o.shape) {
-    case ObstacleShape::kSphere:
-      sphere_->radius = pos(o.size[0]);
+const fcl::CollisionGeometryd* FclShapeSlot::set(const Obstacle& o) noexcept {
+  geometry::Primitive p;
+  if (!obstacle_primitive(o, p)) return nullptr;
+  switch (p.kind) {
+    case geometry::Kind::kSphere:
+      sphere_->radius = p.radius;
       sphere_->computeLocalAABB();
       return sphere_.get();
-    case ObstacleShape::kBox:
-      box_->side = Eigen::Vector3d(pos(o.size[0]), pos(o.size[1]), pos(o.size[2]));
+    case geometry::Kind::kBox:
+      box_->side = 2.0 * p.half;
       box_->computeLocalAABB();
       return box_.get();
-    case ObstacleShape::kCapsule:
-      capsule_->radius = pos(o.size[0]);
-      capsule_->lz = pos(o.size[1]);
+    case geometry::Kind::kCapsule:
+      capsule_->radius = p.radius;
+      capsule_->lz = 2.0 * p.half_length;
       capsule_->computeLocalAABB();
       return capsule_.get();
-    case ObstacleShape::kCylinder:
-      cylinder_->radius = pos(o.size[0]);
-      cylinder_->lz = pos(o.size[1]);
+    case geometry::Kind::kCylinder:
+      cylinder_->radius = p.radius;
+      cylinder_->lz = 2.0 * p.half_length;
       cylinder_->computeLocalAABB();
       return cylinder_.get();
   }
@@ -68,9 +157,28 @@ Eigen::Isometry3d obstacle_pose(const Obstacle& o, double dt) noexcept {
   return t;
 }
 
-double signed_distance(const fcl::CollisionGeometryd* a, const Eigen::Isometry3d& ta,
-                       const fcl::CollisionGeometryd* b, const Eigen::Isometry3d& tb,
-                       Eigen::Vector3d& pa, Eigen::Vector3d& pb) noexcept {
+double signed_distance(const Geometry* a, const Eigen::Isometry3d& ta, const Geometry* b,
+                       const Eigen::Isometry3d& tb, Eigen::Vector3d& pa,
+                       Eigen::Vector3d& pb) noexcept {
+  if (a->fcl == nullptr && b->fcl == nullptr && geometry::supported(a->prim, b->prim) &&
+      !g_fcl_for_primitives.load(std::memory_order_relaxed)) {
+    const double d = geometry::signed_distance(a->prim, ta, b->prim, tb, pa, pb);
+    return std::isfinite(d) ? d : -1.0;
+  }
+  // Mesh / OctoMap (or an unsupported primitive pair): FCL, with the primitives' FCL mirrors.
+  const fcl::CollisionGeometryd* fa = a->fcl != nullptr ? a->fcl : a->mirror;
+  const fcl::CollisionGeometryd* fb = b->fcl != nullptr ? b->fcl : b->mirror;
+  if (fa == nullptr || fb == nullptr) {
+    pa = ta.translation();
+    pb = tb.translation();
+    return -1.0;  // no FCL form: unknown distance counts as a collision
+  }
+  return fcl_signed_distance(fa, ta, fb, tb, pa, pb);
+}
+
+double fcl_signed_distance(const fcl::CollisionGeometryd* a, const Eigen::Isometry3d& ta,
+                           const fcl::CollisionGeometryd* b, const Eigen::Isometry3d& tb,
+                           Eigen::Vector3d& pa, Eigen::Vector3d& pb) noexcept {
   fcl::DistanceRequestd req;
   req.enable_nearest_points = true;
   req.enable_signed_distance = true;
@@ -127,20 +235,22 @@ double ClearanceMonitor::min_distance_arm(int arm, std::span<const hal::JointArr
       const auto* g = slots_[static_cast<std::size_t>(l)].set(o);
       // An unknown shape fails closed: its distance is unknown, so it counts as a collision.
       if (g == nullptr) return -std::numeric_limits<double>::infinity();
-      best = std::min(best, signed_distance(c.shape.get(), tc, g, obstacle_pose(o, dt), pa, pb));
+      best =
+          std::min(best, fcl_signed_distance(c.shape->mirror, tc, g, obstacle_pose(o, dt), pa, pb));
     }
     for (std::size_t b = 0; b < boxes_.size(); ++b) {
-      best = std::min(best, signed_distance(c.shape.get(), tc, boxes_[b].get(),
-                                            robot_.static_boxes[b].pose, pa, pb));
+      best = std::min(best, fcl_signed_distance(c.shape->mirror, tc, boxes_[b].get(),
+                                                robot_.static_boxes[b].pose, pa, pb));
     }
     for (const auto& e : extras_) {
-      best = std::min(best, signed_distance(c.shape.get(), tc, e.geometry.get(), e.pose, pa, pb));
+      best = std::min(best,
+                      fcl_signed_distance(c.shape->mirror, tc, e.geometry.get(), e.pose, pa, pb));
     }
     for (std::size_t o = 0; o < na && o < q.size(); ++o) {
       if (o == ua) continue;
       for (const auto& c2 : capsules_[o]) {
-        best = std::min(best, signed_distance(c.shape.get(), tc, c2.shape.get(),
-                                              capsule_pose(fk_[o], c2), pa, pb));
+        best = std::min(best, fcl_signed_distance(c.shape->mirror, tc, c2.shape->mirror,
+                                                  capsule_pose(fk_[o], c2), pa, pb));
       }
     }
   }

@@ -1,9 +1,12 @@
-// FCL collision model shared by the NMPC-MP planner, its independent plan check, the benchmark's
-// clearance monitor and the RRT-Connect baseline: robot capsules (fcl::Capsule placed by FK),
-// obstacle shapes in preallocated slots (sphere / box / capsule / cylinder, resized in place so
-// a planning step allocates nothing), and extra geometry (meshes, OctoMaps) from scene files.
-// Signed distance: fcl::distance with enable_signed_distance (GJK, EPA when penetrating, via
-// libccd), witness points in the world frame.
+// Collision model shared by the NMPC-MP planner, its independent plan check, the benchmark's
+// clearance monitor and the RRT-Connect baseline: robot bodies (capsules, or the sphere set of
+// `collision_model: spheres`; a sphere is a capsule of zero length) placed by FK, obstacle shapes
+// in preallocated slots (sphere / box / capsule / cylinder, set in place so a planning step
+// allocates nothing), and extra geometry (meshes, OctoMaps) from scene files.
+// Signed distance on the planner path (Geometry): our own allocation-free primitive queries
+// (rt/geometry/primitive_distance.hpp) for every primitive pair; FCL (fcl::distance with
+// enable_signed_distance, GJK/EPA via libccd) only for extra geometry (meshes, OctoMaps), which
+// allocates. The ClearanceMonitor measures with FCL throughout, independent of the planner's code.
 #pragma once
 
 #include <memory>
@@ -18,29 +21,67 @@
 #include <Eigen/Geometry>
 
 #include "hal/types.hpp"
+#include "rt/geometry/primitive_distance.hpp"
 #include "rt/plan/targets.hpp"
 #include "shared/kinematics/chain.hpp"
 #include "shared/robot/robot_model.hpp"
 
 namespace sai::rt::nmpc {
 
-// A robot capsule: fcl::Capsule (centred, along local z) and its pose in its link's frame.
+// A geometry of the planner path: one of our primitives, or an FCL geometry (fcl != null: a mesh
+// or OctoMap, queried through FCL). aabb_center / aabb_radius: a bounding sphere in the local
+// frame (the cheap screen sphere_bound()). mirror: the same primitive as an FCL shape, for
+// queries against FCL geometry and the FCL reference mode (robot bodies, obstacle slots and
+// static boxes have one). fcl_owner keeps `fcl` or `mirror` alive where this owns it.
+struct Geometry {
+  geometry::Primitive prim;
+  const fcl::CollisionGeometryd* fcl = nullptr;
+  const fcl::CollisionGeometryd* mirror = nullptr;
+  std::shared_ptr<const fcl::CollisionGeometryd> fcl_owner;
+  Eigen::Vector3d aabb_center = Eigen::Vector3d::Zero();
+  double aabb_radius = 0.0;
+
+  // A primitive without an FCL mirror (a probe that never meets FCL geometry).
+  static Geometry primitive(const geometry::Primitive& p) noexcept;
+  // A primitive with an FCL mirror it owns (allocates: set-up only).
+  static Geometry primitive_with_mirror(const geometry::Primitive& p);
+  // Wraps an FCL geometry (computeLocalAABB() must have run).
+  static Geometry from_fcl(std::shared_ptr<const fcl::CollisionGeometryd> g);
+  // Sets the primitive in place (no allocation); the mirror is left to the caller.
+  void set(const geometry::Primitive& p) noexcept;
+};
+
+// Benchmark / cross-check switch: route primitive pairs through FCL (their mirrors) instead of
+// our queries, so `sai-bench plan --distance fcl` measures the FCL baseline in the same binary.
+// Off by default; set it before planning starts (not while a planner thread runs).
+void use_fcl_for_primitives(bool on) noexcept;
+bool fcl_for_primitives() noexcept;
+
+// An FCL shape for primitive p (allocates; set-up and the FCL cross-checks only).
+std::shared_ptr<fcl::CollisionGeometryd> make_fcl_shape(const geometry::Primitive& p);
+
+// A robot body (capsule, or sphere = capsule of zero length) and its pose in its link's frame
+// (core segment along local z, centred).
 struct CapsuleGeom {
   int link = 0;
   Eigen::Isometry3d local = Eigen::Isometry3d::Identity();
-  std::shared_ptr<fcl::Capsuled> shape;
+  std::shared_ptr<Geometry> shape;
 };
 
+// The arm's active collision bodies: its capsules (collision_model: capsules) or its sphere set
+// (collision_model: spheres), see robot::ArmModel::bodies(). shape->mirror: an fcl::Capsuled.
 std::vector<CapsuleGeom> make_capsules(const robot::ArmModel& arm);
 inline Eigen::Isometry3d capsule_pose(const kinematics::ChainState& s, const CapsuleGeom& c) {
   return s.link[static_cast<std::size_t>(c.link)] * c.local;
 }
 
-// One slot per obstacle of an ObstacleSet: the four primitive shapes, resized in place.
-class ShapeSlot {
+// Primitive of obstacle `o` (sizes clamped to >= 1e-4); false if its shape is unknown.
+bool obstacle_primitive(const Obstacle& o, geometry::Primitive& out) noexcept;
+
+// The same slots as FCL shapes (ClearanceMonitor and the FCL cross-checks), resized in place.
+class FclShapeSlot {
  public:
-  ShapeSlot();
-  // Geometry for `o` (sizes clamped to >= 1e-4), or null if the shape is unknown.
+  FclShapeSlot();
   const fcl::CollisionGeometryd* set(const Obstacle& o) noexcept;
 
  private:
@@ -50,19 +91,37 @@ class ShapeSlot {
   std::shared_ptr<fcl::Cylinderd> cylinder_;
 };
 
+// One slot per obstacle of an ObstacleSet, set in place (no allocation).
+class ShapeSlot {
+ public:
+  // Geometry for `o` (sizes clamped to >= 1e-4), or null if the shape is unknown.
+  const Geometry* set(const Obstacle& o) noexcept;
+
+ private:
+  Geometry geom_;
+  FclShapeSlot mirror_;  // the FCL form (ClearanceMonitor-style shapes), set alongside
+};
+
 // Pose of obstacle `o` predicted dt seconds after its stamp (linear velocity, constant rotation).
 Eigen::Isometry3d obstacle_pose(const Obstacle& o, double dt) noexcept;
 
 // Signed distance between two geometries (negative: penetration depth) with the witness points
-// pa on a and pb on b (world frame). Uses the solver settings of the whole project.
-double signed_distance(const fcl::CollisionGeometryd* a, const Eigen::Isometry3d& ta,
-                       const fcl::CollisionGeometryd* b, const Eigen::Isometry3d& tb,
-                       Eigen::Vector3d& pa, Eigen::Vector3d& pb) noexcept;
+// pa on a and pb on b (world frame), pa - pb = d * n with n the direction that increases d when
+// a moves along it. Two primitives: geometry::signed_distance (no allocation); otherwise FCL.
+double signed_distance(const Geometry* a, const Eigen::Isometry3d& ta, const Geometry* b,
+                       const Eigen::Isometry3d& tb, Eigen::Vector3d& pa,
+                       Eigen::Vector3d& pb) noexcept;
 
-// Lower bound on the distance between two geometries from their bounding spheres (FCL's local
-// AABB centre and radius; computeLocalAABB() must have run): a cheap screen before FCL.
-inline double sphere_bound(const fcl::CollisionGeometryd* a, const Eigen::Isometry3d& ta,
-                           const fcl::CollisionGeometryd* b, const Eigen::Isometry3d& tb) noexcept {
+// FCL's signed distance (GJK, EPA when penetrating, via libccd) with the project's solver
+// settings; allocates. A failed query counts as a collision (-1).
+double fcl_signed_distance(const fcl::CollisionGeometryd* a, const Eigen::Isometry3d& ta,
+                           const fcl::CollisionGeometryd* b, const Eigen::Isometry3d& tb,
+                           Eigen::Vector3d& pa, Eigen::Vector3d& pb) noexcept;
+
+// Lower bound on the distance between two geometries from their bounding spheres: a cheap
+// screen before the exact query.
+inline double sphere_bound(const Geometry* a, const Eigen::Isometry3d& ta, const Geometry* b,
+                           const Eigen::Isometry3d& tb) noexcept {
   const Eigen::Vector3d ca = ta * a->aabb_center;
   const Eigen::Vector3d cb = tb * b->aabb_center;
   return (ca - cb).norm() - a->aabb_radius - b->aabb_radius;
@@ -74,9 +133,9 @@ struct StaticGeometry {
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
 };
 
-// Independent clearance measurement for a whole robot (all arms): the minimum signed distance
-// between any robot capsule and any obstacle (ObstacleSet predicted to time t, static boxes,
-// extra geometry) and between capsules of different arms. Used by sai-bench and the tests to
+// Independent clearance measurement for a whole robot (all arms), with FCL: the minimum signed
+// distance between any robot capsule and any obstacle (ObstacleSet predicted to time t, static
+// boxes, extra geometry) and between capsules of different arms. Used by sai-bench and the tests to
 // measure what was really executed; shares no state with a planner.
 class ClearanceMonitor {
  public:
@@ -94,7 +153,7 @@ class ClearanceMonitor {
   std::vector<std::vector<CapsuleGeom>> capsules_;
   std::vector<std::shared_ptr<fcl::Boxd>> boxes_;
   std::vector<StaticGeometry> extras_;
-  std::vector<ShapeSlot> slots_;
+  std::vector<FclShapeSlot> slots_;
   std::vector<kinematics::ChainState> fk_;
 };
 

@@ -8,10 +8,11 @@ HorizonObstacles::HorizonObstacles(const robot::RobotModel& robot, int samples, 
     : robot_(robot), samples_(samples), dt_sample_(dt_sample) {
   shape_slots_.resize(kMaxObstacles);
   for (const auto& b : robot.static_boxes) {
-    boxes_.push_back(std::make_shared<fcl::Boxd>(b.size.x(), b.size.y(), b.size.z()));
-    boxes_.back()->computeLocalAABB();
+    boxes_.push_back(Geometry::primitive_with_mirror(
+        geometry::Primitive::box(b.size.x(), b.size.y(), b.size.z())));
   }
   extras_.reserve(kMaxExtra);
+  extra_geoms_.reserve(kMaxExtra);
   // Room for a peer arm's capsules (16) without reallocating in connect_peer().
   const int max_obs = kMaxObstacles + static_cast<int>(boxes_.size()) + kMaxExtra + 16;
   slots_.resize(static_cast<std::size_t>(max_obs));
@@ -19,7 +20,10 @@ HorizonObstacles::HorizonObstacles(const robot::RobotModel& robot, int samples, 
 }
 
 void HorizonObstacles::add_static_geometry(const StaticGeometry& g) {
-  if (static_cast<int>(extras_.size()) < kMaxExtra) extras_.push_back(g);
+  if (static_cast<int>(extras_.size()) < kMaxExtra) {
+    extras_.push_back(g);
+    extra_geoms_.push_back(Geometry::from_fcl(g.geometry));
+  }
 }
 
 void HorizonObstacles::connect_peer(const robot::ArmModel& peer_arm,
@@ -34,11 +38,11 @@ void HorizonObstacles::connect_peer(const robot::ArmModel& peer_arm,
   }
 }
 
-Eigen::Isometry3d* HorizonObstacles::add(const fcl::CollisionGeometryd* g,
-                                         bool is_static) noexcept {
+Eigen::Isometry3d* HorizonObstacles::add(const Geometry* g, bool is_static) noexcept {
   auto& o = slots_[static_cast<std::size_t>(count_)];
   o.geom = g;
   o.is_static = is_static;
+  o.id = 0;
   return &poses_[static_cast<std::size_t>(count_++ * samples_)];
 }
 
@@ -53,15 +57,16 @@ void HorizonObstacles::build(const ObstacleSet& obstacles, std::int64_t now_ns) 
     if (g == nullptr) continue;
     const bool moving = o.velocity[0] != 0.0 || o.velocity[1] != 0.0 || o.velocity[2] != 0.0;
     Eigen::Isometry3d* p = add(g, !moving);
+    slots_[static_cast<std::size_t>(count_ - 1)].id = o.id;
     for (int s = 0; s < samples_; ++s) p[s] = obstacle_pose(o, age + s * dt_sample_);
   }
   for (std::size_t b = 0; b < boxes_.size(); ++b) {
-    Eigen::Isometry3d* p = add(boxes_[b].get(), true);
+    Eigen::Isometry3d* p = add(&boxes_[b], true);
     for (int s = 0; s < samples_; ++s) p[s] = robot_.static_boxes[b].pose;
   }
-  for (const auto& e : extras_) {
-    Eigen::Isometry3d* p = add(e.geometry.get(), true);
-    for (int s = 0; s < samples_; ++s) p[s] = e.pose;
+  for (std::size_t e = 0; e < extras_.size(); ++e) {
+    Eigen::Isometry3d* p = add(&extra_geoms_[e], true);
+    for (int s = 0; s < samples_; ++s) p[s] = extras_[e].pose;
   }
   if (peer_prediction_ != nullptr) add_peer(now_ns);
 }

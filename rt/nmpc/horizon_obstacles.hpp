@@ -49,9 +49,11 @@ class HorizonObstacles {
   // Upper bound of count() (sizes the planner's pair lists).
   int capacity() const noexcept { return static_cast<int>(slots_.size()); }
   int samples() const noexcept { return samples_; }
-  const fcl::CollisionGeometryd* geometry(int l) const noexcept {
+  const Geometry* geometry(int l) const noexcept {
     return slots_[static_cast<std::size_t>(l)].geom;
   }
+  // Obstacle id of slot l (ObstacleSet items; 0 for boxes, extras and the peer arm).
+  std::uint32_t id(int l) const noexcept { return slots_[static_cast<std::size_t>(l)].id; }
   // Static: does not move over the horizon (set primitives with zero velocity, boxes, extras).
   bool is_static(int l) const noexcept { return slots_[static_cast<std::size_t>(l)].is_static; }
   const Eigen::Isometry3d& pose(int l, int sample) const noexcept {
@@ -60,18 +62,20 @@ class HorizonObstacles {
 
  private:
   struct Slot {
-    const fcl::CollisionGeometryd* geom = nullptr;
+    const Geometry* geom = nullptr;
     bool is_static = false;
+    std::uint32_t id = 0;
   };
-  Eigen::Isometry3d* add(const fcl::CollisionGeometryd* g, bool is_static) noexcept;
+  Eigen::Isometry3d* add(const Geometry* g, bool is_static) noexcept;
   void add_peer(std::int64_t now_ns) noexcept;
 
   const robot::RobotModel& robot_;
   int samples_;
   double dt_sample_;
   std::vector<ShapeSlot> shape_slots_;  // [kMaxObstacles]
-  std::vector<std::shared_ptr<fcl::Boxd>> boxes_;
+  std::vector<Geometry> boxes_;         // the robot's static boxes (primitives)
   std::vector<StaticGeometry> extras_;
+  std::vector<Geometry> extra_geoms_;  // [kMaxExtra] reserved: FCL geometry of extras_
   std::vector<Slot> slots_;
   std::vector<Eigen::Isometry3d> poses_;  // [obstacle * samples_ + sample]
   int count_ = 0;

@@ -67,7 +67,8 @@ NmpcPlanner::NmpcPlanner(const robot::RobotModel& robot, int arm, NmpcParams par
       screen_(arm_, params_, capsules_),
       problem_(arm_, params_, capsules_, obstacles_, screen_),
       solver_(params_, problem_, n_),
-      check_(arm_, params_, capsules_, obstacles_) {
+      check_(arm_, params_, capsules_, obstacles_),
+      goal_check_(arm_, capsules_, params_.th) {
   screen_.reserve(obstacles_.capacity());
   problem_.reserve(obstacles_.capacity());
   const auto nu = static_cast<std::size_t>(nu_);
@@ -90,22 +91,9 @@ void NmpcPlanner::connect_peer(NmpcPlanner& peer) {
   problem_.reserve(obstacles_.capacity());
 }
 
-bool NmpcPlanner::goal_in_collision(const Eigen::Vector3d& p_goal) const noexcept {
-  // The goal position within TH of a static obstacle: unsolvable.
-  static thread_local fcl::Sphered probe(1e-3);
-  probe.computeLocalAABB();
-  Eigen::Isometry3d tp = Eigen::Isometry3d::Identity();
-  tp.translation() = p_goal;
-  Eigen::Vector3d a;
-  Eigen::Vector3d b;
-  bool hit = false;
-  for (int l = 0; l < obstacles_.count(); ++l) {
-    if (!obstacles_.is_static(l)) continue;
-    const auto& to = obstacles_.pose(l, 0);
-    if (sphere_bound(&probe, tp, obstacles_.geometry(l), to) > params_.th) continue;
-    if (signed_distance(&probe, tp, obstacles_.geometry(l), to, a, b) < params_.th) hit = true;
-  }
-  return hit;
+bool NmpcPlanner::goal_in_collision(const GoalPose& goal) const noexcept {
+  // The hand at the goal (or the goal position) within TH of a static obstacle: unsolvable.
+  return goal_check_.in_collision(goal, obstacles_);
 }
 
 void NmpcPlanner::set_bounds(const hal::JointArray& v0) noexcept {
@@ -180,11 +168,11 @@ void NmpcPlanner::prepare(std::span<const double> q0, std::span<const double> v0
   for (int j = 0; j < n_ && j < static_cast<int>(v0.size()); ++j) {
     v[static_cast<std::size_t>(j)] = v0[static_cast<std::size_t>(j)];
   }
-  const Eigen::Vector3d p_goal(goal.position[0], goal.position[1], goal.position[2]);
+  const Eigen::Vector3d p_goal = GoalCheck::target_position(goal);
   problem_.set(q, p_goal, math::quaternion_from_wxyz(goal.orientation),
                params_.th + params_.inner_margin);
   obstacles_.build(obstacles, now_ns);
-  goal_in_collision_ = goal_in_collision(p_goal);
+  goal_in_collision_ = goal_in_collision(goal);
   set_bounds(v);
   set_guess(guess, now_ns);
   screen();

@@ -32,6 +32,7 @@
 
 #include "rt/nmpc/collision_world.hpp"
 #include "rt/nmpc/constraint_screen.hpp"
+#include "rt/nmpc/goal_check.hpp"
 #include "rt/nmpc/horizon_obstacles.hpp"
 #include "rt/nmpc/horizon_problem.hpp"
 #include "rt/nmpc/nmpc_params.hpp"
@@ -92,7 +93,7 @@ class NmpcPlanner : public Planner {
   void prepare(std::span<const double> q0, std::span<const double> v0, const GoalPose& goal,
                const ObstacleSet& obstacles, std::int64_t now_ns,
                std::span<const double> guess = {}) noexcept;
-  bool goal_in_collision(const Eigen::Vector3d& p_goal) const noexcept;
+  bool goal_in_collision(const GoalPose& goal) const noexcept;
   void set_bounds(const hal::JointArray& v0) noexcept;
   void set_guess(std::span<const double> guess, std::int64_t now_ns) noexcept;
   void screen(const double* extra = nullptr) noexcept;
@@ -112,6 +113,7 @@ class NmpcPlanner : public Planner {
   HorizonProblem problem_;
   SlsqpSolver solver_;
   PlanCheck check_;
+  GoalCheck goal_check_;
   realtime::TripleBuffer<ArmPrediction> prediction_;  // read by a peer arm's planner
 
   bool goal_in_collision_ = false;

@@ -10,13 +10,23 @@
 
 namespace sai::rt {
 
+inline constexpr int kMaxAllowedContacts = 8;
+
 // End-effector goal in the world frame (the robot YAML's base frames are in the world frame).
+// Grasp fields (issue 20 §3, docs/protocol.md GoalPose): `allowed_contacts` lists the obstacle
+// ids the hand may touch at the goal (the object to grasp; the goal check leaves them out);
+// `approach_m` > 0 makes the planner's target the pre-grasp pose approach_m back along the
+// goal's tool z (the goal check tests the hand at both poses).
 struct GoalPose {
   std::array<double, 3> position{};                 // m
   std::array<double, 4> orientation{1.0, 0, 0, 0};  // unit quaternion w, x, y, z
   std::int64_t stamp_ns = 0;
   std::uint64_t seq = 0;
+  std::array<std::uint32_t, kMaxAllowedContacts> allowed_contacts{};
+  int allowed_contacts_count = 0;  // 0..kMaxAllowedContacts
+  double approach_m = 0.0;         // [0, kMaxApproachM]
 };
+inline constexpr double kMaxApproachM = 0.5;
 
 enum class ObstacleShape : std::uint8_t { kSphere = 0, kBox, kCapsule, kCylinder };
 

@@ -200,8 +200,19 @@ Result<std::vector<Capsule>> parse_capsules(const Node& arm, int dof) {
   std::set<std::string> names;
   for (size_t i = 0; i < list.size(); ++i) {
     SAI_TRY(n, list.at(i));
-    SAI_CHECK(n.expect_keys({"name", "link", "p0", "p1", "radius"}));
+    SAI_CHECK(n.expect_keys({"name", "link", "p0", "p1", "radius", "model"}));
     Capsule c;
+    if (n.has("model")) {
+      SAI_TRY(model_node, n.child("model"));
+      SAI_TRY(model, model_node.as_string());
+      if (model == "capsules") {
+        c.use = CapsuleUse::kCapsulesOnly;
+      } else if (model == "spheres") {
+        c.use = CapsuleUse::kSpheresOnly;
+      } else if (model != "both") {
+        return invalid(model_node, "unknown model '" + model + "' (capsules, spheres or both)");
+      }
+    }
     SAI_TRY(name, n.required_string("name"));
     if (!names.insert(name).second) return invalid(n, "duplicate capsule name '" + name + "'");
     c.name = name;
@@ -221,6 +232,74 @@ Result<std::vector<Capsule>> parse_capsules(const Node& arm, int dof) {
     if (!(r > 0.0)) return invalid(r_node, "radius must be > 0, got " + num(r));
     c.radius = r;
     out.push_back(c);
+  }
+  return out;
+}
+
+Result<int> parse_link(const Node& n, int dof) {
+  SAI_TRY(link_node, n.child("link"));
+  SAI_TRY(link, link_node.as_int());
+  if (link < 0 || link > dof) {
+    return invalid(link_node, "link " + std::to_string(link) + " out of range 0.." +
+                                  std::to_string(dof) + " (0 = arm base)");
+  }
+  return link;
+}
+
+Result<std::vector<LinkBox>> parse_hand(const Node& arm, int dof) {
+  std::vector<LinkBox> out;
+  if (!arm.has("hand")) return out;
+  SAI_TRY(list, arm.child("hand"));
+  if (!list.is_sequence()) return invalid(list, "expected a list of boxes");
+  std::set<std::string> names;
+  for (size_t i = 0; i < list.size(); ++i) {
+    SAI_TRY(n, list.at(i));
+    SAI_CHECK(n.expect_keys({"name", "link", "xyz", "rpy", "size"}));
+    LinkBox b;
+    SAI_TRY(name, n.required_string("name"));
+    if (!names.insert(name).second) return invalid(n, "duplicate hand box name '" + name + "'");
+    b.name = name;
+    SAI_TRY(link, parse_link(n, dof));
+    b.link = link;
+    SAI_TRY(xyz, get_vec3(n, "xyz", true));
+    SAI_TRY(rpy, get_vec3(n, "rpy", false));
+    b.pose = math::pose_from_xyz_rpy(xyz, rpy);
+    SAI_TRY(size_node, n.child("size"));
+    SAI_TRY(size, size_node.as_vec3());
+    if (!(size.minCoeff() > 0.0)) {
+      return invalid(size_node, "all edge lengths must be > 0, got [" + num(size.x()) + ", " +
+                                    num(size.y()) + ", " + num(size.z()) + "]");
+    }
+    b.size = size;
+    out.push_back(b);
+  }
+  return out;
+}
+
+// The sphere-set file named by `spheres:` (written by scripts/gen-spheres.py).
+Result<std::vector<Sphere>> load_spheres(const fs::path& file, int dof) {
+  SAI_TRY(root, Node::load_file(file));
+  SAI_CHECK(root.expect_keys({"robot", "arm", "generator", "spheres"}));
+  SAI_TRY(list, root.child("spheres"));
+  if (!list.is_sequence() || list.size() == 0) {
+    return invalid(list, "expected a non-empty list of spheres");
+  }
+  std::vector<Sphere> out;
+  for (size_t i = 0; i < list.size(); ++i) {
+    SAI_TRY(n, list.at(i));
+    SAI_CHECK(n.expect_keys({"source", "link", "center", "radius"}));
+    Sphere sp;
+    SAI_TRY(source, n.required_string("source"));
+    sp.source = source;
+    SAI_TRY(link, parse_link(n, dof));
+    sp.link = link;
+    SAI_TRY(c, get_vec3(n, "center", true));
+    sp.center = c;
+    SAI_TRY(r_node, n.child("radius"));
+    SAI_TRY(r, r_node.as_double());
+    if (!(r > 0.0)) return invalid(r_node, "radius must be > 0, got " + num(r));
+    sp.radius = r;
+    out.push_back(sp);
   }
   return out;
 }
@@ -263,8 +342,8 @@ Result<ArmModel> parse_included_arm(const Node& n, const fs::path& dir, int dept
 
 Result<ArmModel> parse_arm(const Node& n, const fs::path& dir, int depth) {
   if (n.has("model")) return parse_included_arm(n, dir, depth);
-  SAI_CHECK(
-      n.expect_keys({"name", "base", "tool", "kinematics", "limits", "home", "capsules", "urdf"}));
+  SAI_CHECK(n.expect_keys({"name", "base", "tool", "kinematics", "limits", "home", "capsules",
+                           "urdf", "hand", "spheres", "collision_model"}));
   ArmModel arm;
   SAI_TRY(name, n.required_string("name"));
   arm.name = name;
@@ -283,6 +362,31 @@ Result<ArmModel> parse_arm(const Node& n, const fs::path& dir, int depth) {
   arm.home = std::move(home);
   SAI_TRY(capsules, parse_capsules(n, arm.chain.dof()));
   arm.capsules = std::move(capsules);
+  SAI_TRY(hand, parse_hand(n, arm.chain.dof()));
+  arm.hand = std::move(hand);
+  if (n.has("spheres")) {
+    SAI_TRY(sp_node, n.child("spheres"));
+    SAI_TRY(file, sp_node.as_string());
+    const fs::path path = (dir / file).lexically_normal();
+    auto spheres = load_spheres(path, arm.chain.dof());
+    if (!spheres) {
+      return std::unexpected(sp_node.error(spheres.error().code, spheres.error().message));
+    }
+    arm.spheres = std::move(*spheres);
+    arm.spheres_file = path;
+  }
+  if (n.has("collision_model")) {
+    SAI_TRY(cm_node, n.child("collision_model"));
+    SAI_TRY(cm, cm_node.as_string());
+    if (cm == "spheres") {
+      if (arm.spheres.empty()) {
+        return invalid(cm_node, "collision_model: spheres needs a sphere set (spheres: <file>)");
+      }
+      arm.collision_model = CollisionModel::kSpheres;
+    } else if (cm != "capsules") {
+      return invalid(cm_node, "unknown collision_model '" + cm + "' (capsules or spheres)");
+    }
+  }
   return arm;
 }
 
@@ -437,6 +541,7 @@ std::string capsule_collision(const Capsule& c) {
     return f(v.x()) + " " + f(v.y()) + " " + f(v.z());
   };
   std::string out;
+  if (c.use == CapsuleUse::kCapsulesOnly) return out;  // not part of the fine geometry
   auto sphere = [&](const Eigen::Vector3d& p, const char* end) {
     out += "    <collision name=\"" + c.name + "_" + end + "\">\n";
     out += "      <origin xyz=\"" + vec(p) + "\" rpy=\"0 0 0\"/>\n";
@@ -459,10 +564,54 @@ std::string capsule_collision(const Capsule& c) {
   return out;
 }
 
+std::string box_collision(const LinkBox& b) {
+  auto vec = [](const Eigen::Vector3d& v) {
+    auto f = [](double x) { return num(std::abs(x) < 1e-12 ? 0.0 : x); };
+    return f(v.x()) + " " + f(v.y()) + " " + f(v.z());
+  };
+  std::string out = "    <collision name=\"" + b.name + "\">\n";
+  out += "      <origin xyz=\"" + vec(b.pose.translation()) + "\" rpy=\"" +
+         vec(math::rpy_from_rotation(b.pose.linear())) + "\"/>\n";
+  out += "      <geometry><box size=\"" + vec(b.size) + "\"/></geometry>\n";
+  out += "    </collision>\n";
+  return out;
+}
+
 #undef SAI_TRY
 #undef SAI_CHECK
 
 }  // namespace
+
+const char* to_string(CollisionModel m) {
+  return m == CollisionModel::kSpheres ? "spheres" : "capsules";
+}
+
+std::vector<Capsule> ArmModel::bodies() const {
+  std::vector<Capsule> out;
+  if (collision_model == CollisionModel::kSpheres) {
+    for (size_t i = 0; i < spheres.size(); ++i) {
+      const Sphere& s = spheres[i];
+      out.push_back(Capsule{s.source + "#" + std::to_string(i), s.link, s.center, s.center,
+                            s.radius, CapsuleUse::kSpheresOnly});
+    }
+    return out;
+  }
+  for (const Capsule& c : capsules) {
+    if (c.use != CapsuleUse::kSpheresOnly) out.push_back(c);
+  }
+  return out;
+}
+
+Result<void> ArmModel::use_collision_model(CollisionModel m) {
+  if (m == CollisionModel::kSpheres && spheres.empty()) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "arm '" + name +
+                          "' has no sphere set: name one with `spheres: <file>` in the robot "
+                          "YAML (generate it with scripts/gen-spheres.py)");
+  }
+  collision_model = m;
+  return {};
+}
 
 int RobotModel::total_dof() const {
   int n = 0;
@@ -492,6 +641,7 @@ std::string urdf_text(const ArmModel& arm, const std::string& robot_name) {
   }
   std::vector<std::string> extras(static_cast<size_t>(arm.chain.dof() + 1));
   for (const Capsule& c : arm.capsules) extras[static_cast<size_t>(c.link)] += capsule_collision(c);
+  for (const LinkBox& b : arm.hand) extras[static_cast<size_t>(b.link)] += box_collision(b);
   return arm.chain.to_urdf(robot_name, "", limits, extras);
 }
 

@@ -28,15 +28,44 @@ struct JointLimits {
   double effort_max = 0.0;   // Nm or N, >= 0; 0 = not specified (only written to URDF)
 };
 
+// Which collision model a capsule belongs to (`model:` in the YAML): both (default), only the
+// capsule model (a coarse bound the sphere model replaces, e.g. Panda's wrist + hand capsule), or
+// only the fine geometry the sphere set is generated from (written to the URDF).
+enum class CapsuleUse { kBoth, kCapsulesOnly, kSpheresOnly };
+
 // Capsule (segment p0-p1 swept by a sphere of `radius`) rigidly attached to `link`
 // (0..dof, frames as in kinematics::ChainState::link); endpoints in that link's frame.
+// A sphere is a capsule with p0 == p1.
 struct Capsule {
   std::string name;
   int link = 0;
   Eigen::Vector3d p0 = Eigen::Vector3d::Zero();
   Eigen::Vector3d p1 = Eigen::Vector3d::Zero();
   double radius = 0.0;
+  CapsuleUse use = CapsuleUse::kBoth;
 };
+
+// A box rigidly attached to `link` (hand and fingers, `hand:` in the YAML): pose of its centre
+// in the link's frame, full edge lengths.
+struct LinkBox {
+  std::string name;
+  int link = 0;
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();
+};
+
+// One sphere of a per-link sphere set (the `spheres:` file, scripts/gen-spheres.py): centre in
+// the frame of `link`; `source` names the URDF collision element it covers.
+struct Sphere {
+  std::string source;
+  int link = 0;
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  double radius = 0.0;
+};
+
+// `collision_model:` of an arm. Capsules are the fast default.
+enum class CollisionModel { kCapsules, kSpheres };
+const char* to_string(CollisionModel m);
 
 struct Box {
   std::string name;
@@ -52,6 +81,16 @@ struct ArmModel {
   std::vector<double> home;  // size dof
   // URDF generated from the same parameters, if the YAML names one (relative to the YAML).
   std::optional<std::filesystem::path> urdf;
+  CollisionModel collision_model = CollisionModel::kCapsules;
+  std::vector<LinkBox> hand;    // hand and fingers (fine geometry, in the URDF)
+  std::vector<Sphere> spheres;  // per-link sphere set (empty unless `spheres:` names a file)
+  std::optional<std::filesystem::path> spheres_file;
+
+  // The collision bodies of the active model: the capsules (without the spheres-only ones) or
+  // the sphere set as zero-length capsules.
+  std::vector<Capsule> bodies() const;
+  // Switches the model; an error (naming the YAML field) if `spheres` has no sphere set.
+  Result<void> use_collision_model(CollisionModel m);
 };
 
 // sai-rt servo parameters (section `servo:`; all optional, defaults here).

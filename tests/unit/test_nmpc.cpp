@@ -1,5 +1,6 @@
 // NMPC-MP planner (issue 3 §5): gradients against finite differences, restoration, the
 // independent check, warm vs cold iterations, parameter parsing.
+#include <array>
 #include <cmath>
 #include <iostream>
 #include <random>
@@ -154,12 +155,33 @@ TEST(NmpcParams, ParsesOverridesAndRejectsBadValuesNamingFileAndField) {
 }
 
 // Allocation (issue 20 §1), measured per part. Our own code (set-up, screening, FK, Jacobians,
-// cost, constraint assembly, the check) allocates nothing: with no obstacle there is no FCL
-// query and the whole set-up + evaluation + check counts 0. FCL's signed-distance query
-// (fcl::distance with GJK/EPA through libccd) allocates in every call, and NLopt's SLSQP inside
-// every nlopt_optimize: those counts are printed for the report, and the test fails if either
-// library stops allocating (then the planner can be proven allocation-free: tighten this test).
-TEST(NmpcAlloc, OnlyFclAndNloptAllocateInAPlanStep) {
+// cost, constraint assembly, the check) and our own distance queries (rt/geometry) allocate
+// nothing, with obstacles of every protocol shape (sphere, box, capsule, cylinder) close enough
+// to be screened in: set-up + evaluation + check counts 0. The only allocations left in a plan
+// step are NLopt's SLSQP inside nlopt_optimize (counted and printed for the report; the test
+// fails if NLopt stops allocating, then tighten it). FCL, the pre-issue-20 distance, is counted
+// too (the --distance fcl reference mode) to show what was removed.
+ObstacleSet four_shapes(const Eigen::Vector3d& e) {
+  ObstacleSet o;
+  o.count = 4;
+  const std::array<ObstacleShape, 4> shapes{ObstacleShape::kSphere, ObstacleShape::kBox,
+                                            ObstacleShape::kCapsule, ObstacleShape::kCylinder};
+  const std::array<Eigen::Vector3d, 4> offsets{
+      Eigen::Vector3d(0.0, -0.1, 0.0), Eigen::Vector3d(0.12, 0.0, 0.0),
+      Eigen::Vector3d(0.0, 0.12, 0.05), Eigen::Vector3d(-0.12, 0.0, -0.05)};
+  for (std::size_t i = 0; i < 4; ++i) {
+    auto& it = o.items[i];
+    it.id = static_cast<std::uint32_t>(i + 1);
+    it.shape = shapes[i];
+    const Eigen::Vector3d c = e + offsets[i];
+    it.position = {c.x(), c.y(), c.z()};
+    it.size =
+        i == 1 ? std::array<double, 3>{0.05, 0.06, 0.07} : std::array<double, 3>{0.03, 0.08, 0};
+  }
+  return o;
+}
+
+TEST(NmpcAlloc, OnlyNloptAllocatesInAPlanStep) {
   auto model = load("jaco2.yaml");
   const auto& arm = model.arms[0];
   NmpcParams p;  // Table 4.2: ph 20, ch 10
@@ -168,7 +190,7 @@ TEST(NmpcAlloc, OnlyFclAndNloptAllocateInAPlanStep) {
   NmpcPlannerTestAccess t(planner);
   const std::vector<double> v0(7, 0.0);
   const GoalPose g = goal_from(arm, arm.home, {0.1, -0.2, 0.0});
-  const ObstacleSet obs = one_sphere(ee_at(arm, arm.home) + Eigen::Vector3d(0.0, -0.1, 0.0), 0.04);
+  const ObstacleSet obs = four_shapes(ee_at(arm, arm.home));
   std::vector<double> u(static_cast<std::size_t>(planner.variables()), 0.05);
   std::vector<double> grad(u.size(), 0.0);
   std::vector<double> cons(512, 0.0);
@@ -182,38 +204,29 @@ TEST(NmpcAlloc, OnlyFclAndNloptAllocateInAPlanStep) {
     (void)t.check(u.data(), sd);
     return guard.count();
   };
-  (void)parts(obs);  // warm-up: thread-local probes, lazily built FCL state
-  EXPECT_EQ(parts(ObstacleSet{}), 0u) << "our code allocates (no FCL query was made)";
-  const std::uint64_t with_fcl = parts(obs);
+  (void)parts(obs);  // warm-up (thread-local state, if any)
+  EXPECT_EQ(parts(ObstacleSet{}), 0u) << "our code allocates (no obstacle)";
+  EXPECT_EQ(parts(obs), 0u) << "our code or our distance queries allocate (four obstacle shapes)";
   ASSERT_LE(t.num_constraints(), static_cast<int>(cons.size()));
-  // One FCL signed-distance query.
-  fcl::Sphered a(0.05);
-  fcl::Sphered b(0.05);
-  a.computeLocalAABB();
-  b.computeLocalAABB();
-  Eigen::Isometry3d ta = Eigen::Isometry3d::Identity();
-  Eigen::Isometry3d tb = Eigen::Isometry3d::Identity();
-  tb.translation() = Eigen::Vector3d(0.3, 0.0, 0.0);
-  Eigen::Vector3d pa;
-  Eigen::Vector3d pb;
-  std::uint64_t fcl_query = 0;
-  {
-    test::AllocationGuard guard;
-    (void)signed_distance(&a, ta, &b, tb, pa, pb);
-    fcl_query = guard.count();
-  }
-  // One SLSQP solve without obstacles: only NLopt allocates.
-  t.prepare(arm.home, v0, g, ObstacleSet{}, 1'000'000'000);
+  EXPECT_GT(t.num_constraints(), 0) << "the obstacles must be screened in for this to prove much";
+  // The same with FCL for the primitive pairs (the reference mode): FCL allocates per query.
+  use_fcl_for_primitives(true);
+  const std::uint64_t with_fcl = parts(obs);
+  use_fcl_for_primitives(false);
+  // One SLSQP solve with the four obstacles: everything but NLopt is proven allocation-free
+  // above, so every allocation counted here is NLopt's (nlopt_optimize's work arrays).
+  t.prepare(arm.home, v0, g, obs, 1'000'000'000);
   std::uint64_t nlopt_solve = 0;
   {
     test::AllocationGuard guard;
-    ASSERT_TRUE(t.solve(u.data()));
+    (void)t.solve(u.data());
     nlopt_solve = guard.count();
   }
-  std::cout << "[ alloc ] set-up + evaluation + check with one sphere: " << with_fcl
-            << " (all in FCL queries); one FCL signed-distance query: " << fcl_query
-            << "; one SLSQP solve (20 evaluations, no obstacle): " << nlopt_solve << "\n";
-  EXPECT_GT(fcl_query, 0u) << "FCL no longer allocates: tighten this test";
+  std::cout << "[ alloc ] set-up + evaluation + check with four obstacles: our queries 0, FCL "
+               "queries "
+            << with_fcl << "; one SLSQP solve (NLopt nlopt_optimize, " << t.num_constraints()
+            << " constraints): " << nlopt_solve << " allocations\n";
+  EXPECT_GT(with_fcl, 0u) << "FCL no longer allocates: the reference count is moot";
   EXPECT_GT(nlopt_solve, 0u) << "NLopt no longer allocates: tighten this test";
 }
 

@@ -155,7 +155,7 @@ TEST(RobotModel, PandaMatchesTables46And47) {
     EXPECT_EQ(l.acc_max, amax[i]);
     EXPECT_EQ(l.jerk_max, 7500.0);
   }
-  EXPECT_EQ(arm.capsules.size(), 5u);
+  EXPECT_EQ(arm.bodies().size(), 5u);  // capsule model (arm.capsules adds the fine-only wrist)
   // Franka's zero pose: flange at (0.088, 0, 0.926), pointing down; home is within limits.
   ChainState s;
   arm.chain.forward(std::vector<double>(7, 0.0), s);

@@ -134,17 +134,29 @@
     <origin xyz="0 0 0.107" rpy="0 0 0"/>
   </joint>
   <link name="link_7">
-    <collision name="wrist_hand">
-      <origin xyz="0 0 -0.0235" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.09" length="0.167"/></geometry>
+    <collision name="wrist">
+      <origin xyz="0 0 -0.0535" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.07" length="0.107"/></geometry>
     </collision>
-    <collision name="wrist_hand_p0">
+    <collision name="wrist_p0">
       <origin xyz="0 0 -0.107" rpy="0 0 0"/>
-      <geometry><sphere radius="0.09"/></geometry>
+      <geometry><sphere radius="0.07"/></geometry>
     </collision>
-    <collision name="wrist_hand_p1">
-      <origin xyz="0 0 0.06" rpy="0 0 0"/>
-      <geometry><sphere radius="0.09"/></geometry>
+    <collision name="wrist_p1">
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.07"/></geometry>
+    </collision>
+    <collision name="palm">
+      <origin xyz="0 0 0.0292" rpy="0 0 -0.785398163397"/>
+      <geometry><box size="0.065 0.204 0.0584"/></geometry>
+    </collision>
+    <collision name="left_finger">
+      <origin xyz="0.035355 0.035355 0.0854" rpy="0 0 -0.785398163397"/>
+      <geometry><box size="0.02 0.02 0.054"/></geometry>
+    </collision>
+    <collision name="right_finger">
+      <origin xyz="-0.035355 -0.035355 0.0854" rpy="0 0 -0.785398163397"/>
+      <geometry><box size="0.02 0.02 0.054"/></geometry>
     </collision>
   </link>
   <joint name="ee_joint" type="fixed">
