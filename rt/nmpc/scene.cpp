@@ -348,7 +348,8 @@ Result<Scene> load_scene(const std::filesystem::path& file, const robot::RobotMo
   for (size_t i = 0; i < goals->size(); ++i) {
     auto gn = goals->at(i);
     if (!gn) return std::unexpected(gn.error());
-    auto k = gn->expect_keys({"arm", "t", "xyz", "offset", "rpy", "quat"});
+    auto k = gn->expect_keys(
+        {"arm", "t", "xyz", "offset", "rpy", "quat", "q", "approach", "allowed_contacts"});
     if (!k) return std::unexpected(k.error());
     SceneGoal g;
     if (gn->has("arm")) {
@@ -367,7 +368,37 @@ Result<Scene> load_scene(const std::filesystem::path& file, const robot::RobotMo
     g.t = *t;
     const auto& e0 = ee[static_cast<std::size_t>(g.arm)];
     Eigen::Vector3d p = e0.translation();
-    if (gn->has("xyz")) {
+    Eigen::Isometry3d goal_q_pose = e0;  // q: the end-effector pose of that configuration
+    const bool by_q = gn->has("q");
+    if (by_q) {
+      if (gn->has("xyz") || gn->has("offset") || gn->has("rpy") || gn->has("quat")) {
+        return std::unexpected(gn->error(ErrorCode::kInvalidArgument,
+                                         "a goal gives either q (joint configuration) or a pose "
+                                         "(xyz / offset, rpy / quat), not both"));
+      }
+      auto qn = gn->child("q");
+      if (!qn) return std::unexpected(qn.error());
+      auto v = qn->as_doubles();
+      if (!v) return std::unexpected(v.error());
+      const auto& arm = robot.arms[static_cast<std::size_t>(g.arm)];
+      if (v->size() != static_cast<std::size_t>(arm.chain.dof())) {
+        return std::unexpected(qn->error(ErrorCode::kInvalidArgument,
+                                         "expected " + std::to_string(arm.chain.dof()) +
+                                             " joint positions, got " + std::to_string(v->size())));
+      }
+      for (std::size_t j = 0; j < v->size(); ++j) {
+        const auto& lim = arm.limits[j];
+        if (!lim.continuous && ((*v)[j] < lim.pos_min || (*v)[j] > lim.pos_max)) {
+          return std::unexpected(qn->error(ErrorCode::kInvalidArgument,
+                                           "joint " + std::to_string(j + 1) + " value " +
+                                               std::to_string((*v)[j]) + " is outside its limits"));
+        }
+      }
+      kinematics::ChainState fk;
+      arm.chain.forward(*v, fk);
+      goal_q_pose = fk.ee;
+      p = fk.ee.translation();
+    } else if (gn->has("xyz")) {
       auto v = gn->required_vec3("xyz");
       if (!v) return std::unexpected(v.error());
       p = *v;
@@ -379,8 +410,47 @@ Result<Scene> load_scene(const std::filesystem::path& file, const robot::RobotMo
       return std::unexpected(gn->error(ErrorCode::kInvalidArgument,
                                        "a goal needs xyz (world) or offset (from the start)"));
     }
-    auto q = read_orientation(*gn, Eigen::Quaterniond(e0.linear()));
+    auto q = by_q ? Result<Eigen::Quaterniond>(Eigen::Quaterniond(goal_q_pose.linear()))
+                  : read_orientation(*gn, Eigen::Quaterniond(e0.linear()));
     if (!q) return std::unexpected(q.error());
+    // approach: d (m): a pre-grasp goal d back along the goal's tool z (the approach axis).
+    if (gn->has("approach")) {
+      auto d = gn->get_double("approach", 0.0);
+      if (!d) return std::unexpected(d.error());
+      if (!(*d >= 0.0 && *d <= 0.5)) {
+        auto c = gn->child("approach");
+        return std::unexpected(
+            (c ? *c : *gn)
+                .error(ErrorCode::kInvalidArgument,
+                       "approach must be in [0, 0.5] m, got " + std::to_string(*d)));
+      }
+      p -= *d * (q->normalized().toRotationMatrix().col(2));
+    }
+    if (gn->has("allowed_contacts")) {
+      auto an = gn->child("allowed_contacts");
+      if (!an) return std::unexpected(an.error());
+      auto ids = an->as_doubles();
+      if (!ids) return std::unexpected(ids.error());
+      if (ids->size() > static_cast<std::size_t>(kMaxAllowedContacts)) {
+        return std::unexpected(an->error(ErrorCode::kInvalidArgument,
+                                         "at most " + std::to_string(kMaxAllowedContacts) +
+                                             " ids, got " + std::to_string(ids->size())));
+      }
+      for (double id : *ids) {
+        bool known = false;
+        for (int l = 0; l < s.obstacles.count; ++l) {
+          known =
+              known || static_cast<double>(s.obstacles.items[static_cast<std::size_t>(l)].id) == id;
+        }
+        if (!known) {
+          return std::unexpected(
+              an->error(ErrorCode::kNotFound,
+                        "unknown obstacle id " + std::to_string(static_cast<long long>(id))));
+        }
+        g.pose.allowed_contacts[static_cast<std::size_t>(g.pose.allowed_contacts_count++)] =
+            static_cast<std::uint32_t>(id);
+      }
+    }
     g.pose.position = {p.x(), p.y(), p.z()};
     g.pose.orientation = {q->w(), q->x(), q->y(), q->z()};
     g.pose.seq = i + 1;

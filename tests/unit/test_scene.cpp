@@ -93,3 +93,64 @@ TEST(Scene, MeshAndOctomapObstaclesLoad) {
 
 }  // namespace
 }  // namespace sai::rt::nmpc
+
+namespace sai::rt::nmpc {
+namespace {
+
+// The MotionBenchMaker-like scenes (config/scenes/mbm, issue 20 §4): every one loads, with its
+// pre-grasp goal 0.1 m back from the grasp along the tool z and the target as allowed contact.
+TEST(Scene, MbmScenesLoad) {
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(SAI_CONFIG_DIR "/scenes/mbm")) {
+    if (e.path().extension() != ".yaml") continue;
+    auto rp = peek_scene_robot(e.path());
+    ASSERT_TRUE(rp.has_value() && rp->has_value()) << e.path();
+    auto robot = robot::load_robot(**rp);
+    ASSERT_TRUE(robot.has_value()) << robot.error().message;
+    auto scene = load_scene(e.path(), *robot);
+    ASSERT_TRUE(scene.has_value()) << scene.error().message;
+    ASSERT_EQ(scene->goals.size(), 1u) << e.path();
+    EXPECT_EQ(scene->goals[0].pose.allowed_contacts_count, 1) << e.path();
+    EXPECT_GT(scene->obstacles.count, 1) << e.path();
+    ++n;
+  }
+  EXPECT_EQ(n, 21) << "7 families x 3 instances";
+}
+
+// Goal keys q (joint configuration), approach (pre-grasp) and allowed_contacts, and their errors.
+TEST(Scene, GoalByJointsApproachAndContacts) {
+  auto robot = robot::load_robot(SAI_CONFIG_DIR "/robots/panda.yaml");
+  ASSERT_TRUE(robot.has_value()) << robot.error().message;
+  const auto& arm = robot->arms[0];
+  const std::string head =
+      "name: t\nduration_s: 1\nobstacles:\n  - {id: 4, shape: sphere, xyz: [0.5, 0.5, 0.5], "
+      "radius: 0.05}\ngoals:\n";
+  auto ok = load_scene(write("q", head + "  - {q: [0, -0.5, 0, -2.2, 0, 1.7, 0.8], approach: 0.1, "
+                                         "allowed_contacts: [4]}\n"),
+                       *robot);
+  ASSERT_TRUE(ok.has_value()) << ok.error().message;
+  kinematics::ChainState fk;
+  arm.chain.forward(std::vector<double>{0, -0.5, 0, -2.2, 0, 1.7, 0.8}, fk);
+  const Eigen::Vector3d expect = fk.ee.translation() - 0.1 * fk.ee.linear().col(2);
+  const auto& g = ok->goals[0].pose;
+  EXPECT_NEAR((Eigen::Vector3d(g.position[0], g.position[1], g.position[2]) - expect).norm(), 0.0,
+              1e-12);
+  EXPECT_EQ(g.allowed_contacts_count, 1);
+  EXPECT_EQ(g.allowed_contacts[0], 4u);
+  const std::pair<const char*, const char*> bad[] = {
+      {"  - {q: [0, 0, 0]}\n", "expected 7"},
+      {"  - {q: [0, 0, 0, 0, 0, 0, 0]}\n", "outside its limits"},
+      {"  - {q: [0, -0.5, 0, -2.2, 0, 1.7, 0.8], xyz: [0, 0, 0]}\n", "not both"},
+      {"  - {offset: [0, 0, 0], approach: 0.7}\n", "approach"},
+      {"  - {offset: [0, 0, 0], allowed_contacts: [9]}\n", "unknown obstacle id 9"},
+  };
+  for (const auto& [text, what] : bad) {
+    auto r = load_scene(write("bad_goal", head + text), *robot);
+    ASSERT_FALSE(r.has_value()) << text;
+    EXPECT_NE(r.error().message.find(what), std::string::npos) << r.error().message;
+    EXPECT_NE(r.error().message.find("sai_scene_bad_goal"), std::string::npos) << r.error().message;
+  }
+}
+
+}  // namespace
+}  // namespace sai::rt::nmpc
