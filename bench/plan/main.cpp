@@ -114,6 +114,8 @@ struct Summary {
 
 struct Options {
   std::string robot, scene, baseline, compare;
+  std::string collision_model;    // "" = the robot YAML's; capsules | spheres
+  std::string distance = "ours";  // ours | fcl (primitive pairs through FCL: the baseline)
   bool json = false;
   int threads = 0, iterations = 0, repeats = 1, rrt_repeats = 5;
   bool repeats_given = false;
@@ -444,6 +446,18 @@ int plan_command(Options o) {
     std::fprintf(stderr, "sai-bench: %s\n", robot.error().message.c_str());
     return 2;
   }
+  if (!o.collision_model.empty()) {
+    const auto cm = o.collision_model == "spheres" ? robot::CollisionModel::kSpheres
+                                                   : robot::CollisionModel::kCapsules;
+    for (auto& arm : robot->arms) {
+      if (auto r = arm.use_collision_model(cm); !r) {
+        std::fprintf(stderr, "sai-bench: --collision-model: %s: %s\n", robot_file.c_str(),
+                     r.error().message.c_str());
+        return 2;
+      }
+    }
+  }
+  rt::nmpc::use_fcl_for_primitives(o.distance == "fcl");
   auto scene = rt::nmpc::load_scene(scene_file, *robot);
   if (!scene) {
     std::fprintf(stderr, "sai-bench: %s\n", scene.error().message.c_str());
@@ -497,6 +511,13 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"rrtconnect", "rmrc"}));
   plan->add_option("--compare", o.compare, "also run RRT-Connect and print ours / its ratios")
       ->check(CLI::IsMember({"rrtconnect"}));
+  plan->add_option("--collision-model", o.collision_model,
+                   "robot collision model (default: the robot YAML's collision_model:)")
+      ->check(CLI::IsMember({"capsules", "spheres"}));
+  plan->add_option("--distance", o.distance,
+                   "distance queries of the planner: ours (default) or fcl (FCL for every "
+                   "primitive pair: the pre-issue-20 baseline, for timing)")
+      ->check(CLI::IsMember({"ours", "fcl"}));
   plan->add_option("--threads", o.threads, "NMPC evaluation threads (default: the parameters')")
       ->check(CLI::Range(1, 64));
   plan->add_option("--iterations", o.iterations,
