@@ -8,7 +8,7 @@ namespace sai::rt::nmpc {
 
 GoalCheck::GoalCheck(const robot::ArmModel& arm, std::span<const CapsuleGeom> bodies, double th)
     : tool_inv_(arm.chain.tool().inverse()),
-      probe_(Geometry::primitive(geometry::Primitive::sphere(1e-3))),
+      probe_(Geometry::primitive_with_mirror(geometry::Primitive::sphere(1e-3))),
       th_(th) {
   if (arm.collision_model != robot::CollisionModel::kSpheres) return;  // the TCP point
   const int last = arm.chain.dof();

@@ -200,6 +200,12 @@ TEST(GoalCheck, HandGeometryAllowedContactsAndApproach) {
     g.allowed_contacts[0] = 7;
     g.allowed_contacts_count = 1;
     EXPECT_FALSE(check.in_collision(g, obs)) << to_string(model) << ": object allowed";
+    rt::nmpc::use_fcl_for_primitives(true);  // the FCL reference mode gives the same answers
+    EXPECT_FALSE(check.in_collision(g, obs)) << to_string(model) << ": object allowed (FCL)";
+    g.allowed_contacts_count = 0;
+    EXPECT_TRUE(check.in_collision(g, obs)) << to_string(model) << ": not allowed (FCL)";
+    g.allowed_contacts_count = 1;
+    rt::nmpc::use_fcl_for_primitives(false);
     g.approach_m = 0.1;  // pre-grasp 0.1 m above: clear of the object too
     EXPECT_FALSE(check.in_collision(g, obs)) << to_string(model);
     // A plate 0.06 m above the TCP (through the palm, the TCP point itself clear of it).
