@@ -33,6 +33,26 @@ std::optional<v1::Error> check_orientation(const v1::Pose& pose, const std::stri
   return std::nullopt;
 }
 
+std::optional<v1::Error> check_goal_grasp(const v1::GoalPose& goal) {
+  if (goal.allowed_contacts_size() > kMaxGoalContacts) {
+    return wire_error(v1::Error::OUT_OF_RANGE,
+                      "goal.allowed_contacts has " + std::to_string(goal.allowed_contacts_size()) +
+                          " ids; at most " + std::to_string(kMaxGoalContacts));
+  }
+  for (int i = 0; i < goal.allowed_contacts_size(); ++i) {
+    if (goal.allowed_contacts(i) == 0) {
+      return wire_error(v1::Error::OUT_OF_RANGE,
+                        "goal.allowed_contacts[" + std::to_string(i) +
+                            "] is 0; name obstacles by their non-zero ObstacleSet ids");
+    }
+  }
+  if (!(goal.approach_m() >= 0.0 && goal.approach_m() <= kMaxGoalApproach)) {
+    return wire_error(v1::Error::OUT_OF_RANGE,
+                      "goal.approach_m " + num(goal.approach_m()) + " m is outside [0, 0.5]");
+  }
+  return std::nullopt;
+}
+
 std::optional<v1::Error> check_position(const v1::Pose& pose, const std::string& what,
                                         const Box3& box, const std::string& where) {
   const auto& v = pose.position();

@@ -41,6 +41,11 @@ std::optional<v1::Error> check_jog(const v1::JointJog& jog, std::span<const doub
 // At most kMaxObstaclesPerSet; known shapes; sizes in 0..kMaxObstacleSize; positions and
 // velocities within bounds; an orientation, when given, a unit quaternion.
 std::optional<v1::Error> check_obstacles(const v1::ObstacleSet& set);
+// GoalPose grasp fields: at most kMaxGoalContacts non-zero allowed_contacts, approach_m in
+// [0, kMaxGoalApproach] m.
+inline constexpr int kMaxGoalContacts = 8;
+inline constexpr double kMaxGoalApproach = 0.5;
+std::optional<v1::Error> check_goal_grasp(const v1::GoalPose& goal);
 // MODE_DIRECT, MODE_SHARED or MODE_AUTONOMOUS.
 std::optional<v1::Error> check_mode(v1::Mode mode);
 

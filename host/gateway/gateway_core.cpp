@@ -472,6 +472,9 @@ v1::Frame GatewayCore::dispatch(const std::string& id, ClientRecord& c, const v1
                               teleop ? "teleop.pose" : "goal.pose")) {
         return *e;
       }
+      if (!teleop) {
+        if (auto e = proto::check_goal_grasp(f.goal())) return error_reply(c, *e);
+      }
       if (teleop) {
         if (auto e = check_rate(idx)) return *e;
         if (shared_ && shared_->active() && shared_->arm() == f.teleop().arm()) {

@@ -1,5 +1,6 @@
 #include "rt/comms/comms_thread.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <exception>
@@ -319,6 +320,9 @@ void CommsThread::serve() {
         const std::string what = teleop ? "teleop.pose" : "goal.pose";
         if (auto e = arm_known(teleop ? f.teleop().arm() : f.goal().arm())) return e;
         if (auto e = proto::check_orientation(pose, what)) return e->message();
+        if (!teleop) {
+          if (auto e = proto::check_goal_grasp(f.goal())) return e->message();
+        }
         if (options_.workspace) {
           if (auto e = proto::check_position(pose, what, *options_.workspace,
                                              "robot " + options_.robot_name + " (robot YAML)")) {
@@ -399,6 +403,15 @@ void CommsThread::serve() {
         g.orientation = {q.w(), q.x(), q.y(), q.z()};
         g.stamp_ns = now;
         g.seq = teleop ? f.teleop().sample_seq() : f.header().seq();
+        if (!teleop) {  // grasp fields, checked by invalid() above
+          const auto& gp = f.goal();
+          const int nc = std::min(gp.allowed_contacts_size(), kMaxAllowedContacts);
+          for (int c = 0; c < nc; ++c) {
+            g.allowed_contacts[static_cast<std::size_t>(c)] = gp.allowed_contacts(c);
+          }
+          g.allowed_contacts_count = nc;
+          g.approach_m = gp.approach_m();
+        }
         auto& ac = im.arms[static_cast<std::size_t>(idx)];
         ac.goal = g;
         ac.goal_active = true;

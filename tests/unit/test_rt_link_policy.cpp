@@ -122,6 +122,30 @@ TEST(CommandChecks, JogSizeAndLimits) {
   EXPECT_TRUE(proto::check_jog(j, vmax));  // 3 values for 2 joints
 }
 
+// GoalPose grasp fields (issue 20 §3): optional, so a plain goal passes; bounded otherwise.
+TEST(CommandChecks, GoalGraspFields) {
+  v1::GoalPose g;
+  g.set_arm("arm");
+  EXPECT_FALSE(proto::check_goal_grasp(g));
+  g.add_allowed_contacts(3);
+  g.set_approach_m(0.1);
+  EXPECT_FALSE(proto::check_goal_grasp(g));
+  g.set_approach_m(0.6);
+  ASSERT_TRUE(proto::check_goal_grasp(g));
+  EXPECT_NE(proto::check_goal_grasp(g)->message().find("goal.approach_m"), std::string::npos);
+  g.set_approach_m(-0.01);
+  EXPECT_TRUE(proto::check_goal_grasp(g));
+  g.set_approach_m(std::numeric_limits<double>::quiet_NaN());
+  EXPECT_TRUE(proto::check_goal_grasp(g));
+  g.set_approach_m(0.0);
+  g.add_allowed_contacts(0);
+  ASSERT_TRUE(proto::check_goal_grasp(g));
+  EXPECT_NE(proto::check_goal_grasp(g)->message().find("allowed_contacts[1]"), std::string::npos);
+  g.clear_allowed_contacts();
+  for (int i = 1; i <= proto::kMaxGoalContacts + 1; ++i) g.add_allowed_contacts(i);
+  EXPECT_TRUE(proto::check_goal_grasp(g));
+}
+
 TEST(CommandChecks, ObstaclesFailClosed) {
   v1::ObstacleSet s;
   auto* o = s.add_obstacles();
