@@ -130,6 +130,7 @@ target_sources(test_nmpc_loop PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support/closed
 sai_add_test(test_pbf_solver LABELS unit LIBS sai_liquid sai_pour sai_shared)
 sai_add_test(test_planner LABELS unit tsan LIBS sai_rt sai_hal sai_shared)
 sai_add_test(test_pour_policy LABELS unit LIBS sai_host_pour sai_shared)
+sai_add_test(test_pour_task LABELS unit pour LIBS sai_pour_service sai_host_pour sai_proto sai_shared)
 sai_add_test(test_pour_rom LABELS unit LIBS sai_pour sai_liquid sai_shared)
 sai_add_test(test_pour_scene LABELS unit LIBS sai_pour sai_liquid sai_shared)
 sai_add_test(test_proto_codec LABELS unit LIBS sai_proto sai_shared)
@@ -178,6 +179,10 @@ sai_add_test(test_shared_stream LABELS integration LIBS sai_client sai_proto sai
 sai_add_test(test_skills_cli LABELS integration PROGRAMS sai-skills)
 sai_add_test(test_twin_weight LABELS integration LIBS sai_rt sai_sim sai_proto sai_shared
              PROGRAMS sai-rt)
+# The pour task through the whole stack on the twin (issue 16 §4): sai-rt --liquid-model rom,
+# sai-host, saictl pour.
+sai_add_test(test_pour_stack LABELS integration pour LIBS sai_client sai_rt sai_sim sai_proto sai_shared
+             PROGRAMS sai-rt sai-host saictl)
 
 # ---- fault/: the fault campaign (issue 13 §6, docs/safety.md): real processes, injected faults.
 sai_add_test(test_fault_hal LABELS fault LIBS sai_client sai_proto sai_shared
@@ -252,6 +257,12 @@ if(TARGET sai_train AND NOT SAI_SANITIZE)
                      ${SAI_MPIRUN} ${CMAKE_CURRENT_BINARY_DIR}/mpi-smoke $<TARGET_FILE:sai-train>
                      ${PROJECT_SOURCE_DIR}/config/train/pournet.yaml)
     set_tests_properties(test_sai_train_mpi PROPERTIES LABELS "integration;train" TIMEOUT 300
+                         ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_btl=self,vader;OMPI_MCA_rmaps_base_oversubscribe=1")
+    # 1 x 2N envs against mpirun -np 2 x N envs (issue 15 §3).
+    target_compile_definitions(test_train_mpi_layouts PRIVATE SAI_MPIRUN="${SAI_MPIRUN}"
+                                                              SAI_TRAIN_BIN="$<TARGET_FILE:sai-train>")
+    add_dependencies(test_train_mpi_layouts sai-train)
+    set_tests_properties(test_train_mpi_layouts PROPERTIES
                          ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_btl=self,vader;OMPI_MCA_rmaps_base_oversubscribe=1")
   endif()
 endif()
