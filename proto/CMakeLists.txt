@@ -49,3 +49,9 @@ target_include_directories(sai_proto SYSTEM PUBLIC ${SAI_PROTO_GEN_DIR} ${Protob
 target_include_directories(sai_proto PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sai_proto PUBLIC protobuf::libprotobuf sai_shared PkgConfig::SAI_PROTO_ZMQ)
 add_custom_target(sai_proto_python ALL DEPENDS ${SAI_PROTO_PY})
+# sai_web_token: the web console's operator tokens (issue 19 §3), HMAC-SHA-256 from libsodium;
+# used by sai-host (host/web) and saictl web-token.
+pkg_check_modules(SAI_SODIUM REQUIRED IMPORTED_TARGET libsodium)
+add_library(sai_web_token STATIC web_token.cpp)
+target_include_directories(sai_web_token PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(sai_web_token PUBLIC sai_shared PRIVATE PkgConfig::SAI_SODIUM)

@@ -6,7 +6,7 @@ target_include_directories(sai_client PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sai_client PUBLIC sai_proto sai_shared)
 
 add_executable(saictl saictl.cpp)
-target_link_libraries(saictl PRIVATE sai_client sai_proto sai_shared CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(saictl PRIVATE sai_client sai_proto sai_web_token sai_shared CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 # sai-netem: network impairment proxy between operator clients and sai-host (delay, jitter,
 # loss, reordering; seeded), for testing GUIs and the fault campaign (docs/safety.md).

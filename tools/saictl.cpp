@@ -9,6 +9,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -19,6 +20,7 @@
 #include <vector>
 
 #include "proto/curve_keys.hpp"
+#include "proto/web_token.hpp"
 #include "shared/cli/cli.hpp"
 #include "shared/io/atomic_file.hpp"
 #include "shared/realtime/clock.hpp"
@@ -802,6 +804,23 @@ int main(int argc, char** argv) {
       "operate: KEYS/clients/operators/NAME; watch-only: KEYS/clients/observers/NAME");
   keygen->add_option("prefix", o.pos, "PREFIX")->required();
   keygen->add_flag("--force", o.force, "replace an existing pair");
+  // web-token: an operator token for the browser console (issue 19 §3, docs/web.md).
+  std::string web_keys;
+  double web_ttl = 8 * 3600.0;
+  int web_port = 0;
+  auto* web_token = app.add_subcommand(
+      "web-token",
+      "make an operator token for sai-host's web console from KEYS/server.key (only who can read "
+      "it can); prints the token, or with --port the console URL carrying it");
+  web_token->add_option("--keys", web_keys,
+                        "sai-host's key folder (default $SAI_KEYS_DIR, else "
+                        "~/.config/sai/keys)");
+  web_token->add_option("--ttl", web_ttl, "seconds the token stays valid, (0, 2592000]")
+      ->check(sai::cli::positive())
+      ->capture_default_str();
+  web_token->add_option("--port", web_port, "sai-host's --web-port: print the URL to open")
+      ->check(CLI::Range(1, 65535));
+  web_token->add_flag("--json", o.json, "{token, expires_s, session, url}");
   if (auto rc = sai::cli::parse(app, argc, argv)) return *rc;
   o.command = app.get_subcommands().front()->get_name();
   if (o.command == "keygen") {
@@ -811,6 +830,31 @@ int main(int argc, char** argv) {
     if (!w) return fail(w.error());
     std::printf("wrote %s.key (secret) and %s.pub: %s\n", o.pos.c_str(), o.pos.c_str(),
                 kp->public_key.c_str());
+    return 0;
+  }
+  if (o.command == "web-token") {
+    std::filesystem::path dir = web_keys;
+    if (dir.empty()) {
+      auto d = proto::default_keys_dir();
+      if (!d) return fail(d.error());
+      dir = *d;
+    }
+    auto sec = proto::read_curve_secret_key(dir / "server.key");
+    if (!sec) return fail(sec.error());
+    auto secret = proto::web_token_secret(*sec);
+    if (!secret) return fail(secret.error());
+    auto t = proto::make_web_token(*secret, static_cast<std::int64_t>(std::time(nullptr)), web_ttl);
+    if (!t) return fail(t.error());
+    const std::string url =
+        web_port > 0 ? "http://127.0.0.1:" + std::to_string(web_port) + "/#token=" + t->text : "";
+    if (o.json) {
+      nlohmann::ordered_json j{
+          {"token", t->text}, {"expires_s", t->expires_s}, {"session", "web:" + t->nonce}};
+      if (!url.empty()) j["url"] = url;
+      std::cout << j.dump() << std::endl;
+    } else {
+      std::cout << (url.empty() ? t->text : url) << std::endl;
+    }
     return 0;
   }
   const bool record_control =
