@@ -19,12 +19,21 @@ add_library(sai_host_record STATIC record/recorder.cpp record/replay.cpp)
 target_include_directories(sai_host_record PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sai_host_record PUBLIC sai_mcap sai_foxglove sai_proto sai_shared Threads::Threads)
 
+# sai_web: the browser operator console's HTTP + WebSocket endpoint (issue 19 §3, docs/web.md),
+# Boost.Beast as sai_foxglove; the page itself is web/ (static files, npm packages).
+add_library(sai_web STATIC web/web_server.cpp)
+target_include_directories(sai_web PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(sai_web PUBLIC sai_foxglove sai_web_token sai_proto sai_shared Threads::Threads
+                              PRIVATE Boost::boost nlohmann_json::nlohmann_json)
+
 # sai_host: the operator gateway (issue 4 §3); sai-host: the host server binary.
 file(GLOB SAI_HOST_GATEWAY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/gateway/*.cpp)
 add_library(sai_host STATIC ${SAI_HOST_GATEWAY_SOURCES})
 target_include_directories(sai_host PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(sai_host PUBLIC sai_skill sai_netmon sai_host_record sai_foxglove sai_proto sai_shared)
+target_link_libraries(sai_host PUBLIC sai_skill sai_netmon sai_host_record sai_foxglove sai_web sai_proto sai_shared)
 add_executable(sai-host main.cpp)
 target_link_libraries(sai-host PRIVATE sai_host sai_proto sai_shared CLI11::CLI11)
+# --web-root's default in the build tree: the console in the source tree (after `npm ci` there).
+target_compile_definitions(sai-host PRIVATE SAI_WEB_SOURCE_ROOT="${PROJECT_SOURCE_DIR}/web")
 # `sai-host skills ...` runs sai-skills (host/skill/): built with it, not linked into it.
 add_dependencies(sai-host sai-skills)

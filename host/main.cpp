@@ -34,6 +34,8 @@ int serve(int argc, const char* const* argv) {
   std::string record_dir, record_compression = "zstd";
   double record_max_mb = 0.0, record_max_s = 0.0;
   std::string foxglove_port, foxglove_address = "127.0.0.1";
+  int web_port = -1;
+  std::string web_address = "127.0.0.1", web_root = SAI_WEB_SOURCE_ROOT;
   bool insecure = false;
   double duration = 0.0;
   CLI::App app{
@@ -93,6 +95,20 @@ int serve(int argc, const char* const* argv) {
                  "view in Foxglove Studio (docs/recording.md); default: off");
   app.add_option("--foxglove-address", foxglove_address, "its address (loopback by default)")
       ->capture_default_str();
+  // The web operator console (issue 19 §3, docs/web.md): a separate hook, off by default.
+  auto* web_port_opt =
+      app.add_option("--web-port", web_port,
+                     "serve the browser operator console (HTTP + WebSocket) on N (0 = any free "
+                     "port); operators open it with a token from `saictl web-token`; default: off")
+          ->check(CLI::Range(0, 65535));
+  app.add_option("--web-address", web_address, "its address (loopback by default)")
+      ->capture_default_str()
+      ->needs(web_port_opt);
+  app.add_option("--web-root", web_root,
+                 "the console's folder (index.html; `npm ci --omit=dev` there installs its "
+                 "packages)")
+      ->capture_default_str()
+      ->needs(web_port_opt);
   if (auto rc = sai::cli::parse(app, argc, argv)) return *rc;
   if (robot_file.empty()) {
     std::cerr << "sai-host: --robot NAME|FILE is required (see --help); configs are searched in:\n"
@@ -175,6 +191,13 @@ int serve(int argc, const char* const* argv) {
   } else if (foxglove_address != "127.0.0.1") {
     std::cerr << "sai-host: --foxglove-address needs --foxglove-port\n";
     return 2;
+  }
+  if (web_port >= 0) {
+    sai::host::web::WebOptions wo;
+    wo.port = static_cast<std::uint16_t>(web_port);
+    wo.address = web_address;
+    wo.root = web_root;
+    opts.web = wo;
   }
   if (!insecure) {
     if (!keys.empty()) {

@@ -1,5 +1,6 @@
 #include "host/gateway/gateway.hpp"
 
+#include <deque>
 #include <map>
 #include <set>
 #include <thread>
@@ -11,6 +12,7 @@
 #include "proto/codec.hpp"
 #include "proto/curve_keys.hpp"
 #include "proto/endpoint.hpp"
+#include "proto/web_token.hpp"
 #include "shared/realtime/clock.hpp"
 
 namespace sai::host {
@@ -34,6 +36,10 @@ struct Gateway::Impl {
   std::unique_ptr<record::Recorder> recorder;  // issue 19: never blocks this thread
   record::Replayer replayer;
   std::unique_ptr<foxglove::FoxgloveServer> fox;  // issue 19 §2: never blocks this thread
+  std::unique_ptr<web::WebServer> web;            // issue 19 §3: never blocks this thread
+  // Browser e-stops waiting for sai-rt's latch: the request ids per web client, in order.
+  std::map<std::string, std::deque<std::uint64_t>> web_deferred;
+  std::vector<web::WebRequest> web_in;
 
   static std::int64_t wall_ns() {
     timespec ts{};
@@ -128,6 +134,7 @@ struct Gateway::Impl {
   void send_rt(v1::Frame& f) {
     if (f.has_obstacles()) {  // accepted obstacles: the 3-D scene live and in recordings
       if (fox) fox->publish(f, wall_ns());
+      if (web) web->publish(f);
       if (recorder->recording()) (void)recorder->offer_frame(f, wall_ns());
     }
     proto::stamp(f, proto::kHostSource, ++rt_seq);
@@ -137,6 +144,50 @@ struct Gateway::Impl {
       ++stats.to_rt;
     } catch (const zmq::error_t&) {
     }
+  }
+
+  // Browser requests (host/web): the same GatewayCore, with the credentials the web server
+  // established (a valid operator token or none), as a ZMQ client's with its key.
+  void serve_web(std::vector<v1::Frame>& to_rt) {
+    web_in.clear();
+    web->drain_requests(web_in);
+    for (auto& r : web_in) {
+      const std::int64_t now = realtime::monotonic_ns();
+      ++stats.requests;
+      PeerCredentials peer;
+      peer.user_id = r.user_id;
+      peer.max_role = r.may_operate ? v1::ROLE_OPERATOR : v1::ROLE_OBSERVER;
+      // A request that did not convert from JSON goes in empty: GatewayCore answers MALFORMED
+      // and counts it like any unparsable frame.
+      v1::Frame reply =
+          core.on_request(r.client, peer, r.payload.data(), r.payload.size(), now, to_rt);
+      if (reply.has_error()) {
+        ++stats.errors;
+        if (!r.error.empty()) {
+          reply.mutable_error()->set_message(reply.error().message() + ": " + r.error);
+        }
+      }
+      record_request(r.client, r.payload.data(), r.payload.size(), reply);
+      if (reply.body_case() != v1::Frame::BODY_NOT_SET) {
+        proto::stamp(reply, "sai-host", 0);
+        web->reply(r.client, r.id, reply);
+      } else {
+        web_deferred[r.client].push_back(r.id);
+      }
+      for (auto& f : to_rt) send_rt(f);
+      to_rt.clear();
+    }
+  }
+  // A deferred reply (e-stop) for a browser: true when `id` is a web client.
+  bool web_reply(const std::string& id, v1::Frame& f) {
+    if (!web || !web::WebServer::is_web_client(id)) return false;
+    auto it = web_deferred.find(id);
+    if (it == web_deferred.end() || it->second.empty()) return true;
+    proto::stamp(f, "sai-host", 0);
+    web->reply(id, it->second.front(), f);
+    it->second.pop_front();
+    if (it->second.empty()) web_deferred.erase(it);
+    return true;
   }
 
   // ZAP (RFC 27): admit CURVE clients whose public key is in the allowlist.
@@ -296,6 +347,20 @@ Result<std::unique_ptr<Gateway>> Gateway::create(GatewayOptions options,
     if (!fx) return std::unexpected(fx.error());
     impl->fox = std::move(*fx);
   }
+  if (impl->options.web) {
+    if (impl->options.insecure) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "--web-port with --insecure: the web console's operator tokens are derived "
+                        "from the server key; use --keys DIR (docs/web.md)");
+    }
+    web::WebOptions wo = *impl->options.web;
+    auto secret = proto::web_token_secret(server_secret);
+    if (!secret) return std::unexpected(secret.error());
+    wo.token_secret = *secret;
+    auto ws = web::WebServer::start(wo, model);
+    if (!ws) return std::unexpected(ws.error());
+    impl->web = std::move(*ws);
+  }
   if (!impl->options.record_dir.empty()) {
     if (auto r = impl->recorder->start_directory(impl->options.record_dir); !r) {
       return std::unexpected(r.error());
@@ -361,10 +426,15 @@ std::string Gateway::describe() const {
                         : "") +
          (im.fox ? ", Foxglove WebSocket ws://" + im.options.foxglove->address + ":" +
                        std::to_string(im.fox->port())
+                 : "") +
+         (im.web ? ", web console http://" + im.options.web->address + ":" +
+                       std::to_string(im.web->port()) + "/"
                  : "");
 }
 
 std::uint16_t Gateway::foxglove_port() const { return impl_->fox ? impl_->fox->port() : 0; }
+
+std::uint16_t Gateway::web_port() const { return impl_->web ? impl_->web->port() : 0; }
 
 const std::vector<std::string>& Gateway::warnings() const { return impl_->warnings; }
 
@@ -423,6 +493,7 @@ void Gateway::run(const std::atomic<bool>& stop) {
         for (auto& f : to_rt) im.send_rt(f);
         to_rt.clear();
       }
+      if (im.web) im.serve_web(to_rt);
       // Telemetry from sai-rt: validated, then re-published unchanged.
       for (int n = 0; n < 1000; ++n) {
         zmq::message_t m;
@@ -436,6 +507,7 @@ void Gateway::run(const std::atomic<bool>& stop) {
         if (!im.replayer.active()) {
           (void)im.pub.send(m, zmq::send_flags::dontwait);
           if (im.fox) im.fox->publish(*f, Impl::wall_ns());
+          if (im.web) im.web->publish(*f);
         }
       }
     } catch (const zmq::error_t& e) {
@@ -449,7 +521,7 @@ void Gateway::run(const std::atomic<bool>& stop) {
     for (auto& [id, f] : deferred) {
       if (f.has_error()) ++im.stats.errors;
       im.record_request(id, nullptr, 0, f);
-      im.reply(id, f);
+      if (!im.web_reply(id, f)) im.reply(id, f);
     }
     if (now >= next_hb) {
       next_hb = now + hb_period();
@@ -467,6 +539,7 @@ void Gateway::run(const std::atomic<bool>& stop) {
       proto::stamp(f, "sai-host", 0);
       if (k < own && im.recorder->recording()) (void)im.recorder->offer_frame(f, Impl::wall_ns());
       if (im.fox) im.fox->publish(f, Impl::wall_ns());
+      if (im.web) im.web->publish(f);
       const std::string out = proto::encode(f);
       try {
         (void)im.pub.send(zmq::buffer(out), zmq::send_flags::dontwait);

@@ -21,6 +21,7 @@
 #include "host/gateway/gateway_config.hpp"
 #include "host/gateway/shared_mode.hpp"
 #include "host/record/recorder.hpp"
+#include "host/web/web_server.hpp"
 #include "shared/error.hpp"
 #include "shared/robot/robot_model.hpp"
 
@@ -40,6 +41,9 @@ struct GatewayOptions {
   std::filesystem::path record_dir;
   // The Foxglove WebSocket server (issue 19 §2, docs/recording.md); unset: none.
   std::optional<foxglove::FoxgloveOptions> foxglove;
+  // The web operator console (issue 19 §3, docs/web.md); unset: none. Its operator tokens are
+  // derived from keys_dir/server.key (so it needs authentication on: not with `insecure`).
+  std::optional<web::WebOptions> web;
 };
 
 struct GatewayStats {
@@ -65,6 +69,7 @@ class Gateway {
   GatewayStats stats() const;
   std::string describe() const;         // endpoints and security, for the start-up line
   std::uint16_t foxglove_port() const;  // 0: no Foxglove server
+  std::uint16_t web_port() const;       // 0: no web console
   // Start-up warnings (e.g. the old flat allowlist folder), for the log.
   const std::vector<std::string>& warnings() const;
 
