@@ -27,6 +27,9 @@ PACKAGES=(
   # The recording checks with the official MCAP reader (tests/record: npm ci of pinned packages);
   # npm itself is added below only when missing (NodeSource's nodejs bundles it).
   nodejs
+  # The web operator console (web/, host/web, tests/web): operator tokens (libsodium HMAC) and the
+  # browser test's headless Chromium (driven by puppeteer-core from web/package-lock.json).
+  libsodium-dev chromium
 )
 
 missing=()

@@ -150,6 +150,9 @@ sai_add_test(test_stream_metrics LABELS unit LIBS sai_client sai_shared)
 sai_add_test(test_train_core LABELS unit LIBS sai_train_core sai_pour sai_shared)
 sai_add_test(test_triple_buffer LABELS unit tsan LIBS sai_shared)
 sai_add_test(test_wait LABELS unit)  # tests/support/wait.hpp
+find_package(Boost 1.74 REQUIRED)  # test_web_server's HTTP/WebSocket client (Boost.Beast)
+sai_add_test(test_web_server LABELS unit web LIBS sai_host sai_web sai_web_token sai_proto sai_shared Boost::boost nlohmann_json::nlohmann_json)
+sai_add_test(test_web_token LABELS unit web LIBS sai_web_token sai_proto sai_shared)
 sai_add_test(test_weight_estimator LABELS unit LIBS sai_rt sai_sim sai_shared)
 
 # ---- integration/: the real binaries (PROGRAMS) over loopback, or their command lines.
@@ -256,6 +259,9 @@ endif()
 
 # Recording: the official MCAP reader on real recordings (tests/record/CMakeLists.txt).
 add_subdirectory(record)
+
+# The web operator console in headless Chromium (tests/web/CMakeLists.txt).
+add_subdirectory(web)
 
 # Deployment: rt-check, install layout, packages, services (tests/deploy/CMakeLists.txt).
 add_subdirectory(deploy)
