@@ -111,12 +111,16 @@ async function onSession(s) {
 }
 
 // ---------------------------------------------------------------- lease, e-stop, reset, mode
+// A renewal answered after a newer acquire or release says nothing about the lease now.
+let leaseEpoch = 0;
 async function takeLease() {
+  leaseEpoch++;
   const r = await request({ lease: { action: 'ACQUIRE' } }, 'lease');
   sai.holdsLease = !!(r.lease_reply && r.lease_reply.held);
   showLease();
 }
 async function releaseLease() {
+  leaseEpoch++;
   sai.holdsLease = false;
   await request({ lease: { action: 'RELEASE' } }, 'lease-release');
   showLease();
@@ -128,8 +132,12 @@ function showLease(holder) {
 // The lease lapses when its holder is silent for lease_timeout_s: renew well inside it.
 setInterval(async () => {
   if (!sai.holdsLease) return;
+  const epoch = leaseEpoch;
   const r = await request({ lease: { action: 'RENEW' } }, 'lease-renew');
-  if (!(r.lease_reply && r.lease_reply.held)) { sai.holdsLease = false; showLease(); }
+  if (epoch === leaseEpoch && !(r.lease_reply && r.lease_reply.held)) {
+    sai.holdsLease = false;
+    showLease();
+  }
 }, 250);
 setInterval(async () => {
   const r = await request({ status_request: {} });

@@ -165,9 +165,15 @@ try {
   const ensureLease = async () => {
     if (await op.evaluate(() => window.saiConsole.holdsLease)) return;
     console.log('    (the lease lapsed while the page was starved of CPU: taking it again)');
-    await op.bringToFront();
-    await op.keyboard.press('l');
-    await op.waitForFunction(() => window.saiConsole.holdsLease, WAIT);
+    for (let i = 0; i < 6; i++) {
+      await op.bringToFront();
+      await op.keyboard.press('l');
+      try {
+        await op.waitForFunction(() => window.saiConsole.holdsLease, { timeout: 10000, polling: 50 });
+        return;
+      } catch { /* pressed again */ }
+    }
+    fail('could not take the lease again');
   };
   step('operator: a jog while latched does not move the arm');
   await ensureLease();
