@@ -43,7 +43,7 @@ for _ in $(seq 200); do
 done
 [ -n "$url" ] || die "sai-host did not report its web console address"
 token=$("$BIN/tools/saictl" web-token --keys "$K" --ttl 600) || die "saictl web-token"
-mkdir -p "$SHOTS"
+mkdir -p "$SHOTS" && rm -f "$SHOTS"/*.png  # this run's screenshots only
 status_cmd=$(printf '["%s","--server-key","%s","--key","%s","--connect","%s","status","--json"]' \
   "$BIN/tools/saictl" "$K/server.pub" "$K/clients/observers/watcher.key" "ipc://$T/op")
 echo "console $url (chromium $CHROMIUM), screenshots in $SHOTS"
