@@ -33,15 +33,16 @@ double JointLimiter::stop_speed(double distance, double acc, double jerk) const 
 }
 
 void JointLimiter::step(const hal::JointArray& target, const hal::JointArray& q,
-                        const hal::JointArray& dq_measured, double accel_scale,
+                        const hal::JointArray& dq_measured, double accel_scale, LimiterMode mode,
                         hal::JointArray& out) noexcept {
   const double dt = config_.dt;
+  const bool stop = mode == LimiterMode::kStop;
   accel_scale = std::clamp(accel_scale, 1e-3, 1.0);
   for (int i = 0; i < dof_; ++i) {
     const auto& lim = limits_[static_cast<std::size_t>(i)];
     double acc = lim.acc_max * accel_scale;  // the deceleration in force (Hold: scaled)
     const double jerk = lim.jerk_max;
-    double vt = std::clamp(target[i], -lim.vel_max, lim.vel_max);
+    double vt = stop ? 0.0 : std::clamp(target[i], -lim.vel_max, lim.vel_max);
 
     if (!lim.continuous) {
       // Braking envelope from where the joint will be once the actuator catches up, for the
@@ -67,9 +68,18 @@ void JointLimiter::step(const hal::JointArray& target, const hal::JointArray& q,
     const double a_ramp = std::max(n * jdt, std::min(std::abs(dv) / dt, jdt));
     const double a_des = std::copysign(std::min({acc, a_ramp, std::abs(dv) / dt}), dv);
     // The jerk bound is applied after the acceleration clamp, so it always holds: the result
-    // lies between a_[i] and a_des, both within +-acc_max (when the scale drops, e.g. on
-    // entering Hold, the acceleration ramps down to the scaled value at the jerk limit).
-    double a = std::clamp(a_des, a_[i] - jdt, a_[i] + jdt);
+    // lies between a_[i] and a_des, both within +-acc_max.
+    double a_from = a_[i];
+    double a_lo = a_from - jdt, a_hi = a_from + jdt;
+    if (stop) {
+      // Braking: an acceleration that still raises the speed is dropped at once, the jerk bound
+      // relaxed to acc_max / dt (the acceleration changes by at most acc_max this cycle); from
+      // there the deceleration ramps up at the jerk limit.
+      if (a_from * v_[i] > 0.0) a_from = 0.0;
+      a_lo = std::max(a_from - jdt, a_[i] - lim.acc_max);
+      a_hi = std::max(a_lo, std::min(a_from + jdt, a_[i] + lim.acc_max));
+    }
+    double a = std::clamp(a_des, a_lo, a_hi);
     double v = v_[i] + a * dt;
     if (std::abs(vt - v) < 1e-9) v = vt;  // land exactly (a stop ends on an exact zero)
     v = std::clamp(v, -lim.vel_max, lim.vel_max);
@@ -85,6 +95,10 @@ void JointLimiter::step(const hal::JointArray& target, const hal::JointArray& q,
       v = std::max(v, std::min(lo, v_[i] + max_step));
       v = std::clamp(v, -lim.vel_max, lim.vel_max);
     }
+    // Braking never raises the speed nor reverses the motion: v stays between 0 and the last
+    // command (landing on zero takes at most acc_max * dt off the speed, since every bound above
+    // keeps the change within that).
+    if (stop) v = std::clamp(v, std::min(0.0, v_[i]), std::max(0.0, v_[i]));
     a_[i] = (v - v_[i]) / dt;
     v_[i] = v;
     out[i] = v;

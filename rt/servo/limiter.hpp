@@ -2,11 +2,20 @@
 // this priority, position limits (braking envelope from the predicted position for the
 // deceleration in force -- acc_max * accel_scale -- then a last-resort clamp toward the one-cycle
 // bound that never changes the velocity by more than acc_max * dt), velocity, acceleration and
-// jerk limits. Every command satisfies |a| <= acc_max and, except where the last-resort clamp
-// engages, |da/dt| <= jerk_max (the jerk bound is applied after the acceleration clamp). The
-// velocity tracker is jerk-limited and overshoot-free (the acceleration toward the target is
-// capped so that it can be ramped back to zero, at the jerk limit, before the target velocity is
-// reached). Allocation-free.
+// jerk limits. Every command satisfies |a| <= acc_max. While tracking (kTrack), except where the
+// last-resort clamp engages, |da/dt| <= jerk_max (the jerk bound is applied after the
+// acceleration clamp); the velocity tracker is jerk-limited and overshoot-free (the acceleration
+// toward the target is capped so that it can be ramped back to zero, at the jerk limit, before the
+// target velocity is reached).
+//
+// Stopping (kStop: Hold, Fault, e-stop, shutdown; the servo loop passes it whenever the arm is not
+// Enabled): no joint's commanded speed |v| ever increases, from the first stop cycle on. An
+// acceleration that was still raising the speed is dropped at once, so the jerk bound is relaxed
+// for braking only: a stop's jerk is bounded by acc_max / dt (the acceleration changes by at most
+// acc_max in one cycle); after that first cycle the deceleration ramps up at jerk_max as usual,
+// and the last cycle may land on zero with a step of at most acc_max. The choice: a braking arm
+// that speeds up for acc_max / jerk_max (0.2 s on the jaco2) is worse than one jerk of acc_max/dt
+// (docs/safety.md "Braking"). Allocation-free.
 #pragma once
 
 #include <span>
@@ -15,6 +24,9 @@
 #include "shared/robot/robot_model.hpp"
 
 namespace sai::rt {
+
+// kTrack: follow the target; kStop: brake to zero, |v| never increasing (see above).
+enum class LimiterMode { kTrack, kStop };
 
 struct LimiterConfig {
   double dt = 0.001;           // servo period, s
@@ -26,11 +38,13 @@ class JointLimiter {
  public:
   JointLimiter(std::span<const robot::JointLimits> limits, LimiterConfig config);
 
-  // One cycle. `target`: desired velocities; `q`, `dq_measured`: HAL state; `accel_scale`
-  // (0, 1] scales acc_max (stopping uses the configured deceleration). Returns the command in
-  // `out`; the limiter keeps the commanded velocity and acceleration as its state.
+  // One cycle. `target`: desired velocities (kStop brakes toward zero whatever the target);
+  // `q`, `dq_measured`: HAL state; `accel_scale` (0, 1] scales acc_max (stopping uses the
+  // configured deceleration). Returns the command in `out`; the limiter keeps the commanded
+  // velocity and acceleration as its state.
   void step(const hal::JointArray& target, const hal::JointArray& q,
-            const hal::JointArray& dq_measured, double accel_scale, hal::JointArray& out) noexcept;
+            const hal::JointArray& dq_measured, double accel_scale, LimiterMode mode,
+            hal::JointArray& out) noexcept;
 
   void reset() noexcept;  // commanded velocity and acceleration to zero
   const hal::JointArray& velocity() const { return v_; }

@@ -348,9 +348,12 @@ void ServoLoop::step(std::int64_t now_ns) noexcept {
       state_ == SafetyState::kEnabled || force_stop_.load(std::memory_order_acquire);
   const double accel_scale = full_decel ? 1.0 : options_.stop_decel_scale;
 
-  // 5. Limiter (position, velocity, acceleration, jerk), from the last valid state.
+  // 5. Limiter (position, velocity, acceleration, jerk), from the last valid state. Anything but
+  // Enabled is a stop: from its first cycle no joint's commanded speed increases.
   if (state_ != SafetyState::kDisabled && have_state_) {
-    limiter_.step(target, q_, dq_, accel_scale, command_.velocity);
+    const LimiterMode mode =
+        state_ == SafetyState::kEnabled ? LimiterMode::kTrack : LimiterMode::kStop;
+    limiter_.step(target, q_, dq_, accel_scale, mode, command_.velocity);
   } else {
     limiter_.reset();
     command_.velocity.fill(0.0);

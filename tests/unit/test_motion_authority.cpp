@@ -188,28 +188,84 @@ TEST(MotionAuthority, HoldNearALimitStopsWithoutAVelocityStep) {
   EXPECT_NE(c.loop.state(), SafetyState::kFault);
 }
 
-// Limiter: the jerk bound holds when the deceleration scale drops (entering Hold while
-// accelerating at acc_max).
-TEST(MotionAuthority, JerkBoundHoldsWhenHoldScalesTheDeceleration) {
-  const double acc = 5.0, jerk = 200.0;
+// Limiter: a stop (Hold, e-stop, Fault, staleness) entered while a joint accelerates at acc_max
+// never speeds the arm up (docs/safety.md "Braking"). Before the fix the limiter ramped that
+// acceleration down at the jerk bound, so the command kept rising for acc_max / jerk_max. From
+// the first stop cycle on: |v| non-increasing on every joint, |a| <= acc_max, the acceleration
+// changes by at most acc_max per cycle (a stop's jerk bound, acc_max / dt), and by at most
+// jerk_max * dt except on that first cycle and on landing at zero.
+enum class StopKind { kHold, kEstop, kNaNFault, kStale };
+
+void expect_stop_never_speeds_up(StopKind kind) {
+  const double acc = 5.0, jerk = 200.0, dt = 1e-3;
   ServoOptions o;
-  o.stop_decel_scale = 0.25;
+  o.stop_decel_scale = 0.25;  // the Hold deceleration; a Fault or e-stop brakes likewise
   Closed c(test::make_test_arm(3, true, 2.0, acc, jerk), o);
   c.enable();
   const double jog = 2.0;
   c.run(0.1, &jog);  // still accelerating at acc_max (0..2 rad/s takes 0.4 s)
   ASSERT_NEAR(c.loop.last_snapshot().command_accel[0], acc, 1e-6);
-  const std::size_t from = c.hal.command_count();
-  c.loop.post_event(EventType::kHold);
-  c.run(2.0);
+  std::size_t first = 0;  // index of the first command written in the stop
+  switch (kind) {
+    case StopKind::kHold:
+    case StopKind::kEstop:
+      c.loop.post_event(kind == StopKind::kHold ? EventType::kHold : EventType::kEstop);
+      first = c.hal.command_count();
+      c.run(2.0, &jog);  // the operator keeps jogging: ignored
+      break;
+    case StopKind::kNaNFault:
+      c.hal.inject(hal::MockArm::Fault::kNaN, 50, 1);
+      first = c.hal.command_count();
+      c.run(2.0, &jog);
+      break;
+    case StopKind::kStale:        // the jog stops; Hold after the staleness timeout (100 ms)
+      double accel_before = 0.0;  // in the last Enabled cycle
+      for (int i = 0; i < 1000 && c.loop.state() == SafetyState::kEnabled; ++i) {
+        first = c.hal.command_count();
+        accel_before = c.loop.last_snapshot().command_accel[0];
+        c.cycle();
+      }
+      ASSERT_EQ(c.loop.state(), SafetyState::kHold);
+      ASSERT_GT(accel_before, 0.5 * acc) << "not accelerating when the stop began";
+      c.run(2.0);
+      break;
+  }
+  ASSERT_NE(c.loop.state(), SafetyState::kEnabled);
   const auto cmds = c.hal.commands();
-  for (std::size_t k = from; k < cmds.size(); ++k) {
-    const double a1 = (cmds[k].velocity[0] - cmds[k - 1].velocity[0]) / 1e-3;
-    const double a0 = (cmds[k - 1].velocity[0] - cmds[k - 2].velocity[0]) / 1e-3;
-    ASSERT_LE(std::abs(a1), acc + 1e-6) << "command " << k - from;
-    ASSERT_LE(std::abs(a1 - a0) / 1e-3, jerk + 1e-3) << "jerk at command " << k - from;
+  ASSERT_GT(cmds.size(), first + 10);
+  const int dof = c.arm.chain.dof();
+  double v_entry = 0.0;
+  for (int j = 0; j < dof; ++j) v_entry = std::max(v_entry, std::abs(cmds[first - 1].velocity[j]));
+  ASSERT_GT(v_entry, 0.2);
+  for (std::size_t k = first; k < cmds.size(); ++k) {
+    for (int j = 0; j < dof; ++j) {
+      const double v2 = cmds[k].velocity[j], v1 = cmds[k - 1].velocity[j],
+                   v0 = cmds[k - 2].velocity[j];
+      ASSERT_LE(std::abs(v2), std::abs(v1) + 1e-12)
+          << "joint " << j << " speeds up at stop cycle " << k - first;
+      const double a1 = (v2 - v1) / dt, a0 = (v1 - v0) / dt;
+      ASSERT_LE(std::abs(a1), acc + 1e-6) << "joint " << j << " cycle " << k - first;
+      ASSERT_LE(std::abs(a1 - a0), acc + 1e-6) << "joint " << j << " cycle " << k - first;
+      if (k > first && v2 != 0.0 && v1 != 0.0) {
+        ASSERT_LE(std::abs(a1 - a0), jerk * dt + 1e-6) << "joint " << j << " cycle " << k - first;
+      }
+    }
   }
   EXPECT_TRUE(c.loop.stopped());
+  for (int j = 0; j < dof; ++j) EXPECT_EQ(cmds.back().velocity[j], 0.0);
+}
+
+TEST(MotionAuthority, HoldEnteredAtFullAccelerationNeverSpeedsUp) {
+  expect_stop_never_speeds_up(StopKind::kHold);
+}
+TEST(MotionAuthority, EstopEnteredAtFullAccelerationNeverSpeedsUp) {
+  expect_stop_never_speeds_up(StopKind::kEstop);
+}
+TEST(MotionAuthority, FaultEnteredAtFullAccelerationNeverSpeedsUp) {
+  expect_stop_never_speeds_up(StopKind::kNaNFault);
+}
+TEST(MotionAuthority, StaleHoldEnteredAtFullAccelerationNeverSpeedsUp) {
+  expect_stop_never_speeds_up(StopKind::kStale);
 }
 
 // Limiter: the last-resort position clamp (the measured position suddenly close to a limit
