@@ -18,6 +18,7 @@
 #     --only            run only the stages named, not the default suite
 # Ctest arguments apply to the default suite. Each stage's time is printed at the end, followed by
 # every stage's ctest summary line; the exit status is non-zero when any stage failed.
+# The asan, tsan and release stages print their build's wall and CPU time (test.sh: DIR build ...).
 # Env: SAI_BUILD_DIR (default build), SAI_FUZZ_RUNS (default 5000 inputs per harness). The
 # sanitizer stages set SAI_TEST_TIME_SCALE (tests/support/wait.hpp: every wait bound in the tests
 # is multiplied by it) to 3 (ASan) and 10 (TSan), overridable with SAI_ASAN_TIME_SCALE /
@@ -80,6 +81,16 @@ configure_tree() {
     -DSAI_WERROR=ON "$@" >/dev/null
 }
 
+# build_tree DIR TARGETS...: builds a stage's targets and prints the build's wall and CPU time
+# (user + sys of every compiler and linker; what a fresh machine pays when ccache is cold).
+build_tree() {
+  local dir=$1
+  shift
+  local t=()
+  if [ -x /usr/bin/time ]; then t=(/usr/bin/time -f "test.sh: $dir build %e s wall, %U+%S s cpu"); fi
+  "${t[@]}" cmake --build "$dir" -j "$JOBS" --target "$@"
+}
+
 default_suite() {
   local dir=${SAI_BUILD_DIR:-build}
   bash scripts/build.sh || return 1
@@ -88,7 +99,7 @@ default_suite() {
 
 asan_suite() {
   configure_tree build-asan -DSAI_SANITIZE=address,undefined -DSAI_BUILD_BENCH=OFF || return 1
-  cmake --build build-asan -j "$JOBS" --target sai_unit_tests || return 1
+  build_tree build-asan sai_unit_tests || return 1
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1 \
     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 SAI_TEST_TIME_SCALE=${SAI_ASAN_TIME_SCALE:-3} \
     ctest --test-dir build-asan --output-on-failure -j "$JOBS" -L unit -LE deploy
@@ -96,7 +107,7 @@ asan_suite() {
 
 tsan_suite() {
   configure_tree build-tsan -DSAI_SANITIZE=thread -DSAI_BUILD_BENCH=OFF || return 1
-  cmake --build build-tsan -j "$JOBS" --target sai_tsan_tests || return 1
+  build_tree build-tsan sai_tsan_tests || return 1
   # TSan needs the lower address space layout; newer kernels randomise more bits than gcc 12's
   # TSan maps (FATAL: unexpected memory mapping): run without ASLR where setarch can.
   local norand=()
@@ -122,7 +133,7 @@ fuzz_suite() {
 release_suite() {
   cmake -S . -B build-release -DCMAKE_BUILD_TYPE=Release -DSAI_WERROR=ON -DSAI_BUILD_BENCH=OFF \
     >/dev/null || return 1
-  cmake --build build-release -j "$JOBS" || return 1
+  build_tree build-release all || return 1
   ctest --test-dir build-release --output-on-failure -j "$JOBS" -L unit
 }
 
