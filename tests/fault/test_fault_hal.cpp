@@ -50,6 +50,18 @@ class HalFault : public test::FaultTest {
                               keepalive(op_.get()), &i_stop)
                         : wait_stopped(i_react, 10, &i_stop, op_.get());
     ASSERT_TRUE(stop.has_value()) << e.name << ": the arm did not come to rest";
+    // Braking never speeds a joint up (docs/safety.md, Limiter "Braking"): from the reaction on,
+    // every joint's commanded speed is non-increasing.
+    {
+      const auto braking = watcher_->since(i_react);
+      for (std::size_t k = 1; k < braking.size() && k + i_react <= i_stop; ++k) {
+        for (std::size_t j = 0; j < braking[k].cmd.size(); ++j) {
+          EXPECT_LE(std::abs(braking[k].cmd[j]), std::abs(braking[k - 1].cmd[j]) + 1e-12)
+              << e.name << ": joint " << j << " sped up " << (braking[k].servo_ns - onset) * 1e-6
+              << " ms after the onset";
+        }
+      }
+    }
     if (getenv("SAI_FAULT_DEBUG") != nullptr) {
       for (const auto& s : watcher_->since(i_react)) {
         std::printf("%.1f %s %s cmd %.4f dq0 %.4f\n", (s.servo_ns - onset) * 1e-6,
