@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages sai needs to build and test. Idempotent: installs only what is
 # missing and runs `apt-get update` only then.
+#   scripts/setup.sh [--cross] [--chroot]
+#     --cross   also the arm64 cross build's tools (scripts/cross-build.sh, test.sh --cross)
+#     --chroot  also the chroot install test's tools (scripts/chroot-install-test.sh)
 set -euo pipefail
 
 PACKAGES=(
@@ -28,6 +31,19 @@ PACKAGES=(
   # npm itself is added below only when missing (NodeSource's nodejs bundles it).
   nodejs
 )
+
+# Optional groups, installed only by the stages that need them.
+for a in "$@"; do
+  case "$a" in
+    # The arm64 cross build: Debian's cross gcc 12, qemu-user for the unit tests, dpkg-dev
+    # (dpkg-deb) for the sysroot.
+    --cross) PACKAGES+=(g++-aarch64-linux-gnu qemu-user-static dpkg-dev) ;;
+    # The .deb install test in a fresh Debian 12 chroot (mmdebstrap), packages built by cpack
+    # (dpkg-dev, fakeroot), unit files checked with systemd-analyze (systemd).
+    --chroot) PACKAGES+=(mmdebstrap dpkg-dev fakeroot systemd) ;;
+    *) echo "setup: unknown option '$a' (--cross, --chroot)" >&2; exit 2 ;;
+  esac
+done
 
 missing=()
 for p in "${PACKAGES[@]}"; do
