@@ -1,15 +1,19 @@
 #!/usr/bin/env bash
 # Cross-build sai-rt and its unit tests for an arm64 robot computer (docs/deployment.md):
 #   scripts/cross-build.sh aarch64 [--test] [TARGET...]
-#   1. installs the cross compiler and qemu-user (Debian: g++-aarch64-linux-gnu, qemu-user-static)
+#   1. installs the cross compiler and qemu-user (scripts/setup.sh --cross:
+#      g++-aarch64-linux-gnu, qemu-user-static, dpkg-dev)
 #   2. builds an arm64 sysroot from Debian 12's arm64 packages without touching the build
 #      machine's dpkg: a private apt state resolves and downloads the -dev packages and their
 #      dependencies, dpkg -x unpacks them (cached in $SAI_SYSROOT, default
-#      ~/.cache/sai/sysroot-arm64; rebuilt when the package list changes)
-#   3. configures build-aarch64 with toolchain/aarch64-linux-gnu.cmake and builds sai-rt and the
-#      unit tests (or TARGET...)
-#   --test: then runs the unit tests under qemu-aarch64 (ctest -L unit)
-# Env: SAI_CROSS_BUILD_DIR (default build-aarch64), SAI_SYSROOT, SAI_CROSS_TESTS (ctest -R regex).
+#      ~/.cache/sai/sysroot-arm64, and the .debs beside it in $SAI_SYSROOT.apt; remade when the
+#      package list changes, downloading only the new packages)
+#   3. configures build-aarch64 with toolchain/aarch64-linux-gnu.cmake and builds sai-rt and
+#      sai_rt_unit_tests, the tests of ctest label `rt-unit` (tests/CMakeLists.txt), or TARGET...
+#   --test: then runs the `rt-unit` tests under qemu-aarch64-static (the toolchain's
+#           CMAKE_CROSSCOMPILING_EMULATOR: ctest starts each test binary through it)
+# Prints the time of each step. Env: SAI_CROSS_BUILD_DIR (default build-aarch64), SAI_SYSROOT,
+# SAI_BUILD_TYPE (default RelWithDebInfo), SAI_CROSS_TESTS (a ctest -R regex within `rt-unit`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ARCH=${1:-}
@@ -27,31 +31,27 @@ done
 SYSROOT=${SAI_SYSROOT:-$HOME/.cache/sai/sysroot-arm64}
 BUILD_DIR=${SAI_CROSS_BUILD_DIR:-build-aarch64}
 DEB_ARCH=arm64
+t_start=$SECONDS
 
 # 1. Build machine tools.
-need=()
-for p in g++-aarch64-linux-gnu qemu-user-static dpkg-dev; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || need+=("$p")
-done
-if [ ${#need[@]} -gt 0 ]; then
-  echo "cross-build: installing ${need[*]}"
-  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO=sudo
-  $SUDO apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${need[@]}" >/dev/null
-fi
+bash scripts/setup.sh --cross
 
-# 2. The sysroot. What sai-rt and the unit tests link (tests link every project library).
+# 2. The sysroot: what sai-rt and its unit tests link, and the headers the configure step of the
+# whole tree looks for (host/ and tools/ are configured, not built: Boost, CLI11, nlohmann-json,
+# zstd, lz4, zlib, libpng).
 SYSROOT_PACKAGES=(
   libc6-dev libstdc++-12-dev libeigen3-dev libyaml-cpp-dev liburdfdom-dev liborocos-kdl-dev
   libgtest-dev libgmock-dev libfcl-dev libccd-dev libnlopt-cxx-dev liboctomap-dev
-  libzmq3-dev cppzmq-dev libprotobuf-dev libompl-dev
+  libzmq3-dev cppzmq-dev libprotobuf-dev
+  libcli11-dev nlohmann-json3-dev libzstd-dev liblz4-dev zlib1g-dev libpng-dev libboost-dev
 )
 stamp="$SYSROOT/.sai-sysroot"
 want="packages: ${SYSROOT_PACKAGES[*]}"
+t_sysroot=$SECONDS
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   echo "cross-build: building the arm64 sysroot in $SYSROOT"
-  work="$SYSROOT.apt"
-  rm -rf "$SYSROOT" "$work"
+  work="$SYSROOT.apt"  # apt's state and the downloaded .debs (kept: a new list downloads the difference)
+  rm -rf "$SYSROOT" "$work/state" "$work/etc"
   mkdir -p "$work"/{state/lists/partial,cache/archives/partial,etc/parts,etc/prefs} "$SYSROOT"
   : > "$work/status"
   # The build machine's Debian sources (deb.debian.org bookworm + security), for arm64.
@@ -67,13 +67,17 @@ SRC
        -o "Dir::Etc::PreferencesParts=$work/etc/prefs" -o "Debug::NoLocking=1"
        -o "APT::Install-Recommends=false" -o "APT::Sandbox::User=root")
   "${APT[@]}" update >/dev/null
-  # Empty dpkg status: apt resolves the whole dependency closure and downloads it, installs nothing.
+  # Empty dpkg status: apt resolves the whole dependency closure and downloads it (what is not in
+  # the cache yet), installs nothing.
   "${APT[@]}" -y --download-only install "${SYSROOT_PACKAGES[@]}" >/dev/null
+  # Unpack exactly that closure ("Inst NAME (VERSION ..."), not older .debs left in the cache.
   n=0
-  for deb in "$work"/cache/archives/*.deb; do
+  while read -r name version; do
+    deb=$(ls "$work"/cache/archives/"${name}_${version//:/%3a}"_*.deb 2>/dev/null | head -1)
+    [ -n "$deb" ] || { echo "cross-build: $name $version was not downloaded" >&2; exit 1; }
     dpkg -x "$deb" "$SYSROOT"
     n=$((n + 1))
-  done
+  done < <("${APT[@]}" -s install "${SYSROOT_PACKAGES[@]}" | sed -n 's/^Inst \([^ ]*\) (\([^ ]*\) .*/\1 \2/p')
   # Absolute symlinks (libfoo.so -> /lib/aarch64-linux-gnu/libfoo.so.1) point into the sysroot.
   find "$SYSROOT" -type l | while read -r l; do
     t=$(readlink "$l")
@@ -83,9 +87,8 @@ SRC
   for d in lib bin sbin; do
     [ -e "$SYSROOT/$d" ] || ln -s "usr/$d" "$SYSROOT/$d"
   done
-  rm -rf "$work"
   echo "$want" > "$stamp"
-  echo "cross-build: sysroot ready ($n packages, $(du -sh "$SYSROOT" | cut -f1))"
+  echo "cross-build: sysroot ready ($n packages, $(du -sh "$SYSROOT" | cut -f1)) in $((SECONDS - t_sysroot)) s"
 fi
 
 # 3. Configure and build.
@@ -93,19 +96,19 @@ export CMAKE_CXX_COMPILER_LAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER:-ccache}
 cmake -S . -B "$BUILD_DIR" -DCMAKE_TOOLCHAIN_FILE="$PWD/toolchain/aarch64-linux-gnu.cmake" \
   -DSAI_SYSROOT="$SYSROOT" -DCMAKE_BUILD_TYPE="${SAI_BUILD_TYPE:-RelWithDebInfo}" -DSAI_WERROR=ON \
   -DSAI_BUILD_BENCH=OFF >/dev/null
-if [ ${#TARGETS[@]} -eq 0 ]; then
-  TARGETS=(sai-rt)
-  # The unit tests of sai-rt (the rt/, hal/, shared/ tests ctest labels `unit`).
-  while read -r t; do TARGETS+=("$t"); done < <(ctest --test-dir "$BUILD_DIR" -N -L unit ${SAI_CROSS_TESTS:+-R "$SAI_CROSS_TESTS"} \
-    | sed -n 's/^ *Test *#[0-9]*: \(test_[a-z0-9_]*\)$/\1/p')
-fi
+[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(sai-rt sai_rt_unit_tests)
 targs=()
 for t in "${TARGETS[@]}"; do targs+=(--target "$t"); done
+t_build=$SECONDS
 cmake --build "$BUILD_DIR" -j "$(nproc)" "${targs[@]}"
+echo "cross-build: built ${TARGETS[*]} in $((SECONDS - t_build)) s"
 if [ -f "$BUILD_DIR/rt/sai-rt" ]; then file "$BUILD_DIR/rt/sai-rt" | sed 's/, BuildID.*//'; fi
 
 if [ "$RUN_TESTS" = 1 ]; then
+  t_test=$SECONDS
   # ctest runs each test through CMAKE_CROSSCOMPILING_EMULATOR (qemu-aarch64-static -L sysroot).
-  ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)" -L unit \
-    ${SAI_CROSS_TESTS:+-R "$SAI_CROSS_TESTS"} -E '^test_(rt_check|deploy)$'
+  ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)" -L rt-unit \
+    ${SAI_CROSS_TESTS:+-R "$SAI_CROSS_TESTS"}
+  echo "cross-build: rt-unit tests under qemu-aarch64 in $((SECONDS - t_test)) s"
 fi
+echo "cross-build: done in $((SECONDS - t_start)) s"

@@ -15,6 +15,9 @@
 #     --fuzz            build-fuzz/ (clang++-16): each libFuzzer harness for SAI_FUZZ_RUNS inputs
 #     --release         build-release/: CMAKE_BUILD_TYPE=Release with -Werror (every binary and
 #                       test, no benches), then the `unit` tests
+#     --cross           build-aarch64/: sai-rt and its unit tests (ctest label `rt-unit`) cross-built
+#                       for arm64 and run under qemu-aarch64 (scripts/ci-cross.sh; the sysroot is
+#                       downloaded once and cached in ~/.cache/sai). Not part of --ci.
 #     --only            run only the stages named, not the default suite
 # Ctest arguments apply to the default suite. Each stage's time is printed at the end, followed by
 # every stage's ctest summary line; the exit status is non-zero when any stage failed.
@@ -35,12 +38,13 @@ for a in "$@"; do
     --tsan) stages+=(tsan) ;;
     --fuzz) stages+=(fuzz) ;;
     --release) stages+=(release) ;;
+    --cross) stages+=(cross) ;;
     --only) only=1 ;;
     *) ctest_args+=("$a") ;;
   esac
 done
 if [ "$only" -eq 1 ] && [ ${#stages[@]} -eq 0 ]; then
-  echo "test.sh: --only needs a stage (--asan, --tsan, --fuzz, --release or --ci)" >&2
+  echo "test.sh: --only needs a stage (--asan, --tsan, --fuzz, --release, --cross or --ci)" >&2
   exit 2
 fi
 
@@ -126,10 +130,14 @@ release_suite() {
   ctest --test-dir build-release --output-on-failure -j "$JOBS" -L unit
 }
 
+# arm64 cross build + sai-rt's unit tests under qemu (issue 18 §1): build-aarch64/, target
+# sai_rt_unit_tests, ctest -L rt-unit.
+cross_suite() {
+  bash scripts/ci-cross.sh
+}
+
 [ "$only" -eq 1 ] || run_stage default default_suite
 for s in "${stages[@]}"; do run_stage "$s" "${s}_suite"; done
-# arm64 cross build + sai-rt unit tests under qemu (issue 18), opt-in: SAI_CI_CROSS=1.
-if [ "${SAI_CI_CROSS:-0}" = 1 ]; then run_stage cross bash scripts/ci-cross.sh; fi
 
 echo
 echo "==== test.sh: stage times ===="

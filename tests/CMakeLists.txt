@@ -38,6 +38,13 @@ set(SAI_TEST_SKIP_CODE 77)  # = kSkipExitCode in support/gtest_main.cpp
 add_custom_target(sai_tests)  # every test below (cmake --build build --target sai_tests)
 add_custom_target(sai_unit_tests)
 add_custom_target(sai_tsan_tests)
+# sai-rt's unit tests (label `rt-unit`, target sai_rt_unit_tests): the `unit` tests whose project
+# libraries are all in the list below, sai-rt's own code (rt/, hal/, proto/, shared/, the sim HAL
+# backend it links). sai_pour/sai_liquid (the PBF solver and pouring scene, linked into sai-rt
+# through the liquid twin) are left out: their own tests are the simulator's, not sai-rt's.
+# scripts/cross-build.sh builds these for arm64 and runs them under qemu-aarch64.
+add_custom_target(sai_rt_unit_tests)
+set(SAI_RT_BINARY_LIBS sai_rt sai_sim_backend sai_sim sai_hal sai_proto sai_shared)
 
 add_library(sai_test_support OBJECT support/gtest_main.cpp support/alloc_counter.cpp)
 target_include_directories(sai_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -75,6 +82,16 @@ function(sai_add_test name)
                                           SKIP_RETURN_CODE ${SAI_TEST_SKIP_CODE})
   if("unit" IN_LIST arg_LABELS)
     add_dependencies(sai_unit_tests ${name})
+    set(rt_only TRUE)
+    foreach(lib ${arg_LIBS})
+      if(lib MATCHES "^sai_" AND NOT lib IN_LIST SAI_RT_BINARY_LIBS)
+        set(rt_only FALSE)
+      endif()
+    endforeach()
+    if(rt_only)
+      set_property(TEST ${name} APPEND PROPERTY LABELS rt-unit)
+      add_dependencies(sai_rt_unit_tests ${name})
+    endif()
   endif()
   if("tsan" IN_LIST arg_LABELS)
     add_dependencies(sai_tsan_tests ${name})
