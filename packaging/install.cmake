@@ -10,10 +10,17 @@ include(GNUInstallDirs)
 
 set(SAI_SHARE_DIR ${CMAKE_INSTALL_DATADIR}/sai)
 
+# sai_packaged: everything the install rules below take from the build (the installed binaries
+# and the generated Python module), so scripts/package.sh builds only that, not the tests.
+add_custom_target(sai_packaged)
+if(TARGET sai_proto_python)
+  add_dependencies(sai_packaged sai_proto_python)
+endif()
 function(sai_install_programs component)
   foreach(exe ${ARGN})
     if(TARGET ${exe})
       install(TARGETS ${exe} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT ${component})
+      add_dependencies(sai_packaged ${exe})
     endif()
   endforeach()
 endfunction()
