@@ -83,6 +83,10 @@ SRC
     t=$(readlink "$l")
     case "$t" in /*) ln -sfn "$SYSROOT$t" "$l" ;; esac
   done
+  # CMake package files with absolute paths of the machine Debian built them on (libccd's
+  # ccd-targets-none.cmake links "/usr/lib/aarch64-linux-gnu/libm.so"): point them into the sysroot.
+  find "$SYSROOT/usr/lib" "$SYSROOT/usr/share" -name '*.cmake' -path '*cmake*' -print0 |
+    xargs -0 -r grep -lZ '"/usr/lib/' | xargs -0 -r sed -i "s|\"/usr/lib/|\"$SYSROOT/usr/lib/|g"
   # Debian 12 is merged-/usr: /lib -> usr/lib.
   for d in lib bin sbin; do
     [ -e "$SYSROOT/$d" ] || ln -s "usr/$d" "$SYSROOT/$d"
