@@ -78,6 +78,7 @@ struct Args {
   std::string planner = "nmpc";
   std::optional<std::string> scene;
   double plan_rate = 100.0;
+  double horizon_rate = 10.0;
   std::optional<std::string> ft_calibration;
   std::optional<std::string> calibrate_ft;
   std::string flight_dump = "sai-rt-fault";
@@ -155,7 +156,10 @@ Step<Args> parse_args(int argc, char** argv) {
             "liquid (liquids/NAME.yaml), simulated by RRS-PL in its own thread "
             "(docs/liquids.md \"The twin pours\"); a receiving bowl on the table"},
            {"container", "the held container (containers/NAME.yaml; default cup)"},
-           {"fill-g", "liquid in it at start (default 250 g)"}}) {
+           {"fill-g", "liquid in it at start (default 250 g)"},
+           {"liquid-model",
+            "the twin's liquid model: pbf (RRS-PL particles, default) or rom (the reduced-order "
+            "pour model sim/pour/rom.*, real time on any machine)"}}) {
     app.add_option_function<std::string>(
         "--" + name, [&a, key = name](const std::string& v) { a.sim_options[key] = v; }, what);
   }
@@ -197,6 +201,11 @@ Step<Args> parse_args(int argc, char** argv) {
                  "link, its obstacles");
   app.add_option("--plan-rate", a.plan_rate, "planning rate in Hz")
       ->check(cli::in_range(1.0, 1000.0))
+      ->capture_default_str();
+  app.add_option("--horizon-rate", a.horizon_rate,
+                 "planned-horizon telemetry (PlanHorizon) per arm in Hz, 0: none "
+                 "(docs/protocol.md \"Planned horizon\")")
+      ->check(cli::in_range(0.0, 10.0))
       ->capture_default_str();
   app.add_option("--ft-calibration", a.ft_calibration,
                  "F/T calibration YAML to load (default: the robot's servo.ft_calibration)");
@@ -365,7 +374,8 @@ struct ArmRig {
   std::uint64_t dumped = 0;                                 // faults dumped so far
   std::unique_ptr<hal::fault::FaultTrigger> fault_trigger;  // with --inject for this arm
   std::vector<hal::fault::FaultSpec> faults;
-  std::function<double()> liquid_realtime_factor;  // sim --liquid: the held liquid's
+  std::function<double()> liquid_realtime_factor;     // sim --liquid: the held liquid's
+  std::function<hal::SimLiquidTruth()> liquid_truth;  // sim --liquid: its ground truth
 };
 
 // Step 4: per arm, the HAL backend (behind the fault injector with --inject), the F/T pipeline,
@@ -391,6 +401,7 @@ Step<std::vector<ArmRig>> build_arms(const Args& args, const Config& c) {
     rig.arm = std::move(backend->arm);
     rig.ft = std::move(backend->ft);
     rig.liquid_realtime_factor = std::move(backend->liquid_realtime_factor);
+    rig.liquid_truth = std::move(backend->liquid_truth);
     const bool has_ft =
         rig.ft != nullptr && model.ft_sensor && model.ft_sensor->arm == static_cast<int>(i);
     for (const auto& spec : args.inject) {
@@ -549,6 +560,7 @@ Step<void> start_threads(const Args& args, const Config& c, std::vector<ArmRig>&
     if (!rigs[i].goal && !args.host_endpoint) continue;
     rt::PlannerThreadOptions po;
     po.rate_hz = args.plan_rate;
+    po.horizon_rate_hz = args.horizon_rate;
     po.mode = c.mode;
     po.thread = {("sai-plan-" + model.arms[i].name).substr(0, 15), args.priority > 0 ? 80 : 0,
                  args.cpu};
@@ -589,6 +601,7 @@ Step<void> start_threads(const Args& args, const Config& c, std::vector<ArmRig>&
   co.workspace = box;
   co.robot_name = model.name;
   for (auto& rig : rigs) co.liquid_realtime_factor.push_back(rig.liquid_realtime_factor);
+  for (auto& rig : rigs) co.liquid_truth.push_back(rig.liquid_truth);
   co.state_rate_hz = args.state_rate;
   co.host_timeout_ms = args.host_timeout_ms.value_or(2.5 * model.servo.staleness_ms);
   t.comms = std::make_unique<rt::CommsThread>(std::move(carms), t.servo.get(), co);
@@ -792,6 +805,8 @@ void report(const Args& args, const Config& c, const std::vector<ArmRig>& rigs, 
                         {"plans", ps.plans},
                         {"failures", ps.failures},
                         {"missed_deadlines", ps.missed_deadlines},
+                        {"horizons", ps.horizons},
+                        {"horizons_dropped", ps.horizons_dropped},
                         {"plan_time", json_summary(rigs[i].planner_thread->plan_time().summary())}};
       }
       if (s.hal_fault_code != 0) {

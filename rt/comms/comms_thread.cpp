@@ -13,6 +13,7 @@
 #include "proto/curve_keys.hpp"
 #include "proto/endpoint.hpp"
 #include "proto/limits.hpp"
+#include "rt/comms/horizon_wire.hpp"
 #include "shared/realtime/clock.hpp"
 #include "shared/realtime/latency_histogram.hpp"
 
@@ -102,6 +103,7 @@ struct CommsThread::Impl {
   bool heard_host = false;
   bool host_stale = false;
   v1::Mode mode = v1::MODE_DIRECT;
+  PlannedHorizon horizon{};  // popped from a planner thread's queue
 };
 
 CommsThread::CommsThread(std::vector<CommsArm> arms, const ServoThread* servo, CommsOptions options)
@@ -552,6 +554,17 @@ void CommsThread::serve() {
       }
     }
 
+    // Planned horizons (issue 19 §2): whatever the planner threads queued, oldest first.
+    for (std::size_t i = 0; i < arms_.size(); ++i) {
+      if (arms_[i].planner == nullptr) continue;
+      while (arms_[i].planner->pop_horizon(im.horizon)) {
+        v1::Frame f;
+        horizon_to_wire(im.horizon, arms_[i].model->name, arms_[i].planner->planner_name(),
+                        *f.mutable_plan_horizon());
+        publish(f);
+      }
+    }
+
     // Link loss: hold every arm once.
     if (im.heard_host && !im.host_stale && now - im.last_host_ns > host_timeout) {
       im.host_stale = true;
@@ -596,6 +609,11 @@ void CommsThread::serve() {
         }
         if (i < options_.liquid_realtime_factor.size() && options_.liquid_realtime_factor[i]) {
           a->set_liquid_realtime_factor(options_.liquid_realtime_factor[i]());
+        }
+        if (i < options_.liquid_truth.size() && options_.liquid_truth[i]) {
+          const hal::SimLiquidTruth truth = options_.liquid_truth[i]();
+          a->set_twin_poured_g(truth.receiver_g);
+          a->set_twin_spilled_g(truth.spilled_g);
         }
         a->set_cycle(sn.cycle);
         a->set_servo_stamp_ns(static_cast<std::uint64_t>(sn.stamp_ns));
