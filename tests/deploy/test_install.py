@@ -125,6 +125,8 @@ class Installed(unittest.TestCase):
         mine = self.tmp / "mycfg" / "robots"
         mine.mkdir(parents=True)
         shutil.copy(self.root / "share/sai/robots/panda.yaml", mine / "arm7.yaml")
+        # the files panda.yaml names relative to itself: its sphere set and URDF
+        shutil.copy(self.root / "share/sai/robots/panda-spheres.yaml", mine / "panda-spheres.yaml")
         shutil.copytree(self.root / "share/sai/robots/urdf", mine / "urdf", dirs_exist_ok=True)
         env = dict(self.env, SAI_CONFIG_PATH=str(self.tmp / "mycfg"))
         r = subprocess.run(["sai-rt", "--robot", "arm7", "--hal", "sim", "--duration", "1", "--json"],
