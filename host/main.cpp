@@ -35,7 +35,7 @@ int serve(int argc, const char* const* argv) {
   double record_max_mb = 0.0, record_max_s = 0.0;
   std::string foxglove_port, foxglove_address = "127.0.0.1";
   int web_port = -1;
-  std::string web_address = "127.0.0.1", web_root = SAI_WEB_SOURCE_ROOT;
+  std::string web_address = "127.0.0.1", web_root;
   bool insecure = false;
   double duration = 0.0;
   CLI::App app{
@@ -106,8 +106,8 @@ int serve(int argc, const char* const* argv) {
       ->needs(web_port_opt);
   app.add_option("--web-root", web_root,
                  "the console's folder (index.html; `npm ci --omit=dev` there installs its "
-                 "packages)")
-      ->capture_default_str()
+                 "packages); default: the source tree's web/ for a build-tree binary, else web/ "
+                 "on the config search path (<prefix>/share/sai/web when installed)")
       ->needs(web_port_opt);
   if (auto rc = sai::cli::parse(app, argc, argv)) return *rc;
   if (robot_file.empty()) {
@@ -196,6 +196,19 @@ int serve(int argc, const char* const* argv) {
     sai::host::web::WebOptions wo;
     wo.port = static_cast<std::uint16_t>(web_port);
     wo.address = web_address;
+    if (web_root.empty()) {
+      if (sai::config::running_from_build_tree()) {
+        web_root = SAI_WEB_SOURCE_ROOT;
+      } else {
+        auto root = sai::config::find_config_root("web");
+        if (!root) {
+          std::cerr << "sai-host: --web-port: no console folder web/ on the config search path ("
+                    << root.error().message << "); give --web-root DIR\n";
+          return 2;
+        }
+        web_root = (*root / "web").string();
+      }
+    }
     wo.root = web_root;
     opts.web = wo;
   }
