@@ -342,5 +342,31 @@ TEST(NmpcSolve, UnknownObstacleShapeIsAPlanningFailure) {
   EXPECT_LT(mon.min_distance(q, obs, 0.0), 0.0);
 }
 
+// A sphere obstacle centred exactly on the goal (a degenerate query: the goal point is the
+// sphere's centre) is a goal in collision. Through FCL/libccd this query spun in ccdPtNearest
+// for minutes (seen while building the plan-horizon recording, session 23); the planner's own
+// distance queries answer it at once.
+TEST(NmpcSolve, SphereCentredOnTheGoalIsAGoalInCollision) {
+  auto model = load("jaco2.yaml");
+  const auto& arm = model.arms[0];
+  NmpcParams p;
+  p.time_budget_ms = 0;
+  NmpcPlanner planner(model, 0, p);
+  ServoSnapshot st;
+  st.dof = 7;
+  for (std::size_t j = 0; j < 7; ++j) st.position[j] = arm.home[j];
+  const Eigen::Vector3d offset(0.05, 0.0, 0.0);
+  const GoalPose g = goal_from(arm, arm.home, offset);
+  ObstacleSet obs = one_sphere(ee_at(arm, arm.home) + offset, 0.05);
+  PlannerInput in;
+  in.now_ns = 1'000'000'000;
+  in.state = &st;
+  in.goal = &g;
+  in.obstacles = &obs;
+  Plan out;
+  EXPECT_EQ(planner.plan(in, out), PlanStatus::kFailed);
+  EXPECT_EQ(planner.last_stats().failure, FailureReason::kGoalInCollision);
+}
+
 }  // namespace
 }  // namespace sai::rt::nmpc
