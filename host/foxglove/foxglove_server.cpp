@@ -16,6 +16,7 @@
 #include <set>
 #include <thread>
 
+#include "host/foxglove/listen.hpp"
 #include "host/foxglove/scene.hpp"
 #include "shared/realtime/clock.hpp"
 
@@ -308,23 +309,12 @@ Result<std::unique_ptr<FoxgloveServer>> FoxgloveServer::start(const FoxgloveOpti
                          {"metadata", {{"robot", model.name}}},
                          {"sessionId", std::to_string(realtime::monotonic_ns())}}
                         .dump();
+  if (auto listening = listen_on(im->acceptor, options.address, options.port,
+                                 "Foxglove WebSocket server", "--foxglove");
+      !listening) {
+    return std::unexpected(listening.error());
+  }
   beast::error_code ec;
-  const auto addr = net::ip::make_address(options.address, ec);
-  if (ec) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      "--foxglove-address '" + options.address + "' is not an IP address");
-  }
-  const tcp::endpoint ep(addr, options.port);
-  im->acceptor.open(ep.protocol(), ec);
-  if (!ec) im->acceptor.set_option(net::socket_base::reuse_address(true), ec);
-  if (!ec) im->acceptor.bind(ep, ec);
-  if (!ec) im->acceptor.listen(net::socket_base::max_listen_connections, ec);
-  if (ec) {
-    return make_error(ErrorCode::kIo, "Foxglove WebSocket server: cannot listen on " +
-                                          options.address + ":" + std::to_string(options.port) +
-                                          " (" + ec.message() +
-                                          "); choose another --foxglove-port");
-  }
   im->port = im->acceptor.local_endpoint(ec).port();
   auto* p = im.get();
   p->accept();

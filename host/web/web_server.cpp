@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include "host/foxglove/listen.hpp"
 #include "host/foxglove/scene.hpp"
 #include "proto/web_token.hpp"
 #include "shared/realtime/clock.hpp"
@@ -483,22 +484,12 @@ Result<std::unique_ptr<WebServer>> WebServer::start(const WebOptions& options,
                           ": node_modules/three is missing; run `npm ci --omit=dev` in " +
                           im->root.string() + " (versions pinned in its package-lock.json)");
   }
+  if (auto listening =
+          foxglove::listen_on(im->acceptor, options.address, options.port, "web console", "--web");
+      !listening) {
+    return std::unexpected(listening.error());
+  }
   beast::error_code ec;
-  const auto addr = net::ip::make_address(options.address, ec);
-  if (ec) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      "--web-address '" + options.address + "' is not an IP address");
-  }
-  const tcp::endpoint ep(addr, options.port);
-  im->acceptor.open(ep.protocol(), ec);
-  if (!ec) im->acceptor.set_option(net::socket_base::reuse_address(true), ec);
-  if (!ec) im->acceptor.bind(ep, ec);
-  if (!ec) im->acceptor.listen(net::socket_base::max_listen_connections, ec);
-  if (ec) {
-    return make_error(ErrorCode::kIo, "web console: cannot listen on " + options.address + ":" +
-                                          std::to_string(options.port) + " (" + ec.message() +
-                                          "); choose another --web-port");
-  }
   im->port = im->acceptor.local_endpoint(ec).port();
   auto* p = im.get();
   p->accept();
