@@ -246,6 +246,22 @@ Result<int> parse_link(const Node& n, int dof) {
   return link;
 }
 
+// A box's `xyz`/`rpy` pose and `size` edge lengths (all > 0), as hand boxes and scene boxes
+// write them.
+Result<void> parse_box_geometry(const Node& n, Eigen::Isometry3d& pose, Eigen::Vector3d& size) {
+  SAI_TRY(xyz, get_vec3(n, "xyz", true));
+  SAI_TRY(rpy, get_vec3(n, "rpy", false));
+  pose = math::pose_from_xyz_rpy(xyz, rpy);
+  SAI_TRY(size_node, n.child("size"));
+  SAI_TRY(edges, size_node.as_vec3());
+  if (!(edges.minCoeff() > 0.0)) {
+    return invalid(size_node, "all edge lengths must be > 0, got [" + num(edges.x()) + ", " +
+                                  num(edges.y()) + ", " + num(edges.z()) + "]");
+  }
+  size = edges;
+  return {};
+}
+
 Result<std::vector<LinkBox>> parse_hand(const Node& arm, int dof) {
   std::vector<LinkBox> out;
   if (!arm.has("hand")) return out;
@@ -261,16 +277,7 @@ Result<std::vector<LinkBox>> parse_hand(const Node& arm, int dof) {
     b.name = name;
     SAI_TRY(link, parse_link(n, dof));
     b.link = link;
-    SAI_TRY(xyz, get_vec3(n, "xyz", true));
-    SAI_TRY(rpy, get_vec3(n, "rpy", false));
-    b.pose = math::pose_from_xyz_rpy(xyz, rpy);
-    SAI_TRY(size_node, n.child("size"));
-    SAI_TRY(size, size_node.as_vec3());
-    if (!(size.minCoeff() > 0.0)) {
-      return invalid(size_node, "all edge lengths must be > 0, got [" + num(size.x()) + ", " +
-                                    num(size.y()) + ", " + num(size.z()) + "]");
-    }
-    b.size = size;
+    SAI_CHECK(parse_box_geometry(n, b.pose, b.size));
     out.push_back(b);
   }
   return out;
@@ -401,16 +408,7 @@ Result<std::vector<Box>> parse_boxes(const Node& root) {
     Box b;
     SAI_TRY(name, n.required_string("name"));
     b.name = name;
-    SAI_TRY(xyz, get_vec3(n, "xyz", true));
-    SAI_TRY(rpy, get_vec3(n, "rpy", false));
-    b.pose = math::pose_from_xyz_rpy(xyz, rpy);
-    SAI_TRY(size_node, n.child("size"));
-    SAI_TRY(size, size_node.as_vec3());
-    if (!(size.minCoeff() > 0.0)) {
-      return invalid(size_node, "all edge lengths must be > 0, got [" + num(size.x()) + ", " +
-                                    num(size.y()) + ", " + num(size.z()) + "]");
-    }
-    b.size = size;
+    SAI_CHECK(parse_box_geometry(n, b.pose, b.size));
     out.push_back(b);
   }
   return out;
