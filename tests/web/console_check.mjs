@@ -177,7 +177,10 @@ try {
   };
   step('operator: a jog while latched does not move the arm');
   await ensureLease();
-  await op.waitForFunction(() => window.saiConsole.state.arms[0].velocity.every((v) => Math.abs(v) < 1e-4), WAIT);
+  // At rest: the twin's measured velocity carries sensor noise of a few 1e-4 rad/s at standstill
+  // (seen up to 5e-4), so "stopped" is below 2e-3 rad/s on every joint; a 1e-4 bound waited out
+  // the test's timeout in about 1 run in 3.
+  await op.waitForFunction(() => window.saiConsole.state.arms[0].velocity.every((v) => Math.abs(v) < 2e-3), WAIT);
   const e0 = rtArm().position;
   const sent0 = await op.evaluate(() => window.saiConsole.jogsSent);
   const err0 = await op.evaluate(() => window.saiConsole.errors.length);
@@ -207,7 +210,10 @@ try {
     const s = await p.evaluate(() => window.saiConsole ? JSON.stringify({ role: window.saiConsole.role,
       session: !!window.saiConsole.session, welcome: !!window.saiConsole.welcome, state: !!window.saiConsole.state,
       scenes: window.saiConsole.scenes, replies: window.saiConsole.replies, errors: window.saiConsole.errors.slice(-5),
-      connected: window.saiConsole.connected }) : 'no saiConsole').catch((x) => String(x));
+      connected: window.saiConsole.connected, holdsLease: window.saiConsole.holdsLease,
+      jogsSent: window.saiConsole.jogsSent,
+      arm0: window.saiConsole.state ? (({ state, reason, estop_latched, velocity }) => ({ state, reason, estop_latched, velocity }))(window.saiConsole.state.arms[0]) : null })
+      : 'no saiConsole').catch((x) => String(x));
     console.log(`  page ${p.url()}: ${s}`);
     await p.screenshot({ path: path.join(shots, `failed-${pages.indexOf(p)}.png`) }).catch(() => {});
   }
