@@ -14,6 +14,8 @@ if(TARGET sai-rt AND TARGET sai-host AND TARGET saictl)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/web_console.sh ${PROJECT_BINARY_DIR}
                    ${PROJECT_SOURCE_DIR}/config/robots/jaco2.yaml ${SAI_WEB_COPY}
                    ${CMAKE_CURRENT_BINARY_DIR}/screenshots)
-  set_tests_properties(test_web_console PROPERTIES LABELS "web;integration" TIMEOUT 240
+  # RUN_SERIAL: headless Chromium and the whole stack starve each other when ctest -j runs other
+  # integration tests beside it (the page then misses its lease renewals and jog cadence).
+  set_tests_properties(test_web_console PROPERTIES LABELS "web;integration" TIMEOUT 240 RUN_SERIAL TRUE
                        FIXTURES_REQUIRED web_js SKIP_RETURN_CODE ${SAI_TEST_SKIP_CODE})
 endif()
