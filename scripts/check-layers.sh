@@ -41,6 +41,10 @@ exceptions=(
   # file sai-host runs and evaluates the same controllers: one definition, in host/pour/.
   "sim/train/ppo.hpp host"
   "sim/train/evaluate.hpp host"
+  # The policy's history features (host/pour/mlp_policy.hpp: PolicyFeatures), computed alike
+  # in training and in sai-host.
+  "sim/train/train_config.cpp host"
+  "sim/train/pour_vector_env.hpp host"
   # Algorithm 4's action handler: one definition for the learning environment and sai-host's
   # pour task, in host/pour/action_handler.hpp.
   "sim/pour/pour_env.cpp host"

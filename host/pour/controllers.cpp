@@ -36,8 +36,8 @@ double cylinder_capacity(double radius, double depth, double tilt) {
 class PolicyController final : public PourController {
  public:
   explicit PolicyController(const PolicyFile& f) : mlp_(f) {}
-  void reset() override {}
-  PourCommand act(const PourObservation& o, double) override { return mlp_.act(o); }
+  void reset() override { mlp_.reset(); }
+  PourCommand act(const PourObservation& o, double dt) override { return mlp_.act(o, dt); }
   std::string name() const override { return "policy"; }
 
  private:

@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "host/pour/mlp_policy.hpp"
 #include "shared/io/atomic_file.hpp"
 
 namespace sai::host::pour {
@@ -57,7 +58,19 @@ std::vector<double> to_vec(const Eigen::VectorXd& v) { return {v.data(), v.data(
 
 Result<void> PolicyFile::validate(const std::string& where) const {
   if (layers.empty()) return bad(where, "layers", "no layers");
-  Eigen::Index in = kObsDim;
+  for (std::size_t i = 0; i < features.size(); ++i) {
+    const std::string f = "features[" + std::to_string(i) + "]";
+    if (feature_index(features[i]) < 0) {
+      std::string known;
+      for (const char* n : kFeatureNames) known += (known.empty() ? "" : ", ") + std::string(n);
+      return bad(where, f, "unknown feature '" + features[i] + "' (" + known + ")");
+    }
+    for (std::size_t j = 0; j < i; ++j) {
+      if (features[j] == features[i]) return bad(where, f, "'" + features[i] + "' twice");
+    }
+  }
+  const Eigen::Index dim = obs_dim();
+  Eigen::Index in = dim;
   for (std::size_t i = 0; i < layers.size(); ++i) {
     const auto& l = layers[i];
     const std::string f = "layers[" + std::to_string(i) + "]";
@@ -79,11 +92,11 @@ Result<void> PolicyFile::validate(const std::string& where) const {
                "the policy must output " + std::to_string(kActDim) + " actions, got " +
                    std::to_string(in));
   }
-  if (obs_mean.size() != kObsDim || !obs_mean.allFinite()) {
-    return bad(where, "obs_mean", "expected " + std::to_string(kObsDim) + " finite numbers");
+  if (obs_mean.size() != dim || !obs_mean.allFinite()) {
+    return bad(where, "obs_mean", "expected " + std::to_string(dim) + " finite numbers");
   }
-  if (obs_std.size() != kObsDim || !obs_std.allFinite() || (obs_std.array() <= 0.0).any()) {
-    return bad(where, "obs_std", "expected " + std::to_string(kObsDim) + " positive numbers");
+  if (obs_std.size() != dim || !obs_std.allFinite() || (obs_std.array() <= 0.0).any()) {
+    return bad(where, "obs_std", "expected " + std::to_string(dim) + " positive numbers");
   }
   if (!(obs_clip > 0.0 && std::isfinite(obs_clip))) return bad(where, "obs_clip", "must be > 0");
   if (action_scale.size() != kActDim || !action_scale.allFinite() ||
@@ -96,7 +109,7 @@ Result<void> PolicyFile::validate(const std::string& where) const {
 std::string PolicyFile::serialize() const {
   nlohmann::json h;
   h["format_version"] = kFormatVersion;
-  h["obs_dim"] = kObsDim;
+  h["obs_dim"] = obs_dim();
   h["act_dim"] = kActDim;
   nlohmann::json ls = nlohmann::json::array();
   std::size_t count = 0;
@@ -114,6 +127,7 @@ std::string PolicyFile::serialize() const {
   h["steps"] = steps;
   h["command"] = command;
   h["train_config"] = train_config;
+  if (!features.empty()) h["features"] = features;
   const std::string js = h.dump();
   std::string out(kMagic, sizeof(kMagic));
   put_u64(out, js.size());
@@ -181,9 +195,11 @@ Result<PolicyFile> PolicyFile::parse(const std::string& s, const std::string& wh
                  "version " + std::to_string(ver) + " is not supported (this build reads " +
                      std::to_string(kFormatVersion) + ")");
     }
-    if (h.at("obs_dim").get<int>() != kObsDim) {
+    if (h.contains("features")) p.features = h.at("features").get<std::vector<std::string>>();
+    if (h.at("obs_dim").get<int>() != p.obs_dim()) {
       return bad(where, "obs_dim",
-                 "expected " + std::to_string(kObsDim) + ", got " +
+                 "expected " + std::to_string(p.obs_dim()) + " (12 + " +
+                     std::to_string(p.features.size()) + " features), got " +
                      std::to_string(h.at("obs_dim").get<int>()));
     }
     if (h.at("act_dim").get<int>() != kActDim) {

@@ -6,7 +6,9 @@
 //   u64      header length H, then H bytes of JSON:
 //            {format_version: 1, obs_dim, act_dim, layers: [{in, out, activation}],
 //             obs_mean[obs_dim], obs_std[obs_dim], obs_clip, action_scale[act_dim],
-//             steps, command, train_config}
+//             steps, command, train_config, features (optional)}
+//            obs_dim = 12 + the number of `features`: inputs computed from the observations'
+//            history by PolicyFeatures (mlp_policy.hpp), appended after the 12-D observation
 //   u64      number of weights W, then W float32: for each layer W (out x in, row-major), b (out)
 //   u64      FNV-1a 64 of every byte before it
 // Load errors name the file and the field (truncated, bad magic, checksum, shape mismatch, NaN).
@@ -41,6 +43,11 @@ struct PolicyFile {
   long long steps = 0;           // environment steps it was trained for
   std::string command;           // the command line that produced it
   std::string train_config;      // the training config (YAML text)
+  // History features appended to the observation (names of kFeatureNames, mlp_policy.hpp);
+  // empty: the network sees the 12-D observation alone (files without the field).
+  std::vector<std::string> features;
+
+  int obs_dim() const { return kObsDim + static_cast<int>(features.size()); }
 
   // Checks shapes, finiteness and dimensions; `where` prefixes messages.
   Result<void> validate(const std::string& where) const;

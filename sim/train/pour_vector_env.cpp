@@ -108,22 +108,36 @@ Result<void> PourVectorEnv::start(std::size_t i, const EpisodeSpec& spec) {
   auto o = env.reset(liquids_[static_cast<std::size_t>(spec.liquid)], src, receiver_, spec.target_g,
                      spec.seed);
   if (!o) return std::unexpected(o.error());
-  slot.obs = *o;
+  slot.features = host::pour::PolicyFeatures(config_.features);
+  set_obs(slot, *o);
   return {};
 }
 
+void PourVectorEnv::set_obs(Slot& slot, const pour::Observation& obs) const {
+  slot.obs = obs;
+  host::pour::PourObservation h{};
+  for (std::size_t k = 0; k < h.size(); ++k) h[k] = obs[k];
+  slot.features.update(h, config_.env.control_period_s, slot.feat.data());
+}
+
+void PourVectorEnv::write_obs(const Slot& slot, float* out) const {
+  for (std::size_t k = 0; k < 12; ++k) out[k] = static_cast<float>(slot.obs[k]);
+  for (int k = 0; k < obs_dim_ - 12; ++k)
+    out[12 + k] = static_cast<float>(slot.feat[static_cast<std::size_t>(k)]);
+}
+
 void PourVectorEnv::observe(std::vector<float>& obs) const {
-  obs.resize(slots_.size() * 12);
-  for (std::size_t i = 0; i < slots_.size(); ++i) {
-    for (std::size_t k = 0; k < 12; ++k) obs[i * 12 + k] = static_cast<float>(slots_[i].obs[k]);
-  }
+  const auto d = static_cast<std::size_t>(obs_dim_);
+  obs.resize(slots_.size() * d);
+  for (std::size_t i = 0; i < slots_.size(); ++i) write_obs(slots_[i], obs.data() + i * d);
 }
 
 void PourVectorEnv::step(const std::vector<float>& actions, StepBatch& out) {
   const std::size_t n = slots_.size();
   out.rewards.assign(n, 0.0f);
   out.dones.assign(n, 0);
-  out.terminal_obs.resize(n * 12);
+  const auto d = static_cast<std::size_t>(obs_dim_);
+  out.terminal_obs.resize(n * d);
   out.ended.clear();
   for (std::size_t i = 0; i < n; ++i) {
     Slot& slot = slots_[i];
@@ -135,10 +149,9 @@ void PourVectorEnv::step(const std::vector<float>& actions, StepBatch& out) {
         {a0 * config_.env.max_rotation_speed, a1 * config_.env.max_translation_speed});
     slot.ret += r.reward;
     ++slot.length;
-    slot.obs = r.observation;
+    set_obs(slot, r.observation);
     out.rewards[i] = static_cast<float>(r.reward);
-    for (std::size_t k = 0; k < 12; ++k)
-      out.terminal_obs[i * 12 + k] = static_cast<float>(r.observation[k]);
+    write_obs(slot, out.terminal_obs.data() + i * d);
     if (r.done) {
       out.dones[i] = 1;
       out.ended.push_back({static_cast<int>(i), slot.spec.lesson, slot.ret, slot.length,
@@ -208,7 +221,7 @@ Result<void> PourVectorEnv::load_state(const std::string& state) {
                                                  acts[k + 1] * config_.env.max_translation_speed});
       slot.ret += r.reward;
       ++slot.length;
-      slot.obs = r.observation;
+      set_obs(slot, r.observation);
     }
     slot.actions = std::move(acts);
   }

@@ -7,10 +7,12 @@
 // them on the deterministic ROM, so a resumed run continues bit-identically.
 #pragma once
 
+#include <array>
 #include <filesystem>
 #include <memory>
 #include <random>
 
+#include "host/pour/mlp_policy.hpp"
 #include "sim/pour/pour_env.hpp"
 #include "sim/pour/rom.hpp"
 #include "sim/train/train_config.hpp"
@@ -33,7 +35,8 @@ class PourVectorEnv final : public VectorEnv {
                                                        const std::filesystem::path& config_dir,
                                                        const pour::RomTable& rom, int rank);
   int size() const override { return static_cast<int>(envs_.size()); }
-  int obs_dim() const override { return 12; }
+  // The 12-D observation, then config.features (host::pour::PolicyFeatures).
+  int obs_dim() const override { return obs_dim_; }
   int act_dim() const override { return 2; }
   void observe(std::vector<float>& obs) const override;
   void step(const std::vector<float>& actions, StepBatch& out) override;
@@ -50,14 +53,21 @@ class PourVectorEnv final : public VectorEnv {
     EpisodeSpec spec;
     std::vector<float> actions;  // this episode's actions so far (replay on restore)
     pour::Observation obs{};
+    host::pour::PolicyFeatures features;
+    std::array<double, host::pour::kMaxFeatures> feat{};
     double ret = 0.0;
     int length = 0;
   };
-  PourVectorEnv(const TrainConfig& c) : config_(c) {}
+  PourVectorEnv(const TrainConfig& c)
+      : config_(c), obs_dim_(12 + static_cast<int>(c.features.size())) {}
   EpisodeSpec draw_spec(std::size_t i);
+  // The slot's observation: obs and the history features after one more control step.
+  void set_obs(Slot& slot, const pour::Observation& obs) const;
+  void write_obs(const Slot& slot, float* out) const;
   Result<void> start(std::size_t i, const EpisodeSpec& spec);
 
   TrainConfig config_;
+  int obs_dim_ = 12;
   std::vector<liquid::LiquidProfile> liquids_;  // every liquid named by the curriculum
   std::vector<std::vector<int>> lesson_liquids_;
   std::vector<liquid::ContainerSpec> containers_;

@@ -4,6 +4,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "host/pour/mlp_policy.hpp"
 #include "shared/config/yaml_util.hpp"
 
 namespace sai::sim::train {
@@ -51,15 +52,33 @@ Result<TrainConfig> TrainConfig::load(const std::filesystem::path& file) {
 Result<TrainConfig> TrainConfig::parse(const std::string& yaml, const std::string& where) {
   auto root = Node::load_string(yaml, where);
   if (!root) return std::unexpected(root.error());
-  auto keys = root->expect_keys({"seed",          "steps",           "envs",
-                                 "rollout_steps", "epochs",          "minibatches",
-                                 "gamma",         "lambda",          "clip",
-                                 "value_clip",    "value_coef",      "entropy_coef",
-                                 "max_grad_norm", "learning_rate",   "hidden",
-                                 "activation",    "init_log_std",    "icm",
-                                 "env",           "targets_g",       "curriculum",
-                                 "containers",    "container_scale", "receiver",
-                                 "rom",           "checkpoint_every"});
+  auto keys = root->expect_keys({"seed",
+                                 "steps",
+                                 "envs",
+                                 "rollout_steps",
+                                 "epochs",
+                                 "minibatches",
+                                 "gamma",
+                                 "lambda",
+                                 "clip",
+                                 "value_clip",
+                                 "value_coef",
+                                 "entropy_coef",
+                                 "max_grad_norm",
+                                 "learning_rate",
+                                 "hidden",
+                                 "activation",
+                                 "init_log_std",
+                                 "icm",
+                                 "env",
+                                 "targets_g",
+                                 "curriculum",
+                                 "containers",
+                                 "container_scale",
+                                 "receiver",
+                                 "rom",
+                                 "checkpoint_every",
+                                 "features"});
   if (!keys) return std::unexpected(keys.error());
   TrainConfig c;
   c.text = yaml;
@@ -118,6 +137,13 @@ Result<TrainConfig> TrainConfig::parse(const std::string& yaml, const std::strin
       }
       c.hidden.push_back(static_cast<int>(x));
     }
+  }
+  if (root->has("features")) {
+    auto n = root->child("features");
+    if (!n) return std::unexpected(n.error());
+    auto v = strings(*n);
+    if (!v) return std::unexpected(v.error());
+    c.features = *v;
   }
   if (root->has("targets_g")) {
     auto t = root->child("targets_g");
@@ -228,6 +254,22 @@ Result<void> TrainConfig::validate(const std::string& where) const {
     return out_of_range(where, "activation", activation, "tanh or relu");
   }
   if (hidden.empty()) return out_of_range(where, "hidden", 0, "a non-empty list of layer widths");
+  for (std::size_t i = 0; i < features.size(); ++i) {
+    std::string known;
+    for (const char* n : host::pour::kFeatureNames)
+      known += (known.empty() ? "" : ", ") + std::string(n);
+    if (host::pour::feature_index(features[i]) < 0) {
+      return make_error(ErrorCode::kInvalidArgument, where + ": features[" + std::to_string(i) +
+                                                         "]: unknown feature '" + features[i] +
+                                                         "' (" + known + ")");
+    }
+    for (std::size_t j = 0; j < i; ++j) {
+      if (features[j] == features[i]) {
+        return make_error(ErrorCode::kInvalidArgument, where + ": features[" + std::to_string(i) +
+                                                           "]: '" + features[i] + "' twice");
+      }
+    }
+  }
   if (!(init_log_std >= -5.0 && init_log_std <= 1.0)) {
     return out_of_range(where, "init_log_std", init_log_std, "in [-5, 1]");
   }

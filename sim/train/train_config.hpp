@@ -47,6 +47,9 @@ struct TrainConfig {
   double entropy_coef = 0.001, max_grad_norm = 0.5, learning_rate = 3e-4;
   std::vector<int> hidden{64, 64, 64};
   std::string activation = "tanh";
+  // History features appended to the 12-D observation (host/pour/mlp_policy.hpp: PolicyFeatures;
+  // weight_rate_gps, tilt_rate_radps); empty: the observation alone.
+  std::vector<std::string> features;
   double init_log_std = -0.7;
   IcmConfig icm;
   TrainEnvConfig env;

@@ -75,7 +75,7 @@ Result<TrainSummary> run_training(const TrainOptions& o, Reducer& reducer) {
   if (!rom) return std::unexpected(rom.error());
   auto env = PourVectorEnv::create(c, o.config_dir, *rom, reducer.rank());
   if (!env) return std::unexpected(env.error());
-  PpoTrainer ppo(c, 12, 2, &reducer);
+  PpoTrainer ppo(c, (*env)->obs_dim(), 2, &reducer);
   std::error_code ec;
   std::filesystem::create_directories(o.out_dir, ec);
   if (ec) {
@@ -188,6 +188,7 @@ Result<TrainSummary> run_training(const TrainOptions& o, Reducer& reducer) {
     auto f = ppo.export_policy({c.env.max_rotation_speed, c.env.max_translation_speed});
     f.steps = steps;
     f.command = o.command;
+    f.features = c.features;
     sum.policy = o.out_dir / "pournet.policy";
     auto w = f.save(sum.policy);
     if (!w) return std::unexpected(w.error());

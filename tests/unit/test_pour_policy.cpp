@@ -1,6 +1,7 @@
 // PourNet's runtime in host/pour (issue 15 §4-5): the policy file round trip and its errors
 // (bad magic, truncated, corrupted, mismatched dimensions - each naming file and field), the
 // Eigen forward pass without allocation, and the baseline controllers.
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <random>
@@ -17,11 +18,13 @@ namespace {
 
 using namespace sai::host::pour;
 
-PolicyFile random_policy(std::uint64_t seed) {
+PolicyFile random_policy(std::uint64_t seed, std::vector<std::string> features = {}) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> n(0.0, 0.3);
   PolicyFile f;
-  int in = PolicyFile::kObsDim;
+  f.features = std::move(features);
+  const int dim = f.obs_dim();
+  int in = dim;
   for (int out : {16, 16, PolicyFile::kActDim}) {
     PolicyLayer l;
     l.weight = Eigen::MatrixXd::NullaryExpr(out, in, [&] { return n(rng); });
@@ -30,8 +33,8 @@ PolicyFile random_policy(std::uint64_t seed) {
     f.layers.push_back(l);
     in = out;
   }
-  f.obs_mean = Eigen::VectorXd::Constant(PolicyFile::kObsDim, 0.5);
-  f.obs_std = Eigen::VectorXd::Constant(PolicyFile::kObsDim, 2.0);
+  f.obs_mean = Eigen::VectorXd::Constant(dim, 0.5);
+  f.obs_std = Eigen::VectorXd::Constant(dim, 2.0);
   f.action_scale = Eigen::Vector2d(1.5, 0.2);
   f.steps = 1234;
   f.command = "sai-train --config x";
@@ -134,7 +137,7 @@ TEST(MlpPolicy, ForwardPassMatchesAReferenceAndDoesNotAllocate) {
   double acc = 0.0;
   for (int k = 0; k < 1000; ++k) {
     o[7] = k * 0.1;
-    const PourCommand c = p.act(o);
+    const PourCommand c = p.act(o, 0.05);
     acc += c.rotation_speed;
     EXPECT_LE(std::abs(c.rotation_speed), 1.5);
     EXPECT_LE(std::abs(c.translation_speed), 0.2);
@@ -142,6 +145,70 @@ TEST(MlpPolicy, ForwardPassMatchesAReferenceAndDoesNotAllocate) {
   EXPECT_EQ(g.count(), 0u);
   Eigen::internal::set_is_malloc_allowed(true);
   EXPECT_TRUE(std::isfinite(acc));
+}
+
+TEST_F(PolicyFileTest, HistoryFeaturesRoundTripAndBadFeatureListsAreErrors) {
+  const PolicyFile f = random_policy(11, {"weight_rate_gps", "tilt_rate_radps"});
+  EXPECT_EQ(f.obs_dim(), 14);
+  std::filesystem::create_directories(dir_);
+  ASSERT_TRUE(f.save(dir_ / "f.policy").has_value());
+  auto g = PolicyFile::load(dir_ / "f.policy");
+  ASSERT_TRUE(g.has_value()) << g.error().message;
+  EXPECT_EQ(g->features, f.features);
+  EXPECT_EQ(g->layers[0].weight.cols(), 14);
+  // Unknown or repeated feature names, and a network sized for another feature count.
+  PolicyFile u = random_policy(12, {"weight_rate_gps", "tilt_rate_radps"});
+  u.features[1] = "flow_magic";
+  auto vu = u.validate("mem");
+  ASSERT_FALSE(vu.has_value());
+  EXPECT_NE(vu.error().message.find("features[1]"), std::string::npos) << vu.error().message;
+  EXPECT_NE(vu.error().message.find("flow_magic"), std::string::npos) << vu.error().message;
+  u.features[1] = "weight_rate_gps";
+  EXPECT_FALSE(u.validate("mem").has_value());
+  PolicyFile m = random_policy(13, {"weight_rate_gps"});
+  m.features.clear();  // the network expects 13 inputs, the file now announces 12
+  auto vm = m.validate("mem");
+  ASSERT_FALSE(vm.has_value());
+  EXPECT_NE(vm.error().message.find("layers[0].in"), std::string::npos) << vm.error().message;
+}
+
+TEST(MlpPolicy, HistoryFeaturesAreTheMeasuredFlowAndTheTiltRateAndDoNotAllocate) {
+  PolicyFeatures feat({"tilt_rate_radps", "weight_rate_gps"});
+  ASSERT_EQ(feat.count(), 2);
+  PourObservation o{};
+  double out[2] = {-1, -1};
+  feat.update(o, 0.05, out);
+  EXPECT_EQ(out[0], 0.0);  // first step of a pour: no history yet
+  EXPECT_EQ(out[1], 0.0);
+  sai::test::AllocationGuard g;
+  for (int k = 1; k <= 100; ++k) {  // a steady 100 g/s, tilting at 0.5 rad/s
+    o[7] = 5.0 * k;
+    o[11] = 0.025 * k;
+    feat.update(o, 0.05, out);
+  }
+  EXPECT_EQ(g.count(), 0u);
+  EXPECT_NEAR(out[0], 0.5, 1e-9);
+  EXPECT_NEAR(out[1], 100.0, 1e-6);  // the 0.2 s smoothing has converged after 5 s
+  feat.reset();
+  feat.update(o, 0.05, out);
+  EXPECT_EQ(out[1], 0.0);
+  // The policy feeds them after the observation: its input is what forward_input() gets.
+  const PolicyFile f = random_policy(14, {"weight_rate_gps", "tilt_rate_radps"});
+  MlpPolicy p(f), q(f);
+  p.reset();
+  PourObservation a{};
+  a[7] = 10.0;
+  (void)p.act(a, 0.05);
+  a[7] = 12.0;
+  a[11] = 0.1;
+  const PourCommand c = p.act(a, 0.05);
+  double in[14];
+  for (int i = 0; i < 12; ++i) in[i] = a[static_cast<std::size_t>(i)];
+  in[12] = 2.0 / 0.05 * 0.25;  // first-order 0.2 s filter, one step of 0.05 s
+  in[13] = 0.1 / 0.05;
+  const Eigen::VectorXd y = q.forward_input(in);
+  EXPECT_NEAR(c.rotation_speed, std::clamp(y(0), -1.0, 1.0) * 1.5, 1e-12);
+  EXPECT_NEAR(c.translation_speed, std::clamp(y(1), -1.0, 1.0) * 0.2, 1e-12);
 }
 
 TEST(Controllers, EveryBaselineActsWithoutAllocatingAndUnknownNamesFail) {
