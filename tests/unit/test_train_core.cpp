@@ -157,6 +157,54 @@ TEST(PourVectorEnv, LessonsFollowProgressAndStateReplaysIdentically) {
   EXPECT_FALSE((*env2)->load_state("garbage").has_value());
 }
 
+// History features (config `features`): appended after the 12-D observation, computed by the
+// runtime's PolicyFeatures from the same observations, and restored with the episode's replay.
+TEST(PourVectorEnv, HistoryFeaturesFollowTheObservationsAndReplay) {
+  auto c = TrainConfig::parse(base_yaml() + "\nfeatures: [weight_rate_gps, tilt_rate_radps]\n",
+                              "pournet.yaml");
+  ASSERT_TRUE(c.has_value()) << c.error().message;
+  c->envs = 2;
+  auto env = train::PourVectorEnv::create(*c, SAI_CONFIG_DIR, test_table(), 0);
+  ASSERT_TRUE(env.has_value()) << env.error().message;
+  auto& e = **env;
+  ASSERT_EQ(e.obs_dim(), 14);
+  sai::host::pour::PolicyFeatures ref(c->features);
+  std::vector<float> o;
+  e.observe(o);
+  ASSERT_EQ(o.size(), 28u);
+  EXPECT_EQ(o[12], 0.0f);
+  EXPECT_EQ(o[13], 0.0f);
+  std::vector<float> a = {0.6f, 1.0f, 0.6f, 1.0f};
+  train::StepBatch sb;
+  sai::host::pour::PourObservation h{};
+  for (std::size_t k = 0; k < 12; ++k) h[k] = o[k];
+  double f[2];
+  ref.update(h, c->env.control_period_s, f);
+  bool flowing = false;
+  for (int k = 0; k < 60; ++k) {
+    e.step(a, sb);
+    if (!sb.ended.empty() && sb.ended[0].env == 0) break;  // a new episode: features restart
+    e.observe(o);
+    // Inputs are float32: compare with the double reference at float precision.
+    for (std::size_t j = 0; j < 12; ++j) h[j] = static_cast<double>(o[j]);
+    ref.update(h, c->env.control_period_s, f);
+    EXPECT_NEAR(o[12], f[0], 1e-3 * (1.0 + std::abs(f[0]))) << k;
+    EXPECT_NEAR(o[13], f[1], 1e-3 * (1.0 + std::abs(f[1]))) << k;
+    flowing = flowing || o[12] > 5.0f;
+  }
+  EXPECT_TRUE(flowing) << "the measured flow feature sees the pour";
+  const std::string state = e.save_state();
+  auto env2 = train::PourVectorEnv::create(*c, SAI_CONFIG_DIR, test_table(), 0);
+  ASSERT_TRUE(env2.has_value());
+  ASSERT_TRUE((*env2)->load_state(state).has_value());
+  std::vector<float> o2;
+  (*env2)->observe(o2);
+  EXPECT_EQ(o, o2);
+  auto bad = TrainConfig::parse(base_yaml() + "\nfeatures: [weight_rate_gps, psychic]\n", "x.yaml");
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_NE(bad.error().message.find("features[1]"), std::string::npos) << bad.error().message;
+}
+
 TEST(PourVectorEnv, MissingRomCoefficientsAreAnError) {
   auto c = TrainConfig::parse(base_yaml(), "pournet.yaml");
   ASSERT_TRUE(c.has_value());
@@ -226,6 +274,32 @@ TEST(Evaluate, BaselinesOnTheRomAndBadArguments) {
   auto bad = train::evaluate(o);
   ASSERT_FALSE(bad.has_value());
   EXPECT_NE(bad.error().message.find("mercury"), std::string::npos) << bad.error().message;
+}
+
+// Viscous liquids at the 2.4 rad tilt limit (issue 15, session 24): PD on honey 200 g tilts at full
+// speed to the limit and holds it (the scale never nears the target). Past ~2.2 rad the lip is
+// behind the bowl's near wall from the pour position, so most of the stream lands outside - in
+// RRS-PL too: `sai-train eval --plant rrs --controller pd --liquids honey --targets 200 --pours 1
+// --seed 7` spilled 314 g of 375 g (receiver 15 g). The ROM (shipped coefficients) must keep
+// spilling like the particle simulation there, within a bound, not "fix" it away.
+TEST(Evaluate, RomSpillsLikeRrsPlAtTheTiltLimit) {
+  auto t = pour::RomTable::load(std::filesystem::path(SAI_CONFIG_DIR) / "train" / "rom.yaml");
+  ASSERT_TRUE(t.has_value()) << t.error().message;
+  train::EvalOptions o;
+  o.config_dir = SAI_CONFIG_DIR;
+  o.rom = &*t;
+  o.controller = "pd";
+  o.liquids = {"honey"};
+  o.targets = {200.0};
+  o.pours = 1;
+  o.seed = 7;
+  o.env.max_steps = 300;
+  auto r = train::evaluate(o);
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  constexpr double kRrsSpillG = 314.1, kRrsReceiverG = 15.2;
+  EXPECT_GT(r->pours[0].spill_g, 0.6 * kRrsSpillG);
+  EXPECT_LT(r->pours[0].spill_g, 1.2 * kRrsSpillG);
+  EXPECT_LT(r->pours[0].measured_g, kRrsReceiverG + 30.0);
 }
 
 }  // namespace
