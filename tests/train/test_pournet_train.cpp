@@ -239,6 +239,59 @@ TEST(Export, EigenForwardPassMatchesLibTorchOn1000Observations) {
   EXPECT_LT(worst, 1e-5);
 }
 
+// A policy trained with history features (pournet-flow.yaml): 14 inputs, the same agreement.
+TEST(Export, EigenMatchesLibTorchWithHistoryFeatures) {
+  auto c = TrainConfig::load(std::string(SAI_CONFIG_DIR) + "/train/pournet-flow.yaml");
+  ASSERT_TRUE(c.has_value()) << c.error().message;
+  ASSERT_EQ(c->features.size(), 2u);
+  c->envs = 4;
+  c->rollout_steps = 16;
+  auto env = train::PourVectorEnv::create(*c, SAI_CONFIG_DIR, rom_table(), 0);
+  ASSERT_TRUE(env.has_value()) << env.error().message;
+  const int dim = (*env)->obs_dim();
+  ASSERT_EQ(dim, 14);
+  train::PpoTrainer ppo(*c, dim, 2);
+  std::vector<train::EpisodeEnd> ended;
+  for (int k = 0; k < 2; ++k) ppo.iterate(**env, 3e-3, ended);
+  auto file = ppo.export_policy({1.5, 0.2});
+  file.features = c->features;
+  auto parsed = sai::host::pour::PolicyFile::parse(file.serialize(), "exported");
+  ASSERT_TRUE(parsed.has_value()) << parsed.error().message;
+  sai::host::pour::MlpPolicy mlp(*parsed);
+  std::mt19937_64 rng(2);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<float> obs;
+  for (int i = 0; i < 1000; ++i) {
+    const double w = 250.0 * u(rng), t = 30.0 + 200.0 * u(rng);
+    const double o[14] = {0.8 + 0.8 * u(rng),
+                          0.003 * u(rng),
+                          0.008 * u(rng),
+                          80.0 * u(rng),
+                          0.1 * u(rng),
+                          0.05 + 0.05 * u(rng),
+                          0.07 + 0.06 * u(rng),
+                          w,
+                          t,
+                          t - w,
+                          20.0 * u(rng),
+                          2.4 * u(rng),
+                          -50.0 + 350.0 * u(rng),
+                          -1.5 + 3.0 * u(rng)};
+    for (double x : o) obs.push_back(static_cast<float>(x));
+  }
+  const std::vector<float> ref = ppo.actor_mean(obs);
+  double worst = 0.0;
+  double in[14];
+  for (int i = 0; i < 1000; ++i) {
+    for (std::size_t k = 0; k < 14; ++k) in[k] = obs[static_cast<std::size_t>(i) * 14 + k];
+    const Eigen::VectorXd y = mlp.forward_input(in);
+    for (int k = 0; k < 2; ++k) {
+      worst = std::max(worst, std::abs(y(k) - ref[static_cast<std::size_t>(2 * i + k)]));
+    }
+  }
+  EXPECT_LT(worst, 1e-5);
+}
+
 class TrainRunTest : public sai::test::TempDirTest {
  protected:
   TrainRunTest() : TempDirTest("trainrun") {}
