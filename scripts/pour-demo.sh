@@ -10,9 +10,12 @@
 #   RRS-PL particles, slower than real time on a small machine) PLANNER=rmrc|nmpc (default rmrc:
 #   NMPC-MP tracks the tilt far too slowly for a pour, docs/pouring.md "Results")
 #   OUT=FILE.jsonl: also write every result as one JSON line (with liquid, target, repeat)
+#   NO_BUILD=1: use the binaries in the build folder as they are (no scripts/build.sh first)
+#   TRACE=DIR: also write each pour's state stream (saictl pour --trace) as
+#   DIR/<liquid>-<target>-<controller>-<repeat>.csv
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/build.sh sai-rt sai-host saictl >/dev/null
+[[ -n "${NO_BUILD:-}" ]] || bash scripts/build.sh sai-rt sai-host saictl >/dev/null
 BUILD_DIR=${SAI_BUILD_DIR:-build}
 ROBOT=config/robots/jaco2.yaml
 LIQUIDS=${LIQUIDS:-${LIQUID:-water}}
@@ -56,21 +59,18 @@ for liquid in $LIQUIDS; do
         echo "== $liquid $target g, $ctl, repeat $rep ($MODEL twin, planner $PLANNER)"
         args=(pour --liquid "$liquid" --target "$target" --controller "$ctl" --json)
         [[ "$ctl" == policy && -n "$POLICY" ]] && args+=(--policy "$POLICY")
+        if [[ -n "${TRACE:-}" ]]; then
+          mkdir -p "$TRACE"
+          args+=(--trace "$TRACE/$liquid-$target-$ctl-$rep.csv")
+        fi
         out=$($SAICTL "${args[@]}" 2>&1 | tail -n 1) || true
         echo "$out"
-        rtf=$($SAICTL status --json 2>/dev/null | python3 -c '
-import json, sys
-try:
-    a = json.load(sys.stdin)["state"]["arms"][0]
-    print(a.get("liquidRealtimeFactor", 0))
-except Exception:
-    print(0)')
         if [[ "$out" == \{* ]]; then
           echo "$out" | python3 -c '
 import json, sys
 r = json.loads(sys.stdin.read()); r.update(liquid=sys.argv[1], target=float(sys.argv[2]),
-    repeat=int(sys.argv[3]), model=sys.argv[4], liquid_realtime_factor=float(sys.argv[5]))
-print(json.dumps(r))' "$liquid" "$target" "$rep" "$MODEL" "$rtf" >>"$RESULTS"
+    repeat=int(sys.argv[3]), model=sys.argv[4])
+print(json.dumps(r))' "$liquid" "$target" "$rep" "$MODEL" >>"$RESULTS"
         fi
         stop_all
       done
@@ -80,22 +80,28 @@ done
 [[ -n "${OUT:-}" ]] && cp "$RESULTS" "$OUT"
 
 echo
-echo "== pours on the $MODEL twin (loaded machine: times are wall-clock); medians over repeats"
+echo "== pours on the $MODEL twin (loaded machine: times are wall-clock)"
+echo "   error = the twin's grams in the bowl - target (wrist = the wrist estimate - target);"
+echo "   median and worst (largest |.|) over the pours that ended done"
 python3 - "$RESULTS" <<'PY'
 import json, statistics, sys
 rows = [json.loads(l) for l in open(sys.argv[1]) if l.strip()]
 cells = {}
 for r in rows:
     cells.setdefault((r["liquid"], r["target"], r["controller"]), []).append(r)
-print("%-8s %7s %-10s %4s %5s %12s %12s %10s %8s %6s" % ("liquid", "target", "controller", "n",
-      "done", "|error| med", "|error| max", "spill med", "pour med", "rtf"))
+def med(v): return statistics.median(v) if v else float("nan")
+def worst(v): return max(v, key=abs) if v else float("nan")
+print("%-6s %6s %-7s %2s %4s | %16s | %14s | %12s | %12s | %5s" % ("liquid", "target", "ctl", "n",
+      "done", "error med/worst", "wrist med/wst", "spill med/max", "pour s med/max", "rtf"))
 for (liquid, target, ctl), rs in sorted(cells.items()):
     done = [r for r in rs if r["final_phase"] == "done"]
-    err = [abs(r["error_g"]) for r in done] or [float("nan")]
-    sp = [r["spilled_g"] for r in done if r["spilled_g"] is not None] or [float("nan")]
-    pt = [r["pour_s"] for r in done] or [float("nan")]
-    rtf = [r["liquid_realtime_factor"] for r in rs]
-    print("%-8s %5.0f g %-10s %4d %5d %10.1f g %10.1f g %8.1f g %6.1f s %6.2f" % (
-        liquid, target, ctl, len(rs), len(done), statistics.median(err), max(err),
-        statistics.median(sp), statistics.median(pt), statistics.median(rtf)))
+    err = [r["poured_truth_g"] - r["target_g"] for r in done if r["poured_truth_g"] is not None]
+    wrist = [r["error_g"] for r in done]
+    sp = [r["spilled_g"] for r in done if r["spilled_g"] is not None]
+    pt = [r["pour_s"] for r in done]
+    rtf = [r["liquid_realtime_factor"] for r in rs if r.get("liquid_realtime_factor") is not None]
+    print("%-6s %4.0f g %-7s %2d %4d | %+7.1f %+7.1f g | %+6.1f %+6.1f | %5.1f %5.1f g | %5.1f %5.1f | %5.2f" % (
+        liquid, target, ctl, len(rs), len(done), med(err), worst(err), med(wrist), worst(wrist),
+        med(sp), max(sp) if sp else float("nan"), med(pt), max(pt) if pt else float("nan"),
+        med(rtf)))
 PY

@@ -2,6 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -9,8 +10,12 @@
 #include <sstream>
 #include <vector>
 
+#include <Eigen/Geometry>
+
 #include "shared/cli/cli.hpp"
+#include "shared/io/atomic_file.hpp"
 #include "shared/realtime/clock.hpp"
+#include "shared/stats/percentile.hpp"
 
 namespace sai::saictl {
 
@@ -34,6 +39,49 @@ std::optional<std::vector<double>> parse_xyz(const std::string& s) {
   if (v.size() != 3) return std::nullopt;
   return v;
 }
+
+Eigen::Quaterniond orientation(const v1::Pose& p) {
+  return Eigen::Quaterniond(p.orientation().w(), p.orientation().x(), p.orientation().y(),
+                            p.orientation().z())
+      .normalized();
+}
+
+// The state stream of one arm during a pour, as CSV rows.
+class Trace {
+ public:
+  void add(double t_s, const std::string& phase, const v1::ArmState& a) {
+    if (a.cycle() == last_cycle_ && rows_ > 0) return;
+    last_cycle_ = a.cycle();
+    const Eigen::Quaterniond ee = orientation(a.ee_pose());
+    if (rows_ == 0) {
+      start_ = ee;
+      out_ << "t_s,phase,goal_active,goal_tilt_rad,tilt_rad,held_mass_g,flow_gps,twin_poured_g,"
+              "twin_spilled_g,liquid_realtime_factor";
+      for (int j = 0; j < a.velocity_size(); ++j) out_ << ",v" << j;
+      for (int j = 0; j < a.command_size(); ++j) out_ << ",cmd" << j;
+      out_ << "\n";
+    }
+    const double goal_tilt =
+        a.goal_active() ? start_.angularDistance(orientation(a.goal())) : std::nan("");
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "%.4f,%s,%d,%.5f,%.5f,%.3f,%.3f,%.3f,%.3f,%.3f", t_s,
+                  phase.c_str(), a.goal_active() ? 1 : 0, goal_tilt, start_.angularDistance(ee),
+                  a.held_mass_g(), a.flow_gps(), a.has_twin_poured_g() ? a.twin_poured_g() : NAN,
+                  a.has_twin_spilled_g() ? a.twin_spilled_g() : NAN, a.liquid_realtime_factor());
+    out_ << buf;
+    for (double v : a.velocity()) out_ << "," << v;
+    for (double v : a.command()) out_ << "," << v;
+    out_ << "\n";
+    ++rows_;
+  }
+  std::string text() const { return out_.str(); }
+
+ private:
+  std::ostringstream out_;
+  Eigen::Quaterniond start_ = Eigen::Quaterniond::Identity();
+  std::uint64_t last_cycle_ = 0;
+  std::size_t rows_ = 0;
+};
 
 }  // namespace
 
@@ -61,6 +109,9 @@ CLI::App* add_pour_subcommand(CLI::App& app, PourOptions& o) {
       ->capture_default_str();
   p->add_flag("--cancel", o.cancel, "only cancel the running pour");
   p->add_flag("--json", o.json, "print the result as one JSON object");
+  p->add_option("--trace", o.trace,
+                "write the arm's state stream during the pour to this CSV file (goal and measured "
+                "tilt, joint velocities and commands, weight, twin truth)");
   return p;
 }
 
@@ -134,6 +185,8 @@ int run_pour(client::Client& c, const PourOptions& o, const std::atomic<bool>& s
   bool cancelled = false, timed_out = false;
   std::optional<v1::PourStatus> last;
   std::string shown_phase;
+  std::vector<double> rtf;  // ArmState.liquid_realtime_factor while the task is active
+  Trace trace;
   while (true) {
     const std::int64_t now = realtime::monotonic_ns();
     if (!cancelled && (stop.load() || now - t0 > static_cast<std::int64_t>(o.timeout_s * 1e9))) {
@@ -157,6 +210,15 @@ int run_pour(client::Client& c, const PourOptions& o, const std::atomic<bool>& s
       next_renew = now + kRenewNs;
     }
     auto t = c.next_telemetry(100);
+    if (t && t->has_robot_state() && last && last->active()) {
+      for (const auto& a : t->robot_state().arms()) {
+        if (a.arm() != last->arm()) continue;
+        if (a.liquid_realtime_factor() > 0.0) rtf.push_back(a.liquid_realtime_factor());
+        if (!o.trace.empty()) {
+          trace.add(static_cast<double>(now - t0) * 1e-9, last->phase(), a);
+        }
+      }
+    }
     if (!t || !t->has_pour_status() || t->pour_status().pour_id() != id) continue;
     last = t->pour_status();
     if (!o.json && last->phase() != shown_phase) {
@@ -168,6 +230,12 @@ int run_pour(client::Client& c, const PourOptions& o, const std::atomic<bool>& s
     if (!last->active()) break;
   }
   const v1::PourStatus& s = *last;
+  if (!o.trace.empty()) {
+    if (auto w = io::write_file_atomic(o.trace, trace.text()); !w) {
+      std::cerr << "saictl pour: --trace " << o.trace << ": " << w.error().message << "\n";
+    }
+  }
+  std::sort(rtf.begin(), rtf.end());
   if (o.json) {
     nlohmann::json j;
     j["measured_g"] = s.measured_g();
@@ -183,6 +251,8 @@ int run_pour(client::Client& c, const PourOptions& o, const std::atomic<bool>& s
     j["liquid"] = s.liquid();
     j["final_phase"] = s.phase();
     j["reason"] = s.reason();
+    j["liquid_realtime_factor"] =
+        rtf.empty() ? nlohmann::json(nullptr) : nlohmann::json(stats::percentile(rtf, 50.0));
     std::printf("%s\n", j.dump().c_str());
   } else {
     std::printf(
