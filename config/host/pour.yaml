@@ -10,6 +10,11 @@ grasp_height: 0.055          # pivot (cup axis point at the tool point) above th
 grasp_offset_m: 0.0          # cup axis ahead of the tool point; 0: the container's outer radius
                              # (the twin's grasp, sim/backend/liquid_twin.hpp)
 receiver_ahead_m: 0.10       # default receiver: this far ahead of the cup axis (the twin's bowl)
+pour_height_m: 0.17          # pivot above the receiver's base while pouring (PourEnv's); 0: keep
+                             # the start height
+stop_lead_s: 0.225           # predictive stop: weight + outflow * this reaches target - tolerance
+                             # the wrist estimate's lag (order-2 1 Hz Butterworth: sqrt(2)/(2 pi) s)
+flow_window_s: 0.2           # outflow = slope of the held mass over this window
 table_z: 0.0
 receiver_container: bowl     # config/containers/bowl.yaml: obstacle and geometry
 approach_tolerance_m: 0.008
@@ -22,3 +27,7 @@ tilt_back_timeout_s: 10.0
 retreat_timeout_s: 20.0
 state_timeout_s: 0.5         # no arm state from sai-rt for this long: abort
 max_target_g: 1000.0
+# PD baseline on the stack (docs/pouring.md "The pour task"): lower than PourEnv's 0.012 / 0.03, for
+# a loop through the wrist's ~0.45 s lag (estimate + rate filter) and the twin's ~225 g/s per rad.
+pd_kp: 0.004                 # rad/s per g
+pd_kd: 0.006                 # rad/s per g/s

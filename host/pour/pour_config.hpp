@@ -32,7 +32,17 @@ struct PourSettings {
   double grasp_height = 0.055;      // pivot (cup axis point) above the container's inner bottom
   double grasp_offset_m = 0.0;      // cup axis ahead of the tool point; 0: the outer radius
   double receiver_ahead_m = 0.10;   // default receiver: this far ahead of the cup's axis
-  double table_z = 0.0;             // default receiver stands on z = table_z
+  // Pivot height above the receiver's base while pouring (PourEnv's 0.17 m): low, so the stream
+  // falls a short way and lands where the lip is. 0: keep the height the task started at.
+  double pour_height_m = 0.17;
+  // Predictive stop (stop-rule controllers): tilt back once weight + outflow * stop_lead_s
+  // reaches target - tolerance; stop_lead_s is the wrist estimate's lag plus the time the stream
+  // goes on after the tilt-back goal (measured on the twin, docs/pouring.md). 0: the plain rule.
+  double stop_lead_s = 0.0;
+  double flow_window_s = 0.2;
+  // PD baseline gains on the stack (BaselineParams::pd_kp / pd_kd; PourEnv's defaults there).
+  double pd_kp = 0.012, pd_kd = 0.03;  // the outflow is the slope of the held mass over this window
+  double table_z = 0.0;                // default receiver stands on z = table_z
   std::string receiver_container = "bowl";  // its geometry (obstacle for the approach)
   double approach_tolerance_m = 0.008;
   double approach_timeout_s = 25.0;

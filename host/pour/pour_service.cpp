@@ -222,6 +222,8 @@ std::expected<std::string, v1::Error> PourService::on_request(const v1::PourRequ
   BaselineParams bp;
   bp.max_rotation_speed = st.max_rotation_speed;
   bp.stop_threshold_g = st.tolerance_g;
+  bp.pd_kp = st.pd_kp;
+  bp.pd_kd = st.pd_kd;
   // Open loop needs the initial fill: the held mass now less the empty container.
   const double fill_g = a.held_mass_g() - 1000.0 * spec.container.mass_kg;
   bp.fill_ml = std::max(1.0, fill_g / (spec.liquid.density / 1000.0));
@@ -297,6 +299,7 @@ void PourService::on_state(const v1::RobotState& rs, std::int64_t now_ns) {
       if (m.name == arm) s.base = m.chain.base().translation();
     }
     s.held_mass_g = a.held_mass_g();
+    s.stamp_ns = static_cast<std::int64_t>(a.servo_stamp_ns());
     s.weight_valid = a.ft_valid();
     s.safety = safety_of(a.state());
     s.reason = a.reason();

@@ -47,6 +47,40 @@ PourTask::PourTask(PourSpec spec, std::unique_ptr<PourController> controller, Po
   controller_->reset();
 }
 
+void PourTask::on_state(const ArmSnapshot& s) {
+  const bool new_sample = !state_ || s.cycle != state_->cycle;
+  state_ = s;
+  if (!new_sample || !s.weight_valid) return;
+  if (phase_ != PourPhase::kPour && phase_ != PourPhase::kTiltBack) {
+    held_window_.clear();
+    return;
+  }
+  const double t = static_cast<double>(s.stamp_ns != 0 ? s.stamp_ns : s.received_ns) * 1e-9;
+  if (!held_window_.empty() && t <= held_window_.back().first) return;
+  held_window_.emplace_back(t, s.held_mass_g);
+  while (held_window_.size() > 2 && t - held_window_.front().first > settings_.flow_window_s) {
+    held_window_.pop_front();
+  }
+}
+
+double PourTask::outflow_gps() const {
+  const std::size_t n = held_window_.size();
+  if (n < 3) return 0.0;
+  const double t0 = held_window_.front().first;
+  double st = 0.0, sm = 0.0;
+  for (const auto& [t, m] : held_window_) {
+    st += t - t0;
+    sm += m;
+  }
+  const double mt = st / static_cast<double>(n), mm = sm / static_cast<double>(n);
+  double num = 0.0, den = 0.0;
+  for (const auto& [t, m] : held_window_) {
+    num += (t - t0 - mt) * (m - mm);
+    den += (t - t0 - mt) * (t - t0 - mt);
+  }
+  return den > 0.0 ? -num / den : 0.0;
+}
+
 double PourTask::measured_tilt() const {
   if (!state_) return 0.0;
   const Eigen::Vector3d axis = frame_.linear().transpose() * (state_->ee.linear() * axis_in_ee_);
@@ -125,8 +159,9 @@ void PourTask::setup(std::int64_t now_ns, TaskOutput& out) {
   geometry_.source_clearance = (c.depth - settings_.grasp_height) + c.bottom_thickness;
   const double z0 = (frame_.inverse() * pivot0).z();
   const double z_min = geometry_.receiver_top_z + 0.015 + geometry_.source_clearance;
+  const double z_pour = settings_.pour_height_m > 0.0 ? settings_.pour_height_m : z0;
   geometry_.pour_position = pour_position(Eigen::Vector3d::Zero(), c.inner_diameter, c.depth,
-                                          settings_.grasp_height, std::max(z0, z_min));
+                                          settings_.grasp_height, std::max(z_pour, z_min));
   limits_.tolerance_g = settings_.tolerance_g;
   limits_.max_rotation_speed = settings_.max_rotation_speed;
   limits_.max_translation_speed = settings_.max_translation_speed;
@@ -327,10 +362,19 @@ void PourTask::control_step(std::int64_t now_ns, TaskOutput& out) {
   o[9] = spec_.target_g - w;
   o[10] = average_error_g_;
   o[11] = tilt;
-  const PourCommand a = controller_->act(o, dt);
-  HandlerState n = apply_action(geometry_, limits_, cmd_, a, w, spec_.target_g, dt);
+  PourCommand a = controller_->act(o, dt);
+  // Once the stop rule fired, tilt back as fast as the handler allows: the stream goes on until
+  // the cup is back below its pouring angle.
+  if (cmd_.filled) a.rotation_speed = -settings_.max_rotation_speed;
+  // The predictive stop: what the wrist has not seen yet (its estimate's lag) and what still
+  // flows while the arm reverses count as poured for the stop rule (the controller sees w).
+  const double w_stop = w + std::max(0.0, outflow_gps()) * settings_.stop_lead_s;
+  HandlerState n = apply_action(geometry_, limits_, cmd_, a, w_stop, spec_.target_g, dt);
   // The arm lags its goals: never command more than max_tilt_lead ahead of the measured tilt.
   n.tilt = std::min(n.tilt, std::max(0.0, tilt) + settings_.max_tilt_lead_rad);
+  // Tilting back starts from the measured tilt, not from the lead: a goal still above the cup's
+  // tilt would keep the arm tilting forward (and pouring) until the goal came back past it.
+  if (n.tilt < cmd_.tilt) n.tilt = std::min(n.tilt, std::max(0.0, tilt - (cmd_.tilt - n.tilt)));
   cmd_ = n;
   max_tilt_seen_ = std::max(max_tilt_seen_, tilt);
   out.goal = ee_goal(cmd_.pivot, cmd_.tilt);

@@ -23,6 +23,7 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <memory>
 #include <optional>
 #include <string>
@@ -44,6 +45,7 @@ struct ArmSnapshot {
   Eigen::Isometry3d ee = Eigen::Isometry3d::Identity();
   Eigen::Vector3d base = Eigen::Vector3d::Zero();  // the arm's base (first link) position
   double held_mass_g = 0.0;
+  std::int64_t stamp_ns = 0;  // servo clock of the state (0: use received_ns)
   bool weight_valid = false;
   ArmSafety safety = ArmSafety::kDisabled;
   std::string reason;  // safety reason code, e.g. "user-hold"
@@ -101,7 +103,7 @@ class PourTask {
   PourTask(PourSpec spec, std::unique_ptr<PourController> controller, PourSettings settings,
            std::int64_t now_ns, double average_error_g = 0.0);
 
-  void on_state(const ArmSnapshot& s) { state_ = s; }
+  void on_state(const ArmSnapshot& s);
   TaskOutput tick(std::int64_t now_ns);
   void cancel(std::int64_t now_ns);
   // Ends the task where it is (lease lost, sai-host stopping): CancelGoal, no motion.
@@ -119,6 +121,11 @@ class PourTask {
   static bool final(PourPhase p) {
     return p == PourPhase::kDone || p == PourPhase::kCancelled || p == PourPhase::kAborted;
   }
+
+  // Outflow (g/s) the predictive stop uses: the least-squares slope of held_mass_g over the last
+  // flow_window_s of states in the pour (0 when fewer than 3 states); not the state's own flow_gps,
+  // whose 0.5 Hz filter lags the stream by ~0.7 s.
+  double outflow_gps() const;
 
   // Geometry helpers (valid once the first state arrived; tests).
   double measured_tilt() const;
@@ -158,6 +165,7 @@ class PourTask {
   std::uint64_t last_cycle_ = 0;
   double held0_ = 0.0;
   double twin_poured0_ = 0.0, twin_spilled0_ = 0.0;
+  std::deque<std::pair<double, double>> held_window_;  // (servo time s, held_mass_g) in the pour
   double final_g_ = 0.0;
   bool have_final_ = false;
   std::int64_t last_goal_ns_ = 0;

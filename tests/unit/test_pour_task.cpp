@@ -2,6 +2,8 @@
 // state machine against an ideal arm (the end effector is where the last goal put it) holding a
 // toy liquid (outflow above a tilt threshold), and PourService's request validation.
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -111,13 +113,18 @@ PourSpec toy_spec(double target) {
   return s;
 }
 
-std::unique_ptr<PourTask> make_task(double target, std::int64_t now) {
-  BaselineParams p;
-  auto c = make_controller("pd", p);
-  EXPECT_TRUE(c.has_value());
+PourSettings toy_settings() {
   PourSettings st;
   st.weigh_s = 0.1;
   st.settle_s = 0.2;
+  return st;
+}
+
+std::unique_ptr<PourTask> make_task(double target, std::int64_t now,
+                                    PourSettings st = toy_settings()) {
+  BaselineParams p;
+  auto c = make_controller("pd", p);
+  EXPECT_TRUE(c.has_value());
   return std::make_unique<PourTask>(toy_spec(target), std::move(*c), st, now);
 }
 
@@ -234,6 +241,146 @@ TEST(PourTask, LeaseLossDuringTheApproachEndsTheTaskButThePourIsAutonomous) {
   t->abort("lease-lost", now);
   EXPECT_EQ(t->phase(), PourPhase::kAborted);
   EXPECT_EQ(t->progress(now).reason, "lease-lost");
+}
+
+TEST(PourTask, PoursFromPourEnvsPivotHeightNotFromTheStartHeight) {
+  // The cup starts 0.25 m above the table; the stream should fall a short way (PourEnv's 0.17 m
+  // pivot), so the approach lowers it. pour_height_m = 0 keeps the start height.
+  for (const double h : {0.17, 0.0}) {
+    ToyRig rig;
+    std::int64_t now = 1000 * kMs;
+    PourSettings st = toy_settings();
+    st.pour_height_m = h;
+    auto t = make_task(80.0, now, st);
+    run(rig, *t, now, [&] { return t->phase() == PourPhase::kWeigh; });
+    ASSERT_EQ(t->phase(), PourPhase::kWeigh);
+    const double z = (t->pour_frame() * t->measured_pivot()).z();
+    const double start_pivot_z = ToyRig().ee.translation().z();  // the pivot is at tool height
+    EXPECT_NEAR(z, h > 0.0 ? h : start_pivot_z, 1e-6) << "pour_height_m " << h;
+  }
+}
+
+// An arm that lags its goals (each 10 ms step covers 1% of the way to the goal).
+struct LaggingRig : ToyRig {
+  void step(PourTask& t, std::int64_t now) {
+    t.on_state(snapshot(now));
+    const TaskOutput out = t.tick(now);
+    if (out.goal) {
+      goal = *out.goal;
+      goals.push_back(*out.goal);
+    }
+    if (goal) {
+      const Eigen::Quaterniond q0(ee.linear()), q1(goal->linear());
+      ee.linear() = q0.slerp(0.01, q1).toRotationMatrix();
+      ee.translation() += 0.01 * (goal->translation() - ee.translation());
+    }
+    const double tilt = t.active() ? t.measured_tilt() : 0.0;
+    const double d = std::min(std::max(0.0, tilt - 0.6) * 40.0 * 0.01, liquid_g);
+    liquid_g -= d;
+    poured_g += d;
+  }
+  std::optional<Eigen::Isometry3d> goal;
+};
+
+TEST(PourTask, TiltingBackStartsFromTheMeasuredTiltNotFromTheLead) {
+  LaggingRig rig;
+  std::int64_t now = 1000 * kMs;
+  auto t = make_task(60.0, now);
+  const Eigen::Vector3d axis_in_ee = ToyRig().ee.linear().transpose() * Eigen::Vector3d::UnitZ();
+  auto goal_tilt = [&] {
+    const Eigen::Vector3d a =
+        t->pour_frame().linear().transpose() * (rig.goal->linear() * axis_in_ee);
+    return std::atan2(a.x(), a.z());
+  };
+  double last = 0.0, lead = 0.0;
+  bool checked = false;
+  for (int i = 0; i < 6000 && t->active() && !checked; ++i) {
+    now += 10 * kMs;
+    const std::size_t n = rig.goals.size();
+    rig.step(*t, now);
+    if (t->phase() != PourPhase::kPour && t->phase() != PourPhase::kTiltBack) continue;
+    if (!rig.goal || rig.goals.size() == n) continue;
+    const double g = goal_tilt();
+    lead = std::max(lead, g - t->measured_tilt());
+    if (g < last - 1e-9) {
+      // The first goal that tilts back is below the cup's measured tilt: the arm reverses at
+      // once instead of tilting on (and pouring) until the goal has come back through the lead.
+      EXPECT_LT(g, t->measured_tilt());
+      EXPECT_GT(lead, 0.1);  // the goal did lead the lagging arm before
+      checked = true;
+    }
+    last = g;
+  }
+  EXPECT_TRUE(checked) << "the goal never tilted back";
+}
+
+TEST(PourTask, PredictiveStopCountsTheOutflowThatTheWristHasNotSeenYet) {
+  // Stop rule at target - tolerance (75 g) on weight + outflow * stop_lead_s.
+  auto stop_weight = [](double lead, double& outflow) {
+    ToyRig rig;
+    std::int64_t now = 1000 * kMs;
+    PourSettings st = toy_settings();
+    st.stop_lead_s = lead;
+    auto t = make_task(80.0, now, st);
+    double w = -1.0;
+    now = run(rig, *t, now, [&] {
+      if (t->phase() == PourPhase::kTiltBack && w < 0.0) {
+        w = rig.poured_g;
+        outflow = t->outflow_gps();
+        return true;
+      }
+      return !t->active();
+    });
+    return w;
+  };
+  double q0 = 0.0, q1 = 0.0;
+  const double w0 = stop_weight(0.0, q0);
+  const double w1 = stop_weight(0.5, q1);
+  ASSERT_GT(w0, 0.0);
+  ASSERT_GT(w1, 0.0);
+  EXPECT_GE(w0, 75.0);  // the plain rule
+  ASSERT_GT(q1, 1.0);   // the toy cup was pouring at the stop
+  EXPECT_LT(w1, 75.0);
+  EXPECT_NEAR(w1 + 0.5 * q1, 75.0, 0.5 * q1 * 0.05 + 2.0);  // fired as the prediction crossed it
+}
+
+TEST(PourTask, OutflowIsTheSlopeOfTheHeldMassDuringThePour) {
+  ToyRig rig;
+  std::int64_t now = 1000 * kMs;
+  auto t = make_task(80.0, now);
+  EXPECT_EQ(t->outflow_gps(), 0.0);
+  now = run(rig, *t, now, [&] { return t->phase() == PourPhase::kPour; });
+  // Hold the tilt fixed and feed a known outflow of 30 g/s at 100 Hz.
+  double held = 300.0;
+  for (int i = 0; i < 40; ++i) {
+    now += 10 * kMs;
+    ArmSnapshot s = rig.snapshot(now);
+    s.held_mass_g = held;
+    held -= 0.3;
+    t->on_state(s);
+  }
+  EXPECT_NEAR(t->outflow_gps(), 30.0, 1e-6);
+}
+
+TEST(PourSettingsFile, ReadsThePourYamlAndNamesBadFields) {
+  auto s = load_pour_settings(SAI_CONFIG_DIR "/host/pour.yaml");
+  ASSERT_TRUE(s.has_value()) << s.error().message;
+  EXPECT_GT(s->pour_height_m, 0.0);
+  EXPECT_GE(s->stop_lead_s, 0.0);
+  const auto dir = std::filesystem::temp_directory_path() / "sai_pour_settings_test";
+  std::filesystem::create_directories(dir);
+  const auto f = dir / "pour.yaml";
+  for (const char* bad : {"stop_lead_s: -1\n", "pour_height_m: .nan\n", "flow_window_s: 9\n"}) {
+    {
+      std::ofstream o(f);
+      o << bad;
+    }
+    auto r = load_pour_settings(f);
+    ASSERT_FALSE(r.has_value()) << bad;
+    const std::string key = std::string(bad).substr(0, std::string(bad).find(':'));
+    EXPECT_NE(r.error().message.find(key), std::string::npos) << r.error().message;
+  }
+  std::filesystem::remove_all(dir);
 }
 
 // ---- PourService: validation ----
