@@ -1,8 +1,9 @@
 // The pour task through the whole stack on the twin (issue 16 §4): sai-rt (sim HAL, jaco2, a cup
 // of 250 g of water in the reduced-order liquid model so that the twin keeps real time on this
 // machine) + sai-host + an operator (saictl pour, or libsai_client).
-//   * a PD pour of 80 g of water ends `done`, measured at the wrist like the twin's receiver holds
-//     it, the cup upright where it started (error and spill printed: not yet within 10 g / 0 g);
+//   * a PD pour of 80 g of water ends `done` within 10 g of the target in the twin's bowl, less
+//     than 1 g spilled, the wrist estimate agreeing with the bowl, the cup upright where it
+//     started;
 //   * a cancel mid-pour tilts the cup back upright and the arm holds there;
 //   * an e-stop mid-pour latches with the cup where it is (still tilted), the task aborted;
 //   * bad requests get an Error with their code.
@@ -148,7 +149,7 @@ class PourStack : public test::ProcessTest {
   std::unique_ptr<client::Client> client_;
 };
 
-TEST_F(PourStack, PdPourOf80gOfWaterEndsDoneMeasuredAndUpright) {
+TEST_F(PourStack, PdPourOf80gOfWaterEndsWithin10gUnspilledAndUpright) {
   start_stack();
   if (HasFatalFailure()) return;
   auto before = wait_state([](const v1::ArmState&) { return true; }, 5.0);
@@ -163,17 +164,21 @@ TEST_F(PourStack, PdPourOf80gOfWaterEndsDoneMeasuredAndUpright) {
   EXPECT_EQ(j["final_phase"], "done");
   EXPECT_EQ(j["controller"], "pd");
   EXPECT_EQ(j["target_g"].get<double>(), 80.0);
-  // Issue 16 §4 asks for |error| <= 10 g and nothing spilled; this twin does not meet it yet
-  // (the arm tilts back far slower than the action handler asks: the stream goes on meanwhile;
-  // docs/pouring.md "Results"). Asserted: the pour happened and was measured; printed: the figures.
+  // Issue 16 §4: within 10 g of the target with nothing spilled ("nothing": under 1 g), measured
+  // against the twin's ground truth in the bowl (the wrist estimate is what the task stops on).
   ASSERT_FALSE(j["spilled_g"].is_null()) << out;
-  EXPECT_GT(j["measured_g"].get<double>(), 40.0) << out;
-  std::printf("PD 80 g of water: measured %.1f g, error %+.1f g, spilled %.1f g, %.1f s\n",
-              j["measured_g"].get<double>(), j["error_g"].get<double>(),
-              j["spilled_g"].get<double>(), j["duration_s"].get<double>());
+  ASSERT_FALSE(j["poured_truth_g"].is_null()) << out;
+  const double in_bowl = j["poured_truth_g"].get<double>();
+  std::printf(
+      "PD 80 g of water: in the bowl %.1f g (error %+.1f g), wrist %.1f g, spilled %.2f g, "
+      "%.1f s\n",
+      in_bowl, in_bowl - 80.0, j["measured_g"].get<double>(), j["spilled_g"].get<double>(),
+      j["duration_s"].get<double>());
+  EXPECT_NEAR(in_bowl, 80.0, 10.0) << out;
+  EXPECT_LT(j["spilled_g"].get<double>(), 1.0) << out;
   EXPECT_GT(j["duration_s"].get<double>(), 0.0);
-  // The twin's receiver holds what was measured (within the weight estimator's error).
-  EXPECT_NEAR(j["poured_truth_g"].get<double>(), j["measured_g"].get<double>(), 10.0) << out;
+  // The wrist estimate agrees with the bowl (within the weight estimator's error).
+  EXPECT_NEAR(j["measured_g"].get<double>(), in_bowl, 10.0) << out;
   // Back where it started, upright.
   auto after = wait_state([](const v1::ArmState&) { return true; }, 5.0);
   ASSERT_TRUE(after.has_value());
