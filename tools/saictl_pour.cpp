@@ -265,6 +265,11 @@ int run_pour(client::Client& c, const PourOptions& o, const std::atomic<bool>& s
         s.pour_s(), s.elapsed_s(), s.controller().c_str(),
         s.policy_id().empty() ? "" : (" " + s.policy_id()).c_str());
   }
+  if (!rtf.empty() && stats::percentile(rtf, 50.0) < 0.9) {
+    std::cerr << "saictl pour: warning: the twin's liquid ran at " << stats::percentile(rtf, 50.0)
+              << "x real time (median): the arm moved faster than the liquid was simulated, so the "
+                 "weight and the spill are not physical (docs/pouring.md \"Results\")\n";
+  }
   if (timed_out) std::cerr << "saictl pour: timed out after " << o.timeout_s << " s\n";
   return s.phase() == "done" ? 0 : 1;
 }

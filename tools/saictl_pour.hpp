@@ -5,12 +5,12 @@
 // measured_g, target_g, error_g, spilled_g (null when unknown), duration_s, controller,
 // final_phase (and pour_s, reason, liquid, policy_id, poured_truth_g, liquid_realtime_factor:
 // the median of the arm's ArmState.liquid_realtime_factor while the task was active, null when no
-// twin liquid). --trace FILE writes the arm's state stream during the pour as CSV (written
-// atomically at the end): time, phase, goal and measured tilt (from the goal and end-effector
-// orientations, against the first state's), joint velocities and commands, wrist weight, the
-// twin's ground truth: the data behind the commanded-vs-achieved tilt speed of docs/pouring.md.
-// Exit codes: 0 the pour ended `done`; 1 refused, cancelled, aborted or timed out; 2 bad
-// arguments.
+// twin liquid; below 0.9 a warning on stderr says the figures are not physical). --trace FILE
+// writes the arm's state stream during the pour as CSV (written atomically at the end): time,
+// phase, goal and measured tilt (from the goal and end-effector orientations, against the first
+// state's), joint velocities and commands, wrist weight, the twin's ground truth: the data behind
+// the commanded-vs-achieved tilt speed of docs/pouring.md. Exit codes: 0 the pour ended `done`; 1
+// refused, cancelled, aborted or timed out; 2 bad arguments.
 #pragma once
 
 #include <atomic>
