@@ -51,8 +51,11 @@ for liquid in $LIQUIDS; do
         "$BUILD_DIR/host/sai-host" serve --robot "$ROBOT" --insecure --listen "ipc://$RUN/op" \
           --rt "ipc://$RUN/rt" >"$RUN/host.log" 2>&1 &
         PIDS+=($!)
-        for _ in $(seq 50); do
-          if $SAICTL status >/dev/null 2>&1; then break; fi
+        # Up when sai-host answers and relays sai-rt's arm state (a loaded machine takes seconds).
+        for _ in $(seq 100); do
+          if $SAICTL status --json 2>/dev/null | python3 -c '
+import json, sys
+sys.exit(0 if json.load(sys.stdin)["state"]["arms"] else 1)' 2>/dev/null; then break; fi
           sleep 0.2
         done
         sleep 2  # the held mass settles (the weight filter, the cup at rest)
