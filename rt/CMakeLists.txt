@@ -11,11 +11,6 @@ find_package(nlohmann_json REQUIRED)  # rt/report/histogram_dump.cpp
 
 file(GLOB_RECURSE SAI_RT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
 add_library(sai_rt STATIC ${SAI_RT_SOURCES})
-# -Wshadow is on for the whole tree (CMakeLists.txt) except rt/nmpc/, which is being split into
-# units now (issue 14 §2: nmpc_planner.cpp has shadowed locals); its sources keep -Wno-shadow
-# until that split lands shadow-clean. Remove these two lines then.
-file(GLOB SAI_RT_NMPC_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/nmpc/*.cpp)
-set_source_files_properties(${SAI_RT_NMPC_SOURCES} PROPERTIES COMPILE_OPTIONS -Wno-shadow)
 target_link_libraries(sai_rt PUBLIC sai_hal sai_shared sai_proto fcl NLopt::nlopt PkgConfig::CCD
                                     PkgConfig::ZMQ ${OCTOMAP_LIBRARIES})
 target_include_directories(sai_rt SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})
