@@ -47,6 +47,10 @@ arms:
       - {name: upper_arm,  link: 2, p0: [0, 0, 0],       p1: [0, 0, -0.41],   radius: 0.06}
       - {name: forearm,    link: 4, p0: [0, 0, 0],       p1: [0, 0, -0.3111], radius: 0.05}
       - {name: wrist_hand, link: 7, p0: [0, 0, -0.2638], p1: [0, 0, -0.04],   radius: 0.07}
+# NMPC-MP (docs/nmpc.md "Weights"): Table 4.2's Q_quat 0.1 / P_f quat 10 against R 2 turn the
+# hand with a ~6 s time constant; orientation x20 and R / 10 converge a 1.5 rad turn within one
+# horizon (tests/unit/test_nmpc_orientation.cpp). Table 4.2 otherwise.
+nmpc: {q_quat: 2, pf_quat: 20, r: 0.2}
 ft_sensor: {arm: arm, link: 7, xyz: [0, 0, -0.16], rpy: [0, 0, 0]}
 servo:
   rate_hz: 1000

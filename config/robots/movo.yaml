@@ -15,6 +15,8 @@ arms:
     name: right
     base: {xyz: [0.0, -0.135, 1.0], rpy: [-pi/2, 0, 0]}
     home: [0.5, 1.77, 0, -2.94, 0, -3.15, 0]
+# NMPC-MP weights as jaco2.yaml's (docs/nmpc.md "Weights").
+nmpc: {q_quat: 2, pf_quat: 20, r: 0.2}
 # Static obstacles of the platform itself (world frame, centre + full edge lengths).
 static_boxes:
   - {name: mobile_base, xyz: [0.0, 0.0, 0.19],  rpy: [0, 0, 0], size: [0.66, 0.56, 0.38]}

@@ -490,7 +490,8 @@ Result<FtSensorModel> parse_ft_sensor(const Node& n, const std::vector<ArmModel>
 }
 
 Result<RobotModel> load_impl(const Node& root, const fs::path& source, int depth) {
-  SAI_CHECK(root.expect_keys({"name", "arms", "static_boxes", "servo", "ft_sensor", "workspace"}));
+  SAI_CHECK(root.expect_keys({"name", "arms", "static_boxes", "servo", "ft_sensor", "workspace",
+                              "nmpc"}));  // nmpc: read by rt/nmpc (NmpcParams)
   const fs::path dir = source.parent_path();
   RobotModel m;
   m.source = source;
