@@ -47,6 +47,11 @@ arms:
       - {name: upper_arm,  link: 2, p0: [0, 0, 0],       p1: [0, 0, -0.41],   radius: 0.06}
       - {name: forearm,    link: 4, p0: [0, 0, 0],       p1: [0, 0, -0.3111], radius: 0.05}
       - {name: wrist_hand, link: 7, p0: [0, 0, -0.2638], p1: [0, 0, -0.04],   radius: 0.07}
+    # Self-collision (docs/robots.md): bodies on non-adjacent links keep margin_m apart. Skipped:
+    # link pairs whose bodies overlap in every configuration (in all of 2000 random ones: they
+    # meet at a joint housing): upper arm / forearm at the elbow (2-4), forearm / hand at the
+    # wrist (4-7). Checked: the hand against the upper arm (2-7).
+    self_collision: {margin_m: 0.01, skip: [[2, 4], [4, 7]]}
 # NMPC-MP (docs/nmpc.md "Weights"): Table 4.2's Q_quat 0.1 / P_f quat 10 against R 2 turn the
 # hand with a ~6 s time constant; orientation x20 and R / 10 converge a 1.5 rad turn within one
 # horizon (tests/unit/test_nmpc_orientation.cpp). Table 4.2 otherwise.

@@ -15,7 +15,8 @@ arms:
     name: right
     base: {xyz: [0.0, -0.135, 1.0], rpy: [-pi/2, 0, 0]}
     home: [0.5, 1.77, 0, -2.94, 0, -3.15, 0]
-# NMPC-MP weights as jaco2.yaml's (docs/nmpc.md "Weights").
+# NMPC-MP weights as jaco2.yaml's (docs/nmpc.md "Weights"); the arms' self_collision comes with
+# the jaco2.yaml model.
 nmpc: {q_quat: 2, pf_quat: 20, r: 0.2}
 # Static obstacles of the platform itself (world frame, centre + full edge lengths).
 static_boxes:

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <limits>
 
+#include "rt/nmpc/self_collision.hpp"
 #include "rt/nmpc/shooting.hpp"
 #include "shared/math/quaternion.hpp"
 
@@ -44,9 +45,10 @@ HorizonProblem::HorizonProblem(const robot::ArmModel& arm, const NmpcParams& par
   }
 }
 
-void HorizonProblem::reserve(int max_obstacles) {
-  const std::size_t max_groups = static_cast<std::size_t>(params_.ph) * capsules_.size() *
-                                 static_cast<std::size_t>(max_obstacles);
+void HorizonProblem::reserve(int max_obstacles, std::size_t self_pairs) {
+  const std::size_t max_groups =
+      static_cast<std::size_t>(params_.ph) *
+      (capsules_.size() * static_cast<std::size_t>(max_obstacles) + self_pairs);
   if (group_value_.size() < max_groups + 1) {
     group_value_.assign(max_groups + 1, 0.0);
     group_grad_.assign((max_groups + 1) * static_cast<std::size_t>(n_), 0.0);
@@ -100,48 +102,64 @@ void HorizonProblem::eval_steps(int worker, int begin, int end) noexcept {
       for (int j = 0; j < n_; ++j) gq[j] = 0.0;
     }
     if (i == 0) continue;
-    // Collision groups of step i: TH_eff - min sd and its gradient w.r.t. q_i.
+    // Collision groups of step i: max over the group's pairs of (threshold - sd) and its
+    // gradient w.r.t. q_i (threshold TH_eff for obstacles, margin_m + inner_margin for self
+    // pairs).
     const int gb = screen_.step_begin(i);
     const int ge = screen_.step_begin(i + 1);
     const int s = i * params_.check_substeps;
     for (int g = gb; g < ge; ++g) {
       const auto& grp = groups[static_cast<std::size_t>(g)];
-      double best = kInf;
-      int best_k = 0;
-      int best_l = 0;
+      double best = kInf;  // min slack sd - threshold
+      double best_sd = kInf;
+      int best_p = grp.first;
       for (int p = grp.first; p < grp.first + grp.count; ++p) {
         const auto& pair = pairs[static_cast<std::size_t>(p)];
         const auto& c = capsules_[static_cast<std::size_t>(pair.capsule)];
-        const double sd = signed_distance(c.shape.get(), capsule_pose(w.fk, c),
-                                          obstacles_.geometry(pair.obstacle),
-                                          obstacles_.pose(pair.obstacle, s), pr, po);
-        if (sd < best) {
-          best = sd;
-          best_k = pair.capsule;
-          best_l = pair.obstacle;
+        const double sd =
+            pair.self()
+                ? self_distance(w.fk, c, capsules_[static_cast<std::size_t>(pair.other())], pr, po)
+                : signed_distance(c.shape.get(), capsule_pose(w.fk, c),
+                                  obstacles_.geometry(pair.obstacle),
+                                  obstacles_.pose(pair.obstacle, s), pr, po);
+        const double slack = sd - screen_.threshold(pair, th_eff_);
+        if (slack < best) {
+          best = slack;
+          best_sd = sd;
+          best_p = p;
           best_pr = pr;
           best_po = po;
         }
       }
-      group_value_[static_cast<std::size_t>(g)] = th_eff_ - best;
-      // eq. 4.60: d sd / dq = (p_r - p_o)^T / sd * J_p(p_r)
+      group_value_[static_cast<std::size_t>(g)] = -best;
+      const auto& bp = pairs[static_cast<std::size_t>(best_p)];
+      const auto& c = capsules_[static_cast<std::size_t>(bp.capsule)];
+      // eq. 4.60: d sd / dq = (p_r - p_o)^T / sd * J_p(p_r) (- J_p(p_o) of the other body for a
+      // self pair)
       Eigen::Vector3d nrm;
-      if (std::abs(best) > 1e-9 && (best_pr - best_po).norm() > 1e-12) {
-        nrm = (best_pr - best_po) / best;
+      if (std::abs(best_sd) > 1e-9 && (best_pr - best_po).norm() > 1e-12) {
+        nrm = (best_pr - best_po) / best_sd;
       } else {
         // Touching (witness points coincide): the direction between the centres.
-        const auto& c = capsules_[static_cast<std::size_t>(best_k)];
         const Eigen::Vector3d cc = capsule_pose(w.fk, c).translation();
         const Eigen::Vector3d oc =
-            obstacles_.pose(best_l, s) * obstacles_.geometry(best_l)->aabb_center;
+            bp.self() ? Eigen::Vector3d(
+                            capsule_pose(w.fk, capsules_[static_cast<std::size_t>(bp.other())])
+                                .translation())
+                      : Eigen::Vector3d(obstacles_.pose(bp.obstacle, s) *
+                                        obstacles_.geometry(bp.obstacle)->aabb_center);
         nrm = cc - oc;
         const double nn = nrm.norm();
         nrm = nn > 1e-12 ? Eigen::Vector3d(nrm / nn) : Eigen::Vector3d::UnitZ();
       }
-      const int link = capsules_[static_cast<std::size_t>(best_k)].link;
-      arm_.chain.position_jacobian(w.fk, link, best_pr, w.j3);
+      arm_.chain.position_jacobian(w.fk, c.link, best_pr, w.j3);
       double* gg = &group_grad_[static_cast<std::size_t>(g * n_)];
       for (int j = 0; j < n_; ++j) gg[j] = -nrm.dot(w.j3.col(j));
+      if (bp.self()) {
+        const int link_b = capsules_[static_cast<std::size_t>(bp.other())].link;
+        arm_.chain.position_jacobian(w.fk, link_b, best_po, w.j3);
+        for (int j = 0; j < n_; ++j) gg[j] += nrm.dot(w.j3.col(j));
+      }
     }
   }
 }

@@ -3,9 +3,10 @@
 // (set by NmpcPlanner), and the evaluation of
 //   cost eq. 4.51 with its analytic gradient eq. 4.56 (ee_jacobian / quaternion_jacobian, the
 //     S_U structure as suffix sums);
-//   constraints g(U) <= 0 of the ConstraintScreen's selection: TH_eff - sd per collision group
-//     (gradient eq. 4.60 through position_jacobian at the witness point), joint-position limits
-//     and delta-u bounds (linear).
+//   constraints g(U) <= 0 of the ConstraintScreen's selection: threshold - sd per collision group
+//     (gradient eq. 4.60 through position_jacobian at the witness point; for a self-collision
+//     pair minus the other body's at its witness point), joint-position limits and delta-u
+//     bounds (linear).
 // One evaluation (FK, Jacobians, FCL queries of every horizon step) is shared by cost and
 // constraints at the same U (cached) and split over the WorkerPool's threads by horizon step.
 // Allocation: only in the constructor and reserve().
@@ -28,7 +29,7 @@ class HorizonProblem {
   HorizonProblem(const robot::ArmModel& arm, const NmpcParams& params,
                  std::span<const CapsuleGeom> capsules, const HorizonObstacles& obstacles,
                  const ConstraintScreen& screen);
-  void reserve(int max_obstacles);  // allocates
+  void reserve(int max_obstacles, std::size_t self_pairs);  // allocates
 
   int variables() const noexcept { return nu_; }
   int constraints_size() const noexcept { return screen_.size(); }

@@ -62,15 +62,16 @@ NmpcPlanner::NmpcPlanner(const robot::RobotModel& robot, int arm, NmpcParams par
       n_(arm_.chain.dof()),
       nu_(arm_.chain.dof() * params.ch),
       capsules_(make_capsules(arm_)),
+      self_pairs_(make_self_pairs(arm_, capsules_)),
       obstacles_(robot, params_.ph * params_.check_substeps + 1,
                  params_.ts / params_.check_substeps),
-      screen_(arm_, params_, capsules_),
+      screen_(arm_, params_, capsules_, self_pairs_),
       problem_(arm_, params_, capsules_, obstacles_, screen_),
       solver_(params_, problem_, n_),
-      check_(arm_, params_, capsules_, obstacles_),
+      check_(arm_, params_, capsules_, self_pairs_, obstacles_),
       goal_check_(arm_, capsules_, params_.th) {
   screen_.reserve(obstacles_.capacity());
-  problem_.reserve(obstacles_.capacity());
+  problem_.reserve(obstacles_.capacity(), self_pairs_.size());
   const auto nu = static_cast<std::size_t>(nu_);
   x_.assign(nu, 0.0);
   prev_u_.assign(nu, 0.0);
@@ -88,7 +89,7 @@ void NmpcPlanner::add_static_geometry(const StaticGeometry& g) {
 void NmpcPlanner::connect_peer(NmpcPlanner& peer) {
   obstacles_.connect_peer(peer.arm_, peer.prediction_);
   screen_.reserve(obstacles_.capacity());
-  problem_.reserve(obstacles_.capacity());
+  problem_.reserve(obstacles_.capacity(), self_pairs_.size());
 }
 
 bool NmpcPlanner::goal_in_collision(const GoalPose& goal) const noexcept {
@@ -154,6 +155,7 @@ void NmpcPlanner::screen(const double* extra) noexcept {
   screen_.screen(problem_.q0(), problem_.guess().data(), extra, obstacles_, problem_.th_eff());
   problem_.invalidate();
   stats_.collision_constraints = static_cast<int>(screen_.groups().size());
+  stats_.self_constraints = screen_.self_groups();
   stats_.constraints = screen_.size();
 }
 
@@ -332,6 +334,7 @@ PlanStatus NmpcPlanner::plan(const PlannerInput& in, Plan& out) noexcept {
   }
   solver_.set_step_deadline(0);
   stats_.min_sd = min_sd;
+  stats_.min_self_sd = check_.last_min_self_sd();
   if (!ok) {
     stats_.failure = solved ? FailureReason::kCheckFailed : FailureReason::kInfeasible;
     publish_still(in.now_ns);

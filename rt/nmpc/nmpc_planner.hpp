@@ -38,6 +38,7 @@
 #include "rt/nmpc/nmpc_params.hpp"
 #include "rt/nmpc/nmpc_stats.hpp"
 #include "rt/nmpc/plan_check.hpp"
+#include "rt/nmpc/self_collision.hpp"
 #include "rt/nmpc/slsqp_solver.hpp"
 #include "rt/plan/planner.hpp"
 #include "shared/realtime/triple_buffer.hpp"
@@ -113,6 +114,7 @@ class NmpcPlanner : public Planner {
   int nu_;  // n * ch
 
   std::vector<CapsuleGeom> capsules_;
+  std::vector<SelfPair> self_pairs_;  // the arm's self-collision pairs (robot YAML)
   HorizonObstacles obstacles_;
   ConstraintScreen screen_;
   HorizonProblem problem_;

@@ -16,17 +16,19 @@ enum class FailureReason : std::uint8_t {
 const char* to_string(FailureReason r);
 
 struct NmpcStepStats {
-  int evaluations = 0;          // SLSQP evaluations (cost + gradient) of the main solve
-  int restore_evaluations = 0;  // of the restoration solve
-  int constraints = 0;          // collision + linear constraints handed to SLSQP
-  int collision_constraints = 0;
-  bool warm = false;        // started from the shifted previous solution
-  bool restored = false;    // restoration ran
-  bool rescreened = false;  // second solve after the check found unscreened pairs
+  int evaluations = 0;            // SLSQP evaluations (cost + gradient) of the main solve
+  int restore_evaluations = 0;    // of the restoration solve
+  int constraints = 0;            // collision + linear constraints handed to SLSQP
+  int collision_constraints = 0;  // groups of obstacle and self pairs
+  int self_constraints = 0;       // of those, groups with a self-collision pair
+  bool warm = false;              // started from the shifted previous solution
+  bool restored = false;          // restoration ran
+  bool rescreened = false;        // second solve after the check found unscreened pairs
   bool guess_feasible = false;
   bool time_capped = false;  // the time cap (time_budget_ms, CPU time) cut a solve short
   double cost = 0.0;
-  double min_sd = 0.0;  // minimum signed distance over the checked horizon
+  double min_sd = 0.0;       // minimum signed distance to obstacles over the checked horizon
+  double min_self_sd = 0.0;  // minimum self-collision distance over it (+inf: no pairs)
   double solve_ms = 0.0;
   FailureReason failure = FailureReason::kNone;
   int nlopt_result = 0;

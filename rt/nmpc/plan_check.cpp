@@ -11,10 +11,12 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 }  // namespace
 
 PlanCheck::PlanCheck(const robot::ArmModel& arm, const NmpcParams& params,
-                     std::span<const CapsuleGeom> capsules, const HorizonObstacles& obstacles)
+                     std::span<const CapsuleGeom> capsules, std::span<const SelfPair> self_pairs,
+                     const HorizonObstacles& obstacles)
     : arm_(arm),
       params_(params),
       capsules_(capsules),
+      self_pairs_(self_pairs),
       obstacles_(obstacles),
       n_(arm.chain.dof()),
       samples_(params.ph * params.check_substeps + 1) {
@@ -60,6 +62,7 @@ double PlanCheck::min_distance(const hal::JointArray& q, int s) noexcept {
 
 bool PlanCheck::check(const hal::JointArray& q0, const double* u, double& min_sd) noexcept {
   min_sd = kInf;
+  min_self_sd_ = kInf;
   for (int i = 0; i < n_ * params_.ch; ++i) {
     if (!std::isfinite(u[i])) return false;
   }
@@ -75,6 +78,9 @@ bool PlanCheck::check(const hal::JointArray& q0, const double* u, double& min_sd
     }
   }
   const double sd0 = min_distance(q_[0], 0);
+  // min_distance left q_[0]'s FK in fk_.
+  const double margin = arm_.self_collision.margin_m;
+  const double self0 = min_self_distance(fk_, capsules_, self_pairs_, margin + 0.05);
   bool ok = true;
   for (int s = 1; s < samples_; ++s) {
     const auto& q = q_[static_cast<std::size_t>(s)];
@@ -85,6 +91,11 @@ bool PlanCheck::check(const hal::JointArray& q0, const double* u, double& min_sd
     const double smin = min_distance(q, s);
     min_sd = std::min(min_sd, smin);
     if (smin < std::min(params_.th, sd0) - params_.check_tol) ok = false;
+    if (!self_pairs_.empty()) {
+      const double self_min = min_self_distance(fk_, capsules_, self_pairs_, margin + 0.05);
+      min_self_sd_ = std::min(min_self_sd_, self_min);
+      if (self_min < std::min(margin, self0) - params_.check_tol) ok = false;
+    }
   }
   return ok;
 }

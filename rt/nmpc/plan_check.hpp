@@ -9,7 +9,8 @@
 //    out than q0 (so an arm that starts near a limit can still leave it);
 //  * every (capsule, obstacle) pair (no screening): the minimum signed distance of the sample
 //    must be >= min(TH, sd(q0)) - check_tol, i.e. closer than TH only if the state already is
-//    and no closer than now (the arm can still move away from an obstacle that came to it).
+//    and no closer than now (the arm can still move away from an obstacle that came to it);
+//  * every self-collision pair (rt/nmpc/self_collision.hpp): >= min(margin_m, now) - check_tol.
 // The bounding-sphere bound replaces FCL where it already exceeds TH + 5 cm.
 // Allocation: only in the constructor.
 #pragma once
@@ -20,17 +21,21 @@
 #include "rt/nmpc/collision_world.hpp"
 #include "rt/nmpc/horizon_obstacles.hpp"
 #include "rt/nmpc/nmpc_params.hpp"
+#include "rt/nmpc/self_collision.hpp"
 
 namespace sai::rt::nmpc {
 
 class PlanCheck {
  public:
   PlanCheck(const robot::ArmModel& arm, const NmpcParams& params,
-            std::span<const CapsuleGeom> capsules, const HorizonObstacles& obstacles);
+            std::span<const CapsuleGeom> capsules, std::span<const SelfPair> self_pairs,
+            const HorizonObstacles& obstacles);
 
   // True if the plan U (ch x dof inputs, finite) from q0 passes; min_sd is the minimum signed
-  // distance over the samples after q0 (+inf if U is not finite).
+  // distance to obstacles over the samples after q0 (+inf if U is not finite).
   bool check(const hal::JointArray& q0, const double* u, double& min_sd) noexcept;
+  // The minimum self-collision distance of the last check()'s samples after q0 (+inf: none).
+  double last_min_self_sd() const noexcept { return min_self_sd_; }
 
  private:
   // Min signed distance of the arm at q (sample s of the obstacles) over all pairs.
@@ -40,7 +45,9 @@ class PlanCheck {
   const robot::ArmModel& arm_;
   const NmpcParams& params_;
   std::span<const CapsuleGeom> capsules_;
+  std::span<const SelfPair> self_pairs_;
   const HorizonObstacles& obstacles_;
+  double min_self_sd_ = 0.0;
   int n_;
   int samples_;
   std::vector<hal::JointArray> q_;  // [samples]

@@ -1,7 +1,9 @@
 #include "shared/robot/robot_model.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <numbers>
 #include <set>
@@ -347,10 +349,55 @@ Result<ArmModel> parse_included_arm(const Node& n, const fs::path& dir, int dept
   return arm;
 }
 
+// `self_collision: {margin_m: M, skip: [[a, b], ...]}`: link indices 0..dof, a != b, no
+// duplicates; margin_m finite and in [0, 0.5] m.
+Result<SelfCollision> parse_self_collision(const Node& n, int dof) {
+  SelfCollision sc;
+  if (!n.has("self_collision")) return sc;
+  SAI_TRY(sec, n.child("self_collision"));
+  if (!sec.is_map()) return invalid(sec, "expected a map {margin_m: M, skip: [[a, b], ...]}");
+  SAI_CHECK(sec.expect_keys({"margin_m", "skip"}));
+  SAI_TRY(margin_node, sec.child("margin_m"));
+  SAI_TRY(margin, margin_node.as_double());
+  if (!std::isfinite(margin) || margin < 0.0 || margin > 0.5) {
+    return invalid(margin_node, "margin_m must be in [0, 0.5] m, got " + std::to_string(margin));
+  }
+  sc.margin_m = margin;
+  if (sec.has("skip")) {
+    SAI_TRY(list, sec.child("skip"));
+    if (!list.is_sequence()) return invalid(list, "expected a list of link pairs [a, b]");
+    for (size_t i = 0; i < list.size(); ++i) {
+      SAI_TRY(pair, list.at(i));
+      if (!pair.is_sequence() || pair.size() != 2) {
+        return invalid(pair, "expected a link pair [a, b]");
+      }
+      int links[2] = {0, 0};
+      for (size_t k = 0; k < 2; ++k) {
+        SAI_TRY(ln, pair.at(k));
+        SAI_TRY(v, ln.as_int());
+        if (v < 0 || v > dof) {
+          return invalid(ln, "link " + std::to_string(v) + " out of range 0.." +
+                                 std::to_string(dof) + " (0 = arm base)");
+        }
+        links[k] = v;
+      }
+      if (links[0] == links[1]) return invalid(pair, "a link pair needs two different links");
+      const std::pair<int, int> p{std::min(links[0], links[1]), std::max(links[0], links[1])};
+      if (std::find(sc.skip.begin(), sc.skip.end(), p) != sc.skip.end()) {
+        return invalid(pair, "duplicate link pair [" + std::to_string(p.first) + ", " +
+                                 std::to_string(p.second) + "]");
+      }
+      sc.skip.push_back(p);
+    }
+  }
+  sc.enabled = true;
+  return sc;
+}
+
 Result<ArmModel> parse_arm(const Node& n, const fs::path& dir, int depth) {
   if (n.has("model")) return parse_included_arm(n, dir, depth);
   SAI_CHECK(n.expect_keys({"name", "base", "tool", "kinematics", "limits", "home", "capsules",
-                           "urdf", "hand", "spheres", "collision_model"}));
+                           "urdf", "hand", "spheres", "collision_model", "self_collision"}));
   ArmModel arm;
   SAI_TRY(name, n.required_string("name"));
   arm.name = name;
@@ -394,6 +441,8 @@ Result<ArmModel> parse_arm(const Node& n, const fs::path& dir, int depth) {
       return invalid(cm_node, "unknown collision_model '" + cm + "' (capsules or spheres)");
     }
   }
+  SAI_TRY(self_collision, parse_self_collision(n, arm.chain.dof()));
+  arm.self_collision = std::move(self_collision);
   return arm;
 }
 
@@ -583,6 +632,12 @@ std::string box_collision(const LinkBox& b) {
 
 const char* to_string(CollisionModel m) {
   return m == CollisionModel::kSpheres ? "spheres" : "capsules";
+}
+
+bool SelfCollision::checks(int link_a, int link_b) const {
+  if (!enabled || std::abs(link_a - link_b) <= 1) return false;
+  const std::pair<int, int> p{std::min(link_a, link_b), std::max(link_a, link_b)};
+  return std::find(skip.begin(), skip.end(), p) == skip.end();
 }
 
 std::vector<Capsule> ArmModel::bodies() const {

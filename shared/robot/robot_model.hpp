@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -63,6 +64,18 @@ struct Sphere {
   double radius = 0.0;
 };
 
+// `self_collision:` of an arm (issue 20 §3): its collision bodies must keep margin_m from one
+// another, except bodies on the same or adjacent links (|link_a - link_b| <= 1) and the link
+// pairs of `skip` (structurally touching, e.g. across a joint housing). Off without the section.
+struct SelfCollision {
+  bool enabled = false;
+  double margin_m = 0.0;
+  std::vector<std::pair<int, int>> skip;  // link pairs, first < second
+
+  // Whether bodies on links a and b are checked against each other.
+  bool checks(int link_a, int link_b) const;
+};
+
 // `collision_model:` of an arm. Capsules are the fast default.
 enum class CollisionModel { kCapsules, kSpheres };
 const char* to_string(CollisionModel m);
@@ -85,6 +98,7 @@ struct ArmModel {
   std::vector<LinkBox> hand;    // hand and fingers (fine geometry, in the URDF)
   std::vector<Sphere> spheres;  // per-link sphere set (empty unless `spheres:` names a file)
   std::optional<std::filesystem::path> spheres_file;
+  SelfCollision self_collision;
 
   // The collision bodies of the active model: the capsules (without the spheres-only ones) or
   // the sphere set as zero-length capsules.

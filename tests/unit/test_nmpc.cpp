@@ -230,6 +230,41 @@ TEST(NmpcAlloc, OnlyNloptAllocatesInAPlanStep) {
   EXPECT_GT(nlopt_solve, 0u) << "NLopt no longer allocates: tighten this test";
 }
 
+// The same parts with the Panda's self-collision pairs (issue 20 §3) screened into the horizon
+// (elbow half shut: upper arm / forearm 1.5 cm apart) and checked by the plan check: nothing
+// allocates either.
+TEST(NmpcAlloc, SelfCollisionConstraintsAndCheckAllocateNothing) {
+  auto model = load("panda.yaml");
+  const auto& arm = model.arms[0];
+  auto p = params_for(model);
+  ASSERT_TRUE(p.has_value()) << p.error().message;
+  p->time_budget_ms = 0;
+  NmpcPlanner planner(model, 0, *p);
+  NmpcPlannerTestAccess t(planner);
+  std::vector<double> q0(arm.home.begin(), arm.home.end());
+  q0[3] = -2.9;
+  const std::vector<double> v0(7, 0.0);
+  const GoalPose g = goal_from(arm, q0, {-0.05, 0.0, -0.05});
+  const ObstacleSet obs = four_shapes(ee_at(arm, q0));
+  std::vector<double> u(static_cast<std::size_t>(planner.variables()), 0.02);
+  std::vector<double> grad(u.size(), 0.0);
+  std::vector<double> cons(1024, 0.0);
+  auto parts = [&] {
+    test::AllocationGuard guard;
+    t.prepare(q0, v0, g, obs, 1'000'000'000);
+    (void)t.cost(u.data(), grad.data());
+    t.constraints(u.data(), cons.data(), nullptr);
+    (void)t.max_violation(u.data());
+    double sd = 0.0;
+    (void)t.check(u.data(), sd);
+    return guard.count();
+  };
+  (void)parts();  // warm-up
+  EXPECT_EQ(parts(), 0u);
+  ASSERT_LE(t.num_constraints(), static_cast<int>(cons.size()));
+  EXPECT_GT(planner.last_stats().self_constraints, 0) << "self pairs must be screened in";
+}
+
 }  // namespace
 }  // namespace sai::rt::nmpc
 

@@ -46,9 +46,9 @@ GoalPose rotated_goal(const robot::ArmModel& arm, const Eigen::Vector3d& axis, d
 }
 
 struct Outcome {
-  int steps = -1;           // planner steps until the angle is < 0.05 rad; -1: never
-  double angle_end = 0.0;   // rad, after the last step
-  double pos_end = 0.0;     // m
+  int steps = -1;          // planner steps until the angle is < 0.05 rad; -1: never
+  double angle_end = 0.0;  // rad, after the last step
+  double pos_end = 0.0;    // m
 };
 
 // Kinematic closed loop at 100 Hz: plan, execute u_0 for 10 ms, repeat (the executed velocity is
@@ -59,7 +59,8 @@ Outcome run_loop(const robot::RobotModel& model, const NmpcParams& p, const Goal
   NmpcPlanner planner(model, 0, p);
   const int n = arm.chain.dof();
   hal::JointArray q{};
-  for (int j = 0; j < n; ++j) q[static_cast<std::size_t>(j)] = arm.home[static_cast<std::size_t>(j)];
+  for (int j = 0; j < n; ++j)
+    q[static_cast<std::size_t>(j)] = arm.home[static_cast<std::size_t>(j)];
   ServoSnapshot st;
   st.dof = n;
   ObstacleSet none;
@@ -75,8 +76,8 @@ Outcome run_loop(const robot::RobotModel& model, const NmpcParams& p, const Goal
     in.obstacles = &none;
     Plan plan;
     const PlanStatus s = planner.plan(in, plan);
-    EXPECT_NE(s, PlanStatus::kFailed) << "step " << step << ": "
-                                      << to_string(planner.last_stats().failure);
+    EXPECT_NE(s, PlanStatus::kFailed)
+        << "step " << step << ": " << to_string(planner.last_stats().failure);
     if (s == PlanStatus::kFailed) return out;
     for (int j = 0; j < n; ++j) {
       const auto jj = static_cast<std::size_t>(j);
@@ -119,10 +120,10 @@ TEST(NmpcOrientation, RobotWeightsConvergeARotationWithinOneHorizon) {
     const GoalPose g = rotated_goal(model.arms[0], c.axis, c.angle, c.tool_frame, xi_goal);
     const Outcome o = run_loop(model, *p, g, xi_goal, kMaxSteps);
     std::cout << "[ orientation ] " << c.what << ", robot weights: < 0.05 rad after " << o.steps
-              << " steps; after " << kMaxSteps << ": " << o.angle_end << " rad, "
-              << o.pos_end * 1e3 << " mm\n";
-    EXPECT_GT(o.steps, 0) << c.what << ": not within 0.05 rad after " << kMaxSteps
-                          << " steps (end " << o.angle_end << " rad)";
+              << " steps; after " << kMaxSteps << ": " << o.angle_end << " rad, " << o.pos_end * 1e3
+              << " mm\n";
+    EXPECT_GT(o.steps, 0) << c.what << ": not within 0.05 rad after " << kMaxSteps << " steps (end "
+                          << o.angle_end << " rad)";
     // Turning the hand moves the TCP (the wrist is not on the tool axis); it stays near the goal.
     EXPECT_LT(o.pos_end, 0.01) << c.what;
   }
@@ -138,8 +139,8 @@ TEST(NmpcOrientation, Table42WeightsTurnTheHandWithASixSecondTimeConstant) {
     Eigen::Quaterniond xi_goal;
     const GoalPose g = rotated_goal(model.arms[0], c.axis, c.angle, c.tool_frame, xi_goal);
     const Outcome o = run_loop(model, p, g, xi_goal, kMaxSteps);
-    std::cout << "[ orientation ] " << c.what << ", Table 4.2: after " << kMaxSteps
-              << " steps " << o.angle_end << " rad (of " << c.angle << ")\n";
+    std::cout << "[ orientation ] " << c.what << ", Table 4.2: after " << kMaxSteps << " steps "
+              << o.angle_end << " rad (of " << c.angle << ")\n";
     EXPECT_LT(o.steps, 0) << c.what;
     EXPECT_GT(o.angle_end, 0.3 * c.angle) << c.what;
   }
@@ -162,8 +163,7 @@ TEST(NmpcOrientation, GradientNearTheGoalMatchesFiniteDifferencesAndScalesWithTh
   double prev_norm = 0.0;
   for (double angle : {0.05, 0.1, 0.2}) {
     Eigen::Quaterniond xi_goal;
-    const GoalPose g =
-        rotated_goal(model.arms[0], Eigen::Vector3d::UnitZ(), angle, true, xi_goal);
+    const GoalPose g = rotated_goal(model.arms[0], Eigen::Vector3d::UnitZ(), angle, true, xi_goal);
     t.prepare(model.arms[0].home, v0, g, ObstacleSet{}, 0);
     std::mt19937 rng(5);
     std::uniform_real_distribution<double> dist(-0.02, 0.02);
