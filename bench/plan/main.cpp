@@ -82,6 +82,7 @@ struct Run {
   double min_clearance = 0;
   std::vector<double> plan_ms, cpu_ms;
   double path = 0, pos_sq = 0, quat_sq = 0, joint_vel = 0;
+  double time_to_goal = 0;  // s, mean over the reached goals (0: none reached)
   std::vector<int> iterations;
   int plan_steps = 0;
   int failures = 0;
@@ -103,6 +104,7 @@ struct Summary {
   double min_clearance = 0;   // min over repeats
   Times plan, cpu;            // over every step of every repeat
   double path = 0, pos_sq = 0, quat_sq = 0, joint_vel = 0;  // means over repeats
+  double time_to_goal = 0;  // s, mean over repeats (NMPC: closed loop; RRT-Connect: plan time)
   double iterations = 0;
   int plan_steps = 0, failures = 0, time_cap_hits = 0, missed = 0;
   std::array<int, kFailureKinds.size()> by_kind{};
@@ -215,6 +217,7 @@ Result<Run> run_loop(const robot::RobotModel& robot, const rt::nmpc::Scene& scen
   run.plan_ms = res.plan_ms;
   run.cpu_ms = res.plan_cpu_ms;
   run.path = res.mean_path_normalized();
+  run.time_to_goal = res.mean_time_to_goal();
   run.joint_vel = res.mean_joint_velocity;
   run.iterations = res.iterations;
   run.plan_steps = res.plan_steps;
@@ -246,6 +249,7 @@ Summary summarize(const std::string& method, std::vector<Run> runs) {
     ms.insert(ms.end(), r.plan_ms.begin(), r.plan_ms.end());
     cpu.insert(cpu.end(), r.cpu_ms.begin(), r.cpu_ms.end());
     s.path += r.path / s.repeats;
+    s.time_to_goal += r.time_to_goal / s.repeats;
     s.pos_sq += r.pos_sq / s.repeats;
     s.quat_sq += r.quat_sq / s.repeats;
     s.joint_vel += r.joint_vel / s.repeats;
@@ -280,12 +284,13 @@ Summary run_rrt(const robot::RobotModel& robot, const rt::nmpc::Scene& scene, in
   std::vector<double> ms;
   int ok = 0;
   double minc = 1e9;
-  std::vector<double> path;
+  std::vector<double> path, reached_ms;
   for (const auto& g : r) {
     ms.push_back(g.plan_ms);
     if (!g.success) continue;
     ++ok;
     path.push_back(g.path_normalized);
+    reached_ms.push_back(g.plan_ms);
     s.pos_sq += g.pos_sq_err;
     s.quat_sq += g.quat_sq_err;
     minc = std::min(minc, g.min_clearance_m);
@@ -297,6 +302,7 @@ Summary run_rrt(const robot::RobotModel& robot, const rt::nmpc::Scene& scene, in
     s.quat_sq /= ok;
   }
   s.path = mean(path);
+  s.time_to_goal = 1e-3 * mean(reached_ms);  // planning only: its execution is not simulated
   s.min_clearance = minc;
   s.plan = times_of(ms);
   s.plan_steps = static_cast<int>(r.size());
@@ -325,6 +331,7 @@ json to_json(const Summary& x) {
             {"plan_ms", t(x.plan)},
             {"plan_cpu_ms", t(x.cpu)},
             {"path_length_normalized", x.path},
+            {"time_to_goal_s", x.time_to_goal},
             {"pos_sq_err", x.pos_sq},
             {"quat_sq_err", x.quat_sq},
             {"mean_joint_velocity", x.joint_vel},

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <random>
+#include <span>
 
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wpedantic"
@@ -16,6 +17,7 @@
 #include <Eigen/Cholesky>
 
 #include "rt/nmpc/collision_world.hpp"
+#include "rt/nmpc/self_collision.hpp"
 #include "shared/math/quaternion.hpp"
 #include "shared/realtime/clock.hpp"
 
@@ -77,6 +79,16 @@ std::vector<RrtGoalResult> run_rrtconnect(const robot::RobotModel& robot,
     for (int j = 0; j < n; ++j) qbuf[0][static_cast<std::size_t>(j)] = q[j];
     return monitor.min_distance_arm(0, qbuf, scene.obstacles, 0.0) - options.th;
   };
+  // The arm's self-collision pairs (robot YAML self_collision:), as NMPC-MP keeps them.
+  const auto bodies = rt::nmpc::make_capsules(arm);
+  const auto self_pairs = rt::nmpc::make_self_pairs(arm, bodies);
+  kinematics::ChainState self_fk;
+  auto self_clear = [&](const double* q) {
+    if (self_pairs.empty()) return true;
+    arm.chain.forward(std::span<const double>(q, static_cast<std::size_t>(n)), self_fk);
+    const double margin = arm.self_collision.margin_m;
+    return rt::nmpc::min_self_distance(self_fk, bodies, self_pairs, margin + 0.05) >= margin;
+  };
   std::vector<RrtGoalResult> out;
   std::mt19937_64 rng(7);
   for (int rep = 0; rep < options.repeats; ++rep) {
@@ -92,7 +104,10 @@ std::vector<RrtGoalResult> run_rrtconnect(const robot::RobotModel& robot,
           std::uniform_real_distribution<double> u(-1.0, 1.0);
           for (int j = 0; j < n; ++j) q[static_cast<std::size_t>(j)] += 0.8 * u(rng);
         }
-        if (ik(arm, sg.pose, scene.orientation, q) && clearance(q.data()) >= 0.0) qg = q;
+        if (ik(arm, sg.pose, scene.orientation, q) && clearance(q.data()) >= 0.0 &&
+            self_clear(q.data())) {
+          qg = q;
+        }
       }
       if (qg.empty()) {
         out.push_back(r);
@@ -115,7 +130,7 @@ std::vector<RrtGoalResult> run_rrtconnect(const robot::RobotModel& robot,
       og::SimpleSetup ss(space);
       ss.setStateValidityChecker([&](const ob::State* s) {
         const auto* v = s->as<ob::RealVectorStateSpace::StateType>();
-        return clearance(v->values) >= 0.0;
+        return clearance(v->values) >= 0.0 && self_clear(v->values);
       });
       ss.getSpaceInformation()->setStateValidityCheckingResolution(0.005);
       ob::ScopedState<> start(space);

@@ -1,4 +1,5 @@
-// OMPL RRT-Connect baseline (issue 3 §3) with the same FCL collision model as NMPC-MP: for each
+// OMPL RRT-Connect baseline (issue 3 §3) with the same FCL collision model as NMPC-MP (and its
+// self-collision pairs, robot YAML self_collision:): for each
 // goal of a single-arm scene, an inverse-kinematics goal configuration (damped least squares,
 // random restarts, collision-free) and an RRT-Connect joint-space path from the previous goal's
 // configuration, timed with the real clock; repeated over seeds.

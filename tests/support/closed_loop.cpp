@@ -13,6 +13,17 @@
 
 namespace sai::rt::nmpc {
 
+double ClosedLoopResult::mean_time_to_goal() const {
+  double sum = 0.0;
+  int n = 0;
+  for (const auto& g : goals) {
+    if (!g.success || g.time_to_goal_s < 0.0) continue;
+    sum += g.time_to_goal_s;
+    ++n;
+  }
+  return n > 0 ? sum / n : 0.0;
+}
+
 double ClosedLoopResult::success_rate() const {
   if (goals.empty()) return 0.0;
   int ok = 0;
@@ -157,10 +168,21 @@ ClosedLoopResult run_closed_loop(const robot::RobotModel& robot, const Scene& sc
         hash = (hash ^ bytes[b]) * 1099511628211ULL;
       }
       const auto& arm = robot.arms[static_cast<std::size_t>(a)];
-      const Eigen::Vector3d e = ee_of(a).translation();
-      if (cur_goal[static_cast<std::size_t>(a)] >= 0) {
-        seg[static_cast<std::size_t>(a)].length_m +=
-            (e - ee_prev[static_cast<std::size_t>(a)]).norm();
+      const Eigen::Isometry3d pose = ee_of(a);
+      const Eigen::Vector3d e = pose.translation();
+      const int gi = cur_goal[static_cast<std::size_t>(a)];
+      if (gi >= 0) {
+        auto& m = seg[static_cast<std::size_t>(a)];
+        m.length_m += (e - ee_prev[static_cast<std::size_t>(a)]).norm();
+        if (m.time_to_goal_s < 0.0) {
+          const auto& g = scene.goals[static_cast<std::size_t>(gi)];
+          const Eigen::Vector3d pd(g.pose.position[0], g.pose.position[1], g.pose.position[2]);
+          const bool ori_ok = !scene.orientation ||
+                              math::quaternion_error(math::quaternion_from_wxyz(g.pose.orientation),
+                                                     Eigen::Quaterniond(pose.linear()))
+                                      .norm() <= scene.ori_tol;
+          if ((e - pd).norm() <= scene.pos_tol && ori_ok) m.time_to_goal_s = t - g.t;
+        }
       }
       ee_prev[static_cast<std::size_t>(a)] = e;
       double vs = 0.0;

@@ -35,6 +35,9 @@ struct GoalMetrics {
   double path_normalized = 0.0;  // length / straight (0 if straight < 1 cm)
   double pos_sq_err = 0.0;
   double quat_sq_err = 0.0;  // |Pi_d xi|^2 (eq. 4.46)
+  // s from the goal's issue to the first servo cycle within the scene's tolerances (pos_tol,
+  // ori_tol); -1: never.
+  double time_to_goal_s = -1.0;
 };
 
 struct ClosedLoopResult {
@@ -56,6 +59,8 @@ struct ClosedLoopResult {
   std::uint64_t trajectory_hash = 0;
   double success_rate() const;
   double mean_path_normalized() const;
+  // Mean time_to_goal_s over the goals that ended in success (0 if none).
+  double mean_time_to_goal() const;
 };
 
 struct ClosedLoopOptions {

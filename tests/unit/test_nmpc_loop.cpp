@@ -319,7 +319,12 @@ TEST(NmpcLoop, FarGoalsOrientationConverges) {
     EXPECT_LT(g.quat_sq_err, 1e-3);
     EXPECT_LT(g.pos_sq_err, 1e-4);
     EXPECT_TRUE(g.success);
+    // Time to goal (sai-bench's time_to_goal_s): within the goal's 6-s segment, not at its start
+    // (the far goals are > 30 cm away).
+    EXPECT_GT(g.time_to_goal_s, 0.5);
+    EXPECT_LT(g.time_to_goal_s, 6.0);
   }
+  EXPECT_GT(r.result.mean_time_to_goal(), 0.5);
   EXPECT_GE(r.result.min_clearance_m, 0.0);
 }
 
