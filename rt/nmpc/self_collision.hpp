@@ -27,8 +27,8 @@ std::vector<SelfPair> make_self_pairs(const robot::ArmModel& arm,
 inline double self_distance(const kinematics::ChainState& fk, const CapsuleGeom& a,
                             const CapsuleGeom& b, Eigen::Vector3d& pa,
                             Eigen::Vector3d& pb) noexcept {
-  return signed_distance(a.shape.get(), capsule_pose(fk, a), b.shape.get(), capsule_pose(fk, b),
-                         pa, pb);
+  return signed_distance(a.shape.get(), capsule_pose(fk, a), b.shape.get(), capsule_pose(fk, b), pa,
+                         pb);
 }
 
 // Minimum signed distance over `pairs` at fk (+inf without pairs). Pairs whose bounding spheres

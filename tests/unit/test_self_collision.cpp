@@ -42,7 +42,8 @@ Result<robot::RobotModel> panda_with(const std::string& line) {
   const auto sp = text.find("    spheres: panda-spheres.yaml\n");
   EXPECT_NE(sp, std::string::npos);
   text.erase(sp, std::string("    spheres: panda-spheres.yaml\n").size());
-  const fs::path dir = fs::temp_directory_path() / ("sai_self_collision_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("sai_self_collision_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const fs::path file = dir / "panda.yaml";
   std::ofstream(file) << text;
@@ -121,7 +122,8 @@ TEST(SelfCollision, ShippedSceneStartsAreNotInSelfCollision) {
         arm.chain.forward(q, fk);
         const double d = min_self_distance(fk, bodies, pairs, 1e9);
         EXPECT_GE(d, arm.self_collision.margin_m)
-            << f << " arm " << arm.name << (model == robot::CollisionModel::kSpheres ? " spheres" : " capsules");
+            << f << " arm " << arm.name
+            << (model == robot::CollisionModel::kSpheres ? " spheres" : " capsules");
         ++checked;
       }
     }
@@ -177,7 +179,8 @@ TEST(SelfCollision, HorizonConstraintGradientMatchesFiniteDifferences) {
     t.constraints(xp.data(), gp.data(), nullptr);
     t.constraints(xm.data(), gm.data(), nullptr);
     for (int c = 0; c < ng; ++c) {
-      const double fd = (gp[static_cast<std::size_t>(c)] - gm[static_cast<std::size_t>(c)]) / (2 * h);
+      const double fd =
+          (gp[static_cast<std::size_t>(c)] - gm[static_cast<std::size_t>(c)]) / (2 * h);
       EXPECT_NEAR(gr[static_cast<std::size_t>(c * n + i)], fd, 1e-6 + 1e-4 * std::abs(fd))
           << "constraint " << c << " var " << i;
     }
@@ -249,8 +252,8 @@ TEST(SelfCollision, GoalThatFoldsTheArmIsApproachedOnlyToTheMargin) {
   off.arms[0].self_collision.enabled = false;
   const FoldRun without = fold(off, measure);
   const FoldRun with = fold(model, measure);
-  std::cout << "[ self ] without self-collision: min self distance " << without.min_self
-            << " m, " << without.pos_end << " m from the goal; with: " << with.min_self << " m, "
+  std::cout << "[ self ] without self-collision: min self distance " << without.min_self << " m, "
+            << without.pos_end << " m from the goal; with: " << with.min_self << " m, "
             << with.pos_end << " m, " << with.failed_steps << " failed steps\n";
   EXPECT_LT(without.min_self, 0.0) << "the test goal must drive the arm into itself";
   const double margin = measure.self_collision.margin_m;
