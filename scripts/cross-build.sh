@@ -12,18 +12,23 @@
 #      sai_rt_unit_tests, the tests of ctest label `rt-unit` (tests/CMakeLists.txt), or TARGET...
 #   --test: then runs the `rt-unit` tests under qemu-aarch64-static (the toolchain's
 #           CMAKE_CROSSCOMPILING_EMULATOR: ctest starts each test binary through it)
+#   --sysroot-only: steps 1 and 2 only (e.g. to time or pre-fill the sysroot cache)
 # Prints the time of each step. Env: SAI_CROSS_BUILD_DIR (default build-aarch64), SAI_SYSROOT,
-# SAI_BUILD_TYPE (default RelWithDebInfo), SAI_CROSS_TESTS (a ctest -R regex within `rt-unit`).
+# SAI_BUILD_TYPE (default RelWithDebInfo), SAI_CROSS_OPT_FLAGS (replaces the build type's
+# optimisation and debug flags, e.g. "-O1 -g0" for scripts/ci-cross.sh's test tree),
+# SAI_CROSS_TESTS (a ctest -R regex within `rt-unit`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ARCH=${1:-}
 [ "$ARCH" = aarch64 ] || { echo "cross-build.sh: the first argument is the target: aarch64 (got '${ARCH}')" >&2; exit 2; }
 shift
 RUN_TESTS=0
+SYSROOT_ONLY=0
 TARGETS=()
 for a in "$@"; do
   case "$a" in
     --test) RUN_TESTS=1 ;;
+    --sysroot-only) SYSROOT_ONLY=1 ;;
     -*) echo "cross-build.sh: unknown option '$a'" >&2; exit 2 ;;
     *) TARGETS+=("$a") ;;
   esac
@@ -95,11 +100,21 @@ SRC
   echo "cross-build: sysroot ready ($n packages, $(du -sh "$SYSROOT" | cut -f1)) in $((SECONDS - t_sysroot)) s"
 fi
 
+if [ "$SYSROOT_ONLY" = 1 ]; then
+  echo "cross-build: sysroot $SYSROOT ready; done in $((SECONDS - t_start)) s"
+  exit 0
+fi
+
 # 3. Configure and build.
 export CMAKE_CXX_COMPILER_LAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER:-ccache}
+BUILD_TYPE=${SAI_BUILD_TYPE:-RelWithDebInfo}
+opt_args=()
+if [ -n "${SAI_CROSS_OPT_FLAGS:-}" ]; then
+  opt_args=("-DCMAKE_CXX_FLAGS_${BUILD_TYPE^^}=${SAI_CROSS_OPT_FLAGS}")
+fi
 cmake -S . -B "$BUILD_DIR" -DCMAKE_TOOLCHAIN_FILE="$PWD/toolchain/aarch64-linux-gnu.cmake" \
-  -DSAI_SYSROOT="$SYSROOT" -DCMAKE_BUILD_TYPE="${SAI_BUILD_TYPE:-RelWithDebInfo}" -DSAI_WERROR=ON \
-  -DSAI_BUILD_BENCH=OFF >/dev/null
+  -DSAI_SYSROOT="$SYSROOT" -DCMAKE_BUILD_TYPE="$BUILD_TYPE" -DSAI_WERROR=ON \
+  -DSAI_BUILD_BENCH=OFF "${opt_args[@]}" >/dev/null
 [ ${#TARGETS[@]} -gt 0 ] || TARGETS=(sai-rt sai_rt_unit_tests)
 targs=()
 for t in "${TARGETS[@]}"; do targs+=(--target "$t"); done
