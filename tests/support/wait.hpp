@@ -55,4 +55,14 @@ bool wait_until(Pred&& done, double timeout_s = 20.0) {
   return true;
 }
 
+// True when the test binary runs under an emulator (SAI_TEST_EMULATED=1: tests/CMakeLists.txt
+// sets it on every test of a cross build, which ctest starts through
+// CMAKE_CROSSCOMPILING_EMULATOR, e.g. qemu-aarch64). Emulated code computes 40-65x slower, so a
+// test whose subject is real-time compute throughput (a planner or a simulation keeping up with
+// the wall clock) skips itself there, saying why; it runs natively.
+inline bool under_emulator() {
+  const char* env = std::getenv("SAI_TEST_EMULATED");
+  return env != nullptr && env[0] == '1' && env[1] == '\0';
+}
+
 }  // namespace sai::test

@@ -14,6 +14,7 @@
 #include "rt/servo/servo_thread.hpp"
 #include "support/alloc_counter.hpp"
 #include "support/canopen_rig.hpp"
+#include "support/wait.hpp"
 
 namespace sai::rt {
 namespace {
@@ -116,6 +117,11 @@ TEST(CanopenServo, ReachesAJointGoal) {
 }
 
 TEST(CanopenServo, ReachesACartesianGoalThroughNmpc) {
+  if (test::under_emulator()) {
+    // Under qemu-aarch64 each plan gets a fiftieth of its native iterations within its time
+    // budget: after 40 s the arm was still 0.33 m from the goal (2e-2 needed).
+    GTEST_SKIP() << "the NMPC planner thread at 100 Hz needs native compute speed";
+  }
   const auto& model = test::jaco2_model();
   CanopenRig r(model);
   ServoLoop loop(model.arms[0], servo_options(), *r.arm);
@@ -139,9 +145,11 @@ TEST(CanopenServo, ReachesACartesianGoalThroughNmpc) {
   goal.orientation = {q.w(), q.x(), q.y(), q.z()};
   double err = 1e9;
   ServoSnapshot s;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (std::uint64_t seq = 1; std::chrono::steady_clock::now() - t0 < std::chrono::seconds(40);
-       ++seq) {
+  // Bounded by 40 s times SAI_TEST_TIME_SCALE (support/wait.hpp; the sanitizer stages set it).
+  const auto t_end = std::chrono::steady_clock::now() +
+                     std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                         std::chrono::duration<double>(test::scaled(40.0)));
+  for (std::uint64_t seq = 1; std::chrono::steady_clock::now() < t_end; ++seq) {
     goal.stamp_ns = realtime::monotonic_ns();
     goal.seq = seq;
     pt.submit_goal(goal);

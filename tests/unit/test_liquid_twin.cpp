@@ -18,6 +18,7 @@
 #include "shared/robot/robot_model.hpp"
 #include "sim/backend/liquid_twin.hpp"
 #include "support/alloc_counter.hpp"
+#include "support/wait.hpp"
 
 namespace sai::sim {
 namespace {
@@ -144,6 +145,12 @@ TEST(LiquidTwin, BackendOptionsAreChecked) {
 // counts allocations), the held mass reaches the arm state, tare zeroes it, and the twin
 // publishes its real-time factor.
 TEST(LiquidTwin, LiquidThreadBesideTheServoLoop) {
+  if (test::under_emulator()) {
+    // Under qemu-aarch64 the liquid ran at a real-time factor of 0.01 (0.35 natively on the
+    // loaded VM): in these 4 s the water never settles (held 165 g of 320 g). The twin's physics
+    // is covered there by ContainerFollowsTheArmHoldsUprightAndPoursWhenTilted (no clock).
+    GTEST_SKIP() << "the liquid thread beside a 1 kHz servo loop needs native compute speed";
+  }
   auto model = *robot::load_robot(SAI_CONFIG_DIR "/robots/jaco2.yaml");
   hal::ArmBackendConfig c;
   c.robot = &model;

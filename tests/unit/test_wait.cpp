@@ -1,7 +1,10 @@
-// support/wait.hpp: SAI_TEST_TIME_SCALE parsing (the sanitizer stages set it) and wait_until's
-// result on a condition that comes true and one that never does.
+// support/wait.hpp: SAI_TEST_TIME_SCALE parsing (the sanitizer stages set it), wait_until's
+// result on a condition that comes true and one that never does, and under_emulator() (set by
+// tests/CMakeLists.txt on every test of a cross build).
 #include <atomic>
 #include <cmath>
+#include <cstdlib>
+#include <string>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -46,5 +49,28 @@ TEST(WaitUntil, TrueOnceTheConditionHolds) {
 TEST(WaitUntil, FalseWhenTheBoundPasses) {
   EXPECT_FALSE(sai::test::wait_until([] { return false; }, 0.02));
 }
+
+TEST(UnderEmulator, OnlySaiTestEmulatedEqualToOne) {
+  const char* was = std::getenv("SAI_TEST_EMULATED");
+  const std::string saved = was ? was : "";
+  ::unsetenv("SAI_TEST_EMULATED");
+  EXPECT_FALSE(sai::test::under_emulator());
+  for (const char* no : {"", "0", "10", "yes"}) {
+    ::setenv("SAI_TEST_EMULATED", no, 1);
+    EXPECT_FALSE(sai::test::under_emulator()) << no;
+  }
+  ::setenv("SAI_TEST_EMULATED", "1", 1);
+  EXPECT_TRUE(sai::test::under_emulator());
+  if (was) {
+    ::setenv("SAI_TEST_EMULATED", saved.c_str(), 1);
+  } else {
+    ::unsetenv("SAI_TEST_EMULATED");
+  }
+}
+
+#ifdef SAI_TEST_CROSS_EMULATED
+// In a cross build, ctest starts the tests through the emulator with SAI_TEST_EMULATED=1.
+TEST(UnderEmulator, SetForEveryTestOfACrossBuild) { EXPECT_TRUE(sai::test::under_emulator()); }
+#endif
 
 }  // namespace
