@@ -41,6 +41,16 @@ if(SAI_SANITIZE)
   # Tells code (the tests' allocation counter) that a sanitizer owns malloc.
   add_compile_definitions(SAI_SANITIZER_BUILD=1)
 endif()
+# gcc 12 warns (-Wtsan) that TSan does not model std::atomic_thread_fence. Boost.Asio's
+# std_fenced_block (under Boost.Beast: sai_foxglove, sai_web, test_web_server) has one, so with
+# -Werror the TSan tree did not build. The targets that include Boost.Asio add these options: the
+# warning stays visible, not an error. sai's own code has no fence, and every other target keeps
+# -Wtsan as an error, so a fence added to sai's own thread hand-offs (which TSan could not check)
+# still fails the TSan build.
+set(SAI_ASIO_COMPILE_OPTIONS "")
+if(SAI_SANITIZE STREQUAL "thread" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set(SAI_ASIO_COMPILE_OPTIONS -Wno-error=tsan)
+endif()
 
 # libFuzzer harnesses (tests/fuzz): a separate tree configured with clang++-16
 # (scripts/test.sh --fuzz does it), building only the fuzz targets and the libraries they need.

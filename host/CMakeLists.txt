@@ -13,6 +13,7 @@ add_library(sai_foxglove STATIC foxglove/foxglove_server.cpp foxglove/scene.cpp)
 target_include_directories(sai_foxglove PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sai_foxglove PUBLIC sai_proto sai_shared Threads::Threads
                                    PRIVATE Boost::boost nlohmann_json::nlohmann_json)
+target_compile_options(sai_foxglove PRIVATE ${SAI_ASIO_COMPILE_OPTIONS})  # Boost.Asio under TSan
 
 # sai_host_record: MCAP session recordings and replay (issue 19 §1; the format is shared/mcap).
 add_library(sai_host_record STATIC record/recorder.cpp record/replay.cpp)
@@ -25,6 +26,7 @@ add_library(sai_web STATIC web/web_server.cpp)
 target_include_directories(sai_web PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sai_web PUBLIC sai_foxglove sai_web_token sai_proto sai_shared Threads::Threads
                               PRIVATE Boost::boost nlohmann_json::nlohmann_json)
+target_compile_options(sai_web PRIVATE ${SAI_ASIO_COMPILE_OPTIONS})  # Boost.Asio under TSan
 
 # sai_host: the operator gateway (issue 4 §3); sai-host: the host server binary.
 file(GLOB SAI_HOST_GATEWAY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/gateway/*.cpp)

@@ -175,6 +175,7 @@ sai_add_test(test_triple_buffer LABELS unit tsan LIBS sai_shared)
 sai_add_test(test_wait LABELS unit)  # tests/support/wait.hpp
 find_package(Boost 1.74 REQUIRED)  # test_web_server's HTTP/WebSocket client (Boost.Beast)
 sai_add_test(test_web_server LABELS unit web LIBS sai_host sai_web sai_web_token sai_proto sai_shared Boost::boost nlohmann_json::nlohmann_json)
+target_compile_options(test_web_server PRIVATE ${SAI_ASIO_COMPILE_OPTIONS})  # Boost.Asio under TSan
 sai_add_test(test_web_token LABELS unit web LIBS sai_web_token sai_proto sai_shared)
 sai_add_test(test_weight_estimator LABELS unit LIBS sai_rt sai_sim sai_shared)
 
