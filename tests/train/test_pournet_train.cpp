@@ -3,9 +3,11 @@
 // checkpoint resumes bit-identically (trainer level and the whole `sai-train` run); the Eigen
 // forward pass of the exported policy matches LibTorch's within 1e-5 on 1 000 observations.
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -193,24 +195,13 @@ pour::RomTable rom_table() {
   return t;
 }
 
-TEST(Export, EigenForwardPassMatchesLibTorchOn1000Observations) {
-  auto c = TrainConfig::load(std::string(SAI_CONFIG_DIR) + "/train/pournet.yaml");
-  ASSERT_TRUE(c.has_value()) << c.error().message;
-  c->envs = 4;
-  c->rollout_steps = 16;
-  auto env = train::PourVectorEnv::create(*c, SAI_CONFIG_DIR, rom_table(), 0);
-  ASSERT_TRUE(env.has_value()) << env.error().message;
-  train::PpoTrainer ppo(*c, 12, 2);
-  std::vector<train::EpisodeEnd> ended;
-  for (int k = 0; k < 2; ++k) ppo.iterate(**env, 3e-3, ended);  // non-trivial weights + stats
-  const auto file = ppo.export_policy({1.5, 0.2});
-  auto parsed = sai::host::pour::PolicyFile::parse(file.serialize(), "exported");
-  ASSERT_TRUE(parsed.has_value()) << parsed.error().message;
-  sai::host::pour::MlpPolicy mlp(*parsed);
-  std::mt19937_64 rng(1);
+// `count` random observations in the ranges the pour produces, row-major: the 12 of PourEnv,
+// then (with_features) the history features measured flow (g/s) and tilt rate (rad/s).
+std::vector<float> random_observations(std::uint64_t seed, int count, bool with_features) {
+  std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::vector<float> obs;
-  for (int i = 0; i < 1000; ++i) {
+  for (int i = 0; i < count; ++i) {
     const double w = 250.0 * u(rng), t = 30.0 + 200.0 * u(rng);
     const double o[12] = {0.8 + 0.8 * u(rng),
                           0.003 * u(rng),
@@ -225,7 +216,29 @@ TEST(Export, EigenForwardPassMatchesLibTorchOn1000Observations) {
                           20.0 * u(rng),
                           2.4 * u(rng)};
     for (double x : o) obs.push_back(static_cast<float>(x));
+    if (with_features) {
+      obs.push_back(static_cast<float>(-50.0 + 350.0 * u(rng)));
+      obs.push_back(static_cast<float>(-1.5 + 3.0 * u(rng)));
+    }
   }
+  return obs;
+}
+
+TEST(Export, EigenForwardPassMatchesLibTorchOn1000Observations) {
+  auto c = TrainConfig::load(std::string(SAI_CONFIG_DIR) + "/train/pournet.yaml");
+  ASSERT_TRUE(c.has_value()) << c.error().message;
+  c->envs = 4;
+  c->rollout_steps = 16;
+  auto env = train::PourVectorEnv::create(*c, SAI_CONFIG_DIR, rom_table(), 0);
+  ASSERT_TRUE(env.has_value()) << env.error().message;
+  train::PpoTrainer ppo(*c, 12, 2);
+  std::vector<train::EpisodeEnd> ended;
+  for (int k = 0; k < 2; ++k) ppo.iterate(**env, 3e-3, ended);  // non-trivial weights + stats
+  const auto file = ppo.export_policy({1.5, 0.2});
+  auto parsed = sai::host::pour::PolicyFile::parse(file.serialize(), "exported");
+  ASSERT_TRUE(parsed.has_value()) << parsed.error().message;
+  sai::host::pour::MlpPolicy mlp(*parsed);
+  const std::vector<float> obs = random_observations(1, 1000, false);
   const std::vector<float> ref = ppo.actor_mean(obs);
   double worst = 0.0;
   for (int i = 0; i < 1000; ++i) {
@@ -258,27 +271,7 @@ TEST(Export, EigenMatchesLibTorchWithHistoryFeatures) {
   auto parsed = sai::host::pour::PolicyFile::parse(file.serialize(), "exported");
   ASSERT_TRUE(parsed.has_value()) << parsed.error().message;
   sai::host::pour::MlpPolicy mlp(*parsed);
-  std::mt19937_64 rng(2);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  std::vector<float> obs;
-  for (int i = 0; i < 1000; ++i) {
-    const double w = 250.0 * u(rng), t = 30.0 + 200.0 * u(rng);
-    const double o[14] = {0.8 + 0.8 * u(rng),
-                          0.003 * u(rng),
-                          0.008 * u(rng),
-                          80.0 * u(rng),
-                          0.1 * u(rng),
-                          0.05 + 0.05 * u(rng),
-                          0.07 + 0.06 * u(rng),
-                          w,
-                          t,
-                          t - w,
-                          20.0 * u(rng),
-                          2.4 * u(rng),
-                          -50.0 + 350.0 * u(rng),
-                          -1.5 + 3.0 * u(rng)};
-    for (double x : o) obs.push_back(static_cast<float>(x));
-  }
+  const std::vector<float> obs = random_observations(2, 1000, true);
   const std::vector<float> ref = ppo.actor_mean(obs);
   double worst = 0.0;
   double in[14];

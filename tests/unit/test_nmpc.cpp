@@ -11,6 +11,7 @@
 #include "rt/nmpc/nmpc_planner.hpp"
 #include "shared/robot/robot_model.hpp"
 #include "support/alloc_counter.hpp"
+#include "tests/support/finite_difference.hpp"
 #include "tests/support/nmpc_access.hpp"
 
 namespace sai::rt::nmpc {
@@ -68,13 +69,9 @@ TEST(NmpcGradient, CostMatchesFiniteDifferencesAtRandomU) {
       for (auto& v : x) v = u(rng);
       std::vector<double> g(static_cast<std::size_t>(n));
       t.cost(x.data(), g.data());
+      const auto cost = [&](const std::vector<double>& v) { return t.cost(v.data(), nullptr); };
       for (int i = 0; i < n; ++i) {
-        auto xp = x;
-        auto xm = x;
-        const double h = 1e-6;
-        xp[static_cast<std::size_t>(i)] += h;
-        xm[static_cast<std::size_t>(i)] -= h;
-        const double fd = (t.cost(xp.data(), nullptr) - t.cost(xm.data(), nullptr)) / (2 * h);
+        const double fd = test::central_difference(cost, x, static_cast<std::size_t>(i));
         EXPECT_NEAR(g[static_cast<std::size_t>(i)], fd, 1e-5 * std::max(1.0, std::abs(fd)))
             << f << " var " << i;
       }
@@ -108,19 +105,14 @@ TEST(NmpcGradient, CollisionConstraintsMatchFiniteDifferencesAtRandomU) {
     std::vector<double> g(static_cast<std::size_t>(m));
     std::vector<double> jac(static_cast<std::size_t>(m * n));
     t.constraints(x.data(), g.data(), jac.data());
-    std::vector<double> gp(static_cast<std::size_t>(m));
-    std::vector<double> gm(static_cast<std::size_t>(m));
+    const auto values = [&](const std::vector<double>& v, std::vector<double>& out) {
+      t.constraints(v.data(), out.data(), nullptr);
+    };
     for (int i = 0; i < n; ++i) {
-      auto xp = x;
-      auto xm = x;
-      const double h = 1e-6;
-      xp[static_cast<std::size_t>(i)] += h;
-      xm[static_cast<std::size_t>(i)] -= h;
-      t.constraints(xp.data(), gp.data(), nullptr);
-      t.constraints(xm.data(), gm.data(), nullptr);
+      const auto col = test::central_difference_column(values, x, static_cast<std::size_t>(i),
+                                                       static_cast<std::size_t>(m));
       for (int c = 0; c < m; ++c) {
-        const double fd =
-            (gp[static_cast<std::size_t>(c)] - gm[static_cast<std::size_t>(c)]) / (2 * h);
+        const double fd = col[static_cast<std::size_t>(c)];
         // Separated pairs only (eq. 4.60 is exact there; witness points move smoothly).
         if (g[static_cast<std::size_t>(c)] > p.th + p.inner_margin - 1e-3) continue;
         EXPECT_NEAR(jac[static_cast<std::size_t>(c * n + i)], fd, 1e-3 + 1e-2 * std::abs(fd))
@@ -181,6 +173,22 @@ ObstacleSet four_shapes(const Eigen::Vector3d& e) {
   return o;
 }
 
+// Allocations in the parts of one plan step but the solve: set-up, cost + gradient, constraints,
+// the violation and the independent check.
+std::uint64_t step_part_allocations(NmpcPlannerTestAccess& t, const std::vector<double>& q,
+                                    const std::vector<double>& v0, const GoalPose& g,
+                                    const ObstacleSet& o, std::vector<double>& u,
+                                    std::vector<double>& grad, std::vector<double>& cons) {
+  test::AllocationGuard guard;
+  t.prepare(q, v0, g, o, 1'000'000'000);
+  (void)t.cost(u.data(), grad.data());
+  t.constraints(u.data(), cons.data(), nullptr);
+  (void)t.max_violation(u.data());
+  double sd = 0.0;
+  (void)t.check(u.data(), sd);
+  return guard.count();
+}
+
 TEST(NmpcAlloc, OnlyNloptAllocatesInAPlanStep) {
   auto model = load("jaco2.yaml");
   const auto& arm = model.arms[0];
@@ -195,14 +203,7 @@ TEST(NmpcAlloc, OnlyNloptAllocatesInAPlanStep) {
   std::vector<double> grad(u.size(), 0.0);
   std::vector<double> cons(512, 0.0);
   auto parts = [&](const ObstacleSet& o) {
-    test::AllocationGuard guard;
-    t.prepare(arm.home, v0, g, o, 1'000'000'000);
-    (void)t.cost(u.data(), grad.data());
-    t.constraints(u.data(), cons.data(), nullptr);
-    (void)t.max_violation(u.data());
-    double sd = 0.0;
-    (void)t.check(u.data(), sd);
-    return guard.count();
+    return step_part_allocations(t, arm.home, v0, g, o, u, grad, cons);
   };
   (void)parts(obs);  // warm-up (thread-local state, if any)
   EXPECT_EQ(parts(ObstacleSet{}), 0u) << "our code allocates (no obstacle)";
@@ -249,16 +250,7 @@ TEST(NmpcAlloc, SelfCollisionConstraintsAndCheckAllocateNothing) {
   std::vector<double> u(static_cast<std::size_t>(planner.variables()), 0.02);
   std::vector<double> grad(u.size(), 0.0);
   std::vector<double> cons(1024, 0.0);
-  auto parts = [&] {
-    test::AllocationGuard guard;
-    t.prepare(q0, v0, g, obs, 1'000'000'000);
-    (void)t.cost(u.data(), grad.data());
-    t.constraints(u.data(), cons.data(), nullptr);
-    (void)t.max_violation(u.data());
-    double sd = 0.0;
-    (void)t.check(u.data(), sd);
-    return guard.count();
-  };
+  auto parts = [&] { return step_part_allocations(t, q0, v0, g, obs, u, grad, cons); };
   (void)parts();  // warm-up
   EXPECT_EQ(parts(), 0u);
   ASSERT_LE(t.num_constraints(), static_cast<int>(cons.size()));
@@ -303,13 +295,9 @@ void check_orientation_gradient(double angle, bool flip) {
     const double f = t.cost(x.data(), gr.data());
     EXPECT_GT(f, 0.1 * (p.ph * p.q_quat + p.pf_quat) * std::pow(std::sin(0.25 * angle), 2));
     double gnorm = 0.0;
+    const auto cost = [&](const std::vector<double>& v) { return t.cost(v.data(), nullptr); };
     for (int i = 0; i < n; ++i) {
-      auto xp = x;
-      auto xm = x;
-      const double h = 1e-6;
-      xp[static_cast<std::size_t>(i)] += h;
-      xm[static_cast<std::size_t>(i)] -= h;
-      const double fd = (t.cost(xp.data(), nullptr) - t.cost(xm.data(), nullptr)) / (2 * h);
+      const double fd = test::central_difference(cost, x, static_cast<std::size_t>(i));
       EXPECT_NEAR(gr[static_cast<std::size_t>(i)], fd, 1e-6 + 1e-5 * std::abs(fd))
           << "angle " << angle << " flip " << flip << " var " << i;
       gnorm += fd * fd;

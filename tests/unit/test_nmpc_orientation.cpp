@@ -18,6 +18,7 @@
 
 #include "rt/nmpc/nmpc_planner.hpp"
 #include "shared/robot/robot_model.hpp"
+#include "tests/support/finite_difference.hpp"
 #include "tests/support/nmpc_access.hpp"
 
 namespace sai::rt::nmpc {
@@ -171,13 +172,9 @@ TEST(NmpcOrientation, GradientNearTheGoalMatchesFiniteDifferencesAndScalesWithTh
     for (auto& v : x) v = dist(rng);
     std::vector<double> gr(x.size());
     t.cost(x.data(), gr.data());
+    const auto cost = [&](const std::vector<double>& v) { return t.cost(v.data(), nullptr); };
     for (int i = 0; i < n; ++i) {
-      auto xp = x;
-      auto xm = x;
-      const double h = 1e-6;
-      xp[static_cast<std::size_t>(i)] += h;
-      xm[static_cast<std::size_t>(i)] -= h;
-      const double fd = (t.cost(xp.data(), nullptr) - t.cost(xm.data(), nullptr)) / (2 * h);
+      const double fd = test::central_difference(cost, x, static_cast<std::size_t>(i));
       EXPECT_NEAR(gr[static_cast<std::size_t>(i)], fd, 1e-7 + 1e-5 * std::abs(fd))
           << "angle " << angle << " var " << i;
     }

@@ -17,6 +17,7 @@
 #include "rt/nmpc/scene.hpp"
 #include "rt/nmpc/self_collision.hpp"
 #include "shared/robot/robot_model.hpp"
+#include "tests/support/finite_difference.hpp"
 #include "tests/support/nmpc_access.hpp"
 
 namespace sai::rt::nmpc {
@@ -168,19 +169,14 @@ TEST(SelfCollision, HorizonConstraintGradientMatchesFiniteDifferences) {
   std::vector<double> gr(static_cast<std::size_t>(m * n));
   t.constraints(x.data(), gv.data(), gr.data());
   const int ng = planner.last_stats().collision_constraints;
+  const auto values = [&](const std::vector<double>& v, std::vector<double>& out) {
+    t.constraints(v.data(), out.data(), nullptr);
+  };
   for (int i = 0; i < n; ++i) {
-    auto xp = x;
-    auto xm = x;
-    const double h = 1e-6;
-    xp[static_cast<std::size_t>(i)] += h;
-    xm[static_cast<std::size_t>(i)] -= h;
-    std::vector<double> gp(static_cast<std::size_t>(m));
-    std::vector<double> gm(static_cast<std::size_t>(m));
-    t.constraints(xp.data(), gp.data(), nullptr);
-    t.constraints(xm.data(), gm.data(), nullptr);
+    const auto col = test::central_difference_column(values, x, static_cast<std::size_t>(i),
+                                                     static_cast<std::size_t>(m));
     for (int c = 0; c < ng; ++c) {
-      const double fd =
-          (gp[static_cast<std::size_t>(c)] - gm[static_cast<std::size_t>(c)]) / (2 * h);
+      const double fd = col[static_cast<std::size_t>(c)];
       EXPECT_NEAR(gr[static_cast<std::size_t>(c * n + i)], fd, 1e-6 + 1e-4 * std::abs(fd))
           << "constraint " << c << " var " << i;
     }
