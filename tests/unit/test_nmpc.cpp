@@ -336,6 +336,14 @@ TEST(NmpcSolve, ConvergesWithinTheEvaluationBudgetOnAnOrientationError) {
   EXPECT_LE(planner.last_stats().evaluations, p.max_iterations);
 }
 
+// The servo's state at rest at q (7 joints).
+ServoSnapshot at_rest(const std::vector<double>& q) {
+  ServoSnapshot st;
+  st.dof = 7;
+  for (std::size_t j = 0; j < 7; ++j) st.position[j] = q[j];
+  return st;
+}
+
 // Unknown obstacle shapes fail closed (issue 13 §1): a planning failure, not a skipped obstacle;
 // the clearance monitor reports a collision, not "no obstacle".
 TEST(NmpcSolve, UnknownObstacleShapeIsAPlanningFailure) {
@@ -344,9 +352,7 @@ TEST(NmpcSolve, UnknownObstacleShapeIsAPlanningFailure) {
   NmpcParams p;
   p.time_budget_ms = 0;
   NmpcPlanner planner(model, 0, p);
-  ServoSnapshot st;
-  st.dof = 7;
-  for (std::size_t j = 0; j < 7; ++j) st.position[j] = arm.home[j];
+  ServoSnapshot st = at_rest(arm.home);
   const GoalPose g = goal_from(arm, arm.home, {0.05, 0.0, 0.0});
   ObstacleSet obs = one_sphere(ee_at(arm, arm.home) + Eigen::Vector3d(2.0, 2.0, 2.0), 0.05);
   PlannerInput in;
@@ -375,9 +381,7 @@ TEST(NmpcSolve, SphereCentredOnTheGoalIsAGoalInCollision) {
   NmpcParams p;
   p.time_budget_ms = 0;
   NmpcPlanner planner(model, 0, p);
-  ServoSnapshot st;
-  st.dof = 7;
-  for (std::size_t j = 0; j < 7; ++j) st.position[j] = arm.home[j];
+  ServoSnapshot st = at_rest(arm.home);
   const Eigen::Vector3d offset(0.05, 0.0, 0.0);
   const GoalPose g = goal_from(arm, arm.home, offset);
   ObstacleSet obs = one_sphere(ee_at(arm, arm.home) + offset, 0.05);
