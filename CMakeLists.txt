@@ -84,6 +84,10 @@ pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)
 # Data under ../shared/data is read at run time, never copied (DESIGN.md §2).
 set(SAI_DEFAULT_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Default SAI_DATA_DIR")
 
+# No repository-root include path: every library exports only its own folders
+# (cmake/include_view.cmake), so a forbidden include does not compile.
+include(cmake/include_view.cmake)
+
 add_subdirectory(shared)
 add_subdirectory(hal)
 add_subdirectory(sim)
