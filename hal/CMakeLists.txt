@@ -3,4 +3,5 @@
 # emulator). Depends on shared only.
 file(GLOB_RECURSE SAI_HAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(sai_hal STATIC ${SAI_HAL_SOURCES})
+sai_include_view(sai_hal PUBLIC hal)
 target_link_libraries(sai_hal PUBLIC sai_shared Threads::Threads)
