@@ -46,12 +46,12 @@ set_source_files_properties(${SAI_PROTO_SRCS} PROPERTIES COMPILE_OPTIONS "-Wno-e
 pkg_check_modules(SAI_PROTO_ZMQ REQUIRED IMPORTED_TARGET libzmq)
 add_library(sai_proto STATIC ${SAI_PROTO_SRCS} codec.cpp command_checks.cpp endpoint.cpp curve_keys.cpp)
 target_include_directories(sai_proto SYSTEM PUBLIC ${SAI_PROTO_GEN_DIR} ${Protobuf_INCLUDE_DIRS})
-target_include_directories(sai_proto PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(sai_proto PUBLIC protobuf::libprotobuf sai_shared PkgConfig::SAI_PROTO_ZMQ)
+sai_include_view(sai_proto PUBLIC proto)
+target_link_libraries(sai_proto PUBLIC protobuf::libprotobuf sai_shared PRIVATE PkgConfig::SAI_PROTO_ZMQ)
 add_custom_target(sai_proto_python ALL DEPENDS ${SAI_PROTO_PY})
 # sai_web_token: the web console's operator tokens (issue 19 §3), HMAC-SHA-256 from libsodium;
 # used by sai-host (host/web) and saictl web-token.
 pkg_check_modules(SAI_SODIUM REQUIRED IMPORTED_TARGET libsodium)
 add_library(sai_web_token STATIC web_token.cpp)
-target_include_directories(sai_web_token PUBLIC ${PROJECT_SOURCE_DIR})
+sai_include_view(sai_web_token PUBLIC proto/web_token.hpp)
 target_link_libraries(sai_web_token PUBLIC sai_shared PRIVATE PkgConfig::SAI_SODIUM)
