@@ -11,13 +11,17 @@ find_package(nlohmann_json REQUIRED)  # rt/report/histogram_dump.cpp
 
 file(GLOB_RECURSE SAI_RT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
 add_library(sai_rt STATIC ${SAI_RT_SOURCES})
-target_link_libraries(sai_rt PUBLIC sai_hal sai_shared sai_proto fcl NLopt::nlopt PkgConfig::CCD
-                                    PkgConfig::ZMQ ${OCTOMAP_LIBRARIES})
-target_include_directories(sai_rt SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})
-target_link_libraries(sai_rt PRIVATE nlohmann_json::nlohmann_json)
+sai_include_view(sai_rt PUBLIC rt)
+# PUBLIC: what rt/ headers include (hal, shared, proto, FCL); the rest only its .cpp files.
+target_link_libraries(sai_rt PUBLIC sai_hal sai_shared sai_proto fcl
+                             PRIVATE NLopt::nlopt PkgConfig::CCD PkgConfig::ZMQ ${OCTOMAP_LIBRARIES}
+                                     nlohmann_json::nlohmann_json)
+target_include_directories(sai_rt SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
 add_executable(sai-rt main.cpp)
-# sai_sim_backend registers the `sim` backend with the HAL registry; main.cpp includes no sim/
-# header (scripts/check-layers.sh checks it).
-target_link_libraries(sai-rt PRIVATE sai_rt sai_sim_backend sai_hal sai_proto sai_shared CLI11::CLI11
-                                     nlohmann_json::nlohmann_json)
+# sai_sim_backend registers the `sim` backend with the HAL registry. Only its objects and their
+# libraries are linked ($<TARGET_OBJECTS:>, $<LINK_ONLY:>), none of its usage requirements: main.cpp
+# does not even see sim/ headers (tests/lint's probe checks it).
+target_sources(sai-rt PRIVATE $<TARGET_OBJECTS:sai_sim_backend>)
+target_link_libraries(sai-rt PRIVATE sai_rt $<LINK_ONLY:sai_sim_backend> sai_hal sai_proto sai_shared
+                                     CLI11::CLI11 nlohmann_json::nlohmann_json)
