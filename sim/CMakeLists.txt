@@ -1,6 +1,7 @@
 # sai_sim: the digital twin's arm (plant, F/T model, sim HAL backend). Depends on shared, hal.
 file(GLOB_RECURSE SAI_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/arm/*.cpp)
 add_library(sai_sim STATIC ${SAI_SIM_SOURCES})
+sai_include_view(sai_sim PUBLIC sim/arm)
 target_link_libraries(sai_sim PUBLIC sai_hal sai_shared)
 
 # Further sim components, each with its own CMakeLists: the PBF solver, the pouring scene, the
@@ -15,5 +16,5 @@ add_subdirectory(app)
 # linked into the binaries that list it (sai-rt, tests, benches).
 add_library(sai_sim_backend OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/backend/sim_backend.cpp
                                    ${CMAKE_CURRENT_SOURCE_DIR}/backend/liquid_twin.cpp)
-target_include_directories(sai_sim_backend PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(sai_sim_backend PUBLIC sai_pour sai_liquid sai_sim sai_hal sai_shared)
+sai_include_view(sai_sim_backend PUBLIC sim/backend)
+target_link_libraries(sai_sim_backend PUBLIC sai_pour sai_liquid sai_sim sai_shared PRIVATE sai_hal)

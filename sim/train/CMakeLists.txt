@@ -8,9 +8,9 @@ find_package(NLopt REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 add_library(sai_train_core STATIC train_config.cpp pour_vector_env.cpp calibrate.cpp evaluate.cpp)
-target_include_directories(sai_train_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(sai_train_core PUBLIC sai_pour sai_host_pour sai_shared NLopt::nlopt
-                                            nlohmann_json::nlohmann_json)
+sai_include_view(sai_train_core PUBLIC sim/train)
+target_link_libraries(sai_train_core PUBLIC sai_pour sai_host_pour sai_shared
+                                     PRIVATE NLopt::nlopt nlohmann_json::nlohmann_json)
 
 find_package(Torch QUIET)
 find_package(MPI COMPONENTS CXX QUIET)
@@ -29,9 +29,8 @@ foreach(t torch torch_cpu torch_library c10 caffe2::mkl caffe2::protobuf protobu
   endif()
 endforeach()
 add_library(sai_train STATIC ppo.cpp train_loop.cpp)
-target_include_directories(sai_train PUBLIC ${PROJECT_SOURCE_DIR})
 # LibTorch's headers are not warning-clean under -Wpedantic: include them as system headers.
 target_include_directories(sai_train SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
 target_link_libraries(sai_train PUBLIC sai_train_core ${TORCH_LIBRARIES})
 add_executable(sai-train main.cpp)
-target_link_libraries(sai-train PRIVATE sai_train CLI11::CLI11 MPI::MPI_CXX)
+target_link_libraries(sai-train PRIVATE sai_train CLI11::CLI11 MPI::MPI_CXX nlohmann_json::nlohmann_json)
