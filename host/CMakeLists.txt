@@ -2,6 +2,7 @@
 # deadline detector), skill/ -> sai_skill (Skill-CPD), pour/ -> sai_host_pour (PourNet policy
 # runtime and pouring controllers, no LibTorch), gateway/ -> sai_host.
 add_library(sai_netmon STATIC netmon/deadline_detector.cpp)
+sai_include_view(sai_netmon PUBLIC host/netmon)
 target_link_libraries(sai_netmon PUBLIC sai_shared)
 add_subdirectory(skill)
 add_subdirectory(pour)
@@ -10,29 +11,32 @@ add_subdirectory(pour)
 find_package(Boost 1.74 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 add_library(sai_foxglove STATIC foxglove/foxglove_server.cpp foxglove/scene.cpp)
-target_include_directories(sai_foxglove PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(sai_foxglove PUBLIC sai_proto sai_shared Threads::Threads
-                                   PRIVATE Boost::boost nlohmann_json::nlohmann_json)
+sai_include_view(sai_foxglove PUBLIC host/foxglove)
+# Boost PUBLIC: host/foxglove/listen.hpp (shared with sai_web) includes Boost.Asio.
+target_link_libraries(sai_foxglove PUBLIC sai_proto sai_shared Threads::Threads Boost::boost
+                                   PRIVATE nlohmann_json::nlohmann_json)
 target_compile_options(sai_foxglove PRIVATE ${SAI_ASIO_COMPILE_OPTIONS})  # Boost.Asio under TSan
 
 # sai_host_record: MCAP session recordings and replay (issue 19 §1; the format is shared/mcap).
 add_library(sai_host_record STATIC record/recorder.cpp record/replay.cpp)
-target_include_directories(sai_host_record PUBLIC ${PROJECT_SOURCE_DIR})
+sai_include_view(sai_host_record PUBLIC host/record)
 target_link_libraries(sai_host_record PUBLIC sai_mcap sai_foxglove sai_proto sai_shared Threads::Threads)
 
 # sai_web: the browser operator console's HTTP + WebSocket endpoint (issue 19 §3, docs/web.md),
 # Boost.Beast as sai_foxglove; the page itself is web/ (static files, npm packages).
 add_library(sai_web STATIC web/web_server.cpp)
-target_include_directories(sai_web PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(sai_web PUBLIC sai_foxglove sai_web_token sai_proto sai_shared Threads::Threads
-                              PRIVATE Boost::boost nlohmann_json::nlohmann_json)
+sai_include_view(sai_web PUBLIC host/web)
+target_link_libraries(sai_web PUBLIC sai_proto sai_shared Threads::Threads
+                              PRIVATE sai_foxglove sai_web_token Boost::boost nlohmann_json::nlohmann_json)
 target_compile_options(sai_web PRIVATE ${SAI_ASIO_COMPILE_OPTIONS})  # Boost.Asio under TSan
 
 # sai_host: the operator gateway (issue 4 §3); sai-host: the host server binary.
 file(GLOB SAI_HOST_GATEWAY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/gateway/*.cpp)
 add_library(sai_host STATIC ${SAI_HOST_GATEWAY_SOURCES})
-target_include_directories(sai_host PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(sai_host PUBLIC sai_skill sai_netmon sai_pour_service sai_host_record sai_foxglove sai_web sai_proto sai_shared)
+sai_include_view(sai_host PUBLIC host/gateway)
+pkg_check_modules(SAI_HOST_ZMQ REQUIRED IMPORTED_TARGET libzmq)
+target_link_libraries(sai_host PUBLIC sai_skill sai_netmon sai_pour_service sai_host_record sai_foxglove sai_web sai_proto sai_shared
+                               PRIVATE sai_web_token PkgConfig::SAI_HOST_ZMQ)
 add_executable(sai-host main.cpp)
 target_link_libraries(sai-host PRIVATE sai_host sai_proto sai_shared CLI11::CLI11)
 # --web-root's default in the build tree: the console in the source tree (after `npm ci` there).

@@ -5,10 +5,9 @@
 find_package(nlohmann_json 3 REQUIRED)
 add_library(sai_host_pour STATIC action_handler.cpp controllers.cpp mlp_policy.cpp policy_file.cpp
                                  pour_config.cpp pour_task.cpp)
-target_include_directories(sai_host_pour PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(sai_host_pour PUBLIC sai_shared nlohmann_json::nlohmann_json)
+sai_include_view(sai_host_pour PUBLIC host/pour)
+target_link_libraries(sai_host_pour PUBLIC sai_shared PRIVATE nlohmann_json::nlohmann_json)
 # sai_pour_service: the pour task behind sai-host's gateway (PourRequest / PourCancel /
 # PourStatus on the wire).
 add_library(sai_pour_service STATIC pour_service.cpp)
-target_include_directories(sai_pour_service PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sai_pour_service PUBLIC sai_host_pour sai_proto sai_shared)

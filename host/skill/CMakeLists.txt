@@ -9,7 +9,7 @@ foreach(tool ${SAI_SKILL_TOOL_SOURCES})
   list(REMOVE_ITEM SAI_SKILL_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/${tool})
 endforeach()
 add_library(sai_skill STATIC ${SAI_SKILL_SOURCES})
-target_include_directories(sai_skill PUBLIC ${PROJECT_SOURCE_DIR})
+sai_include_view(sai_skill PUBLIC host/skill)
 target_link_libraries(sai_skill PUBLIC sai_shared)
 
 # sai_skill_tools: the sub-commands of sai-skills (`sai-host skills` runs it): training and
