@@ -15,6 +15,8 @@ foreach(src ${benches})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE ${SAI_BENCH_LIBS} benchmark::benchmark)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)  # "support/..."
+  sai_include_view(${name} PRIVATE tests/support)
   target_compile_definitions(${name} PRIVATE SAI_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
   if(SAI_BUILD_TESTS)
     add_test(NAME ${name}_smoke COMMAND ${name} --benchmark_min_time=0.01)

@@ -47,7 +47,10 @@ add_custom_target(sai_rt_unit_tests)
 set(SAI_RT_BINARY_LIBS sai_rt sai_sim_backend sai_sim sai_hal sai_proto sai_shared)
 
 add_library(sai_test_support OBJECT support/gtest_main.cpp support/alloc_counter.cpp)
+# Tests include their fixtures as "support/x.hpp" (tests/ is their include root) or as
+# "tests/support/x.hpp" (the include view, as sai-bench and bench/ do).
 target_include_directories(sai_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+sai_include_view(sai_test_support PUBLIC tests/support)
 target_link_libraries(sai_test_support PUBLIC GTest::gtest Threads::Threads)
 target_compile_definitions(sai_test_support PUBLIC SAI_BINARY_DIR="${PROJECT_BINARY_DIR}"
                                                    SAI_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")

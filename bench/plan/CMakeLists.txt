@@ -13,5 +13,5 @@ add_executable(sai-bench main.cpp rrt_baseline.cpp ${PROJECT_SOURCE_DIR}/tests/s
 target_link_libraries(sai-bench PRIVATE sai_rt sai_sim sai_hal sai_shared ${SAI_OMPL_LIBRARY}
                                         CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_include_directories(sai-bench SYSTEM PRIVATE ${OMPL_INCLUDE_DIR})
-target_include_directories(sai-bench PRIVATE ${PROJECT_SOURCE_DIR})
+sai_include_view(sai-bench PRIVATE bench/plan tests/support)
 target_compile_definitions(sai-bench PRIVATE SAI_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
