@@ -16,6 +16,8 @@
 #   tools    shared, proto                       exception: tools/sai_canopen.cpp -> hal (below)
 #   tests    every folder but bench              (shared fixtures live in tests/support/)
 #   bench    every folder
+#   any      no `#include "../..."`: a path relative to the including file would reach past the
+#            include views of cmake/include_view.cmake, which the build enforces these rules with
 set -uo pipefail
 root="${1:-$(cd "$(dirname "$0")/.." && pwd)}"
 cd "$root" || { echo "check-layers: cannot enter '$root'" >&2; exit 2; }
@@ -61,6 +63,11 @@ for folder in $folders; do
   ok=" $(allowed "$folder") "
   while IFS= read -r -d '' file; do
     while IFS=: read -r line target; do
+      if [[ "$target" == ../* || "$target" == */../* ]]; then
+        echo "check-layers: $file:$line includes \"$target\": no ../ includes; include by the repository path (\"folder/...\"), which the include views check (docs/architecture.md)"
+        violations=$((violations + 1))
+        continue
+      fi
       top="${target%%/*}"
       case " $folders " in *" $top "*) ;; *) continue ;; esac  # not a project folder
       if [[ "$ok" != *" $top "* ]] && ! is_exception "$file" "$top"; then

@@ -321,6 +321,8 @@ add_subdirectory(deploy)
 
 # The folder rules of DESIGN.md §2 (scripts/check-layers.sh) on this tree, and the check's own
 # test on made-up violating trees.
+# The same rules enforced by the build: compile probes (tests/lint/CMakeLists.txt).
+add_subdirectory(lint)
 add_test(NAME check_layers COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check-layers.sh ${PROJECT_SOURCE_DIR})
 add_test(NAME test_check_layers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/lint/test_check_layers.sh)
 add_test(NAME check_format COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/lint.sh --format)

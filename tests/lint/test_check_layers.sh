@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # scripts/check-layers.sh on small made-up trees: a clean tree passes; each kind of forbidden
 # include (a back-arrow, sai-rt including sim/, a HAL backend header in rt/, tests including
-# bench/, host including hal/) fails, naming the file, the line and the rule.
+# bench/, host including hal/, a ../ include) fails, naming the file, the line and the rule.
 set -uo pipefail
 script="$(cd "$(dirname "$0")/../.." && pwd)/scripts/check-layers.sh"
 tmp="$(mktemp -d)"
@@ -59,6 +59,10 @@ expect 1 'host/gw.cpp:1 includes "hal/arm.hpp": host/ may include only host,prot
 tree
 echo '#include "hal/arm.hpp"' >"$tmp/t/tools/saictl.cpp"
 expect 1 'tools/saictl.cpp:1 includes "hal/arm.hpp"' "tools/ including hal/ outside the exception"
+
+tree
+echo '#include "../../rt/servo/loop.cpp"' >"$tmp/t/shared/math/rel.hpp"
+expect 1 'shared/math/rel.hpp:1 includes "../../rt/servo/loop.cpp": no ../ includes' "a ../ include past the include views"
 
 if [ "$failures" -gt 0 ]; then
   echo "$failures check(s) failed"
