@@ -7,14 +7,20 @@ target_link_libraries(sai_netmon PUBLIC sai_shared)
 add_subdirectory(skill)
 add_subdirectory(pour)
 
-# sai_foxglove: the Foxglove WebSocket server (issue 19 §2) on Boost.Beast (header-only).
+# sai_host_net: the lifecycle of sai-host's Boost.Beast servers (host/net/beast_listener.hpp: io
+# thread, acceptor, shutdown), shared by sai_foxglove and sai_web.
 find_package(Boost 1.74 REQUIRED)
 find_package(nlohmann_json REQUIRED)
+add_library(sai_host_net STATIC net/beast_listener.cpp)
+sai_include_view(sai_host_net PUBLIC host/net)
+target_link_libraries(sai_host_net PUBLIC sai_shared Boost::boost Threads::Threads)
+target_compile_options(sai_host_net PRIVATE ${SAI_ASIO_COMPILE_OPTIONS})  # Boost.Asio under TSan
+
+# sai_foxglove: the Foxglove WebSocket server (issue 19 §2) on Boost.Beast (header-only).
 add_library(sai_foxglove STATIC foxglove/foxglove_server.cpp foxglove/scene.cpp)
 sai_include_view(sai_foxglove PUBLIC host/foxglove)
-# Boost PUBLIC: host/foxglove/listen.hpp (shared with sai_web) includes Boost.Asio.
-target_link_libraries(sai_foxglove PUBLIC sai_proto sai_shared Threads::Threads Boost::boost
-                                   PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(sai_foxglove PUBLIC sai_proto sai_shared
+                                   PRIVATE sai_host_net Boost::boost nlohmann_json::nlohmann_json)
 target_compile_options(sai_foxglove PRIVATE ${SAI_ASIO_COMPILE_OPTIONS})  # Boost.Asio under TSan
 
 # sai_host_record: MCAP session recordings and replay (issue 19 §1; the format is shared/mcap).
@@ -27,7 +33,8 @@ target_link_libraries(sai_host_record PUBLIC sai_mcap sai_foxglove sai_proto sai
 add_library(sai_web STATIC web/web_server.cpp)
 sai_include_view(sai_web PUBLIC host/web)
 target_link_libraries(sai_web PUBLIC sai_proto sai_shared Threads::Threads
-                              PRIVATE sai_foxglove sai_web_token Boost::boost nlohmann_json::nlohmann_json)
+                              PRIVATE sai_host_net sai_foxglove sai_web_token Boost::boost
+                                      nlohmann_json::nlohmann_json)
 target_compile_options(sai_web PRIVATE ${SAI_ASIO_COMPILE_OPTIONS})  # Boost.Asio under TSan
 
 # sai_host: the operator gateway (issue 4 §3); sai-host: the host server binary.

@@ -2,7 +2,6 @@
 
 #include <google/protobuf/descriptor.h>
 #include <google/protobuf/descriptor.pb.h>
-#include <pthread.h>
 
 #include <boost/asio.hpp>
 #include <boost/beast/core.hpp>
@@ -14,10 +13,9 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <set>
-#include <thread>
 
-#include "host/foxglove/listen.hpp"
 #include "host/foxglove/scene.hpp"
+#include "host/net/beast_listener.hpp"
 #include "shared/realtime/clock.hpp"
 
 namespace sai::host::foxglove {
@@ -52,10 +50,9 @@ struct Session;
 struct FoxgloveServer::Impl {
   FoxgloveOptions options;
   robot::RobotModel model;
-  net::io_context io{1};
-  tcp::acceptor acceptor{io};
+  host::net::BeastListener server;  // io thread, acceptor, shutdown
+  net::io_context& io = server.io();
   net::steady_timer timer{io};
-  std::thread thread;
   std::set<std::shared_ptr<Session>> sessions;
   std::vector<Channel> channels;
   std::map<std::string, std::uint32_t> channel_of;  // topic -> id
@@ -69,9 +66,7 @@ struct FoxgloveServer::Impl {
   std::atomic<std::uint64_t> clients{0}, sent{0}, dropped_ingest{0}, dropped_client{0};
   std::unique_ptr<SceneBuilder> scene;
   std::int64_t last_scene_ns = 0;
-  std::uint16_t port = 0;  // bound port, fixed before the thread starts
 
-  void accept();
   void tick();
   void broadcast(const std::string& topic, std::int64_t log_ns, const std::string& payload);
 };
@@ -205,14 +200,6 @@ struct Session : std::enable_shared_from_this<Session> {
 
 }  // namespace
 
-void FoxgloveServer::Impl::accept() {
-  acceptor.async_accept([this](beast::error_code ec, tcp::socket s) {
-    if (ec) return;  // closed
-    std::make_shared<Session>(*this, std::move(s))->start();
-    accept();
-  });
-}
-
 void FoxgloveServer::Impl::broadcast(const std::string& topic, std::int64_t log_ns,
                                      const std::string& payload) {
   const auto it = channel_of.find(topic);
@@ -309,39 +296,30 @@ Result<std::unique_ptr<FoxgloveServer>> FoxgloveServer::start(const FoxgloveOpti
                          {"metadata", {{"robot", model.name}}},
                          {"sessionId", std::to_string(realtime::monotonic_ns())}}
                         .dump();
-  if (auto listening = listen_on(im->acceptor, options.address, options.port,
-                                 "Foxglove WebSocket server", "--foxglove");
+  if (auto listening = im->server.listen(options.address, options.port, "Foxglove WebSocket server",
+                                         "--foxglove");
       !listening) {
     return std::unexpected(listening.error());
   }
-  beast::error_code ec;
-  im->port = im->acceptor.local_endpoint(ec).port();
   auto* p = im.get();
-  p->accept();
+  p->server.accept([p](tcp::socket s) { std::make_shared<Session>(*p, std::move(s))->start(); });
   p->tick();
-  p->thread = std::thread([p] {
-    pthread_setname_np(pthread_self(), "sai-foxglove");
-    p->io.run();
-  });
+  p->server.start("sai-foxglove");
   return std::unique_ptr<FoxgloveServer>(new FoxgloveServer(std::move(im)));
 }
 
 FoxgloveServer::~FoxgloveServer() {
   auto* p = impl_.get();
-  net::post(p->io, [p] {
-    beast::error_code ec;
-    p->acceptor.close(ec);
+  p->server.stop([p] {
     p->timer.cancel();
     for (const auto& s :
          std::vector<std::shared_ptr<Session>>(p->sessions.begin(), p->sessions.end())) {
       s->close();
     }
-    p->io.stop();
   });
-  if (p->thread.joinable()) p->thread.join();
 }
 
-std::uint16_t FoxgloveServer::port() const { return impl_->port; }
+std::uint16_t FoxgloveServer::port() const { return impl_->server.port(); }
 
 void FoxgloveServer::publish(const v1::Frame& f, std::int64_t log_time_ns) {
   auto& im = *impl_;

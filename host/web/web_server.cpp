@@ -1,7 +1,6 @@
 #include "host/web/web_server.hpp"
 
 #include <google/protobuf/util/json_util.h>
-#include <pthread.h>
 
 #include <boost/asio.hpp>
 #include <boost/beast/core.hpp>
@@ -14,8 +13,8 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
-#include "host/foxglove/listen.hpp"
 #include "host/foxglove/scene.hpp"
+#include "host/net/beast_listener.hpp"
 #include "proto/web_token.hpp"
 #include "shared/realtime/clock.hpp"
 
@@ -104,10 +103,9 @@ struct WsSession;
 struct WebServer::Impl {
   WebOptions options;
   robot::RobotModel model;
-  net::io_context io{1};
-  tcp::acceptor acceptor{io};
+  host::net::BeastListener server;  // io thread, acceptor, shutdown
+  net::io_context& io = server.io();
   net::steady_timer timer{io};
-  std::thread thread;
   std::map<std::string, std::shared_ptr<WsSession>> sessions;  // client id -> session
   std::uint64_t next_session = 0;
   std::mutex mu;  // queue and requests (gateway thread <-> server thread)
@@ -118,10 +116,8 @@ struct WebServer::Impl {
   std::unique_ptr<foxglove::SceneBuilder> scene;
   std::optional<v1::Frame> latest_state;
   std::int64_t last_state_ns = 0;
-  std::uint16_t port = 0;
   std::filesystem::path root;  // canonical
 
-  void accept();
   void tick();
   void broadcast(const std::string& msg);  // telemetry: may be dropped for a slow browser
   json session_info() const;
@@ -405,14 +401,6 @@ json WebServer::Impl::session_info() const {
   return s;
 }
 
-void WebServer::Impl::accept() {
-  acceptor.async_accept([this](beast::error_code ec, tcp::socket s) {
-    if (ec) return;  // closed
-    std::make_shared<HttpSession>(*this, std::move(s))->read();
-    accept();
-  });
-}
-
 void WebServer::Impl::broadcast(const std::string& msg) {
   std::vector<std::shared_ptr<WsSession>> all;
   for (const auto& [id, s] : sessions) all.push_back(s);
@@ -484,38 +472,28 @@ Result<std::unique_ptr<WebServer>> WebServer::start(const WebOptions& options,
                           ": node_modules/three is missing; run `npm ci --omit=dev` in " +
                           im->root.string() + " (versions pinned in its package-lock.json)");
   }
-  if (auto listening =
-          foxglove::listen_on(im->acceptor, options.address, options.port, "web console", "--web");
+  if (auto listening = im->server.listen(options.address, options.port, "web console", "--web");
       !listening) {
     return std::unexpected(listening.error());
   }
-  beast::error_code ec;
-  im->port = im->acceptor.local_endpoint(ec).port();
   auto* p = im.get();
-  p->accept();
+  p->server.accept([p](tcp::socket s) { std::make_shared<HttpSession>(*p, std::move(s))->read(); });
   p->tick();
-  p->thread = std::thread([p] {
-    pthread_setname_np(pthread_self(), "sai-web");
-    p->io.run();
-  });
+  p->server.start("sai-web");
   return std::unique_ptr<WebServer>(new WebServer(std::move(im)));
 }
 
 WebServer::~WebServer() {
   auto* p = impl_.get();
-  net::post(p->io, [p] {
-    beast::error_code ec;
-    p->acceptor.close(ec);
+  p->server.stop([p] {
     p->timer.cancel();
     std::vector<std::shared_ptr<WsSession>> all;
     for (const auto& [id, s] : p->sessions) all.push_back(s);
     for (const auto& s : all) s->close();
-    p->io.stop();
   });
-  if (p->thread.joinable()) p->thread.join();
 }
 
-std::uint16_t WebServer::port() const { return impl_->port; }
+std::uint16_t WebServer::port() const { return impl_->server.port(); }
 
 void WebServer::publish(const v1::Frame& f) {
   auto& im = *impl_;
