@@ -63,17 +63,66 @@ void RmrcPlanner::velocity(std::span<const double> q, const GoalPose& goal, hal:
 }
 
 PlanStatus RmrcPlanner::plan(const PlannerInput& in, Plan& out) noexcept {
-  if (in.goal == nullptr || in.state == nullptr) return PlanStatus::kNoGoal;
+  if (in.goal == nullptr || in.state == nullptr) {
+    last_plan_ns_ = 0;  // the next plan starts from the measured velocity
+    return PlanStatus::kNoGoal;
+  }
   const auto& st = *in.state;
   double pe = 0.0;
   double oe = 0.0;
   out.steps = 1;
   out.dt = options_.plan_dt;
-  velocity(std::span<const double>(st.position.data(), static_cast<std::size_t>(arm_.chain.dof())),
-           *in.goal, out.velocity[0], pe, oe);
+  const int n = arm_.chain.dof();
+  velocity(std::span<const double>(st.position.data(), static_cast<std::size_t>(n)), *in.goal,
+           out.velocity[0], pe, oe);
+  // One factor for every joint's velocity step (see the header): the joints stay coordinated.
+  // The step starts from the last plan's velocity while plans follow each other (the servo
+  // reaches each within the period), else from the arm's measured velocity.
+  bool chained = last_plan_ns_ != 0 && in.now_ns > last_plan_ns_ &&
+                 static_cast<double>(in.now_ns - last_plan_ns_) * 1e-9 <= 2.0 * options_.plan_dt;
+  for (int j = 0; j < n && chained; ++j) {  // the arm did not follow (held, stopped): restart
+    const auto k = static_cast<std::size_t>(j);
+    chained =
+        std::abs(st.velocity[k] - last_u_[k]) <= 4.0 * arm_.limits[k].acc_max * options_.plan_dt;
+  }
+  const double period =
+      chained ? static_cast<double>(in.now_ns - last_plan_ns_) * 1e-9 : options_.plan_dt;
+  last_plan_ns_ = in.now_ns;
+  if (options_.accel_fraction > 0.0) {
+    // The step d_j = s * (u_j - from_j) must keep joint j's acceleration d_j / period within
+    // +-accel_fraction * acc_max and its change from the last step's within jerk_max * period
+    // (the servo's limits): the largest common s in [0, 1] that every joint allows. Where no s
+    // satisfies every joint's lower bound too (a joint must go on accelerating while another must
+    // not), the servo's limiter does the rest.
+    double s_hi = 1.0;
+    for (int j = 0; j < n; ++j) {
+      const auto k = static_cast<std::size_t>(j);
+      const auto& lim = arm_.limits[k];
+      const double from = chained ? last_u_[k] : st.velocity[k];
+      last_u_[k] = std::isfinite(from) ? from : 0.0;
+      if (!chained) last_a_[k] = 0.0;
+      const double a_max = options_.accel_fraction * lim.acc_max;
+      const double da = options_.accel_fraction * lim.jerk_max * period;
+      const double lo = period * std::max(-a_max, last_a_[k] - da);
+      const double hi = period * std::min(a_max, last_a_[k] + da);
+      const double delta = out.velocity[0][k] - last_u_[k];
+      if (std::abs(delta) < 1e-12) continue;
+      s_hi = std::min(s_hi, std::max(lo / delta, hi / delta));
+    }
+    const double scale = std::clamp(s_hi, 0.0, 1.0);
+    for (int j = 0; j < n; ++j) {
+      const auto k = static_cast<std::size_t>(j);
+      const double d = scale * (out.velocity[0][k] - last_u_[k]);
+      last_a_[k] = d / period;
+      out.velocity[0][k] = last_u_[k] + d;
+      last_u_[k] = out.velocity[0][k];
+    }
+  }
   out.stamp_ns = in.now_ns;
   if (pe < options_.reached_pos && oe < options_.reached_ori) {
     out.velocity[0].fill(0.0);
+    last_u_.fill(0.0);
+    last_a_.fill(0.0);
     return PlanStatus::kReached;
   }
   return PlanStatus::kOk;

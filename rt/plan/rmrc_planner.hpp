@@ -2,7 +2,12 @@
 //   u = J^T (J J^T + lambda^2 I)^-1 [K_p e_p; K_o e_o]
 // from the geometric Jacobian, with e_p the position error and e_o = 2 * sgn(w) * vec(q_d q^-1)
 // the orientation error in the world frame, a damped least-squares pseudo-inverse, Cartesian
-// speed caps and joint velocity limits. No obstacle or position-limit constraints (the servo
+// speed caps and joint velocity limits. Acceleration: the step from the arm's velocity to u is
+// scaled by one factor for every joint, so that no joint needs more than its acc_max over the
+// planning period; the servo's limiter clamps each joint on its own, and a joint-by-joint clamp
+// bends the Cartesian path when the motion reverses (a cup tilted about a pivot ahead of the hand
+// lifted and slid ~15 mm when the tilt turned back: docs/pouring.md), while a common factor
+// blends the old twist into the new one. No obstacle or position-limit constraints (the servo
 // limiter still keeps joints in range): the no-planner baseline, and the goal tracker used when
 // sai-rt runs without NMPC.
 #pragma once
@@ -22,6 +27,9 @@ struct RmrcOptions {
   double reached_pos = 1e-3;  // m
   double reached_ori = 1e-2;  // rad
   double plan_dt = 0.05;      // s; the plan holds one velocity
+  // Fraction of each joint's acc_max one planning period may use (<= 0: no acceleration
+  // scaling, the servo's joint-by-joint limiter alone).
+  double accel_fraction = 1.0;
 };
 
 class RmrcPlanner : public Planner {
@@ -40,6 +48,9 @@ class RmrcPlanner : public Planner {
   RmrcOptions options_;
   kinematics::ChainState fk_;
   kinematics::Jacobian6 jac_;
+  std::int64_t last_plan_ns_ = 0;
+  hal::JointArray last_u_{};  // the last plan's velocity
+  hal::JointArray last_a_{};  // and its step / period
 };
 
 }  // namespace sai::rt

@@ -2,6 +2,7 @@
 // HAL), the latest command kind (jog or goal) wins, plans for a cleared goal are void, bad plans
 // are rejected, planner failure is the Hold reason once the last plan runs out.
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <thread>
 
@@ -82,6 +83,80 @@ void expect_reaches(const char* robot_file) {
 
 TEST(RmrcPlanner, ReachesGoalThroughServoOnJaco2) { expect_reaches("jaco2.yaml"); }
 TEST(RmrcPlanner, ReachesGoalThroughServoOnPanda) { expect_reaches("panda.yaml"); }
+
+// The pour task's motion (docs/pouring.md): the Jaco2 tilts a cup about a pivot 38 mm ahead of
+// the hand at the arm's full speed, then turns back. With the joints' acceleration limits applied
+// joint by joint (the servo's limiter alone) the reversal bent the path: the pivot lifted and
+// slid by ~15 mm and a honey stream left the bowl. One acceleration factor for every joint keeps
+// the pivot closer. Returns the largest pivot deviation (m) over the motion.
+double pivot_drift_tilting_and_back(const robot::ArmModel& arm, RmrcOptions options) {
+  Closed c(arm);
+  RmrcPlanner rmrc(arm, options);
+  PlannerThread planner(c.loop, rmrc, {});
+  c.loop.post_event(EventType::kEnable);
+  c.loop.step(c.now);
+  kinematics::ChainState fk;
+  const auto fk_now = [&] {
+    arm.chain.forward(std::span<const double>(c.hal.plant().position.data(),
+                                              static_cast<std::size_t>(arm.chain.dof())),
+                      fk);
+    return fk.ee;
+  };
+  // Lower the hand to the twin's pour height first (upright), as the approach does.
+  GoalPose g = offset_goal(arm, {0.0, 0.0, -0.25});
+  g.stamp_ns = c.now;
+  planner.submit_goal(g);
+  c.run(planner, 4.0);
+  const Eigen::Isometry3d ee0 = fk_now();
+  Eigen::Vector3d ahead = ee0.translation() - fk.link[0].translation();
+  ahead.z() = 0.0;
+  ahead.normalize();
+  const Eigen::Vector3d pivot = ee0.translation() + 0.038 * ahead;
+  const Eigen::Vector3d pivot_in_ee = ee0.inverse() * pivot;
+  const Eigen::Vector3d axis = Eigen::Vector3d::UnitZ().cross(ahead);
+  const auto tilt_of = [&](const Eigen::Isometry3d& ee) {
+    const Eigen::Vector3d z = ee.linear() * (ee0.linear().transpose() * Eigen::Vector3d::UnitZ());
+    return std::atan2(z.dot(ahead), z.z());
+  };
+  double cmd = 0.0, drift = 0.0;
+  bool back = false;
+  for (int step = 0; step < 200 && !(back && cmd <= 0.0); ++step) {  // 50 ms steps, <= 10 s
+    const Eigen::Isometry3d ee = fk_now();
+    const double tilt = tilt_of(ee);
+    if (!back && cmd >= 1.9) back = true;
+    cmd = back ? std::max(0.0, std::min(cmd, tilt) - 0.075)
+               : std::min(cmd + 0.075, std::max(0.0, tilt) + 0.35);
+    const Eigen::Matrix3d r = Eigen::AngleAxisd(cmd, axis).toRotationMatrix() * ee0.linear();
+    const Eigen::Vector3d p = pivot - r * pivot_in_ee;
+    const Eigen::Quaterniond q(r);
+    g.position = {p.x(), p.y(), p.z()};
+    g.orientation = {q.w(), q.x(), q.y(), q.z()};
+    g.stamp_ns = c.now;
+    planner.submit_goal(g);
+    for (int i = 0; i < 50; ++i) {
+      c.now += 1'000'000;
+      if (i % 10 == 0) planner.step(c.now);
+      c.loop.step(c.now);
+      if (i % 10 == 0) drift = std::max(drift, (fk_now() * pivot_in_ee - pivot).norm());
+    }
+  }
+  EXPECT_TRUE(back);
+  EXPECT_EQ(c.loop.state(), SafetyState::kEnabled);
+  return drift;
+}
+
+TEST(RmrcPlanner, KeepsThePivotWhileTheTiltTurnsBack) {
+  auto model = robot::load_robot(std::filesystem::path(SAI_CONFIG_DIR) / "robots" / "jaco2.yaml");
+  ASSERT_TRUE(model.has_value()) << model.error().message;
+  RmrcOptions joint_by_joint;
+  joint_by_joint.accel_fraction = 0.0;
+  const double before = pivot_drift_tilting_and_back(model->arms[0], joint_by_joint);
+  const double after = pivot_drift_tilting_and_back(model->arms[0], RmrcOptions{});
+  std::printf("pivot drift: joint by joint %.1f mm, one factor %.1f mm\n", before * 1e3,
+              after * 1e3);
+  EXPECT_GT(before, 0.025);  // the defect, reproduced (37 mm)
+  EXPECT_LT(after, 0.015);   // 10.3 mm: RMRC lags the goal, 0.35 rad ahead, where it starts
+}
 
 TEST(ServoPlanInput, LatestCommandKindWinsAndBadPlansAreRejected) {
   auto arm = test::make_test_arm(3, true, 1.0, 50.0, 5000.0);  // agile: ramps take a few ms
