@@ -56,7 +56,7 @@ class Trace {
     if (rows_ == 0) {
       start_ = ee;
       out_ << "t_s,phase,goal_active,goal_tilt_rad,tilt_rad,held_mass_g,flow_gps,twin_poured_g,"
-              "twin_spilled_g,liquid_realtime_factor,ee_x,ee_y,ee_z";
+              "twin_spilled_g,liquid_realtime_factor,ee_x,ee_y,ee_z,ee_qw,ee_qx,ee_qy,ee_qz";
       for (int j = 0; j < a.velocity_size(); ++j) out_ << ",v" << j;
       for (int j = 0; j < a.command_size(); ++j) out_ << ",cmd" << j;
       out_ << "\n";
@@ -69,8 +69,9 @@ class Trace {
                   a.held_mass_g(), a.flow_gps(), a.has_twin_poured_g() ? a.twin_poured_g() : NAN,
                   a.has_twin_spilled_g() ? a.twin_spilled_g() : NAN, a.liquid_realtime_factor());
     out_ << buf;
-    std::snprintf(buf, sizeof buf, ",%.5f,%.5f,%.5f", a.ee_pose().position().x(),
-                  a.ee_pose().position().y(), a.ee_pose().position().z());
+    std::snprintf(buf, sizeof buf, ",%.5f,%.5f,%.5f,%.6f,%.6f,%.6f,%.6f",
+                  a.ee_pose().position().x(), a.ee_pose().position().y(),
+                  a.ee_pose().position().z(), ee.w(), ee.x(), ee.y(), ee.z());
     out_ << buf;
     for (double v : a.velocity()) out_ << "," << v;
     for (double v : a.command()) out_ << "," << v;
