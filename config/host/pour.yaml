@@ -12,6 +12,8 @@ grasp_offset_m: 0.0          # cup axis ahead of the tool point; 0: the containe
 receiver_ahead_m: 0.10       # default receiver: this far ahead of the cup axis (the twin's bowl)
 pour_height_m: 0.17          # pivot above the receiver's base while pouring (PourEnv's); 0: keep
                              # the start height
+lip_over_receiver: true      # past 45 deg the pivot moves forward: the lip stays over the
+                             # receiver's centre (the lip swings back as the cup tilts on)
 stop_lead_s: 0.225           # predictive stop: weight + outflow * this reaches target - tolerance
                              # the wrist estimate's lag (order-2 1 Hz Butterworth: sqrt(2)/(2 pi) s)
 flow_window_s: 0.2           # outflow = slope of the held mass over this window

@@ -71,6 +71,7 @@ Result<PourSettings> load_pour_settings(const std::filesystem::path& file) {
                                  "receiver_ahead_m",
                                  "table_z",
                                  "pour_height_m",
+                                 "lip_over_receiver",
                                  "stop_lead_s",
                                  "flow_window_s",
                                  "pd_kp",
@@ -122,6 +123,9 @@ Result<PourSettings> load_pour_settings(const std::filesystem::path& file) {
     if (!v) return std::unexpected(v.error());
     *f.v = *v;
   }
+  auto lip = root->get_bool("lip_over_receiver", s.lip_over_receiver);
+  if (!lip) return std::unexpected(lip.error());
+  s.lip_over_receiver = *lip;
   auto rc = root->get_string("receiver_container", s.receiver_container);
   if (!rc) return std::unexpected(rc.error());
   s.receiver_container = *rc;

@@ -35,6 +35,11 @@ struct PourSettings {
   // Pivot height above the receiver's base while pouring (PourEnv's 0.17 m): low, so the stream
   // falls a short way and lands where the lip is. 0: keep the height the task started at.
   double pour_height_m = 0.17;
+  // Past 45 deg of tilt the lip swings back towards the pivot (at 1.9 rad it is ~22 mm behind
+  // where it was mid-pour): true moves the pivot forward there so that the lip never falls behind
+  // the receiver's centre (a honey stream, falling straight down, left the bowl over its near rim;
+  // docs/pouring.md). The handler's pour position is kept below that.
+  bool lip_over_receiver = true;
   // Predictive stop (stop-rule controllers): tilt back once weight + outflow * stop_lead_s
   // reaches target - tolerance; stop_lead_s is the wrist estimate's lag plus the time the stream
   // goes on after the tilt-back goal (measured on the twin, docs/pouring.md). 0: the plain rule.

@@ -101,6 +101,18 @@ Eigen::Isometry3d PourTask::ee_goal(const Eigen::Vector3d& pivot_in_frame, doubl
   return g;
 }
 
+Eigen::Vector3d PourTask::goal_pivot(const Eigen::Vector3d& pivot_in_frame, double tilt) const {
+  constexpr double kLipFarthest = 0.7853981633974483;  // pi / 4: the lip's farthest reach
+  if (!settings_.lip_over_receiver || tilt <= kLipFarthest) return pivot_in_frame;
+  // The lip (inner rim on the spout side) ahead of the pivot at this tilt, in the pour frame.
+  const ContainerGeometry& c = spec_.container;
+  const double lip_ahead =
+      0.5 * c.inner_diameter * std::cos(tilt) + (c.depth - settings_.grasp_height) * std::sin(tilt);
+  Eigen::Vector3d p = pivot_in_frame;
+  p.x() = std::max(p.x(), -lip_ahead);  // the frame's origin is the receiver's centre
+  return p;
+}
+
 void PourTask::enter(PourPhase p, std::int64_t now_ns, const std::string& reason) {
   if (final(p) && !final(phase_)) {
     end_ns_ = now_ns;
@@ -340,7 +352,7 @@ void PourTask::control_step(std::int64_t now_ns, TaskOutput& out) {
   const double w = measured_g();
   if (cancel_requested_) {
     cmd_.tilt = std::max(0.0, cmd_.tilt - settings_.max_rotation_speed * dt);
-    out.goal = ee_goal(cmd_.pivot, cmd_.tilt);
+    out.goal = ee_goal(goal_pivot(cmd_.pivot, cmd_.tilt), cmd_.tilt);
     last_goal_ns_ = now_ns;
     if (cmd_.tilt <= 1e-9 && std::abs(tilt) <= settings_.upright_tol_rad) {
       out.goal.reset();
@@ -377,7 +389,7 @@ void PourTask::control_step(std::int64_t now_ns, TaskOutput& out) {
   if (n.tilt < cmd_.tilt) n.tilt = std::min(n.tilt, std::max(0.0, tilt - (cmd_.tilt - n.tilt)));
   cmd_ = n;
   max_tilt_seen_ = std::max(max_tilt_seen_, tilt);
-  out.goal = ee_goal(cmd_.pivot, cmd_.tilt);
+  out.goal = ee_goal(goal_pivot(cmd_.pivot, cmd_.tilt), cmd_.tilt);
   last_goal_ns_ = now_ns;
   if (phase_ == PourPhase::kPour) {
     const bool stop = limits_.stop_rule ? cmd_.filled : (max_tilt_seen_ > 0.2 && cmd_.tilt <= 1e-6);

@@ -131,6 +131,8 @@ class PourTask {
   double measured_tilt() const;
   Eigen::Vector3d measured_pivot() const;  // pour frame
   Eigen::Isometry3d ee_goal(const Eigen::Vector3d& pivot_in_frame, double tilt) const;
+  // The pivot a pour goal uses at `tilt` for the handler's pivot (settings' lip_over_receiver).
+  Eigen::Vector3d goal_pivot(const Eigen::Vector3d& pivot_in_frame, double tilt) const;
   const Eigen::Isometry3d& pour_frame() const { return frame_; }
 
  private:

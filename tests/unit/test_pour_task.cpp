@@ -314,6 +314,39 @@ TEST(PourTask, TiltingBackStartsFromTheMeasuredTiltNotFromTheLead) {
   EXPECT_TRUE(checked) << "the goal never tilted back";
 }
 
+TEST(PourTask, PastFortyFiveDegreesThePivotMovesSoTheLipStaysOverTheReceiversCentre) {
+  // A target the toy cup cannot reach tilts it to the limit. The lip (inner rim, spout side)
+  // ahead of the receiver's centre, in the pour frame, at every pour goal (the ideal rig is
+  // where its goal is): with lip_over_receiver it never falls behind the centre; without, the
+  // handler's fixed pour position puts it 2-4 cm behind (a falling stream misses a 90 mm bowl).
+  for (const bool follow : {true, false}) {
+    ToyRig rig;
+    std::int64_t now = 1000 * kMs;
+    PourSettings st = toy_settings();
+    st.lip_over_receiver = follow;
+    st.max_pour_s = 6.0;
+    auto t = make_task(1000.0, now, st);
+    const ContainerGeometry c = toy_spec(1.0).container;
+    double lip_min = 1.0, tilt_max = 0.0;
+    for (int i = 0; i < 3000 && t->active(); ++i) {
+      now += 10 * kMs;
+      rig.step(*t, now, t->measured_tilt());
+      if (t->phase() != PourPhase::kPour) continue;
+      const double tilt = t->measured_tilt();
+      const double lip = t->measured_pivot().x() + 0.5 * c.inner_diameter * std::cos(tilt) +
+                         (c.depth - st.grasp_height) * std::sin(tilt);
+      tilt_max = std::max(tilt_max, tilt);
+      if (tilt > M_PI / 4) lip_min = std::min(lip_min, lip);
+    }
+    EXPECT_GT(tilt_max, 2.0) << follow;
+    if (follow) {
+      EXPECT_GT(lip_min, -1e-6);
+    } else {
+      EXPECT_LT(lip_min, -0.02);
+    }
+  }
+}
+
 TEST(PourTask, PredictiveStopCountsTheOutflowThatTheWristHasNotSeenYet) {
   // Stop rule at target - tolerance (75 g) on weight + outflow * stop_lead_s.
   auto stop_weight = [](double lead, double& outflow) {
@@ -370,7 +403,9 @@ TEST(PourSettingsFile, ReadsThePourYamlAndNamesBadFields) {
   const auto dir = std::filesystem::temp_directory_path() / "sai_pour_settings_test";
   std::filesystem::create_directories(dir);
   const auto f = dir / "pour.yaml";
-  for (const char* bad : {"stop_lead_s: -1\n", "pour_height_m: .nan\n", "flow_window_s: 9\n"}) {
+  EXPECT_TRUE(s->lip_over_receiver);
+  for (const char* bad : {"stop_lead_s: -1\n", "pour_height_m: .nan\n", "flow_window_s: 9\n",
+                          "lip_over_receiver: sometimes\n"}) {
     {
       std::ofstream o(f);
       o << bad;
