@@ -14,6 +14,8 @@ pour_height_m: 0.17          # pivot above the receiver's base while pouring (Po
                              # the start height
 lip_over_receiver: true      # past 45 deg the pivot moves forward: the lip stays over the
                              # receiver's centre (the lip swings back as the cup tilts on)
+onset_tilt_rate_radps: 0.0   # > 0: past the weighed liquid's geometric onset tilt less
+onset_margin_rad: 0.1        # onset_margin_rad, tilt forward at most this fast (rad/s); 0: off
 stop_lead_s: 0.225           # predictive stop: weight + outflow * this reaches target - tolerance
                              # the wrist estimate's lag (order-2 1 Hz Butterworth: sqrt(2)/(2 pi) s)
 flow_window_s: 0.2           # outflow = slope of the held mass over this window

@@ -40,6 +40,13 @@ struct PourSettings {
   // the receiver's centre (a honey stream, falling straight down, left the bowl over its near rim;
   // docs/pouring.md). The handler's pour position is kept below that.
   bool lip_over_receiver = true;
+  // The arm reverses a tilt slowly (the Jaco2 tilts on ~0.35 s, then back at 0.2-0.3 rad/s), so
+  // the flow a fast tilt builds past the lip runs on for ~1 s (60-85 g of water at the ~150 g/s
+  // a full-speed tilt reaches). > 0: past the held liquid's geometric onset tilt (where a cylinder
+  // of the cup's diameter and depth holding the weighed liquid starts to spill) less
+  // onset_margin_rad, the commanded tilt rises at most this fast (rad/s). 0: off.
+  double onset_tilt_rate_radps = 0.0;
+  double onset_margin_rad = 0.1;
   // Predictive stop (stop-rule controllers): tilt back once weight + outflow * stop_lead_s
   // reaches target - tolerance; stop_lead_s is the wrist estimate's lag plus the time the stream
   // goes on after the tilt-back goal (measured on the twin, docs/pouring.md). 0: the plain rule.

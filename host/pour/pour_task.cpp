@@ -285,6 +285,14 @@ TaskOutput PourTask::tick(std::int64_t now_ns) {
           break;
         }
         held0_ = weigh_sum_ / weigh_n_;
+        if (settings_.onset_tilt_rate_radps > 0.0) {
+          const ContainerGeometry& c = spec_.container;
+          const double liquid_m3 = std::max(0.0, held0_ - 1000.0 * c.mass_kg) /
+                                   std::max(spec_.liquid.density, 1.0) * 1e-3;
+          slow_from_rad_ = std::max(0.0, tilt_keeping_volume(c.inner_diameter, c.depth, liquid_m3,
+                                                             settings_.max_tilt_rad) -
+                                             settings_.onset_margin_rad);
+        }
         pour_start_ns_ = now_ns;
         next_step_ns_ = now_ns;
         enter(PourPhase::kPour, now_ns);
@@ -382,6 +390,11 @@ void PourTask::control_step(std::int64_t now_ns, TaskOutput& out) {
   // flows while the arm reverses count as poured for the stop rule (the controller sees w).
   const double w_stop = w + std::max(0.0, outflow_gps()) * settings_.stop_lead_s;
   HandlerState n = apply_action(geometry_, limits_, cmd_, a, w_stop, spec_.target_g, dt);
+  // Past the onset, tilt forward no faster than the arm can take back (onset_tilt_rate_radps).
+  if (n.tilt > cmd_.tilt && n.tilt > slow_from_rad_) {
+    n.tilt = std::min(n.tilt,
+                      std::max(slow_from_rad_, cmd_.tilt + settings_.onset_tilt_rate_radps * dt));
+  }
   // The arm lags its goals: never command more than max_tilt_lead ahead of the measured tilt.
   n.tilt = std::min(n.tilt, std::max(0.0, tilt) + settings_.max_tilt_lead_rad);
   // Tilting back starts from the measured tilt, not from the lead: a goal still above the cup's

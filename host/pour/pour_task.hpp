@@ -134,6 +134,8 @@ class PourTask {
   // The pivot a pour goal uses at `tilt` for the handler's pivot (settings' lip_over_receiver).
   Eigen::Vector3d goal_pivot(const Eigen::Vector3d& pivot_in_frame, double tilt) const;
   const Eigen::Isometry3d& pour_frame() const { return frame_; }
+  // Where onset_tilt_rate_radps starts to apply (rad; valid once weighed, huge when off).
+  double slow_from_rad() const { return slow_from_rad_; }
 
  private:
   void setup(std::int64_t now_ns, TaskOutput& out);
@@ -166,6 +168,7 @@ class PourTask {
   int weigh_n_ = 0;
   std::uint64_t last_cycle_ = 0;
   double held0_ = 0.0;
+  double slow_from_rad_ = 1e9;  // onset_tilt_rate_radps applies past this commanded tilt
   double twin_poured0_ = 0.0, twin_spilled0_ = 0.0;
   std::deque<std::pair<double, double>> held_window_;  // (servo time s, held_mass_g) in the pour
   double final_g_ = 0.0;

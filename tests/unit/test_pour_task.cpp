@@ -347,6 +347,39 @@ TEST(PourTask, PastFortyFiveDegreesThePivotMovesSoTheLipStaysOverTheReceiversCen
   }
 }
 
+TEST(PourTask, PastTheGeometricOnsetTheTiltRisesNoFasterThanTheOnsetRate) {
+  // 250 g of water in the 70 x 90 mm cup (120 g): a cylinder holding 250 ml starts to spill at
+  // ~0.6 rad; past that less the margin the commanded tilt rises at most 0.1 rad/s.
+  for (const double rate : {0.1, 0.0}) {
+    ToyRig rig;
+    std::int64_t now = 1000 * kMs;
+    PourSettings st = toy_settings();
+    st.onset_tilt_rate_radps = rate;
+    PourSpec spec = toy_spec(80.0);
+    spec.container.mass_kg = 0.12;
+    auto c = make_controller("pd", BaselineParams{});
+    ASSERT_TRUE(c.has_value());
+    PourTask t(spec, std::move(*c), st, now);
+    double last = -1.0, step_max = 0.0;
+    for (int i = 0; i < 6000 && t.active(); ++i) {
+      now += 10 * kMs;
+      rig.step(t, now, t.measured_tilt());
+      if (t.phase() != PourPhase::kPour) continue;
+      const double tilt = t.measured_tilt();  // the ideal rig is at its goal
+      if (last > t.slow_from_rad() + 1e-9) step_max = std::max(step_max, tilt - last);
+      last = tilt;
+    }
+    EXPECT_EQ(t.phase(), PourPhase::kDone);
+    if (rate > 0.0) {
+      EXPECT_GT(t.slow_from_rad(), 0.3);
+      EXPECT_LT(t.slow_from_rad(), 0.9);
+      EXPECT_LE(step_max, rate * st.control_period_s + 1e-9);
+    } else {
+      EXPECT_GT(t.slow_from_rad(), 10.0);  // off
+    }
+  }
+}
+
 TEST(PourTask, PredictiveStopCountsTheOutflowThatTheWristHasNotSeenYet) {
   // Stop rule at target - tolerance (75 g) on weight + outflow * stop_lead_s.
   auto stop_weight = [](double lead, double& outflow) {
