@@ -314,6 +314,72 @@ TEST(PourTask, TiltingBackStartsFromTheMeasuredTiltNotFromTheLead) {
   EXPECT_TRUE(checked) << "the goal never tilted back";
 }
 
+TEST(PourTask, PastFortyFiveDegreesThePivotMovesSoTheLipStaysOverTheReceiversCentre) {
+  // A target the toy cup cannot reach tilts it to the limit. The lip (inner rim, spout side)
+  // ahead of the receiver's centre, in the pour frame, at every pour goal (the ideal rig is
+  // where its goal is): with lip_over_receiver it never falls behind the centre; without, the
+  // handler's fixed pour position puts it 2-4 cm behind (a falling stream misses a 90 mm bowl).
+  for (const bool follow : {true, false}) {
+    ToyRig rig;
+    std::int64_t now = 1000 * kMs;
+    PourSettings st = toy_settings();
+    st.lip_over_receiver = follow;
+    st.max_pour_s = 6.0;
+    auto t = make_task(1000.0, now, st);
+    const ContainerGeometry c = toy_spec(1.0).container;
+    double lip_min = 1.0, tilt_max = 0.0;
+    for (int i = 0; i < 3000 && t->active(); ++i) {
+      now += 10 * kMs;
+      rig.step(*t, now, t->measured_tilt());
+      if (t->phase() != PourPhase::kPour) continue;
+      const double tilt = t->measured_tilt();
+      const double lip = t->measured_pivot().x() + 0.5 * c.inner_diameter * std::cos(tilt) +
+                         (c.depth - st.grasp_height) * std::sin(tilt);
+      tilt_max = std::max(tilt_max, tilt);
+      if (tilt > M_PI / 4) lip_min = std::min(lip_min, lip);
+    }
+    EXPECT_GT(tilt_max, 2.0) << follow;
+    if (follow) {
+      EXPECT_GT(lip_min, -1e-6);
+    } else {
+      EXPECT_LT(lip_min, -0.02);
+    }
+  }
+}
+
+TEST(PourTask, PastTheGeometricOnsetTheTiltRisesNoFasterThanTheOnsetRate) {
+  // 250 g of water in the 70 x 90 mm cup (120 g): a cylinder holding 250 ml starts to spill at
+  // ~0.6 rad; past that less the margin the commanded tilt rises at most 0.1 rad/s.
+  for (const double rate : {0.1, 0.0}) {
+    ToyRig rig;
+    std::int64_t now = 1000 * kMs;
+    PourSettings st = toy_settings();
+    st.onset_tilt_rate_radps = rate;
+    PourSpec spec = toy_spec(80.0);
+    spec.container.mass_kg = 0.12;
+    auto c = make_controller("pd", BaselineParams{});
+    ASSERT_TRUE(c.has_value());
+    PourTask t(spec, std::move(*c), st, now);
+    double last = -1.0, step_max = 0.0;
+    for (int i = 0; i < 6000 && t.active(); ++i) {
+      now += 10 * kMs;
+      rig.step(t, now, t.measured_tilt());
+      if (t.phase() != PourPhase::kPour) continue;
+      const double tilt = t.measured_tilt();  // the ideal rig is at its goal
+      if (last > t.slow_from_rad() + 1e-9) step_max = std::max(step_max, tilt - last);
+      last = tilt;
+    }
+    EXPECT_EQ(t.phase(), PourPhase::kDone);
+    if (rate > 0.0) {
+      EXPECT_GT(t.slow_from_rad(), 0.3);
+      EXPECT_LT(t.slow_from_rad(), 0.9);
+      EXPECT_LE(step_max, rate * st.control_period_s + 1e-9);
+    } else {
+      EXPECT_GT(t.slow_from_rad(), 10.0);  // off
+    }
+  }
+}
+
 TEST(PourTask, PredictiveStopCountsTheOutflowThatTheWristHasNotSeenYet) {
   // Stop rule at target - tolerance (75 g) on weight + outflow * stop_lead_s.
   auto stop_weight = [](double lead, double& outflow) {
@@ -370,7 +436,9 @@ TEST(PourSettingsFile, ReadsThePourYamlAndNamesBadFields) {
   const auto dir = std::filesystem::temp_directory_path() / "sai_pour_settings_test";
   std::filesystem::create_directories(dir);
   const auto f = dir / "pour.yaml";
-  for (const char* bad : {"stop_lead_s: -1\n", "pour_height_m: .nan\n", "flow_window_s: 9\n"}) {
+  EXPECT_TRUE(s->lip_over_receiver);
+  for (const char* bad : {"stop_lead_s: -1\n", "pour_height_m: .nan\n", "flow_window_s: 9\n",
+                          "lip_over_receiver: sometimes\n"}) {
     {
       std::ofstream o(f);
       o << bad;
