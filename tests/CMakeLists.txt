@@ -145,6 +145,7 @@ sai_add_test(test_nmpc_orientation LABELS unit LIBS sai_rt sai_shared)
 sai_add_test(test_primitive_distance LABELS unit LIBS sai_rt sai_shared)
 sai_add_test(test_sphere_model LABELS unit LIBS sai_rt sai_shared)
 sai_add_test(test_self_collision LABELS unit LIBS sai_rt sai_shared)
+sai_add_test(test_plan_check LABELS unit LIBS sai_rt sai_sim sai_shared)
 sai_add_test(test_nmpc_loop LABELS unit LIBS sai_rt sai_sim sai_shared)
 # The closed-loop scene runner (planner + servo loop + sim arm on a virtual clock), shared with
 # sai-bench.

@@ -80,6 +80,7 @@ std::size_t failure_index(rt::nmpc::FailureReason r) {
 struct Run {
   double success_rate = 0;
   double min_clearance = 0;
+  double min_self_clearance = 1e9;  // self pairs: sd - margin_m (1e9: none)
   std::vector<double> plan_ms, cpu_ms;
   double path = 0, pos_sq = 0, quat_sq = 0, joint_vel = 0;
   double time_to_goal = 0;  // s, mean over the reached goals (0: none reached)
@@ -102,7 +103,8 @@ struct Summary {
   int repeats_succeeded = 0;  // repeats in which every goal was reached
   double success_rate = 0;    // mean over repeats
   double min_clearance = 0;   // min over repeats
-  Times plan, cpu;            // over every step of every repeat
+  double min_self_clearance = 1e9;
+  Times plan, cpu;                                          // over every step of every repeat
   double path = 0, pos_sq = 0, quat_sq = 0, joint_vel = 0;  // means over repeats
   double time_to_goal = 0;  // s, mean over repeats (NMPC: closed loop; RRT-Connect: plan time)
   double iterations = 0;
@@ -214,6 +216,7 @@ Result<Run> run_loop(const robot::RobotModel& robot, const rt::nmpc::Scene& scen
     run.quat_sq += g.quat_sq_err / static_cast<double>(res.goals.size());
   }
   run.min_clearance = res.min_clearance_m;
+  run.min_self_clearance = std::min(1e9, res.min_self_clearance_m);
   run.plan_ms = res.plan_ms;
   run.cpu_ms = res.plan_cpu_ms;
   run.path = res.mean_path_normalized();
@@ -246,6 +249,7 @@ Summary summarize(const std::string& method, std::vector<Run> runs) {
     s.repeats_succeeded += r.success_rate >= 1.0 ? 1 : 0;
     s.success_rate += r.success_rate / s.repeats;
     s.min_clearance = std::min(s.min_clearance, r.min_clearance);
+    s.min_self_clearance = std::min(s.min_self_clearance, r.min_self_clearance);
     ms.insert(ms.end(), r.plan_ms.begin(), r.plan_ms.end());
     cpu.insert(cpu.end(), r.cpu_ms.begin(), r.cpu_ms.end());
     s.path += r.path / s.repeats;
@@ -328,6 +332,7 @@ json to_json(const Summary& x) {
             {"repeats_succeeded", x.repeats_succeeded},
             {"success_rate", x.success_rate},
             {"min_clearance_m", x.min_clearance},
+            {"min_self_clearance_m", x.min_self_clearance},
             {"plan_ms", t(x.plan)},
             {"plan_cpu_ms", t(x.cpu)},
             {"path_length_normalized", x.path},

@@ -1,5 +1,7 @@
 #include "rt/nmpc/collision_world.hpp"
 
+#include "rt/nmpc/self_collision.hpp"
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -199,7 +201,11 @@ double fcl_signed_distance(const fcl::CollisionGeometryd* a, const Eigen::Isomet
 }
 
 ClearanceMonitor::ClearanceMonitor(const robot::RobotModel& robot) : robot_(robot) {
-  for (const auto& a : robot.arms) capsules_.push_back(make_capsules(a));
+  for (const auto& a : robot.arms) {
+    capsules_.push_back(make_capsules(a));
+    auto& pairs = self_pairs_.emplace_back();
+    for (const auto& p : make_self_pairs(a, capsules_.back())) pairs.emplace_back(p.a, p.b);
+  }
   for (const auto& b : robot.static_boxes) {
     boxes_.push_back(std::make_shared<fcl::Boxd>(b.size.x(), b.size.y(), b.size.z()));
     boxes_.back()->computeLocalAABB();
@@ -252,6 +258,27 @@ double ClearanceMonitor::min_distance_arm(int arm, std::span<const hal::JointArr
         best = std::min(best, fcl_signed_distance(c.shape->mirror, tc, c2.shape->mirror,
                                                   capsule_pose(fk_[o], c2), pa, pb));
       }
+    }
+  }
+  return best;
+}
+
+double ClearanceMonitor::min_self_clearance(std::span<const hal::JointArray> q) noexcept {
+  double best = std::numeric_limits<double>::infinity();
+  Eigen::Vector3d pa;
+  Eigen::Vector3d pb;
+  for (std::size_t a = 0; a < robot_.arms.size() && a < q.size(); ++a) {
+    if (self_pairs_[a].empty()) continue;
+    const auto& arm = robot_.arms[a];
+    arm.chain.forward(
+        std::span<const double>(q[a].data(), static_cast<std::size_t>(arm.chain.dof())), fk_[a]);
+    const auto& bodies = capsules_[a];
+    for (const auto& [i, j] : self_pairs_[a]) {
+      const auto& bi = bodies[static_cast<std::size_t>(i)];
+      const auto& bj = bodies[static_cast<std::size_t>(j)];
+      const double d = fcl_signed_distance(bi.shape->mirror, capsule_pose(fk_[a], bi),
+                                           bj.shape->mirror, capsule_pose(fk_[a], bj), pa, pb);
+      best = std::min(best, d - arm.self_collision.margin_m);
     }
   }
   return best;

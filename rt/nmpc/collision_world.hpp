@@ -147,10 +147,15 @@ class ClearanceMonitor {
   // Only arm `arm` against the world and the other arms.
   double min_distance_arm(int arm, std::span<const hal::JointArray> q, const ObstacleSet& obstacles,
                           double dt) noexcept;
+  // Self-collision: over every arm, the minimum of (signed distance - margin_m) over the pairs the
+  // planner and its check keep apart (make_self_pairs: the robot YAML's self_collision:), with
+  // FCL. >= 0: every pair at least margin_m apart; +inf: no arm has self pairs.
+  double min_self_clearance(std::span<const hal::JointArray> q) noexcept;
 
  private:
   const robot::RobotModel& robot_;
   std::vector<std::vector<CapsuleGeom>> capsules_;
+  std::vector<std::vector<std::pair<int, int>>> self_pairs_;  // [arm] body index pairs
   std::vector<std::shared_ptr<fcl::Boxd>> boxes_;
   std::vector<StaticGeometry> extras_;
   std::vector<FclShapeSlot> slots_;

@@ -1,6 +1,7 @@
 #include "rt/nmpc/horizon_obstacles.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace sai::rt::nmpc {
 
@@ -30,6 +31,13 @@ void HorizonObstacles::connect_peer(const robot::ArmModel& peer_arm,
                                     realtime::TripleBuffer<ArmPrediction>& peer) {
   peer_arm_ = &peer_arm;
   peer_capsules_ = make_capsules(peer_arm);
+  const CapsuleLevers levers(peer_arm, peer_capsules_);
+  std::array<double, kinematics::kMaxDof> vmax{};
+  for (int j = 0; j < peer_arm.chain.dof(); ++j) {
+    vmax[static_cast<std::size_t>(j)] = peer_arm.limits[static_cast<std::size_t>(j)].vel_max;
+  }
+  peer_speed_.clear();
+  for (int c = 0; c < levers.capsules(); ++c) peer_speed_.push_back(levers.motion(c, vmax.data()));
   peer_prediction_ = &peer;
   const std::size_t max_obs = kMaxObstacles + boxes_.size() + kMaxExtra + peer_capsules_.size();
   if (slots_.size() < max_obs) {
@@ -38,16 +46,19 @@ void HorizonObstacles::connect_peer(const robot::ArmModel& peer_arm,
   }
 }
 
-Eigen::Isometry3d* HorizonObstacles::add(const Geometry* g, bool is_static) noexcept {
+Eigen::Isometry3d* HorizonObstacles::add(const Geometry* g, bool is_static, double speed) noexcept {
   auto& o = slots_[static_cast<std::size_t>(count_)];
   o.geom = g;
   o.is_static = is_static;
   o.id = 0;
+  o.speed = speed;
+  max_speed_ = std::max(max_speed_, speed);
   return &poses_[static_cast<std::size_t>(count_++ * samples_)];
 }
 
 void HorizonObstacles::build(const ObstacleSet& obstacles, std::int64_t now_ns) noexcept {
   count_ = 0;
+  max_speed_ = 0.0;
   const double age =
       obstacles.stamp_ns != 0 ? 1e-9 * static_cast<double>(now_ns - obstacles.stamp_ns) : 0.0;
   const int n = std::clamp(obstacles.count, 0, kMaxObstacles);
@@ -56,7 +67,9 @@ void HorizonObstacles::build(const ObstacleSet& obstacles, std::int64_t now_ns) 
     const auto* g = shape_slots_[static_cast<std::size_t>(l)].set(o);
     if (g == nullptr) continue;
     const bool moving = o.velocity[0] != 0.0 || o.velocity[1] != 0.0 || o.velocity[2] != 0.0;
-    Eigen::Isometry3d* p = add(g, !moving);
+    const double speed = std::sqrt(o.velocity[0] * o.velocity[0] + o.velocity[1] * o.velocity[1] +
+                                   o.velocity[2] * o.velocity[2]);
+    Eigen::Isometry3d* p = add(g, !moving, std::isfinite(speed) ? speed : 1e9);
     slots_[static_cast<std::size_t>(count_ - 1)].id = o.id;
     for (int s = 0; s < samples_; ++s) p[s] = obstacle_pose(o, age + s * dt_sample_);
   }
@@ -78,7 +91,9 @@ void HorizonObstacles::add_peer(std::int64_t now_ns) noexcept {
   }
   if (!have_peer_pred_) return;
   const int first = count_;
-  for (const auto& c : peer_capsules_) add(c.shape.get(), false);
+  for (std::size_t c = 0; c < peer_capsules_.size(); ++c) {
+    add(peer_capsules_[c].shape.get(), false, peer_speed_[c]);
+  }
   const int pdof = peer_arm_->chain.dof();
   const auto& pred = peer_pred_;
   hal::JointArray q{};

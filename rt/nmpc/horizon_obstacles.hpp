@@ -17,6 +17,7 @@
 #include <Eigen/Geometry>
 
 #include "rt/nmpc/collision_world.hpp"
+#include "rt/nmpc/motion_bound.hpp"
 #include "shared/realtime/triple_buffer.hpp"
 #include "shared/robot/robot_model.hpp"
 
@@ -59,14 +60,21 @@ class HorizonObstacles {
   const Eigen::Isometry3d& pose(int l, int sample) const noexcept {
     return poses_[static_cast<std::size_t>(l * samples_ + sample)];
   }
+  // Bound on the speed (m/s) of any point of obstacle l: |v| for a set primitive (it moves
+  // without turning), 0 for static geometry, and for a peer body sum_j lever(c, j) vel_max_j
+  // (motion_bound.hpp; the peer's plans keep |u_j| <= vel_max_j). max_speed(): over all.
+  double speed(int l) const noexcept { return slots_[static_cast<std::size_t>(l)].speed; }
+  double max_speed() const noexcept { return max_speed_; }
+  double dt_sample() const noexcept { return dt_sample_; }
 
  private:
   struct Slot {
     const Geometry* geom = nullptr;
     bool is_static = false;
     std::uint32_t id = 0;
+    double speed = 0.0;
   };
-  Eigen::Isometry3d* add(const Geometry* g, bool is_static) noexcept;
+  Eigen::Isometry3d* add(const Geometry* g, bool is_static, double speed = 0.0) noexcept;
   void add_peer(std::int64_t now_ns) noexcept;
 
   const robot::RobotModel& robot_;
@@ -79,9 +87,11 @@ class HorizonObstacles {
   std::vector<Slot> slots_;
   std::vector<Eigen::Isometry3d> poses_;  // [obstacle * samples_ + sample]
   int count_ = 0;
+  double max_speed_ = 0.0;
   // Peer arm.
   const robot::ArmModel* peer_arm_ = nullptr;
   std::vector<CapsuleGeom> peer_capsules_;
+  std::vector<double> peer_speed_;  // [peer body] m/s
   realtime::TripleBuffer<ArmPrediction>* peer_prediction_ = nullptr;
   ArmPrediction peer_pred_{};
   bool have_peer_pred_ = false;

@@ -50,7 +50,9 @@ Result<NmpcParams> parse_nmpc_params(const config::Node& node, const NmpcParams&
                                 "reached_pos",
                                 "reached_ori",
                                 "check_tol",
-                                "check_substeps"});
+                                "check_substeps",
+                                "check_depth",
+                                "exec_lag_ms"});
   if (!keys) return std::unexpected(keys.error());
   NmpcParams p = base;
   struct D {
@@ -75,7 +77,8 @@ Result<NmpcParams> parse_nmpc_params(const config::Node& node, const NmpcParams&
                        {"ftol_rel", &p.ftol_rel, 0, 1.0},
                        {"reached_pos", &p.reached_pos, 0, 1.0},
                        {"reached_ori", &p.reached_ori, 0, 1.0},
-                       {"check_tol", &p.check_tol, 0, 0.1}};
+                       {"check_tol", &p.check_tol, 0, 0.1},
+                       {"exec_lag_ms", &p.exec_lag_ms, 0, 500.0}};
   for (const auto& d : doubles) {
     auto v = node.get_double(d.key, *d.v);
     if (!v) return std::unexpected(v.error());
@@ -98,7 +101,8 @@ Result<NmpcParams> parse_nmpc_params(const config::Node& node, const NmpcParams&
                     {"restore_iterations", &p.restore_iterations, 0, 10000},
                     {"max_constraints", &p.max_constraints, 1, 2000},
                     {"threads", &p.threads, 1, 64},
-                    {"check_substeps", &p.check_substeps, 1, 20}};
+                    {"check_substeps", &p.check_substeps, 1, 20},
+                    {"check_depth", &p.check_depth, 0, 12}};
   for (const auto& d : ints) {
     auto v = node.get_int(d.key, *d.v);
     if (!v) return std::unexpected(v.error());

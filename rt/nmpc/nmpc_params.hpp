@@ -50,6 +50,12 @@ struct NmpcParams {
   double reached_ori = 1e-2;   // |Delta p|
   double check_tol = 1e-4;     // m, independent check accepts sd >= TH - check_tol
   int check_substeps = 2;      // samples per model step in the independent check
+  // The check covers the continuous trajectory between its samples (plan_check.hpp): a segment
+  // whose motion bound does not prove the clearance is bisected up to this depth.
+  int check_depth = 6;
+  // ms: first-order lag of the actuator behind the servo's velocity command (the sim arm's
+  // actuator_tau_s); the check's model of the executed trajectory includes it. 0: none.
+  double exec_lag_ms = 20.0;
 };
 
 // Reads `node` (a map: the `nmpc:` section) over `base`: every present field overrides.

@@ -68,7 +68,7 @@ NmpcPlanner::NmpcPlanner(const robot::RobotModel& robot, int arm, NmpcParams par
       screen_(arm_, params_, capsules_, self_pairs_),
       problem_(arm_, params_, capsules_, obstacles_, screen_),
       solver_(params_, problem_, n_),
-      check_(arm_, params_, capsules_, self_pairs_, obstacles_),
+      check_(arm_, robot.servo, params_, capsules_, self_pairs_, obstacles_),
       goal_check_(arm_, capsules_, params_.th) {
   screen_.reserve(obstacles_.capacity());
   problem_.reserve(obstacles_.capacity(), self_pairs_.size());
@@ -170,6 +170,11 @@ void NmpcPlanner::prepare(std::span<const double> q0, std::span<const double> v0
   for (int j = 0; j < n_ && j < static_cast<int>(v0.size()); ++j) {
     v[static_cast<std::size_t>(j)] = v0[static_cast<std::size_t>(j)];
   }
+  // The servo's state for the check's executed trajectory; plan() sets the measured velocity and
+  // the commanded acceleration from the snapshot (a test's prepare(): the arm at v0, steady).
+  exec_.command = v;
+  exec_.command_accel.fill(0.0);
+  exec_.velocity = v;
   const Eigen::Vector3d p_goal = GoalCheck::target_position(goal);
   problem_.set(q, p_goal, math::quaternion_from_wxyz(goal.orientation),
                params_.th + params_.inner_margin);
@@ -192,7 +197,7 @@ bool NmpcPlanner::reached(std::span<const double> q0) noexcept {
   for (int i = 0; i < nu_; ++i) umax = std::max(umax, std::abs(x_[static_cast<std::size_t>(i)]));
   if (pe >= params_.reached_pos || oe >= params_.reached_ori || umax >= 2e-3) return false;
   double sd = 0.0;
-  return check_.check(problem_.q0(), zeros_.data(), sd);
+  return check_.check(problem_.q0(), &exec_, zeros_.data(), sd);
 }
 
 void NmpcPlanner::publish_still(std::int64_t now_ns) noexcept {
@@ -303,6 +308,13 @@ PlanStatus NmpcPlanner::plan(const PlannerInput& in, Plan& out) noexcept {
   const std::span<const double> q0(st.position.data(), static_cast<std::size_t>(n_));
   const std::span<const double> v0(st.command.data(), static_cast<std::size_t>(n_));
   prepare(q0, v0, goal, *in.obstacles, in.now_ns);
+  exec_.command_accel = st.command_accel;
+  exec_.velocity = st.velocity;
+  for (int j = 0; j < n_; ++j) {
+    const auto uj = static_cast<std::size_t>(j);
+    if (!std::isfinite(exec_.command_accel[uj])) exec_.command_accel[uj] = 0.0;
+    if (!std::isfinite(exec_.velocity[uj])) exec_.velocity[uj] = exec_.command[uj];
+  }
   if (goal_in_collision_) {
     stats_.failure = FailureReason::kGoalInCollision;
     publish_still(in.now_ns);
@@ -314,7 +326,7 @@ PlanStatus NmpcPlanner::plan(const PlannerInput& in, Plan& out) noexcept {
                                 : 0);
   bool solved = solver_.solve(x_.data(), stats_);
   double min_sd = 0.0;
-  bool ok = solved && check_.check(problem_.q0(), x_.data(), min_sd);
+  bool ok = solved && check_.check(problem_.q0(), &exec_, x_.data(), min_sd);
   if (!ok && solved) {
     // The solution ran into pairs the screen had left out: screen again on its trajectory too
     // and solve once more from the same guess.
@@ -324,13 +336,13 @@ PlanStatus NmpcPlanner::plan(const PlannerInput& in, Plan& out) noexcept {
     solved = solver_.solve(x_.data(), stats_);
     stats_.evaluations += first_evals;
     stats_.rescreened = true;
-    ok = solved && check_.check(problem_.q0(), x_.data(), min_sd);
+    ok = solved && check_.check(problem_.q0(), &exec_, x_.data(), min_sd);
   }
   if (!ok && solved) {
     // Fallback: the (restored) initial guess, if it passes the check.
     const auto g = problem_.guess();
     std::copy(g.begin(), g.end(), x_.begin());
-    ok = check_.check(problem_.q0(), x_.data(), min_sd);
+    ok = check_.check(problem_.q0(), &exec_, x_.data(), min_sd);
   }
   solver_.set_step_deadline(0);
   stats_.min_sd = min_sd;

@@ -120,6 +120,7 @@ class NmpcPlanner : public Planner {
   HorizonProblem problem_;
   SlsqpSolver solver_;
   PlanCheck check_;
+  ExecState exec_;  // the servo's state of this step (the check's executed trajectory)
   GoalCheck goal_check_;
   realtime::TripleBuffer<ArmPrediction> prediction_;  // read by a peer arm's planner
 

@@ -47,6 +47,12 @@ class JointLimiter {
             hal::JointArray& out) noexcept;
 
   void reset() noexcept;  // commanded velocity and acceleration to zero
+  // Sets the commanded velocity and acceleration: for a model of a servo's limiter started from
+  // that servo's snapshot (NMPC-MP's plan check, rt/nmpc/plan_check.hpp); the servo never calls it.
+  void set_state(const hal::JointArray& v, const hal::JointArray& a) noexcept {
+    v_ = v;
+    a_ = a;
+  }
   const hal::JointArray& velocity() const { return v_; }
   const hal::JointArray& acceleration() const { return a_; }
   bool stopped(double tol = 0.0) const;  // |commanded velocity| <= tol on every joint

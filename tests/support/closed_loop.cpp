@@ -205,6 +205,7 @@ ClosedLoopResult run_closed_loop(const robot::RobotModel& robot, const Scene& sc
       next_clear += clear_period;
       const double d = monitor.min_distance(q, obstacles, t);
       res.min_clearance_m = std::min(res.min_clearance_m, d - options.th);
+      res.min_self_clearance_m = std::min(res.min_self_clearance_m, monitor.min_self_clearance(q));
       if (options.trace != nullptr) {
         std::fprintf(options.trace, "t %.3f clearance %.4f state %s\n", t, d - options.th,
                      to_string(loops[0]->state()));

@@ -46,6 +46,9 @@ struct ClosedLoopResult {
   std::vector<double> plan_cpu_ms;  // the same steps, CPU time of the calling thread
   std::vector<int> iterations;      // per planning step (if the planner reports them)
   double min_clearance_m = 1e9;     // min over the run of (signed distance - TH)
+  // min over the run of (self-collision pair distance - margin_m), ClearanceMonitor::
+  // min_self_clearance (+inf: no self pairs)
+  double min_self_clearance_m = 1e9;
   double mean_joint_velocity = 0.0;
   int plan_failures = 0;
   int plan_steps = 0;

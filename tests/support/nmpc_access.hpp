@@ -33,7 +33,7 @@ class NmpcPlannerTestAccess {
   bool restore() { return p_.solver_.restore(p_.stats_); }
   // Independent check of U from the prepared state; min signed distance into min_sd.
   bool check(const double* u, double& min_sd) {
-    return p_.check_.check(p_.problem_.q0(), u, min_sd);
+    return p_.check_.check(p_.problem_.q0(), &p_.exec_, u, min_sd);
   }
   // One SLSQP solve from the prepared guess, result in `u` (size variables()).
   bool solve(double* u) { return p_.solver_.solve(u, p_.stats_); }

@@ -43,7 +43,8 @@ struct LoopRun {
   int time_cap_hits = 0;
 };
 
-LoopRun run(const robot::RobotModel& robot, const Scene& scene, const NmpcParams& p) {
+LoopRun run(const robot::RobotModel& robot, const Scene& scene, const NmpcParams& p,
+            double clearance_dt = 0.002) {
   std::int64_t now = 1'000'000'000;
   std::vector<std::unique_ptr<sim::SimArm>> sims;
   std::vector<std::unique_ptr<NmpcPlanner>> planners;
@@ -64,7 +65,7 @@ LoopRun run(const robot::RobotModel& robot, const Scene& scene, const NmpcParams
   for (const auto& g : scene.geometry) monitor.add_geometry(g);
   ClosedLoopOptions opt;
   opt.th = p.th;
-  opt.clearance_dt = 0.002;
+  opt.clearance_dt = clearance_dt;
   LoopRun r;
   opt.iterations = [&r](int, Planner& pl) {
     const auto& st = static_cast<NmpcPlanner&>(pl).last_stats();
@@ -104,6 +105,9 @@ Eigen::Vector3d home_ee(const robot::ArmModel& arm) {
   return fk.ee.translation();
 }
 
+// Issue 20 §2: every fourth scene is a shelf (two thin boards above and below the way to the
+// goal), every fourth an open box (a thin floor and two thin walls around the goal), the rest one
+// or two spheres / boxes near the straight line; clearance is measured at every servo cycle.
 TEST(NmpcLoop, RandomScenesNeverViolateThreshold) {
   auto robot = load("jaco2.yaml");
   std::mt19937 rng(2024);
@@ -116,36 +120,91 @@ TEST(NmpcLoop, RandomScenesNeverViolateThreshold) {
   ClearanceMonitor probe(robot);
   int scenes = 0;
   int moved = 0;
+  int thin = 0;
+  auto box = [](Obstacle& o, const Eigen::Vector3d& c, const Eigen::Vector3d& size) {
+    o.shape = ObstacleShape::kBox;
+    o.position = {c.x(), c.y(), c.z()};
+    o.size = {size.x(), size.y(), size.z()};
+  };
   while (scenes < 50) {
     const Eigen::Vector3d off(0.25 * u(rng), 0.25 * u(rng), 0.15 * u(rng));
     Scene s = simple_scene(robot, off, 1.0);
-    // One or two obstacles near the straight line to the goal.
-    const int n = 1 + (scenes % 2);
-    s.obstacles.count = n;
-    for (int i = 0; i < n; ++i) {
-      auto& o = s.obstacles.items[static_cast<std::size_t>(i)];
-      const double f = 0.3 + 0.4 * (0.5 + 0.5 * u(rng));
-      const Eigen::Vector3d c =
-          e + f * off + Eigen::Vector3d(0.08 * u(rng), 0.08 * u(rng), 0.08 * u(rng));
-      o.position = {c.x(), c.y(), c.z()};
-      if ((scenes + i) % 3 == 0) {
-        o.shape = ObstacleShape::kBox;
-        o.size = {0.06 + 0.04 * std::abs(u(rng)), 0.06, 0.06 + 0.04 * std::abs(u(rng))};
-      } else {
-        o.shape = ObstacleShape::kSphere;
-        o.size = {0.03 + 0.03 * std::abs(u(rng)), 0, 0};
+    const Eigen::Vector3d goal = e + off;
+    const Eigen::Vector3d mid = e + 0.5 * off;
+    const int kind = scenes % 4;
+    if (kind == 1) {
+      // Shelf: boards 0.01 m thick, 0.12-0.2 m above and below the middle of the way.
+      s.obstacles.count = 2;
+      const double gap = 0.12 + 0.08 * std::abs(u(rng));
+      const Eigen::Vector3d board(0.3, 0.3, 0.01);
+      box(s.obstacles.items[0], mid + Eigen::Vector3d(0.05 * u(rng), 0.05 * u(rng), gap), board);
+      box(s.obstacles.items[1], mid + Eigen::Vector3d(0.05 * u(rng), 0.05 * u(rng), -gap), board);
+    } else if (kind == 3) {
+      // Open box around the goal: a floor 0.1-0.16 m below it, walls 0.14-0.2 m to either side
+      // (along x or y), all 0.01 m thick.
+      s.obstacles.count = 3;
+      const double below = 0.1 + 0.06 * std::abs(u(rng));
+      const double side = 0.14 + 0.06 * std::abs(u(rng));
+      const bool along_x = u(rng) > 0.0;
+      const Eigen::Vector3d wall_off =
+          along_x ? Eigen::Vector3d(side, 0, 0) : Eigen::Vector3d(0, side, 0);
+      const Eigen::Vector3d wall =
+          along_x ? Eigen::Vector3d(0.01, 0.3, 0.2) : Eigen::Vector3d(0.3, 0.01, 0.2);
+      box(s.obstacles.items[0], goal + Eigen::Vector3d(0, 0, -below), {0.3, 0.3, 0.01});
+      box(s.obstacles.items[1], goal + wall_off + Eigen::Vector3d(0, 0, 0.1 - below), wall);
+      box(s.obstacles.items[2], goal - wall_off + Eigen::Vector3d(0, 0, 0.1 - below), wall);
+    } else {
+      // One or two obstacles near the straight line to the goal.
+      const int n = 1 + (scenes % 2);
+      s.obstacles.count = n;
+      for (int i = 0; i < n; ++i) {
+        auto& o = s.obstacles.items[static_cast<std::size_t>(i)];
+        const double f = 0.3 + 0.4 * (0.5 + 0.5 * u(rng));
+        const Eigen::Vector3d c =
+            e + f * off + Eigen::Vector3d(0.08 * u(rng), 0.08 * u(rng), 0.08 * u(rng));
+        o.position = {c.x(), c.y(), c.z()};
+        if ((scenes + i) % 3 == 0) {
+          o.shape = ObstacleShape::kBox;
+          o.size = {0.06 + 0.04 * std::abs(u(rng)), 0.06, 0.06 + 0.04 * std::abs(u(rng))};
+        } else {
+          o.shape = ObstacleShape::kSphere;
+          o.size = {0.03 + 0.03 * std::abs(u(rng)), 0, 0};
+        }
       }
     }
     std::vector<hal::JointArray> q(1);
     for (std::size_t j = 0; j < 7; ++j) q[0][j] = robot.arms[0].home[j];
     if (probe.min_distance(q, s.obstacles, 0.0) < p.th + 0.03) continue;  // start must be safe
     ++scenes;
-    const LoopRun r = run(robot, s, p);
-    EXPECT_GE(r.result.min_clearance_m, 0.0) << "scene " << scenes;
+    thin += kind == 1 || kind == 3 ? 1 : 0;
+    const LoopRun r = run(robot, s, p, 0.001);
+    EXPECT_GE(r.result.min_clearance_m, 0.0) << "scene " << scenes << " kind " << kind;
     EXPECT_FALSE(r.result.faulted) << "scene " << scenes;
     if (!r.result.goals.empty() && r.result.goals[0].length_m > 0.02) ++moved;
   }
+  std::cout << "moved in " << moved << " of 50 scenes (" << thin << " shelves / open boxes)\n";
+  EXPECT_GE(thin, 20);
   EXPECT_GT(moved, 25);  // the planner does move toward the goals, not just stand still
+}
+
+// Issue 20 §2: MBM cage-1 with the capsule model went 1.9 mm inside TH at t = 0.4 s: the check's
+// samples (0.1 s apart) all cleared TH (plan min sd 26 mm) while the arm, sweeping past the cage
+// bars between two samples, came to 18.1 mm. The continuous check rejects those plans.
+TEST(NmpcLoop, MbmCage1KeepsTheClearanceBetweenCheckSamples) {
+  auto robot = load("panda.yaml");
+  ASSERT_TRUE(robot.arms[0].use_collision_model(robot::CollisionModel::kCapsules).has_value());
+  const std::string file = std::string(SAI_CONFIG_DIR "/scenes/mbm/cage-1.yaml");
+  auto scene = load_scene(file, robot);
+  ASSERT_TRUE(scene.has_value()) << scene.error().message;
+  scene->duration_s = 0.8;  // the violation was at 0.29-0.45 s
+  auto p = params_for(robot, &scene->source);
+  ASSERT_TRUE(p.has_value()) << p.error().message;
+  p->time_budget_ms = 0;
+  const LoopRun r = run(robot, *scene, *p, 0.001);
+  EXPECT_GE(r.result.min_clearance_m, 0.0);
+  EXPECT_FALSE(r.result.faulted);
+  ASSERT_FALSE(r.result.goals.empty());
+  EXPECT_GT(r.result.goals[0].length_m, 0.05);  // it does move
 }
 
 TEST(NmpcLoop, WarmStartNeedsFewerEvaluationsThanCold) {
