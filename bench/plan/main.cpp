@@ -180,10 +180,11 @@ Result<Run> run_loop(const robot::RobotModel& robot, const rt::nmpc::Scene& scen
     if (trace) {
       std::fprintf(stderr,
                    "  plan: evals %d restore %d cons %d coll %d minsd %.4f fail %s guessfeas %d "
-                   "restored %d rescreened %d capped %d solve_ms %.3f\n",
+                   "restored %d rescreened %d capped %d solve_ms %.3f check_at %d bisect %d\n",
                    st.evaluations, st.restore_evaluations, st.constraints, st.collision_constraints,
                    st.min_sd, rt::nmpc::to_string(st.failure), st.guess_feasible ? 1 : 0,
-                   st.restored ? 1 : 0, st.rescreened ? 1 : 0, st.time_capped ? 1 : 0, st.solve_ms);
+                   st.restored ? 1 : 0, st.rescreened ? 1 : 0, st.time_capped ? 1 : 0, st.solve_ms,
+                   st.check_failed_at, st.check_bisections);
     }
     return st.evaluations;
   };

@@ -52,6 +52,7 @@ Eigen::Isometry3d* HorizonObstacles::add(const Geometry* g, bool is_static, doub
   o.is_static = is_static;
   o.id = 0;
   o.speed = speed;
+  o.peer = false;
   max_speed_ = std::max(max_speed_, speed);
   return &poses_[static_cast<std::size_t>(count_++ * samples_)];
 }
@@ -93,6 +94,7 @@ void HorizonObstacles::add_peer(std::int64_t now_ns) noexcept {
   const int first = count_;
   for (std::size_t c = 0; c < peer_capsules_.size(); ++c) {
     add(peer_capsules_[c].shape.get(), false, peer_speed_[c]);
+    slots_[static_cast<std::size_t>(count_ - 1)].peer = true;
   }
   const int pdof = peer_arm_->chain.dof();
   const auto& pred = peer_pred_;

@@ -64,6 +64,17 @@ class HorizonObstacles {
   // without turning), 0 for static geometry, and for a peer body sum_j lever(c, j) vel_max_j
   // (motion_bound.hpp; the peer's plans keep |u_j| <= vel_max_j). max_speed(): over all.
   double speed(int l) const noexcept { return slots_[static_cast<std::size_t>(l)].speed; }
+  // Obstacle l moves linearly without turning between samples (set primitives, static geometry),
+  // so its pose between two samples is their linear interpolation (pose_between()); a peer body
+  // is not (it turns with the peer's joints).
+  bool linear(int l) const noexcept { return !slots_[static_cast<std::size_t>(l)].peer; }
+  // The pose of a linear obstacle at fraction f in [0, 1] from sample s to s + 1.
+  Eigen::Isometry3d pose_between(int l, int s, double f) const noexcept {
+    if (s + 1 >= samples_ || f <= 0.0) return pose(l, s);
+    Eigen::Isometry3d t = pose(l, s);
+    t.translation() += f * (pose(l, s + 1).translation() - t.translation());
+    return t;
+  }
   double max_speed() const noexcept { return max_speed_; }
   double dt_sample() const noexcept { return dt_sample_; }
 
@@ -73,6 +84,7 @@ class HorizonObstacles {
     bool is_static = false;
     std::uint32_t id = 0;
     double speed = 0.0;
+    bool peer = false;
   };
   Eigen::Isometry3d* add(const Geometry* g, bool is_static, double speed = 0.0) noexcept;
   void add_peer(std::int64_t now_ns) noexcept;

@@ -347,6 +347,8 @@ PlanStatus NmpcPlanner::plan(const PlannerInput& in, Plan& out) noexcept {
   solver_.set_step_deadline(0);
   stats_.min_sd = min_sd;
   stats_.min_self_sd = check_.last_min_self_sd();
+  stats_.check_failed_at = check_.failed_sample();
+  stats_.check_bisections = check_.bisections();
   if (!ok) {
     stats_.failure = solved ? FailureReason::kCheckFailed : FailureReason::kInfeasible;
     publish_still(in.now_ns);

@@ -31,6 +31,10 @@ struct NmpcStepStats {
   double min_self_sd = 0.0;  // minimum self-collision distance over it (+inf: no pairs)
   double solve_ms = 0.0;
   FailureReason failure = FailureReason::kNone;
+  // Where the last check of the step failed: a planned sample index, -2 the executed trajectory
+  // (PlanCheck::failed_sample), -1 none.
+  int check_failed_at = -1;
+  int check_bisections = 0;  // the last check's midpoint evaluations
   int nlopt_result = 0;
 };
 

@@ -97,8 +97,13 @@ void PlanCheck::slack(const hal::JointArray& q, int s, double shift_s, double* o
     double smin = kInf;
     for (int l = 0; l < obstacles_.count(); ++l) {
       const auto* og = obstacles_.geometry(l);
-      const auto& to = obstacles_.pose(l, s);
-      const double lower = obstacles_.speed(l) * shift_s;
+      // Between samples: a linear obstacle where it is then; a peer body at sample s, its
+      // distance lowered by how far it can have moved since.
+      const bool linear = obstacles_.linear(l);
+      const Eigen::Isometry3d to =
+          linear ? obstacles_.pose_between(l, s, shift_s / obstacles_.dt_sample())
+                 : obstacles_.pose(l, s);
+      const double lower = linear ? 0.0 : obstacles_.speed(l) * shift_s;
       const double bound = sphere_bound(cap.shape.get(), tc, og, to);
       const double d =
           bound > params_.th + 0.05 ? bound : signed_distance(cap.shape.get(), tc, og, to, pr, po);

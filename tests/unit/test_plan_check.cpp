@@ -154,7 +154,8 @@ TEST(PlanCheck, ExecutedTrajectoryIsWhatTheServoAndSimArmDo) {
     p.dt = 0.2;
     p.stamp_ns = now;
     p.goal_stamp_ns = goal_stamp;
-    for (int j = 0; j < 7; ++j) p.velocity[0][static_cast<std::size_t>(j)] = u[static_cast<std::size_t>(j)];
+    for (int j = 0; j < 7; ++j)
+      p.velocity[0][static_cast<std::size_t>(j)] = u[static_cast<std::size_t>(j)];
     loop.submit_plan(p);
   };
   std::vector<double> u1(7, 0.0);
@@ -198,7 +199,7 @@ TEST(PlanCheck, ExecutedTrajectoryIsWhatTheServoAndSimArmDo) {
   }
   std::cout << "executed vs check's model: max " << worst_model << " rad; vs the plan: max "
             << worst_plan << " rad over " << model.size() - 1 << " servo cycles\n";
-  EXPECT_GT(worst_plan, 0.01);  // the servo does deviate from the plan ...
+  EXPECT_GT(worst_plan, 0.01);                // the servo does deviate from the plan ...
   EXPECT_LT(worst_model, 0.05 * worst_plan);  // ... and the model has that deviation
 }
 
