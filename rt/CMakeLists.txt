@@ -8,12 +8,19 @@ find_package(octomap REQUIRED)
 pkg_check_modules(CCD REQUIRED IMPORTED_TARGET ccd)
 pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
 find_package(nlohmann_json REQUIRED)  # rt/report/histogram_dump.cpp
+# OMPL: NMPC-MP's global guidance (rt/nmpc/guidance.cpp), run only in its own non-RT worker
+# thread. Its CMake config lists unversioned boost .so files that only the -dev packages ship;
+# libompl.so carries its boost dependencies, so only it is linked (as bench/plan does).
+find_package(ompl REQUIRED)
+find_library(SAI_OMPL_LIBRARY NAMES ompl PATHS ${OMPL_LIBRARY_DIRS} REQUIRED)
 
 file(GLOB_RECURSE SAI_RT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
 add_library(sai_rt STATIC ${SAI_RT_SOURCES})
 target_link_libraries(sai_rt PUBLIC sai_hal sai_shared sai_proto fcl NLopt::nlopt PkgConfig::CCD
                                     PkgConfig::ZMQ ${OCTOMAP_LIBRARIES})
 target_include_directories(sai_rt SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})
+target_include_directories(sai_rt SYSTEM PRIVATE ${OMPL_INCLUDE_DIR} ${OMPL_INCLUDE_DIRS})
+target_link_libraries(sai_rt PUBLIC ${SAI_OMPL_LIBRARY})
 target_link_libraries(sai_rt PRIVATE nlohmann_json::nlohmann_json)
 
 add_executable(sai-rt main.cpp)

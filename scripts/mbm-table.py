@@ -24,9 +24,11 @@ import sys
 ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), ".."))
 
 
-def run(bench, scene, model):
+def run(bench, scene, model, guidance, compare):
     cmd = [bench, "plan", "--scene", scene, "--json", "--collision-model", model,
-           "--compare", "rrtconnect", "--repeats", "1"]
+           "--guidance", guidance, "--repeats", "1"]
+    if compare:
+        cmd += ["--compare", "rrtconnect"]
     p = subprocess.run(cmd, capture_output=True, text=True)
     if p.returncode != 0:
         sys.exit(f"mbm-table: {' '.join(cmd)}: exit {p.returncode}: {p.stderr.strip()}")
@@ -39,7 +41,11 @@ def main():
     ap.add_argument("--json", help="also write every run's JSON here")
     ap.add_argument("--instance", type=int, help="only instance N of each family (default: all)")
     ap.add_argument("--models", default="capsules,spheres",
-                    help="collision models, comma-separated (default: capsules,spheres)")
+                    help="collision models, comma-separated, run in this order (default: capsules,spheres)")
+    ap.add_argument("--guidance", default="off", choices=["on", "off"],
+                    help="NMPC-MP's global guidance on a stall (sai-bench --guidance; default off)")
+    ap.add_argument("--no-compare", action="store_true",
+                    help="NMPC-MP only, no RRT-Connect runs (its columns stay empty)")
     a = ap.parse_args()
     pattern = "*.yaml" if a.instance is None else f"*-{a.instance}.yaml"
     scenes = sorted(glob.glob(os.path.join(ROOT, "config", "scenes", "mbm", pattern)))
@@ -51,33 +57,39 @@ def main():
             sys.exit(f"mbm-table: --models: unknown model '{m}' (capsules, spheres)")
     rows = collections.OrderedDict()
     everything = []
-    for sc in scenes:
+    for model, sc in [(m, s) for m in models for s in scenes]:
         fam = os.path.basename(sc).rsplit("-", 1)[0]
-        for model in models:
-            j = run(a.bench, sc, model)
-            everything.append({"scene": os.path.basename(sc), "model": model, "result": j})
-            r = rows.setdefault((fam, model), {"n": 0, "ok": 0, "rrt_ok": 0.0, "path": [], "clear": [],
-                                               "fail": collections.Counter(), "neg": 0, "ttg": [],
-                                               "rrt_ttg": [], "rrt_path": [], "rrt_clear": []})
-            r["n"] += 1
-            reached = j["success_rate"] >= 1.0
-            r["ok"] += int(reached)
-            r["rrt_ok"] += j["rrtconnect"]["success_rate"]
-            if reached:
-                r["path"].append(j["path_length_normalized"])
-                r["ttg"].append(j["time_to_goal_s"])
-            rr = j["rrtconnect"]
-            if rr["success_rate"] > 0:
-                r["rrt_ttg"].append(rr["time_to_goal_s"])
-                r["rrt_path"].append(rr["path_length_normalized"])
-                r["rrt_clear"].append(rr["min_clearance_m"])
-            r["clear"].append(j["min_clearance_m"])
-            r["neg"] += int(j["min_clearance_m"] < 0)
-            for k, v in j.get("failures", {}).items():
-                r["fail"][k] += v
-            print(f"{os.path.basename(sc):28s} {model:8s} reached {int(reached)} rrt {j['rrtconnect']['success_rate']:.2f} "
-                  f"clearance {j['min_clearance_m']:.4f} failures {dict((k, v) for k, v in j.get('failures', {}).items() if v)}",
-                  file=sys.stderr, flush=True)
+        j = run(a.bench, sc, model, a.guidance, not a.no_compare)
+        everything.append({"scene": os.path.basename(sc), "model": model, "result": j})
+        if a.json:  # after every run (atomically), so a cut-short table keeps what it measured
+            with open(a.json + ".tmp", "w") as f:
+                json.dump(everything, f, indent=1)
+            os.replace(a.json + ".tmp", a.json)
+        r = rows.setdefault((fam, model), {"n": 0, "ok": 0, "rrt_ok": 0.0, "path": [], "clear": [],
+                                           "fail": collections.Counter(), "neg": 0, "ttg": [],
+                                           "rrt_ttg": [], "rrt_path": [], "rrt_clear": []})
+        r["n"] += 1
+        reached = j["success_rate"] >= 1.0
+        r["ok"] += int(reached)
+        rr = j.get("rrtconnect", {"success_rate": 0.0})
+        r["rrt_ok"] += rr["success_rate"]
+        if reached:
+            r["path"].append(j["path_length_normalized"])
+            r["ttg"].append(j["time_to_goal_s"])
+        if rr["success_rate"] > 0:
+            r["rrt_ttg"].append(rr["time_to_goal_s"])
+            r["rrt_path"].append(rr["path_length_normalized"])
+            r["rrt_clear"].append(rr["min_clearance_m"])
+        r["clear"].append(j["min_clearance_m"])
+        r["neg"] += int(j["min_clearance_m"] < 0)
+        for k, v in j.get("failures", {}).items():
+            r["fail"][k] += v
+        g = j.get("guidance", {})
+        print(f"{os.path.basename(sc):28s} {model:8s} reached {int(reached)} rrt {rr['success_rate']:.2f} "
+              f"ttg {j['time_to_goal_s']:.2f} path {j['path_length_normalized']:.2f} "
+              f"guidance req {g.get('requests', 0)} applied {g.get('paths_applied', 0)} "
+              f"clearance {j['min_clearance_m']:.4f} failures {dict((k, v) for k, v in j.get('failures', {}).items() if v)}",
+              file=sys.stderr, flush=True)
     def avg(v, fmt):
         return fmt.format(sum(v) / len(v)) if v else "-"
 
@@ -99,9 +111,6 @@ def main():
         tot[(model, "rrt")] += r["rrt_ok"]
     for model in models:
         print(f"| all | {model} | {tot[(model, 'ok')]}/{tot[(model, 'n')]} | {tot[(model, 'rrt')]:.1f}/{tot[(model, 'n')]} | | | | | |")
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump(everything, f, indent=1)
 
 
 if __name__ == "__main__":

@@ -146,6 +146,8 @@ sai_add_test(test_primitive_distance LABELS unit LIBS sai_rt sai_shared)
 sai_add_test(test_sphere_model LABELS unit LIBS sai_rt sai_shared)
 sai_add_test(test_self_collision LABELS unit LIBS sai_rt sai_shared)
 sai_add_test(test_plan_check LABELS unit LIBS sai_rt sai_sim sai_shared)
+# Global guidance (worker thread + planner thread hand-over).
+sai_add_test(test_guidance LABELS unit tsan LIBS sai_rt sai_shared)
 sai_add_test(test_nmpc_loop LABELS unit LIBS sai_rt sai_sim sai_shared)
 # The closed-loop scene runner (planner + servo loop + sim arm on a virtual clock), shared with
 # sai-bench.

@@ -90,6 +90,10 @@ struct Run {
   std::array<int, kFailureKinds.size()> by_kind{};
   int time_cap_hits = 0;  // steps (failed or not) whose solve the time cap (CPU time) cut short
   int missed = 0;         // planning steps longer than the planning period (wall clock)
+  // Global guidance: stalls that asked for a path, paths applied / failed, steps planned toward
+  // a waypoint, the global planner's wall time per answered request.
+  int guidance_requests = 0, guidance_applied = 0, guidance_failed = 0, guided_steps = 0;
+  std::vector<double> guidance_ms;
   bool limit_violation = false;
   bool faulted = false;
   std::string final_state;
@@ -109,6 +113,8 @@ struct Summary {
   double time_to_goal = 0;  // s, mean over repeats (NMPC: closed loop; RRT-Connect: plan time)
   double iterations = 0;
   int plan_steps = 0, failures = 0, time_cap_hits = 0, missed = 0;
+  int guidance_requests = 0, guidance_applied = 0, guidance_failed = 0, guided_steps = 0;
+  Times guidance_ms;
   std::array<int, kFailureKinds.size()> by_kind{};
   bool limit_violation = false, faulted = false;
   std::string final_state;
@@ -121,6 +127,9 @@ struct Options {
   std::string collision_model;    // "" = the robot YAML's; capsules | spheres
   std::string distance = "ours";  // ours | fcl (primitive pairs through FCL: the baseline)
   bool json = false;
+  std::string guidance = "off", global_planner = "rrtconnect";
+  double guidance_timeout_s = 2.0;
+  long guidance_checks = 200000;
   int threads = 0, iterations = 0, repeats = 1, rrt_repeats = 5;
   bool repeats_given = false;
 };
@@ -132,6 +141,7 @@ Result<Run> run_loop(const robot::RobotModel& robot, const rt::nmpc::Scene& scen
   std::vector<std::unique_ptr<sim::SimArm>> sims;
   std::vector<std::unique_ptr<rt::Planner>> planners;
   std::vector<rt::nmpc::NmpcPlanner*> nmpc;
+  std::vector<std::unique_ptr<rt::nmpc::GlobalGuidance>> guidance;
   auto params = rt::nmpc::params_for(robot, &scene.source);
   if (!params) return std::unexpected(params.error());
   if (o.threads > 0) params->threads = o.threads;
@@ -147,6 +157,21 @@ Result<Run> run_loop(const robot::RobotModel& robot, const rt::nmpc::Scene& scen
     } else {
       auto p = std::make_unique<rt::nmpc::NmpcPlanner>(robot, a, *params);
       for (const auto& g : scene.geometry) p->add_static_geometry(g);
+      if (o.guidance == "on") {
+        rt::nmpc::GuidanceOptions go;
+        go.planner = o.global_planner == "bitstar" ? rt::nmpc::GlobalPlannerKind::kBitStar
+                                                   : rt::nmpc::GlobalPlannerKind::kRrtConnect;
+        go.timeout_s = o.guidance_timeout_s;
+        go.max_checks = o.guidance_checks;
+        go.clearance = params->th + params->inner_margin;
+        go.orientation = scene.orientation;
+        go.seed = static_cast<std::uint32_t>(a + 1);
+        go.lockstep =
+            true;  // the virtual clock: the answer comes at the next step, whatever the load
+        guidance.push_back(std::make_unique<rt::nmpc::GlobalGuidance>(robot, a, go));
+        for (const auto& g : scene.geometry) guidance.back()->add_static_geometry(g);
+        p->set_guidance(guidance.back().get());
+      }
       nmpc.push_back(p.get());
       planners.push_back(std::move(p));
     }
@@ -172,6 +197,11 @@ Result<Run> run_loop(const robot::RobotModel& robot, const rt::nmpc::Scene& scen
     auto* n = dynamic_cast<rt::nmpc::NmpcPlanner*>(&p);
     if (n == nullptr) return 0;
     const auto& st = n->last_stats();
+    run.guidance_requests += st.guidance_requested ? 1 : 0;
+    run.guidance_applied += st.guidance_applied ? 1 : 0;
+    run.guidance_failed += st.guidance_failed ? 1 : 0;
+    run.guided_steps += st.guided ? 1 : 0;
+    if (st.guidance_applied || st.guidance_failed) run.guidance_ms.push_back(st.guidance_ms);
     steps.push_back(st);
     if (st.time_capped) ++run.time_cap_hits;
     if (st.failure != rt::nmpc::FailureReason::kNone) {
@@ -242,7 +272,7 @@ Summary summarize(const std::string& method, std::vector<Run> runs) {
   Summary s;
   s.method = method;
   s.repeats = static_cast<int>(runs.size());
-  std::vector<double> ms, cpu;
+  std::vector<double> ms, cpu, gms;
   double it = 0;
   std::size_t it_n = 0;
   s.min_clearance = 1e9;
@@ -264,6 +294,11 @@ Summary summarize(const std::string& method, std::vector<Run> runs) {
     s.failures += r.failures;
     s.time_cap_hits += r.time_cap_hits;
     s.missed += r.missed;
+    s.guidance_requests += r.guidance_requests;
+    s.guidance_applied += r.guidance_applied;
+    s.guidance_failed += r.guidance_failed;
+    s.guided_steps += r.guided_steps;
+    gms.insert(gms.end(), r.guidance_ms.begin(), r.guidance_ms.end());
     for (std::size_t k = 0; k < s.by_kind.size(); ++k) s.by_kind[k] += r.by_kind[k];
     s.limit_violation = s.limit_violation || r.limit_violation;
     s.faulted = s.faulted || r.faulted;
@@ -271,6 +306,7 @@ Summary summarize(const std::string& method, std::vector<Run> runs) {
   }
   s.plan = times_of(ms);
   s.cpu = times_of(cpu);
+  s.guidance_ms = times_of(gms);
   s.iterations = it_n > 0 ? it / static_cast<double>(it_n) : 0.0;
   if (!runs.empty()) s.final_state = runs.back().final_state;
   s.runs = std::move(runs);
@@ -347,6 +383,12 @@ json to_json(const Summary& x) {
             {"failures", failures},
             {"time_cap_hits", x.time_cap_hits},
             {"missed_deadlines", x.missed},
+            {"guidance",
+             {{"requests", x.guidance_requests},
+              {"paths_applied", x.guidance_applied},
+              {"paths_failed", x.guidance_failed},
+              {"guided_steps", x.guided_steps},
+              {"global_plan_ms", t(x.guidance_ms)}}},
             {"limit_violation", x.limit_violation},
             {"faulted", x.faulted},
             {"final_state", x.final_state}};
@@ -531,6 +573,17 @@ int main(int argc, char** argv) {
                    "distance queries of the planner: ours (default) or fcl (FCL for every "
                    "primitive pair: the pre-issue-20 baseline, for timing)")
       ->check(CLI::IsMember({"ours", "fcl"}));
+  plan->add_option("--guidance", o.guidance,
+                   "global guidance on a stall (OMPL, issue 20 §4): on or off (default off)")
+      ->check(CLI::IsMember({"on", "off"}));
+  plan->add_option("--global-planner", o.global_planner, "guidance planner (default rrtconnect)")
+      ->check(CLI::IsMember({"rrtconnect", "bitstar"}));
+  plan->add_option("--guidance-checks", o.guidance_checks,
+                   "guidance budget: state-validity checks per request (default 200000)")
+      ->check(CLI::Range(1L, 100000000L));
+  plan->add_option("--guidance-timeout", o.guidance_timeout_s,
+                   "guidance wall-clock safety cap per request, s (default 2)")
+      ->check(CLI::Range(0.01, 600.0));
   plan->add_option("--threads", o.threads, "NMPC evaluation threads (default: the parameters')")
       ->check(CLI::Range(1, 64));
   plan->add_option("--iterations", o.iterations,

@@ -77,6 +77,10 @@ class HorizonObstacles {
   }
   double max_speed() const noexcept { return max_speed_; }
   double dt_sample() const noexcept { return dt_sample_; }
+  // The peer arm's joint positions at the start of its last prediction (null before one).
+  const hal::JointArray* peer_now() const noexcept {
+    return have_peer_pred_ ? &peer_pred_.q[0] : nullptr;
+  }
 
  private:
   struct Slot {

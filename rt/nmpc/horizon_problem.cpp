@@ -177,6 +177,16 @@ void HorizonProblem::evaluate(const double* u) noexcept {
   pool_.run(ph + 1, &HorizonProblem::eval_body, this);
   double f = 0.0;
   for (int i = 0; i <= ph; ++i) f += step_cost_[static_cast<std::size_t>(i)];
+  if (q_ref_ != nullptr && q_ref_weight_ > 0.0) {
+    for (int i = 1; i <= ph; ++i) {
+      for (int j = 0; j < n_; ++j) {
+        const double e = q_traj_[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)] -
+                         (*q_ref_)[static_cast<std::size_t>(j)];
+        f += q_ref_weight_ * e * e;
+        step_grad_[static_cast<std::size_t>(i * n_ + j)] += 2.0 * q_ref_weight_ * e;
+      }
+    }
+  }
   // Gradient: suffix sums over steps (S_U^T structure of eq. 4.48).
   std::fill(cache_grad_.begin(), cache_grad_.end(), 0.0);
   double* acc = acc_.data();  // running suffix sum

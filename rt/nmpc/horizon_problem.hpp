@@ -60,6 +60,13 @@ class HorizonProblem {
   double max_violation(const double* u) noexcept;
   // Called whenever the screen's selection changed.
   void invalidate() noexcept { cache_valid_ = false; }
+  // Global guidance (guidance.hpp): adds w * sum_{i=1..ph} |q_i - q_ref|^2 to the cost (and its
+  // gradient), pulling the horizon toward a waypoint configuration; null: no such term.
+  void set_joint_target(const hal::JointArray* q_ref, double w) noexcept {
+    q_ref_ = q_ref;
+    q_ref_weight_ = w;
+    cache_valid_ = false;
+  }
 
  private:
   struct WorkerScratch {
@@ -85,6 +92,8 @@ class HorizonProblem {
   Eigen::Quaterniond xi_goal_ = Eigen::Quaterniond::Identity();
   Eigen::Matrix<double, 3, 4> pi_d_ = Eigen::Matrix<double, 3, 4>::Zero();
   double th_eff_ = 0.0;
+  const hal::JointArray* q_ref_ = nullptr;
+  double q_ref_weight_ = 0.0;
   std::vector<double> lb_, ub_, guess_;
 
   // Evaluation cache.

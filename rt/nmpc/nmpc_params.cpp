@@ -52,7 +52,12 @@ Result<NmpcParams> parse_nmpc_params(const config::Node& node, const NmpcParams&
                                 "check_tol",
                                 "check_substeps",
                                 "check_depth",
-                                "exec_lag_ms"});
+                                "exec_lag_ms",
+                                "stall_window_s",
+                                "stall_progress_m",
+                                "stall_min_error_m",
+                                "waypoint_tol_m",
+                                "guide_q_weight"});
   if (!keys) return std::unexpected(keys.error());
   NmpcParams p = base;
   struct D {
@@ -78,7 +83,12 @@ Result<NmpcParams> parse_nmpc_params(const config::Node& node, const NmpcParams&
                        {"reached_pos", &p.reached_pos, 0, 1.0},
                        {"reached_ori", &p.reached_ori, 0, 1.0},
                        {"check_tol", &p.check_tol, 0, 0.1},
-                       {"exec_lag_ms", &p.exec_lag_ms, 0, 500.0}};
+                       {"exec_lag_ms", &p.exec_lag_ms, 0, 500.0},
+                       {"stall_window_s", &p.stall_window_s, 0.05, 60.0},
+                       {"stall_progress_m", &p.stall_progress_m, 0, 1.0},
+                       {"stall_min_error_m", &p.stall_min_error_m, 0, 1.0},
+                       {"waypoint_tol_m", &p.waypoint_tol_m, 1e-4, 1.0},
+                       {"guide_q_weight", &p.guide_q_weight, 0, 1e4}};
   for (const auto& d : doubles) {
     auto v = node.get_double(d.key, *d.v);
     if (!v) return std::unexpected(v.error());

@@ -56,6 +56,15 @@ struct NmpcParams {
   // ms: first-order lag of the actuator behind the servo's velocity command (the sim arm's
   // actuator_tau_s); the check's model of the executed trajectory includes it. 0: none.
   double exec_lag_ms = 20.0;
+  // Progress monitor (issue 20 §4; used when a GlobalGuidance is attached): a stall is a window
+  // of stall_window_s in which the distance to the goal (position + 0.1 m/rad * orientation) did
+  // not drop by stall_progress_m while still above stall_min_error_m; then a global path is
+  // requested and tracked waypoint by waypoint (next one when within waypoint_tol_m).
+  double stall_window_s = 1.5;
+  double stall_progress_m = 0.01;
+  double stall_min_error_m = 0.03;
+  double waypoint_tol_m = 0.04;
+  double guide_q_weight = 2.0;  // joint-space pull toward the current waypoint (per rad^2, step)
 };
 
 // Reads `node` (a map: the `nmpc:` section) over `base`: every present field overrides.

@@ -280,6 +280,111 @@ bool NmpcPlanner::horizon(PlannedHorizon& out) noexcept {
   return true;
 }
 
+const GoalPose& NmpcPlanner::guide(const GoalPose& goal, const PlannerInput& in,
+                                   std::span<const double> q0) noexcept {
+  if (guidance_ == nullptr) return goal;
+  const std::int64_t now = in.now_ns;
+  // A new goal: forget the path and the progress so far.
+  if (goal.stamp_ns != goal_stamp_ || goal.position != goal_pos_) {
+    goal_stamp_ = goal.stamp_ns;
+    goal_pos_ = goal.position;
+    guided_ = false;
+    pending_ = 0;
+    best_progress_ = std::numeric_limits<double>::infinity();
+    best_ns_ = now;
+  }
+  // A path that answers the request in flight.
+  const GuidancePath& path = guidance_->poll();
+  if (pending_ != 0 && path.id == pending_) {
+    pending_ = 0;
+    stats_.guidance_ms = path.plan_ms;
+    if (path.ok) {
+      wp_count_ = path.count;
+      for (int k = 0; k < wp_count_; ++k) {
+        const auto uk = static_cast<std::size_t>(k);
+        wp_q_[uk] = path.q[uk];
+        arm_.chain.forward(std::span<const double>(wp_q_[uk].data(), static_cast<std::size_t>(n_)),
+                           guide_fk_);
+        const Eigen::Vector3d p = guide_fk_.ee.translation();
+        const Eigen::Quaterniond r = math::quaternion_from_rotation(guide_fk_.ee.linear());
+        wp_pose_[uk] = goal;
+        wp_pose_[uk].position = {p.x(), p.y(), p.z()};
+        wp_pose_[uk].orientation = {r.w(), r.x(), r.y(), r.z()};
+      }
+      wp_pose_[static_cast<std::size_t>(wp_count_ - 1)] = goal;  // the last one is the goal
+      wp_ = 0;
+      guided_ = true;
+      stats_.guidance_applied = true;
+    } else {
+      stats_.guidance_failed = true;
+    }
+    best_progress_ = std::numeric_limits<double>::infinity();
+    best_ns_ = now;
+  }
+  arm_.chain.forward(q0, guide_fk_);
+  const Eigen::Vector3d ee = guide_fk_.ee.translation();
+  const Eigen::Quaterniond er = math::quaternion_from_rotation(guide_fk_.ee.linear());
+  // Waypoints reached (the end effector within waypoint_tol_m, or every joint within 0.1 rad).
+  while (guided_ && wp_ < wp_count_ - 1) {
+    const auto uw = static_cast<std::size_t>(wp_);
+    const auto& w = wp_pose_[uw].position;
+    double dq = 0.0;
+    for (int j = 0; j < n_; ++j) {
+      dq = std::max(
+          dq, std::abs(q0[static_cast<std::size_t>(j)] - wp_q_[uw][static_cast<std::size_t>(j)]));
+    }
+    if ((ee - Eigen::Vector3d(w[0], w[1], w[2])).norm() >= params_.waypoint_tol_m && dq >= 0.1) {
+      break;
+    }
+    ++wp_;
+    best_progress_ = std::numeric_limits<double>::infinity();
+    best_ns_ = now;
+  }
+  const GoalPose& target = guided_ ? wp_pose_[static_cast<std::size_t>(wp_)] : goal;
+  if (guided_ && wp_ == wp_count_ - 1) guided_ = false;  // the last waypoint is the goal itself
+  stats_.guided = guided_;
+  stats_.waypoint = guided_ ? wp_ : -1;
+  // Progress toward the target: position error + 0.1 m/rad * orientation error.
+  const Eigen::Vector3d pt(target.position[0], target.position[1], target.position[2]);
+  const double pe = (pt - ee).norm();
+  const double oe =
+      math::quaternion_error(math::quaternion_from_wxyz(target.orientation), er).norm();
+  const double progress = pe + 0.1 * oe;
+  if (progress < best_progress_ - params_.stall_progress_m) {
+    best_progress_ = progress;
+    best_ns_ = now;
+  }
+  const bool stalled = now - best_ns_ > static_cast<std::int64_t>(params_.stall_window_s * 1e9) &&
+                       progress > params_.stall_min_error_m;
+  if (stalled && pending_ == 0) {
+    req_q_[0].fill(0.0);
+    req_q_[1].fill(0.0);
+    const int self = static_cast<int>(&arm_ - robot_.arms.data());
+    const int arms = std::min<int>(static_cast<int>(robot_.arms.size()), 2);
+    for (int j = 0; j < n_; ++j) {
+      req_q_[static_cast<std::size_t>(self)][static_cast<std::size_t>(j)] =
+          q0[static_cast<std::size_t>(j)];
+    }
+    if (arms == 2 && obstacles_.peer_now() != nullptr) {
+      req_q_[static_cast<std::size_t>(1 - self)] = *obstacles_.peer_now();
+    }
+    const double age = in.obstacles->stamp_ns != 0
+                           ? 1e-9 * static_cast<double>(now - in.obstacles->stamp_ns)
+                           : 0.0;
+    pending_ = guidance_->request(
+        std::span<const hal::JointArray>(req_q_.data(), static_cast<std::size_t>(arms)), goal,
+        *in.obstacles, age);
+    stats_.guidance_requested = true;
+    best_ns_ = now;  // a fresh window before the next request
+    if (guidance_->options().lockstep) {
+      // Benchmarks / tests only (never sai-rt): the answer is used from the next step on, as if
+      // it had taken one planning period, so a virtual-clock run is bit-identical.
+      guidance_->wait_idle();
+    }
+  }
+  return target;
+}
+
 PlanStatus NmpcPlanner::plan(const PlannerInput& in, Plan& out) noexcept {
   stats_ = NmpcStepStats{};
   have_rollout_ = false;
@@ -289,9 +394,9 @@ PlanStatus NmpcPlanner::plan(const PlannerInput& in, Plan& out) noexcept {
     return PlanStatus::kFailed;
   }
   const auto& st = *in.state;
-  const GoalPose& goal = *in.goal;
-  if (!finite_span(st.position.data(), n_) || !finite_span(goal.position.data(), 3) ||
-      !finite_span(goal.orientation.data(), 4)) {
+  const GoalPose& asked = *in.goal;
+  if (!finite_span(st.position.data(), n_) || !finite_span(asked.position.data(), 3) ||
+      !finite_span(asked.orientation.data(), 4)) {
     stats_.failure = FailureReason::kBadInput;
     return PlanStatus::kFailed;
   }
@@ -307,6 +412,9 @@ PlanStatus NmpcPlanner::plan(const PlannerInput& in, Plan& out) noexcept {
   }
   const std::span<const double> q0(st.position.data(), static_cast<std::size_t>(n_));
   const std::span<const double> v0(st.command.data(), static_cast<std::size_t>(n_));
+  const GoalPose& goal = guide(asked, in, q0);
+  problem_.set_joint_target(stats_.guided ? &wp_q_[static_cast<std::size_t>(wp_)] : nullptr,
+                            params_.guide_q_weight);
   prepare(q0, v0, goal, *in.obstacles, in.now_ns);
   exec_.command_accel = st.command_accel;
   exec_.velocity = st.velocity;
@@ -355,7 +463,7 @@ PlanStatus NmpcPlanner::plan(const PlannerInput& in, Plan& out) noexcept {
     return PlanStatus::kFailed;
   }
   PlanStatus status = PlanStatus::kOk;
-  if (reached(q0)) {
+  if (!stats_.guided && reached(q0)) {
     std::fill(x_.begin(), x_.end(), 0.0);
     status = PlanStatus::kReached;
   }

@@ -33,6 +33,7 @@
 #include "rt/nmpc/collision_world.hpp"
 #include "rt/nmpc/constraint_screen.hpp"
 #include "rt/nmpc/goal_check.hpp"
+#include "rt/nmpc/guidance.hpp"
 #include "rt/nmpc/horizon_obstacles.hpp"
 #include "rt/nmpc/horizon_problem.hpp"
 #include "rt/nmpc/nmpc_params.hpp"
@@ -82,6 +83,14 @@ class NmpcPlanner : public Planner {
   // The other arm's planner: its capsules at the poses its last plan predicts become dynamic
   // obstacles of this one (Fig. 4.6). One reader per peer.
   void connect_peer(NmpcPlanner& peer);
+  // Global guidance (issue 20 §4), before planning starts; not owned, must outlive the planner's
+  // use. With it, a progress monitor watches every step (goal not approached over
+  // stall_window_s) and on a stall asks it for a joint path (request(): wait-free); the steps go
+  // on planning locally meanwhile and, once the path has arrived (poll(): wait-free), plan toward
+  // its waypoints' end-effector poses (plus a joint-space pull) one after the other, then the
+  // goal. The planner thread never waits for the global planner (except with the benchmark-only
+  // GuidanceOptions::lockstep).
+  void set_guidance(GlobalGuidance* g) noexcept { guidance_ = g; }
   // Forget the warm start (next plan starts cold).
   void reset() noexcept { have_prev_ = false; }
 
@@ -106,6 +115,9 @@ class NmpcPlanner : public Planner {
   bool reached(std::span<const double> q0) noexcept;
   void publish_prediction(std::int64_t now_ns) noexcept;
   void publish_still(std::int64_t now_ns) noexcept;
+  // The goal this step plans toward: the goal, or the current waypoint of a global path.
+  const GoalPose& guide(const GoalPose& goal, const PlannerInput& in,
+                        std::span<const double> q0) noexcept;
 
   const robot::RobotModel& robot_;
   const robot::ArmModel& arm_;
@@ -132,6 +144,20 @@ class NmpcPlanner : public Planner {
   bool have_prev_ = false;
   std::int64_t prev_stamp_ns_ = 0;
   NmpcStepStats stats_{};
+  // Guidance state (all preallocated).
+  GlobalGuidance* guidance_ = nullptr;
+  std::int64_t goal_stamp_ = -1;
+  std::array<double, 3> goal_pos_{};
+  double best_progress_ = 0.0;
+  std::int64_t best_ns_ = 0;
+  std::uint64_t pending_ = 0;  // id of the request in flight (0: none)
+  bool guided_ = false;
+  int wp_ = 0;
+  int wp_count_ = 0;
+  std::array<hal::JointArray, kMaxGuidanceWaypoints> wp_q_{};
+  std::array<GoalPose, kMaxGuidanceWaypoints> wp_pose_{};
+  std::array<hal::JointArray, 2> req_q_{};
+  kinematics::ChainState guide_fk_;
 };
 
 }  // namespace sai::rt::nmpc

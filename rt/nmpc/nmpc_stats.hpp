@@ -35,6 +35,14 @@ struct NmpcStepStats {
   // (PlanCheck::failed_sample), -1 none.
   int check_failed_at = -1;
   int check_bisections = 0;  // the last check's midpoint evaluations
+  // Global guidance (issue 20 §4): this step planned toward a waypoint of a global path (index),
+  // and whether it asked the guidance for a new path (a stall) / applied a new one.
+  bool guided = false;
+  int waypoint = -1;
+  bool guidance_requested = false;
+  bool guidance_applied = false;
+  bool guidance_failed = false;  // a requested path came back without a solution
+  double guidance_ms = 0.0;      // the global planner's wall time of the path applied / failed
   int nlopt_result = 0;
 };
 

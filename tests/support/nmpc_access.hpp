@@ -35,6 +35,11 @@ class NmpcPlannerTestAccess {
   bool check(const double* u, double& min_sd) {
     return p_.check_.check(p_.problem_.q0(), &p_.exec_, u, min_sd);
   }
+  // The goal a step with input `in` plans toward (global guidance: a waypoint), as plan() does.
+  const GoalPose& guide(const GoalPose& goal, const PlannerInput& in, std::span<const double> q0) {
+    return p_.guide(goal, in, q0);
+  }
+  const NmpcStepStats& stats() const { return p_.stats_; }
   // One SLSQP solve from the prepared guess, result in `u` (size variables()).
   bool solve(double* u) { return p_.solver_.solve(u, p_.stats_); }
 
