@@ -31,13 +31,8 @@ void HorizonObstacles::connect_peer(const robot::ArmModel& peer_arm,
                                     realtime::TripleBuffer<ArmPrediction>& peer) {
   peer_arm_ = &peer_arm;
   peer_capsules_ = make_capsules(peer_arm);
-  const CapsuleLevers levers(peer_arm, peer_capsules_);
-  std::array<double, kinematics::kMaxDof> vmax{};
-  for (int j = 0; j < peer_arm.chain.dof(); ++j) {
-    vmax[static_cast<std::size_t>(j)] = peer_arm.limits[static_cast<std::size_t>(j)].vel_max;
-  }
-  peer_speed_.clear();
-  for (int c = 0; c < levers.capsules(); ++c) peer_speed_.push_back(levers.motion(c, vmax.data()));
+  peer_levers_ = CapsuleLevers(peer_arm, peer_capsules_);
+  peer_speed_.assign(peer_capsules_.size(), 0.0);
   peer_prediction_ = &peer;
   const std::size_t max_obs = kMaxObstacles + boxes_.size() + kMaxExtra + peer_capsules_.size();
   if (slots_.size() < max_obs) {
@@ -92,12 +87,27 @@ void HorizonObstacles::add_peer(std::int64_t now_ns) noexcept {
   }
   if (!have_peer_pred_) return;
   const int first = count_;
+  const int pdof = peer_arm_->chain.dof();
+  const auto& pred = peer_pred_;
+  // Speed bound of each peer body over its predicted (piecewise-linear) joint trajectory:
+  // sum_j lever(c, j) * max_k |q_{k+1,j} - q_{k,j}| / dt (motion_bound.hpp).
+  std::array<double, kinematics::kMaxDof> qdot{};
+  if (pred.dt > 0.0) {
+    for (int k = 0; k < pred.steps; ++k) {
+      for (int j = 0; j < pdof; ++j) {
+        const auto uj = static_cast<std::size_t>(j);
+        const double v = std::abs(pred.q[static_cast<std::size_t>(k + 1)][uj] -
+                                  pred.q[static_cast<std::size_t>(k)][uj]) /
+                         pred.dt;
+        qdot[uj] = std::max(qdot[uj], std::isfinite(v) ? v : 1e9);
+      }
+    }
+  }
   for (std::size_t c = 0; c < peer_capsules_.size(); ++c) {
+    peer_speed_[c] = peer_levers_.motion(static_cast<int>(c), qdot.data());
     add(peer_capsules_[c].shape.get(), false, peer_speed_[c]);
     slots_[static_cast<std::size_t>(count_ - 1)].peer = true;
   }
-  const int pdof = peer_arm_->chain.dof();
-  const auto& pred = peer_pred_;
   hal::JointArray q{};
   for (int s = 0; s < samples_; ++s) {
     // The peer's plan step at this sample's time: linear interpolation, held at both ends.

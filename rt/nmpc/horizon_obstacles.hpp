@@ -61,8 +61,8 @@ class HorizonObstacles {
     return poses_[static_cast<std::size_t>(l * samples_ + sample)];
   }
   // Bound on the speed (m/s) of any point of obstacle l: |v| for a set primitive (it moves
-  // without turning), 0 for static geometry, and for a peer body sum_j lever(c, j) vel_max_j
-  // (motion_bound.hpp; the peer's plans keep |u_j| <= vel_max_j). max_speed(): over all.
+  // without turning), 0 for static geometry, and for a peer body sum_j lever(c, j) max|qdot_j|
+  // over the peer's predicted trajectory (motion_bound.hpp). max_speed(): over all.
   double speed(int l) const noexcept { return slots_[static_cast<std::size_t>(l)].speed; }
   // Obstacle l moves linearly without turning between samples (set primitives, static geometry),
   // so its pose between two samples is their linear interpolation (pose_between()); a peer body
@@ -107,7 +107,8 @@ class HorizonObstacles {
   // Peer arm.
   const robot::ArmModel* peer_arm_ = nullptr;
   std::vector<CapsuleGeom> peer_capsules_;
-  std::vector<double> peer_speed_;  // [peer body] m/s
+  CapsuleLevers peer_levers_;
+  std::vector<double> peer_speed_;  // [peer body] m/s, this build()'s bound
   realtime::TripleBuffer<ArmPrediction>* peer_prediction_ = nullptr;
   ArmPrediction peer_pred_{};
   bool have_peer_pred_ = false;

@@ -207,6 +207,27 @@ TEST(NmpcLoop, MbmCage1KeepsTheClearanceBetweenCheckSamples) {
   EXPECT_GT(r.result.goals[0].length_m, 0.05);  // it does move
 }
 
+// Dual arm (movo-dual, first goals): each arm's check sees the other arm's bodies move along its
+// prediction. With a peer speed bound from vel_max the continuous check rejected most steps there
+// (1402 failed steps, the arms held on stale predictions and came 7.7 cm inside TH); the bound
+// from the peer's predicted joint speeds keeps both moving and clear.
+TEST(NmpcLoop, DualArmKeepsClearanceAndMoves) {
+  auto robot = load("movo.yaml");
+  const std::string file = std::string(SAI_CONFIG_DIR "/scenes/movo-dual.yaml");
+  auto scene = load_scene(file, robot);
+  ASSERT_TRUE(scene.has_value()) << scene.error().message;
+  scene->duration_s = 2.0;
+  auto p = params_for(robot, &scene->source);
+  ASSERT_TRUE(p.has_value()) << p.error().message;
+  p->time_budget_ms = 0;
+  const LoopRun r = run(robot, *scene, *p, 0.002);
+  EXPECT_GE(r.result.min_clearance_m, 0.0);
+  EXPECT_FALSE(r.result.faulted);
+  EXPECT_LT(r.result.plan_failures, r.result.plan_steps / 10);
+  ASSERT_FALSE(r.result.goals.empty());
+  for (const auto& g : r.result.goals) EXPECT_GT(g.length_m, 0.05) << "arm " << g.arm;
+}
+
 TEST(NmpcLoop, WarmStartNeedsFewerEvaluationsThanCold) {
   auto robot = load("jaco2.yaml");
   Scene s = simple_scene(robot, {0.1, 0.2, 0.1}, 1.5);
