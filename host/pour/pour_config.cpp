@@ -71,6 +71,9 @@ Result<PourSettings> load_pour_settings(const std::filesystem::path& file) {
                                  "receiver_ahead_m",
                                  "table_z",
                                  "pour_height_m",
+                                 "lip_over_receiver",
+                                 "onset_tilt_rate_radps",
+                                 "onset_margin_rad",
                                  "stop_lead_s",
                                  "flow_window_s",
                                  "pd_kp",
@@ -103,6 +106,8 @@ Result<PourSettings> load_pour_settings(const std::filesystem::path& file) {
             {"receiver_ahead_m", &s.receiver_ahead_m, 0.0, 1.0},
             {"pour_height_m", &s.pour_height_m, 0.0, 2.0},
             {"stop_lead_s", &s.stop_lead_s, 0.0, 5.0},
+            {"onset_tilt_rate_radps", &s.onset_tilt_rate_radps, 0.0, 5.0},
+            {"onset_margin_rad", &s.onset_margin_rad, 0.0, 1.5},
             {"flow_window_s", &s.flow_window_s, 0.02, 2.0},
             {"pd_kp", &s.pd_kp, 0.0, 1.0},
             {"pd_kd", &s.pd_kd, 0.0, 1.0},
@@ -122,6 +127,9 @@ Result<PourSettings> load_pour_settings(const std::filesystem::path& file) {
     if (!v) return std::unexpected(v.error());
     *f.v = *v;
   }
+  auto lip = root->get_bool("lip_over_receiver", s.lip_over_receiver);
+  if (!lip) return std::unexpected(lip.error());
+  s.lip_over_receiver = *lip;
   auto rc = root->get_string("receiver_container", s.receiver_container);
   if (!rc) return std::unexpected(rc.error());
   s.receiver_container = *rc;
