@@ -47,6 +47,7 @@ bash scripts/setup.sh --cross
 SYSROOT_PACKAGES=(
   libc6-dev libstdc++-12-dev libeigen3-dev libyaml-cpp-dev liburdfdom-dev liborocos-kdl-dev
   libgtest-dev libgmock-dev libfcl-dev libccd-dev libnlopt-cxx-dev liboctomap-dev
+  libompl-dev
   libzmq3-dev cppzmq-dev libprotobuf-dev
   libcli11-dev nlohmann-json3-dev libzstd-dev liblz4-dev zlib1g-dev libpng-dev libboost-dev
 )
