@@ -8,6 +8,11 @@ find_package(octomap REQUIRED)
 pkg_check_modules(CCD REQUIRED IMPORTED_TARGET ccd)
 pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
 find_package(nlohmann_json REQUIRED)  # rt/report/histogram_dump.cpp
+# OMPL: NMPC-MP's global guidance (rt/nmpc/guidance.cpp), run only in its own non-RT worker
+# thread. Its CMake config lists unversioned boost .so files that only the -dev packages ship;
+# libompl.so carries its boost dependencies, so only it is linked (as bench/plan does).
+find_package(ompl REQUIRED)
+find_library(SAI_OMPL_LIBRARY NAMES ompl PATHS ${OMPL_LIBRARY_DIRS} REQUIRED)
 
 file(GLOB_RECURSE SAI_RT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
 add_library(sai_rt STATIC ${SAI_RT_SOURCES})
@@ -15,8 +20,9 @@ sai_include_view(sai_rt PUBLIC rt)
 # PUBLIC: what rt/ headers include (hal, shared, proto, FCL); the rest only its .cpp files.
 target_link_libraries(sai_rt PUBLIC sai_hal sai_shared sai_proto fcl
                              PRIVATE NLopt::nlopt PkgConfig::CCD PkgConfig::ZMQ ${OCTOMAP_LIBRARIES}
-                                     nlohmann_json::nlohmann_json)
-target_include_directories(sai_rt SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+                                     ${SAI_OMPL_LIBRARY} nlohmann_json::nlohmann_json)
+target_include_directories(sai_rt SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS} ${OMPL_INCLUDE_DIR}
+                                                 ${OMPL_INCLUDE_DIRS})
 
 add_executable(sai-rt main.cpp)
 # sai_sim_backend registers the `sim` backend with the HAL registry. Only its objects and their

@@ -1,6 +1,7 @@
 #include "rt/nmpc/horizon_obstacles.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace sai::rt::nmpc {
 
@@ -30,6 +31,8 @@ void HorizonObstacles::connect_peer(const robot::ArmModel& peer_arm,
                                     realtime::TripleBuffer<ArmPrediction>& peer) {
   peer_arm_ = &peer_arm;
   peer_capsules_ = make_capsules(peer_arm);
+  peer_levers_ = CapsuleLevers(peer_arm, peer_capsules_);
+  peer_speed_.assign(peer_capsules_.size(), 0.0);
   peer_prediction_ = &peer;
   const std::size_t max_obs = kMaxObstacles + boxes_.size() + kMaxExtra + peer_capsules_.size();
   if (slots_.size() < max_obs) {
@@ -38,16 +41,20 @@ void HorizonObstacles::connect_peer(const robot::ArmModel& peer_arm,
   }
 }
 
-Eigen::Isometry3d* HorizonObstacles::add(const Geometry* g, bool is_static) noexcept {
+Eigen::Isometry3d* HorizonObstacles::add(const Geometry* g, bool is_static, double speed) noexcept {
   auto& o = slots_[static_cast<std::size_t>(count_)];
   o.geom = g;
   o.is_static = is_static;
   o.id = 0;
+  o.speed = speed;
+  o.peer = false;
+  max_speed_ = std::max(max_speed_, speed);
   return &poses_[static_cast<std::size_t>(count_++ * samples_)];
 }
 
 void HorizonObstacles::build(const ObstacleSet& obstacles, std::int64_t now_ns) noexcept {
   count_ = 0;
+  max_speed_ = 0.0;
   const double age =
       obstacles.stamp_ns != 0 ? 1e-9 * static_cast<double>(now_ns - obstacles.stamp_ns) : 0.0;
   const int n = std::clamp(obstacles.count, 0, kMaxObstacles);
@@ -56,7 +63,9 @@ void HorizonObstacles::build(const ObstacleSet& obstacles, std::int64_t now_ns) 
     const auto* g = shape_slots_[static_cast<std::size_t>(l)].set(o);
     if (g == nullptr) continue;
     const bool moving = o.velocity[0] != 0.0 || o.velocity[1] != 0.0 || o.velocity[2] != 0.0;
-    Eigen::Isometry3d* p = add(g, !moving);
+    const double speed = std::sqrt(o.velocity[0] * o.velocity[0] + o.velocity[1] * o.velocity[1] +
+                                   o.velocity[2] * o.velocity[2]);
+    Eigen::Isometry3d* p = add(g, !moving, std::isfinite(speed) ? speed : 1e9);
     slots_[static_cast<std::size_t>(count_ - 1)].id = o.id;
     for (int s = 0; s < samples_; ++s) p[s] = obstacle_pose(o, age + s * dt_sample_);
   }
@@ -78,9 +87,27 @@ void HorizonObstacles::add_peer(std::int64_t now_ns) noexcept {
   }
   if (!have_peer_pred_) return;
   const int first = count_;
-  for (const auto& c : peer_capsules_) add(c.shape.get(), false);
   const int pdof = peer_arm_->chain.dof();
   const auto& pred = peer_pred_;
+  // Speed bound of each peer body over its predicted (piecewise-linear) joint trajectory:
+  // sum_j lever(c, j) * max_k |q_{k+1,j} - q_{k,j}| / dt (motion_bound.hpp).
+  std::array<double, kinematics::kMaxDof> qdot{};
+  if (pred.dt > 0.0) {
+    for (int k = 0; k < pred.steps; ++k) {
+      for (int j = 0; j < pdof; ++j) {
+        const auto uj = static_cast<std::size_t>(j);
+        const double v = std::abs(pred.q[static_cast<std::size_t>(k + 1)][uj] -
+                                  pred.q[static_cast<std::size_t>(k)][uj]) /
+                         pred.dt;
+        qdot[uj] = std::max(qdot[uj], std::isfinite(v) ? v : 1e9);
+      }
+    }
+  }
+  for (std::size_t c = 0; c < peer_capsules_.size(); ++c) {
+    peer_speed_[c] = peer_levers_.motion(static_cast<int>(c), qdot.data());
+    add(peer_capsules_[c].shape.get(), false, peer_speed_[c]);
+    slots_[static_cast<std::size_t>(count_ - 1)].peer = true;
+  }
   hal::JointArray q{};
   for (int s = 0; s < samples_; ++s) {
     // The peer's plan step at this sample's time: linear interpolation, held at both ends.

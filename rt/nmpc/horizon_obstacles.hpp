@@ -17,6 +17,7 @@
 #include <Eigen/Geometry>
 
 #include "rt/nmpc/collision_world.hpp"
+#include "rt/nmpc/motion_bound.hpp"
 #include "shared/realtime/triple_buffer.hpp"
 #include "shared/robot/robot_model.hpp"
 
@@ -59,14 +60,37 @@ class HorizonObstacles {
   const Eigen::Isometry3d& pose(int l, int sample) const noexcept {
     return poses_[static_cast<std::size_t>(l * samples_ + sample)];
   }
+  // Bound on the speed (m/s) of any point of obstacle l: |v| for a set primitive (it moves
+  // without turning), 0 for static geometry, and for a peer body sum_j lever(c, j) max|qdot_j|
+  // over the peer's predicted trajectory (motion_bound.hpp). max_speed(): over all.
+  double speed(int l) const noexcept { return slots_[static_cast<std::size_t>(l)].speed; }
+  // Obstacle l moves linearly without turning between samples (set primitives, static geometry),
+  // so its pose between two samples is their linear interpolation (pose_between()); a peer body
+  // is not (it turns with the peer's joints).
+  bool linear(int l) const noexcept { return !slots_[static_cast<std::size_t>(l)].peer; }
+  // The pose of a linear obstacle at fraction f in [0, 1] from sample s to s + 1.
+  Eigen::Isometry3d pose_between(int l, int s, double f) const noexcept {
+    if (s + 1 >= samples_ || f <= 0.0) return pose(l, s);
+    Eigen::Isometry3d t = pose(l, s);
+    t.translation() += f * (pose(l, s + 1).translation() - t.translation());
+    return t;
+  }
+  double max_speed() const noexcept { return max_speed_; }
+  double dt_sample() const noexcept { return dt_sample_; }
+  // The peer arm's joint positions at the start of its last prediction (null before one).
+  const hal::JointArray* peer_now() const noexcept {
+    return have_peer_pred_ ? &peer_pred_.q[0] : nullptr;
+  }
 
  private:
   struct Slot {
     const Geometry* geom = nullptr;
     bool is_static = false;
     std::uint32_t id = 0;
+    double speed = 0.0;
+    bool peer = false;
   };
-  Eigen::Isometry3d* add(const Geometry* g, bool is_static) noexcept;
+  Eigen::Isometry3d* add(const Geometry* g, bool is_static, double speed = 0.0) noexcept;
   void add_peer(std::int64_t now_ns) noexcept;
 
   const robot::RobotModel& robot_;
@@ -79,9 +103,12 @@ class HorizonObstacles {
   std::vector<Slot> slots_;
   std::vector<Eigen::Isometry3d> poses_;  // [obstacle * samples_ + sample]
   int count_ = 0;
+  double max_speed_ = 0.0;
   // Peer arm.
   const robot::ArmModel* peer_arm_ = nullptr;
   std::vector<CapsuleGeom> peer_capsules_;
+  CapsuleLevers peer_levers_;
+  std::vector<double> peer_speed_;  // [peer body] m/s, this build()'s bound
   realtime::TripleBuffer<ArmPrediction>* peer_prediction_ = nullptr;
   ArmPrediction peer_pred_{};
   bool have_peer_pred_ = false;
