@@ -1,6 +1,7 @@
 // support/wait.hpp: SAI_TEST_TIME_SCALE parsing (the sanitizer stages set it), wait_until's
 // result on a condition that comes true and one that never does, and under_emulator() (set by
-// tests/CMakeLists.txt on every test of a cross build).
+// tests/CMakeLists.txt on every test of a cross build). support/workload.hpp: SAI_TEST_REDUCED
+// (the ASan and qemu stages set it) picks the reduced input only when it is exactly "1".
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -10,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include "support/wait.hpp"
+#include "support/workload.hpp"
 
 namespace {
 
@@ -65,6 +67,27 @@ TEST(UnderEmulator, OnlySaiTestEmulatedEqualToOne) {
     ::setenv("SAI_TEST_EMULATED", saved.c_str(), 1);
   } else {
     ::unsetenv("SAI_TEST_EMULATED");
+  }
+}
+
+TEST(Workload, ReducedOnlyForSaiTestReducedEqualToOne) {
+  const char* was = std::getenv("SAI_TEST_REDUCED");
+  const std::string saved = was ? was : "";
+  ::unsetenv("SAI_TEST_REDUCED");
+  EXPECT_FALSE(sai::test::reduced_workload());
+  EXPECT_EQ(sai::test::workload("the test's count", 50, 8), 50);
+  for (const char* no : {"", "0", "10", "yes"}) {
+    ::setenv("SAI_TEST_REDUCED", no, 1);
+    EXPECT_FALSE(sai::test::reduced_workload()) << no;
+    EXPECT_EQ(sai::test::workload("the test's count", 50, 8), 50) << no;
+  }
+  ::setenv("SAI_TEST_REDUCED", "1", 1);
+  EXPECT_TRUE(sai::test::reduced_workload());
+  EXPECT_EQ(sai::test::workload("the test's count", 50, 8), 8);
+  if (was) {
+    ::setenv("SAI_TEST_REDUCED", saved.c_str(), 1);
+  } else {
+    ::unsetenv("SAI_TEST_REDUCED");
   }
 }
 
