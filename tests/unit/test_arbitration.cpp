@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <numbers>
 #include <random>
@@ -39,16 +40,25 @@ std::vector<Trajectory> demos(int shape, int count, unsigned seed) {
   return out;
 }
 
-std::vector<HsmmModel> models() {
-  std::vector<HsmmModel> m;
-  for (int s = 0; s < 3; ++s) {
-    HsmmTrainOptions o;
-    o.states = 8;
-    auto r = train_hsmm("shape" + std::to_string(s), demos(s, 5, 40 + s), 0.01, o);
-    EXPECT_TRUE(r.has_value());
-    m.push_back(*r);
-  }
-  return m;
+// The three skills, trained once per test binary: the training is deterministic and is not what
+// these tests check (test_hsmm does); retraining them for every Arbitrator made this binary
+// several times slower (83 s under ASan + UBSan on the loaded VM, most of it in train_hsmm).
+const std::vector<HsmmModel>& models() {
+  static const std::vector<HsmmModel> trained = [] {
+    std::vector<HsmmModel> m;
+    for (int s = 0; s < 3; ++s) {
+      HsmmTrainOptions o;
+      o.states = 8;
+      auto r = train_hsmm("shape" + std::to_string(s), demos(s, 5, 40 + s), 0.01, o);
+      if (!r) {
+        ADD_FAILURE() << "training shape " << s << ": " << r.error().message;
+        std::abort();
+      }
+      m.push_back(*r);
+    }
+    return m;
+  }();
+  return trained;
 }
 
 class ArbitrationTest : public ::testing::TestWithParam<SharedAutonomy> {};
