@@ -30,10 +30,12 @@ struct ArmBackendConfig {
   std::map<std::string, std::string> options;
 };
 
-// The simulated liquid's ground truth (sim backend with --liquid), grams.
+// The simulated liquid's ground truth (sim backend with --liquid), grams, and how far its
+// simulation has run (simulated seconds since it started: it may fall behind the wall clock).
 struct SimLiquidTruth {
   double receiver_g = 0.0;
   double spilled_g = 0.0;
+  double sim_time_s = 0.0;
 };
 
 // The hardware of one arm: the arm, and the wrist F/T sensor when the backend provides one.

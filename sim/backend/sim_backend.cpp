@@ -158,7 +158,7 @@ Result<hal::ArmBackend> make_sim(const hal::ArmBackendConfig& c) {
       b.liquid_realtime_factor = [tw] { return tw->realtime_factor(); };
       b.liquid_truth = [tw] {
         const LiquidTruth t = tw->truth();
-        return hal::SimLiquidTruth{t.receiver_g, t.spilled_g};
+        return hal::SimLiquidTruth{t.receiver_g, t.spilled_g, t.sim_time_s};
       };
       b.ft = std::move(holder);
     }

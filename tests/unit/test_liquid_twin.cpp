@@ -147,8 +147,9 @@ TEST(LiquidTwin, BackendOptionsAreChecked) {
 TEST(LiquidTwin, LiquidThreadBesideTheServoLoop) {
   if (test::under_emulator()) {
     // Under qemu-aarch64 the liquid ran at a real-time factor of 0.01 (0.35 natively on the
-    // loaded VM): in these 4 s the water never settles (held 165 g of 320 g). The twin's physics
-    // is covered there by ContainerFollowsTheArmHoldsUprightAndPoursWhenTilted (no clock).
+    // loaded VM, 0.04 under ASan): its 2 simulated seconds below would take over 3 min of wall
+    // time. The twin's physics is covered there by
+    // ContainerFollowsTheArmHoldsUprightAndPoursWhenTilted (no clock).
     GTEST_SKIP() << "the liquid thread beside a 1 kHz servo loop needs native compute speed";
   }
   auto model = *robot::load_robot(SAI_CONFIG_DIR "/robots/jaco2.yaml");
@@ -169,18 +170,26 @@ TEST(LiquidTwin, LiquidThreadBesideTheServoLoop) {
   ASSERT_TRUE(pl.has_value());
   rt::ServoLoop loop(model.arms[0], rt::ServoOptions{}, *b->arm, b->ft.get(), std::move(*pl));
   loop.post_event(rt::EventType::kEnable, realtime::monotonic_ns());
+  ASSERT_TRUE(static_cast<bool>(b->liquid_truth));
+  // The liquid runs at its own pace (behind the wall clock on a slow or loaded machine, far
+  // behind under a sanitizer): the tare and the end are at simulated times of the liquid, the
+  // wall clock only bounds the wait. The water settles within about 1 simulated second.
+  constexpr double kTareAtSimS = 1.2, kEndAtSimS = 2.0;
   auto next = std::chrono::steady_clock::now();
+  const auto wall_bound = next + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                     std::chrono::duration<double>(test::scaled(120.0)));
   std::uint64_t allocs = 0;
   rt::ServoSnapshot before, after;
   bool tared = false;
-  const auto t_end = next + std::chrono::milliseconds(4000);
+  double sim_s = 0.0;
   {
     test::AllocationGuard guard;
-    while (std::chrono::steady_clock::now() < t_end) {
+    while (sim_s < kEndAtSimS && std::chrono::steady_clock::now() < wall_bound) {
       next += std::chrono::milliseconds(1);
       std::this_thread::sleep_until(next);
       loop.step(realtime::monotonic_ns());
-      if (!tared && std::chrono::steady_clock::now() > t_end - std::chrono::milliseconds(1500)) {
+      sim_s = b->liquid_truth().sim_time_s;
+      if (!tared && sim_s >= kTareAtSimS) {
         before = loop.last_snapshot();
         loop.request_tare(realtime::monotonic_ns());
         tared = true;
@@ -192,8 +201,11 @@ TEST(LiquidTwin, LiquidThreadBesideTheServoLoop) {
   const double rtf = b->liquid_realtime_factor();
   std::printf(
       "held before tare %.1f g (truth 200 g water + 120 g cup), after tare %.1f g "
-      "(tare %.1f g), liquid real-time factor %.2f (loaded machine)\n",
-      before.held_mass_g, after.held_mass_g, after.tare_g, rtf);
+      "(tare %.1f g), liquid real-time factor %.2f, %.2f simulated s\n",
+      before.held_mass_g, after.held_mass_g, after.tare_g, rtf, sim_s);
+  ASSERT_GE(sim_s, kEndAtSimS) << "the liquid did not reach " << kEndAtSimS
+                               << " simulated s within the wait bound (real-time factor " << rtf
+                               << ")";
   EXPECT_EQ(allocs, 0u);
   ASSERT_TRUE(before.weight_valid);
   EXPECT_NEAR(before.held_mass_g, 320.0, 25.0);
