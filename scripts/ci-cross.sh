@@ -15,6 +15,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 start=$SECONDS
-SAI_TEST_TIME_SCALE=${SAI_QEMU_TIME_SCALE:-20} SAI_CROSS_OPT_FLAGS=${SAI_CROSS_OPT_FLAGS:-"-O1 -g0"} \
+SAI_TEST_TIME_SCALE=${SAI_QEMU_TIME_SCALE:-20} SAI_TEST_REDUCED=${SAI_TEST_REDUCED:-1} SAI_CROSS_OPT_FLAGS=${SAI_CROSS_OPT_FLAGS:-"-O1 -g0"} \
   bash scripts/cross-build.sh aarch64 --test
 echo "ci-cross: arm64 cross build + qemu unit tests in $((SECONDS - start)) s"

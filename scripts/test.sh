@@ -106,7 +106,7 @@ asan_suite() {
   build_tree build-asan sai_unit_tests || return 1
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1 \
     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 SAI_TEST_TIME_SCALE=${SAI_ASAN_TIME_SCALE:-3} \
-    ctest --test-dir build-asan --output-on-failure -j "$JOBS" -L unit -LE deploy
+    SAI_TEST_REDUCED=${SAI_TEST_REDUCED:-1} ctest --test-dir build-asan --output-on-failure -j "$JOBS" -L unit -LE deploy
 }
 
 tsan_suite() {

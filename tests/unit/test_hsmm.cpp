@@ -22,6 +22,7 @@
 #include "host/skill/skill_config.hpp"
 #include "support/alloc_counter.hpp"
 #include "support/data.hpp"
+#include "support/workload.hpp"
 
 namespace sai::host::skill {
 namespace {
@@ -124,7 +125,9 @@ TEST(Hsmm, EmNeverDecreasesWithTheShrinkagePrior) {
   ASSERT_TRUE(demos.has_value()) << demos.error().message;
   HsmmTrainOptions opt;
   opt.states = 15;
-  opt.max_iterations = 30;
+  // 30 EM iterations on the whole letter; 8 under SAI_TEST_REDUCED=1 (the ASan stage, where this
+  // case took 28 s): the same E and M steps, monotonicity checked on each of them.
+  opt.max_iterations = test::workload("Hsmm: 8 of the 30 EM iterations on letter B", 30, 8);
   opt.tolerance = 0.0;
   opt.shrinkage_count = 20.0;
   opt.shrinkage_scale = 0.02;

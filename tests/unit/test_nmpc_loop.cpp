@@ -16,6 +16,7 @@
 #include "sim/arm/sim_arm.hpp"
 #include "tests/support/closed_loop.hpp"
 #include "tests/support/nmpc_access.hpp"
+#include "tests/support/workload.hpp"
 
 namespace sai::rt::nmpc {
 namespace {
@@ -114,9 +115,12 @@ TEST(NmpcLoop, RandomScenesNeverViolateThreshold) {
   p.ch = 3;
   p.max_iterations = 10;
   ClearanceMonitor probe(robot);
+  // 50 scenes; the generator's first 10 under SAI_TEST_REDUCED=1 (the ASan and qemu stages:
+  // 30 s of this binary's 241 s under ASan).
+  const int count = test::workload("NmpcLoop: 10 of the 50 random scenes", 50, 10);
   int scenes = 0;
   int moved = 0;
-  while (scenes < 50) {
+  while (scenes < count) {
     const Eigen::Vector3d off(0.25 * u(rng), 0.25 * u(rng), 0.15 * u(rng));
     Scene s = simple_scene(robot, off, 1.0);
     // One or two obstacles near the straight line to the goal.
@@ -145,7 +149,7 @@ TEST(NmpcLoop, RandomScenesNeverViolateThreshold) {
     EXPECT_FALSE(r.result.faulted) << "scene " << scenes;
     if (!r.result.goals.empty() && r.result.goals[0].length_m > 0.02) ++moved;
   }
-  EXPECT_GT(moved, 25);  // the planner does move toward the goals, not just stand still
+  EXPECT_GT(moved, count / 2);  // the planner does move toward the goals, not just stand still
 }
 
 TEST(NmpcLoop, WarmStartNeedsFewerEvaluationsThanCold) {
@@ -262,7 +266,9 @@ TEST(NmpcLoop, EvaluationBudgetDecidesTheTrajectoryNotTheClock) {
   ASSERT_TRUE(params.has_value()) << params.error().message;
   EXPECT_GT(params->time_budget_ms, 20.0) << "the shipped cap must be a safety cap";
   Scene s = *scene;
-  s.duration_s = 3.0;
+  // 3 s of the scene; 1.5 s under SAI_TEST_REDUCED=1 (the ASan and qemu stages: these three
+  // runs took 107 s under ASan): the same planner steps, fewer of them.
+  s.duration_s = test::workload("NmpcLoop: 1.5 of the 3 s of static-obstacle", 3.0, 1.5);
   NmpcParams p = *params;
   p.time_budget_ms = 0;
   const LoopRun a = run(robot, s, p);
@@ -311,10 +317,13 @@ TEST(NmpcLoop, FarGoalsOrientationConverges) {
   NmpcParams p = *params;
   p.time_budget_ms = 0;
   Scene s = *scene;
-  s.goals.resize(2);
-  s.duration_s = 12.0;
+  // The first two far goals; the first one only under SAI_TEST_REDUCED=1 (the ASan and qemu
+  // stages: the two took 90 s under ASan).
+  const int goals = test::workload("NmpcLoop: 1 of the 2 far goals", 2, 1);
+  s.goals.resize(static_cast<std::size_t>(goals));
+  s.duration_s = 6.0 * goals;
   const auto r = run(robot, s, p);
-  ASSERT_EQ(r.result.goals.size(), 2u);
+  ASSERT_EQ(r.result.goals.size(), static_cast<std::size_t>(goals));
   for (const auto& g : r.result.goals) {
     EXPECT_LT(g.quat_sq_err, 1e-3);
     EXPECT_LT(g.pos_sq_err, 1e-4);

@@ -20,6 +20,7 @@
 #include "shared/robot/robot_model.hpp"
 #include "tests/support/finite_difference.hpp"
 #include "tests/support/nmpc_access.hpp"
+#include "tests/support/workload.hpp"
 
 namespace sai::rt::nmpc {
 namespace {
@@ -111,8 +112,17 @@ const Case kCases[] = {
 // 400 planner steps = 4 s at 100 Hz, one horizon (ph * ts).
 constexpr int kMaxSteps = 400;
 
+// The cases a test runs: all four, or under SAI_TEST_REDUCED=1 (the ASan and qemu stages, where
+// these 3200 closed-loop NMPC solves took 146 s under ASan) one per robot and per frame: Panda
+// about its tool axis, Jaco2 about world x.
+std::vector<Case> cases() {
+  return test::workload<std::vector<Case>>("NmpcOrientation: 2 of the 4 rotations",
+                                           {std::begin(kCases), std::end(kCases)},
+                                           {kCases[0], kCases[3]});
+}
+
 TEST(NmpcOrientation, RobotWeightsConvergeARotationWithinOneHorizon) {
-  for (const auto& c : kCases) {
+  for (const auto& c : cases()) {
     auto model = load(c.robot);
     auto p = params_for(model);
     ASSERT_TRUE(p.has_value()) << p.error().message;
@@ -133,7 +143,7 @@ TEST(NmpcOrientation, RobotWeightsConvergeARotationWithinOneHorizon) {
 // The diagnosis: the same goals with Table 4.2's weights (NmpcParams defaults) are still far off
 // after the same steps, and the error falls only by ~exp(-4 s / tau) with tau ~ 6 s.
 TEST(NmpcOrientation, Table42WeightsTurnTheHandWithASixSecondTimeConstant) {
-  for (const auto& c : kCases) {
+  for (const auto& c : cases()) {
     auto model = load(c.robot);
     NmpcParams p;  // Table 4.2
     p.time_budget_ms = 0;
