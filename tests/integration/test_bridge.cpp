@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <future>
 #include <random>
 #include <regex>
 #include <string>
@@ -417,17 +418,26 @@ TEST_F(Bridge, EstopIsConfirmedAndResetDoesNotRedriveTheOldGoal) {
     return a.state() == v1::SAFETY_ENABLED && m > 0.01;
   };
   ASSERT_TRUE(pump(moving, 15.0).has_value()) << "the goal did not start the arm";
+  // saictl runs in another thread while this operator keeps renewing its lease: the 1-s lease
+  // must not expire during the call (under TSan starting saictl and its confirmation took longer
+  // than that, and the reset below was refused for want of the lease).
   int rc = -1;
-  const std::string out =
-      saictl("estop --timeout-ms " + std::to_string(test::scaled_ms(2000)), &rc);
-  EXPECT_EQ(rc, 0) << out;
-  EXPECT_NE(out.find("e-stop latched"), std::string::npos) << out;
+  auto estop = std::async(std::launch::async, [&] {
+    return saictl("estop --timeout-ms " + std::to_string(test::scaled_ms(2000)), &rc);
+  });
   auto stopped = [](const v1::ArmState& a) {
     double m = 0.0;
     for (double v : a.command()) m = std::max(m, std::abs(v));
     return a.estop_latched() && a.state() == v1::SAFETY_HOLD && m == 0.0;
   };
-  ASSERT_TRUE(pump(stopped, 10.0).has_value());
+  const bool was_stopped = pump(stopped, 10.0).has_value();
+  while (estop.wait_for(std::chrono::milliseconds(0)) != std::future_status::ready) {
+    (void)pump([](const v1::ArmState&) { return false; }, 0.05);  // renews the lease meanwhile
+  }
+  const std::string out = estop.get();
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("e-stop latched"), std::string::npos) << out;
+  ASSERT_TRUE(was_stopped);
   v1::Frame r;
   r.mutable_reset();
   ASSERT_TRUE(c->simple(r).has_value());
