@@ -119,7 +119,10 @@ cmake -S . -B "$BUILD_DIR" -DCMAKE_TOOLCHAIN_FILE="$PWD/toolchain/aarch64-linux-
 targs=()
 for t in "${TARGETS[@]}"; do targs+=(--target "$t"); done
 t_build=$SECONDS
-cmake --build "$BUILD_DIR" -j "$(nproc)" "${targs[@]}"
+# The build's CPU time (user + sys of every compiler and linker: what a fresh machine pays).
+timer=()
+if [ -x /usr/bin/time ]; then timer=(/usr/bin/time -f "cross-build: $BUILD_DIR build %e s wall, %U+%S s cpu"); fi
+"${timer[@]}" cmake --build "$BUILD_DIR" -j "$(nproc)" "${targs[@]}"
 echo "cross-build: built ${TARGETS[*]} in $((SECONDS - t_build)) s"
 if [ -f "$BUILD_DIR/rt/sai-rt" ]; then file "$BUILD_DIR/rt/sai-rt" | sed 's/, BuildID.*//'; fi
 

@@ -10,6 +10,7 @@
 
 #include "sim/pour/pour_env.hpp"
 #include "sim/pour/scripted_pour.hpp"
+#include "support/workload.hpp"
 
 namespace {
 
@@ -109,10 +110,14 @@ std::map<std::string, double> poured_after(const std::vector<std::string>& liqui
 
 TEST(PourScene, PouredMassDecreasesWithViscosity) {
   const auto tilt = pour::TiltProfile::ramp(110.0, 2.0, 3.0);
-  const auto f = poured_after({"water", "milk", "dish_soap", "honey"}, tilt, 100.0);
-  EXPECT_GT(f.at("water"), f.at("milk"));
-  EXPECT_GT(f.at("milk"), f.at("dish_soap"));
-  EXPECT_GT(f.at("dish_soap"), f.at("honey"));
+  // Thinnest to thickest. Under SAI_TEST_REDUCED=1 (the ASan stage, where the four pours took
+  // 265 s on the loaded VM) the two ends, water and honey: the same solver code, fewer pours.
+  const auto liquids = sai::test::workload<std::vector<std::string>>(
+      "PourScene: water and honey of the 4 liquids", {"water", "milk", "dish_soap", "honey"},
+      {"water", "honey"});
+  const auto f = poured_after(liquids, tilt, 100.0);
+  for (std::size_t i = 1; i < liquids.size(); ++i)
+    EXPECT_GT(f.at(liquids[i - 1]), f.at(liquids[i])) << liquids[i - 1] << " vs " << liquids[i];
 }
 
 TEST(PourScene, SteeperTiltPoursFaster) {
