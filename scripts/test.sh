@@ -6,8 +6,8 @@
 #     (no stage flag)   the default suite: build/ with GCC, every ctest (or the ctest arguments
 #                       given, e.g. `-L unit` or `-R servo`)
 #     --ci              the default suite, then --asan --tsan --fuzz --release (.ci/run runs the
-#                       default suite and --fuzz only: asan/tsan/release have not run to the end
-#                       within CI's budget)
+#                       default suite, --fuzz, --asan and --tsan; --cross and --release are not in
+#                       CI's budget yet: README "CI")
 #     --asan            build-asan/: the `unit` tests under ASan + UBSan (target sai_unit_tests;
 #                       the python `deploy` tests, which run no sai code, are left out)
 #     --tsan            build-tsan/: the `tsan` tests under TSan (RT primitives, servo, planner
@@ -21,11 +21,16 @@
 #     --only            run only the stages named, not the default suite
 # Ctest arguments apply to the default suite. Each stage's time is printed at the end, followed by
 # every stage's ctest summary line; the exit status is non-zero when any stage failed.
-# The asan, tsan and release stages print their build's wall and CPU time (test.sh: DIR build ...).
+# The asan, tsan and release stages print their build's wall and CPU time (test.sh: DIR build ...),
+# asan and tsan also their tests' (test.sh: DIR tests ...). Measured in s25 on the 2-core dev VM
+# under a load average of 8-15 (so walls are far above a fresh machine's; CPU is what to plan
+# with): asan build 1206 CPU s (some ccache hits), 63 tests; tsan build 468 CPU s (some ccache
+# hits), 8 tests in 55 s wall / 37 CPU s.
 # Env: SAI_BUILD_DIR (default build), SAI_FUZZ_RUNS (default 5000 inputs per harness). The
 # sanitizer stages set SAI_TEST_TIME_SCALE (tests/support/wait.hpp: every wait bound in the tests
 # is multiplied by it) to 3 (ASan) and 10 (TSan), overridable with SAI_ASAN_TIME_SCALE /
-# SAI_TSAN_TIME_SCALE.
+# SAI_TSAN_TIME_SCALE. The asan stage also sets SAI_TEST_REDUCED=1 (tests/support/workload.hpp:
+# the few cases built around a big input run a smaller one through the same code there).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 
@@ -95,6 +100,17 @@ build_tree() {
   "${t[@]}" cmake --build "$dir" -j "$JOBS" --target "$@"
 }
 
+# run_ctest DIR CTEST-ARGS...: a stage's ctest run (through the command in CTEST_PREFIX, if any),
+# followed by its wall and CPU time (user + sys of the tests and the processes they start).
+CTEST_PREFIX=()
+run_ctest() {
+  local dir=$1
+  shift
+  local t=()
+  if [ -x /usr/bin/time ]; then t=(/usr/bin/time -f "test.sh: $dir tests %e s wall, %U+%S s cpu"); fi
+  "${t[@]}" "${CTEST_PREFIX[@]}" ctest --test-dir "$dir" --output-on-failure -j "$JOBS" "$@"
+}
+
 default_suite() {
   local dir=${SAI_BUILD_DIR:-build}
   bash scripts/build.sh || return 1
@@ -106,7 +122,7 @@ asan_suite() {
   build_tree build-asan sai_unit_tests || return 1
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1 \
     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 SAI_TEST_TIME_SCALE=${SAI_ASAN_TIME_SCALE:-3} \
-    SAI_TEST_REDUCED=${SAI_TEST_REDUCED:-1} ctest --test-dir build-asan --output-on-failure -j "$JOBS" -L unit -LE deploy
+    SAI_TEST_REDUCED=${SAI_TEST_REDUCED:-1} run_ctest build-asan -L unit -LE deploy
 }
 
 tsan_suite() {
@@ -114,10 +130,12 @@ tsan_suite() {
   build_tree build-tsan sai_tsan_tests || return 1
   # TSan needs the lower address space layout; newer kernels randomise more bits than gcc 12's
   # TSan maps (FATAL: unexpected memory mapping): run without ASLR where setarch can.
-  local norand=()
-  if setarch "$(uname -m)" -R true 2>/dev/null; then norand=(setarch "$(uname -m)" -R); fi
+  if setarch "$(uname -m)" -R true 2>/dev/null; then CTEST_PREFIX=(setarch "$(uname -m)" -R); fi
   TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/tests/tsan.supp" \
-    SAI_TEST_TIME_SCALE=${SAI_TSAN_TIME_SCALE:-10} "${norand[@]}" ctest --test-dir build-tsan --output-on-failure -j "$JOBS" -L tsan
+    SAI_TEST_TIME_SCALE=${SAI_TSAN_TIME_SCALE:-10} run_ctest build-tsan -L tsan
+  local rc=$?
+  CTEST_PREFIX=()
+  return $rc
 }
 
 fuzz_suite() {
