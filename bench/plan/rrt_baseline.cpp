@@ -14,9 +14,8 @@
 #include <ompl/util/RandomNumbers.h>
 #pragma GCC diagnostic pop
 
-#include <Eigen/Cholesky>
-
 #include "rt/nmpc/collision_world.hpp"
+#include "rt/nmpc/guidance.hpp"
 #include "rt/nmpc/self_collision.hpp"
 #include "shared/math/quaternion.hpp"
 #include "shared/realtime/clock.hpp"
@@ -25,44 +24,6 @@ namespace sai::bench {
 
 namespace ob = ompl::base;
 namespace og = ompl::geometric;
-
-namespace {
-
-// Damped least-squares IK from q (in place); true if converged.
-bool ik(const robot::ArmModel& arm, const rt::GoalPose& g, bool orientation,
-        std::vector<double>& q) {
-  const int n = arm.chain.dof();
-  kinematics::ChainState fk;
-  kinematics::Jacobian6 j(6, n);
-  const Eigen::Vector3d pd(g.position[0], g.position[1], g.position[2]);
-  const Eigen::Quaterniond qd = math::quaternion_from_wxyz(g.orientation);
-  for (int it = 0; it < 300; ++it) {
-    arm.chain.forward(q, fk);
-    arm.chain.ee_jacobian(fk, j);
-    const Eigen::Vector3d ep = pd - fk.ee.translation();
-    Eigen::Vector3d eo = math::angular_error(qd, Eigen::Quaterniond(fk.ee.linear()));
-    if (!orientation) eo.setZero();
-    if (ep.norm() < 1e-5 && eo.norm() < 1e-4) return true;
-    Eigen::Matrix<double, 6, 1> e;
-    e << ep, eo;
-    Eigen::Matrix<double, 6, 6> w = Eigen::Matrix<double, 6, 6>::Identity();
-    if (!orientation) w.block<3, 3>(3, 3).setZero();
-    const Eigen::MatrixXd jw = w * j;
-    const Eigen::Matrix<double, 6, 6> a =
-        jw * jw.transpose() + 1e-4 * Eigen::Matrix<double, 6, 6>::Identity();
-    const Eigen::VectorXd dqv = jw.transpose() * a.ldlt().solve(e);
-    const double step = std::min(1.0, 0.5 / std::max(1e-9, dqv.cwiseAbs().maxCoeff()));
-    for (int i = 0; i < n; ++i) {
-      double v = q[static_cast<std::size_t>(i)] + step * dqv[i];
-      const auto& l = arm.limits[static_cast<std::size_t>(i)];
-      if (!l.continuous) v = std::clamp(v, l.pos_min + 0.02, l.pos_max - 0.02);
-      q[static_cast<std::size_t>(i)] = v;
-    }
-  }
-  return false;
-}
-
-}  // namespace
 
 std::vector<RrtGoalResult> run_rrtconnect(const robot::RobotModel& robot,
                                           const rt::nmpc::Scene& scene, const RrtOptions& options) {
@@ -104,7 +65,7 @@ std::vector<RrtGoalResult> run_rrtconnect(const robot::RobotModel& robot,
           std::uniform_real_distribution<double> u(-1.0, 1.0);
           for (int j = 0; j < n; ++j) q[static_cast<std::size_t>(j)] += 0.8 * u(rng);
         }
-        if (ik(arm, sg.pose, scene.orientation, q) && clearance(q.data()) >= 0.0 &&
+        if (rt::nmpc::solve_ik(arm, sg.pose, scene.orientation, q) && clearance(q.data()) >= 0.0 &&
             self_clear(q.data())) {
           qg = q;
         }

@@ -17,15 +17,10 @@
 #include "rt/nmpc/nmpc_planner.hpp"
 #include "tests/support/alloc_counter.hpp"
 #include "tests/support/nmpc_access.hpp"
+#include "tests/support/robot_config.hpp"
 
 namespace sai::rt::nmpc {
 namespace {
-
-robot::RobotModel load(const char* f) {
-  auto m = robot::load_robot(std::string(SAI_CONFIG_DIR "/robots/") + f);
-  EXPECT_TRUE(m.has_value()) << m.error().message;
-  return *m;
-}
 
 GoalPose goal_at(const robot::ArmModel& arm, const Eigen::Vector3d& offset) {
   kinematics::ChainState fk;
@@ -50,7 +45,7 @@ NmpcParams small_params() {
 }
 
 TEST(Guidance, PlanStepDoesNotWaitForTheGlobalPlanner) {
-  auto robot = load("jaco2.yaml");
+  auto robot = test::config_robot("jaco2.yaml");
   std::atomic<bool> release{false};
   std::atomic<int> entered{0};
   GuidanceOptions go;
@@ -103,7 +98,7 @@ TEST(Guidance, PlanStepDoesNotWaitForTheGlobalPlanner) {
 }
 
 TEST(Guidance, HandOverAllocatesNothingOnThePlannerThread) {
-  auto robot = load("jaco2.yaml");
+  auto robot = test::config_robot("jaco2.yaml");
   GlobalGuidance guidance(robot, 0, GuidanceOptions{});
   NmpcPlanner planner(robot, 0, small_params());
   planner.set_guidance(&guidance);
@@ -143,7 +138,7 @@ TEST(Guidance, HandOverAllocatesNothingOnThePlannerThread) {
 }
 
 TEST(Guidance, SameRequestSamePathAroundAnObstacle) {
-  auto robot = load("jaco2.yaml");
+  auto robot = test::config_robot("jaco2.yaml");
   const auto& arm = robot.arms[0];
   const GoalPose goal = goal_at(arm, {0.0, -0.35, 0.0});
   // A box across the straight way to the goal.

@@ -13,15 +13,10 @@
 #include "support/alloc_counter.hpp"
 #include "tests/support/finite_difference.hpp"
 #include "tests/support/nmpc_access.hpp"
+#include "tests/support/robot_config.hpp"
 
 namespace sai::rt::nmpc {
 namespace {
-
-robot::RobotModel load(const char* f) {
-  auto m = robot::load_robot(std::string(SAI_CONFIG_DIR "/robots/") + f);
-  EXPECT_TRUE(m.has_value()) << m.error().message;
-  return *m;
-}
 
 GoalPose goal_from(const robot::ArmModel& arm, const std::vector<double>& q,
                    const Eigen::Vector3d& dp) {
@@ -52,7 +47,7 @@ Eigen::Vector3d ee_at(const robot::ArmModel& arm, const std::vector<double>& q) 
 
 TEST(NmpcGradient, CostMatchesFiniteDifferencesAtRandomU) {
   for (const char* f : {"jaco2.yaml", "panda.yaml"}) {
-    auto model = load(f);
+    auto model = test::config_robot(f);
     NmpcParams p;
     p.ph = 8;
     p.ch = 4;
@@ -80,7 +75,7 @@ TEST(NmpcGradient, CostMatchesFiniteDifferencesAtRandomU) {
 }
 
 TEST(NmpcGradient, CollisionConstraintsMatchFiniteDifferencesAtRandomU) {
-  auto model = load("jaco2.yaml");
+  auto model = test::config_robot("jaco2.yaml");
   const auto& arm = model.arms[0];
   NmpcParams p;
   p.ph = 6;
@@ -190,7 +185,7 @@ std::uint64_t step_part_allocations(NmpcPlannerTestAccess& t, const std::vector<
 }
 
 TEST(NmpcAlloc, OnlyNloptAllocatesInAPlanStep) {
-  auto model = load("jaco2.yaml");
+  auto model = test::config_robot("jaco2.yaml");
   const auto& arm = model.arms[0];
   NmpcParams p;  // Table 4.2: ph 20, ch 10
   p.time_budget_ms = 0;
@@ -235,7 +230,7 @@ TEST(NmpcAlloc, OnlyNloptAllocatesInAPlanStep) {
 // (elbow half shut: upper arm / forearm 1.5 cm apart) and checked by the plan check: nothing
 // allocates either.
 TEST(NmpcAlloc, SelfCollisionConstraintsAndCheckAllocateNothing) {
-  auto model = load("panda.yaml");
+  auto model = test::config_robot("panda.yaml");
   const auto& arm = model.arms[0];
   auto p = params_for(model);
   ASSERT_TRUE(p.has_value()) << p.error().message;
@@ -266,7 +261,7 @@ namespace {
 // Orientation term only (positions weighted 0), goal rotated by `angle` about x from the home
 // pose, optionally with the goal quaternion negated (dot(xi_d, xi) < 0: same rotation).
 void check_orientation_gradient(double angle, bool flip) {
-  auto model = load("jaco2.yaml");
+  auto model = test::config_robot("jaco2.yaml");
   const auto& arm = model.arms[0];
   NmpcParams p;
   p.ph = 8;
@@ -318,7 +313,7 @@ TEST(NmpcGradient, OrientationTermMatchesFiniteDifferencesAtLargeAndFlippedError
 // orientation error (the solve stopped at the evaluation cap, u_0 ~60 % of the optimum). With the
 // diagonal preconditioning the same solve converges inside the budget.
 TEST(NmpcSolve, ConvergesWithinTheEvaluationBudgetOnAnOrientationError) {
-  auto model = load("jaco2.yaml");
+  auto model = test::config_robot("jaco2.yaml");
   const auto& arm = model.arms[0];
   NmpcParams p;  // Table 4.2: ph 20, ch 10, 20 evaluations
   p.time_budget_ms = 0;
@@ -347,7 +342,7 @@ ServoSnapshot at_rest(const std::vector<double>& q) {
 // Unknown obstacle shapes fail closed (issue 13 §1): a planning failure, not a skipped obstacle;
 // the clearance monitor reports a collision, not "no obstacle".
 TEST(NmpcSolve, UnknownObstacleShapeIsAPlanningFailure) {
-  auto model = load("jaco2.yaml");
+  auto model = test::config_robot("jaco2.yaml");
   const auto& arm = model.arms[0];
   NmpcParams p;
   p.time_budget_ms = 0;
@@ -376,7 +371,7 @@ TEST(NmpcSolve, UnknownObstacleShapeIsAPlanningFailure) {
 // for minutes (seen while building the plan-horizon recording, session 23); the planner's own
 // distance queries answer it at once.
 TEST(NmpcSolve, SphereCentredOnTheGoalIsAGoalInCollision) {
-  auto model = load("jaco2.yaml");
+  auto model = test::config_robot("jaco2.yaml");
   const auto& arm = model.arms[0];
   NmpcParams p;
   p.time_budget_ms = 0;

@@ -16,16 +16,11 @@
 #include "sim/arm/sim_arm.hpp"
 #include "tests/support/closed_loop.hpp"
 #include "tests/support/nmpc_access.hpp"
+#include "tests/support/robot_config.hpp"
 #include "tests/support/workload.hpp"
 
 namespace sai::rt::nmpc {
 namespace {
-
-robot::RobotModel load(const char* f) {
-  auto m = robot::load_robot(std::string(SAI_CONFIG_DIR "/robots/") + f);
-  EXPECT_TRUE(m.has_value()) << m.error().message;
-  return *m;
-}
 
 NmpcParams fast_params() {
   NmpcParams p;
@@ -110,7 +105,7 @@ Eigen::Vector3d home_ee(const robot::ArmModel& arm) {
 // goal), every fourth an open box (a thin floor and two thin walls around the goal), the rest one
 // or two spheres / boxes near the straight line; clearance is measured at every servo cycle.
 TEST(NmpcLoop, RandomScenesNeverViolateThreshold) {
-  auto robot = load("jaco2.yaml");
+  auto robot = test::config_robot("jaco2.yaml");
   std::mt19937 rng(2024);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   const Eigen::Vector3d e = home_ee(robot.arms[0]);
@@ -196,7 +191,7 @@ TEST(NmpcLoop, RandomScenesNeverViolateThreshold) {
 // samples (0.1 s apart) all cleared TH (plan min sd 26 mm) while the arm, sweeping past the cage
 // bars between two samples, came to 18.1 mm. The continuous check rejects those plans.
 TEST(NmpcLoop, MbmCage1KeepsTheClearanceBetweenCheckSamples) {
-  auto robot = load("panda.yaml");
+  auto robot = test::config_robot("panda.yaml");
   ASSERT_TRUE(robot.arms[0].use_collision_model(robot::CollisionModel::kCapsules).has_value());
   const std::string file = std::string(SAI_CONFIG_DIR "/scenes/mbm/cage-1.yaml");
   auto scene = load_scene(file, robot);
@@ -217,7 +212,7 @@ TEST(NmpcLoop, MbmCage1KeepsTheClearanceBetweenCheckSamples) {
 // (1402 failed steps, the arms held on stale predictions and came 7.7 cm inside TH); the bound
 // from the peer's predicted joint speeds keeps both moving and clear.
 TEST(NmpcLoop, DualArmKeepsClearanceAndMoves) {
-  auto robot = load("movo.yaml");
+  auto robot = test::config_robot("movo.yaml");
   const std::string file = std::string(SAI_CONFIG_DIR "/scenes/movo-dual.yaml");
   auto scene = load_scene(file, robot);
   ASSERT_TRUE(scene.has_value()) << scene.error().message;
@@ -234,7 +229,7 @@ TEST(NmpcLoop, DualArmKeepsClearanceAndMoves) {
 }
 
 TEST(NmpcLoop, WarmStartNeedsFewerEvaluationsThanCold) {
-  auto robot = load("jaco2.yaml");
+  auto robot = test::config_robot("jaco2.yaml");
   Scene s = simple_scene(robot, {0.1, 0.2, 0.1}, 1.5);
   NmpcParams p = fast_params();
   p.max_iterations = 60;
@@ -248,7 +243,7 @@ TEST(NmpcLoop, WarmStartNeedsFewerEvaluationsThanCold) {
 }
 
 TEST(NmpcLoop, RestorationMakesAnInfeasibleGuessFeasible) {
-  auto robot = load("jaco2.yaml");
+  auto robot = test::config_robot("jaco2.yaml");
   const auto& arm = robot.arms[0];
   NmpcParams p = fast_params();
   NmpcPlanner planner(robot, 0, p);
@@ -277,7 +272,7 @@ TEST(NmpcLoop, RestorationMakesAnInfeasibleGuessFeasible) {
 }
 
 TEST(NmpcLoop, DynamicObstacleCrossingKeepsClearance) {
-  auto robot = load("jaco2.yaml");
+  auto robot = test::config_robot("jaco2.yaml");
   const Eigen::Vector3d e = home_ee(robot.arms[0]);
   Scene s = simple_scene(robot, {0.0, -0.2, 0.0}, 8.0);
   NmpcParams p = fast_params();
@@ -295,7 +290,7 @@ TEST(NmpcLoop, DynamicObstacleCrossingKeepsClearance) {
 }
 
 TEST(NmpcLoop, PandaNeverLeavesItsJointLimits) {
-  auto robot = load("panda.yaml");
+  auto robot = test::config_robot("panda.yaml");
   Scene s = simple_scene(robot, {0.0, 0.0, 0.0}, 4.0);
   s.goals[0].pose.position = {0.75, 0.0, 0.25};  // stretches joint 4 toward its limit
   SceneGoal g2 = s.goals[0];
@@ -311,7 +306,7 @@ TEST(NmpcLoop, PandaNeverLeavesItsJointLimits) {
 }
 
 TEST(NmpcLoop, GoalInsideObstacleEndsInSafeHold) {
-  auto robot = load("jaco2.yaml");
+  auto robot = test::config_robot("jaco2.yaml");
   Scene s = simple_scene(robot, {0.0, -0.25, 0.0}, 2.0);
   // First a reachable goal (the arm moves), then one inside a box.
   SceneGoal reachable = simple_scene(robot, {0.05, 0.05, 0.0}, 1.0).goals[0];
@@ -339,7 +334,7 @@ TEST(NmpcLoop, GoalInsideObstacleEndsInSafeHold) {
 // whenever no step hit it (a step could only if the VM took CPU time from the thread; then only
 // the count is reported, nothing is asserted).
 TEST(NmpcLoop, EvaluationBudgetDecidesTheTrajectoryNotTheClock) {
-  auto robot = load("jaco2.yaml");
+  auto robot = test::config_robot("jaco2.yaml");
   const std::filesystem::path file = SAI_CONFIG_DIR "/scenes/static-obstacle.yaml";
   auto scene = load_scene(file, robot);
   ASSERT_TRUE(scene.has_value()) << scene.error().message;
@@ -369,7 +364,7 @@ TEST(NmpcLoop, EvaluationBudgetDecidesTheTrajectoryNotTheClock) {
 
 // A cap that every step hits is reported as such (time_capped in the step's stats).
 TEST(NmpcLoop, HittingTheTimeCapIsCounted) {
-  auto robot = load("jaco2.yaml");
+  auto robot = test::config_robot("jaco2.yaml");
   Scene s = simple_scene(robot, {0.1, 0.2, 0.1}, 0.5);
   NmpcParams p = fast_params();
   p.time_budget_ms = 1e-3;  // 1 us: every solve runs past it
@@ -389,7 +384,7 @@ namespace {
 // first two far goals (6 s each, the start orientation kept) end below 1e-3 in |Pi_d xi|^2 and
 // below 1 cm in position. Evaluation cap only (no wall-clock budget): deterministic.
 TEST(NmpcLoop, FarGoalsOrientationConverges) {
-  auto robot = load("jaco2.yaml");
+  auto robot = test::config_robot("jaco2.yaml");
   const std::filesystem::path file = SAI_CONFIG_DIR "/scenes/far-goals.yaml";
   auto scene = load_scene(file, robot);
   ASSERT_TRUE(scene.has_value()) << scene.error().message;

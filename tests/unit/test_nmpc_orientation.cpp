@@ -20,16 +20,11 @@
 #include "shared/robot/robot_model.hpp"
 #include "tests/support/finite_difference.hpp"
 #include "tests/support/nmpc_access.hpp"
+#include "tests/support/robot_config.hpp"
 #include "tests/support/workload.hpp"
 
 namespace sai::rt::nmpc {
 namespace {
-
-robot::RobotModel load(const std::string& f) {
-  auto m = robot::load_robot(std::string(SAI_CONFIG_DIR "/robots/") + f);
-  EXPECT_TRUE(m.has_value()) << m.error().message;
-  return *m;
-}
 
 // The home TCP position with the home orientation turned by `angle` about `axis` (tool frame if
 // `tool_frame`, else world frame).
@@ -123,7 +118,7 @@ std::vector<Case> cases() {
 
 TEST(NmpcOrientation, RobotWeightsConvergeARotationWithinOneHorizon) {
   for (const auto& c : cases()) {
-    auto model = load(c.robot);
+    auto model = test::config_robot(c.robot);
     auto p = params_for(model);
     ASSERT_TRUE(p.has_value()) << p.error().message;
     p->time_budget_ms = 0;  // the evaluation budget decides, as in every test
@@ -144,7 +139,7 @@ TEST(NmpcOrientation, RobotWeightsConvergeARotationWithinOneHorizon) {
 // after the same steps, and the error falls only by ~exp(-4 s / tau) with tau ~ 6 s.
 TEST(NmpcOrientation, Table42WeightsTurnTheHandWithASixSecondTimeConstant) {
   for (const auto& c : cases()) {
-    auto model = load(c.robot);
+    auto model = test::config_robot(c.robot);
     NmpcParams p;  // Table 4.2
     p.time_budget_ms = 0;
     Eigen::Quaterniond xi_goal;
@@ -161,7 +156,7 @@ TEST(NmpcOrientation, Table42WeightsTurnTheHandWithASixSecondTimeConstant) {
 // (eq. 4.56) against central differences, and it does not vanish there (no flat region that
 // would stall SLSQP short of the goal).
 TEST(NmpcOrientation, GradientNearTheGoalMatchesFiniteDifferencesAndScalesWithTheError) {
-  auto model = load("panda.yaml");
+  auto model = test::config_robot("panda.yaml");
   auto p = params_for(model);
   ASSERT_TRUE(p.has_value()) << p.error().message;
   p->ph = 8;

@@ -20,15 +20,10 @@
 #include "rt/nmpc/self_collision.hpp"
 #include "rt/servo/servo_loop.hpp"
 #include "sim/arm/sim_arm.hpp"
+#include "tests/support/robot_config.hpp"
 
 namespace sai::rt::nmpc {
 namespace {
-
-robot::RobotModel load(const char* f) {
-  auto m = robot::load_robot(std::string(SAI_CONFIG_DIR "/robots/") + f);
-  EXPECT_TRUE(m.has_value()) << m.error().message;
-  return *m;
-}
 
 NmpcParams check_params() {
   NmpcParams p;
@@ -40,7 +35,7 @@ NmpcParams check_params() {
 }
 
 struct Rig {
-  robot::RobotModel robot = load("jaco2.yaml");
+  robot::RobotModel robot = test::config_robot("jaco2.yaml");
   NmpcParams params = check_params();
   std::vector<CapsuleGeom> capsules = make_capsules(robot.arms[0]);
   std::vector<SelfPair> pairs = make_self_pairs(robot.arms[0], capsules);
@@ -206,7 +201,7 @@ TEST(PlanCheck, ExecutedTrajectoryIsWhatTheServoAndSimArmDo) {
 TEST(PlanCheck, LeverBoundCoversTheMeasuredMotionOfEveryBody) {
   for (const char* f : {"jaco2.yaml", "panda.yaml"}) {
     for (const auto model : {robot::CollisionModel::kCapsules, robot::CollisionModel::kSpheres}) {
-      auto m = load(f);
+      auto m = test::config_robot(f);
       auto& arm = m.arms[0];
       if (!arm.use_collision_model(model).has_value()) continue;  // no sphere set for it
       const auto caps = make_capsules(arm);
@@ -250,7 +245,7 @@ TEST(PlanCheck, LeverBoundCoversTheMeasuredMotionOfEveryBody) {
 
 TEST(PlanCheck, MonitorSelfClearanceIsTheChecksSelfDistance) {
   // The ClearanceMonitor (FCL) and the check (our distances) measure the same self pairs.
-  auto robot = load("panda.yaml");
+  auto robot = test::config_robot("panda.yaml");
   const auto& arm = robot.arms[0];
   const auto bodies = make_capsules(arm);
   const auto pairs = make_self_pairs(arm, bodies);

@@ -19,17 +19,12 @@
 #include "shared/robot/robot_model.hpp"
 #include "tests/support/finite_difference.hpp"
 #include "tests/support/nmpc_access.hpp"
+#include "tests/support/robot_config.hpp"
 
 namespace sai::rt::nmpc {
 namespace {
 
 namespace fs = std::filesystem;
-
-robot::RobotModel load(const std::string& f) {
-  auto m = robot::load_robot(std::string(SAI_CONFIG_DIR "/robots/") + f);
-  EXPECT_TRUE(m.has_value()) << m.error().message;
-  return *m;
-}
 
 // panda.yaml with its self_collision line replaced by `line` (empty: removed), written to a
 // temporary folder (without the sphere set, which it names relative to itself).
@@ -141,7 +136,7 @@ std::vector<double> folded_start(const robot::ArmModel& arm) {
 
 // The self-collision constraints of the horizon against central differences.
 TEST(SelfCollision, HorizonConstraintGradientMatchesFiniteDifferences) {
-  auto model = load("panda.yaml");
+  auto model = test::config_robot("panda.yaml");
   const auto& arm = model.arms[0];
   NmpcParams p = *params_for(model);
   p.ph = 8;
@@ -242,7 +237,7 @@ FoldRun fold(const robot::RobotModel& model, const robot::ArmModel& measure) {
 }
 
 TEST(SelfCollision, GoalThatFoldsTheArmIsApproachedOnlyToTheMargin) {
-  auto model = load("panda.yaml");
+  auto model = test::config_robot("panda.yaml");
   const robot::ArmModel measure = model.arms[0];  // self_collision as shipped
   auto off = model;
   off.arms[0].self_collision.enabled = false;
