@@ -76,17 +76,7 @@ std::vector<RrtGoalResult> run_rrtconnect(const robot::RobotModel& robot,
       }
       auto space = std::make_shared<ob::RealVectorStateSpace>(static_cast<unsigned>(n));
       ob::RealVectorBounds b(static_cast<unsigned>(n));
-      for (int j = 0; j < n; ++j) {
-        const auto& l = arm.limits[static_cast<std::size_t>(j)];
-        const auto uj = static_cast<std::size_t>(j);
-        if (l.continuous) {
-          b.setLow(static_cast<unsigned>(j), std::min(qs[uj], qg[uj]) - M_PI);
-          b.setHigh(static_cast<unsigned>(j), std::max(qs[uj], qg[uj]) + M_PI);
-        } else {
-          b.setLow(static_cast<unsigned>(j), l.pos_min);
-          b.setHigh(static_cast<unsigned>(j), l.pos_max);
-        }
-      }
+      rt::nmpc::joint_search_box(arm, qs, qg, b.low, b.high);
       space->setBounds(b);
       og::SimpleSetup ss(space);
       ss.setStateValidityChecker([&](const ob::State* s) {

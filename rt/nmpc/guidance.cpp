@@ -88,6 +88,19 @@ bool solve_ik(const robot::ArmModel& arm, const GoalPose& g, bool orientation,
   return false;
 }
 
+void joint_search_box(const robot::ArmModel& arm, const std::vector<double>& qs,
+                      const std::vector<double>& qg, std::vector<double>& low,
+                      std::vector<double>& high) {
+  const std::size_t n = static_cast<std::size_t>(arm.chain.dof());
+  low.resize(n);
+  high.resize(n);
+  for (std::size_t j = 0; j < n; ++j) {
+    const auto& l = arm.limits[j];
+    low[j] = l.continuous ? std::min(qs[j], qg[j]) - M_PI : l.pos_min;
+    high[j] = l.continuous ? std::max(qs[j], qg[j]) + M_PI : l.pos_max;
+  }
+}
+
 GlobalGuidance::GlobalGuidance(const robot::RobotModel& robot, int arm, GuidanceOptions options)
     : robot_(robot), arm_(arm), options_(options), scratch_(std::make_unique<GuidancePath>()) {
   ompl::msg::setLogLevel(ompl::msg::LOG_NONE);
@@ -201,17 +214,7 @@ void GlobalGuidance::plan_one(const GuidanceRequest& r, GuidancePath& out) {
   if (qg.empty()) return fail("goal-ik");
   auto space = std::make_shared<ob::RealVectorStateSpace>(static_cast<unsigned>(n));
   ob::RealVectorBounds b(static_cast<unsigned>(n));
-  for (int j = 0; j < n; ++j) {
-    const auto& l = arm.limits[static_cast<std::size_t>(j)];
-    const auto uj = static_cast<std::size_t>(j);
-    if (l.continuous) {
-      b.setLow(static_cast<unsigned>(j), std::min(qs[uj], qg[uj]) - M_PI);
-      b.setHigh(static_cast<unsigned>(j), std::max(qs[uj], qg[uj]) + M_PI);
-    } else {
-      b.setLow(static_cast<unsigned>(j), l.pos_min);
-      b.setHigh(static_cast<unsigned>(j), l.pos_max);
-    }
-  }
+  joint_search_box(arm, qs, qg, b.low, b.high);
   space->setBounds(b);
   const std::uint32_t seed = options_.seed ^ static_cast<std::uint32_t>(r.id * 2654435761u);
   space->setStateSamplerAllocator(

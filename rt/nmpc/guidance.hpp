@@ -83,6 +83,12 @@ struct GuidancePath {
 bool solve_ik(const robot::ArmModel& arm, const GoalPose& goal, bool orientation,
               std::vector<double>& q);
 
+// The joint-space box a global planner searches between qs and qg: each joint's limits, and for a
+// continuous joint one turn (pi) beyond the span of qs and qg on either side.
+void joint_search_box(const robot::ArmModel& arm, const std::vector<double>& qs,
+                      const std::vector<double>& qg, std::vector<double>& low,
+                      std::vector<double>& high);
+
 class GlobalGuidance {
  public:
   // Plans for robot.arms[arm]; starts the worker thread (allocates). `robot` must outlive this.
