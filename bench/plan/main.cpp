@@ -22,6 +22,7 @@
 
 #include "bench/plan/rrt_baseline.hpp"
 #include "rt/nmpc/nmpc_planner.hpp"
+#include "rt/nmpc/ompl_seeded.hpp"
 #include "rt/nmpc/scene.hpp"
 #include "rt/plan/rmrc_planner.hpp"
 #include "shared/config/search_path.hpp"
@@ -78,7 +79,8 @@ std::size_t failure_index(rt::nmpc::FailureReason r) {
 
 // One closed-loop run.
 struct Run {
-  double success_rate = 0;
+  double success_rate = 0;  // goals at the goal when the next one was issued (or at the end)
+  double reached_rate = 0;  // goals within the tolerances at some servo cycle of their window
   double min_clearance = 0;
   double min_self_clearance = 1e9;  // self pairs: sd - margin_m (1e9: none)
   std::vector<double> plan_ms, cpu_ms;
@@ -106,6 +108,7 @@ struct Summary {
   int repeats = 0;
   int repeats_succeeded = 0;  // repeats in which every goal was reached
   double success_rate = 0;    // mean over repeats
+  double reached_rate = 0;    // mean over repeats (NMPC-MP only; RRT-Connect: = success_rate)
   double min_clearance = 0;   // min over repeats
   double min_self_clearance = 1e9;
   Times plan, cpu;                                          // over every step of every repeat
@@ -120,6 +123,8 @@ struct Summary {
   std::string final_state;
   bool identical = true;  // every repeat executed the same trajectory
   std::vector<Run> runs;
+  std::vector<bench::RrtGoalResult> rrt_goals;  // RRT-Connect: per goal of every repeat
+  int capped = 0;                               // RRT-Connect: searches the wall-clock cap ended
 };
 
 struct Options {
@@ -243,6 +248,8 @@ Result<Run> run_loop(const robot::RobotModel& robot, const rt::nmpc::Scene& scen
   }
   run.success_rate = res.success_rate();
   for (const auto& g : res.goals) {
+    run.reached_rate +=
+        (g.time_to_goal_s >= 0.0 ? 1.0 : 0.0) / static_cast<double>(res.goals.size());
     run.pos_sq += g.pos_sq_err / static_cast<double>(res.goals.size());
     run.quat_sq += g.quat_sq_err / static_cast<double>(res.goals.size());
   }
@@ -279,6 +286,7 @@ Summary summarize(const std::string& method, std::vector<Run> runs) {
   for (const auto& r : runs) {
     s.repeats_succeeded += r.success_rate >= 1.0 ? 1 : 0;
     s.success_rate += r.success_rate / s.repeats;
+    s.reached_rate += r.reached_rate / s.repeats;
     s.min_clearance = std::min(s.min_clearance, r.min_clearance);
     s.min_self_clearance = std::min(s.min_self_clearance, r.min_self_clearance);
     ms.insert(ms.end(), r.plan_ms.begin(), r.plan_ms.end());
@@ -338,6 +346,7 @@ Summary run_rrt(const robot::RobotModel& robot, const rt::nmpc::Scene& scene, in
   }
   s.success_rate = r.empty() ? 0.0 : static_cast<double>(ok) / static_cast<double>(r.size());
   s.repeats_succeeded = ok == static_cast<int>(r.size()) ? repeats : 0;
+  s.reached_rate = s.success_rate;
   if (ok > 0) {
     s.pos_sq /= ok;
     s.quat_sq /= ok;
@@ -349,6 +358,8 @@ Summary run_rrt(const robot::RobotModel& robot, const rt::nmpc::Scene& scene, in
   s.plan_steps = static_cast<int>(r.size());
   s.failures = static_cast<int>(r.size()) - ok;
   s.final_state = "offline";
+  for (const auto& g : r) s.capped += g.capped ? 1 : 0;
+  s.rrt_goals = r;
   return s;
 }
 
@@ -368,6 +379,7 @@ json to_json(const Summary& x) {
             {"repeats", x.repeats},
             {"repeats_succeeded", x.repeats_succeeded},
             {"success_rate", x.success_rate},
+            {"reached_rate", x.reached_rate},
             {"min_clearance_m", x.min_clearance},
             {"min_self_clearance_m", x.min_self_clearance},
             {"plan_ms", t(x.plan)},
@@ -397,12 +409,26 @@ json to_json(const Summary& x) {
     json runs = json::array();
     for (const auto& r : x.runs) {
       runs.push_back({{"success_rate", r.success_rate},
+                      {"reached_rate", r.reached_rate},
                       {"min_clearance_m", r.min_clearance},
                       {"plan_failures", r.failures},
                       {"time_cap_hits", r.time_cap_hits},
                       {"trajectory_hash", hex(r.trajectory_hash)}});
     }
     j["runs"] = runs;
+  }
+  if (!x.rrt_goals.empty()) {
+    // Per goal of every repeat: what the deterministic search found (equal in every process).
+    json goals = json::array();
+    for (const auto& g : x.rrt_goals) {
+      goals.push_back({{"success", g.success},
+                       {"path_length_normalized", g.path_normalized},
+                       {"validity_checks", g.checks},
+                       {"capped", g.capped},
+                       {"q_goal", g.q_goal}});
+    }
+    j["goals"] = goals;
+    j["wall_clock_capped"] = x.capped;
   }
   return j;
 }
@@ -452,6 +478,7 @@ void print_table(const rt::nmpc::Scene& scene, const Summary& s, const Summary* 
   row("final pos sq err (m^2)", s.pos_sq, "pos_sq_err", rrt ? rrt->pos_sq : 0);
   row("final quat sq err", s.quat_sq, "quat_sq_err", rrt ? rrt->quat_sq : 0);
   row("success rate", s.success_rate, "success_rate", rrt ? rrt->success_rate : 0);
+  row("reached rate (in window)", s.reached_rate, "-", rrt ? rrt->reached_rate : 0);
   row("min clearance (sd - TH, m)", s.min_clearance, "-", rrt ? rrt->min_clearance : 0);
   row("SQP evaluations / step", s.iterations, "-", 0);
   std::printf("repeats succeeded %d/%d%s\n", s.repeats_succeeded, s.repeats,
@@ -554,6 +581,8 @@ int plan_command(Options o) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // OMPL's process-wide seed before any OMPL object exists (RRT-Connect baseline, guidance).
+  rt::nmpc::seed_ompl_process(1);
   CLI::App app{"sai-bench: scenario benchmarks of the planners (closed loop on a virtual clock)"};
   app.require_subcommand(1);
   Options o;

@@ -7,15 +7,15 @@
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wpedantic"
 #pragma GCC diagnostic ignored "-Wunused-parameter"
+#include <ompl/base/PlannerTerminationCondition.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
 #include <ompl/geometric/SimpleSetup.h>
-#include <ompl/geometric/planners/rrt/RRTConnect.h>
 #include <ompl/util/Console.h>
-#include <ompl/util/RandomNumbers.h>
 #pragma GCC diagnostic pop
 
 #include "rt/nmpc/collision_world.hpp"
 #include "rt/nmpc/guidance.hpp"
+#include "rt/nmpc/ompl_seeded.hpp"
 #include "rt/nmpc/self_collision.hpp"
 #include "shared/math/quaternion.hpp"
 #include "shared/realtime/clock.hpp"
@@ -28,6 +28,7 @@ namespace og = ompl::geometric;
 std::vector<RrtGoalResult> run_rrtconnect(const robot::RobotModel& robot,
                                           const rt::nmpc::Scene& scene, const RrtOptions& options) {
   ompl::msg::setLogLevel(ompl::msg::LOG_NONE);
+  rt::nmpc::seed_ompl_process(1);
   const auto& arm = robot.arms[0];
   const int n = arm.chain.dof();
   rt::nmpc::ClearanceMonitor monitor(robot);
@@ -51,12 +52,16 @@ std::vector<RrtGoalResult> run_rrtconnect(const robot::RobotModel& robot,
     return rt::nmpc::min_self_distance(self_fk, bodies, self_pairs, margin + 0.05) >= margin;
   };
   std::vector<RrtGoalResult> out;
-  std::mt19937_64 rng(7);
   for (int rep = 0; rep < options.repeats; ++rep) {
+    const std::uint32_t seed =
+        static_cast<std::uint32_t>(options.seed + static_cast<unsigned>(rep));
+    std::mt19937_64 rng(seed * 7919ULL + 7);
     std::vector<double> qs = scene.start[0];
+    std::uint32_t goal_index = 0;
     for (const auto& sg : scene.goals) {
       if (sg.arm != 0) continue;
       RrtGoalResult r;
+      const std::uint32_t goal_seed = seed * 1000003u + 2 * goal_index++;
       // Goal configuration: IK from the start, then random restarts, collision-free.
       std::vector<double> qg;
       for (int attempt = 0; attempt < 30 && qg.empty(); ++attempt) {
@@ -78,8 +83,11 @@ std::vector<RrtGoalResult> run_rrtconnect(const robot::RobotModel& robot,
       ob::RealVectorBounds b(static_cast<unsigned>(n));
       rt::nmpc::joint_search_box(arm, qs, qg, b.low, b.high);
       space->setBounds(b);
+      rt::nmpc::seed_samplers(*space, goal_seed);
       og::SimpleSetup ss(space);
+      long checks = 0;
       ss.setStateValidityChecker([&](const ob::State* s) {
+        ++checks;
         const auto* v = s->as<ob::RealVectorStateSpace::StateType>();
         return clearance(v->values) >= 0.0 && self_clear(v->values);
       });
@@ -91,11 +99,25 @@ std::vector<RrtGoalResult> run_rrtconnect(const robot::RobotModel& robot,
         goal[static_cast<unsigned>(j)] = qg[static_cast<std::size_t>(j)];
       }
       ss.setStartAndGoalStates(start, goal);
-      ss.setPlanner(std::make_shared<og::RRTConnect>(ss.getSpaceInformation()));
+      ss.setPlanner(
+          std::make_shared<rt::nmpc::SeededRrtConnect>(ss.getSpaceInformation(), goal_seed + 1));
+      ss.setup();
       const std::int64_t t0 = realtime::monotonic_ns();
-      const ob::PlannerStatus st = ss.solve(options.timeout_s);
+      // The first exact solution or the check budget; the wall clock only as a cap.
+      const std::int64_t deadline = t0 + static_cast<std::int64_t>(options.timeout_s * 1e9);
+      bool capped = false;
+      const ob::PlannerTerminationCondition ptc = ob::plannerOrTerminationCondition(
+          ob::PlannerTerminationCondition([&] {
+            if (checks >= options.max_checks) return true;
+            capped = capped || realtime::monotonic_ns() > deadline;
+            return capped;
+          }),
+          ob::exactSolnPlannerTerminationCondition(ss.getProblemDefinition()));
+      const ob::PlannerStatus st = ss.solve(ptc);
+      r.checks = checks;
+      r.capped = capped;
+      r.q_goal = qg;
       bool solved = st == ob::PlannerStatus::EXACT_SOLUTION;
-      if (solved && options.simplify) ss.simplifySolution();
       const std::int64_t t1 = realtime::monotonic_ns();
       r.plan_ms = 1e-6 * static_cast<double>(t1 - t0);
       if (solved) {

@@ -20,6 +20,7 @@
 
 #include <Eigen/Cholesky>
 
+#include "rt/nmpc/ompl_seeded.hpp"
 #include "shared/math/quaternion.hpp"
 #include "shared/realtime/clock.hpp"
 
@@ -27,23 +28,6 @@ namespace sai::rt::nmpc {
 
 namespace ob = ompl::base;
 namespace og = ompl::geometric;
-
-namespace {
-// OMPL's samplers and planners draw their seeds from one process-wide sequence; these take a
-// seed of their own, so a request's search does not depend on what ran before it.
-class SeededSampler : public ob::RealVectorStateSampler {
- public:
-  SeededSampler(const ob::StateSpace* space, std::uint32_t seed) : RealVectorStateSampler(space) {
-    rng_.setLocalSeed(seed);
-  }
-};
-class SeededRrtConnect : public og::RRTConnect {
- public:
-  SeededRrtConnect(const ob::SpaceInformationPtr& si, std::uint32_t seed) : RRTConnect(si) {
-    rng_.setLocalSeed(seed);
-  }
-};
-}  // namespace
 
 const char* to_string(GlobalPlannerKind k) {
   switch (k) {
@@ -104,6 +88,7 @@ void joint_search_box(const robot::ArmModel& arm, const std::vector<double>& qs,
 GlobalGuidance::GlobalGuidance(const robot::RobotModel& robot, int arm, GuidanceOptions options)
     : robot_(robot), arm_(arm), options_(options), scratch_(std::make_unique<GuidancePath>()) {
   ompl::msg::setLogLevel(ompl::msg::LOG_NONE);
+  seed_ompl_process(1);
   worker_ = std::thread([this] { run(); });
 }
 
@@ -217,8 +202,7 @@ void GlobalGuidance::plan_one(const GuidanceRequest& r, GuidancePath& out) {
   joint_search_box(arm, qs, qg, b.low, b.high);
   space->setBounds(b);
   const std::uint32_t seed = options_.seed ^ static_cast<std::uint32_t>(r.id * 2654435761u);
-  space->setStateSamplerAllocator(
-      [seed](const ob::StateSpace* sp) { return std::make_shared<SeededSampler>(sp, seed); });
+  seed_samplers(*space, seed);
   og::SimpleSetup ss(space);
   long checks = 0;
   ss.setStateValidityChecker([&](const ob::State* s) {

@@ -41,9 +41,9 @@ TEST(SaiBench, JoggingJsonHasTheIssueKeys) {
           rc);
   ASSERT_EQ(rc, 0) << out;
   const auto j = parse(out);
-  for (const char* key : {"success_rate", "min_clearance_m", "plan_ms", "path_length_normalized",
-                          "pos_sq_err", "quat_sq_err", "iterations", "paper", "failures",
-                          "time_cap_hits", "repeats", "repeats_succeeded"}) {
+  for (const char* key : {"success_rate", "reached_rate", "min_clearance_m", "plan_ms",
+                          "path_length_normalized", "pos_sq_err", "quat_sq_err", "iterations",
+                          "paper", "failures", "time_cap_hits", "repeats", "repeats_succeeded"}) {
     EXPECT_TRUE(j.contains(key)) << key << "\n" << out;
   }
   for (const char* key : {"mean", "p50", "p99", "max"})
@@ -94,6 +94,28 @@ TEST(SaiBench, ShortObstacleSceneSucceedsWithClearance) {
   EXPECT_LT(clearance, 0.5) << "no real distance to the obstacle was measured\n" << out;
   EXPECT_FALSE(j["limit_violation"].get<bool>()) << out;
   EXPECT_FALSE(j["faulted"].get<bool>()) << out;
+}
+
+// The RRT-Connect baseline is deterministic (issue 20, s26): seeded sampler and planner, OMPL's
+// process seed, a validity-check budget instead of a wall-clock limit. Two processes give the same
+// goal configurations, path lengths and check counts for every goal of every repeat, and the
+// repeats (seed + r) differ from each other.
+TEST(SaiBench, RrtConnectBaselineIsTheSameInTwoProcesses) {
+  const std::string args = "plan --scene " SAI_CONFIG_DIR
+                           "/scenes/panda-limits.yaml --baseline rrtconnect --repeats 2 "
+                           "--json";
+  int rc = 0;
+  const std::string out1 = run(args, rc);
+  ASSERT_EQ(rc, 0) << out1;
+  const std::string out2 = run(args, rc);
+  ASSERT_EQ(rc, 0) << out2;
+  const auto a = parse(out1);
+  const auto b = parse(out2);
+  ASSERT_TRUE(a.contains("goals")) << out1;
+  ASSERT_EQ(a["goals"].size(), 4u) << out1;  // 2 goals x 2 repeats
+  EXPECT_EQ(a["wall_clock_capped"].get<int>(), 0) << out1;
+  EXPECT_EQ(a["goals"], b["goals"]) << out1 << "\n" << out2;
+  EXPECT_NE(a["goals"][0]["validity_checks"], a["goals"][2]["validity_checks"]) << out1;
 }
 
 TEST(SaiBench, RmrcBaselineRuns) {

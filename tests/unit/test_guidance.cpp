@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <random>
 #include <string>
 #include <thread>
 #include <vector>
@@ -15,6 +16,7 @@
 
 #include "rt/nmpc/guidance.hpp"
 #include "rt/nmpc/nmpc_planner.hpp"
+#include "rt/nmpc/scene.hpp"
 #include "tests/support/alloc_counter.hpp"
 #include "tests/support/nmpc_access.hpp"
 #include "tests/support/robot_config.hpp"
@@ -178,6 +180,45 @@ TEST(Guidance, SameRequestSamePathAroundAnObstacle) {
     std::vector<hal::JointArray> w{first.q[static_cast<std::size_t>(k)]};
     EXPECT_GE(monitor.min_distance(w, obstacles, 0.0), go.clearance - 1e-6) << k;
   }
+}
+
+// Why panda-limits misses its first goal ([0.70, 0, 0.30], success judged at t = 6 s when the
+// second goal is issued; issue 20, s26): the scene's sphere (r 0.06, from y = 0.6 at -0.1 m/s)
+// is at (0.45, 0, 0.45) then, on the arm. Of many inverse-kinematics solutions of that goal pose
+// (random starts over the joint box) none keeps TH from the sphere at t = 6 s, while at t = 4.5 s
+// (when the arm is within 7 mm of the goal) some do: the goal is unreachable with the promised
+// clearance at the instant the benchmark judges it, and NMPC-MP's 6.6 cm miss is its hard
+// clearance constraint yielding to the sphere, not a cost term or a joint limit.
+TEST(Guidance, PandaLimitsFirstGoalIsInsideTheSphereWhenItIsJudged) {
+  const auto robot = test::config_robot("panda.yaml");
+  ASSERT_FALSE(robot.arms.empty());
+  const auto scene = load_scene(SAI_CONFIG_DIR "/scenes/panda-limits.yaml", robot);
+  ASSERT_TRUE(scene.has_value()) << scene.error().message;
+  const auto params = params_for(robot, &scene->source);
+  ASSERT_TRUE(params.has_value());
+  const auto& arm = robot.arms[0];
+  ClearanceMonitor monitor(robot);
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int solutions = 0;
+  double best_at_4_5 = -1e9;
+  double best_at_6 = -1e9;
+  for (int k = 0; k < 400; ++k) {
+    std::vector<double> q(static_cast<std::size_t>(arm.chain.dof()));
+    for (std::size_t j = 0; j < q.size(); ++j) {
+      q[j] = arm.limits[j].pos_min + (arm.limits[j].pos_max - arm.limits[j].pos_min) * u(rng);
+    }
+    if (!solve_ik(arm, scene->goals[0].pose, true, q)) continue;
+    ++solutions;
+    std::vector<hal::JointArray> qa(1);
+    std::copy(q.begin(), q.end(), qa[0].begin());
+    best_at_4_5 = std::max(best_at_4_5, monitor.min_distance_arm(0, qa, scene->obstacles, 4.5));
+    best_at_6 = std::max(best_at_6, monitor.min_distance_arm(0, qa, scene->obstacles, 6.0));
+  }
+  ASSERT_GT(solutions, 100);
+  EXPECT_GT(best_at_4_5, params->th) << "some goal configuration is clear at t = 4.5 s";
+  EXPECT_LT(best_at_6, params->th) << "a goal configuration keeps TH at t = 6 s: the miss would "
+                                      "then be the planner's, not the scene's";
 }
 
 }  // namespace
