@@ -76,6 +76,7 @@ struct Args {
   std::optional<std::vector<double>> goal;
   std::string goal_arm;
   std::string planner = "nmpc";
+  std::optional<bool> guidance;  // --guidance on|off (default: the robot YAML's nmpc.guidance)
   std::optional<std::string> scene;
   double plan_rate = 100.0;
   double horizon_rate = 10.0;
@@ -195,6 +196,12 @@ Step<Args> parse_args(int argc, char** argv) {
                        : "unknown planner '" + v + "'; available: nmpc, rmrc";
           },
           "nmpc|rmrc"));
+  app.add_option_function<std::string>(
+         "--guidance", [&a](const std::string& v) { a.guidance = v == "on"; },
+         "NMPC-MP global guidance (docs/nmpc.md): on a stall, RRT-Connect in a normal-priority "
+         "worker thread plans a joint path the planner tracks (default: the robot YAML's "
+         "nmpc.guidance, false if absent)")
+      ->check(CLI::IsMember({"on", "off"}));
   app.add_option("--scene", a.scene,
                  "scene (scenes/NAME.yaml in the config search path, or a YAML file; "
                  "docs/scenes.md): nmpc: parameters, static meshes / OctoMaps and, without a host "
@@ -368,7 +375,11 @@ struct ArmRig {
   std::unique_ptr<hal::FtSensor> ft;
   std::unique_ptr<rt::ServoLoop> loop;
   std::unique_ptr<rt::CommandScript> script;
+  // NMPC-MP's global guidance: its worker thread starts just before the planner thread and is
+  // joined just after it (Threads::stop); declared before the planner, which holds a pointer.
+  std::unique_ptr<rt::nmpc::GlobalGuidance> guidance;
   std::unique_ptr<rt::Planner> planner;
+  rt::nmpc::NmpcPlanner* nmpc = nullptr;  // the planner, if NMPC-MP (inside any fault wrapper)
   std::unique_ptr<rt::PlannerThread> planner_thread;
   std::optional<rt::GoalPose> goal;
   std::uint64_t dumped = 0;                                 // faults dumped so far
@@ -463,6 +474,7 @@ Step<void> build_planners(const Args& args, const Config& c, std::vector<ArmRig>
       for (const auto& g : c.scene->geometry) (*np)->add_static_geometry(g);
     }
     nmpc_planners.push_back(np->get());
+    rigs[i].nmpc = np->get();
     rigs[i].planner = std::move(*np);
   }
   // Dual arm: each arm's planner sees the other arm's capsules at their predicted poses.
@@ -524,6 +536,7 @@ struct Threads {
           rig.planner_thread->request_stop();
           rig.planner_thread->join();
         }
+        if (rig.guidance) rig.guidance->stop();  // joins the guidance worker
       }
     }
     if (servo) {
@@ -558,6 +571,14 @@ Step<void> start_threads(const Args& args, const Config& c, std::vector<ArmRig>&
 
   for (std::size_t i = 0; i < rigs.size(); ++i) {
     if (!rigs[i].goal && !args.host_endpoint) continue;
+    if (rigs[i].nmpc != nullptr && args.guidance.value_or(rigs[i].nmpc->params().guidance)) {
+      const auto go = rt::nmpc::guidance_options(rigs[i].nmpc->params(), static_cast<int>(i));
+      rigs[i].guidance = std::make_unique<rt::nmpc::GlobalGuidance>(model, static_cast<int>(i), go);
+      if (c.scene) {
+        for (const auto& g : c.scene->geometry) rigs[i].guidance->add_static_geometry(g);
+      }
+      rigs[i].nmpc->set_guidance(rigs[i].guidance.get());
+    }
     rt::PlannerThreadOptions po;
     po.rate_hz = args.plan_rate;
     po.horizon_rate_hz = args.horizon_rate;
@@ -808,6 +829,10 @@ void report(const Args& args, const Config& c, const std::vector<ArmRig>& rigs, 
                         {"horizons", ps.horizons},
                         {"horizons_dropped", ps.horizons_dropped},
                         {"plan_time", json_summary(rigs[i].planner_thread->plan_time().summary())}};
+        if (rigs[i].guidance) {
+          a["planner"]["guidance"] = {{"planned", rigs[i].guidance->planned()},
+                                      {"found", rigs[i].guidance->found()}};
+        }
       }
       if (s.hal_fault_code != 0) {
         a["hal_fault_code"] = s.hal_fault_code;

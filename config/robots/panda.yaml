@@ -63,7 +63,9 @@ arms:
 # NMPC-MP (docs/nmpc.md "Weights"): Table 4.2's Q_quat 0.1 / P_f quat 10 against R 2 turn the
 # hand with a ~6 s time constant; orientation x20 and R / 10 converge a 1.2 rad turn within one
 # horizon (tests/unit/test_nmpc_orientation.cpp). Table 4.2 otherwise.
-nmpc: {q_quat: 2, pf_quat: 20, r: 0.2}
+# guidance: sai-rt attaches NMPC-MP's global guidance (RRT-Connect when the local planner stalls,
+# docs/nmpc.md "Global guidance"); off by default (sai-rt --guidance on|off overrides it).
+nmpc: {q_quat: 2, pf_quat: 20, r: 0.2, guidance: false}
 servo:
   rate_hz: 1000
   staleness_ms: 100

@@ -3,8 +3,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <random>
+
+#include <pthread.h>
+#include <sched.h>
 
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wpedantic"
@@ -85,6 +89,18 @@ void joint_search_box(const robot::ArmModel& arm, const std::vector<double>& qs,
   }
 }
 
+GuidanceOptions guidance_options(const NmpcParams& params, int arm) {
+  GuidanceOptions o;
+  o.planner = GlobalPlannerKind::kRrtConnect;
+  o.timeout_s = params.guidance_timeout_s;
+  o.max_checks = params.guidance_checks;
+  o.clearance = params.th + params.inner_margin;
+  o.seed = static_cast<std::uint32_t>(arm + 1);
+  o.orientation = true;
+  o.lockstep = false;
+  return o;
+}
+
 GlobalGuidance::GlobalGuidance(const robot::RobotModel& robot, int arm, GuidanceOptions options)
     : robot_(robot), arm_(arm), options_(options), scratch_(std::make_unique<GuidancePath>()) {
   ompl::msg::setLogLevel(ompl::msg::LOG_NONE);
@@ -92,7 +108,9 @@ GlobalGuidance::GlobalGuidance(const robot::RobotModel& robot, int arm, Guidance
   worker_ = std::thread([this] { run(); });
 }
 
-GlobalGuidance::~GlobalGuidance() {
+GlobalGuidance::~GlobalGuidance() { stop(); }
+
+void GlobalGuidance::stop() {
   stop_.store(true, std::memory_order_release);
   kick_.fetch_add(1, std::memory_order_release);
   kick_.notify_one();
@@ -129,6 +147,13 @@ void GlobalGuidance::wait_idle() const {
 }
 
 void GlobalGuidance::run() {
+  // Normal priority: never an RT thread, even when created by one.
+  sched_param sp{};
+  sp.sched_priority = 0;
+  pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
+  char name[16];
+  std::snprintf(name, sizeof name, "sai-guide-%d", arm_);
+  pthread_setname_np(pthread_self(), name);
   std::uint64_t answered = 0;
   int seen = kick_.load(std::memory_order_acquire);
   while (!stop_.load(std::memory_order_acquire)) {
@@ -143,6 +168,8 @@ void GlobalGuidance::run() {
     if (r.id != answered && r.id != 0) {
       if (options_.on_plan_start) options_.on_plan_start(r.id);
       plan_one(r, *scratch_);
+      planned_.fetch_add(1, std::memory_order_relaxed);
+      if (scratch_->ok) found_.fetch_add(1, std::memory_order_relaxed);
       paths_.write(*scratch_);
       answered = r.id;
     }

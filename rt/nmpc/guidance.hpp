@@ -33,6 +33,7 @@
 #include <vector>
 
 #include "rt/nmpc/collision_world.hpp"
+#include "rt/nmpc/nmpc_params.hpp"
 #include "rt/plan/targets.hpp"
 #include "shared/realtime/triple_buffer.hpp"
 #include "shared/robot/robot_model.hpp"
@@ -89,11 +90,20 @@ void joint_search_box(const robot::ArmModel& arm, const std::vector<double>& qs,
                       const std::vector<double>& qg, std::vector<double>& low,
                       std::vector<double>& high);
 
+// The options sai-rt runs an arm's guidance with (NmpcParams: guidance_checks, guidance_timeout_s;
+// clearance TH + inner_margin; RRT-Connect; the goal orientation counts; answers asynchronous).
+GuidanceOptions guidance_options(const NmpcParams& params, int arm);
+
 class GlobalGuidance {
  public:
-  // Plans for robot.arms[arm]; starts the worker thread (allocates). `robot` must outlive this.
+  // Plans for robot.arms[arm]; starts the worker thread (allocates) at normal priority
+  // (SCHED_OTHER, whatever the creating thread's policy); the destructor stops and joins it.
+  // `robot` must outlive this.
   GlobalGuidance(const robot::RobotModel& robot, int arm, GuidanceOptions options);
   ~GlobalGuidance();
+  // Stops and joins the worker (a request being planned finishes first); idempotent. After it,
+  // requests are no longer answered. sai-rt calls it right after joining the planner thread.
+  void stop();
   GlobalGuidance(const GlobalGuidance&) = delete;
   GlobalGuidance& operator=(const GlobalGuidance&) = delete;
 
@@ -113,6 +123,9 @@ class GlobalGuidance {
   // Tests and benchmarks (not the planner thread): wait until the worker has answered every
   // request made so far.
   void wait_idle() const;
+  // Any thread (status reports): requests planned so far, and how many of them found a path.
+  std::uint64_t planned() const noexcept { return planned_.load(std::memory_order_relaxed); }
+  std::uint64_t found() const noexcept { return found_.load(std::memory_order_relaxed); }
   const GuidanceOptions& options() const { return options_; }
   int arm() const { return arm_; }
 
@@ -130,6 +143,8 @@ class GlobalGuidance {
   std::atomic<std::uint64_t> done_{0};
   std::atomic<int> kick_{0};  // futex word the worker waits on (notify: no lock, no allocation)
   std::atomic<bool> stop_{false};
+  std::atomic<std::uint64_t> planned_{0};
+  std::atomic<std::uint64_t> found_{0};
   std::unique_ptr<GuidancePath> scratch_;
   std::thread worker_;
 };

@@ -57,7 +57,10 @@ Result<NmpcParams> parse_nmpc_params(const config::Node& node, const NmpcParams&
                                 "stall_progress_m",
                                 "stall_min_error_m",
                                 "waypoint_tol_m",
-                                "guide_q_weight"});
+                                "guide_q_weight",
+                                "guidance",
+                                "guidance_checks",
+                                "guidance_timeout_s"});
   if (!keys) return std::unexpected(keys.error());
   NmpcParams p = base;
   struct D {
@@ -88,7 +91,8 @@ Result<NmpcParams> parse_nmpc_params(const config::Node& node, const NmpcParams&
                        {"stall_progress_m", &p.stall_progress_m, 0, 1.0},
                        {"stall_min_error_m", &p.stall_min_error_m, 0, 1.0},
                        {"waypoint_tol_m", &p.waypoint_tol_m, 1e-4, 1.0},
-                       {"guide_q_weight", &p.guide_q_weight, 0, 1e4}};
+                       {"guide_q_weight", &p.guide_q_weight, 0, 1e4},
+                       {"guidance_timeout_s", &p.guidance_timeout_s, 0.01, 60.0}};
   for (const auto& d : doubles) {
     auto v = node.get_double(d.key, *d.v);
     if (!v) return std::unexpected(v.error());
@@ -112,7 +116,8 @@ Result<NmpcParams> parse_nmpc_params(const config::Node& node, const NmpcParams&
                     {"max_constraints", &p.max_constraints, 1, 2000},
                     {"threads", &p.threads, 1, 64},
                     {"check_substeps", &p.check_substeps, 1, 20},
-                    {"check_depth", &p.check_depth, 0, 12}};
+                    {"check_depth", &p.check_depth, 0, 12},
+                    {"guidance_checks", &p.guidance_checks, 100, 100000000}};
   for (const auto& d : ints) {
     auto v = node.get_int(d.key, *d.v);
     if (!v) return std::unexpected(v.error());
@@ -129,7 +134,8 @@ Result<NmpcParams> parse_nmpc_params(const config::Node& node, const NmpcParams&
   };
   const B bools[] = {{"warm_start", &p.warm_start},
                      {"restoration", &p.restoration},
-                     {"acc_bounds", &p.acc_bounds}};
+                     {"acc_bounds", &p.acc_bounds},
+                     {"guidance", &p.guidance}};
   for (const auto& d : bools) {
     auto v = node.get_bool(d.key, *d.v);
     if (!v) return std::unexpected(v.error());

@@ -65,6 +65,12 @@ struct NmpcParams {
   double stall_min_error_m = 0.03;
   double waypoint_tol_m = 0.04;
   double guide_q_weight = 2.0;  // joint-space pull toward the current waypoint (per rad^2, step)
+  // sai-rt attaches a GlobalGuidance (RRT-Connect in a normal-priority worker thread) to each
+  // arm's planner when `guidance` is true (sai-rt --guidance on|off overrides it): at most
+  // guidance_checks state-validity checks per request, guidance_timeout_s a wall-clock cap.
+  bool guidance = false;
+  int guidance_checks = 200000;
+  double guidance_timeout_s = 2.0;
 };
 
 // Reads `node` (a map: the `nmpc:` section) over `base`: every present field overrides.

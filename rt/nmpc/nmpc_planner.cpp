@@ -284,10 +284,13 @@ const GoalPose& NmpcPlanner::guide(const GoalPose& goal, const PlannerInput& in,
                                    std::span<const double> q0) noexcept {
   if (guidance_ == nullptr) return goal;
   const std::int64_t now = in.now_ns;
-  // A new goal: forget the path and the progress so far.
-  if (goal.stamp_ns != goal_stamp_ || goal.position != goal_pos_) {
+  // A new goal pose: forget the path and the progress so far. Not a new stamp: a host (and
+  // sai-rt's own goal source) re-sends the same goal every period, which must not restart the
+  // stall window (it never ended in sai-rt before this was keyed on the pose).
+  if (goal.position != goal_pos_ || goal.orientation != goal_ori_ || goal_stamp_ < 0) {
     goal_stamp_ = goal.stamp_ns;
     goal_pos_ = goal.position;
+    goal_ori_ = goal.orientation;
     guided_ = false;
     pending_ = 0;
     best_progress_ = std::numeric_limits<double>::infinity();

@@ -148,6 +148,7 @@ class NmpcPlanner : public Planner {
   GlobalGuidance* guidance_ = nullptr;
   std::int64_t goal_stamp_ = -1;
   std::array<double, 3> goal_pos_{};
+  std::array<double, 4> goal_ori_{};
   double best_progress_ = 0.0;
   std::int64_t best_ns_ = 0;
   std::uint64_t pending_ = 0;  // id of the request in flight (0: none)

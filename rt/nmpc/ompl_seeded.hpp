@@ -33,8 +33,7 @@ class SeededSampler : public ompl::base::RealVectorStateSampler {
 // RRT-Connect whose own draws (the tree to extend) come from its own seed.
 class SeededRrtConnect : public ompl::geometric::RRTConnect {
  public:
-  SeededRrtConnect(const ompl::base::SpaceInformationPtr& si, std::uint32_t seed)
-      : RRTConnect(si) {
+  SeededRrtConnect(const ompl::base::SpaceInformationPtr& si, std::uint32_t seed) : RRTConnect(si) {
     rng_.setLocalSeed(seed);
   }
 };

@@ -189,6 +189,38 @@ TEST(SaiRtCli, PlannersReachACartesianGoal) {
   }
 }
 
+// NMPC-MP's global guidance in sai-rt (issue 20 §4, s26): a wall between the Panda's home pose and
+// the goal stops the local planner 33 cm short (its stall); with --guidance on the worker thread
+// plans an RRT-Connect path and the arm reaches the goal round the wall. Also the sai-rt goal
+// source re-sends the goal every 10 ms: the stall window must survive that (it did not before).
+TEST(SaiRtCli, GuidanceGetsRoundAWallTheLocalPlannerStallsAt) {
+  const std::string scene = std::string(SAI_BINARY_DIR) + "/wall_for_sai_rt_guidance.yaml";
+  std::ofstream(scene) << "name: wall\nrobot: " << kRobots
+                       << "panda.yaml\n"
+                          "obstacles:\n"
+                          "  - {id: 1, shape: box, xyz: [0.40, -0.2, 0.45], size: [0.40, 0.04, "
+                          "0.40]}\n"
+                          "goals:\n  - {t: 0, xyz: [0.35, -0.40, 0.40]}\n";
+  const std::string args = "--robot " + kRobots + "panda.yaml --hal sim --scene " + scene +
+                           " --goal 0.35,-0.40,0.40 --json";
+  const auto off = run(args + " --guidance off --duration 6");
+  ASSERT_EQ(off.rc, 0) << off.out;
+  EXPECT_GT(goal_error_m(off.out), 0.2) << "the local planner alone should stall\n" << off.out;
+  const auto j_off = sai::test::last_json_object(off.out);
+  EXPECT_FALSE(j_off["arms"].at(0).at("planner").contains("guidance")) << off.out;
+  const auto on = run(args + " --guidance on --duration 20");
+  ASSERT_EQ(on.rc, 0) << on.out;
+  EXPECT_LT(goal_error_m(on.out), 0.02) << on.out;
+  const auto j = sai::test::last_json_object(on.out);
+  ASSERT_TRUE(j.is_object()) << on.out;
+  const auto& g = j["arms"].at(0).at("planner").at("guidance");
+  EXPECT_GE(g.at("planned").get<int>(), 1) << on.out;
+  EXPECT_GE(g.at("found").get<int>(), 1) << on.out;
+  EXPECT_TRUE(all_commands_zero(on.out)) << on.out;
+  const auto bad = run(args + " --guidance maybe --duration 1");
+  EXPECT_EQ(bad.rc, 2) << bad.out;
+}
+
 TEST(SaiRtCli, BadInputGetsClearErrors) {
   auto r = run("--robot " + kRobots + "jaco2.yaml --bogus 1");
   EXPECT_EQ(r.rc, 2);
