@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <memory>
 #include <optional>
 #include <set>
@@ -96,6 +97,7 @@ struct Run {
   // a waypoint, the global planner's wall time per answered request.
   int guidance_requests = 0, guidance_applied = 0, guidance_failed = 0, guided_steps = 0;
   std::vector<double> guidance_ms;
+  std::map<std::string, int> guidance_failed_by;  // the worker's reason per failed path
   bool limit_violation = false;
   bool faulted = false;
   std::string final_state;
@@ -118,6 +120,7 @@ struct Summary {
   int plan_steps = 0, failures = 0, time_cap_hits = 0, missed = 0;
   int guidance_requests = 0, guidance_applied = 0, guidance_failed = 0, guided_steps = 0;
   Times guidance_ms;
+  std::map<std::string, int> guidance_failed_by;
   std::array<int, kFailureKinds.size()> by_kind{};
   bool limit_violation = false, faulted = false;
   std::string final_state;
@@ -207,6 +210,7 @@ Result<Run> run_loop(const robot::RobotModel& robot, const rt::nmpc::Scene& scen
     run.guidance_failed += st.guidance_failed ? 1 : 0;
     run.guided_steps += st.guided ? 1 : 0;
     if (st.guidance_applied || st.guidance_failed) run.guidance_ms.push_back(st.guidance_ms);
+    if (st.guidance_failed) ++run.guidance_failed_by[st.guidance_reason];
     steps.push_back(st);
     if (st.time_capped) ++run.time_cap_hits;
     if (st.failure != rt::nmpc::FailureReason::kNone) {
@@ -307,6 +311,7 @@ Summary summarize(const std::string& method, std::vector<Run> runs) {
     s.guidance_failed += r.guidance_failed;
     s.guided_steps += r.guided_steps;
     gms.insert(gms.end(), r.guidance_ms.begin(), r.guidance_ms.end());
+    for (const auto& [k, v] : r.guidance_failed_by) s.guidance_failed_by[k] += v;
     for (std::size_t k = 0; k < s.by_kind.size(); ++k) s.by_kind[k] += r.by_kind[k];
     s.limit_violation = s.limit_violation || r.limit_violation;
     s.faulted = s.faulted || r.faulted;
@@ -399,6 +404,7 @@ json to_json(const Summary& x) {
              {{"requests", x.guidance_requests},
               {"paths_applied", x.guidance_applied},
               {"paths_failed", x.guidance_failed},
+              {"failed_by", x.guidance_failed_by},
               {"guided_steps", x.guided_steps},
               {"global_plan_ms", t(x.guidance_ms)}}},
             {"limit_violation", x.limit_violation},

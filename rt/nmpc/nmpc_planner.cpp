@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "rt/nmpc/shooting.hpp"
@@ -320,6 +321,7 @@ const GoalPose& NmpcPlanner::guide(const GoalPose& goal, const PlannerInput& in,
       stats_.guidance_applied = true;
     } else {
       stats_.guidance_failed = true;
+      std::snprintf(stats_.guidance_reason, sizeof stats_.guidance_reason, "%s", path.reason);
     }
     best_progress_ = std::numeric_limits<double>::infinity();
     best_ns_ = now;

@@ -43,6 +43,8 @@ struct NmpcStepStats {
   bool guidance_applied = false;
   bool guidance_failed = false;  // a requested path came back without a solution
   double guidance_ms = 0.0;      // the global planner's wall time of the path applied / failed
+  // Why it failed (guidance_failed): "goal-ik", "budget", "timeout", "start-in-collision".
+  char guidance_reason[48] = {};
   int nlopt_result = 0;
 };
 
