@@ -136,7 +136,9 @@ struct Options {
   std::string distance = "ours";  // ours | fcl (primitive pairs through FCL: the baseline)
   bool json = false;
   std::string guidance = "off", global_planner = "rrtconnect";
-  double guidance_timeout_s = 2.0;
+  // A hang guard only: the check budget decides (at 2 s, the s25 default, the cap ended MBM
+  // cage-2's search on the loaded VM, 6 of 6 requests, and the result depended on the load).
+  double guidance_timeout_s = 600.0;
   long guidance_checks = 200000;
   int threads = 0, iterations = 0, repeats = 1, rrt_repeats = 5;
   bool repeats_given = false;
@@ -617,7 +619,8 @@ int main(int argc, char** argv) {
                    "guidance budget: state-validity checks per request (default 200000)")
       ->check(CLI::Range(1L, 100000000L));
   plan->add_option("--guidance-timeout", o.guidance_timeout_s,
-                   "guidance wall-clock safety cap per request, s (default 2)")
+                   "guidance wall-clock cap per request, s (default 600: a hang guard; the check "
+                   "budget decides, so results do not depend on the machine's load)")
       ->check(CLI::Range(0.01, 600.0));
   plan->add_option("--threads", o.threads, "NMPC evaluation threads (default: the parameters')")
       ->check(CLI::Range(1, 64));

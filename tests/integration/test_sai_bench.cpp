@@ -55,6 +55,9 @@ TEST(SaiBench, JoggingJsonHasTheIssueKeys) {
   }
   for (const auto& [k, v] : j["failures"].items()) sum += v.get<int>();
   EXPECT_EQ(sum, j["plan_failures"].get<int>());
+  // Guidance counters with the worker's reasons per failed path (empty here: guidance off).
+  ASSERT_TRUE(j["guidance"].contains("failed_by")) << out;
+  EXPECT_TRUE(j["guidance"]["failed_by"].is_object()) << out;
 }
 
 // --repeats N (issue 20 §1): success over the repeats, one trajectory hash per repeat, all equal.
