@@ -16,6 +16,9 @@ lip_over_receiver: true      # past 45 deg the pivot moves forward: the lip stay
                              # receiver's centre (the lip swings back as the cup tilts on)
 onset_tilt_rate_radps: 0.0   # > 0: past the weighed liquid's geometric onset tilt less
 onset_margin_rad: 0.1        # onset_margin_rad, tilt forward at most this fast (rad/s); 0: off
+reach_min_singular_value: 0.03 # never tilt past where the arm's Jacobian (IK along the pour's goals
+                             # from the joints at its start) falls below this: the pivot is lost
+                             # near a singularity (Jaco2: joint 4 straight, ~1.78 rad); 0: off
 stop_lead_s: 0.225           # predictive stop: weight + outflow * this reaches target - tolerance
                              # the wrist estimate's lag (order-2 1 Hz Butterworth: sqrt(2)/(2 pi) s)
 flow_window_s: 0.2           # outflow = slope of the held mass over this window

@@ -4,7 +4,7 @@
 # nlohmann-json only - never LibTorch or protobuf (sai-train and sai_pour link this library).
 find_package(nlohmann_json 3 REQUIRED)
 add_library(sai_host_pour STATIC action_handler.cpp controllers.cpp mlp_policy.cpp policy_file.cpp
-                                 pour_config.cpp pour_task.cpp)
+                                 pour_config.cpp pour_task.cpp reach.cpp)
 sai_include_view(sai_host_pour PUBLIC host/pour)
 target_link_libraries(sai_host_pour PUBLIC sai_shared PRIVATE nlohmann_json::nlohmann_json)
 # sai_pour_service: the pour task behind sai-host's gateway (PourRequest / PourCancel /

@@ -47,6 +47,11 @@ struct PourSettings {
   // onset_margin_rad, the commanded tilt rises at most this fast (rad/s). 0: off.
   double onset_tilt_rate_radps = 0.0;
   double onset_margin_rad = 0.1;
+  // Reach (host/pour/reach.hpp): at the pour's start the task follows its pose goals by IK from
+  // the arm's joint positions and never tilts past the last tilt whose end-effector Jacobian keeps
+  // its smallest singular value >= this (near a singularity no planner holds the pivot: on the
+  // Jaco2, joint 4 straight at ~1.78 rad). 0: off (max_tilt_rad only).
+  double reach_min_singular_value = 0.03;
   // Predictive stop (stop-rule controllers): tilt back once weight + outflow * stop_lead_s
   // reaches target - tolerance; stop_lead_s is the wrist estimate's lag plus the time the stream
   // goes on after the tilt-back goal (measured on the twin, docs/pouring.md). 0: the plain rule.

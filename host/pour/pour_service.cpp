@@ -219,6 +219,7 @@ std::expected<std::string, v1::Error> PourService::on_request(const v1::PourRequ
   spec.receiver_position = receiver;
   spec.target_g = r.target_g();
   spec.controller = controller;
+  spec.arm_model = &model_.arms[static_cast<std::size_t>(idx)];
   BaselineParams bp;
   bp.max_rotation_speed = st.max_rotation_speed;
   bp.stop_threshold_g = st.tolerance_g;
@@ -298,6 +299,7 @@ void PourService::on_state(const v1::RobotState& rs, std::int64_t now_ns) {
     for (const auto& m : model_.arms) {
       if (m.name == arm) s.base = m.chain.base().translation();
     }
+    s.joints.assign(a.position().begin(), a.position().end());
     s.held_mass_g = a.held_mass_g();
     s.stamp_ns = static_cast<std::int64_t>(a.servo_stamp_ns());
     s.weight_valid = a.ft_valid();

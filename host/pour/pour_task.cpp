@@ -113,6 +113,19 @@ Eigen::Vector3d PourTask::goal_pivot(const Eigen::Vector3d& pivot_in_frame, doub
   return p;
 }
 
+void PourTask::limit_reach() {
+  const robot::ArmModel* arm = spec_.arm_model;
+  if (arm == nullptr || settings_.reach_min_singular_value <= 0.0 || !state_ ||
+      static_cast<int>(state_->joints.size()) != arm->chain.dof()) {
+    return;
+  }
+  const Eigen::Vector3d pivot = cmd_.pivot;
+  reach_ = reachable_tilt(
+      *arm, state_->joints, [&](double t) { return ee_goal(goal_pivot(pivot, t), t); },
+      limits_.max_tilt_rad, settings_.reach_min_singular_value);
+  limits_.max_tilt_rad = std::max(0.0, std::min(limits_.max_tilt_rad, reach_->tilt_rad));
+}
+
 void PourTask::enter(PourPhase p, std::int64_t now_ns, const std::string& reason) {
   if (final(p) && !final(phase_)) {
     end_ns_ = now_ns;
@@ -293,6 +306,7 @@ TaskOutput PourTask::tick(std::int64_t now_ns) {
                                                              settings_.max_tilt_rad) -
                                              settings_.onset_margin_rad);
         }
+        limit_reach();
         pour_start_ns_ = now_ns;
         next_step_ns_ = now_ns;
         enter(PourPhase::kPour, now_ns);

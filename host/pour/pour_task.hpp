@@ -27,12 +27,14 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <Eigen/Geometry>
 
 #include "host/pour/action_handler.hpp"
 #include "host/pour/controllers.hpp"
 #include "host/pour/pour_config.hpp"
+#include "host/pour/reach.hpp"
 
 namespace sai::host::pour {
 
@@ -44,6 +46,7 @@ struct ArmSnapshot {
   std::uint64_t cycle = 0;       // servo cycle (new state = new cycle)
   Eigen::Isometry3d ee = Eigen::Isometry3d::Identity();
   Eigen::Vector3d base = Eigen::Vector3d::Zero();  // the arm's base (first link) position
+  std::vector<double> joints;  // joint positions (rad); empty: unknown (no reach limit)
   double held_mass_g = 0.0;
   std::int64_t stamp_ns = 0;  // servo clock of the state (0: use received_ns)
   bool weight_valid = false;
@@ -76,6 +79,9 @@ struct PourSpec {
   double target_g = 100.0;
   std::string controller;  // its name
   std::string policy_id;
+  // The arm's model, for the reach limit (settings' reach_min_singular_value); null: none. Must
+  // outlive the task.
+  const robot::ArmModel* arm_model = nullptr;
 };
 
 // What the task wants sent to sai-rt after a tick (in this order: obstacle, goal, cancel).
@@ -136,6 +142,10 @@ class PourTask {
   const Eigen::Isometry3d& pour_frame() const { return frame_; }
   // Where onset_tilt_rate_radps starts to apply (rad; valid once weighed, huge when off).
   double slow_from_rad() const { return slow_from_rad_; }
+  // The largest tilt this pour commands (max_tilt_rad, lowered by the reach limit at the pour's
+  // start) and the reach limit itself (unset before the pour or without a model / joints).
+  double max_tilt_rad() const { return limits_.max_tilt_rad; }
+  const std::optional<ReachLimit>& reach() const { return reach_; }
 
  private:
   void setup(std::int64_t now_ns, TaskOutput& out);
@@ -143,6 +153,7 @@ class PourTask {
   void fail(const std::string& reason, std::int64_t now_ns, TaskOutput& out);
   double measured_g() const { return held0_ - state_->held_mass_g; }
   void control_step(std::int64_t now_ns, TaskOutput& out);
+  void limit_reach();  // lowers limits_.max_tilt_rad to the reach limit (settings, model, joints)
 
   PourSpec spec_;
   std::unique_ptr<PourController> controller_;
@@ -169,6 +180,7 @@ class PourTask {
   std::uint64_t last_cycle_ = 0;
   double held0_ = 0.0;
   double slow_from_rad_ = 1e9;  // onset_tilt_rate_radps applies past this commanded tilt
+  std::optional<ReachLimit> reach_;
   double twin_poured0_ = 0.0, twin_spilled0_ = 0.0;
   std::deque<std::pair<double, double>> held_window_;  // (servo time s, held_mass_g) in the pour
   double final_g_ = 0.0;

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <Eigen/SVD>
 
 #include "hal/mock/mock_arm.hpp"
 #include "rt/plan/planner_thread.hpp"
@@ -156,6 +157,110 @@ TEST(RmrcPlanner, KeepsThePivotWhileTheTiltTurnsBack) {
               after * 1e3);
   EXPECT_GT(before, 0.025);  // the defect, reproduced (37 mm)
   EXPECT_LT(after, 0.015);   // 10.3 mm: RMRC lags the goal, 0.35 rad ahead, where it starts
+}
+
+// The honey 150 g PD pour of the stack (docs/pouring.md "Reach"), on the Jaco2 after the twin's
+// approach (the hand from home to 0.17 m above the bowl): the tilt goal runs 0.35 rad ahead of
+// the measured tilt, the pivot moves forward past 1.27 rad as the pour task's lip_over_receiver
+// does, and when the measured tilt reaches `reverse_at` the goal drops just below it and holds
+// (the PD reversing). Returns the worst distance (m) of the cup's pivot from where the goal puts
+// it at the measured tilt, in the tilt plane, and the smallest singular value of the Jacobian.
+struct PourMotion {
+  double pivot_err = 0.0;
+  double min_sv = 1e9;
+};
+PourMotion pour_and_reverse(const robot::ArmModel& arm, double reverse_at) {
+  Closed c(arm);
+  RmrcPlanner rmrc(arm);
+  PlannerThread planner(c.loop, rmrc, {});
+  c.loop.post_event(EventType::kEnable);
+  c.loop.step(c.now);
+  kinematics::ChainState fk;
+  kinematics::Jacobian6 jac(6, arm.chain.dof());
+  const auto fk_now = [&] {
+    arm.chain.forward(std::span<const double>(c.hal.plant().position.data(),
+                                              static_cast<std::size_t>(arm.chain.dof())),
+                      fk);
+    return fk.ee;
+  };
+  GoalPose g = offset_goal(arm, {0.0557, 0.0012, -0.4176});  // the stack's pour start pose
+  g.stamp_ns = c.now;
+  planner.submit_goal(g);
+  c.run(planner, 8.0);
+  const Eigen::Isometry3d ee0 = fk_now();
+  Eigen::Vector3d ahead = ee0.translation() - fk.link[0].translation();
+  ahead.z() = 0.0;
+  ahead.normalize();
+  const Eigen::Vector3d pivot0 = ee0.translation() + 0.038 * ahead;  // the cup's outer radius
+  const Eigen::Vector3d pivot_in_ee = ee0.inverse() * pivot0;
+  const Eigen::Vector3d axis = Eigen::Vector3d::UnitZ().cross(ahead);
+  // The pivot along `ahead` from the pour position: lip_over_receiver for the 70 x 90 mm cup,
+  // the pivot 44 mm before the bowl's centre, grasped 55 mm above its bottom.
+  const auto pivot_at = [&](double t) {
+    double x = 0.0;
+    if (t > M_PI / 4) x = std::max(0.0, 0.044 - 0.035 * (std::cos(t) + std::sin(t)));
+    return pivot0 + x * ahead;
+  };
+  const auto tilt_of = [&](const Eigen::Isometry3d& ee) {
+    const Eigen::Vector3d z = ee.linear() * (ee0.linear().transpose() * Eigen::Vector3d::UnitZ());
+    return std::atan2(z.dot(ahead), z.z());
+  };
+  PourMotion m;
+  double cmd = 0.0;
+  int reversed = -1;
+  for (int step = 0; step < 400 && (reversed < 0 || step - reversed < 40); ++step) {
+    const double tilt = tilt_of(fk_now());
+    if (reversed < 0 && tilt >= reverse_at) {
+      reversed = step;
+      cmd = tilt - 0.01;
+    } else if (reversed < 0) {
+      cmd = std::min(cmd + 0.075, std::max(0.0, tilt) + 0.35);
+    }
+    const Eigen::Matrix3d r = Eigen::AngleAxisd(cmd, axis).toRotationMatrix() * ee0.linear();
+    const Eigen::Vector3d p = pivot_at(cmd) - r * pivot_in_ee;
+    const Eigen::Quaterniond q(r);
+    g.position = {p.x(), p.y(), p.z()};
+    g.orientation = {q.w(), q.x(), q.y(), q.z()};
+    g.stamp_ns = c.now;
+    planner.submit_goal(g);
+    for (int i = 0; i < 50; ++i) {
+      c.now += 1'000'000;
+      if (i % 10 == 0) planner.step(c.now);
+      c.loop.step(c.now);
+      if (i % 10 != 0) continue;
+      const Eigen::Isometry3d ee = fk_now();
+      Eigen::Vector3d e = ee * pivot_in_ee - pivot_at(tilt_of(ee));
+      e -= e.dot(axis) * axis;
+      m.pivot_err = std::max(m.pivot_err, e.norm());
+      arm.chain.ee_jacobian(fk, jac);
+      m.min_sv = std::min(
+          m.min_sv,
+          Eigen::JacobiSVD<Eigen::MatrixXd>(Eigen::MatrixXd(jac)).singularValues().minCoeff());
+    }
+  }
+  EXPECT_GE(reversed, 0) << "the tilt never reached " << reverse_at;
+  EXPECT_EQ(c.loop.state(), SafetyState::kEnabled);
+  return m;
+}
+
+TEST(RmrcPlanner, LosesThePivotPastTheJaco2sElbowSingularity) {
+  // Why honey 150 g spilled (docs/pouring.md "Reach"): near 1.78 rad holding the pivot needs the
+  // Jaco2's joint 4 straight (pi), where the Jacobian is singular. Reversing there, RMRC held the
+  // orientation and lost the pivot by ~35 mm (the stack's trace: 25-30 mm, the lip 40 mm behind
+  // the bowl's centre); reversing at the pour task's reach limit (host/pour/reach.hpp: the last
+  // tilt with the smallest singular value >= 0.03, 1.72 rad here) it holds it within ~1 cm.
+  auto model = robot::load_robot(std::filesystem::path(SAI_CONFIG_DIR) / "robots" / "jaco2.yaml");
+  ASSERT_TRUE(model.has_value()) << model.error().message;
+  const PourMotion inside = pour_and_reverse(model->arms[0], 1.70);
+  const PourMotion past = pour_and_reverse(model->arms[0], 1.80);
+  std::printf(
+      "reversing at 1.70 rad: pivot error %.1f mm, singular value >= %.3f; at 1.80 rad: "
+      "%.1f mm, >= %.4f\n",
+      inside.pivot_err * 1e3, inside.min_sv, past.pivot_err * 1e3, past.min_sv);
+  EXPECT_LT(past.min_sv, 0.01);  // through the singularity
+  EXPECT_GT(past.pivot_err, 0.025);
+  EXPECT_GT(inside.min_sv, 0.02);
+  EXPECT_LT(inside.pivot_err, 0.012);
 }
 
 TEST(ServoPlanInput, LatestCommandKindWinsAndBadPlansAreRejected) {

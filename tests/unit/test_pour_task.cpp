@@ -2,6 +2,7 @@
 // state machine against an ideal arm (the end effector is where the last goal put it) holding a
 // toy liquid (outflow above a tilt threshold), and PourService's request validation.
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -13,6 +14,8 @@
 #include "host/pour/action_handler.hpp"
 #include "host/pour/pour_service.hpp"
 #include "host/pour/pour_task.hpp"
+#include "host/pour/reach.hpp"
+#include "shared/kinematics/chain.hpp"
 #include "shared/robot/robot_model.hpp"
 
 namespace {
@@ -324,6 +327,7 @@ TEST(PourTask, PastFortyFiveDegreesThePivotMovesSoTheLipStaysOverTheReceiversCen
     std::int64_t now = 1000 * kMs;
     PourSettings st = toy_settings();
     st.lip_over_receiver = follow;
+    st.onset_tilt_rate_radps = 0.0;  // straight to the limit
     st.max_pour_s = 6.0;
     auto t = make_task(1000.0, now, st);
     const ContainerGeometry c = toy_spec(1.0).container;
@@ -343,6 +347,88 @@ TEST(PourTask, PastFortyFiveDegreesThePivotMovesSoTheLipStaysOverTheReceiversCen
       EXPECT_GT(lip_min, -1e-6);
     } else {
       EXPECT_LT(lip_min, -0.02);
+    }
+  }
+}
+
+// An ideal arm with joints: every goal is solved by IK from the joint positions it has
+// (host/pour/reach.hpp's solve_pose), the end effector is where the joints put it.
+struct JointRig : ToyRig {
+  const robot::ArmModel& arm;
+  std::vector<double> q;
+  double min_sv = 1e9;
+  explicit JointRig(const robot::ArmModel& a) : arm(a), q(a.home) { fk(); }
+  void fk() {
+    kinematics::ChainState s;
+    arm.chain.forward(q, s);
+    ee = s.ee;
+  }
+  void step(PourTask& t, std::int64_t now) {
+    ArmSnapshot s = snapshot(now);
+    s.base = arm.chain.base().translation();
+    s.joints = q;
+    t.on_state(s);
+    const TaskOutput out = t.tick(now);
+    if (out.goal) {
+      solve_pose(arm, q, *out.goal);
+      fk();
+      if (t.phase() == PourPhase::kPour || t.phase() == PourPhase::kTiltBack) {
+        min_sv = std::min(min_sv, min_singular_value(arm, q));
+      }
+    }
+    const double flow = std::max(0.0, t.measured_tilt() - 0.6) * 40.0 * 0.01;
+    const double d = std::min(flow, liquid_g);
+    liquid_g -= d;
+    poured_g += d;
+  }
+};
+
+TEST(PourTask, NeverTiltsPastWhereTheArmCanHoldThePivot) {
+  // The Jaco2 at the twin's pour position (the approach from home, 0.17 m above the bowl): near
+  // 1.78 rad holding the pivot needs joint 4 straight (pi), a singularity where RMRC lost the
+  // pivot by 25-40 mm (tests/unit/test_planner.cpp) and honey left the bowl. A target the toy cup
+  // cannot reach drives the tilt to its limit: without the reach limit it passes the
+  // singularity; with it the tilt stops where the Jacobian's smallest singular value is still
+  // >= reach_min_singular_value.
+  auto model = robot::load_robot(std::filesystem::path(SAI_CONFIG_DIR) / "robots" / "jaco2.yaml");
+  ASSERT_TRUE(model.has_value()) << model.error().message;
+  const robot::ArmModel& arm = model->arms[0];
+  for (const double min_sv : {0.0, 0.03}) {
+    JointRig rig(arm);
+    std::int64_t now = 1000 * kMs;
+    PourSettings st = toy_settings();
+    st.reach_min_singular_value = min_sv;
+    st.onset_tilt_rate_radps = 0.0;  // straight to the limit
+    st.max_pour_s = 8.0;
+    st.approach_timeout_s = 60.0;
+    PourSpec spec = toy_spec(1000.0);
+    spec.container = {"cup", 0.07, 0.09, 0.003, 0.004, 0.15};
+    spec.arm_model = &arm;
+    BaselineParams p;
+    auto c = make_controller("pd", p);
+    ASSERT_TRUE(c.has_value());
+    PourTask t(spec, std::move(*c), st, now);
+    double tilt_max = 0.0;
+    for (int i = 0; i < 6000 && t.active(); ++i) {
+      now += 10 * kMs;
+      rig.step(t, now);
+      if (t.phase() == PourPhase::kPour) tilt_max = std::max(tilt_max, t.measured_tilt());
+    }
+    EXPECT_EQ(t.phase(), PourPhase::kDone) << t.progress(now).reason;
+    std::printf("reach_min_singular_value %.2f: peak tilt %.3f rad, smallest singular value %.4f\n",
+                min_sv, tilt_max, rig.min_sv);
+    if (min_sv == 0.0) {
+      EXPECT_FALSE(t.reach().has_value());
+      EXPECT_GT(tilt_max, 1.85);  // through the singularity
+      EXPECT_LT(rig.min_sv, 0.01);
+    } else {
+      ASSERT_TRUE(t.reach().has_value());
+      EXPECT_STREQ(t.reach()->stopped_by, "singular");
+      EXPECT_GT(t.reach()->tilt_rad, 1.5);  // honey still pours (docs/pouring.md)
+      EXPECT_LT(t.reach()->tilt_rad, 1.78);
+      EXPECT_NEAR(t.max_tilt_rad(), t.reach()->tilt_rad, 1e-12);
+      EXPECT_LE(tilt_max, t.reach()->tilt_rad + 0.01);
+      EXPECT_GE(rig.min_sv, 0.025);
     }
   }
 }
