@@ -14,7 +14,7 @@ pour_height_m: 0.17          # pivot above the receiver's base while pouring (Po
                              # the start height
 lip_over_receiver: true      # past 45 deg the pivot moves forward: the lip stays over the
                              # receiver's centre (the lip swings back as the cup tilts on)
-onset_tilt_rate_radps: 0.0   # > 0: past the weighed liquid's geometric onset tilt less
+onset_tilt_rate_radps: 0.15  # > 0: past the weighed liquid's geometric onset tilt less
 onset_margin_rad: 0.1        # onset_margin_rad, tilt forward at most this fast (rad/s); 0: off
 reach_min_singular_value: 0.03 # never tilt past where the arm's Jacobian (IK along the pour's goals
                              # from the joints at its start) falls below this: the pivot is lost

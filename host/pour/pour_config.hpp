@@ -45,7 +45,7 @@ struct PourSettings {
   // a full-speed tilt reaches). > 0: past the held liquid's geometric onset tilt (where a cylinder
   // of the cup's diameter and depth holding the weighed liquid starts to spill) less
   // onset_margin_rad, the commanded tilt rises at most this fast (rad/s). 0: off.
-  double onset_tilt_rate_radps = 0.0;
+  double onset_tilt_rate_radps = 0.15;
   double onset_margin_rad = 0.1;
   // Reach (host/pour/reach.hpp): at the pour's start the task follows its pose goals by IK from
   // the arm's joint positions and never tilts past the last tilt whose end-effector Jacobian keeps
