@@ -22,6 +22,9 @@ reach_min_singular_value: 0.03 # never tilt past where the arm's Jacobian (IK al
 stop_lead_s: 0.225           # predictive stop: weight + outflow * this reaches target - tolerance
                              # the wrist estimate's lag (order-2 1 Hz Butterworth: sqrt(2)/(2 pi) s)
 flow_window_s: 0.2           # outflow = slope of the held mass over this window
+reversal_decel_radps2: 0.5   # the predictive stop adds outflow * (measured tilt rate) / this:
+                             # a cup still tilting forward tilts on while the arm decelerates
+                             # (Jaco2 on the twin, traced); 0: off
 table_z: 0.0
 receiver_container: bowl     # config/containers/bowl.yaml: obstacle and geometry
 approach_tolerance_m: 0.008

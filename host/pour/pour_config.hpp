@@ -57,6 +57,11 @@ struct PourSettings {
   // goes on after the tilt-back goal (measured on the twin, docs/pouring.md). 0: the plain rule.
   double stop_lead_s = 0.0;
   double flow_window_s = 0.2;
+  // The arm does not reverse at once: a cup still tilting forward at the stop tilts on while the
+  // arm decelerates, about (measured tilt rate) / reversal_decel_radps2 s, and the stream flows
+  // that much longer: the predictive stop adds outflow * that time. The Jaco2 on the twin: 0.5
+  // rad/s^2 (traced: 0.07 rad/s stopped in 0.13 s, 0.27 rad/s in 0.45 s). 0: off.
+  double reversal_decel_radps2 = 0.5;
   // PD baseline gains on the stack (BaselineParams::pd_kp / pd_kd; PourEnv's defaults there).
   double pd_kp = 0.012, pd_kd = 0.03;  // the outflow is the slope of the held mass over this window
   double table_z = 0.0;                // default receiver stands on z = table_z

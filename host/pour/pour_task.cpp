@@ -372,6 +372,15 @@ void PourTask::control_step(std::int64_t now_ns, TaskOutput& out) {
   const double dt = settings_.control_period_s;
   const double tilt = measured_tilt();
   const double w = measured_g();
+  const double t_state =
+      static_cast<double>(state_->stamp_ns != 0 ? state_->stamp_ns : state_->received_ns) * 1e-9;
+  if (last_tilt_t_ >= 0.0 && t_state > last_tilt_t_ + 1e-4) {
+    tilt_rate_ = (tilt - last_tilt_) / (t_state - last_tilt_t_);
+  }
+  if (last_tilt_t_ < 0.0 || t_state > last_tilt_t_ + 1e-4) {
+    last_tilt_ = tilt;
+    last_tilt_t_ = t_state;
+  }
   if (cancel_requested_) {
     cmd_.tilt = std::max(0.0, cmd_.tilt - settings_.max_rotation_speed * dt);
     out.goal = ee_goal(goal_pivot(cmd_.pivot, cmd_.tilt), cmd_.tilt);
@@ -402,7 +411,11 @@ void PourTask::control_step(std::int64_t now_ns, TaskOutput& out) {
   if (cmd_.filled) a.rotation_speed = -settings_.max_rotation_speed;
   // The predictive stop: what the wrist has not seen yet (its estimate's lag) and what still
   // flows while the arm reverses count as poured for the stop rule (the controller sees w).
-  const double w_stop = w + std::max(0.0, outflow_gps()) * settings_.stop_lead_s;
+  // A cup still tilting forward tilts on while the arm decelerates (reversal_decel_radps2).
+  const double reversal_s = settings_.reversal_decel_radps2 > 0.0
+                                ? std::max(0.0, tilt_rate_) / settings_.reversal_decel_radps2
+                                : 0.0;
+  const double w_stop = w + std::max(0.0, outflow_gps()) * (settings_.stop_lead_s + reversal_s);
   HandlerState n = apply_action(geometry_, limits_, cmd_, a, w_stop, spec_.target_g, dt);
   // Past the onset, tilt forward no faster than the arm can take back (onset_tilt_rate_radps).
   if (n.tilt > cmd_.tilt && n.tilt > slow_from_rad_) {

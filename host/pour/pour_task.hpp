@@ -132,6 +132,8 @@ class PourTask {
   // flow_window_s of states in the pour (0 when fewer than 3 states); not the state's own flow_gps,
   // whose 0.5 Hz filter lags the stream by ~0.7 s.
   double outflow_gps() const;
+  // The measured tilt's rate (rad/s) between the states of the last two control steps.
+  double tilt_rate() const { return tilt_rate_; }
 
   // Geometry helpers (valid once the first state arrived; tests).
   double measured_tilt() const;
@@ -183,6 +185,7 @@ class PourTask {
   std::optional<ReachLimit> reach_;
   double twin_poured0_ = 0.0, twin_spilled0_ = 0.0;
   std::deque<std::pair<double, double>> held_window_;  // (servo time s, held_mass_g) in the pour
+  double last_tilt_ = 0.0, last_tilt_t_ = -1.0, tilt_rate_ = 0.0;  // measured, per new state
   double final_g_ = 0.0;
   bool have_final_ = false;
   std::int64_t last_goal_ns_ = 0;

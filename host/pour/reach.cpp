@@ -49,8 +49,8 @@ double min_singular_value(const robot::ArmModel& arm, std::span<const double> q)
 }
 
 ReachLimit reachable_tilt(const robot::ArmModel& arm, std::span<const double> q0,
-                          const std::function<Eigen::Isometry3d(double)>& goal_of,
-                          double max_tilt, double min_sv, double step) {
+                          const std::function<Eigen::Isometry3d(double)>& goal_of, double max_tilt,
+                          double min_sv, double step) {
   ReachLimit r;
   std::vector<double> q(q0.begin(), q0.end());
   r.singular_value = min_singular_value(arm, q);

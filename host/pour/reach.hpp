@@ -38,7 +38,7 @@ double min_singular_value(const robot::ArmModel& arm, std::span<const double> q)
 // goal_of(tilt): the end-effector pose for a tilt (rad). q0: the joint positions at tilt 0
 // (goal_of(0) is about the arm's pose there).
 ReachLimit reachable_tilt(const robot::ArmModel& arm, std::span<const double> q0,
-                          const std::function<Eigen::Isometry3d(double)>& goal_of,
-                          double max_tilt, double min_singular_value, double step = 0.02);
+                          const std::function<Eigen::Isometry3d(double)>& goal_of, double max_tilt,
+                          double min_singular_value, double step = 0.02);
 
 }  // namespace sai::host::pour

@@ -496,6 +496,46 @@ TEST(PourTask, PredictiveStopCountsTheOutflowThatTheWristHasNotSeenYet) {
   EXPECT_NEAR(w1 + 0.5 * q1, 75.0, 0.5 * q1 * 0.05 + 2.0);  // fired as the prediction crossed it
 }
 
+TEST(PourTask, PredictiveStopCountsTheFlowWhileTheArmStillTiltsForward) {
+  // With reversal_decel_radps2 the stop counts outflow * (stop_lead_s + tilt rate / decel): the
+  // stop fires earlier while the cup still tilts forward, as that prediction crosses
+  // target - tolerance (75 g). The regulator is still tilting forward at the stop.
+  auto stop_weight = [](double decel, double& outflow, double& rate) {
+    ToyRig rig;
+    std::int64_t now = 1000 * kMs;
+    PourSettings st = toy_settings();
+    st.onset_tilt_rate_radps = 0.0;
+    st.stop_lead_s = 0.2;
+    st.reversal_decel_radps2 = decel;
+    BaselineParams p;  // the regulator tilts on at its minimum speed up to the stop
+    auto c = make_controller("regulator", p);
+    EXPECT_TRUE(c.has_value());
+    auto t = std::make_unique<PourTask>(toy_spec(80.0), std::move(*c), st, now);
+    double w = -1.0;
+    double last_rate = 0.0, last_q = 0.0;
+    now = run(rig, *t, now, [&] {
+      if (t->phase() == PourPhase::kTiltBack && w < 0.0) {
+        w = rig.poured_g;
+        outflow = last_q;  // what the last pour step saw
+        rate = last_rate;
+        return true;
+      }
+      last_rate = t->tilt_rate();
+      last_q = t->outflow_gps();
+      return !t->active();
+    });
+    return w;
+  };
+  double q0 = 0.0, r0 = 0.0, q1 = 0.0, r1 = 0.0;
+  const double w0 = stop_weight(0.0, q0, r0);
+  const double w1 = stop_weight(0.5, q1, r1);
+  ASSERT_GT(w0, 0.0);
+  ASSERT_GT(w1, 0.0);
+  ASSERT_GT(r1, 0.05);  // still tilting forward at the stop
+  EXPECT_LT(w1, w0 - 1.0);
+  EXPECT_NEAR(w1 + q1 * (0.2 + r1 / 0.5), 75.0, 3.0);
+}
+
 TEST(PourTask, OutflowIsTheSlopeOfTheHeldMassDuringThePour) {
   ToyRig rig;
   std::int64_t now = 1000 * kMs;
