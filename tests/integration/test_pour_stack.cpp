@@ -1,6 +1,7 @@
 // The pour task through the whole stack on the twin (issue 16 §4): sai-rt (sim HAL, jaco2, a cup
 // of 250 g of water in the reduced-order liquid model so that the twin keeps real time on this
-// machine) + sai-host + an operator (saictl pour, or libsai_client).
+// machine) + sai-host + an operator (saictl pour, or libsai_client); sai-rt plans with NMPC-MP
+// (`--planner nmpc`, the default planner; 57 s for this test at load 12 on 2 cores, RMRC 40 s).
 //   * a PD pour of 80 g of water ends `done` within 10 g of the target in the twin's bowl, less
 //     than 1 g spilled, the wrist estimate agreeing with the bowl, the cup upright where it
 //     started;
@@ -61,7 +62,7 @@ class PourStack : public test::ProcessTest {
                "--host-timeout",
                "2000",
                "--planner",
-               "rmrc",
+               "nmpc",
                "--host-endpoint",
                rt_ep_},
               dir_ / "rt.log");
