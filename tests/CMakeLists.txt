@@ -30,9 +30,6 @@
 # those threads. Waits in tests scale with SAI_TEST_TIME_SCALE (support/wait.hpp), which the
 # sanitizer stages set.
 find_package(GTest REQUIRED)
-# -Wshadow (CMakeLists.txt) is checked on the production code; tests and benches are not yet
-# shadow-clean.
-add_compile_options(-Wno-shadow)
 
 set(SAI_TEST_SKIP_CODE 77)  # = kSkipExitCode in support/gtest_main.cpp
 add_custom_target(sai_tests)  # every test below (cmake --build build --target sai_tests)

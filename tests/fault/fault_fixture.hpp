@@ -213,10 +213,10 @@ class FaultTest : public ProcessTest {
     ASSERT_NE(op_, nullptr) << "operator could not connect to sai-host";
     // Ready, and sai-rt hears sai-host (host -> sai-rt is PUB/SUB: a frame sent before the
     // link is up is lost).
-    auto s = watcher_->wait_for(
+    auto ready = watcher_->wait_for(
         0, [](const Sample& s) { return s.state == v1::SAFETY_READY && s.link_ok; }, 20);
-    ASSERT_TRUE(s.has_value()) << "sai-rt never reported the arm Ready with the host link up";
-    start_ = *s;
+    ASSERT_TRUE(ready.has_value()) << "sai-rt never reported the arm Ready with the host link up";
+    start_ = *ready;
     auto l = op_->acquire_lease();
     ASSERT_TRUE(l.has_value()) << l.error().message;
   }

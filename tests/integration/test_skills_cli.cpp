@@ -108,17 +108,17 @@ TEST_F(SkillsCli, TrainThenEvalJson) {
   std::ifstream is(tj);
   const auto j = nlohmann::json::parse(is);
   ASSERT_EQ(j["traces"].size(), 6u);  // 2 skills x 3 modes
-  for (const auto& t : j["traces"]) {
-    const auto op = t["operator"].size();
+  for (const auto& trace : j["traces"]) {
+    const auto op = trace["operator"].size();
     EXPECT_GT(op, 10u);
-    EXPECT_EQ(t["output"].size(), op);  // one goal (or null) per step
-    EXPECT_GT(t["skill_reproduction"].size(), 10u);
-    EXPECT_GE(t["dropout_start"].get<int>(), 0);
-    EXPECT_GT(t["dropout_end"].get<int>(), t["dropout_start"].get<int>());
-    EXPECT_EQ(t["operator"][0].size(), 2u);
+    EXPECT_EQ(trace["output"].size(), op);  // one goal (or null) per step
+    EXPECT_GT(trace["skill_reproduction"].size(), 10u);
+    EXPECT_GE(trace["dropout_start"].get<int>(), 0);
+    EXPECT_GT(trace["dropout_end"].get<int>(), trace["dropout_start"].get<int>());
+    EXPECT_EQ(trace["operator"][0].size(), 2u);
     // Registration happens only with shared autonomy.
-    EXPECT_EQ(t["registered"].empty(), t["mode"].get<std::string>() == "none")
-        << t["mode"].get<std::string>();
+    EXPECT_EQ(trace["registered"].empty(), trace["mode"].get<std::string>() == "none")
+        << trace["mode"].get<std::string>();
   }
 }
 
