@@ -1,7 +1,4 @@
 find_package(benchmark REQUIRED)
-# -Wshadow (CMakeLists.txt) is checked on the production code; tests and benches are not yet
-# shadow-clean.
-add_compile_options(-Wno-shadow)
 add_subdirectory(plan)  # sai-bench (issue 3)
 # One Google Benchmark binary per bench/bench_*.cpp; each also runs as a quick `bench-smoke` test.
 set(SAI_BENCH_LIBS)
