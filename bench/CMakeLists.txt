@@ -14,7 +14,8 @@ foreach(src ${benches})
   target_link_libraries(${name} PRIVATE ${SAI_BENCH_LIBS} benchmark::benchmark)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)  # "support/..."
   sai_include_view(${name} PRIVATE tests/support)
-  target_compile_definitions(${name} PRIVATE SAI_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+  target_compile_definitions(${name} PRIVATE SAI_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
+                                             SAI_DEFAULT_DATA_DIR="${SAI_DEFAULT_DATA_DIR}")
   if(SAI_BUILD_TESTS)
     add_test(NAME ${name}_smoke COMMAND ${name} --benchmark_min_time=0.01)
     set_tests_properties(${name}_smoke PROPERTIES LABELS bench-smoke TIMEOUT 300)

@@ -19,6 +19,7 @@
 #include "host/skill/hsmm_io.hpp"
 #include "host/skill/skill_config.hpp"
 #include "shared/stats/percentile.hpp"
+#include "tests/support/data_dir.hpp"
 
 namespace {
 
@@ -36,8 +37,7 @@ struct Setup {
 const Setup& setup() {
   static const Setup s = [] {
     Setup out;
-    const char* env = std::getenv("SAI_DATA_DIR");
-    const auto dir = std::filesystem::path(env ? env : SAI_DEFAULT_DATA_DIR) / "letters2d" / "csv";
+    const auto dir = sai::test::letters_dir();
     out.models =
         std::filesystem::temp_directory_path() / ("sai-bench-skills-" + std::to_string(::getpid()));
     std::filesystem::create_directories(out.models);

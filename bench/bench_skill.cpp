@@ -24,6 +24,7 @@
 #include "host/skill/recognizer.hpp"
 #include "host/skill/skill_config.hpp"
 #include "tests/support/cpd_problems.hpp"
+#include "tests/support/data_dir.hpp"
 
 namespace sk = sai::host::skill;
 
@@ -110,9 +111,7 @@ const Skills& skills() {
   static const Skills s = [] {
     Skills out;
     const auto cfg = sk::default_skill_config();  // = config/skills/skill_cpd.yaml (K = 15, prior)
-    const char* env = std::getenv("SAI_DATA_DIR");
-    const std::filesystem::path dir =
-        std::filesystem::path(env ? env : SAI_DEFAULT_DATA_DIR) / "letters2d" / "csv";
+    const std::filesystem::path dir = sai::test::letters_dir();
     auto files = sk::list_files(dir, ".csv");
     if (files) {
       for (const auto& f : *files) {

@@ -49,8 +49,10 @@ add_library(sai_test_support OBJECT support/gtest_main.cpp support/alloc_counter
 target_include_directories(sai_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 sai_include_view(sai_test_support PUBLIC tests/support)
 target_link_libraries(sai_test_support PUBLIC GTest::gtest Threads::Threads)
+# SAI_DEFAULT_DATA_DIR (support/data_dir.hpp) reaches the tests only, never installed code.
 target_compile_definitions(sai_test_support PUBLIC SAI_BINARY_DIR="${PROJECT_BINARY_DIR}"
-                                                   SAI_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+                                                   SAI_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
+                                                   SAI_DEFAULT_DATA_DIR="${SAI_DEFAULT_DATA_DIR}")
 
 set(SAI_REGISTERED_TESTS)
 function(sai_add_test name)

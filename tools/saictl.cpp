@@ -22,6 +22,7 @@
 #include "proto/curve_keys.hpp"
 #include "proto/web_token.hpp"
 #include "shared/cli/cli.hpp"
+#include "shared/config/search_path.hpp"
 #include "shared/io/atomic_file.hpp"
 #include "shared/realtime/clock.hpp"
 #include "shared/stats/percentile.hpp"
@@ -54,6 +55,7 @@ struct Opts {
   std::string center;
   std::optional<double> hold, wait, duration, rate, settle, drop_at, drop_for, scale, timeout_ms;
   int demo = 0;
+  std::string data_dir;  // stream: --data-dir
 };
 
 std::vector<double> numbers(const std::string& s) {
@@ -270,11 +272,7 @@ int cmd_stream(Client& c, const Opts& o) {
     map.center = {a0->ee_pose().position().x(), a0->ee_pose().position().y(),
                   a0->ee_pose().position().z()};
   }
-  std::string file = o.pos;
-  if (file.size() == 1 && std::isalpha(static_cast<unsigned char>(file[0]))) {
-    file = client::letter_file(static_cast<char>(std::toupper(static_cast<unsigned char>(file[0]))))
-               .string();
-  }
+  const std::string& file = o.pos;  // a letter was resolved to its file in main, before connecting
   auto traj = client::load_trajectory(file, o.demo, map);
   if (!traj) return fail(traj.error());
   const bool shared = o.shared;
@@ -769,6 +767,9 @@ int main(int argc, char** argv) {
       ->check(sai::cli::finite());
   stream->add_option("--drop-for", o.drop_for, "... for S seconds (a simulated network dropout)")
       ->check(sai::cli::finite());
+  stream->add_option("--data-dir", o.data_dir,
+                     "folder holding letters2d/ (default $SAI_DATA_DIR, then "
+                     "<prefix>/share/sai/data)");
   stream->add_flag("--json", o.json, "the report as one JSON object");
   auto* watch = app.add_subcommand("watch", "print telemetry (10 Hz)");
   watch->add_option("--duration", o.duration, "seconds (default 0: until SIGINT)")
@@ -866,6 +867,12 @@ int main(int argc, char** argv) {
   if (o.command == "status" || o.command == "watch" ||
       (o.command == "record" && (!record_control || o.pos == "status"))) {
     o.c.role = v1::ROLE_OBSERVER;
+  }
+  if (o.command == "stream") {  // a missing letter or file fails before any connection
+    config::set_data_dir_override(o.data_dir);
+    auto f = client::trajectory_file(o.pos);
+    if (!f) return fail(f.error());
+    o.pos = f->string();
   }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);

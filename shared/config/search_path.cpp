@@ -6,13 +6,16 @@
 #include <set>
 #include <system_error>
 
-// Compiled into this file only (shared/CMakeLists.txt): the build and source trees, used solely
-// while the running binary is inside the build tree.
+// Compiled into this file only (shared/CMakeLists.txt): the build and source trees and the
+// checkout's data folder, used solely while the running binary is inside the build tree.
 #ifndef SAI_BUILD_TREE_DIR
 #error "SAI_BUILD_TREE_DIR must be defined by the build"
 #endif
 #ifndef SAI_SOURCE_TREE_DIR
 #error "SAI_SOURCE_TREE_DIR must be defined by the build"
+#endif
+#ifndef SAI_DEFAULT_DATA_DIR
+#error "SAI_DEFAULT_DATA_DIR must be defined by the build"
 #endif
 
 namespace sai::config {
@@ -25,6 +28,10 @@ std::mutex& override_mutex() {
   return m;
 }
 std::optional<std::string>& override_value() {
+  static std::optional<std::string> v;
+  return v;
+}
+std::optional<std::string>& data_override_value() {
   static std::optional<std::string> v;
   return v;
 }
@@ -59,6 +66,15 @@ fs::path canonical_or_self(const fs::path& p) {
   return ec ? p : c;
 }
 
+// The first folder of `dirs` holding the file `relative`.
+std::optional<fs::path> first_file(const std::vector<SearchDir>& dirs, const fs::path& relative) {
+  for (const auto& d : dirs) {
+    fs::path p = d.dir / relative;
+    if (is_file(p)) return p;
+  }
+  return std::nullopt;
+}
+
 bool is_inside(const fs::path& child, const fs::path& parent) {
   const fs::path c = canonical_or_self(child);
   const fs::path p = canonical_or_self(parent);
@@ -88,6 +104,14 @@ bool running_from_build_tree() {
   return !exe.empty() && is_inside(exe, SAI_BUILD_TREE_DIR);
 }
 
+std::optional<fs::path> install_prefix() {
+  const fs::path exe = executable_path();
+  if (exe.empty() || is_inside(exe, SAI_BUILD_TREE_DIR) || exe.parent_path().filename() != "bin") {
+    return std::nullopt;
+  }
+  return exe.parent_path().parent_path();
+}
+
 std::vector<SearchDir> search_path() {
   std::vector<SearchDir> out;
   std::set<fs::path> seen;
@@ -108,14 +132,11 @@ std::vector<SearchDir> search_path() {
     for (const auto& d : split_colons(env)) add(d, "SAI_CONFIG_PATH");
   }
   add("/etc/sai", "/etc");
-  const fs::path exe = executable_path();
-  const bool from_build = !exe.empty() && is_inside(exe, SAI_BUILD_TREE_DIR);
-  if (!exe.empty() && !from_build && exe.parent_path().filename() == "bin") {
-    const fs::path prefix = exe.parent_path().parent_path();
-    add(prefix / "etc" / "sai", "prefix");
-    add(prefix / "share" / "sai", "prefix");
+  if (const auto prefix = install_prefix()) {
+    add(*prefix / "etc" / "sai", "prefix");
+    add(*prefix / "share" / "sai", "prefix");
   }
-  if (from_build) add(fs::path(SAI_SOURCE_TREE_DIR) / "config", "source tree");
+  if (running_from_build_tree()) add(fs::path(SAI_SOURCE_TREE_DIR) / "config", "source tree");
   return out;
 }
 
@@ -127,11 +148,7 @@ std::string describe_search_path() {
 }
 
 Result<fs::path> find_config_file(std::string_view relative) {
-  const auto dirs = search_path();
-  for (const auto& d : dirs) {
-    const fs::path p = d.dir / relative;
-    if (is_file(p)) return p;
-  }
+  if (auto p = first_file(search_path(), relative)) return *p;
   return make_error(ErrorCode::kNotFound,
                     "no config file '" + std::string(relative) + "' in the config search path:\n" +
                         describe_search_path() +
@@ -160,10 +177,7 @@ Result<fs::path> resolve_config(std::string_view kind, std::string_view name_or_
   }
   const std::string rel = std::string(kind) + "/" + arg + ".yaml";
   const auto dirs = search_path();
-  for (const auto& d : dirs) {
-    const fs::path p = d.dir / rel;
-    if (is_file(p)) return p;
-  }
+  if (auto p = first_file(dirs, rel)) return *p;
   std::set<std::string> known;
   for (const auto& d : dirs) {
     std::error_code ec;
@@ -190,10 +204,53 @@ Result<fs::path> find_config_root(std::string_view kind) {
                         describe_search_path() + "set SAI_CONFIG_PATH or pass --config-dir DIR");
 }
 
-std::optional<fs::path> data_dir() {
-  if (const char* env = std::getenv("SAI_DATA_DIR"); env && *env) return fs::path(env);
-  if (running_from_build_tree()) return fs::path(SAI_DEFAULT_DATA_DIR);
-  return std::nullopt;
+void set_data_dir_override(std::string dir) {
+  std::lock_guard lock(override_mutex());
+  if (dir.empty()) {
+    data_override_value().reset();
+  } else {
+    data_override_value() = std::move(dir);
+  }
+}
+
+std::vector<SearchDir> data_search_path() {
+  std::vector<SearchDir> out;
+  std::optional<std::string> over;
+  {
+    std::lock_guard lock(override_mutex());
+    over = data_override_value();
+  }
+  if (over) {
+    out.push_back({fs::path(*over).lexically_normal(), "--data-dir"});
+  } else if (const char* env = std::getenv("SAI_DATA_DIR"); env && *env) {
+    out.push_back({fs::path(env).lexically_normal(), "SAI_DATA_DIR"});
+  }
+  if (const auto prefix = install_prefix()) {
+    out.push_back({*prefix / "share" / "sai" / "data", "prefix"});
+  }
+  if (running_from_build_tree()) {
+    out.push_back({fs::path(SAI_DEFAULT_DATA_DIR).lexically_normal(), "build tree default"});
+  }
+  return out;
+}
+
+std::string describe_data_search_path() {
+  std::string s;
+  for (const auto& d : data_search_path()) {
+    s +=
+        "  " + d.dir.string() + " (" + d.origin + (is_dir(d.dir) ? "" : "; does not exist") + ")\n";
+  }
+  if (s.empty()) s = "  (no folder: set SAI_DATA_DIR or pass --data-dir DIR)\n";
+  return s;
+}
+
+Result<fs::path> find_data_file(std::string_view relative) {
+  if (auto p = first_file(data_search_path(), relative)) return *p;
+  return make_error(ErrorCode::kNotFound,
+                    "no data file '" + std::string(relative) + "' in the data search path:\n" +
+                        describe_data_search_path() +
+                        "point SAI_DATA_DIR or --data-dir at the folder holding the datasets (the "
+                        "team's shared/data), or put them in <prefix>/share/sai/data");
 }
 
 }  // namespace sai::config

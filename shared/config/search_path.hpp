@@ -51,12 +51,28 @@ Result<std::filesystem::path> resolve_config(std::string_view kind, std::string_
 // components that take a config root.
 Result<std::filesystem::path> find_config_root(std::string_view kind);
 
-// The data folder (DESIGN.md §2): $SAI_DATA_DIR, else the checkout's ../shared/data while the
-// binary runs from the build tree; nullopt when neither applies (installed: set SAI_DATA_DIR).
-std::optional<std::filesystem::path> data_dir();
+// The datasets (DESIGN.md §2: read at run time, never installed with the code), e.g.
+// "letters2d/csv/S.csv". Search path, first folder holding the file wins:
+//   1. the --data-dir flag (set_data_dir_override), else $SAI_DATA_DIR: one folder each
+//   2. <prefix>/share/sai/data, <prefix> as for configs (an installed binary only)
+//   3. the checkout's ../shared/data (the build's SAI_DEFAULT_DATA_DIR), only while the running
+//      binary lives in the build tree
+// Unlike the config path, folders that do not exist are listed too, so an error shows a mistyped
+// SAI_DATA_DIR.
+void set_data_dir_override(std::string dir);  // an empty string removes the override
+// The folders searched, in order ("--data-dir", "SAI_DATA_DIR", "prefix", "build tree default").
+std::vector<SearchDir> data_search_path();
+// One line per folder: "  /opt/sai/share/sai/data (prefix)\n", "... (SAI_DATA_DIR; does not
+// exist)\n".
+std::string describe_data_search_path();
+// Not found: kNotFound naming the file and every folder searched.
+Result<std::filesystem::path> find_data_file(std::string_view relative);
 
 // The running binary (/proc/self/exe) and whether it lives in this project's build tree.
 std::filesystem::path executable_path();
 bool running_from_build_tree();
+// The folder above the running binary's bin/ when it runs from outside the build tree (an
+// installed binary, so the install is relocatable); nullopt otherwise.
+std::optional<std::filesystem::path> install_prefix();
 
 }  // namespace sai::config

@@ -153,6 +153,30 @@ class Installed(unittest.TestCase):
         self.assertGreater(int(m.group(2)), 0, h.stderr + rt_err)
         self.assertEqual(rt.returncode, 0, rt_err)
 
+    def test_saictl_finds_letters_in_the_data_search_path_not_the_source_tree(self):
+        # No dataset installed: the error names the prefix's data folder, never the checkout's.
+        argv = ["saictl", "--insecure", "--connect", f"ipc://{self.tmp}/nohost", "stream", "S"]
+        r = self.run_installed(argv)
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("no data file 'letters2d/csv/S.csv'", r.stderr)
+        self.assertIn(f"{self.root}/share/sai/data (prefix; does not exist)", r.stderr)
+        self.assertNotIn(self.source, r.stderr)
+        self.assertNotIn("build tree default", r.stderr)
+        # SAI_DATA_DIR comes first and is named when it lacks the letter.
+        env = dict(self.env, SAI_DATA_DIR=str(self.tmp / "nodata"))
+        r = subprocess.run(argv, env=env, cwd=self.cwd, capture_output=True, text=True, timeout=60)
+        self.assertIn(f"{self.tmp}/nodata (SAI_DATA_DIR; does not exist)", r.stderr)
+        # A dataset under <prefix>/share/sai/data is found: saictl gets as far as connecting.
+        letters = self.root / "share/sai/data/letters2d/csv"
+        letters.mkdir(parents=True)
+        (letters / "S.csv").write_text("demo,t,x,y\n0,0,0,0\n0,0.01,1,1\n")
+        try:
+            r = self.run_installed(argv)
+        finally:
+            shutil.rmtree(self.root / "share/sai/data")
+        self.assertNotEqual(r.returncode, 0)  # there is no sai-host
+        self.assertNotIn("no data file", r.stderr)
+
     def test_python_module_imports(self):
         env = dict(self.env, PYTHONPATH=str(self.root / "lib/python3/dist-packages"))
         r = subprocess.run(["/usr/bin/python3", "-c",

@@ -18,13 +18,12 @@
 #include "host/skill/cpd.hpp"
 #include "host/skill/demo_io.hpp"
 #include "host/skill/skill_config.hpp"
+#include "tests/support/data_dir.hpp"
 
 namespace sai::bench {
 
 inline Eigen::MatrixXd letter_n(int m) {
-  const char* env = std::getenv("SAI_DATA_DIR");
-  const std::filesystem::path file =
-      std::filesystem::path(env ? env : SAI_DEFAULT_DATA_DIR) / "letters2d" / "csv" / "N.csv";
+  const std::filesystem::path file = test::letters_dir() / "N.csv";
   Eigen::MatrixXd p;
   if (auto demos = host::skill::load_demos_csv(file); demos && !demos->empty()) {
     p = demos->front().leftCols(2);

@@ -1,5 +1,5 @@
 // The team's datasets for tests (DESIGN.md §2): read at run time from SAI_DATA_DIR (default
-// ../shared/data beside the checkout), never copied into the repository.
+// ../shared/data beside the checkout; support/data_dir.hpp), never copied into the repository.
 // One policy for every test that needs them: missing data is a FAILURE with a message that says
 // which path was looked for and how to point the tests at the data, never a skip or a pass.
 #pragma once
@@ -10,16 +10,9 @@
 
 #include <gtest/gtest.h>
 
+#include "support/data_dir.hpp"
+
 namespace sai::test {
-
-// SAI_DATA_DIR when set (and not empty), else the build's default (../shared/data).
-inline std::filesystem::path data_dir() {
-  const char* env = std::getenv("SAI_DATA_DIR");
-  return std::filesystem::path(env != nullptr && *env != '\0' ? env : SAI_DEFAULT_DATA_DIR);
-}
-
-// The PbDlib 2D letters as CSV (one file per letter).
-inline std::filesystem::path letters_dir() { return data_dir() / "letters2d" / "csv"; }
 
 // Empty when `path` exists; otherwise what is missing and what to do.
 inline std::string missing_data_message(const std::filesystem::path& path) {

@@ -1,5 +1,6 @@
 // The config search path (shared/config/search_path.hpp, issue 18 §2): names resolve through
 // --config-path / SAI_CONFIG_PATH before /etc/sai and the source tree; errors list what exists.
+// The data search path likewise (--data-dir / SAI_DATA_DIR before the checkout's data).
 #include "shared/config/search_path.hpp"
 
 #include <gtest/gtest.h>
@@ -8,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
 
 namespace sai::config {
@@ -135,14 +137,75 @@ TEST_F(SearchPathTest, ConfigRootIsTheFirstFolderWithTheKind) {
   EXPECT_TRUE(fs::equivalent(*c, kSourceConfig));
 }
 
-TEST_F(SearchPathTest, DataDirFollowsTheEnv) {
-  const char* old = std::getenv("SAI_DATA_DIR");
-  const std::string saved = old ? old : "";
-  ::setenv("SAI_DATA_DIR", "/some/data", 1);
-  EXPECT_EQ(data_dir(), fs::path("/some/data"));
-  ::unsetenv("SAI_DATA_DIR");
-  EXPECT_EQ(data_dir(), fs::path(SAI_DEFAULT_DATA_DIR));  // build tree default
-  if (old) ::setenv("SAI_DATA_DIR", saved.c_str(), 1);
+// The data search path: --data-dir, else SAI_DATA_DIR, then (from the build tree) the checkout's
+// ../shared/data; the installed case (<prefix>/share/sai/data) is tests/deploy/test_install.py's.
+class DataSearchPathTest : public SearchPathTest {
+ protected:
+  void SetUp() override {
+    SearchPathTest::SetUp();
+    if (const char* old = std::getenv("SAI_DATA_DIR")) saved_ = old;
+    ::unsetenv("SAI_DATA_DIR");
+    set_data_dir_override("");
+  }
+  void TearDown() override {
+    set_data_dir_override("");
+    if (saved_) {
+      ::setenv("SAI_DATA_DIR", saved_->c_str(), 1);
+    } else {
+      ::unsetenv("SAI_DATA_DIR");
+    }
+    SearchPathTest::TearDown();
+  }
+  std::optional<std::string> saved_;
+};
+
+TEST_F(DataSearchPathTest, FromTheBuildTreeTheCheckoutsDataFolderIsLast) {
+  const auto dirs = data_search_path();
+  ASSERT_EQ(dirs.size(), 1u);
+  EXPECT_EQ(dirs[0].origin, "build tree default");
+  EXPECT_EQ(dirs[0].dir, fs::path(SAI_DEFAULT_DATA_DIR).lexically_normal());
+  // No prefix folder: the test binary is not installed.
+  EXPECT_FALSE(install_prefix().has_value());
+}
+
+TEST_F(DataSearchPathTest, EnvFolderComesFirstFileByFile) {
+  const fs::path mine = write("d/letters2d/csv/Q.csv", "demo,t,x,y\n0,0,0,0\n");
+  ::setenv("SAI_DATA_DIR", (tmp_ / "d").c_str(), 1);
+  auto q = find_data_file("letters2d/csv/Q.csv");
+  ASSERT_TRUE(q.has_value()) << q.error().message;
+  EXPECT_EQ(*q, mine);
+  const auto dirs = data_search_path();
+  ASSERT_EQ(dirs.size(), 2u);
+  EXPECT_EQ(dirs[0].origin, "SAI_DATA_DIR");
+  EXPECT_EQ(dirs[1].origin, "build tree default");
+}
+
+TEST_F(DataSearchPathTest, FlagReplacesTheEnv) {
+  write("env/x.csv", "env\n");
+  const fs::path flag = write("flag/x.csv", "flag\n");
+  ::setenv("SAI_DATA_DIR", (tmp_ / "env").c_str(), 1);
+  set_data_dir_override((tmp_ / "flag").string());
+  auto x = find_data_file("x.csv");
+  ASSERT_TRUE(x.has_value()) << x.error().message;
+  EXPECT_EQ(*x, flag);
+  EXPECT_EQ(data_search_path()[0].origin, "--data-dir");
+  set_data_dir_override("");
+  EXPECT_EQ(*find_data_file("x.csv"), tmp_ / "env/x.csv");
+}
+
+TEST_F(DataSearchPathTest, MissingFileNamesEveryFolderAlsoOnesThatDoNotExist) {
+  ::setenv("SAI_DATA_DIR", (tmp_ / "typo").c_str(), 1);
+  auto f = find_data_file("letters2d/csv/none.csv");
+  ASSERT_FALSE(f.has_value());
+  EXPECT_EQ(f.error().code, ErrorCode::kNotFound);
+  const std::string& m = f.error().message;
+  EXPECT_NE(m.find("no data file 'letters2d/csv/none.csv'"), std::string::npos) << m;
+  EXPECT_NE(m.find((tmp_ / "typo").string() + " (SAI_DATA_DIR; does not exist)"), std::string::npos)
+      << m;
+  EXPECT_NE(
+      m.find(fs::path(SAI_DEFAULT_DATA_DIR).lexically_normal().string() + " (build tree default"),
+      std::string::npos)
+      << m;
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // The helpers every binary shares (issue 14 §3): one percentile definition (shared/stats, the
 // histogram's nearest rank), the command-line conventions and number validators (shared/cli on
-// CLI11), the config validators (shared/config get_positive / get_in_range).
+// CLI11), the config validators (shared/config get_positive / get_in_range), the letters2d reader
+// and saictl's trajectory lookup.
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -13,6 +14,7 @@
 
 #include "host/skill/demo_io.hpp"
 #include "shared/cli/cli.hpp"
+#include "shared/config/search_path.hpp"
 #include "shared/config/yaml_util.hpp"
 #include "shared/io/demo_csv.hpp"
 #include "shared/realtime/latency_histogram.hpp"
@@ -205,6 +207,24 @@ TEST_F(DemoCsv, BadFilesNameFileLineAndText) {
   std::ofstream(f) << "demo,t,x,y\n0,0,1,2abc\n";
   EXPECT_FALSE(io::read_demo_csv(f).has_value());  // trailing text is not a number
   EXPECT_EQ(io::read_demo_csv(dir_ / "none.csv").error().code, ErrorCode::kNotFound);
+}
+
+// saictl stream's argument: a letter is looked up in the data search path (either case; the
+// --data-dir folder before the checkout's data, which has every letter), a path is used as given.
+// A letter found nowhere: tests/deploy/test_install.py (installed saictl) and test_search_path.
+TEST_F(DemoCsv, TrajectoryFileLooksLettersUpInTheDataSearchPath) {
+  const auto letters = dir_ / "letters2d" / "csv";
+  std::filesystem::create_directories(letters);
+  std::ofstream(letters / "Q.csv") << "demo,t,x,y\n0,0,0,0\n";
+  config::set_data_dir_override(dir_.string());
+  auto q = client::trajectory_file("q");
+  ASSERT_TRUE(q.has_value()) << q.error().message;
+  EXPECT_EQ(*q, letters / "Q.csv");
+  config::set_data_dir_override("");
+  auto path = client::trajectory_file("my/route.csv");
+  ASSERT_TRUE(path.has_value());
+  EXPECT_EQ(*path, std::filesystem::path("my/route.csv"));
+  EXPECT_EQ(client::trajectory_file("").error().code, ErrorCode::kInvalidArgument);
 }
 
 }  // namespace

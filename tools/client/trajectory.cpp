@@ -1,6 +1,7 @@
 #include "tools/client/trajectory.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -11,11 +12,17 @@
 
 namespace sai::client {
 
-std::filesystem::path letter_file(char letter) {
-  // $SAI_DATA_DIR, else ../shared/data from a build tree; installed without SAI_DATA_DIR the
-  // relative path fails to open and the caller's error names SAI_DATA_DIR.
-  const std::filesystem::path root = config::data_dir().value_or(std::filesystem::path());
-  return root / "letters2d" / "csv" / (std::string(1, letter) + ".csv");
+Result<std::filesystem::path> trajectory_file(std::string_view letter_or_path) {
+  if (letter_or_path.size() == 1 && std::isalpha(static_cast<unsigned char>(letter_or_path[0]))) {
+    const char letter =
+        static_cast<char>(std::toupper(static_cast<unsigned char>(letter_or_path[0])));
+    return config::find_data_file("letters2d/csv/" + std::string(1, letter) + ".csv");
+  }
+  if (letter_or_path.empty()) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "empty trajectory: give a letter A..Z or a CSV file");
+  }
+  return std::filesystem::path(letter_or_path);
 }
 
 bool is_letter_file(const std::filesystem::path& file) { return io::is_demo_csv(file); }
@@ -89,8 +96,9 @@ Result<std::vector<TrajectorySample>> load_world_csv(const std::filesystem::path
 Result<std::vector<TrajectorySample>> load_trajectory(const std::filesystem::path& file, int demo,
                                                       const PlaneMapping& map) {
   if (!std::ifstream(file)) {
-    return make_error(ErrorCode::kNotFound, "cannot read trajectory " + file.string() +
-                                                " (letters live in $SAI_DATA_DIR/letters2d/csv)");
+    return make_error(ErrorCode::kNotFound,
+                      "cannot read trajectory " + file.string() +
+                          " (a letter A..Z is looked up in the data search path)");
   }
   auto out = is_letter_file(file) ? load_letter(file, demo, map) : load_world_csv(file);
   if (!out) return out;

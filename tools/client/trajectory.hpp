@@ -6,6 +6,7 @@
 #include <array>
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "shared/error.hpp"
@@ -33,7 +34,10 @@ bool is_letter_file(const std::filesystem::path& file);
 std::vector<TrajectorySample> resample(const std::vector<TrajectorySample>& in, double rate_hz);
 // Distance from p to the polyline through the samples.
 double distance_to_path(const std::vector<TrajectorySample>& path, const std::array<double, 3>& p);
-// $SAI_DATA_DIR/letters2d/csv/<L>.csv (default SAI_DEFAULT_DATA_DIR).
-std::filesystem::path letter_file(char letter);
+// The file `saictl stream` plays: a single letter A..Z (either case) is letters2d/csv/<L>.csv in
+// the data search path (shared/config/search_path.hpp: --data-dir, SAI_DATA_DIR,
+// <prefix>/share/sai/data, the checkout's ../shared/data from a build tree); anything else is a
+// path, used as given. Not found: kNotFound naming every folder searched.
+Result<std::filesystem::path> trajectory_file(std::string_view letter_or_path);
 
 }  // namespace sai::client
