@@ -36,6 +36,16 @@ std::optional<std::string>& data_override_value() {
   return v;
 }
 
+// An empty value removes the override.
+void set_override(std::optional<std::string>& slot, std::string value) {
+  std::lock_guard lock(override_mutex());
+  if (value.empty()) {
+    slot.reset();
+  } else {
+    slot = std::move(value);
+  }
+}
+
 std::vector<std::string> split_colons(const std::string& s) {
   std::vector<std::string> out;
   std::size_t start = 0;
@@ -75,6 +85,27 @@ std::optional<fs::path> first_file(const std::vector<SearchDir>& dirs, const fs:
   return std::nullopt;
 }
 
+// One line per folder ("  DIR (origin)"); a folder that does not exist is marked (the config
+// path has left those out already, the data path lists them so a mistyped SAI_DATA_DIR shows).
+std::string describe(const std::vector<SearchDir>& dirs, const char* when_empty) {
+  std::string s;
+  for (const auto& d : dirs) {
+    s +=
+        "  " + d.dir.string() + " (" + d.origin + (is_dir(d.dir) ? "" : "; does not exist") + ")\n";
+  }
+  if (s.empty()) s = std::string("  (no folder: ") + when_empty + ")\n";
+  return s;
+}
+
+// `relative` in the first folder of `dirs` that holds it; else kNotFound naming every folder.
+Result<fs::path> find_file(const std::vector<SearchDir>& dirs, std::string_view relative,
+                           const char* what, const char* when_empty, const char* fix) {
+  if (auto p = first_file(dirs, relative)) return *p;
+  return make_error(ErrorCode::kNotFound, std::string("no ") + what + " file '" +
+                                              std::string(relative) + "' in the " + what +
+                                              " search path:\n" + describe(dirs, when_empty) + fix);
+}
+
 bool is_inside(const fs::path& child, const fs::path& parent) {
   const fs::path c = canonical_or_self(child);
   const fs::path p = canonical_or_self(parent);
@@ -85,12 +116,7 @@ bool is_inside(const fs::path& child, const fs::path& parent) {
 }  // namespace
 
 void set_search_path_override(std::string colon_separated) {
-  std::lock_guard lock(override_mutex());
-  if (colon_separated.empty()) {
-    override_value().reset();
-  } else {
-    override_value() = std::move(colon_separated);
-  }
+  set_override(override_value(), std::move(colon_separated));
 }
 
 fs::path executable_path() {
@@ -140,20 +166,15 @@ std::vector<SearchDir> search_path() {
   return out;
 }
 
-std::string describe_search_path() {
-  std::string s;
-  for (const auto& d : search_path()) s += "  " + d.dir.string() + " (" + d.origin + ")\n";
-  if (s.empty()) s = "  (no folder: set SAI_CONFIG_PATH or pass --config-path DIR)\n";
-  return s;
-}
+constexpr const char* kNoConfigFolder = "set SAI_CONFIG_PATH or pass --config-path DIR";
+constexpr const char* kNoDataFolder = "set SAI_DATA_DIR or pass --data-dir DIR";
+
+std::string describe_search_path() { return describe(search_path(), kNoConfigFolder); }
 
 Result<fs::path> find_config_file(std::string_view relative) {
-  if (auto p = first_file(search_path(), relative)) return *p;
-  return make_error(ErrorCode::kNotFound,
-                    "no config file '" + std::string(relative) + "' in the config search path:\n" +
-                        describe_search_path() +
-                        "install sai (cmake --install, or the sai-rt / sai-host packages), set "
-                        "SAI_CONFIG_PATH, or pass --config-path DIR");
+  return find_file(search_path(), relative, "config", kNoConfigFolder,
+                   "install sai (cmake --install, or the sai-rt / sai-host packages), set "
+                   "SAI_CONFIG_PATH, or pass --config-path DIR");
 }
 
 Result<fs::path> resolve_config(std::string_view kind, std::string_view name_or_path) {
@@ -204,14 +225,7 @@ Result<fs::path> find_config_root(std::string_view kind) {
                         describe_search_path() + "set SAI_CONFIG_PATH or pass --config-dir DIR");
 }
 
-void set_data_dir_override(std::string dir) {
-  std::lock_guard lock(override_mutex());
-  if (dir.empty()) {
-    data_override_value().reset();
-  } else {
-    data_override_value() = std::move(dir);
-  }
-}
+void set_data_dir_override(std::string dir) { set_override(data_override_value(), std::move(dir)); }
 
 std::vector<SearchDir> data_search_path() {
   std::vector<SearchDir> out;
@@ -234,23 +248,12 @@ std::vector<SearchDir> data_search_path() {
   return out;
 }
 
-std::string describe_data_search_path() {
-  std::string s;
-  for (const auto& d : data_search_path()) {
-    s +=
-        "  " + d.dir.string() + " (" + d.origin + (is_dir(d.dir) ? "" : "; does not exist") + ")\n";
-  }
-  if (s.empty()) s = "  (no folder: set SAI_DATA_DIR or pass --data-dir DIR)\n";
-  return s;
-}
+std::string describe_data_search_path() { return describe(data_search_path(), kNoDataFolder); }
 
 Result<fs::path> find_data_file(std::string_view relative) {
-  if (auto p = first_file(data_search_path(), relative)) return *p;
-  return make_error(ErrorCode::kNotFound,
-                    "no data file '" + std::string(relative) + "' in the data search path:\n" +
-                        describe_data_search_path() +
-                        "point SAI_DATA_DIR or --data-dir at the folder holding the datasets (the "
-                        "team's shared/data), or put them in <prefix>/share/sai/data");
+  return find_file(data_search_path(), relative, "data", kNoDataFolder,
+                   "point SAI_DATA_DIR or --data-dir at the folder holding the datasets (the "
+                   "team's shared/data), or put them in <prefix>/share/sai/data");
 }
 
 }  // namespace sai::config
