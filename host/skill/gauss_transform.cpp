@@ -38,17 +38,21 @@ struct EStepWorkspace {
 #endif
 
 // Internal functions only, so the 32-byte vector ABI note (-Wpsabi, reported at the end of the
-// file) does not matter.
+// file) does not matter as long as no V4d crosses a call: a helper compiled for the baseline ISA
+// returns a V4d in memory, the avx2 clone expects it in ymm0. So the helpers are always_inline
+// (at -O0, a Debug build, they were real calls and gauss_row's avx2 clone crashed) and the vector
+// casts use __builtin_bit_cast, not the std::bit_cast function template.
 #pragma GCC diagnostic ignored "-Wpsabi"
+#define SAI_VEC_INLINE [[gnu::always_inline]] inline
 using V4d = double __attribute__((vector_size(32)));
 using V4i = std::int64_t __attribute__((vector_size(32)));
 
-inline V4d load4(const double* p) {
+SAI_VEC_INLINE V4d load4(const double* p) {
   V4d v;
   std::memcpy(&v, p, sizeof v);
   return v;
 }
-inline void store4(double* p, V4d v) { std::memcpy(p, &v, sizeof v); }
+SAI_VEC_INLINE void store4(double* p, V4d v) { std::memcpy(p, &v, sizeof v); }
 
 // 2^(j/32), j = 0..31, as bit patterns (correctly rounded by exp2; 2^k is added to the exponent).
 // Filled at static initialisation; only read by the E-steps.
@@ -66,7 +70,7 @@ const Exp2Table kExp2Table;
 // where the degree-11 polynomial without the table gave 8.8e-15; 5 polynomial steps instead of 11;
 // ~12 % faster with AVX2). Arguments below -700 are clamped (e^-700 ~ 1e-304 is negligible next to
 // the row's largest term, which is 1; 2^k stays normal).
-inline V4d exp_non_positive(V4d x) {
+SAI_VEC_INLINE V4d exp_non_positive(V4d x) {
   constexpr double kShifter = 0x1.8p52;  // adding it rounds to an integer, kept in the low bits
   const V4d lo = {-700.0, -700.0, -700.0, -700.0};
   x = x < lo ? lo : x;
@@ -79,12 +83,12 @@ inline V4d exp_non_positive(V4d x) {
   p = p * r + 0.5;
   p = p * r + 1.0;
   p = p * r + 1.0;
-  const V4i ni = std::bit_cast<V4i>(t) - std::bit_cast<std::int64_t>(kShifter);
+  const V4i ni = __builtin_bit_cast(V4i, t) - std::bit_cast<std::int64_t>(kShifter);
   const V4i j = ni & 31;
   const V4i tab = {kExp2Table.bits[j[0]], kExp2Table.bits[j[1]], kExp2Table.bits[j[2]],
                    kExp2Table.bits[j[3]]};
   const V4i bits = tab + ((ni >> 5) << 52);
-  return p * std::bit_cast<V4d>(bits);
+  return p * __builtin_bit_cast(V4d, bits);
 }
 
 // e[j] = exp(k (|x - y_j|^2 - min_j |x - y_j|^2)) for the len centroids y (D rows of stride
