@@ -14,11 +14,17 @@ pour_height_m: 0.17          # pivot above the receiver's base while pouring (Po
                              # the start height
 lip_over_receiver: true      # past 45 deg the pivot moves forward: the lip stays over the
                              # receiver's centre (the lip swings back as the cup tilts on)
-onset_tilt_rate_radps: 0.0   # > 0: past the weighed liquid's geometric onset tilt less
+onset_tilt_rate_radps: 0.15  # > 0: past the weighed liquid's geometric onset tilt less
 onset_margin_rad: 0.1        # onset_margin_rad, tilt forward at most this fast (rad/s); 0: off
+reach_min_singular_value: 0.03 # never tilt past where the arm's Jacobian (IK along the pour's goals
+                             # from the joints at its start) falls below this: the pivot is lost
+                             # near a singularity (Jaco2: joint 4 straight, ~1.78 rad); 0: off
 stop_lead_s: 0.225           # predictive stop: weight + outflow * this reaches target - tolerance
                              # the wrist estimate's lag (order-2 1 Hz Butterworth: sqrt(2)/(2 pi) s)
 flow_window_s: 0.2           # outflow = slope of the held mass over this window
+reversal_decel_radps2: 0.5   # the predictive stop adds outflow * (measured tilt rate) / this:
+                             # a cup still tilting forward tilts on while the arm decelerates
+                             # (Jaco2 on the twin, traced); 0: off
 table_z: 0.0
 receiver_container: bowl     # config/containers/bowl.yaml: obstacle and geometry
 approach_tolerance_m: 0.008

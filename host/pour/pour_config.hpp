@@ -45,13 +45,23 @@ struct PourSettings {
   // a full-speed tilt reaches). > 0: past the held liquid's geometric onset tilt (where a cylinder
   // of the cup's diameter and depth holding the weighed liquid starts to spill) less
   // onset_margin_rad, the commanded tilt rises at most this fast (rad/s). 0: off.
-  double onset_tilt_rate_radps = 0.0;
+  double onset_tilt_rate_radps = 0.15;
   double onset_margin_rad = 0.1;
+  // Reach (host/pour/reach.hpp): at the pour's start the task follows its pose goals by IK from
+  // the arm's joint positions and never tilts past the last tilt whose end-effector Jacobian keeps
+  // its smallest singular value >= this (near a singularity no planner holds the pivot: on the
+  // Jaco2, joint 4 straight at ~1.78 rad). 0: off (max_tilt_rad only).
+  double reach_min_singular_value = 0.03;
   // Predictive stop (stop-rule controllers): tilt back once weight + outflow * stop_lead_s
   // reaches target - tolerance; stop_lead_s is the wrist estimate's lag plus the time the stream
   // goes on after the tilt-back goal (measured on the twin, docs/pouring.md). 0: the plain rule.
   double stop_lead_s = 0.0;
   double flow_window_s = 0.2;
+  // The arm does not reverse at once: a cup still tilting forward at the stop tilts on while the
+  // arm decelerates, about (measured tilt rate) / reversal_decel_radps2 s, and the stream flows
+  // that much longer: the predictive stop adds outflow * that time. The Jaco2 on the twin: 0.5
+  // rad/s^2 (traced: 0.07 rad/s stopped in 0.13 s, 0.27 rad/s in 0.45 s). 0: off.
+  double reversal_decel_radps2 = 0.5;
   // PD baseline gains on the stack (BaselineParams::pd_kp / pd_kd; PourEnv's defaults there).
   double pd_kp = 0.012, pd_kd = 0.03;  // the outflow is the slope of the held mass over this window
   double table_z = 0.0;                // default receiver stands on z = table_z

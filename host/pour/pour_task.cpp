@@ -113,6 +113,19 @@ Eigen::Vector3d PourTask::goal_pivot(const Eigen::Vector3d& pivot_in_frame, doub
   return p;
 }
 
+void PourTask::limit_reach() {
+  const robot::ArmModel* arm = spec_.arm_model;
+  if (arm == nullptr || settings_.reach_min_singular_value <= 0.0 || !state_ ||
+      static_cast<int>(state_->joints.size()) != arm->chain.dof()) {
+    return;
+  }
+  const Eigen::Vector3d pivot = cmd_.pivot;
+  reach_ = reachable_tilt(
+      *arm, state_->joints, [&](double t) { return ee_goal(goal_pivot(pivot, t), t); },
+      limits_.max_tilt_rad, settings_.reach_min_singular_value);
+  limits_.max_tilt_rad = std::max(0.0, std::min(limits_.max_tilt_rad, reach_->tilt_rad));
+}
+
 void PourTask::enter(PourPhase p, std::int64_t now_ns, const std::string& reason) {
   if (final(p) && !final(phase_)) {
     end_ns_ = now_ns;
@@ -293,6 +306,7 @@ TaskOutput PourTask::tick(std::int64_t now_ns) {
                                                              settings_.max_tilt_rad) -
                                              settings_.onset_margin_rad);
         }
+        limit_reach();
         pour_start_ns_ = now_ns;
         next_step_ns_ = now_ns;
         enter(PourPhase::kPour, now_ns);
@@ -358,6 +372,15 @@ void PourTask::control_step(std::int64_t now_ns, TaskOutput& out) {
   const double dt = settings_.control_period_s;
   const double tilt = measured_tilt();
   const double w = measured_g();
+  const double t_state =
+      static_cast<double>(state_->stamp_ns != 0 ? state_->stamp_ns : state_->received_ns) * 1e-9;
+  if (last_tilt_t_ >= 0.0 && t_state > last_tilt_t_ + 1e-4) {
+    tilt_rate_ = (tilt - last_tilt_) / (t_state - last_tilt_t_);
+  }
+  if (last_tilt_t_ < 0.0 || t_state > last_tilt_t_ + 1e-4) {
+    last_tilt_ = tilt;
+    last_tilt_t_ = t_state;
+  }
   if (cancel_requested_) {
     cmd_.tilt = std::max(0.0, cmd_.tilt - settings_.max_rotation_speed * dt);
     out.goal = ee_goal(goal_pivot(cmd_.pivot, cmd_.tilt), cmd_.tilt);
@@ -388,7 +411,11 @@ void PourTask::control_step(std::int64_t now_ns, TaskOutput& out) {
   if (cmd_.filled) a.rotation_speed = -settings_.max_rotation_speed;
   // The predictive stop: what the wrist has not seen yet (its estimate's lag) and what still
   // flows while the arm reverses count as poured for the stop rule (the controller sees w).
-  const double w_stop = w + std::max(0.0, outflow_gps()) * settings_.stop_lead_s;
+  // A cup still tilting forward tilts on while the arm decelerates (reversal_decel_radps2).
+  const double reversal_s = settings_.reversal_decel_radps2 > 0.0
+                                ? std::max(0.0, tilt_rate_) / settings_.reversal_decel_radps2
+                                : 0.0;
+  const double w_stop = w + std::max(0.0, outflow_gps()) * (settings_.stop_lead_s + reversal_s);
   HandlerState n = apply_action(geometry_, limits_, cmd_, a, w_stop, spec_.target_g, dt);
   // Past the onset, tilt forward no faster than the arm can take back (onset_tilt_rate_radps).
   if (n.tilt > cmd_.tilt && n.tilt > slow_from_rad_) {

@@ -27,12 +27,14 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <Eigen/Geometry>
 
 #include "host/pour/action_handler.hpp"
 #include "host/pour/controllers.hpp"
 #include "host/pour/pour_config.hpp"
+#include "host/pour/reach.hpp"
 
 namespace sai::host::pour {
 
@@ -44,6 +46,7 @@ struct ArmSnapshot {
   std::uint64_t cycle = 0;       // servo cycle (new state = new cycle)
   Eigen::Isometry3d ee = Eigen::Isometry3d::Identity();
   Eigen::Vector3d base = Eigen::Vector3d::Zero();  // the arm's base (first link) position
+  std::vector<double> joints;  // joint positions (rad); empty: unknown (no reach limit)
   double held_mass_g = 0.0;
   std::int64_t stamp_ns = 0;  // servo clock of the state (0: use received_ns)
   bool weight_valid = false;
@@ -76,6 +79,9 @@ struct PourSpec {
   double target_g = 100.0;
   std::string controller;  // its name
   std::string policy_id;
+  // The arm's model, for the reach limit (settings' reach_min_singular_value); null: none. Must
+  // outlive the task.
+  const robot::ArmModel* arm_model = nullptr;
 };
 
 // What the task wants sent to sai-rt after a tick (in this order: obstacle, goal, cancel).
@@ -126,6 +132,8 @@ class PourTask {
   // flow_window_s of states in the pour (0 when fewer than 3 states); not the state's own flow_gps,
   // whose 0.5 Hz filter lags the stream by ~0.7 s.
   double outflow_gps() const;
+  // The measured tilt's rate (rad/s) between the states of the last two control steps.
+  double tilt_rate() const { return tilt_rate_; }
 
   // Geometry helpers (valid once the first state arrived; tests).
   double measured_tilt() const;
@@ -136,6 +144,10 @@ class PourTask {
   const Eigen::Isometry3d& pour_frame() const { return frame_; }
   // Where onset_tilt_rate_radps starts to apply (rad; valid once weighed, huge when off).
   double slow_from_rad() const { return slow_from_rad_; }
+  // The largest tilt this pour commands (max_tilt_rad, lowered by the reach limit at the pour's
+  // start) and the reach limit itself (unset before the pour or without a model / joints).
+  double max_tilt_rad() const { return limits_.max_tilt_rad; }
+  const std::optional<ReachLimit>& reach() const { return reach_; }
 
  private:
   void setup(std::int64_t now_ns, TaskOutput& out);
@@ -143,6 +155,7 @@ class PourTask {
   void fail(const std::string& reason, std::int64_t now_ns, TaskOutput& out);
   double measured_g() const { return held0_ - state_->held_mass_g; }
   void control_step(std::int64_t now_ns, TaskOutput& out);
+  void limit_reach();  // lowers limits_.max_tilt_rad to the reach limit (settings, model, joints)
 
   PourSpec spec_;
   std::unique_ptr<PourController> controller_;
@@ -169,8 +182,10 @@ class PourTask {
   std::uint64_t last_cycle_ = 0;
   double held0_ = 0.0;
   double slow_from_rad_ = 1e9;  // onset_tilt_rate_radps applies past this commanded tilt
+  std::optional<ReachLimit> reach_;
   double twin_poured0_ = 0.0, twin_spilled0_ = 0.0;
   std::deque<std::pair<double, double>> held_window_;  // (servo time s, held_mass_g) in the pour
+  double last_tilt_ = 0.0, last_tilt_t_ = -1.0, tilt_rate_ = 0.0;  // measured, per new state
   double final_g_ = 0.0;
   bool have_final_ = false;
   std::int64_t last_goal_ns_ = 0;
