@@ -30,9 +30,6 @@
 # those threads. Waits in tests scale with SAI_TEST_TIME_SCALE (support/wait.hpp), which the
 # sanitizer stages set.
 find_package(GTest REQUIRED)
-# -Wshadow (CMakeLists.txt) is checked on the production code; tests and benches are not yet
-# shadow-clean.
-add_compile_options(-Wno-shadow)
 
 set(SAI_TEST_SKIP_CODE 77)  # = kSkipExitCode in support/gtest_main.cpp
 add_custom_target(sai_tests)  # every test below (cmake --build build --target sai_tests)
@@ -52,8 +49,10 @@ add_library(sai_test_support OBJECT support/gtest_main.cpp support/alloc_counter
 target_include_directories(sai_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 sai_include_view(sai_test_support PUBLIC tests/support)
 target_link_libraries(sai_test_support PUBLIC GTest::gtest Threads::Threads)
+# SAI_DEFAULT_DATA_DIR (support/data_dir.hpp) reaches the tests only, never installed code.
 target_compile_definitions(sai_test_support PUBLIC SAI_BINARY_DIR="${PROJECT_BINARY_DIR}"
-                                                   SAI_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+                                                   SAI_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
+                                                   SAI_DEFAULT_DATA_DIR="${SAI_DEFAULT_DATA_DIR}")
 
 set(SAI_REGISTERED_TESTS)
 function(sai_add_test name)

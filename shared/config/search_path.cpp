@@ -6,13 +6,16 @@
 #include <set>
 #include <system_error>
 
-// Compiled into this file only (shared/CMakeLists.txt): the build and source trees, used solely
-// while the running binary is inside the build tree.
+// Compiled into this file only (shared/CMakeLists.txt): the build and source trees and the
+// checkout's data folder, used solely while the running binary is inside the build tree.
 #ifndef SAI_BUILD_TREE_DIR
 #error "SAI_BUILD_TREE_DIR must be defined by the build"
 #endif
 #ifndef SAI_SOURCE_TREE_DIR
 #error "SAI_SOURCE_TREE_DIR must be defined by the build"
+#endif
+#ifndef SAI_DEFAULT_DATA_DIR
+#error "SAI_DEFAULT_DATA_DIR must be defined by the build"
 #endif
 
 namespace sai::config {
@@ -27,6 +30,20 @@ std::mutex& override_mutex() {
 std::optional<std::string>& override_value() {
   static std::optional<std::string> v;
   return v;
+}
+std::optional<std::string>& data_override_value() {
+  static std::optional<std::string> v;
+  return v;
+}
+
+// An empty value removes the override.
+void set_override(std::optional<std::string>& slot, std::string value) {
+  std::lock_guard lock(override_mutex());
+  if (value.empty()) {
+    slot.reset();
+  } else {
+    slot = std::move(value);
+  }
 }
 
 std::vector<std::string> split_colons(const std::string& s) {
@@ -59,6 +76,36 @@ fs::path canonical_or_self(const fs::path& p) {
   return ec ? p : c;
 }
 
+// The first folder of `dirs` holding the file `relative`.
+std::optional<fs::path> first_file(const std::vector<SearchDir>& dirs, const fs::path& relative) {
+  for (const auto& d : dirs) {
+    fs::path p = d.dir / relative;
+    if (is_file(p)) return p;
+  }
+  return std::nullopt;
+}
+
+// One line per folder ("  DIR (origin)"); a folder that does not exist is marked (the config
+// path has left those out already, the data path lists them so a mistyped SAI_DATA_DIR shows).
+std::string describe(const std::vector<SearchDir>& dirs, const char* when_empty) {
+  std::string s;
+  for (const auto& d : dirs) {
+    s +=
+        "  " + d.dir.string() + " (" + d.origin + (is_dir(d.dir) ? "" : "; does not exist") + ")\n";
+  }
+  if (s.empty()) s = std::string("  (no folder: ") + when_empty + ")\n";
+  return s;
+}
+
+// `relative` in the first folder of `dirs` that holds it; else kNotFound naming every folder.
+Result<fs::path> find_file(const std::vector<SearchDir>& dirs, std::string_view relative,
+                           const char* what, const char* when_empty, const char* fix) {
+  if (auto p = first_file(dirs, relative)) return *p;
+  return make_error(ErrorCode::kNotFound, std::string("no ") + what + " file '" +
+                                              std::string(relative) + "' in the " + what +
+                                              " search path:\n" + describe(dirs, when_empty) + fix);
+}
+
 bool is_inside(const fs::path& child, const fs::path& parent) {
   const fs::path c = canonical_or_self(child);
   const fs::path p = canonical_or_self(parent);
@@ -69,12 +116,7 @@ bool is_inside(const fs::path& child, const fs::path& parent) {
 }  // namespace
 
 void set_search_path_override(std::string colon_separated) {
-  std::lock_guard lock(override_mutex());
-  if (colon_separated.empty()) {
-    override_value().reset();
-  } else {
-    override_value() = std::move(colon_separated);
-  }
+  set_override(override_value(), std::move(colon_separated));
 }
 
 fs::path executable_path() {
@@ -86,6 +128,14 @@ fs::path executable_path() {
 bool running_from_build_tree() {
   const fs::path exe = executable_path();
   return !exe.empty() && is_inside(exe, SAI_BUILD_TREE_DIR);
+}
+
+std::optional<fs::path> install_prefix() {
+  const fs::path exe = executable_path();
+  if (exe.empty() || is_inside(exe, SAI_BUILD_TREE_DIR) || exe.parent_path().filename() != "bin") {
+    return std::nullopt;
+  }
+  return exe.parent_path().parent_path();
 }
 
 std::vector<SearchDir> search_path() {
@@ -108,35 +158,23 @@ std::vector<SearchDir> search_path() {
     for (const auto& d : split_colons(env)) add(d, "SAI_CONFIG_PATH");
   }
   add("/etc/sai", "/etc");
-  const fs::path exe = executable_path();
-  const bool from_build = !exe.empty() && is_inside(exe, SAI_BUILD_TREE_DIR);
-  if (!exe.empty() && !from_build && exe.parent_path().filename() == "bin") {
-    const fs::path prefix = exe.parent_path().parent_path();
-    add(prefix / "etc" / "sai", "prefix");
-    add(prefix / "share" / "sai", "prefix");
+  if (const auto prefix = install_prefix()) {
+    add(*prefix / "etc" / "sai", "prefix");
+    add(*prefix / "share" / "sai", "prefix");
   }
-  if (from_build) add(fs::path(SAI_SOURCE_TREE_DIR) / "config", "source tree");
+  if (running_from_build_tree()) add(fs::path(SAI_SOURCE_TREE_DIR) / "config", "source tree");
   return out;
 }
 
-std::string describe_search_path() {
-  std::string s;
-  for (const auto& d : search_path()) s += "  " + d.dir.string() + " (" + d.origin + ")\n";
-  if (s.empty()) s = "  (no folder: set SAI_CONFIG_PATH or pass --config-path DIR)\n";
-  return s;
-}
+constexpr const char* kNoConfigFolder = "set SAI_CONFIG_PATH or pass --config-path DIR";
+constexpr const char* kNoDataFolder = "set SAI_DATA_DIR or pass --data-dir DIR";
+
+std::string describe_search_path() { return describe(search_path(), kNoConfigFolder); }
 
 Result<fs::path> find_config_file(std::string_view relative) {
-  const auto dirs = search_path();
-  for (const auto& d : dirs) {
-    const fs::path p = d.dir / relative;
-    if (is_file(p)) return p;
-  }
-  return make_error(ErrorCode::kNotFound,
-                    "no config file '" + std::string(relative) + "' in the config search path:\n" +
-                        describe_search_path() +
-                        "install sai (cmake --install, or the sai-rt / sai-host packages), set "
-                        "SAI_CONFIG_PATH, or pass --config-path DIR");
+  return find_file(search_path(), relative, "config", kNoConfigFolder,
+                   "install sai (cmake --install, or the sai-rt / sai-host packages), set "
+                   "SAI_CONFIG_PATH, or pass --config-path DIR");
 }
 
 Result<fs::path> resolve_config(std::string_view kind, std::string_view name_or_path) {
@@ -160,10 +198,7 @@ Result<fs::path> resolve_config(std::string_view kind, std::string_view name_or_
   }
   const std::string rel = std::string(kind) + "/" + arg + ".yaml";
   const auto dirs = search_path();
-  for (const auto& d : dirs) {
-    const fs::path p = d.dir / rel;
-    if (is_file(p)) return p;
-  }
+  if (auto p = first_file(dirs, rel)) return *p;
   std::set<std::string> known;
   for (const auto& d : dirs) {
     std::error_code ec;
@@ -190,10 +225,35 @@ Result<fs::path> find_config_root(std::string_view kind) {
                         describe_search_path() + "set SAI_CONFIG_PATH or pass --config-dir DIR");
 }
 
-std::optional<fs::path> data_dir() {
-  if (const char* env = std::getenv("SAI_DATA_DIR"); env && *env) return fs::path(env);
-  if (running_from_build_tree()) return fs::path(SAI_DEFAULT_DATA_DIR);
-  return std::nullopt;
+void set_data_dir_override(std::string dir) { set_override(data_override_value(), std::move(dir)); }
+
+std::vector<SearchDir> data_search_path() {
+  std::vector<SearchDir> out;
+  std::optional<std::string> over;
+  {
+    std::lock_guard lock(override_mutex());
+    over = data_override_value();
+  }
+  if (over) {
+    out.push_back({fs::path(*over).lexically_normal(), "--data-dir"});
+  } else if (const char* env = std::getenv("SAI_DATA_DIR"); env && *env) {
+    out.push_back({fs::path(env).lexically_normal(), "SAI_DATA_DIR"});
+  }
+  if (const auto prefix = install_prefix()) {
+    out.push_back({*prefix / "share" / "sai" / "data", "prefix"});
+  }
+  if (running_from_build_tree()) {
+    out.push_back({fs::path(SAI_DEFAULT_DATA_DIR).lexically_normal(), "build tree default"});
+  }
+  return out;
+}
+
+std::string describe_data_search_path() { return describe(data_search_path(), kNoDataFolder); }
+
+Result<fs::path> find_data_file(std::string_view relative) {
+  return find_file(data_search_path(), relative, "data", kNoDataFolder,
+                   "point SAI_DATA_DIR or --data-dir at the folder holding the datasets (the "
+                   "team's shared/data), or put them in <prefix>/share/sai/data");
 }
 
 }  // namespace sai::config
