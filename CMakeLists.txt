@@ -5,8 +5,10 @@ set(CMAKE_CXX_STANDARD 23)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# Release (-O3 -DNDEBUG) by default: what goes on the robot is what the default suite tests, and CI
+# builds it (one tree for "the default" and "Release"). RelWithDebInfo (-O2 -g) for a debugger.
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
-  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
 option(SAI_WERROR "Treat compiler warnings as errors (on in CI)" ON)
@@ -16,12 +18,12 @@ option(SAI_BUILD_BENCH "Build the benchmarks" ON)
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow)
 if(SAI_WERROR)
   add_compile_options(-Werror)
-  # gcc 12 at -O3 (Release; -Os likewise) reports a false -Wrestrict inside libstdc++'s
-  # operator+(const char*, std::string&&) (GCC bug 105329, fixed in gcc 13): a warning, not an
-  # error, so a user's `cmake -DCMAKE_BUILD_TYPE=Release` builds.
-  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
-    add_compile_options($<$<CONFIG:Release,MinSizeRel>:-Wno-error=restrict>)
-  endif()
+endif()
+# gcc 12 at -O3 (Release; -Os likewise) reports a false -Wrestrict inside libstdc++'s
+# operator+(const char*, std::string&&) (GCC bug 105329, fixed in gcc 13), a screenful per use:
+# off for those builds of gcc < 13, so the default build is quiet and builds with -Werror.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  add_compile_options($<$<CONFIG:Release,MinSizeRel>:-Wno-restrict>)
 endif()
 
 # Sanitizer builds (CI builds them in their own trees, only for the tests they run):
@@ -40,6 +42,22 @@ if(SAI_SANITIZE)
   endif()
   # Tells code (the tests' allocation counter) that a sanitizer owns malloc.
   add_compile_definitions(SAI_SANITIZER_BUILD=1)
+endif()
+# UBSan doubles the compile time of code-heavy translation units (s26, one TU each, CPU s under
+# ASan alone -> ASan + UBSan: protoc's sai.pb.cc 9.8 -> 20.7, test_hsmm.cpp 12.0 -> 17.5,
+# host/skill/cpd.cpp 6.3 -> 10.3), most of it the null, alignment and vptr checks. The ASan tree
+# keeps every UBSan check on sai's own code (the code under test) and drops, to fit CI's budget:
+#  * all of UBSan on protoc's generated code (not ours; ASan stays on it; the fuzz tree runs
+#    protobuf decoding under clang's UBSan);
+#  * null, alignment and vptr in the tests' own translation units (the drivers: gtest's macros
+#    and fixtures), where they cost 1/3 of the compile. A header-only template that only a test
+#    instantiates (e.g. the SPSC queue) loses those three checks with it; ASan still reports a
+#    null dereference as the SEGV it is.
+set(SAI_GENERATED_SANITIZE_OPTIONS "")
+set(SAI_TEST_SANITIZE_OPTIONS "")
+if(SAI_SANITIZE MATCHES "undefined")
+  set(SAI_GENERATED_SANITIZE_OPTIONS -fno-sanitize=undefined)
+  set(SAI_TEST_SANITIZE_OPTIONS -fno-sanitize=null,alignment,vptr)
 endif()
 # gcc 12 warns (-Wtsan) that TSan does not model std::atomic_thread_fence. Boost.Asio's
 # std_fenced_block (under Boost.Beast: sai_foxglove, sai_web, test_web_server) has one, so with
