@@ -41,7 +41,8 @@ add_custom_command(
   COMMENT "protoc foxglove/*.proto"
   VERBATIM)
 list(APPEND SAI_PROTO_SRCS ${SAI_FOXGLOVE_SRCS})
-set_source_files_properties(${SAI_PROTO_SRCS} PROPERTIES COMPILE_OPTIONS "-Wno-error;-w")
+set_source_files_properties(${SAI_PROTO_SRCS} PROPERTIES COMPILE_OPTIONS
+                                                     "-Wno-error;-w;${SAI_GENERATED_SANITIZE_OPTIONS}")
 
 pkg_check_modules(SAI_PROTO_ZMQ REQUIRED IMPORTED_TARGET libzmq)
 add_library(sai_proto STATIC ${SAI_PROTO_SRCS} codec.cpp command_checks.cpp endpoint.cpp curve_keys.cpp)

@@ -76,6 +76,7 @@ function(sai_add_test name)
   endforeach()
   add_executable(${name} ${arg_SOURCES})
   target_link_libraries(${name} PRIVATE sai_test_support ${arg_LIBS})
+  target_compile_options(${name} PRIVATE ${SAI_TEST_SANITIZE_OPTIONS})  # CMakeLists.txt: UBSan
   foreach(exe ${arg_PROGRAMS})
     add_dependencies(${name} ${exe})
   endforeach()
