@@ -12,9 +12,18 @@
 # test_liquid_twin), so every wait bound in the tests is scaled by SAI_TEST_TIME_SCALE
 # (tests/support/wait.hpp), default here 20 (SAI_QEMU_TIME_SCALE overrides it).
 # Env: SAI_CROSS_TESTS narrows the tests run (a ctest -R regex within `rt-unit`).
+#   --build      only the sysroot and the build (scripts/test.sh builds it while other tests run)
+#   --test-only  only the qemu test run of a tree built before
 set -euo pipefail
 cd "$(dirname "$0")/.."
+mode=--test
+case "${1:-}" in
+  "") ;;
+  --build) mode="" ;;
+  --test-only) mode=--test-only ;;
+  *) echo "ci-cross: unknown option '$1' (--build, --test-only)" >&2; exit 2 ;;
+esac
 start=$SECONDS
 SAI_TEST_TIME_SCALE=${SAI_QEMU_TIME_SCALE:-20} SAI_TEST_REDUCED=${SAI_TEST_REDUCED:-1} SAI_CROSS_OPT_FLAGS=${SAI_CROSS_OPT_FLAGS:-"-O1 -g0"} \
-  bash scripts/cross-build.sh aarch64 --test
-echo "ci-cross: arm64 cross build + qemu unit tests in $((SECONDS - start)) s"
+  bash scripts/cross-build.sh aarch64 $mode
+echo "ci-cross: arm64 cross ${mode:---build} in $((SECONDS - start)) s"

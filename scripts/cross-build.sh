@@ -13,6 +13,7 @@
 #   --test: then runs the `rt-unit` tests under qemu-aarch64-static (the toolchain's
 #           CMAKE_CROSSCOMPILING_EMULATOR: ctest starts each test binary through it)
 #   --sysroot-only: steps 1 and 2 only (e.g. to time or pre-fill the sysroot cache)
+#   --test-only: only the test run of a tree built before (no setup, sysroot or build step)
 # Prints the time of each step. Env: SAI_CROSS_BUILD_DIR (default build-aarch64), SAI_SYSROOT,
 # SAI_BUILD_TYPE (default RelWithDebInfo), SAI_CROSS_OPT_FLAGS (replaces the build type's
 # optimisation and debug flags, e.g. "-O1 -g0" for scripts/ci-cross.sh's test tree),
@@ -24,11 +25,13 @@ ARCH=${1:-}
 shift
 RUN_TESTS=0
 SYSROOT_ONLY=0
+TEST_ONLY=0
 TARGETS=()
 for a in "$@"; do
   case "$a" in
     --test) RUN_TESTS=1 ;;
     --sysroot-only) SYSROOT_ONLY=1 ;;
+    --test-only) TEST_ONLY=1 ;;
     -*) echo "cross-build.sh: unknown option '$a'" >&2; exit 2 ;;
     *) TARGETS+=("$a") ;;
   esac
@@ -37,6 +40,20 @@ SYSROOT=${SAI_SYSROOT:-$HOME/.cache/sai/sysroot-arm64}
 BUILD_DIR=${SAI_CROSS_BUILD_DIR:-build-aarch64}
 DEB_ARCH=arm64
 t_start=$SECONDS
+
+# The rt-unit tests under qemu: ctest runs each test through CMAKE_CROSSCOMPILING_EMULATOR
+# (qemu-aarch64-static -L sysroot).
+run_tests() {
+  local t_test=$SECONDS
+  ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)" -L rt-unit \
+    ${SAI_CROSS_TESTS:+-R "$SAI_CROSS_TESTS"}
+  echo "cross-build: rt-unit tests under qemu-aarch64 in $((SECONDS - t_test)) s"
+}
+if [ "$TEST_ONLY" = 1 ]; then
+  [ -f "$BUILD_DIR/CTestTestfile.cmake" ] || { echo "cross-build: --test-only: no tree in $BUILD_DIR (build it first)" >&2; exit 1; }
+  run_tests
+  exit 0
+fi
 
 # 1. Build machine tools.
 bash scripts/setup.sh --cross
@@ -127,11 +144,5 @@ if [ -x /usr/bin/time ]; then timer=(/usr/bin/time -f "cross-build: $BUILD_DIR b
 echo "cross-build: built ${TARGETS[*]} in $((SECONDS - t_build)) s"
 if [ -f "$BUILD_DIR/rt/sai-rt" ]; then file "$BUILD_DIR/rt/sai-rt" | sed 's/, BuildID.*//'; fi
 
-if [ "$RUN_TESTS" = 1 ]; then
-  t_test=$SECONDS
-  # ctest runs each test through CMAKE_CROSSCOMPILING_EMULATOR (qemu-aarch64-static -L sysroot).
-  ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)" -L rt-unit \
-    ${SAI_CROSS_TESTS:+-R "$SAI_CROSS_TESTS"}
-  echo "cross-build: rt-unit tests under qemu-aarch64 in $((SECONDS - t_test)) s"
-fi
+if [ "$RUN_TESTS" = 1 ]; then run_tests; fi
 echo "cross-build: done in $((SECONDS - t_start)) s"
