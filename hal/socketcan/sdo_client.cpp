@@ -135,7 +135,8 @@ Result<void> SdoClient::download(int node, std::uint16_t index, std::uint8_t sub
     CanFrame req = make_frame(
         rx, {static_cast<std::uint8_t>((kSdoCcsInitDownload << 5) | ((4 - n) << 2) | 0x03), lo, hi,
              sub, 0, 0, 0, 0});
-    for (std::size_t i = 0; i < data.size(); ++i) req.data[4 + i] = data[i];
+    // `i < 4` too: gcc 12 at -O3 loses the size check above and warns of a write past data[7].
+    for (std::size_t i = 0; i < 4 && i < data.size(); ++i) req.data[4 + i] = data[i];
     auto r = exchange(node, req, index, sub);
     if (!r) return std::unexpected(r.error());
     if ((r->data[0] >> 5) != kSdoScsInitDownload) {
