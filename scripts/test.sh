@@ -164,8 +164,10 @@ finish_build() {  # finish_build NAME: waits, prints the log's tail (all of it o
   build_rc[$name]=$?
   build_wall[$name]=$((SECONDS - build_t0[$name]))
   if [ "${build_rc[$name]}" -eq 0 ]; then
+    # Its time lines, and its last line unless that is one of them.
     grep -E '^test\.sh: |^ci-cross: |^cross-build: ' "$LOGS/$name.build.log"
-    tail -n 1 "$LOGS/$name.build.log"
+    tail -n 1 "$LOGS/$name.build.log" | grep -vE '^test\.sh: |^ci-cross: |^cross-build: '
+    true
   else
     cat "$LOGS/$name.build.log"
     echo "test.sh: stage $name: the build FAILED (exit ${build_rc[$name]})"
